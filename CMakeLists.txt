@@ -1,0 +1,37 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled only for find_package(MPI C), which Debian's VTK config needs
+project(binpick VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(BINPICK_WERROR "Treat compiler warnings as errors (CI turns this on)" OFF)
+set(BINPICK_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. 'address;undefined'")
+option(BINPICK_BUILD_TESTS "Build the unit tests" ON)
+option(BINPICK_BUILD_BENCHMARKS "Build the benchmarks" ON)
+
+find_program(BINPICK_CCACHE ccache)
+if(BINPICK_CCACHE)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${BINPICK_CCACHE}")
+endif()
+
+include(cmake/BinpickWarnings.cmake)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+# Debian's VTK 9.1 config (loaded by PCL's) links VTK::mpi against MPI::MPI_C: define it first
+find_package(MPI COMPONENTS C)
+
+add_subdirectory(core)
+add_subdirectory(storage)
+add_subdirectory(app)
+
+if(BINPICK_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(BINPICK_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

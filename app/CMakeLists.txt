@@ -1,0 +1,19 @@
+# binpick: the command line. Depends on core and storage.
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+
+add_library(binpick_app_lib STATIC
+  cmd_features.cc
+  cmd_learn.cc
+  cmd_synth.cc
+  common.cc
+  learning.cc
+)
+target_include_directories(binpick_app_lib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(binpick_app_lib PUBLIC binpick_core binpick_storage CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(binpick_app_lib PRIVATE BINPICK_SOURCE_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
+binpick_set_warnings(binpick_app_lib)
+
+add_executable(binpick main.cc)
+target_link_libraries(binpick PRIVATE binpick_app_lib)
+binpick_set_warnings(binpick)

@@ -1,0 +1,71 @@
+#include <cstdlib>
+#include <iomanip>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "app/commands.h"
+#include "storage/file_io.h"
+
+namespace binpick::app {
+
+std::filesystem::path AssetsDir() {
+  if (const char* env = std::getenv("BINPICK_ASSETS"); env != nullptr && *env != '\0') return env;
+  return BINPICK_SOURCE_ASSETS_DIR;
+}
+
+core::GripperModel LoadGripper(const std::string& path) {
+  const std::filesystem::path file =
+      path.empty() ? AssetsDir() / "grippers" / "hironx.json" : std::filesystem::path(path);
+  auto text = storage::ReadTextFile(file);
+  if (!text) throw std::runtime_error(text.error());
+  try {
+    return core::ParseGripperModelJson(text.value());
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(file.string() + ": " + e.what());
+  }
+}
+
+namespace {
+std::string Percent(std::optional<double> v) {
+  if (!v) return "n/a";
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(1) << 100.0 * *v << " %";
+  return s.str();
+}
+}  // namespace
+
+std::string FormatConfusion(const core::ConfusionMatrix& cm, const std::string& in) {
+  std::ostringstream s;
+  s << in << "                    identified as success   identified as failure\n";
+  s << in << "picking succeeded   " << std::setw(21) << cm.succeeded_identified_success << "   "
+    << std::setw(21) << cm.succeeded_identified_failure << "\n";
+  s << in << "picking failed      " << std::setw(21) << cm.failed_identified_success << "   "
+    << std::setw(21) << cm.failed_identified_failure << "\n";
+  s << in << "success rate when stopping on predicted failure: "
+    << Percent(cm.PrecisionOfPredictedSuccess()) << "\n";
+  s << in << "rate of predicting successful cases: " << Percent(cm.RateOfPredictingSuccess())
+    << "\n";
+  s << in << "accuracy: " << Percent(cm.Accuracy())
+    << "   picking success rate: " << Percent(cm.SuccessRate()) << "   trials: " << cm.total()
+    << "\n";
+  return s.str();
+}
+
+std::string ConfusionJson(const core::ConfusionMatrix& cm) {
+  auto opt = [](std::optional<double> v) {
+    return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+  };
+  nlohmann::ordered_json j;
+  j["succeeded_identified_success"] = cm.succeeded_identified_success;
+  j["succeeded_identified_failure"] = cm.succeeded_identified_failure;
+  j["failed_identified_success"] = cm.failed_identified_success;
+  j["failed_identified_failure"] = cm.failed_identified_failure;
+  j["precision_of_predicted_success"] = opt(cm.PrecisionOfPredictedSuccess());
+  j["rate_of_predicting_success"] = opt(cm.RateOfPredictingSuccess());
+  j["accuracy"] = opt(cm.Accuracy());
+  j["success_rate"] = opt(cm.SuccessRate());
+  return j.dump();
+}
+
+}  // namespace binpick::app

@@ -1,0 +1,36 @@
+// binpick: the command line of the workbench. Exit codes: 0 success, 1 failure (one line on
+// stderr), 2 usage error.
+#include <cstdio>
+#include <exception>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "app/commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"binpick: learning-based randomized bin-picking workbench (Harada et al.)",
+               "binpick"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "binpick 0.1.0");
+  binpick::app::RegisterFeaturesCommand(app);
+  binpick::app::RegisterLearnCommands(app);
+  binpick::app::RegisterSynthCommands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "binpick: " << e.what() << "\n"
+              << "Run 'binpick --help' or 'binpick COMMAND --help' for usage.\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "binpick: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

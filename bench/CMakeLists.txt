@@ -1,0 +1,7 @@
+find_package(benchmark REQUIRED)
+find_package(PCL 1.13 REQUIRED COMPONENTS common filters)
+
+add_executable(binpick_bench core_bench.cc)
+target_include_directories(binpick_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_link_libraries(binpick_bench PRIVATE binpick_core benchmark::benchmark ${PCL_LIBRARIES})
+binpick_set_warnings(binpick_bench)

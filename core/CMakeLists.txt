@@ -1,0 +1,30 @@
+# binpick_core: the paper's algorithms. Depends on no other folder of ours; no I/O of its own.
+find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel)
+find_package(ZLIB REQUIRED)
+find_library(BINPICK_LIBLINEAR linear REQUIRED)
+find_path(BINPICK_LIBLINEAR_INCLUDE linear.h REQUIRED)
+find_package(nlohmann_json REQUIRED)
+
+add_library(binpick_core
+  cloud_index.cc
+  discriminator.cc
+  error.cc
+  evaluation.cc
+  features.cc
+  geometry.cc
+  grasp_selection.cc
+  gripper_model.cc
+  linear_svm.cc
+  random.cc
+  random_forest.cc
+  swept_volume.cc
+  synthetic_scenes.cc
+  target_surface.cc
+)
+target_include_directories(binpick_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(binpick_core SYSTEM PRIVATE ${BINPICK_LIBLINEAR_INCLUDE})
+target_link_libraries(binpick_core
+  PUBLIC Eigen3::Eigen
+  PRIVATE ${BINPICK_LIBLINEAR} ZLIB::ZLIB nlohmann_json::nlohmann_json
+          VTK::CommonCore VTK::CommonDataModel)
+binpick_set_warnings(binpick_core)

@@ -1,0 +1,109 @@
+#pragma once
+/// @file
+/// The discriminators of paper IV-B behind one interface, the labelled data they learn from,
+/// and the versioned model format (docs/formats.md). Labels: +1 success, −1 failure.
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/features.h"
+
+namespace binpick::core {
+
+/// Which learner a model is. The numbers are part of the model format.
+enum class ModelKind : uint32_t {
+  kLinearSvm = 1,     ///< linear SVM on f_s = (Σh, Σd)
+  kRandomForest = 2,  ///< random forest on the b_y·b_z histogram f_r
+};
+
+/// "svm" or "rf".
+std::string_view ModelKindName(ModelKind kind);
+/// The kind named "svm" or "rf"; nullopt for anything else.
+std::optional<ModelKind> ParseModelKind(std::string_view name);
+
+/// The input vector of `kind` for `f`: (Σh, Σd) [m] for the SVM, the histogram counts for the
+/// random forest.
+Eigen::VectorXd FeatureVector(ModelKind kind, const SweptVolumeFeatures& f);
+
+/// The histogram layout a model was trained on: a model refuses features of another layout.
+struct FeatureLayout {
+  int bins_y = 5;
+  int bins_z = 5;
+  double bin_width_y = 0.01;  ///< [m]
+  double bin_width_z = 0.01;  ///< [m]
+  static FeatureLayout Of(const FeatureConfig& c) {
+    return {c.bins_y, c.bins_z, c.bin_width_y, c.bin_width_z};
+  }
+  bool operator==(const FeatureLayout&) const = default;
+};
+
+/// Labelled samples for one model kind: row i of x is sample i, y[i] is +1 or −1.
+struct Dataset {
+  ModelKind kind = ModelKind::kLinearSvm;
+  FeatureLayout layout;
+  Eigen::MatrixXd x;
+  std::vector<int> y;
+
+  int size() const { return static_cast<int>(y.size()); }
+  /// Counts of +1 and −1 labels.
+  std::pair<int, int> ClassCounts() const;
+  /// The rows listed in `rows`, in that order.
+  Dataset Subset(std::span<const int> rows) const;
+  /// Checks what training needs: samples present, x.rows() == y.size(), the kind's input
+  /// dimension, labels ±1, both classes present, every value finite.
+  /// @throws std::invalid_argument naming the problem (row and column of a bad value).
+  void ValidateForTraining() const;
+};
+
+/// The dataset of `kind` built from per-trial features and labels (+1 / −1).
+/// @throws std::invalid_argument if the sizes differ, a label is not ±1 or a histogram's size
+///   does not match `layout`.
+Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
+                    std::span<const SweptVolumeFeatures> features, std::span<const int> labels);
+
+/// A discriminator's verdict on one grasp.
+struct Prediction {
+  bool success = false;  ///< predicted to succeed
+  /// SVM: the signed decision value (> 0 predicts success); RF: the mean over trees of the
+  /// leaf success fraction, in [0, 1] (>= 0.5 predicts success).
+  double score = 0;
+};
+
+/// A trained, constant discriminator.
+class Discriminator {
+ public:
+  virtual ~Discriminator() = default;
+  virtual ModelKind kind() const = 0;
+  /// The histogram layout the model was trained on.
+  virtual const FeatureLayout& layout() const = 0;
+  /// Dimension of FeatureVector(kind(), ·).
+  virtual int input_dim() const = 0;
+  /// @throws std::invalid_argument if x has the wrong size or a non-finite entry.
+  virtual Prediction PredictVector(const Eigen::VectorXd& x) const = 0;
+  /// The model in the binpick model format (docs/formats.md).
+  virtual std::vector<uint8_t> Serialize() const = 0;
+
+  /// Predicts from swept-volume features. @throws std::invalid_argument if the histogram's
+  ///   size does not match the model's layout.
+  Prediction Predict(const SweptVolumeFeatures& f) const;
+};
+
+/// A model's bytes could not be read: truncated, corrupted, of another version, or not a model.
+class ModelFormatError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Reads a model written by Discriminator::Serialize.
+/// @throws ModelFormatError with the reason (bad magic, unsupported version, checksum
+///   mismatch, truncated payload, inconsistent contents).
+std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes);
+
+}  // namespace binpick::core

@@ -1,0 +1,116 @@
+#include "core/features.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace binpick::core {
+
+int FeatureConfig::HistogramIndex(double d, double h) const {
+  BINPICK_DEMAND(d >= 0 && h >= 0);
+  // d, h >= 0, so truncation is the floor; the min also bounds values past INT_MAX
+  const int jy = static_cast<int>(std::min(d / bin_width_y, static_cast<double>(bins_y - 1)));
+  const int jz = static_cast<int>(std::min(h / bin_width_z, static_cast<double>(bins_z - 1)));
+  return jz * bins_y + jy;
+}
+
+void FeatureConfig::Validate() const {
+  BINPICK_THROW_UNLESS(bins_y >= 1 && bins_y <= 1000,
+                       "bins_y must be in [1, 1000], got " << bins_y);
+  BINPICK_THROW_UNLESS(bins_z >= 1 && bins_z <= 1000,
+                       "bins_z must be in [1, 1000], got " << bins_z);
+  BINPICK_THROW_UNLESS(std::isfinite(bin_width_y) && bin_width_y > 0,
+                       "bin_width_y must be > 0, got " << bin_width_y);
+  BINPICK_THROW_UNLESS(std::isfinite(bin_width_z) && bin_width_z > 0,
+                       "bin_width_z must be > 0, got " << bin_width_z);
+  BINPICK_THROW_UNLESS(std::isfinite(target_distance) && target_distance >= 0,
+                       "target_distance must be >= 0, got " << target_distance);
+}
+
+SweptVolumeFeatures FeaturesFromPoints(std::span<const ClassifiedPoint> points,
+                                       const FeatureConfig& config) {
+  SweptVolumeFeatures f;
+  f.histogram.assign(static_cast<std::size_t>(config.histogram_size()), 0);
+  for (const ClassifiedPoint& p : points) {
+    if (p.is_target) {
+      ++f.removed_as_target;
+      continue;
+    }
+    ++f.n;
+    f.sum_h += p.volume.h;
+    f.sum_d += p.volume.d;
+    ++f.histogram[static_cast<std::size_t>(config.HistogramIndex(p.volume.d, p.volume.h))];
+  }
+  return f;
+}
+
+FeatureExtractor::FeatureExtractor(GripperModel gripper, FeatureConfig config)
+    : gripper_(std::move(gripper)), config_(config) {
+  gripper_.Validate();
+  config_.Validate();
+}
+
+SweptVolumeFeatures FeatureExtractor::Compute(const CloudIndex& cloud, const Grasp& grasp,
+                                              const TargetInstance* target,
+                                              std::vector<ClassifiedPoint>* points) const {
+  BINPICK_THROW_UNLESS(target == nullptr || target->surface != nullptr,
+                       "target instance has no surface");
+  const SweptVolume volume(gripper_, grasp.preshape_opening, grasp.grasp_opening);
+  const Pose X_GW = grasp.X_WG.inverse();
+  const Eigen::Matrix3d R_GW = X_GW.linear();
+  const Eigen::Vector3d p_GW = X_GW.translation();
+  Pose X_OW = Pose::Identity();
+  if (target != nullptr) X_OW = target->X_WO.inverse();
+  const double target_distance = config_.target_distance;
+
+  SweptVolumeFeatures f;
+  f.histogram.assign(static_cast<std::size_t>(config_.histogram_size()), 0);
+  auto accumulate = [&](uint32_t index, const Eigen::Vector3f& p_W, const Eigen::Vector3d& p_G,
+                        Finger finger) {
+    const std::optional<VolumePoint> v = volume.Classify(p_G);
+    // a point in both fingers' volumes is counted once, by the finger Classify picked
+    if (!v || v->finger != finger) return;
+    const bool is_target =
+        target != nullptr && target->surface->IsWithin(X_OW * p_W.cast<double>(), target_distance);
+    if (points != nullptr) points->push_back({index, *v, is_target});
+    if (is_target) {
+      ++f.removed_as_target;
+      return;
+    }
+    ++f.n;
+    f.sum_h += v->h;
+    f.sum_d += v->d;
+    ++f.histogram[static_cast<std::size_t>(config_.HistogramIndex(v->d, v->h))];
+  };
+  // a float pre-test rejects most visited points cheaply; it is looser than the exact double
+  // test by 1 µm, far above float rounding at bin scale, so it never rejects a point inside
+  const Eigen::Matrix3f R_GW_f = R_GW.cast<float>();
+  const Eigen::Vector3f p_GW_f = p_GW.cast<float>();
+  auto loose = [](const Box& b) {
+    constexpr float kSlack = 1e-6f;
+    return std::pair<Eigen::Array3f, Eigen::Array3f>{b.lo.cast<float>().array() - kSlack,
+                                                     b.hi.cast<float>().array() + kSlack};
+  };
+  // one pass per sweep box over the cells near it; a point in both boxes of a finger is taken
+  // by the approach pass only
+  for (const Finger finger : {Finger::kPlusY, Finger::kMinusY}) {
+    const Box& approach = volume.inflated_approach_box(finger);
+    const Box& closing = volume.inflated_closing_box(finger);
+    for (const Box* box : {&approach, &closing}) {
+      const auto [lo, hi] = loose(*box);
+      const bool is_closing = box == &closing;
+      cloud.ForEachNearOrientedBox(
+          grasp.X_WG, *box, [&](uint32_t index, const Eigen::Vector3f& p_W) {
+            const Eigen::Array3f q = (R_GW_f * p_W + p_GW_f).array();
+            if ((q < lo).any() || (q > hi).any()) return;
+            const Eigen::Vector3d p_G = R_GW * p_W.cast<double>() + p_GW;
+            if (!box->Contains(p_G) || (is_closing && approach.Contains(p_G))) return;
+            accumulate(index, p_W, p_G, finger);
+          });
+    }
+  }
+  return f;
+}
+
+}  // namespace binpick::core

@@ -1,0 +1,77 @@
+#pragma once
+/// @file
+/// Swept-volume features of a grasp on a cloud (paper IV-B): n, (Σh, Σd) for the linear SVM
+/// (eq. 1) and the b_y × b_z histogram of (d, h) for the random forest.
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "core/cloud_index.h"
+#include "core/gripper_model.h"
+#include "core/swept_volume.h"
+#include "core/target_surface.h"
+
+namespace binpick::core {
+
+/// Constant parameters of the features (paper VI defaults).
+struct FeatureConfig {
+  int bins_y = 5;             ///< b_y: bins of d
+  int bins_z = 5;             ///< b_z: bins of h
+  double bin_width_y = 0.01;  ///< w_y [m]
+  double bin_width_z = 0.01;  ///< w_z [m]
+  double target_distance =
+      0.003;  ///< points closer than this to the target's surface are its own [m]
+
+  /// b_y · b_z.
+  int histogram_size() const { return bins_y * bins_z; }
+  /// The histogram slot of a point: j_z · b_y + j_y with j_y = min(⌊d/w_y⌋, b_y − 1) and
+  /// j_z = min(⌊h/w_z⌋, b_z − 1).
+  int HistogramIndex(double d, double h) const;
+  /// @throws std::invalid_argument naming the first bad field.
+  void Validate() const;
+};
+
+/// The features of one grasp. Empty volume gives n = 0 and all-zero sums and histogram.
+struct SweptVolumeFeatures {
+  int n = 0;                   ///< points in the swept volume after target removal
+  double sum_h = 0;            ///< Σh over those points [m]
+  double sum_d = 0;            ///< Σd over those points [m]
+  std::vector<int> histogram;  ///< b_y·b_z point counts, slot j_z · b_y + j_y
+  int removed_as_target = 0;   ///< points in the volume that belonged to the target
+};
+
+/// What happened to one cloud point inside the swept volume (for the GUI and tests).
+struct ClassifiedPoint {
+  uint32_t index = 0;      ///< index in the cloud
+  VolumePoint volume;      ///< finger, d and h
+  bool is_target = false;  ///< removed as a point of the target
+};
+
+/// Accumulates n, Σh, Σd and the histogram of `points` (target points skipped).
+SweptVolumeFeatures FeaturesFromPoints(std::span<const ClassifiedPoint> points,
+                                       const FeatureConfig& config);
+
+/// Computes features for grasps on one cloud; constant and safe to share between threads.
+class FeatureExtractor {
+ public:
+  /// @throws std::invalid_argument if the gripper or the config is invalid.
+  FeatureExtractor(GripperModel gripper, FeatureConfig config);
+
+  /// The features of `grasp` on `cloud`. With `target`, points within
+  /// config.target_distance of its surface are removed (and counted). With `points`, every
+  /// point found in the volume is appended to it.
+  /// @throws std::invalid_argument if the grasp's openings are invalid (see SweptVolume).
+  SweptVolumeFeatures Compute(const CloudIndex& cloud, const Grasp& grasp,
+                              const TargetInstance* target = nullptr,
+                              std::vector<ClassifiedPoint>* points = nullptr) const;
+
+  const GripperModel& gripper() const { return gripper_; }
+  const FeatureConfig& config() const { return config_; }
+
+ private:
+  GripperModel gripper_;
+  FeatureConfig config_;
+};
+
+}  // namespace binpick::core

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# README command 1: install what is missing, build, and run the main job.
+# For now the main job is `binpick demo`: rule-labelled synthetic scenes (a stand-in until the
+# simulated cell exists), both discriminators trained, their metrics printed, files in out/demo.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$root/scripts/install-deps.sh"
+"$root/scripts/build.sh"
+build="${BINPICK_BUILD_DIR:-$root/build}"
+exec "$build/app/binpick" demo --out "${BINPICK_OUT:-$root/out/demo}" "$@"

@@ -1,0 +1,41 @@
+#pragma once
+/// @file
+/// The text formats of the command line (docs/formats.md): grasps JSON and feature CSV.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/discriminator.h"
+#include "core/features.h"
+#include "core/gripper_model.h"
+
+namespace binpick::storage {
+
+/// Parses a grasps file: {"format": "binpick-grasps", "version": 1, "grasps": [ ... ]} where
+/// each grasp has "position" [x, y, z] (m, world), "quaternion" [w, x, y, z], and either
+/// "grasp_opening" (m) or "finger_joint_angles" [θ1, θ2] (rad, through `gripper`);
+/// "preshape_opening" defaults to the gripper's.
+/// @throws std::invalid_argument naming the grasp and field at fault.
+std::vector<core::Grasp> ParseGraspsJson(std::string_view text, const core::GripperModel& gripper);
+
+/// The grasps file text for `grasps`.
+std::string GraspsToJson(const std::vector<core::Grasp>& grasps);
+
+/// A feature table: one row per trial, with its label (+1, −1).
+struct FeatureTable {
+  core::FeatureLayout layout;
+  std::vector<core::SweptVolumeFeatures> rows;
+  std::vector<int> labels;
+};
+
+/// CSV text: a comment line with the layout, a header
+/// `n,sum_h,sum_d,hist_h0_d0,…,hist_h{bz-1}_d{by-1},label`, then one row per trial with
+/// label `success` or `failure`.
+std::string FeatureTableToCsv(const FeatureTable& table);
+
+/// Parses FeatureTableToCsv's text. Labels may be success/failure, 1/-1 or 1/0.
+/// @throws std::invalid_argument naming the line and column at fault.
+FeatureTable ParseFeatureCsv(std::string_view text);
+
+}  // namespace binpick::storage

@@ -1,0 +1,35 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(binpick_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main GTest::gmock binpick_core binpick_storage)
+  target_compile_definitions(${name} PRIVATE
+    BINPICK_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    BINPICK_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
+  binpick_set_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+binpick_add_test(core_tests
+  core/cloud_index_test.cc
+  core/discriminator_test.cc
+  core/evaluation_test.cc
+  core/features_test.cc
+  core/grasp_selection_test.cc
+  core/gripper_model_test.cc
+  core/random_forest_test.cc
+  core/linear_svm_test.cc
+  core/swept_volume_test.cc
+  core/synthetic_scenes_test.cc
+  core/target_surface_test.cc
+)
+binpick_add_test(storage_tests
+  storage/cloud_io_test.cc
+  storage/formats_test.cc
+)
+binpick_add_test(app_tests app/cli_test.cc)
+find_package(nlohmann_json REQUIRED)
+target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
+add_dependencies(app_tests binpick)

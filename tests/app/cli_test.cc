@@ -1,0 +1,140 @@
+// Runs the binpick executable as a user would and checks exit codes and outputs.
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace {
+
+struct CliRun {
+  int code = -1;
+  std::string out;
+  std::string err;
+};
+
+CliRun Binpick(const std::string& args) {
+  const std::filesystem::path err_file =
+      std::filesystem::temp_directory_path() / ("binpick_cli_err_" + std::to_string(::getpid()));
+  const std::string cmd = std::string(BINPICK_EXE) + " " + args + " 2>" + err_file.string();
+  CliRun r;
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  EXPECT_NE(pipe, nullptr);
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) r.out += buf.data();
+  const int status = ::pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(err_file);
+  r.err.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  std::filesystem::remove(err_file);
+  return r;
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           (std::string("binpick_cli_") +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string P(const std::string& name) const { return (dir_ / name).string(); }
+  std::filesystem::path dir_;
+};
+
+TEST_F(CliTest, HelpOnEverySubcommandExitsZero) {
+  for (const char* sub : {"", "features", "train", "evaluate", "synth", "demo"}) {
+    const CliRun r = Binpick(std::string(sub) + " --help");
+    EXPECT_EQ(r.code, 0) << sub;
+    EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub;
+  }
+}
+
+TEST_F(CliTest, UsageErrorsExitTwo) {
+  EXPECT_EQ(Binpick("").code, 2);
+  EXPECT_EQ(Binpick("frobnicate").code, 2);
+  EXPECT_EQ(Binpick("features --grasps g.json").code, 2);            // --cloud missing
+  EXPECT_EQ(Binpick("train --kind tree --data d --out m").code, 2);  // bad kind
+  const CliRun r =
+      Binpick("features --cloud c.pcd --grasps g.json --target-mesh m.stl");  // pose missing
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("target-pose"), std::string::npos);
+}
+
+TEST_F(CliTest, FailuresExitOneWithOneLine) {
+  const CliRun r = Binpick("features --cloud " + P("missing.pcd") + " --grasps " + P("g.json"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err, "binpick: error: no such cloud file: " + P("missing.pcd") + "\n");
+  std::ofstream(P("bad.bpm")) << "garbage";
+  std::ofstream(P("d.csv")) << "n,sum_h,sum_d,label\n";
+  const CliRun e = Binpick("evaluate --model " + P("bad.bpm") + " --data " + P("d.csv"));
+  EXPECT_EQ(e.code, 1);
+  EXPECT_NE(e.err.find("bad magic"), std::string::npos);
+}
+
+TEST_F(CliTest, SynthTrainEvaluateFeatures) {
+  const CliRun s =
+      Binpick("synth --trials 120 --seed 3 --out " + P("d.csv") + " --scene-dir " + P("scene"));
+  ASSERT_EQ(s.code, 0) << s.err;
+  for (const char* kind : {"svm", "rf"}) {
+    const std::string model = P(std::string(kind) + ".bpm");
+    const CliRun t = Binpick(std::string("train --kind ") + kind + " --data " + P("d.csv") +
+                             " --out " + model + " --trees 50 --cv 4");
+    ASSERT_EQ(t.code, 0) << t.err;
+    EXPECT_NE(t.out.find("4-fold cross-validation"), std::string::npos);
+    const CliRun e = Binpick("evaluate --json --cv 3 --model " + model + " --data " + P("d.csv"));
+    ASSERT_EQ(e.code, 0) << e.err;
+    const auto j = nlohmann::json::parse(e.out);
+    EXPECT_EQ(j["kind"], kind);
+    EXPECT_EQ(j["samples"], 120);
+    const auto& cm = j["confusion"];
+    EXPECT_EQ(cm["succeeded_identified_success"].template get<int>() +
+                  cm["succeeded_identified_failure"].template get<int>() +
+                  cm["failed_identified_success"].template get<int>() +
+                  cm["failed_identified_failure"].template get<int>(),
+              120);
+    EXPECT_EQ(j["cross_validation"]["folds"], 3);
+  }
+  // the same seed gives the same model file
+  ASSERT_EQ(
+      Binpick("train --kind rf --trees 50 --data " + P("d.csv") + " --out " + P("rf2.bpm")).code,
+      0);
+  ASSERT_EQ(
+      Binpick("train --kind rf --trees 50 --data " + P("d.csv") + " --out " + P("rf3.bpm")).code,
+      0);
+  std::ifstream a(P("rf2.bpm"), std::ios::binary);
+  std::ifstream b(P("rf3.bpm"), std::ios::binary);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}),
+            std::string(std::istreambuf_iterator<char>(b), {}));
+
+  std::ifstream pose_file(P("scene/target_pose.txt"));
+  std::string pose;
+  pose_file >> pose;
+  const CliRun f = Binpick("features --json --cloud " + P("scene/cloud.pcd") + " --grasps " +
+                           P("scene/grasps.json") + " --target-mesh " + P("scene/target.stl") +
+                           " --target-pose " + pose);
+  ASSERT_EQ(f.code, 0) << f.err;
+  const auto j = nlohmann::json::parse(f.out);
+  ASSERT_EQ(j["grasps"].size(), 1u);
+  const auto& g = j["grasps"][0];
+  int total = 0;
+  for (const auto& row : g["histogram"]) {
+    for (const auto& c : row) total += c.template get<int>();
+  }
+  EXPECT_EQ(total, g["n"].template get<int>());
+  // without the target its points count too
+  const CliRun no_target = Binpick("features --json --cloud " + P("scene/cloud.pcd") +
+                                   " --grasps " + P("scene/grasps.json"));
+  ASSERT_EQ(no_target.code, 0);
+  EXPECT_EQ(nlohmann::json::parse(no_target.out)["grasps"][0]["n"].template get<int>(),
+            g["n"].template get<int>() + g["removed_as_target"].template get<int>());
+}
+
+}  // namespace

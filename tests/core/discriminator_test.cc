@@ -1,0 +1,132 @@
+#include "core/discriminator.h"
+
+#include <gtest/gtest.h>
+
+#include "core/linear_svm.h"
+#include "core/random.h"
+#include "core/random_forest.h"
+
+namespace binpick::core {
+namespace {
+
+std::vector<SweptVolumeFeatures> RandomFeatures(int m, Rng& rng, std::vector<int>& labels) {
+  std::vector<SweptVolumeFeatures> rows;
+  for (int i = 0; i < m; ++i) {
+    SweptVolumeFeatures f;
+    f.histogram.resize(25);
+    for (int& c : f.histogram) c = static_cast<int>(UniformIndex(rng, 10));
+    f.n = 0;
+    for (int c : f.histogram) f.n += c;
+    f.sum_h = 0.01 * f.n * UniformUnit(rng);
+    f.sum_d = 0.005 * f.n * UniformUnit(rng);
+    labels.push_back(f.histogram[0] + f.histogram[6] < 9 ? 1 : -1);
+    rows.push_back(f);
+  }
+  return rows;
+}
+
+class ModelFormatTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    Rng rng(3);
+    features_ = RandomFeatures(120, rng, labels_);
+    ForestParams p;
+    p.num_trees = 15;
+    forest_ = TrainRandomForest(MakeDataset(ModelKind::kRandomForest, {}, features_, labels_), p);
+    svm_ = TrainLinearSvm(MakeDataset(ModelKind::kLinearSvm, {}, features_, labels_), SvmParams{});
+  }
+  std::string ErrorOf(const std::vector<uint8_t>& bytes) {
+    try {
+      DeserializeModel(bytes);
+    } catch (const ModelFormatError& e) {
+      return e.what();
+    }
+    return "no error";
+  }
+  std::vector<SweptVolumeFeatures> features_;
+  std::vector<int> labels_;
+  std::unique_ptr<RandomForest> forest_;
+  std::unique_ptr<LinearSvm> svm_;
+};
+
+TEST_F(ModelFormatTest, RoundTripGivesIdenticalPredictions) {
+  for (const Discriminator* model : {static_cast<const Discriminator*>(forest_.get()),
+                                     static_cast<const Discriminator*>(svm_.get())}) {
+    const std::vector<uint8_t> bytes = model->Serialize();
+    const auto loaded = DeserializeModel(bytes);
+    ASSERT_EQ(loaded->kind(), model->kind());
+    EXPECT_EQ(loaded->Serialize(), bytes);
+    for (const SweptVolumeFeatures& f : features_) {
+      const Prediction a = model->Predict(f);
+      const Prediction b = loaded->Predict(f);
+      EXPECT_EQ(a.success, b.success);
+      EXPECT_EQ(a.score, b.score);
+    }
+  }
+}
+
+TEST_F(ModelFormatTest, TruncatedModelIsAClearError) {
+  std::vector<uint8_t> bytes = forest_->Serialize();
+  for (std::size_t keep :
+       {std::size_t{0}, std::size_t{5}, std::size_t{20}, bytes.size() / 2, bytes.size() - 1}) {
+    std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(keep));
+    const std::string e = ErrorOf(cut);
+    EXPECT_NE(e, "no error") << keep;
+    EXPECT_TRUE(e.find("truncated") != std::string::npos || e.find("magic") != std::string::npos)
+        << e;
+  }
+}
+
+TEST_F(ModelFormatTest, CorruptedByteIsDetected) {
+  std::vector<uint8_t> bytes = svm_->Serialize();
+  bytes[bytes.size() / 2] ^= 0x10;
+  EXPECT_NE(ErrorOf(bytes).find("checksum"), std::string::npos);
+}
+
+TEST_F(ModelFormatTest, OtherVersionIsRefusedByName) {
+  std::vector<uint8_t> bytes = svm_->Serialize();
+  bytes[8] = 2;  // the version field follows the 8-byte magic
+  EXPECT_NE(ErrorOf(bytes).find("version 2 is not supported"), std::string::npos);
+}
+
+TEST_F(ModelFormatTest, NotAModelIsRefused) {
+  const std::string text = "hello, I am not a model";
+  EXPECT_NE(ErrorOf(std::vector<uint8_t>(text.begin(), text.end())).find("magic"),
+            std::string::npos);
+}
+
+TEST_F(ModelFormatTest, ModelRefusesAnotherHistogramLayout) {
+  SweptVolumeFeatures f;
+  f.histogram.assign(16, 0);
+  EXPECT_THROW(forest_->Predict(f), std::invalid_argument);
+}
+
+TEST(ModelKind, NamesRoundTrip) {
+  EXPECT_EQ(ParseModelKind(ModelKindName(ModelKind::kLinearSvm)), ModelKind::kLinearSvm);
+  EXPECT_EQ(ParseModelKind(ModelKindName(ModelKind::kRandomForest)), ModelKind::kRandomForest);
+  EXPECT_FALSE(ParseModelKind("svn"));
+}
+
+TEST(MakeDataset, BuildsTheKindsFeatureVectors) {
+  SweptVolumeFeatures f;
+  f.sum_h = 0.5;
+  f.sum_d = 0.25;
+  f.histogram.assign(25, 0);
+  f.histogram[7] = 3;
+  const std::vector<SweptVolumeFeatures> rows = {f};
+  const std::vector<int> labels = {-1};
+  const Dataset svm = MakeDataset(ModelKind::kLinearSvm, {}, rows, labels);
+  EXPECT_EQ(svm.x.cols(), 2);
+  EXPECT_EQ(svm.x(0, 0), 0.5);
+  EXPECT_EQ(svm.x(0, 1), 0.25);
+  const Dataset rf = MakeDataset(ModelKind::kRandomForest, {}, rows, labels);
+  EXPECT_EQ(rf.x.cols(), 25);
+  EXPECT_EQ(rf.x(0, 7), 3);
+  EXPECT_THROW(MakeDataset(ModelKind::kRandomForest, {}, rows, std::vector<int>{}),
+               std::invalid_argument);
+  EXPECT_THROW(MakeDataset(ModelKind::kRandomForest, {4, 4, 0.01, 0.01}, rows, labels),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace binpick::core

@@ -1,0 +1,102 @@
+#include "storage/cloud_io.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "storage/file_io.h"
+
+namespace binpick::storage {
+namespace {
+
+class CloudIoTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ =
+        std::filesystem::temp_directory_path() /
+        ("binpick_cloud_io_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+         "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+  const std::vector<Eigen::Vector3f> points_ = {
+      {0.1f, -0.2f, 0.3f}, {1.5f, 2.25f, -3.125f}, {0, 0, 0}};
+};
+
+TEST_F(CloudIoTest, PcdRoundTripsCompressedAndAscii) {
+  for (const bool ascii : {false, true}) {
+    const auto path = dir_ / (ascii ? "a.pcd" : "c.pcd");
+    ASSERT_TRUE(WriteCloudPcd(path, points_, ascii));
+    const auto read = ReadCloud(path);
+    ASSERT_TRUE(read) << read.error();
+    ASSERT_EQ(read.value().size(), points_.size());
+    for (std::size_t i = 0; i < points_.size(); ++i)
+      EXPECT_TRUE(read.value()[i].isApprox(points_[i], 1e-6f));
+  }
+}
+
+TEST_F(CloudIoTest, ReadsAHandWrittenBinaryPcdAndPly) {
+  // binary PCD written byte by byte, as another tool would
+  {
+    std::ofstream out(dir_ / "b.pcd", std::ios::binary);
+    out << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH "
+           "2\nHEIGHT 1\n"
+           "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA binary\n";
+    const float data[6] = {1, 2, 3, 4, 5, 6};
+    out.write(reinterpret_cast<const char*>(data), sizeof(data));
+  }
+  auto pcd = ReadCloud(dir_ / "b.pcd");
+  ASSERT_TRUE(pcd) << pcd.error();
+  ASSERT_EQ(pcd.value().size(), 2u);
+  EXPECT_EQ(pcd.value()[1], Eigen::Vector3f(4, 5, 6));
+  {
+    std::ofstream out(dir_ / "p.ply");
+    out << "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty "
+           "float z\n"
+           "end_header\n0.5 0.25 1\n-1 2 3\n";
+  }
+  auto ply = ReadCloud(dir_ / "p.ply");
+  ASSERT_TRUE(ply) << ply.error();
+  ASSERT_EQ(ply.value().size(), 2u);
+  EXPECT_EQ(ply.value()[0], Eigen::Vector3f(0.5f, 0.25f, 1));
+}
+
+TEST_F(CloudIoTest, BadFilesAreErrorsNotCrashes) {
+  EXPECT_NE(ReadCloud(dir_ / "missing.pcd").error().find("no such cloud file"), std::string::npos);
+  std::ofstream(dir_ / "junk.pcd") << "this is not a point cloud\n";
+  EXPECT_FALSE(ReadCloud(dir_ / "junk.pcd"));
+  std::ofstream(dir_ / "empty.pcd").close();
+  EXPECT_FALSE(ReadCloud(dir_ / "empty.pcd"));
+  std::ofstream(dir_ / "junk.ply") << "ply\nformat ascii 1.0\nnonsense\n";
+  EXPECT_FALSE(ReadCloud(dir_ / "junk.ply"));
+  std::ofstream(dir_ / "noxyz.ply")
+      << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float u\nend_header\n1\n";
+  EXPECT_NE(ReadCloud(dir_ / "noxyz.ply").error().find("no x, y, z"), std::string::npos);
+  std::ofstream(dir_ / "cloud.xyz") << "1 2 3\n";
+  EXPECT_NE(ReadCloud(dir_ / "cloud.xyz").error().find(".pcd or .ply"), std::string::npos);
+}
+
+TEST_F(CloudIoTest, StlMeshRoundTrip) {
+  const core::TriangleMesh box = core::MakeBoxMesh({0.1, 0.2, 0.3});
+  ASSERT_TRUE(WriteMeshStl(dir_ / "box.stl", box));
+  const auto read = ReadMesh(dir_ / "box.stl");
+  ASSERT_TRUE(read) << read.error();
+  EXPECT_EQ(read.value().faces.size(), 12u);
+  const core::Box b = read.value().Bounds();
+  EXPECT_TRUE(b.hi.isApprox(Eigen::Vector3d(0.05, 0.1, 0.15), 1e-6));
+  EXPECT_FALSE(ReadMesh(dir_ / "none.stl"));
+}
+
+TEST_F(CloudIoTest, AtomicWriteLeavesNoTemporaryFile) {
+  const std::vector<uint8_t> bytes = {1, 2, 3};
+  ASSERT_TRUE(WriteFileAtomic(dir_ / "f.bin", bytes));
+  EXPECT_EQ(ReadBinaryFile(dir_ / "f.bin").value(), bytes);
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir_)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1);
+  EXPECT_FALSE(WriteFileAtomic(dir_ / "no_such_dir" / "f.bin", bytes));
+}
+
+}  // namespace
+}  // namespace binpick::storage

@@ -1,0 +1,104 @@
+#include "storage/formats.h"
+
+#include <gtest/gtest.h>
+
+namespace binpick::storage {
+namespace {
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(GraspsJson, ParsesOpeningsAndJointAngles) {
+  const core::GripperModel gripper;
+  const auto grasps = ParseGraspsJson(R"({"format":"binpick-grasps","version":1,"grasps":[
+      {"position":[0.1,0.2,0.3],"quaternion":[0,1,0,0],"grasp_opening":0.03},
+      {"position":[0,0,0],"quaternion":[2,0,0,0],"finger_joint_angles":[0.5,0.5],"preshape_opening":0.05}]})",
+                                      gripper);
+  ASSERT_EQ(grasps.size(), 2u);
+  EXPECT_TRUE(grasps[0].X_WG.translation().isApprox(Eigen::Vector3d(0.1, 0.2, 0.3)));
+  // quaternion (w x y z) = (0 1 0 0): half a turn about x
+  EXPECT_TRUE(
+      grasps[0].X_WG.linear().isApprox(Eigen::Vector3d(1, -1, -1).asDiagonal().toDenseMatrix()));
+  EXPECT_EQ(grasps[0].preshape_opening, gripper.preshape_opening);
+  EXPECT_NEAR(grasps[1].grasp_opening, 2 * 0.04 * std::sin(0.5), 1e-12);
+  EXPECT_EQ(grasps[1].preshape_opening, 0.05);
+  // the file written back parses to the same grasps
+  const auto again = ParseGraspsJson(GraspsToJson(grasps), gripper);
+  EXPECT_TRUE(again[1].X_WG.isApprox(grasps[1].X_WG));
+  EXPECT_EQ(again[1].grasp_opening, grasps[1].grasp_opening);
+}
+
+TEST(GraspsJson, ErrorsNameTheGraspAndField) {
+  const core::GripperModel g;
+  EXPECT_NE(ErrorOf([&] { ParseGraspsJson("[", g); }).find("not valid JSON"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              ParseGraspsJson(R"({"format":"binpick-grasps","version":1,"grasps":[
+      {"position":[0,0],"quaternion":[1,0,0,0],"grasp_opening":0.01}]})",
+                              g);
+            }).find("grasps[0].position"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              ParseGraspsJson(R"({"format":"binpick-grasps","version":1,"grasps":[
+      {"position":[0,0,0],"quaternion":[0,0,0,0],"grasp_opening":0.01}]})",
+                              g);
+            }).find("not a rotation"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              ParseGraspsJson(R"({"format":"binpick-grasps","version":1,"grasps":[
+      {"position":[0,0,0],"quaternion":[1,0,0,0],"grasp_opening":0.5}]})",
+                              g);
+            }).find("grasp_opening 0.5"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] {
+              ParseGraspsJson(R"({"format":"binpick-grasps","version":1,"grasps":[
+      {"position":[0,0,0],"quaternion":[1,0,0,0]}]})",
+                              g);
+            }).find("needs \"grasp_opening\""),
+            std::string::npos);
+}
+
+TEST(FeatureCsv, RoundTripKeepsEveryValue) {
+  FeatureTable t;
+  core::SweptVolumeFeatures f;
+  f.n = 3;
+  f.sum_h = 0.123456789012345;
+  f.sum_d = 1e-5;
+  f.histogram.assign(25, 0);
+  f.histogram[24] = 3;
+  t.rows = {f, core::SweptVolumeFeatures{0, 0, 0, std::vector<int>(25, 0), 0}};
+  t.labels = {1, -1};
+  const FeatureTable back = ParseFeatureCsv(FeatureTableToCsv(t));
+  ASSERT_EQ(back.rows.size(), 2u);
+  EXPECT_EQ(back.rows[0].sum_h, f.sum_h);
+  EXPECT_EQ(back.rows[0].sum_d, f.sum_d);
+  EXPECT_EQ(back.rows[0].histogram, f.histogram);
+  EXPECT_EQ(back.labels, t.labels);
+  EXPECT_EQ(back.layout, t.layout);
+}
+
+TEST(FeatureCsv, ErrorsNameLineAndColumn) {
+  FeatureTable t;
+  t.rows = {core::SweptVolumeFeatures{1, 0.1, 0.1, std::vector<int>(25, 0), 0}};
+  t.labels = {1};
+  std::string csv = FeatureTableToCsv(t);
+  EXPECT_NE(ErrorOf([&] { ParseFeatureCsv("n,sum_h\n1,2\n"); }).find("header needs"),
+            std::string::npos);
+  std::string wrong_label = csv;
+  wrong_label.replace(wrong_label.rfind("success"), 7, "maybe");
+  EXPECT_NE(ErrorOf([&] { ParseFeatureCsv(wrong_label); }).find("line 3: label 'maybe'"),
+            std::string::npos);
+  std::string nan_value = csv;
+  nan_value.replace(nan_value.find("\n1,") + 3, 3, "nan");
+  EXPECT_NE(ErrorOf([&] { ParseFeatureCsv(nan_value); }).find("column sum_h"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ParseFeatureCsv(csv + "1,2\n"); }).find("line 4 has 2 cells"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace binpick::storage
