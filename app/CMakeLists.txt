@@ -5,6 +5,7 @@ find_package(nlohmann_json REQUIRED)
 add_library(binpick_app_lib STATIC
   cmd_features.cc
   cmd_learn.cc
+  cmd_store.cc
   cmd_synth.cc
   common.cc
   learning.cc

@@ -1,4 +1,4 @@
-// binpick train / evaluate: the discriminators on a feature CSV.
+// binpick train / evaluate: the discriminators on a store's labelled trials or on a feature CSV.
 #include <iostream>
 #include <memory>
 
@@ -6,6 +6,7 @@
 
 #include "app/commands.h"
 #include "app/learning.h"
+#include "app/store_util.h"
 #include "storage/file_io.h"
 #include "storage/formats.h"
 
@@ -23,7 +24,28 @@ storage::FeatureTable LoadTable(const std::string& path) {
   }
 }
 
+// the labelled trials with features: the dataset and the exact label versions used
+struct StoreDataset {
+  storage::FeatureTable table;
+  std::vector<storage::TrainingItem> items;
+};
+
+StoreDataset LabelledTrials(const storage::Store& store, const storage::TrialFilter& filter) {
+  StoreDataset d;
+  d.table.layout = store.layout();
+  for (const auto& row : store.ListTrials(filter)) {
+    if (row.label == storage::Label::kUnlabelled || !row.has_features) continue;
+    const auto trial = store.LoadTrial(row.id, false);
+    d.table.rows.push_back(*trial->features);
+    d.table.labels.push_back(trial->label == storage::Label::kSuccess ? 1 : -1);
+    d.table.trial_ids.push_back(row.id);
+    d.items.push_back({row.id, trial->label_version, trial->label});
+  }
+  return d;
+}
+
 struct TrainOptions {
+  std::string store;
   std::string kind = "svm";
   std::string data;
   std::string out;
@@ -31,8 +53,42 @@ struct TrainOptions {
   TrainingParams params;
 };
 
-void RunTrain(const TrainOptions& o) {
-  const core::ModelKind kind = *core::ParseModelKind(o.kind);
+std::string ParamsJson(core::ModelKind kind, const TrainingParams& p) {
+  nlohmann::ordered_json j;
+  j["seed"] = p.seed;
+  if (kind == core::ModelKind::kLinearSvm) {
+    j["c"] = p.svm.c;
+    j["weight_success"] = p.svm.weight_success;
+    j["weight_failure"] = p.svm.weight_failure;
+    j["tolerance"] = p.svm.tolerance;
+  } else {
+    j["trees"] = p.forest.num_trees;
+    j["max_depth"] = p.forest.max_depth;
+    j["subsample"] = p.forest.subsample;
+    j["min_samples_split"] = p.forest.min_samples_split;
+    j["features_per_split"] = p.forest.features_per_split;
+  }
+  return j.dump();
+}
+
+void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
+  auto store = OpenStore(o.store);
+  const StoredTraining t = TrainIntoStore(*store, kind, o.params, o.cv);
+  const auto [pos, neg] = t.data_counts;
+  std::cout << "trained " << core::ModelKindName(kind) << " model " << t.model_id << " on "
+            << pos + neg << " labelled trials (" << pos << " success, " << neg << " failure) of "
+            << o.store << "\n";
+  std::cout << "  " << DescribeModel(*t.trained.model) << "\n";
+  std::cout << "  training set digest " << t.digest << "\n";
+  if (t.trained.cv) {
+    std::cout << "  " << t.trained.cv->folds << "-fold cross-validation (seed " << o.params.seed
+              << "):\n"
+              << FormatConfusion(t.trained.cv->pooled, "    ");
+  }
+  std::cout << "  predictions stored for " << t.predictions << " trials\n";
+}
+
+void RunTrainCsv(const TrainOptions& o, core::ModelKind kind) {
   const storage::FeatureTable table = LoadTable(o.data);
   const core::Dataset data = core::MakeDataset(kind, table.layout, table.rows, table.labels);
   const TrainedModel trained = TrainAndValidate(data, o.params, o.cv);
@@ -51,15 +107,100 @@ void RunTrain(const TrainOptions& o) {
   std::cout << "model written to " << o.out << "\n";
 }
 
+void RunTrain(const TrainOptions& o) {
+  const core::ModelKind kind = *core::ParseModelKind(o.kind);
+  if (!o.store.empty()) {
+    if (!o.data.empty() || !o.out.empty())
+      throw CLI::ValidationError("train", "with a STORE, give no --data or --out");
+    RunTrainStore(o, kind);
+    return;
+  }
+  if (o.data.empty() || o.out.empty())
+    throw CLI::ValidationError("train", "without a STORE, --data and --out are needed");
+  RunTrainCsv(o, kind);
+}
+
 struct EvaluateOptions {
+  std::string store;
   std::string model;
   std::string data;
+  std::string outcome;
+  std::string source;
   int cv = 0;
   uint64_t seed = 1;
   bool json = false;
 };
 
+void PrintEvaluation(const EvaluateOptions& o, const std::string& model_name,
+                     const core::Discriminator& model, const std::string& data_name,
+                     const core::Dataset& data) {
+  const core::ConfusionMatrix cm = core::Evaluate(model, data);
+  std::optional<core::CrossValidationResult> cv;
+  if (o.cv > 0) cv = core::CrossValidate(data, o.cv, o.seed, TrainerLike(model));
+  if (o.json) {
+    nlohmann::ordered_json j;
+    j["model"] = model_name;
+    j["kind"] = core::ModelKindName(model.kind());
+    j["data"] = data_name;
+    j["samples"] = data.size();
+    j["confusion"] = nlohmann::json::parse(ConfusionJson(cm));
+    if (cv) {
+      j["cross_validation"] = {{"folds", cv->folds},
+                               {"seed", o.seed},
+                               {"confusion", nlohmann::json::parse(ConfusionJson(cv->pooled))}};
+    }
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::cout << core::ModelKindName(model.kind()) << " model " << model_name << " on " << data_name
+            << " (" << data.size() << " samples)\n";
+  std::cout << "  " << DescribeModel(model) << "\n" << FormatConfusion(cm, "  ");
+  if (cv) {
+    std::cout << "  " << cv->folds
+              << "-fold cross-validation with the model's hyper-parameters (seed " << o.seed
+              << "):\n"
+              << FormatConfusion(cv->pooled, "    ");
+  }
+}
+
+void RunEvaluateStore(const EvaluateOptions& o) {
+  auto store = OpenStore(o.store);
+  int64_t id = 0;
+  try {
+    std::size_t used = 0;
+    id = std::stoll(o.model, &used);
+    if (used != o.model.size()) throw std::invalid_argument(o.model);
+  } catch (const std::exception&) {
+    throw std::invalid_argument("--model must be a model id of the store, got '" + o.model + "'");
+  }
+  const auto model = LoadStoredModel(*store, id);
+  storage::TrialFilter filter;
+  if (!o.outcome.empty()) {
+    filter.outcome = storage::ParseOutcome(o.outcome);
+    if (!filter.outcome)
+      throw std::invalid_argument("--outcome must be success, failure or unknown, got " +
+                                  o.outcome);
+  }
+  if (!o.source.empty()) {
+    filter.source = storage::ParseSource(o.source);
+    if (!filter.source)
+      throw std::invalid_argument("--source must be simulated, real, imported or synthetic, got " +
+                                  o.source);
+  }
+  const StoreDataset d = LabelledTrials(*store, filter);
+  if (d.table.rows.empty())
+    throw std::runtime_error("no labelled trials with features match in " + o.store);
+  const core::Dataset data =
+      core::MakeDataset(model->kind(), d.table.layout, d.table.rows, d.table.labels);
+  PrintEvaluation(o, std::to_string(id), *model, o.store + " (labelled trials)", data);
+}
+
 void RunEvaluate(const EvaluateOptions& o) {
+  if (!o.store.empty()) {
+    RunEvaluateStore(o);
+    return;
+  }
+  if (o.data.empty()) throw CLI::ValidationError("evaluate", "without a STORE, --data is needed");
   auto bytes = storage::ReadBinaryFile(o.model);
   if (!bytes) throw std::runtime_error(bytes.error());
   std::unique_ptr<core::Discriminator> model;
@@ -75,48 +216,55 @@ void RunEvaluate(const EvaluateOptions& o) {
   }
   const core::Dataset data =
       core::MakeDataset(model->kind(), table.layout, table.rows, table.labels);
-  const core::ConfusionMatrix cm = core::Evaluate(*model, data);
-  std::optional<core::CrossValidationResult> cv;
-  if (o.cv > 0) {
-    cv = core::CrossValidate(data, o.cv, o.seed, TrainerLike(*model));
-  }
-  if (o.json) {
-    nlohmann::ordered_json j;
-    j["model"] = o.model;
-    j["kind"] = core::ModelKindName(model->kind());
-    j["data"] = o.data;
-    j["samples"] = data.size();
-    j["confusion"] = nlohmann::json::parse(ConfusionJson(cm));
-    if (cv) {
-      j["cross_validation"] = {{"folds", cv->folds},
-                               {"seed", o.seed},
-                               {"confusion", nlohmann::json::parse(ConfusionJson(cv->pooled))}};
-    }
-    std::cout << j.dump(2) << "\n";
-    return;
-  }
-  std::cout << core::ModelKindName(model->kind()) << " model " << o.model << " on " << o.data
-            << " (" << data.size() << " samples)\n";
-  std::cout << "  " << DescribeModel(*model) << "\n" << FormatConfusion(cm, "  ");
-  if (cv) {
-    std::cout << "  " << cv->folds
-              << "-fold cross-validation with the model's hyper-parameters (seed " << o.seed
-              << "):\n"
-              << FormatConfusion(cv->pooled, "    ");
-  }
+  PrintEvaluation(o, o.model, *model, o.data, data);
 }
 
 }  // namespace
 
+StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
+                              const TrainingParams& params, int cv_folds) {
+  const StoreDataset d = LabelledTrials(store, {});
+  const core::Dataset data = core::MakeDataset(kind, d.table.layout, d.table.rows, d.table.labels);
+  StoredTraining out;
+  out.trained = TrainAndValidate(data, params, cv_folds);
+  out.data_counts = data.ClassCounts();
+  nlohmann::ordered_json cv;
+  if (out.trained.cv) {
+    cv["folds"] = out.trained.cv->folds;
+    cv["seed"] = params.seed;
+    cv["confusion"] = nlohmann::json::parse(ConfusionJson(out.trained.cv->pooled));
+  }
+  cv["training_confusion"] = nlohmann::json::parse(ConfusionJson(out.trained.training));
+  storage::ModelRecord record;
+  record.kind = kind;
+  record.params_json = ParamsJson(kind, params);
+  record.cv_json = cv.dump();
+  record.bytes = out.trained.model->Serialize();
+  out.model_id = store.AddModel(record, d.items);
+  out.digest = storage::TrainingSetDigest(d.items);
+  // the new model's verdict on every trial with features, so listings can filter by it
+  std::vector<std::pair<int64_t, core::Prediction>> predictions;
+  for (const auto& row : store.ListTrials({})) {
+    if (!row.has_features) continue;
+    predictions.emplace_back(row.id,
+                             out.trained.model->Predict(*store.LoadTrial(row.id, false)->features));
+  }
+  store.AddPredictions(out.model_id, predictions);
+  out.predictions = static_cast<int>(predictions.size());
+  return out;
+}
+
 void RegisterLearnCommands(CLI::App& app) {
   auto t = std::make_shared<TrainOptions>();
-  CLI::App* train =
-      app.add_subcommand("train", "Train a linear SVM or random forest on a feature CSV");
+  CLI::App* train = app.add_subcommand("train",
+                                       "Train a linear SVM or random forest on a STORE's labelled "
+                                       "trials (kept with provenance) or a CSV");
+  train->add_option("store", t->store, "Store file (omit to train on --data CSV)");
   train->add_option("--kind", t->kind, "svm (on sum h, sum d) or rf (on the histogram)")
       ->required()
       ->check(CLI::IsMember({"svm", "rf"}));
-  train->add_option("--data", t->data, "Feature CSV (docs/formats.md)")->required();
-  train->add_option("--out", t->out, "Model file to write")->required();
+  train->add_option("--data", t->data, "Feature CSV (docs/formats.md), without a STORE");
+  train->add_option("--out", t->out, "Model file to write, without a STORE");
   train->add_option("--seed", t->params.seed, "Seed of the forest and of cross-validation")
       ->capture_default_str();
   train->add_option("--cv", t->cv, "Folds of stratified cross-validation to report (0: none)")
@@ -146,10 +294,16 @@ void RegisterLearnCommands(CLI::App& app) {
   train->callback([t] { RunTrain(*t); });
 
   auto e = std::make_shared<EvaluateOptions>();
-  CLI::App* eval = app.add_subcommand(
-      "evaluate", "Evaluate a model on a feature CSV (confusion matrix in the paper's form)");
-  eval->add_option("--model", e->model, "Model file written by 'binpick train'")->required();
-  eval->add_option("--data", e->data, "Feature CSV")->required();
+  CLI::App* eval = app.add_subcommand("evaluate",
+                                      "Evaluate a model (confusion matrix in the paper's form) on "
+                                      "a STORE's labelled trials or a CSV");
+  eval->add_option("store", e->store, "Store file (omit to evaluate on --data CSV)");
+  eval->add_option("--model", e->model,
+                   "Model id in the STORE, or a model file written by 'binpick train'")
+      ->required();
+  eval->add_option("--data", e->data, "Feature CSV, without a STORE");
+  eval->add_option("--outcome", e->outcome, "STORE: only trials with this outcome");
+  eval->add_option("--source", e->source, "STORE: only trials from this source");
   eval->add_option("--cv", e->cv, "Also cross-validate the model's hyper-parameters with K folds")
       ->check(CLI::NonNegativeNumber);
   eval->add_option("--seed", e->seed, "Seed of cross-validation")->capture_default_str();

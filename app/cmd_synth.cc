@@ -11,6 +11,7 @@
 
 #include "app/commands.h"
 #include "app/learning.h"
+#include "app/store_util.h"
 #include "core/synthetic_scenes.h"
 #include "core/target_surface.h"
 #include "storage/cloud_io.h"
@@ -38,9 +39,10 @@ class Progress {
   bool tty_;
 };
 
+// the scenes' features and labels; with a store, every scene is also written there as a trial
 storage::FeatureTable GenerateTable(const core::GripperModel& gripper, int trials, uint64_t seed,
-                                    const std::string& what,
-                                    core::SyntheticTrial* first = nullptr) {
+                                    const std::string& what, core::SyntheticTrial* first = nullptr,
+                                    storage::Store* store = nullptr) {
   const core::FeatureExtractor extractor(gripper, core::FeatureConfig{});
   core::Rng rng(seed);
   storage::FeatureTable table;
@@ -54,6 +56,20 @@ storage::FeatureTable GenerateTable(const core::GripperModel& gripper, int trial
     const core::CloudIndex index(trial.cloud_W);
     table.rows.push_back(extractor.Compute(index, trial.grasp, &target));
     table.labels.push_back(trial.label);
+    if (store != nullptr) {
+      storage::TrialRecord r;
+      r.source = storage::TrialSource::kSynthetic;
+      r.source_detail =
+          "rule-labelled synthetic scene " + std::to_string(i) + " of seed " + std::to_string(seed);
+      r.seed = seed;
+      r.cloud = trial.cloud_W;
+      r.poses.push_back({std::nullopt, trial.target.X_WB, 0.0, trial.target.X_WB});
+      r.executed_grasp = trial.grasp;
+      r.features = table.rows.back();
+      r.outcome = trial.label > 0 ? storage::Outcome::kSuccess : storage::Outcome::kFailure;
+      r.label = storage::LabelOf(r.outcome);
+      store->AddTrial(r);
+    }
     if (i == 0 && first != nullptr) *first = std::move(trial);
     if ((i + 1) % 25 == 0 || i + 1 == trials) progress.Step(i + 1);
   }
@@ -124,9 +140,16 @@ void RunDemo(const DemoOptions& o) {
   std::cout << "binpick demo: synthetic rule-labelled scenes (a stand-in until the simulated cell "
                "exists;\n"
                "the label comes from a documented contact rule, not physics: docs/learning.md)\n";
+  // a fresh demo store
+  const std::filesystem::path store_path = dir / "store.db";
+  for (const char* suffix : {"", "-wal", "-shm"})
+    std::filesystem::remove(store_path.string() + suffix);
+  auto opened = storage::Store::Open(store_path, storage::Store::Mode::kCreate);
+  if (!opened) throw std::runtime_error(opened.error());
+  const std::unique_ptr<storage::Store> store = std::move(opened).value();
   core::SyntheticTrial first;
   const storage::FeatureTable train =
-      GenerateTable(gripper, o.train_trials, o.seed, "training scenes", &first);
+      GenerateTable(gripper, o.train_trials, o.seed, "training scenes", &first, store.get());
   const storage::FeatureTable test =
       GenerateTable(gripper, o.test_trials, core::SplitMix64(o.seed), "test scenes");
   Write(dir / "train.csv", storage::FeatureTableToCsv(train));
@@ -139,36 +162,38 @@ void RunDemo(const DemoOptions& o) {
   };
   const auto [tp, tn] = count(train);
   const auto [sp, sn] = count(test);
-  std::cout << "training set: " << train.rows.size() << " trials (" << tp << " success, " << tn
-            << " failure), test set: " << test.rows.size() << " trials (" << sp << " success, "
-            << sn << " failure)\n";
+  std::cout << "training set: " << train.rows.size() << " trials in " << store_path.string() << " ("
+            << tp << " success, " << tn << " failure), held-out test set: " << test.rows.size()
+            << " trials (" << sp << " success, " << sn << " failure)\n";
   TrainingParams params;
   params.seed = o.seed;
   for (const core::ModelKind kind : {core::ModelKind::kLinearSvm, core::ModelKind::kRandomForest}) {
-    const core::Dataset train_set = core::MakeDataset(kind, train.layout, train.rows, train.labels);
     const core::Dataset test_set = core::MakeDataset(kind, test.layout, test.rows, test.labels);
-    const TrainedModel trained = TrainAndValidate(train_set, params, o.cv);
+    const StoredTraining stored = TrainIntoStore(*store, kind, params, o.cv);
     const std::filesystem::path model_path =
         dir / (std::string(core::ModelKindName(kind)) + ".bpm");
-    if (auto r = storage::WriteFileAtomic(model_path, trained.model->Serialize()); !r) {
+    if (auto r = storage::WriteFileAtomic(model_path, stored.trained.model->Serialize()); !r) {
       throw std::runtime_error(r.error());
     }
-    std::cout << "\n[" << core::ModelKindName(kind) << "] " << DescribeModel(*trained.model)
-              << "\n";
-    if (trained.cv) {
-      std::cout << "  " << trained.cv->folds << "-fold cross-validation on the training set:\n"
-                << FormatConfusion(trained.cv->pooled, "    ");
+    std::cout << "\n[" << core::ModelKindName(kind) << "] model " << stored.model_id << ": "
+              << DescribeModel(*stored.trained.model) << "\n";
+    if (stored.trained.cv) {
+      std::cout << "  " << stored.trained.cv->folds
+                << "-fold cross-validation on the training set:\n"
+                << FormatConfusion(stored.trained.cv->pooled, "    ");
     }
     std::cout << "  held-out test set:\n"
-              << FormatConfusion(core::Evaluate(*trained.model, test_set), "    ");
-    std::cout << "  model: " << model_path.string() << "\n";
+              << FormatConfusion(core::Evaluate(*stored.trained.model, test_set), "    ");
+    std::cout << "  stored as model " << stored.model_id << " (training set "
+              << stored.digest.substr(0, 16) << "...), also written to " << model_path.string()
+              << "\n";
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::cout << "\nwrote " << dir.string() << "/{train.csv,test.csv,svm.bpm,rf.bpm,scene0/} in "
-            << seconds << " s\ntry: binpick features --cloud "
-            << (dir / "scene0/cloud.pcd").string() << " --grasps "
-            << (dir / "scene0/grasps.json").string() << "\n";
+  std::cout << "\nwrote " << dir.string()
+            << "/{store.db,train.csv,test.csv,svm.bpm,rf.bpm,scene0/} in " << seconds
+            << " s\ntry: binpick trials " << store_path.string() << " --predicted failure\n"
+            << "     binpick models " << store_path.string() << "\n";
 }
 
 }  // namespace

@@ -26,14 +26,12 @@ core::GripperModel LoadGripper(const std::string& path) {
   }
 }
 
-namespace {
 std::string Percent(std::optional<double> v) {
   if (!v) return "n/a";
   std::ostringstream s;
   s << std::fixed << std::setprecision(1) << 100.0 * *v << " %";
   return s.str();
 }
-}  // namespace
 
 std::string FormatConfusion(const core::ConfusionMatrix& cm, const std::string& in) {
   std::ostringstream s;

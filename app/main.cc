@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   binpick::app::RegisterFeaturesCommand(app);
   binpick::app::RegisterLearnCommands(app);
   binpick::app::RegisterSynthCommands(app);
+  binpick::app::RegisterStoreCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -5,3 +5,7 @@ add_executable(binpick_bench core_bench.cc)
 target_include_directories(binpick_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(binpick_bench PRIVATE binpick_core benchmark::benchmark ${PCL_LIBRARIES})
 binpick_set_warnings(binpick_bench)
+
+add_executable(binpick_store_bench store_bench.cc)
+target_link_libraries(binpick_store_bench PRIVATE binpick_core binpick_storage)
+binpick_set_warnings(binpick_store_bench)

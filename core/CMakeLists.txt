@@ -6,6 +6,7 @@ find_path(BINPICK_LIBLINEAR_INCLUDE linear.h REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
 add_library(binpick_core
+  camera.cc
   cloud_index.cc
   discriminator.cc
   error.cc

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # README command 1: install what is missing, build, and run the main job.
 # For now the main job is `binpick demo`: rule-labelled synthetic scenes (a stand-in until the
-# simulated cell exists), both discriminators trained, their metrics printed, files in out/demo.
+# simulated cell exists) written as trials into out/demo/store.db, both discriminators trained
+# into that store, their metrics printed.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/install-deps.sh"

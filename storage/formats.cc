@@ -118,16 +118,29 @@ std::string FeatureTableToCsv(const FeatureTable& t) {
   out.precision(17);
   out << "# binpick-features v1 bins_y=" << t.layout.bins_y << " bins_z=" << t.layout.bins_z
       << " bin_width_y=" << t.layout.bin_width_y << " bin_width_z=" << t.layout.bin_width_z << "\n";
+  const bool ids = !t.trial_ids.empty();
+  const bool predictions = !t.predictions.empty();
+  if (ids) out << "trial,";
   out << "n,sum_h,sum_d";
   for (int jz = 0; jz < t.layout.bins_z; ++jz) {
     for (int jy = 0; jy < t.layout.bins_y; ++jy) out << ",hist_h" << jz << "_d" << jy;
   }
-  out << ",label\n";
+  out << ",label" << (predictions ? ",predicted,score" : "") << "\n";
   for (std::size_t i = 0; i < t.rows.size(); ++i) {
     const core::SweptVolumeFeatures& f = t.rows[i];
+    if (ids) out << t.trial_ids[i] << ",";
     out << f.n << "," << f.sum_h << "," << f.sum_d;
     for (int c : f.histogram) out << "," << c;
-    out << "," << (t.labels[i] > 0 ? "success" : "failure") << "\n";
+    out << "," << (t.labels[i] > 0 ? "success" : "failure");
+    if (predictions) {
+      const auto& p = t.predictions[i];
+      if (p) {
+        out << "," << (p->success ? "success" : "failure") << "," << p->score;
+      } else {
+        out << ",,";
+      }
+    }
+    out << "\n";
   }
   return out.str();
 }

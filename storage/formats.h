@@ -2,6 +2,7 @@
 /// @file
 /// The text formats of the command line (docs/formats.md): grasps JSON and feature CSV.
 
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -27,11 +28,14 @@ struct FeatureTable {
   core::FeatureLayout layout;
   std::vector<core::SweptVolumeFeatures> rows;
   std::vector<int> labels;
+  std::vector<int64_t> trial_ids;  ///< optional: a `trial` column when non-empty
+  std::vector<std::optional<core::Prediction>>
+      predictions;  ///< optional: `predicted,score` columns
 };
 
 /// CSV text: a comment line with the layout, a header
-/// `n,sum_h,sum_d,hist_h0_d0,…,hist_h{bz-1}_d{by-1},label`, then one row per trial with
-/// label `success` or `failure`.
+/// `[trial,]n,sum_h,sum_d,hist_h0_d0,…,hist_h{bz-1}_d{by-1},label[,predicted,score]`, then one
+/// row per trial with label `success` or `failure`.
 std::string FeatureTableToCsv(const FeatureTable& table);
 
 /// Parses FeatureTableToCsv's text. Labels may be success/failure, 1/-1 or 1/0.

@@ -27,9 +27,12 @@ binpick_add_test(core_tests
 binpick_add_test(storage_tests
   storage/cloud_io_test.cc
   storage/formats_test.cc
+  storage/store_test.cc
 )
-binpick_add_test(app_tests app/cli_test.cc)
+find_package(SQLite3 REQUIRED)
+target_link_libraries(storage_tests PRIVATE SQLite::SQLite3)
+binpick_add_test(app_tests app/cli_test.cc app/store_cli_test.cc)
 find_package(nlohmann_json REQUIRED)
-target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(app_tests binpick)

@@ -1,0 +1,622 @@
+// binpick init / import / export / trials / show / relabel / undo / redo / history / models:
+// the trial store from the command line.
+#include <unistd.h>
+#include <cstdlib>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "app/commands.h"
+#include "app/store_util.h"
+#include "core/target_surface.h"
+#include "storage/cloud_io.h"
+#include "storage/file_io.h"
+#include "storage/formats.h"
+
+namespace binpick::app {
+
+using storage::Label;
+using storage::Store;
+
+std::unique_ptr<Store> OpenStore(const std::string& path) {
+  auto store = Store::Open(path, Store::Mode::kOpenExisting);
+  if (!store) throw std::runtime_error(store.error());
+  return std::move(store).value();
+}
+
+std::string WhoIs(const std::string& by) {
+  if (!by.empty()) return by;
+  if (const char* user = std::getenv("USER"); user != nullptr && *user != '\0') return user;
+  return "unknown";
+}
+
+std::unique_ptr<core::Discriminator> LoadStoredModel(const Store& store, int64_t id) {
+  const auto record = store.LoadModel(id);
+  if (!record)
+    throw std::runtime_error("no model with id " + std::to_string(id) + " in " +
+                             store.path().string());
+  try {
+    return core::DeserializeModel(record->bytes);
+  } catch (const core::ModelFormatError& e) {
+    throw std::runtime_error("model " + std::to_string(id) + ": " + e.what());
+  }
+}
+
+namespace {
+
+
+nlohmann::ordered_json PoseJson(const core::Pose& X) {
+  const Eigen::Quaterniond q(X.linear());
+  const Eigen::Vector3d p = X.translation();
+  return {{"position", {p.x(), p.y(), p.z()}}, {"quaternion", {q.w(), q.x(), q.y(), q.z()}}};
+}
+
+nlohmann::ordered_json FeaturesJson(const core::SweptVolumeFeatures& f) {
+  return {{"n", f.n},
+          {"sum_h", f.sum_h},
+          {"sum_d", f.sum_d},
+          {"removed_as_target", f.removed_as_target},
+          {"histogram", f.histogram}};
+}
+
+core::Pose PoseFrom(const nlohmann::json& j, const std::string& where) {
+  if (!j.contains("position") || !j.contains("quaternion") || !j["position"].is_array() ||
+      j["position"].size() != 3 || !j["quaternion"].is_array() || j["quaternion"].size() != 4) {
+    throw std::invalid_argument(where +
+                                " needs \"position\" [x, y, z] and \"quaternion\" [w, x, y, z]");
+  }
+  try {
+    const auto& p = j["position"];
+    const auto& q = j["quaternion"];
+    return core::PoseFromPositionQuaternion(
+        {p[0].get<double>(), p[1].get<double>(), p[2].get<double>()},
+        Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
+                           q[3].get<double>()));
+  } catch (const nlohmann::json::exception&) {
+    throw std::invalid_argument(where + ": position and quaternion must hold numbers");
+  }
+}
+
+// --- init ----------------------------------------------------------------------------------
+
+void RunInit(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec))
+    throw std::runtime_error(path + " exists already; init makes new stores only");
+  auto store = Store::Open(path, Store::Mode::kCreate);
+  if (!store) throw std::runtime_error(store.error());
+  std::cout << "created store " << path << " (schema version " << storage::kSchemaVersion << ")\n";
+}
+
+// --- import --------------------------------------------------------------------------------
+
+struct ImportOptions {
+  std::string store;
+  std::string cloud;
+  std::string meta;
+  std::string gripper;
+};
+
+int64_t GripperId(Store& store, const core::GripperModel& gripper) {
+  // reuse an identical gripper row
+  for (int64_t id = 1;; ++id) {
+    const auto g = store.LoadGripper(id);
+    if (!g) break;
+    if (core::GripperModelToJson(*g) == core::GripperModelToJson(gripper)) return id;
+  }
+  return store.AddGripper(gripper);
+}
+
+void RunImport(const ImportOptions& o) {
+  auto store = OpenStore(o.store);
+  auto cloud = storage::ReadCloud(o.cloud);
+  if (!cloud) throw std::runtime_error(cloud.error());
+  const auto& points = cloud.value();
+  if (points.empty()) throw std::runtime_error(o.cloud + " has no points");
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite()) {
+      const auto bad = std::count_if(points.begin(), points.end(),
+                                     [](const Eigen::Vector3f& p) { return !p.allFinite(); });
+      throw std::runtime_error(o.cloud + " has " + std::to_string(bad) +
+                               " non-finite points (the first is point " + std::to_string(i) +
+                               "); remove them before importing");
+    }
+  }
+  storage::TrialRecord t;
+  t.source = storage::TrialSource::kImported;
+  t.source_detail = std::filesystem::path(o.cloud).filename().string();
+  t.cloud = points;
+  const core::GripperModel gripper = LoadGripper(o.gripper);
+  // everything in the meta file is checked before the store is touched
+  std::unique_ptr<core::TargetSurface> surface;
+  std::optional<std::pair<std::string, std::vector<uint8_t>>> new_part;  // name, STL bytes
+  std::string part_format = "stl";
+  if (!o.meta.empty()) {
+    auto text = storage::ReadTextFile(o.meta);
+    if (!text) throw std::runtime_error(text.error());
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(text.value());
+    } catch (const nlohmann::json::parse_error& e) {
+      throw std::invalid_argument(o.meta + " is not valid JSON: " + e.what());
+    }
+    if (!j.is_object()) throw std::invalid_argument(o.meta + " must hold a JSON object");
+    if (j.contains("outcome")) {
+      const auto outcome = storage::ParseOutcome(j["outcome"].get<std::string>());
+      if (!outcome)
+        throw std::invalid_argument(o.meta + ": outcome must be success, failure or unknown");
+      t.outcome = *outcome;
+    }
+    t.label = storage::LabelOf(t.outcome);
+    if (j.contains("label")) {
+      const auto label = storage::ParseLabel(j["label"].get<std::string>());
+      if (!label)
+        throw std::invalid_argument(o.meta + ": label must be success, failure or unlabelled");
+      t.label = *label;
+    }
+    if (j.contains("source")) {
+      const auto source = storage::ParseSource(j["source"].get<std::string>());
+      if (!source)
+        throw std::invalid_argument(o.meta +
+                                    ": source must be simulated, real, imported or synthetic");
+      t.source = *source;
+    }
+    if (j.contains("grasp")) {
+      nlohmann::json wrapped = {
+          {"format", "binpick-grasps"}, {"version", 1}, {"grasps", {j["grasp"]}}};
+      t.executed_grasp = storage::ParseGraspsJson(wrapped.dump(), gripper).at(0);
+    }
+    if (j.contains("target")) {
+      const auto& target = j["target"];
+      storage::PartPoseRecord pose;
+      pose.X_WO = PoseFrom(target, o.meta + ": target");
+      pose.error = target.value("error", 0.0);
+      std::optional<core::TriangleMesh> mesh;
+      if (target.contains("part")) {
+        const std::string name = target["part"].get<std::string>();
+        pose.part_id = store->FindPart(name);
+        if (!pose.part_id)
+          throw std::invalid_argument(o.meta + ": no part named " + name + " in the store");
+        const auto stored = store->PartMesh(*pose.part_id);
+        const std::filesystem::path tmp =
+            std::filesystem::temp_directory_path() /
+            ("binpick_part_" + std::to_string(::getpid()) + "." + stored->first);
+        if (auto w = storage::WriteFileAtomic(tmp, stored->second); !w)
+          throw std::runtime_error(w.error());
+        auto read = storage::ReadMesh(tmp);
+        std::filesystem::remove(tmp);
+        if (!read) throw std::runtime_error("stored part " + name + ": " + read.error());
+        mesh = std::move(read).value();
+      } else if (target.contains("mesh")) {
+        std::filesystem::path mesh_path = target["mesh"].get<std::string>();
+        if (mesh_path.is_relative())
+          mesh_path = std::filesystem::path(o.meta).parent_path() / mesh_path;
+        auto read = storage::ReadMesh(mesh_path);
+        if (!read) throw std::runtime_error(read.error());
+        mesh = std::move(read).value();
+        auto bytes = storage::ReadBinaryFile(mesh_path);
+        if (!bytes) throw std::runtime_error(bytes.error());
+        const std::string name = mesh_path.stem().string();
+        part_format = mesh_path.extension() == ".ply" ? "ply" : "stl";
+        pose.part_id = store->FindPart(name);
+        if (!pose.part_id) new_part = std::pair{name, std::move(bytes).value()};
+      }
+      if (mesh) surface = std::make_unique<core::TargetSurface>(*mesh);
+      t.poses.push_back(pose);
+    }
+    if (j.contains("contacts")) {
+      for (const auto& c : j["contacts"]) {
+        t.contacts.push_back({c.value("finger", 1), c.value("part_index", 0),
+                              c.value("phase", std::string("approach")), c.value("time", 0.0)});
+      }
+    }
+  }
+  if (t.executed_grasp) {
+    const core::FeatureExtractor extractor(gripper, core::FeatureConfig{});
+    const core::CloudIndex index(t.cloud);
+    std::optional<core::TargetInstance> target;
+    if (surface) target = core::TargetInstance{surface.get(), t.poses.at(0).X_WO};
+    t.features = extractor.Compute(index, *t.executed_grasp, target ? &*target : nullptr);
+  }
+  t.gripper_id = GripperId(*store, gripper);
+  if (new_part) {
+    t.poses.at(0).part_id = store->AddPart(new_part->first, part_format, new_part->second);
+  }
+  if (!t.poses.empty()) t.part_id = t.poses[0].part_id;
+  const int64_t id = store->AddTrial(t);
+  std::cout << "imported " << o.cloud << " (" << t.cloud.size() << " points) as trial " << id
+            << ": outcome " << storage::OutcomeName(t.outcome) << ", label "
+            << storage::LabelName(t.label);
+  if (t.features) std::cout << ", " << t.features->n << " points in the swept volume";
+  std::cout << "\n";
+}
+
+// --- export --------------------------------------------------------------------------------
+
+struct ExportOptions {
+  std::string store;
+  int64_t trial = 0;
+  std::string cloud;
+  std::string features;
+  int64_t model = 0;
+};
+
+void RunExport(const ExportOptions& o) {
+  auto store = OpenStore(o.store);
+  if (!o.cloud.empty()) {
+    if (o.trial <= 0) throw CLI::ValidationError("--cloud", "needs --trial N");
+    auto cloud = store->LoadCloud(o.trial);
+    if (!cloud) throw std::runtime_error(cloud.error());
+    if (auto w = storage::WriteCloudPcd(o.cloud, cloud.value()); !w)
+      throw std::runtime_error(w.error());
+    std::cout << "wrote trial " << o.trial << "'s cloud (" << cloud.value().size() << " points) to "
+              << o.cloud << "\n";
+  }
+  if (!o.features.empty()) {
+    std::unique_ptr<core::Discriminator> model;
+    if (o.model > 0) model = LoadStoredModel(*store, o.model);
+    storage::FeatureTable table;
+    table.layout = store->layout();
+    for (const auto& row : store->ListTrials({})) {
+      if (row.label == Label::kUnlabelled || !row.has_features) continue;
+      const auto trial = store->LoadTrial(row.id, false);
+      table.rows.push_back(*trial->features);
+      table.labels.push_back(row.label == Label::kSuccess ? 1 : -1);
+      table.trial_ids.push_back(row.id);
+      if (model) table.predictions.push_back(model->Predict(*trial->features));
+    }
+    if (auto w = storage::WriteTextFileAtomic(o.features, storage::FeatureTableToCsv(table)); !w) {
+      throw std::runtime_error(w.error());
+    }
+    std::cout << "wrote " << table.rows.size() << " labelled trials' features to " << o.features
+              << "\n";
+  }
+  if (o.cloud.empty() && o.features.empty())
+    throw CLI::ValidationError("export", "needs --cloud or --features");
+}
+
+// --- trials, show -----------------------------------------------------------------------------
+
+struct TrialsOptions {
+  std::string store;
+  std::string label;
+  std::string outcome;
+  std::string predicted;
+  std::string source;
+  int64_t model = 0;
+  bool json = false;
+};
+
+storage::TrialFilter MakeFilter(const std::string& label, const std::string& outcome,
+                                const std::string& predicted, const std::string& source,
+                                int64_t model) {
+  storage::TrialFilter f;
+  if (!label.empty()) {
+    f.label = storage::ParseLabel(label);
+    if (!f.label)
+      throw std::invalid_argument("--label must be success, failure or unlabelled, got " + label);
+  }
+  if (!outcome.empty()) {
+    f.outcome = storage::ParseOutcome(outcome);
+    if (!f.outcome)
+      throw std::invalid_argument("--outcome must be success, failure or unknown, got " + outcome);
+  }
+  if (!predicted.empty()) {
+    if (predicted != "success" && predicted != "failure") {
+      throw std::invalid_argument("--predicted must be success or failure, got " + predicted);
+    }
+    f.predicted_success = predicted == "success";
+  }
+  if (!source.empty()) {
+    f.source = storage::ParseSource(source);
+    if (!f.source)
+      throw std::invalid_argument("--source must be simulated, real, imported or synthetic, got " +
+                                  source);
+  }
+  if (model > 0) f.model_id = model;
+  return f;
+}
+
+void RunTrials(const TrialsOptions& o) {
+  auto store = OpenStore(o.store);
+  if (o.model > 0 && !store->LoadModel(o.model))
+    throw std::runtime_error("no model with id " + std::to_string(o.model));
+  const auto rows =
+      store->ListTrials(MakeFilter(o.label, o.outcome, o.predicted, o.source, o.model));
+  if (o.json) {
+    nlohmann::ordered_json j = nlohmann::json::array();
+    for (const auto& r : rows) {
+      nlohmann::ordered_json e = {{"id", r.id},
+                                  {"source", storage::SourceName(r.source)},
+                                  {"outcome", storage::OutcomeName(r.outcome)},
+                                  {"label", storage::LabelName(r.label)}};
+      if (r.prediction) {
+        e["predicted"] = r.prediction->success ? "success" : "failure";
+        e["score"] = r.prediction->score;
+      } else {
+        e["predicted"] = nullptr;
+      }
+      j.push_back(e);
+    }
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::cout << std::left << std::setw(8) << "id" << std::setw(11) << "source" << std::setw(9)
+            << "outcome" << std::setw(12) << "label"
+            << "predicted\n";
+  for (const auto& r : rows) {
+    std::cout << std::setw(8) << r.id << std::setw(11) << storage::SourceName(r.source)
+              << std::setw(9) << storage::OutcomeName(r.outcome) << std::setw(12)
+              << storage::LabelName(r.label);
+    if (r.prediction) {
+      std::cout << (r.prediction->success ? "success" : "failure") << " (" << std::setprecision(3)
+                << r.prediction->score << ")";
+    } else {
+      std::cout << "-";
+    }
+    std::cout << "\n";
+  }
+  std::cout << rows.size() << " trial(s)\n";
+}
+
+void RunShow(const std::string& path, int64_t id, bool json) {
+  auto store = OpenStore(path);
+  const auto t = store->LoadTrial(id, false);
+  if (!t) throw std::runtime_error("no trial with id " + std::to_string(id) + " in " + path);
+  const auto history = store->History(id);
+  std::map<std::string, int> fates;
+  for (const auto& c : t->candidates) ++fates[std::string(core::CandidateFateName(c.fate))];
+  nlohmann::ordered_json j;
+  j["id"] = t->id;
+  j["created_at"] = t->created_at;
+  j["source"] = storage::SourceName(t->source);
+  j["source_detail"] = t->source_detail;
+  j["seed"] = t->seed ? nlohmann::json(*t->seed) : nlohmann::json(nullptr);
+  j["outcome"] = storage::OutcomeName(t->outcome);
+  j["label"] = storage::LabelName(t->label);
+  j["label_version"] = t->label_version;
+  j["features"] = t->features ? FeaturesJson(*t->features) : nlohmann::ordered_json(nullptr);
+  j["executed_grasp"] =
+      t->executed_grasp ? PoseJson(t->executed_grasp->X_WG) : nlohmann::ordered_json(nullptr);
+  if (t->executed_grasp) {
+    j["executed_grasp"]["preshape_opening"] = t->executed_grasp->preshape_opening;
+    j["executed_grasp"]["grasp_opening"] = t->executed_grasp->grasp_opening;
+  }
+  j["poses"] = nlohmann::json::array();
+  for (const auto& p : t->poses) {
+    auto e = PoseJson(p.X_WO);
+    e["part_id"] = p.part_id ? nlohmann::json(*p.part_id) : nlohmann::json(nullptr);
+    e["error"] = p.error;
+    j["poses"].push_back(e);
+  }
+  j["candidates"] = t->candidates.size();
+  j["candidate_fates"] = fates;
+  j["contacts"] = nlohmann::json::array();
+  for (const auto& c : t->contacts) {
+    j["contacts"].push_back(
+        {{"finger", c.finger}, {"part_index", c.part_index}, {"phase", c.phase}, {"time", c.time}});
+  }
+  j["predictions"] = nlohmann::json::array();
+  for (const auto& p : t->predictions) {
+    j["predictions"].push_back(
+        {{"model", p.model_id}, {"success", p.prediction.success}, {"score", p.prediction.score}});
+  }
+  j["label_changes"] = history.size() - 1;
+  if (json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::cout << "trial " << t->id << "  " << t->created_at << "  " << storage::SourceName(t->source);
+  if (!t->source_detail.empty()) std::cout << " (" << t->source_detail << ")";
+  if (t->seed) std::cout << " seed " << *t->seed;
+  std::cout << "\n  outcome " << storage::OutcomeName(t->outcome) << ", label "
+            << storage::LabelName(t->label) << " (version " << t->label_version << ", "
+            << history.size() - 1 << " change(s))\n";
+  if (t->features) {
+    std::cout << "  features: n " << t->features->n << ", sum_h " << t->features->sum_h
+              << " m, sum_d " << t->features->sum_d << " m, " << t->features->removed_as_target
+              << " target points removed\n";
+  }
+  std::cout << "  " << t->poses.size() << " part pose(s), " << t->candidates.size()
+            << " candidate(s)";
+  for (const auto& [fate, n] : fates) std::cout << ", " << n << " " << fate;
+  std::cout << ", " << t->contacts.size() << " contact(s)\n";
+  for (const auto& p : t->predictions) {
+    std::cout << "  model " << p.model_id << " predicts "
+              << (p.prediction.success ? "success" : "failure") << " (score " << p.prediction.score
+              << ")\n";
+  }
+}
+
+// --- relabel, undo, redo, history ------------------------------------------------------------
+
+void PrintChange(const storage::LabelChange& c) {
+  std::cout << "trial " << c.trial_id << ": "
+            << (c.old_label ? storage::LabelName(*c.old_label) : "-") << " -> "
+            << storage::LabelName(c.new_label) << " (version " << c.version << ", by "
+            << c.changed_by;
+  if (!c.reason.empty()) std::cout << ": " << c.reason;
+  std::cout << ")\n";
+}
+
+void RunRelabel(const std::string& path, int64_t id, const std::string& label_text,
+                const std::string& reason, const std::string& by) {
+  const auto label = storage::ParseLabel(label_text);
+  if (!label)
+    throw std::invalid_argument("label must be success, failure or unlabelled, got '" + label_text +
+                                "'");
+  auto store = OpenStore(path);
+  auto c = store->Relabel(id, *label, WhoIs(by), reason);
+  if (!c) throw std::runtime_error(c.error());
+  PrintChange(c.value());
+}
+
+void RunUndo(const std::string& path, int64_t id, const std::string& by, bool redo) {
+  auto store = OpenStore(path);
+  auto c = redo ? store->Redo(id, WhoIs(by)) : store->Undo(id, WhoIs(by));
+  if (!c) throw std::runtime_error(c.error());
+  PrintChange(c.value());
+}
+
+void RunHistory(const std::string& path, int64_t id, bool json) {
+  auto store = OpenStore(path);
+  if (!store->LoadTrial(id, false))
+    throw std::runtime_error("no trial with id " + std::to_string(id) + " in " + path);
+  const auto history = store->History(id);
+  if (json) {
+    nlohmann::ordered_json j = nlohmann::json::array();
+    for (const auto& c : history) {
+      j.push_back({{"version", c.version},
+                   {"old", c.old_label ? nlohmann::json(storage::LabelName(*c.old_label))
+                                       : nlohmann::json(nullptr)},
+                   {"new", storage::LabelName(c.new_label)},
+                   {"by", c.changed_by},
+                   {"at", c.changed_at},
+                   {"reason", c.reason},
+                   {"undone", c.undone_by.has_value()}});
+    }
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  for (const auto& c : history) {
+    std::cout << std::left << "v" << std::setw(4) << c.version << std::setw(26) << c.changed_at
+              << std::setw(12) << (c.old_label ? storage::LabelName(*c.old_label) : "-") << "-> "
+              << std::setw(12) << storage::LabelName(c.new_label) << std::setw(12) << c.changed_by
+              << c.reason << (c.undone_by ? "  [undone]" : "") << "\n";
+  }
+}
+
+// --- models ----------------------------------------------------------------------------------
+
+void RunModels(const std::string& path, bool json) {
+  auto store = OpenStore(path);
+  const auto models = store->ListModels();
+  if (json) {
+    nlohmann::ordered_json j = nlohmann::json::array();
+    for (const auto& m : models) {
+      j.push_back({{"id", m.id},
+                   {"kind", core::ModelKindName(m.kind)},
+                   {"created_at", m.created_at},
+                   {"training_size", m.training_size},
+                   {"training_digest", m.training_digest},
+                   {"params", nlohmann::json::parse(m.params_json)},
+                   {"cross_validation", nlohmann::json::parse(m.cv_json)}});
+    }
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::cout << std::left << std::setw(5) << "id" << std::setw(6) << "kind" << std::setw(26)
+            << "created" << std::setw(9) << "trials" << std::setw(18) << "digest" << std::setw(12)
+            << "cv acc."
+            << "cv stop-on-failure\n";
+  for (const auto& m : models) {
+    const auto cv = nlohmann::json::parse(m.cv_json);
+    auto rate = [&cv](const char* key) -> std::optional<double> {
+      if (!cv.contains("confusion") || cv["confusion"][key].is_null()) return std::nullopt;
+      return cv["confusion"][key].get<double>();
+    };
+    std::cout << std::setw(5) << m.id << std::setw(6) << core::ModelKindName(m.kind)
+              << std::setw(26) << m.created_at << std::setw(9) << m.training_size << std::setw(18)
+              << m.training_digest.substr(0, 16) << std::setw(12) << Percent(rate("accuracy"))
+              << Percent(rate("precision_of_predicted_success")) << "\n";
+  }
+}
+
+}  // namespace
+
+void RegisterStoreCommands(CLI::App& app) {
+  auto init_path = std::make_shared<std::string>();
+  CLI::App* init = app.add_subcommand("init", "Create an empty trial store");
+  init->add_option("store", *init_path, "Store file (SQLite) to create")->required();
+  init->callback([init_path] { RunInit(*init_path); });
+
+  auto im = std::make_shared<ImportOptions>();
+  CLI::App* import = app.add_subcommand("import", "Import a point cloud (PCD or PLY) as a trial");
+  import->add_option("store", im->store, "Store file")->required();
+  import
+      ->add_option("--cloud", im->cloud,
+                   "Cloud file (.pcd ascii/binary/binary_compressed, or .ply), world frame")
+      ->required();
+  import->add_option("--meta", im->meta,
+                     "Trial meta JSON: outcome, label, grasp, target (docs/storage.md)");
+  import->add_option("--gripper", im->gripper,
+                     "Gripper JSON (default assets/grippers/hironx.json)");
+  import->callback([im] { RunImport(*im);
+});
+
+auto ex = std::make_shared<ExportOptions>();
+CLI::App* exp = app.add_subcommand(
+    "export", "Export a trial's cloud (PCD) or the labelled trials' features (CSV)");
+exp->add_option("store", ex->store, "Store file")->required();
+exp->add_option("--trial", ex->trial, "Trial id (with --cloud)");
+exp->add_option("--cloud", ex->cloud, "PCD file to write the trial's cloud to");
+exp->add_option("--features", ex->features, "CSV file to write every labelled trial's features to");
+exp->add_option("--model", ex->model, "With --features: add this model's predictions");
+exp->callback([ex] { RunExport(*ex); });
+
+auto tr = std::make_shared<TrialsOptions>();
+CLI::App* trials = app.add_subcommand("trials", "List trials, filtered");
+trials->add_option("store", tr->store, "Store file")->required();
+trials->add_option("--label", tr->label, "success, failure or unlabelled");
+trials->add_option("--outcome", tr->outcome, "success, failure or unknown");
+trials->add_option("--predicted", tr->predicted,
+                   "success or failure, by --model (default: the newest model)");
+trials->add_option("--model", tr->model, "Model whose predictions to show and filter by");
+trials->add_option("--source", tr->source, "simulated, real, imported or synthetic");
+trials->add_flag("--json", tr->json, "Print JSON");
+trials->callback([tr] { RunTrials(*tr); });
+
+struct TrialArgs {
+  std::string store;
+  int64_t id = 0;
+  bool json = false;
+  std::string label;
+  std::string reason;
+  std::string by;
+};
+auto sh = std::make_shared<TrialArgs>();
+CLI::App* show = app.add_subcommand("show", "Show one trial");
+show->add_option("store", sh->store, "Store file")->required();
+show->add_option("trial", sh->id, "Trial id")->required();
+show->add_flag("--json", sh->json, "Print JSON");
+show->callback([sh] { RunShow(sh->store, sh->id, sh->json); });
+
+auto rl = std::make_shared<TrialArgs>();
+CLI::App* relabel = app.add_subcommand("relabel", "Change a trial's label (kept in its history)");
+relabel->add_option("store", rl->store, "Store file")->required();
+relabel->add_option("trial", rl->id, "Trial id")->required();
+relabel->add_option("label", rl->label, "success, failure or unlabelled")->required();
+relabel->add_option("--reason", rl->reason, "Why");
+relabel->add_option("--by", rl->by, "Who (default $USER)");
+relabel->callback([rl] { RunRelabel(rl->store, rl->id, rl->label, rl->reason, rl->by); });
+
+for (const bool redo : {false, true}) {
+  auto un = std::make_shared<TrialArgs>();
+  CLI::App* cmd =
+      app.add_subcommand(redo ? "redo" : "undo", redo ? "Re-apply the label change undone last"
+                                                      : "Undo a trial's newest label change");
+  cmd->add_option("store", un->store, "Store file")->required();
+  cmd->add_option("trial", un->id, "Trial id")->required();
+  cmd->add_option("--by", un->by, "Who (default $USER)");
+  cmd->callback([un, redo] { RunUndo(un->store, un->id, un->by, redo); });
+}
+
+auto hi = std::make_shared<TrialArgs>();
+CLI::App* history = app.add_subcommand("history", "A trial's label history");
+history->add_option("store", hi->store, "Store file")->required();
+history->add_option("trial", hi->id, "Trial id")->required();
+history->add_flag("--json", hi->json, "Print JSON");
+history->callback([hi] { RunHistory(hi->store, hi->id, hi->json); });
+
+auto mo = std::make_shared<TrialArgs>();
+CLI::App* models = app.add_subcommand("models", "List the store's models with their provenance");
+models->add_option("store", mo->store, "Store file")->required();
+models->add_flag("--json", mo->json, "Print JSON");
+models->callback([mo] { RunModels(mo->store, mo->json); });
+}  // namespace binpick::app
+
+}  // namespace binpick::app

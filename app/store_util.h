@@ -1,0 +1,37 @@
+#pragma once
+/// @file
+/// Helpers shared by the store commands.
+
+#include <memory>
+#include <string>
+
+#include "app/learning.h"
+#include "core/discriminator.h"
+#include "storage/store.h"
+
+namespace binpick::app {
+
+/// Opens an existing store. @throws std::runtime_error with the store's reason.
+std::unique_ptr<storage::Store> OpenStore(const std::string& path);
+/// The name recorded with a label change: `by` when set, else $USER, else "unknown".
+std::string WhoIs(const std::string& by);
+/// The store's model `id` as a discriminator. @throws std::runtime_error for an unknown id or
+///   damaged bytes.
+std::unique_ptr<core::Discriminator> LoadStoredModel(const storage::Store& store, int64_t id);
+
+/// A model trained on a store's labelled trials and stored there with its provenance.
+struct StoredTraining {
+  int64_t model_id = 0;
+  TrainedModel trained;
+  std::pair<int, int> data_counts;  ///< successes, failures
+  std::string digest;
+  int predictions = 0;  ///< trials the new model's predictions were stored for
+};
+
+/// Trains `kind` on every labelled trial with features, stores the model with its training set,
+/// digest and cross-validation metrics, and stores its predictions for every trial with features.
+/// @throws std::invalid_argument for an unusable training set (e.g. a single class).
+StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
+                              const TrainingParams& params, int cv_folds);
+
+}  // namespace binpick::app

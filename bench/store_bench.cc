@@ -1,0 +1,235 @@
+// The store's benchmarks (figures in docs/performance.md). A plain program: some runs take
+// seconds and are run once, which Google Benchmark's repetition model does not suit.
+//   build/bench/binpick_store_bench [DIR]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <vector>
+
+#include "core/random.h"
+#include "core/synthetic_scenes.h"
+#include "storage/codecs.h"
+#include "storage/store.h"
+
+namespace {
+
+using binpick::core::Rng;
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// A 640x480 Xtion-like view of a bin of nine box parts from 0.8 m above, straight down:
+// depth noise 1.425e-3 z^2 m (Khoshelham's Kinect model), 1 mm quantisation, 1 % missing.
+binpick::core::DepthImage BinDepth(Rng& rng) {
+  using namespace binpick::core;
+  std::vector<SceneBox> parts;
+  for (int i = 0; i < 9; ++i) {
+    SceneBox b;
+    b.size = {UniformReal(rng, 0.05, 0.09), UniformReal(rng, 0.025, 0.045),
+              UniformReal(rng, 0.02, 0.04)};
+    b.X_WB.linear() =
+        Eigen::AngleAxisd(UniformReal(rng, 0, M_PI), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    b.X_WB.translation() = Eigen::Vector3d(UniformReal(rng, -0.15, 0.15),
+                                           UniformReal(rng, -0.1, 0.1), 0.5 * b.size.z());
+    parts.push_back(b);
+  }
+  DepthImage d;
+  d.X_WC.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  d.X_WC.translation() = Eigen::Vector3d(0, 0, 0.8);
+  d.depth.resize(640 * 480);
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      // the pixel's ray meets the floor at (x, y); the top surface there stands in for the hit
+      const double x = (u - d.camera.cx) / d.camera.fx * 0.8;
+      const double y = -(v - d.camera.cy) / d.camera.fy * 0.8;
+      const double top = TopSurfaceHeight(parts, x, y).value_or(0.0);
+      const double z = 0.8 - top;
+      const double noisy = z + 1.425e-3 * z * z * StandardNormal(rng);
+      d.depth[v * 640 + u] =
+          UniformUnit(rng) < 0.01 ? 0 : static_cast<uint16_t>(std::lround(noisy * 1000));
+    }
+  }
+  return d;
+}
+
+binpick::storage::TrialRecord PickTrial(Rng& rng, bool with_depth) {
+  using namespace binpick;
+  storage::TrialRecord t;
+  t.source = storage::TrialSource::kSimulated;
+  t.seed = rng();
+  if (with_depth) t.depth = BinDepth(rng);
+  for (int i = 0; i < 9; ++i)
+    t.poses.push_back({std::nullopt, core::Pose::Identity(), 0.003, core::Pose::Identity()});
+  // 450 candidates (the paper's d e / f), a third of them featurised
+  for (int i = 0; i < 450; ++i) {
+    storage::CandidateRecord c;
+    c.object = i % 9;
+    c.grasp = i / 9;
+    c.grasp_W = {core::Pose::Identity(), 0.06, 0.03};
+    c.stability = core::UniformUnit(rng);
+    c.subset = i % 3;
+    c.reachable = i % 3 == 0;
+    c.fate = c.reachable ? core::CandidateFate::kLowerIndex : core::CandidateFate::kUnreachable;
+    if (c.reachable) {
+      core::SweptVolumeFeatures f;
+      f.histogram.assign(25, 0);
+      for (int& h : f.histogram) h = static_cast<int>(core::UniformIndex(rng, 12));
+      f.n = 0;
+      for (int h : f.histogram) f.n += h;
+      f.sum_h = 0.02 * f.n;
+      f.sum_d = 0.004 * f.n;
+      c.features = f;
+    }
+    t.candidates.push_back(std::move(c));
+  }
+  t.chosen_candidate = 0;
+  t.candidates[0].fate = core::CandidateFate::kChosen;
+  t.executed_grasp = t.candidates[0].grasp_W;
+  t.features = t.candidates[0].features;
+  t.outcome =
+      core::UniformUnit(rng) < 0.6 ? storage::Outcome::kSuccess : storage::Outcome::kFailure;
+  t.label = storage::LabelOf(t.outcome);
+  return t;
+}
+
+std::unique_ptr<binpick::storage::Store> Fresh(const std::filesystem::path& path) {
+  for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path.string() + suffix);
+  auto store = binpick::storage::Store::Open(path, binpick::storage::Store::Mode::kCreate);
+  if (!store) {
+    std::fprintf(stderr, "%s\n", store.error().c_str());
+    std::exit(1);
+  }
+  return std::move(store).value();
+}
+
+std::uintmax_t SizeOnDisk(const std::filesystem::path& path) {
+  std::uintmax_t total = 0;
+  for (const char* suffix : {"", "-wal"}) {
+    std::error_code ec;
+    const auto s = std::filesystem::file_size(path.string() + suffix, ec);
+    if (!ec) total += s;
+  }
+  return total;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::filesystem::path dir =
+      argc > 1 ? argv[1] : std::filesystem::temp_directory_path() / "binpick_store_bench";
+  std::filesystem::create_directories(dir);
+  Rng rng(2026);
+
+  // 1. writing 1,000 trials with depth images, one transaction each, as the cell does
+  int count = 1000;
+  {
+    const auto path = dir / "depth.db";
+    auto store = Fresh(path);
+    // the scenes are made beforehand: only the store's work is timed
+    std::vector<binpick::storage::TrialRecord> trials;
+    count = argc > 2 ? std::atoi(argv[2]) : 1000;
+    for (int i = 0; i < count; ++i) trials.push_back(PickTrial(rng, true));
+    // the parts of the cost: the PNG encoding alone, and the rows alone
+    {
+      const auto t0 = Clock::now();
+      const int sample = std::min(100, count);
+      for (int i = 0; i < sample; ++i) binpick::storage::EncodeDepthPng(*trials[i].depth);
+      std::printf("  encode one 640x480 depth PNG: %.2f ms (mean of %d)\n",
+                  Ms(Clock::now() - t0) / sample, sample);
+      auto rows_only = Fresh(dir / "rows.db");
+      const auto t1 = Clock::now();
+      for (int i = 0; i < sample; ++i) {
+        binpick::storage::TrialRecord t = trials[i];
+        t.depth.reset();
+        rows_only->AddTrial(t);
+      }
+      std::printf("  write one trial's rows without sensor data: %.2f ms (mean of %d)\n",
+                  Ms(Clock::now() - t1) / sample, sample);
+    }
+    const auto start = Clock::now();
+    for (const auto& t : trials) store->AddTrial(t);
+    const double ms = Ms(Clock::now() - start);
+    store.reset();  // checkpoints the WAL into the file
+    std::printf(
+        "write %d trials (640x480 depth, 450 candidates each): %.2f s, %.1f ms/trial, %.0f "
+        "KB/trial on disk\n",
+        count, ms / 1000, ms / count, SizeOnDisk(path) / static_cast<double>(count) / 1024.0);
+    store =
+        std::move(binpick::storage::Store::Open(path, binpick::storage::Store::Mode::kOpenExisting))
+            .value();
+    std::vector<double> loads;
+    std::size_t points = 0;
+    for (int i = 1; i <= 50; ++i) {
+      const auto t0 = Clock::now();
+      points = store->LoadCloud(1 + (i * 20) % count).value().size();
+      loads.push_back(Ms(Clock::now() - t0));
+    }
+    std::printf(
+        "load one trial's cloud (decode PNG, back-project %zu points): median %.2f ms of 50\n",
+        points, Median(loads));
+  }
+
+  // 2. listing and filtering 100,000 trials
+  {
+    const auto path = dir / "list.db";
+    auto store = Fresh(path);
+    std::vector<binpick::storage::TrialRecord> batch;
+    std::vector<std::pair<int64_t, binpick::core::Prediction>> predictions;
+    for (int i = 0; i < 100000; ++i) {
+      binpick::storage::TrialRecord t;
+      t.source = binpick::storage::TrialSource::kSimulated;
+      t.outcome = binpick::core::UniformUnit(rng) < 0.6 ? binpick::storage::Outcome::kSuccess
+                                                        : binpick::storage::Outcome::kFailure;
+      t.label = binpick::storage::LabelOf(t.outcome);
+      // a full trial row: executed grasp and its features, as the cell writes it
+      t.executed_grasp = binpick::core::Grasp{binpick::core::Pose::Identity(), 0.06, 0.03};
+      binpick::core::SweptVolumeFeatures f;
+      f.histogram.assign(25, 0);
+      for (int& h : f.histogram) h = static_cast<int>(binpick::core::UniformIndex(rng, 12));
+      f.n = 100;
+      f.sum_h = 1.5;
+      f.sum_d = 0.3;
+      t.features = f;
+      batch.push_back(std::move(t));
+      if (batch.size() == 10000) {
+        for (int64_t id : store->AddTrials(batch)) {
+          predictions.emplace_back(
+              id, binpick::core::Prediction{binpick::core::UniformUnit(rng) < 0.5, 0.5});
+        }
+        batch.clear();
+      }
+    }
+    binpick::storage::ModelRecord m;
+    m.kind = binpick::core::ModelKind::kLinearSvm;
+    m.params_json = "{}";
+    m.cv_json = "{}";
+    m.bytes = {1};
+    const int64_t model = store->AddModel(m, {});
+    store->AddPredictions(model, predictions);
+    auto time = [&](const char* what, const binpick::storage::TrialFilter& f) {
+      std::vector<double> runs;
+      std::size_t rows = 0;
+      for (int r = 0; r < 11; ++r) {
+        const auto t0 = Clock::now();
+        rows = store->ListTrials(f).size();
+        runs.push_back(Ms(Clock::now() - t0));
+      }
+      std::printf("list %s of 100000 trials with predictions: %zu rows, median %.1f ms of 11\n",
+                  what, rows, Median(runs));
+    };
+    time("all", {});
+    binpick::storage::TrialFilter failures;
+    failures.label = binpick::storage::Label::kFailure;
+    time("label=failure", failures);
+    binpick::storage::TrialFilter predicted;
+    predicted.predicted_success = true;
+    time("predicted=success", predicted);
+  }
+  return 0;
+}

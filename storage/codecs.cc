@@ -1,0 +1,144 @@
+// The one translation unit of storage that includes OpenCV and libpng.
+#include "storage/codecs.h"
+
+#include <png.h>
+
+#include <algorithm>
+#include <csetjmp>
+#include <cstring>
+
+#include <zlib.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+namespace binpick::storage {
+
+using core::Result;
+
+namespace {
+
+void AppendBytes(png_structp png, png_bytep data, png_size_t n) {
+  auto* out = static_cast<std::vector<uint8_t>*>(png_get_io_ptr(png));
+  out->insert(out->end(), data, data + n);
+}
+void NoFlush(png_structp) {}
+[[noreturn]] void PngError(png_structp, png_const_charp message) {
+  throw std::runtime_error(std::string("libpng could not encode a depth PNG: ") + message);
+}
+void PngWarning(png_structp, png_const_charp) {}
+
+}  // namespace
+
+std::vector<uint8_t> EncodeDepthPng(const core::DepthImage& image, int level) {
+  image.Validate();
+  // libpng directly, not cv::imencode: OpenCV 4.6 always lets libpng try all five row filters
+  // (adaptive), which doubles the encoding time of a depth image; one Sub filter and Huffman
+  // coding give a file of the same size (docs/performance.md has the figures)
+  std::vector<uint8_t> out;
+  out.reserve(image.depth.size());
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, PngError, PngWarning);
+  if (png == nullptr) throw std::runtime_error("libpng could not start");
+  png_infop info = png_create_info_struct(png);
+  struct Guard {
+    png_structp* png;
+    png_infop* info;
+    ~Guard() { png_destroy_write_struct(png, info); }
+  } guard{&png, &info};
+  png_set_write_fn(png, &out, AppendBytes, NoFlush);
+  const int width = image.camera.width;
+  const int height = image.camera.height;
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 16,
+               PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+               PNG_FILTER_TYPE_DEFAULT);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
+  png_set_compression_level(png, std::clamp(level, 0, 9));
+  png_set_compression_strategy(png, Z_HUFFMAN_ONLY);
+  png_write_info(png, info);
+  // PNG stores 16-bit samples big-endian
+  png_set_swap(png);
+  std::vector<png_bytep> rows(static_cast<std::size_t>(height));
+  for (int r = 0; r < height; ++r) {
+    rows[r] = reinterpret_cast<png_bytep>(
+        const_cast<uint16_t*>(&image.depth[static_cast<std::size_t>(r) * width]));
+  }
+  png_write_image(png, rows.data());
+  png_write_end(png, nullptr);
+  return out;
+}
+
+Result<std::vector<uint16_t>> DecodeDepthPng(std::span<const uint8_t> png,
+                                             const core::PinholeCamera& camera) {
+  using R = Result<std::vector<uint16_t>>;
+  cv::Mat mat;
+  try {
+    const cv::Mat buffer(1, static_cast<int>(png.size()), CV_8UC1,
+                         const_cast<uint8_t*>(png.data()));
+    mat = cv::imdecode(buffer, cv::IMREAD_ANYDEPTH | cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    return R::Error(std::string("depth PNG does not decode: ") + e.what());
+  }
+  if (mat.empty()) return R::Error("depth PNG does not decode");
+  if (mat.type() != CV_16UC1) return R::Error("depth PNG is not 16-bit single-channel");
+  if (mat.cols != camera.width || mat.rows != camera.height) {
+    return R::Error("depth PNG is " + std::to_string(mat.cols) + "x" + std::to_string(mat.rows) +
+                    ", the camera " + std::to_string(camera.width) + "x" +
+                    std::to_string(camera.height));
+  }
+  std::vector<uint16_t> depth(static_cast<std::size_t>(mat.rows) * mat.cols);
+  for (int r = 0; r < mat.rows; ++r)
+    std::memcpy(&depth[static_cast<std::size_t>(r) * mat.cols], mat.ptr<uint16_t>(r), mat.cols * 2);
+  return R::Ok(std::move(depth));
+}
+
+namespace {
+constexpr uint32_t kCloudMagic = 0x31435042;  // "BPC1"
+}
+
+std::vector<uint8_t> EncodeCloud(std::span<const Eigen::Vector3f> points) {
+  const std::size_t n = points.size();
+  const std::size_t raw_size = n * 12;
+  // byte plane b holds byte b of every point's 12 bytes
+  std::vector<uint8_t> shuffled(raw_size);
+  const auto* raw = reinterpret_cast<const uint8_t*>(points.data());
+  static_assert(sizeof(Eigen::Vector3f) == 12);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int b = 0; b < 12; ++b) shuffled[b * n + i] = raw[i * 12 + b];
+  }
+  uLongf packed_size = compressBound(static_cast<uLong>(raw_size));
+  std::vector<uint8_t> out(8 + packed_size);
+  const uint32_t count = static_cast<uint32_t>(n);
+  std::memcpy(out.data(), &kCloudMagic, 4);
+  std::memcpy(out.data() + 4, &count, 4);
+  if (compress2(out.data() + 8, &packed_size, shuffled.data(), static_cast<uLong>(raw_size), 6) !=
+      Z_OK) {
+    throw std::runtime_error("zlib could not compress a cloud");
+  }
+  out.resize(8 + packed_size);
+  return out;
+}
+
+Result<std::vector<Eigen::Vector3f>> DecodeCloud(std::span<const uint8_t> bytes) {
+  using R = Result<std::vector<Eigen::Vector3f>>;
+  uint32_t magic = 0;
+  uint32_t count = 0;
+  if (bytes.size() < 8) return R::Error("cloud data is truncated");
+  std::memcpy(&magic, bytes.data(), 4);
+  std::memcpy(&count, bytes.data() + 4, 4);
+  if (magic != kCloudMagic) return R::Error("cloud data has a bad magic number");
+  const std::size_t raw_size = static_cast<std::size_t>(count) * 12;
+  std::vector<uint8_t> shuffled(raw_size);
+  uLongf out_size = static_cast<uLongf>(raw_size);
+  if (uncompress(shuffled.data(), &out_size, bytes.data() + 8,
+                 static_cast<uLong>(bytes.size() - 8)) != Z_OK ||
+      out_size != raw_size) {
+    return R::Error("cloud data is corrupted");
+  }
+  std::vector<Eigen::Vector3f> points(count);
+  auto* raw = reinterpret_cast<uint8_t*>(points.data());
+  for (std::size_t i = 0; i < count; ++i) {
+    for (int b = 0; b < 12; ++b) raw[i * 12 + b] = shuffled[b * count + i];
+  }
+  return R::Ok(std::move(points));
+}
+
+}  // namespace binpick::storage

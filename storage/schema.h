@@ -1,0 +1,178 @@
+#pragma once
+/// @file
+/// The store's schema and its forward migrations. Internal to binpick_storage.
+
+namespace binpick::storage::internal {
+
+/// PRAGMA application_id of a binpick store ("BPK1").
+inline constexpr int kApplicationId = 0x42504B31;
+
+/// Migration i takes a store from schema version i to i + 1. Index 0 creates the schema on an
+/// empty database. Each runs inside one transaction.
+inline constexpr const char* kMigrations[] = {
+    // 0 -> 1
+    R"sql(
+CREATE TABLE store_info (
+  key   TEXT PRIMARY KEY,
+  value TEXT NOT NULL
+) WITHOUT ROWID;
+
+CREATE TABLE parts (
+  id          INTEGER PRIMARY KEY,
+  name        TEXT NOT NULL UNIQUE,
+  units       TEXT NOT NULL DEFAULT 'm',
+  mesh_format TEXT NOT NULL CHECK (mesh_format IN ('stl', 'ply')),
+  mesh        BLOB NOT NULL,
+  created_at  TEXT NOT NULL
+);
+
+CREATE TABLE grippers (
+  id         INTEGER PRIMARY KEY,
+  name       TEXT NOT NULL,
+  model_json TEXT NOT NULL,
+  created_at TEXT NOT NULL
+);
+
+CREATE TABLE grasps (
+  part_id   INTEGER NOT NULL REFERENCES parts(id) ON DELETE CASCADE,
+  idx       INTEGER NOT NULL,
+  px REAL NOT NULL, py REAL NOT NULL, pz REAL NOT NULL,
+  qw REAL NOT NULL, qx REAL NOT NULL, qy REAL NOT NULL, qz REAL NOT NULL,
+  theta1    REAL NOT NULL,
+  theta2    REAL NOT NULL,
+  stability REAL NOT NULL,
+  PRIMARY KEY (part_id, idx)
+) WITHOUT ROWID;
+
+CREATE TABLE trials (
+  id               INTEGER PRIMARY KEY,
+  created_at       TEXT NOT NULL,
+  source           TEXT NOT NULL CHECK (source IN ('simulated', 'real', 'imported', 'synthetic')),
+  source_detail    TEXT NOT NULL DEFAULT '',
+  seed             INTEGER,
+  part_id          INTEGER REFERENCES parts(id),
+  gripper_id       INTEGER REFERENCES grippers(id),
+  outcome          TEXT NOT NULL CHECK (outcome IN ('success', 'failure', 'unknown')),
+  label            TEXT NOT NULL CHECK (label IN ('success', 'failure', 'unlabelled')),
+  label_version    INTEGER NOT NULL DEFAULT 0,
+  chosen_candidate INTEGER,
+  grasp_px REAL, grasp_py REAL, grasp_pz REAL,
+  grasp_qw REAL, grasp_qx REAL, grasp_qy REAL, grasp_qz REAL,
+  grasp_preshape   REAL,
+  grasp_opening    REAL,
+  n                INTEGER,
+  sum_h            REAL,
+  sum_d            REAL,
+  histogram        BLOB,
+  removed_as_target INTEGER,
+  pose_count       INTEGER NOT NULL,
+  candidate_count  INTEGER NOT NULL,
+  contact_count    INTEGER NOT NULL
+);
+-- a covering index of what a listing reads: scanning it touches a tenth of the table's pages
+CREATE INDEX trials_listing ON trials(id, label, outcome, source, part_id, n);
+CREATE INDEX trials_by_label ON trials(label);
+
+CREATE TABLE sensor_data (
+  trial_id   INTEGER PRIMARY KEY REFERENCES trials(id) ON DELETE CASCADE,
+  kind       TEXT NOT NULL CHECK (kind IN ('depth_png', 'cloud')),
+  data       BLOB NOT NULL,
+  points     INTEGER NOT NULL,
+  width INTEGER, height INTEGER, fx REAL, fy REAL, cx REAL, cy REAL, depth_unit REAL,
+  cam_px REAL, cam_py REAL, cam_pz REAL, cam_qw REAL, cam_qx REAL, cam_qy REAL, cam_qz REAL
+);
+
+CREATE TABLE part_poses (
+  trial_id INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+  idx      INTEGER NOT NULL,
+  part_id  INTEGER REFERENCES parts(id),
+  px REAL NOT NULL, py REAL NOT NULL, pz REAL NOT NULL,
+  qw REAL NOT NULL, qx REAL NOT NULL, qy REAL NOT NULL, qz REAL NOT NULL,
+  error    REAL NOT NULL,
+  true_px REAL, true_py REAL, true_pz REAL, true_qw REAL, true_qx REAL, true_qy REAL, true_qz REAL,
+  PRIMARY KEY (trial_id, idx)
+) WITHOUT ROWID;
+
+CREATE TABLE candidates (
+  trial_id   INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+  idx        INTEGER NOT NULL,
+  object_idx INTEGER NOT NULL,
+  grasp_idx  INTEGER NOT NULL,
+  px REAL NOT NULL, py REAL NOT NULL, pz REAL NOT NULL,
+  qw REAL NOT NULL, qx REAL NOT NULL, qy REAL NOT NULL, qz REAL NOT NULL,
+  preshape   REAL NOT NULL,
+  opening    REAL NOT NULL,
+  stability  REAL NOT NULL,
+  subset     INTEGER NOT NULL,
+  reachable  INTEGER NOT NULL,
+  fate       TEXT NOT NULL CHECK (fate IN ('chosen', 'unreachable', 'predicted-failure', 'lower-index', 'later-subset')),
+  n INTEGER, sum_h REAL, sum_d REAL, histogram BLOB, removed_as_target INTEGER,
+  model_id   INTEGER REFERENCES models(id),
+  predicted  INTEGER,
+  score      REAL,
+  PRIMARY KEY (trial_id, idx)
+) WITHOUT ROWID;
+
+CREATE TABLE contacts (
+  trial_id INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+  idx      INTEGER NOT NULL,
+  finger   INTEGER NOT NULL CHECK (finger IN (-1, 1)),
+  part_idx INTEGER NOT NULL,
+  phase    TEXT NOT NULL CHECK (phase IN ('approach', 'closing', 'lift', 'transfer')),
+  time     REAL NOT NULL,
+  PRIMARY KEY (trial_id, idx)
+) WITHOUT ROWID;
+
+CREATE TABLE label_changes (
+  id         INTEGER PRIMARY KEY,
+  trial_id   INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+  version    INTEGER NOT NULL,
+  old_label  TEXT CHECK (old_label IN ('success', 'failure', 'unlabelled')),
+  new_label  TEXT NOT NULL CHECK (new_label IN ('success', 'failure', 'unlabelled')),
+  changed_by TEXT NOT NULL,
+  changed_at TEXT NOT NULL,
+  reason     TEXT NOT NULL DEFAULT '',
+  undoes     INTEGER REFERENCES label_changes(id),
+  undone_by  INTEGER REFERENCES label_changes(id),
+  redoes     INTEGER REFERENCES label_changes(id),
+  UNIQUE (trial_id, version)
+);
+
+CREATE TABLE models (
+  id              INTEGER PRIMARY KEY,
+  kind            TEXT NOT NULL CHECK (kind IN ('svm', 'rf')),
+  created_at      TEXT NOT NULL,
+  params_json     TEXT NOT NULL,
+  training_digest TEXT NOT NULL,
+  training_size   INTEGER NOT NULL,
+  cv_json         TEXT NOT NULL,
+  bytes           BLOB NOT NULL,
+  notes           TEXT NOT NULL DEFAULT ''
+);
+
+CREATE TABLE model_training_set (
+  model_id      INTEGER NOT NULL REFERENCES models(id) ON DELETE CASCADE,
+  trial_id      INTEGER NOT NULL REFERENCES trials(id),
+  label_version INTEGER NOT NULL,
+  label         TEXT NOT NULL CHECK (label IN ('success', 'failure')),
+  PRIMARY KEY (model_id, trial_id)
+) WITHOUT ROWID;
+
+CREATE TABLE predictions (
+  model_id   INTEGER NOT NULL REFERENCES models(id) ON DELETE CASCADE,
+  trial_id   INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+  success    INTEGER NOT NULL,
+  score      REAL NOT NULL,
+  created_at TEXT NOT NULL,
+  PRIMARY KEY (model_id, trial_id)
+) WITHOUT ROWID;
+
+CREATE VIEW trial_overview AS
+  SELECT t.id, t.created_at, t.source, t.outcome, t.label, t.n, t.sum_h, t.sum_d,
+         (SELECT CASE p.success WHEN 1 THEN 'success' ELSE 'failure' END
+            FROM predictions p WHERE p.trial_id = t.id ORDER BY p.model_id DESC LIMIT 1) AS predicted
+    FROM trials t;
+)sql",
+};
+
+}  // namespace binpick::storage::internal

@@ -1,0 +1,243 @@
+#pragma once
+/// @file
+/// The trial store: one SQLite file of picking trials, labels with their full history, and
+/// models with their provenance (schema and queries in docs/storage.md). No SQLite type appears
+/// here. A Store is used from one thread; several processes may open the same file (WAL: one
+/// writer, any number of readers).
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/camera.h"
+#include "core/discriminator.h"
+#include "core/features.h"
+#include "core/grasp_selection.h"
+#include "core/result.h"
+
+namespace binpick::storage {
+
+/// The schema version this binpick writes (PRAGMA user_version).
+inline constexpr int kSchemaVersion = 1;
+
+/// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
+enum class Label { kUnlabelled, kSuccess, kFailure };
+/// What the cell reported.
+enum class Outcome { kUnknown, kSuccess, kFailure };
+/// Where a trial came from: the simulated cell, a real cell, an imported file, or the
+/// rule-labelled synthetic scenes (a stand-in, docs/learning.md).
+enum class TrialSource { kSimulated, kReal, kImported, kSynthetic };
+
+std::string_view LabelName(Label l);         ///< "success", "failure", "unlabelled"
+std::string_view OutcomeName(Outcome o);     ///< "success", "failure", "unknown"
+std::string_view SourceName(TrialSource s);  ///< "simulated", "real", "imported", "synthetic"
+std::optional<Label> ParseLabel(std::string_view s);
+std::optional<Outcome> ParseOutcome(std::string_view s);
+std::optional<TrialSource> ParseSource(std::string_view s);
+/// The label an outcome implies: success → success, failure → failure, unknown → unlabelled.
+Label LabelOf(Outcome o);
+
+/// A part pose estimated in a trial, with its estimation error and the truth where known.
+struct PartPoseRecord {
+  std::optional<int64_t> part_id;
+  core::Pose X_WO = core::Pose::Identity();
+  double error = 0;                     ///< the estimator's error norm [m]
+  std::optional<core::Pose> X_WO_true;  ///< ground truth (simulated cell)
+};
+
+/// One grasp candidate of a trial and what selection made of it.
+struct CandidateRecord {
+  int object = 0;  ///< index into the trial's poses
+  int grasp = 0;   ///< index into the part's grasp database
+  core::Grasp grasp_W;
+  double stability = 0;
+  int subset = 0;
+  bool reachable = false;
+  core::CandidateFate fate = core::CandidateFate::kLaterSubset;
+  std::optional<core::SweptVolumeFeatures> features;
+  std::optional<int64_t> model_id;  ///< the model that predicted, if any
+  std::optional<core::Prediction> prediction;
+};
+
+/// A finger touching a part other than the target.
+struct ContactRecord {
+  int finger = 1;      ///< +1 or −1 (core::Finger)
+  int part_index = 0;  ///< index into the trial's poses
+  std::string phase;   ///< "approach", "closing", "lift" or "transfer"
+  double time = 0;     ///< since the approach started [s]
+};
+
+/// A stored prediction of a trial's executed grasp by a model.
+struct PredictionRecord {
+  int64_t model_id = 0;
+  core::Prediction prediction;
+};
+
+/// Everything the store keeps of one trial.
+struct TrialRecord {
+  int64_t id = 0;          ///< set by the store
+  std::string created_at;  ///< ISO 8601 UTC; set by the store when empty
+  TrialSource source = TrialSource::kImported;
+  std::string source_detail;     ///< e.g. the imported file's name
+  std::optional<uint64_t> seed;  ///< the simulated cell's seed
+  std::optional<int64_t> part_id;
+  std::optional<int64_t> gripper_id;
+  std::optional<core::DepthImage> depth;  ///< sensor data: a depth image, and/or
+  std::vector<Eigen::Vector3f> cloud;     ///< a cloud (imported clouds) [m, world]
+  std::vector<PartPoseRecord> poses;
+  std::vector<CandidateRecord> candidates;
+  std::optional<int> chosen_candidate;
+  std::optional<core::Grasp> executed_grasp;
+  std::optional<core::SweptVolumeFeatures> features;  ///< of the executed grasp
+  Outcome outcome = Outcome::kUnknown;
+  std::vector<ContactRecord> contacts;
+  Label label = Label::kUnlabelled;           ///< at ingest; later changes go through Relabel
+  int label_version = 0;                      ///< set by the store
+  std::vector<PredictionRecord> predictions;  ///< loaded; stored with AddPredictions
+};
+
+/// One row of a trial listing (LoadTrial has the rest, the creation time among it).
+struct TrialSummary {
+  int64_t id = 0;
+  TrialSource source = TrialSource::kImported;
+  std::optional<int64_t> part_id;
+  Outcome outcome = Outcome::kUnknown;
+  Label label = Label::kUnlabelled;
+  bool has_features = false;
+  std::optional<core::Prediction> prediction;  ///< by the filter's model (or the newest)
+};
+
+/// Filters of ListTrials; empty fields do not filter.
+struct TrialFilter {
+  std::optional<Label> label;
+  std::optional<Outcome> outcome;
+  std::optional<TrialSource> source;
+  std::optional<bool> predicted_success;  ///< needs a model: `model_id` or the newest one
+  std::optional<int64_t> model_id;        ///< whose predictions to report (default newest)
+};
+
+/// One entry of a trial's label history. Undo appends an entry; nothing is ever deleted.
+struct LabelChange {
+  int64_t id = 0;
+  int64_t trial_id = 0;
+  int version = 0;                 ///< the trial's label_version after this change (0 = ingest)
+  std::optional<Label> old_label;  ///< empty for the ingest entry
+  Label new_label = Label::kUnlabelled;
+  std::string changed_by;
+  std::string changed_at;
+  std::string reason;
+  std::optional<int64_t> undoes;     ///< the change this entry undid
+  std::optional<int64_t> undone_by;  ///< the entry that undid this one
+  std::optional<int64_t> redoes;     ///< the undo entry this one reverted
+};
+
+/// A trained model with its provenance.
+struct ModelRecord {
+  int64_t id = 0;
+  core::ModelKind kind = core::ModelKind::kLinearSvm;
+  std::string created_at;
+  std::string params_json;      ///< hyper-parameters and seed
+  std::string training_digest;  ///< SHA-256 of the training set (docs/storage.md)
+  int training_size = 0;
+  std::string cv_json;         ///< cross-validation metrics
+  std::vector<uint8_t> bytes;  ///< the model in the binpick model format
+  std::string notes;
+};
+
+/// One trial of a training set: the label version used.
+struct TrainingItem {
+  int64_t trial_id = 0;
+  int label_version = 0;
+  Label label = Label::kUnlabelled;
+};
+
+/// The SHA-256 (hex) of a training set: of the lines "trial_id label_version label\n" in
+/// trial order. Equal sets give equal digests; any relabel changes it.
+std::string TrainingSetDigest(std::vector<TrainingItem> items);
+
+/// A store file could not be used as asked (not SQLite, from a newer binpick, missing, …).
+/// Operations on an open store report SQLite I/O failures by throwing std::runtime_error.
+class Store {
+ public:
+  /// How Open treats a missing file.
+  enum class Mode { kOpenExisting, kCreate };
+
+  /// Opens (and with kCreate creates) a store, migrating an older schema forward.
+  /// Errors (as values): missing file, not a SQLite database, corrupt, a schema newer than
+  /// kSchemaVersion, a SQLite database that is not a binpick store.
+  static core::Result<std::unique_ptr<Store>> Open(const std::filesystem::path& path, Mode mode);
+  ~Store();
+
+  const std::filesystem::path& path() const;
+  /// The histogram layout every trial's features use (set at creation).
+  core::FeatureLayout layout() const;
+
+  // parts, grippers, grasp databases
+  int64_t AddPart(const std::string& name, const std::string& mesh_format,
+                  std::span<const uint8_t> mesh, const std::string& units = "m");
+  std::optional<int64_t> FindPart(const std::string& name) const;
+  /// The part's mesh bytes and format; nullopt for an unknown id.
+  std::optional<std::pair<std::string, std::vector<uint8_t>>> PartMesh(int64_t part_id) const;
+  int64_t AddGripper(const core::GripperModel& gripper);
+  std::optional<core::GripperModel> LoadGripper(int64_t gripper_id) const;
+  /// Replaces the part's grasp database. @throws std::invalid_argument for an unknown part.
+  void SetGraspDatabase(int64_t part_id, const std::vector<core::GraspRecord>& grasps);
+  std::vector<core::GraspRecord> LoadGraspDatabase(int64_t part_id) const;
+
+  // trials
+  /// Writes the whole trial in one transaction and returns its id.
+  /// @throws std::invalid_argument for inconsistent records (features of another layout,
+  ///   a chosen candidate out of range, an unknown part or gripper id, an invalid depth image).
+  int64_t AddTrial(const TrialRecord& trial);
+  /// Writes many trials in one transaction (all or none) and returns their ids.
+  /// @throws std::invalid_argument as AddTrial; then nothing is written.
+  std::vector<int64_t> AddTrials(const std::vector<TrialRecord>& trials);
+  /// The trial, or nullopt for an unknown id. Without `sensor_data` the depth image and cloud
+  /// are left empty (fast).
+  std::optional<TrialRecord> LoadTrial(int64_t id, bool sensor_data = true) const;
+  /// The trial's cloud in the world frame (back-projected from its depth image, or decoded);
+  /// an error for an unknown id or damaged sensor data.
+  core::Result<std::vector<Eigen::Vector3f>> LoadCloud(int64_t id) const;
+  /// Trials in id order. @throws std::invalid_argument when predicted_success is asked and
+  ///   there is no model.
+  std::vector<TrialSummary> ListTrials(const TrialFilter& filter = {}) const;
+  int64_t TrialCount() const;
+  /// SQLite's integrity check plus binpick's own: every trial has as many poses, candidates and
+  /// contacts as it declares. An error lists the problems.
+  core::Result<core::Unit> CheckIntegrity() const;
+
+  // labels
+  /// Sets the label (a no-op change is still recorded), or an error for an unknown trial.
+  core::Result<LabelChange> Relabel(int64_t trial_id, Label label, const std::string& by,
+                                    const std::string& reason);
+  /// Undoes the trial's newest change that is not undone yet (ingest excepted): the label
+  /// goes back, and an entry recording the undo is appended. Error when nothing is left.
+  core::Result<LabelChange> Undo(int64_t trial_id, const std::string& by);
+  /// Re-applies the change undone most recently, as an editor's redo: possible after undos
+  /// until the next Relabel. Error when there is nothing to redo.
+  core::Result<LabelChange> Redo(int64_t trial_id, const std::string& by);
+  /// Every entry, oldest first; empty for an unknown trial.
+  std::vector<LabelChange> History(int64_t trial_id) const;
+
+  // models
+  /// Stores a model with its exact training set (in one transaction) and returns its id.
+  int64_t AddModel(const ModelRecord& model, const std::vector<TrainingItem>& training_set);
+  std::vector<ModelRecord> ListModels(bool with_bytes = false) const;
+  std::optional<ModelRecord> LoadModel(int64_t id) const;
+  std::vector<TrainingItem> TrainingSet(int64_t model_id) const;
+  /// Stores (or replaces) predictions of trials' executed grasps by a model.
+  void AddPredictions(int64_t model_id,
+                      const std::vector<std::pair<int64_t, core::Prediction>>& predictions);
+
+ private:
+  struct Impl;
+  explicit Store(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace binpick::storage

@@ -1,0 +1,524 @@
+#include "storage/store.h"
+
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <fstream>
+#include <map>
+
+#include <gtest/gtest.h>
+
+#include "core/random.h"
+#include "storage/codecs.h"
+
+namespace binpick::storage {
+namespace {
+
+class StoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           (std::string("binpick_store_") +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
+            std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    path_ = dir_ / "s.db";
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::unique_ptr<Store> Create() {
+    auto s = Store::Open(path_, Store::Mode::kCreate);
+    EXPECT_TRUE(s) << s.error();
+    return std::move(s).value();
+  }
+  std::filesystem::path dir_;
+  std::filesystem::path path_;
+};
+
+core::SweptVolumeFeatures SomeFeatures(int n) {
+  core::SweptVolumeFeatures f;
+  f.n = n;
+  f.sum_h = 0.01 * n;
+  f.sum_d = 0.002 * n;
+  f.histogram.assign(25, 0);
+  f.histogram[n % 25] = n;
+  f.removed_as_target = 3;
+  return f;
+}
+
+core::Pose SomePose(double a) {
+  core::Pose X = core::Pose::Identity();
+  X.linear() = Eigen::AngleAxisd(a, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  X.translation() = Eigen::Vector3d(a, -a, 2 * a);
+  return X;
+}
+
+// a depth image of a plane 0.8 m below a camera looking straight down, with a box on it
+core::DepthImage SomeDepth(int width, int height, core::Rng& rng) {
+  core::DepthImage d;
+  d.camera = {width,
+              height,
+              570.3 * width / 640.0,
+              570.3 * width / 640.0,
+              (width - 1) / 2.0,
+              (height - 1) / 2.0};
+  d.X_WC = core::Pose::Identity();
+  d.X_WC.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // z down, y flipped
+  d.X_WC.translation() = Eigen::Vector3d(0, 0, 0.8);
+  d.depth.resize(static_cast<std::size_t>(width) * height);
+  for (int v = 0; v < height; ++v) {
+    for (int u = 0; u < width; ++u) {
+      const bool box = std::abs(u - width / 2) < width / 6 && std::abs(v - height / 2) < height / 6;
+      const double z = (box ? 0.75 : 0.8) + 0.001 * core::StandardNormal(rng);
+      d.depth[static_cast<std::size_t>(v) * width + u] =
+          core::UniformUnit(rng) < 0.01 ? 0 : static_cast<uint16_t>(std::lround(z * 1000));
+    }
+  }
+  return d;
+}
+
+TrialRecord FullTrial(core::Rng& rng) {
+  TrialRecord t;
+  t.source = TrialSource::kSimulated;
+  t.source_detail = "sim cell";
+  t.seed = 1234567890123ULL;
+  t.depth = SomeDepth(64, 48, rng);
+  t.poses = {{std::nullopt, SomePose(0.1), 0.004, SomePose(0.11)},
+             {std::nullopt, SomePose(0.2), 0.009, std::nullopt}};
+  for (int i = 0; i < 6; ++i) {
+    CandidateRecord c;
+    c.object = i % 2;
+    c.grasp = i;
+    c.grasp_W = {SomePose(0.3 + i), 0.06, 0.03 + 0.001 * i};
+    c.stability = 1.0 - 0.1 * i;
+    c.subset = i / 2;
+    c.reachable = i != 3;
+    c.fate = i == 0   ? core::CandidateFate::kChosen
+             : i == 3 ? core::CandidateFate::kUnreachable
+                      : core::CandidateFate::kLaterSubset;
+    if (c.reachable) c.features = SomeFeatures(i + 1);
+    if (i == 1) c.prediction = core::Prediction{false, -0.25};
+    t.candidates.push_back(c);
+  }
+  t.chosen_candidate = 0;
+  t.executed_grasp = t.candidates[0].grasp_W;
+  t.features = t.candidates[0].features;
+  t.outcome = Outcome::kFailure;
+  t.label = Label::kFailure;
+  t.contacts = {{1, 1, "approach", 0.25}, {-1, 1, "closing", 0.6}};
+  return t;
+}
+
+void ExpectPoseEq(const core::Pose& a, const core::Pose& b) {
+  EXPECT_TRUE(a.translation().isApprox(b.translation(), 1e-12));
+  EXPECT_TRUE(a.linear().isApprox(b.linear(), 1e-12));
+}
+
+TEST_F(StoreTest, TrialRoundTripKeepsEveryField) {
+  auto store = Create();
+  core::Rng rng(1);
+  const TrialRecord in = FullTrial(rng);
+  const int64_t id = store->AddTrial(in);
+  const auto out = store->LoadTrial(id);
+  ASSERT_TRUE(out);
+  EXPECT_EQ(out->source, TrialSource::kSimulated);
+  EXPECT_EQ(out->source_detail, "sim cell");
+  EXPECT_EQ(out->seed, in.seed);
+  ASSERT_TRUE(out->depth);
+  EXPECT_EQ(out->depth->depth, in.depth->depth);  // lossless
+  EXPECT_EQ(out->depth->camera.fx, in.depth->camera.fx);
+  ExpectPoseEq(out->depth->X_WC, in.depth->X_WC);
+  ASSERT_EQ(out->poses.size(), 2u);
+  ExpectPoseEq(out->poses[0].X_WO, in.poses[0].X_WO);
+  ASSERT_TRUE(out->poses[0].X_WO_true);
+  ExpectPoseEq(*out->poses[0].X_WO_true, *in.poses[0].X_WO_true);
+  EXPECT_FALSE(out->poses[1].X_WO_true);
+  EXPECT_EQ(out->poses[1].error, 0.009);
+  ASSERT_EQ(out->candidates.size(), 6u);
+  for (std::size_t i = 0; i < 6; ++i) {
+    const auto& a = in.candidates[i];
+    const auto& b = out->candidates[i];
+    EXPECT_EQ(a.fate, b.fate);
+    EXPECT_EQ(a.reachable, b.reachable);
+    EXPECT_EQ(a.subset, b.subset);
+    EXPECT_EQ(a.grasp_W.grasp_opening, b.grasp_W.grasp_opening);
+    ExpectPoseEq(a.grasp_W.X_WG, b.grasp_W.X_WG);
+    ASSERT_EQ(a.features.has_value(), b.features.has_value());
+    if (a.features) {
+      EXPECT_EQ(a.features->histogram, b.features->histogram);
+      EXPECT_EQ(a.features->sum_h, b.features->sum_h);
+      EXPECT_EQ(a.features->removed_as_target, b.features->removed_as_target);
+    }
+    ASSERT_EQ(a.prediction.has_value(), b.prediction.has_value());
+  }
+  EXPECT_EQ(out->candidates[1].prediction->score, -0.25);
+  EXPECT_EQ(out->chosen_candidate, 0);
+  ASSERT_TRUE(out->executed_grasp);
+  ExpectPoseEq(out->executed_grasp->X_WG, in.executed_grasp->X_WG);
+  EXPECT_EQ(out->features->n, in.features->n);
+  EXPECT_EQ(out->outcome, Outcome::kFailure);
+  EXPECT_EQ(out->label, Label::kFailure);
+  ASSERT_EQ(out->contacts.size(), 2u);
+  EXPECT_EQ(out->contacts[1].phase, "closing");
+  EXPECT_EQ(out->contacts[1].finger, -1);
+  EXPECT_TRUE(store->CheckIntegrity()) << store->CheckIntegrity().error();
+  // without sensor data the rest is the same
+  const auto light = store->LoadTrial(id, false);
+  EXPECT_FALSE(light->depth);
+  EXPECT_EQ(light->candidates.size(), 6u);
+  EXPECT_FALSE(store->LoadTrial(id + 1));
+}
+
+TEST_F(StoreTest, CloudComesBackFromDepthOrFromCompressedPoints) {
+  auto store = Create();
+  core::Rng rng(2);
+  TrialRecord a = FullTrial(rng);
+  const int64_t with_depth = store->AddTrial(a);
+  const auto cloud = store->LoadCloud(with_depth);
+  ASSERT_TRUE(cloud) << cloud.error();
+  EXPECT_EQ(cloud.value(), core::DepthImageToCloud(*a.depth));
+  // the floor of the depth image is 0.8 m below the camera: world z about 0
+  int floor = 0;
+  for (const auto& p : cloud.value()) floor += std::abs(p.z()) < 0.005;
+  EXPECT_GT(floor, static_cast<int>(cloud.value().size() / 2));
+
+  TrialRecord b;
+  b.source = TrialSource::kImported;
+  for (int i = 0; i < 1000; ++i)
+    b.cloud.emplace_back(core::UniformReal(rng, -1, 1), 0.5f * i, 1e-3f * i);
+  const int64_t with_points = store->AddTrial(b);
+  EXPECT_EQ(store->LoadCloud(with_points).value(), b.cloud);
+  EXPECT_FALSE(store->LoadCloud(999));
+  TrialRecord nan_cloud;
+  nan_cloud.cloud = {{NAN, 0, 0}};
+  EXPECT_THROW(store->AddTrial(nan_cloud), std::invalid_argument);
+}
+
+TEST_F(StoreTest, PartsGrippersAndGraspDatabases) {
+  auto store = Create();
+  const std::vector<uint8_t> mesh = {1, 2, 3, 4};
+  const int64_t part = store->AddPart("bracket", "stl", mesh);
+  EXPECT_EQ(store->FindPart("bracket"), part);
+  EXPECT_FALSE(store->FindPart("tee"));
+  EXPECT_EQ(store->PartMesh(part)->second, mesh);
+  EXPECT_THROW(store->AddPart("bracket", "stl", mesh), std::invalid_argument);
+  core::GripperModel g;
+  g.finger_length = 0.05;
+  const int64_t gid = store->AddGripper(g);
+  EXPECT_EQ(store->LoadGripper(gid)->finger_length, 0.05);
+  std::vector<core::GraspRecord> db;
+  for (int i = 0; i < 172; ++i) db.push_back({SomePose(0.01 * i), {0.3, 0.31}, 1.0 / (i + 1)});
+  store->SetGraspDatabase(part, db);
+  const auto back = store->LoadGraspDatabase(part);
+  ASSERT_EQ(back.size(), 172u);
+  ExpectPoseEq(back[100].X_OG, db[100].X_OG);
+  EXPECT_EQ(back[100].stability, db[100].stability);
+  EXPECT_EQ(back[100].finger_joint_angles, db[100].finger_joint_angles);
+  EXPECT_THROW(store->SetGraspDatabase(part + 5, db), std::invalid_argument);
+  TrialRecord t;
+  t.part_id = part + 5;  // unknown part: the trial is refused whole
+  EXPECT_THROW(store->AddTrial(t), std::invalid_argument);
+  EXPECT_EQ(store->TrialCount(), 0);
+}
+
+TEST_F(StoreTest, ModelsKeepTheirTrainingSetAndPredictionsNameTheirModel) {
+  auto store = Create();
+  std::vector<TrainingItem> items;
+  for (int i = 0; i < 4; ++i) {
+    TrialRecord t;
+    t.outcome = i % 2 ? Outcome::kSuccess : Outcome::kFailure;
+    t.label = LabelOf(t.outcome);
+    t.features = SomeFeatures(i);
+    const int64_t id = store->AddTrial(t);
+    items.push_back({id, 0, t.label});
+  }
+  ModelRecord m;
+  m.kind = core::ModelKind::kRandomForest;
+  m.params_json = R"({"trees":200})";
+  m.cv_json = "{}";
+  m.bytes = {9, 8, 7};
+  const int64_t mid = store->AddModel(m, items);
+  const auto loaded = store->LoadModel(mid);
+  ASSERT_TRUE(loaded);
+  EXPECT_EQ(loaded->bytes, m.bytes);
+  EXPECT_EQ(loaded->training_size, 4);
+  EXPECT_EQ(loaded->training_digest, TrainingSetDigest(items));
+  EXPECT_EQ(store->TrainingSet(mid).size(), 4u);
+  store->AddPredictions(mid, {{items[0].trial_id, {true, 0.8}}, {items[1].trial_id, {false, 0.2}}});
+  const auto t0 = store->LoadTrial(items[0].trial_id, false);
+  ASSERT_EQ(t0->predictions.size(), 1u);
+  EXPECT_EQ(t0->predictions[0].model_id, mid);
+  EXPECT_EQ(t0->predictions[0].prediction.score, 0.8);
+  TrialFilter yes;
+  yes.predicted_success = true;
+  const auto rows = store->ListTrials(yes);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].id, items[0].trial_id);
+  // an unlabelled trial cannot be in a training set
+  EXPECT_THROW(store->AddModel(m, {{items[0].trial_id, 0, Label::kUnlabelled}}),
+               std::invalid_argument);
+  EXPECT_EQ(store->ListModels().size(), 1u);
+}
+
+TEST_F(StoreTest, DigestChangesWithAnyLabelVersion) {
+  const std::vector<TrainingItem> a = {{1, 0, Label::kSuccess}, {2, 0, Label::kFailure}};
+  std::vector<TrainingItem> b = {{2, 0, Label::kFailure}, {1, 0, Label::kSuccess}};
+  EXPECT_EQ(TrainingSetDigest(a), TrainingSetDigest(b));  // order does not matter
+  b[0].label_version = 1;
+  EXPECT_NE(TrainingSetDigest(a), TrainingSetDigest(b));
+  EXPECT_EQ(TrainingSetDigest(a).size(), 64u);
+}
+
+TEST_F(StoreTest, FiltersByLabelOutcomeAndSource) {
+  auto store = Create();
+  for (int i = 0; i < 30; ++i) {
+    TrialRecord t;
+    t.source = i % 3 == 0 ? TrialSource::kReal : TrialSource::kSimulated;
+    t.outcome = i % 2 ? Outcome::kSuccess : Outcome::kFailure;
+    t.label = i % 5 == 0 ? Label::kUnlabelled : LabelOf(t.outcome);
+    store->AddTrial(t);
+  }
+  TrialFilter f;
+  f.label = Label::kUnlabelled;
+  EXPECT_EQ(store->ListTrials(f).size(), 6u);
+  f = {};
+  f.outcome = Outcome::kSuccess;
+  f.source = TrialSource::kReal;
+  for (const auto& r : store->ListTrials(f)) {
+    EXPECT_EQ(r.outcome, Outcome::kSuccess);
+    EXPECT_EQ(r.source, TrialSource::kReal);
+  }
+  EXPECT_EQ(store->ListTrials(f).size(), 5u);  // i = 3, 9, 15, 21, 27
+  f = {};
+  f.predicted_success = true;
+  EXPECT_THROW(store->ListTrials(f), std::invalid_argument);  // no model yet
+}
+
+TEST_F(StoreTest, RelabelUndoRedoAgainstAReferenceModel) {
+  auto store = Create();
+  TrialRecord t;
+  t.outcome = Outcome::kSuccess;
+  t.label = Label::kSuccess;
+  const int64_t id = store->AddTrial(t);
+  // the reference: the current label and a stack of undoable (old, new) changes
+  Label current = Label::kSuccess;
+  std::vector<std::pair<Label, Label>> done;
+  std::vector<std::pair<Label, Label>> undone;
+  core::Rng rng(17);
+  const Label labels[] = {Label::kSuccess, Label::kFailure, Label::kUnlabelled};
+  int entries = 1;
+  for (int step = 0; step < 300; ++step) {
+    const uint64_t op = core::UniformIndex(rng, 4);
+    if (op <= 1) {
+      const Label next = labels[core::UniformIndex(rng, 3)];
+      ASSERT_TRUE(store->Relabel(id, next, "tester", "step " + std::to_string(step)));
+      done.emplace_back(current, next);
+      undone.clear();
+      current = next;
+      ++entries;
+    } else if (op == 2) {
+      auto r = store->Undo(id, "tester");
+      ASSERT_EQ(r.ok(), !done.empty()) << step;
+      if (r) {
+        current = done.back().first;
+        undone.push_back(done.back());
+        done.pop_back();
+        ++entries;
+      }
+    } else {
+      auto r = store->Redo(id, "tester");
+      ASSERT_EQ(r.ok(), !undone.empty()) << step;
+      if (r) {
+        current = undone.back().second;
+        done.push_back(undone.back());
+        undone.pop_back();
+        ++entries;
+      }
+    }
+    ASSERT_EQ(store->LoadTrial(id, false)->label, current) << "step " << step;
+  }
+  const auto history = store->History(id);
+  ASSERT_EQ(static_cast<int>(history.size()), entries);
+  // versions are consecutive, each entry starts where the previous ended, nothing is lost
+  for (std::size_t i = 1; i < history.size(); ++i) {
+    EXPECT_EQ(history[i].version, static_cast<int>(i));
+    EXPECT_EQ(*history[i].old_label, history[i - 1].new_label);
+  }
+  EXPECT_EQ(store->LoadTrial(id, false)->label_version, entries - 1);
+  EXPECT_EQ(store->LoadTrial(id, false)->outcome, Outcome::kSuccess);  // the outcome never moves
+  EXPECT_FALSE(store->Relabel(id + 1, Label::kFailure, "x", ""));
+}
+
+TEST_F(StoreTest, OpeningBadFilesIsAnErrorAndChangesNothing) {
+  EXPECT_NE(Store::Open(path_, Store::Mode::kOpenExisting).error().find("no such store"),
+            std::string::npos);
+  // not SQLite
+  const std::filesystem::path text = dir_ / "notes.txt";
+  std::ofstream(text) << "hello";
+  auto r = Store::Open(text, Store::Mode::kOpenExisting);
+  EXPECT_NE(r.error().find("not a SQLite database"), std::string::npos);
+  std::ifstream in(text);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "hello");
+  // SQLite, but someone else's
+  const std::filesystem::path other = dir_ / "other.db";
+  sqlite3* db = nullptr;
+  sqlite3_open(other.c_str(), &db);
+  sqlite3_exec(db, "CREATE TABLE t (x)", nullptr, nullptr, nullptr);
+  sqlite3_close(db);
+  EXPECT_NE(Store::Open(other, Store::Mode::kOpenExisting).error().find("not a binpick store"),
+            std::string::npos);
+  // a truncated store
+  { Create()->AddTrial(TrialRecord{}); }
+  const std::filesystem::path cut = dir_ / "cut.db";
+  {
+    std::ifstream src(path_, std::ios::binary);
+    std::string bytes(std::istreambuf_iterator<char>(src), {});
+    std::ofstream(cut, std::ios::binary) << bytes.substr(0, 100);
+  }
+  auto truncated = Store::Open(cut, Store::Mode::kOpenExisting);
+  EXPECT_FALSE(truncated);
+}
+
+TEST_F(StoreTest, NewerSchemaIsRefusedAndTheFileLeftAlone) {
+  { Create(); }
+  sqlite3* db = nullptr;
+  sqlite3_open(path_.c_str(), &db);
+  sqlite3_exec(db, "PRAGMA user_version = 7", nullptr, nullptr, nullptr);
+  sqlite3_close(db);
+  const auto before = std::filesystem::file_size(path_);
+  auto r = Store::Open(path_, Store::Mode::kOpenExisting);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("schema version 7, newer"), std::string::npos) << r.error();
+  EXPECT_EQ(std::filesystem::file_size(path_), before);
+  sqlite3_open(path_.c_str(), &db);
+  sqlite3_stmt* s = nullptr;
+  sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, nullptr);
+  sqlite3_step(s);
+  EXPECT_EQ(sqlite3_column_int(s, 0), 7);
+  sqlite3_finalize(s);
+  sqlite3_close(db);
+}
+
+TEST_F(StoreTest, MigratesFromVersionZero) {
+  // version 0 is an empty SQLite file: creating migrates it to the current schema
+  sqlite3* db = nullptr;
+  sqlite3_open(path_.c_str(), &db);
+  sqlite3_close(db);
+  auto r = Store::Open(path_, Store::Mode::kCreate);
+  ASSERT_TRUE(r) << r.error();
+  EXPECT_TRUE(r.value()->CheckIntegrity());
+  sqlite3_open(path_.c_str(), &db);
+  sqlite3_stmt* s = nullptr;
+  sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, nullptr);
+  sqlite3_step(s);
+  EXPECT_EQ(sqlite3_column_int(s, 0), kSchemaVersion);
+  sqlite3_finalize(s);
+  sqlite3_prepare_v2(db, "PRAGMA journal_mode", -1, &s, nullptr);
+  sqlite3_step(s);
+  EXPECT_STREQ(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)), "wal");
+  sqlite3_finalize(s);
+  sqlite3_close(db);
+}
+
+TEST_F(StoreTest, KilledWriterLeavesEveryTrialCompleteOrAbsent) {
+  { Create(); }
+  core::Rng delays(5);
+  for (int round = 0; round < 3; ++round) {
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      // the child writes big trials until it is killed
+      auto store = Store::Open(path_, Store::Mode::kOpenExisting);
+      if (!store) ::_exit(3);
+      core::Rng rng(100 + round);
+      for (int i = 0; i < 100000; ++i) {
+        TrialRecord t = FullTrial(rng);
+        t.depth = SomeDepth(320, 240, rng);
+        for (int k = 0; k < 300; ++k) t.candidates.push_back(t.candidates[k % 6]);
+        store.value()->AddTrial(t);
+      }
+      ::_exit(0);
+    }
+    ::usleep(static_cast<useconds_t>(150000 + core::UniformIndex(delays, 250000)));
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    EXPECT_TRUE(WIFSIGNALED(status)) << "the writer finished before it was killed";
+    auto store = Store::Open(path_, Store::Mode::kOpenExisting);
+    ASSERT_TRUE(store) << store.error();
+    const auto ok = store.value()->CheckIntegrity();
+    EXPECT_TRUE(ok) << ok.error();
+    EXPECT_GT(store.value()->TrialCount(), 0);
+    for (const auto& row : store.value()->ListTrials()) {
+      const auto t = store.value()->LoadTrial(row.id);
+      ASSERT_TRUE(t);
+      EXPECT_TRUE(t->depth) << row.id;
+      EXPECT_EQ(t->candidates.size(), 306u) << row.id;
+    }
+  }
+}
+
+TEST_F(StoreTest, ReaderAndWriterInTwoProcesses) {
+  { Create(); }
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    auto store = Store::Open(path_, Store::Mode::kOpenExisting);
+    if (!store) ::_exit(3);
+    core::Rng rng(9);
+    for (int i = 0; i < 150; ++i) store.value()->AddTrial(FullTrial(rng));
+    ::_exit(0);
+  }
+  auto reader = Store::Open(path_, Store::Mode::kOpenExisting);
+  ASSERT_TRUE(reader);
+  std::size_t last = 0;
+  int reads = 0;
+  int status = 0;
+  while (::waitpid(child, &status, WNOHANG) == 0) {
+    const auto rows = reader.value()->ListTrials();
+    EXPECT_GE(rows.size(), last);  // never goes backwards, never fails busy
+    last = rows.size();
+    if (!rows.empty()) {
+      EXPECT_TRUE(reader.value()->LoadTrial(rows.back().id));
+    }
+    ++reads;
+  }
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  EXPECT_EQ(reader.value()->ListTrials().size(), 150u);
+  EXPECT_GT(reads, 3);
+}
+
+TEST(Codecs, DepthPngIsLosslessAndBadBytesAreErrors) {
+  core::Rng rng(3);
+  const core::DepthImage d = SomeDepth(640, 480, rng);
+  const auto png = EncodeDepthPng(d);
+  const auto back = DecodeDepthPng(png, d.camera);
+  ASSERT_TRUE(back) << back.error();
+  EXPECT_EQ(back.value(), d.depth);
+  EXPECT_FALSE(DecodeDepthPng(std::vector<uint8_t>{1, 2, 3}, d.camera));
+  core::PinholeCamera small = d.camera;
+  small.width = 320;
+  EXPECT_NE(DecodeDepthPng(png, small).error().find("640x480"), std::string::npos);
+}
+
+TEST(Codecs, CloudCodecIsLossless) {
+  core::Rng rng(4);
+  std::vector<Eigen::Vector3f> points;
+  for (int i = 0; i < 5000; ++i) {
+    points.emplace_back(core::UniformReal(rng, -1, 1), core::UniformReal(rng, -1, 1),
+                        core::UniformReal(rng, 0, 1));
+  }
+  auto bytes = EncodeCloud(points);
+  EXPECT_EQ(DecodeCloud(bytes).value(), points);
+  bytes[bytes.size() / 2] ^= 0xFF;
+  EXPECT_FALSE(DecodeCloud(bytes));
+  EXPECT_FALSE(DecodeCloud(std::vector<uint8_t>{1, 2}));
+  EXPECT_TRUE(DecodeCloud(EncodeCloud({})).value().empty());
+}
+
+}  // namespace
+}  // namespace binpick::storage
