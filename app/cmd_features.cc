@@ -37,7 +37,9 @@ core::Pose ParsePose(const std::string& text) {
       v.push_back(std::stod(item, &used));
       if (used != item.size()) throw std::invalid_argument(item);
     } catch (const std::exception&) {
-      throw std::invalid_argument("--target-pose '" + text + "': '" + item + "' is not a number");
+      throw std::invalid_argument("--target-pose '" + text + "': '" + item +
+                                  "' is not a number");  // NOLINT(performance-inefficient-string-concatenation):
+                                                         // an error path
     }
   }
   if (v.size() != 7) {

@@ -48,7 +48,6 @@ std::unique_ptr<core::Discriminator> LoadStoredModel(const Store& store, int64_t
 
 namespace {
 
-
 nlohmann::ordered_json PoseJson(const core::Pose& X) {
   const Eigen::Quaterniond q(X.linear());
   const Eigen::Vector3d p = X.translation();
@@ -267,7 +266,7 @@ void RunExport(const ExportOptions& o) {
       table.rows.push_back(*trial->features);
       table.labels.push_back(row.label == Label::kSuccess ? 1 : -1);
       table.trial_ids.push_back(row.id);
-      if (model) table.predictions.push_back(model->Predict(*trial->features));
+      if (model) table.predictions.emplace_back(model->Predict(*trial->features));
     }
     if (auto w = storage::WriteTextFileAtomic(o.features, storage::FeatureTableToCsv(table)); !w) {
       throw std::runtime_error(w.error());

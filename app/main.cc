@@ -8,7 +8,7 @@
 
 #include "app/commands.h"
 
-int main(int argc, char** argv) {
+int main(int argc, char** argv) try {
   CLI::App app{"binpick: learning-based randomized bin-picking workbench (Harada et al.)",
                "binpick"};
   app.require_subcommand(1);
@@ -34,4 +34,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+} catch (const std::exception& e) {
+  // setting up the commands failed: still one line and exit code 1
+  std::cerr << "binpick: error: " << e.what() << "\n";
+  return 1;
 }

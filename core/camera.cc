@@ -39,7 +39,7 @@ std::vector<Eigen::Vector3f> DepthImageToCloud(const DepthImage& image) {
       if (raw == 0) continue;
       const double z = raw * image.depth_unit;
       const Eigen::Vector3d p_C((u - k.cx) / k.fx * z, yn * z, z);
-      out.push_back((R * p_C + t).cast<float>());
+      out.emplace_back((R * p_C + t).cast<float>());
     }
   }
   return out;

@@ -26,7 +26,9 @@ namespace binpick::core::internal {
   } while (false)
 
 /// Throws std::invalid_argument with the streamed `message` when `condition` is false.
-/// `message` is an ostream expression, e.g. `"margin must be >= 0, got " << margin`.
+/// `message` is an ostream expression, e.g. `"margin must be >= 0, got " << margin`, so it
+/// cannot be parenthesised.
+// NOLINTBEGIN(bugprone-macro-parentheses)
 #define BINPICK_THROW_UNLESS(condition, message)       \
   do {                                                 \
     if (!(condition)) {                                \
@@ -35,3 +37,4 @@ namespace binpick::core::internal {
       throw std::invalid_argument(binpick_oss_.str()); \
     }                                                  \
   } while (false)
+// NOLINTEND(bugprone-macro-parentheses)

@@ -98,7 +98,10 @@ SweptVolumeFeatures FeatureExtractor::Compute(const CloudIndex& cloud, const Gra
     const Box& approach = volume.inflated_approach_box(finger);
     const Box& closing = volume.inflated_closing_box(finger);
     for (const Box* box : {&approach, &closing}) {
-      const auto [lo, hi] = loose(*box);
+      // named pairs, not a structured binding: clang 14 cannot capture those in a lambda
+      const std::pair<Eigen::Array3f, Eigen::Array3f> bounds = loose(*box);
+      const Eigen::Array3f lo = bounds.first;
+      const Eigen::Array3f hi = bounds.second;
       const bool is_closing = box == &closing;
       cloud.ForEachNearOrientedBox(
           grasp.X_WG, *box, [&](uint32_t index, const Eigen::Vector3f& p_W) {

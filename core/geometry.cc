@@ -89,7 +89,7 @@ TriangleMesh Transformed(const TriangleMesh& mesh, const Pose& X_AB) {
 void Append(TriangleMesh& mesh, const TriangleMesh& other) {
   const int offset = static_cast<int>(mesh.vertices.size());
   mesh.vertices.insert(mesh.vertices.end(), other.vertices.begin(), other.vertices.end());
-  for (const Eigen::Vector3i& f : other.faces) mesh.faces.push_back(f.array() + offset);
+  for (const Eigen::Vector3i& f : other.faces) mesh.faces.emplace_back(f.array() + offset);
 }
 
 }  // namespace binpick::core

@@ -265,7 +265,7 @@ class TreeBuilder {
       for (int j = begin; j < end; ++j) {
         // branch-free: the side is a coin flip to the predictor
         const Entry e = list[j];
-        const int left = goes_left_[e.sample];
+        const int left = static_cast<unsigned char>(goes_left_[e.sample]);
         list[l] = e;
         scratch_[r] = e;
         l += left;

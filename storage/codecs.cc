@@ -86,7 +86,8 @@ Result<std::vector<uint16_t>> DecodeDepthPng(std::span<const uint8_t> png,
   }
   std::vector<uint16_t> depth(static_cast<std::size_t>(mat.rows) * mat.cols);
   for (int r = 0; r < mat.rows; ++r)
-    std::memcpy(&depth[static_cast<std::size_t>(r) * mat.cols], mat.ptr<uint16_t>(r), mat.cols * 2);
+    std::memcpy(&depth[static_cast<std::size_t>(r) * mat.cols], mat.ptr<uint16_t>(r),
+                static_cast<std::size_t>(mat.cols) * 2);
   return R::Ok(std::move(depth));
 }
 
@@ -136,7 +137,8 @@ Result<std::vector<Eigen::Vector3f>> DecodeCloud(std::span<const uint8_t> bytes)
   std::vector<Eigen::Vector3f> points(count);
   auto* raw = reinterpret_cast<uint8_t*>(points.data());
   for (std::size_t i = 0; i < count; ++i) {
-    for (int b = 0; b < 12; ++b) raw[i * 12 + b] = shuffled[b * count + i];
+    for (int b = 0; b < 12; ++b)
+      raw[i * 12 + b] = shuffled[static_cast<std::size_t>(b) * count + i];
   }
   return R::Ok(std::move(points));
 }

@@ -38,9 +38,9 @@ constexpr NameEntry<Label> kLabelNames[] = {
 constexpr NameEntry<Outcome> kOutcomeNames[] = {
     {Outcome::kSuccess, "success"}, {Outcome::kFailure, "failure"}, {Outcome::kUnknown, "unknown"}};
 constexpr NameEntry<TrialSource> kSourceNames[] = {{TrialSource::kSimulated, "simulated"},
-                                                 {TrialSource::kReal, "real"},
-                                                 {TrialSource::kImported, "imported"},
-                                                 {TrialSource::kSynthetic, "synthetic"}};
+                                                   {TrialSource::kReal, "real"},
+                                                   {TrialSource::kImported, "imported"},
+                                                   {TrialSource::kSynthetic, "synthetic"}};
 
 template <typename E, std::size_t N>
 std::string_view NameIn(const NameEntry<E> (&table)[N], E value) {
@@ -789,7 +789,8 @@ std::vector<TrialSummary> Store::ListTrials(const TrialFilter& filter) const {
   BINPICK_THROW_UNLESS(!filter.predicted_success || model,
                        "filtering by prediction needs a model; the store has none");
   auto s = impl_->Prepare(
-      "SELECT id, source, part_id, outcome, label, n IS NOT NULL FROM trials INDEXED BY trials_listing "
+      "SELECT id, source, part_id, outcome, label, n IS NOT NULL FROM trials INDEXED BY "
+      "trials_listing "
       "WHERE (?1 IS NULL OR label = ?1) AND (?2 IS NULL OR outcome = ?2) AND (?3 IS NULL OR source "
       "= ?3) ORDER BY id");
   if (filter.label) {
@@ -817,7 +818,7 @@ std::vector<TrialSummary> Store::ListTrials(const TrialFilter& filter) const {
     r.outcome = ParseOutcome(s.TextView(3)).value_or(Outcome::kUnknown);
     r.label = ParseLabel(s.TextView(4)).value_or(Label::kUnlabelled);
     r.has_features = s.Int(5) != 0;
-    rows.push_back(std::move(r));
+    rows.push_back(r);
   }
   if (model) {
     // both sides are in trial order: merge instead of a lookup per row

@@ -160,8 +160,10 @@ struct TrainingItem {
 /// trial order. Equal sets give equal digests; any relabel changes it.
 std::string TrainingSetDigest(std::vector<TrainingItem> items);
 
-/// A store file could not be used as asked (not SQLite, from a newer binpick, missing, …).
-/// Operations on an open store report SQLite I/O failures by throwing std::runtime_error.
+/// An open trial store. Open reports a file it cannot use (missing, not SQLite, another
+/// program's database, a newer schema) as a value; operations on an open store report expected
+/// failures (unknown ids, nothing to undo) as values, bad records by std::invalid_argument, and
+/// SQLite I/O failures (disk full) by std::runtime_error. One thread uses a Store at a time.
 class Store {
  public:
   /// How Open treats a missing file.

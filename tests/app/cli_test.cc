@@ -9,8 +9,8 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/app/cli_runner.h"
 #include <nlohmann/json.hpp>
+#include "tests/app/cli_runner.h"
 
 namespace {
 

@@ -12,8 +12,8 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/app/cli_runner.h"
 #include <nlohmann/json.hpp>
+#include "tests/app/cli_runner.h"
 
 namespace {
 

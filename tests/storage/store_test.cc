@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <csignal>
 #include <fstream>
 #include <map>
@@ -442,7 +443,19 @@ TEST_F(StoreTest, KilledWriterLeavesEveryTrialCompleteOrAbsent) {
       }
       ::_exit(0);
     }
-    ::usleep(static_cast<useconds_t>(150000 + core::UniformIndex(delays, 250000)));
+    // wait until the child has committed a trial (a slow build may take a while to start), then
+    // kill it at a seeded, arbitrary moment: most likely in the middle of another trial
+    {
+      auto watcher = Store::Open(path_, Store::Mode::kOpenExisting);
+      ASSERT_TRUE(watcher) << watcher.error();
+      const int64_t before = watcher.value()->TrialCount();
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+      while (watcher.value()->TrialCount() == before &&
+             std::chrono::steady_clock::now() < deadline) {
+        ::usleep(2000);
+      }
+    }
+    ::usleep(static_cast<useconds_t>(core::UniformIndex(delays, 60000)));
     ::kill(child, SIGKILL);
     int status = 0;
     ::waitpid(child, &status, 0);
