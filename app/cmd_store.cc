@@ -525,9 +525,25 @@ void RunModels(const std::string& path, bool json) {
   }
 }
 
+// --- check -----------------------------------------------------------------------------------
+
+void RunCheck(const std::string& path) {
+  auto store = OpenStore(path);
+  const auto ok = store->CheckIntegrity();
+  if (!ok) throw std::runtime_error(path + " has problems: " + ok.error());
+  std::cout << path << ": ok (" << store->TrialCount() << " trials, " << store->ListModels().size()
+            << " models, schema version " << storage::kSchemaVersion << ")\n";
+}
+
 }  // namespace
 
 void RegisterStoreCommands(CLI::App& app) {
+  auto check_path = std::make_shared<std::string>();
+  CLI::App* check = app.add_subcommand(
+      "check", "Check a store: SQLite's integrity and foreign keys, and every trial complete");
+  check->add_option("store", *check_path, "Store file")->required();
+  check->callback([check_path] { RunCheck(*check_path); });
+
   auto init_path = std::make_shared<std::string>();
   CLI::App* init = app.add_subcommand("init", "Create an empty trial store");
   init->add_option("store", *init_path, "Store file (SQLite) to create")->required();

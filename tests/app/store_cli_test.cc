@@ -170,6 +170,26 @@ TEST_F(StoreCliTest, NotAStoreAndNewerStoresAreClearErrors) {
   EXPECT_EQ(Binpick("init " + store_).code, 1);  // init never overwrites
 }
 
+TEST_F(StoreCliTest, CheckReportsAHealthyStoreAndAnIncompleteTrial) {
+  ASSERT_EQ(Binpick("import " + store_ + " --cloud " + P("scene/cloud.pcd") + " --meta " +
+                    SceneMeta("success"))
+                .code,
+            0);
+  const CliRun ok = Binpick("check " + store_);
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("ok (1 trials"), std::string::npos) << ok.out;
+  // a trial row that claims a pose it does not have, as a damaged file would
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(store_.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(
+      sqlite3_exec(db, "UPDATE trials SET pose_count = 5 WHERE id = 1", nullptr, nullptr, nullptr),
+      SQLITE_OK);
+  sqlite3_close(db);
+  const CliRun bad = Binpick("check " + store_);
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("trial 1 is incomplete"), std::string::npos) << bad.err;
+}
+
 TEST_F(StoreCliTest, RelabelUndoRedoHistory) {
   ASSERT_EQ(Binpick("import " + store_ + " --cloud " + P("scene/cloud.pcd") + " --meta " +
                     SceneMeta("success"))
