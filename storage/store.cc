@@ -198,6 +198,41 @@ struct Store::Impl {
   void CheckTrial(const TrialRecord& t) const;
   // writes one checked trial; the caller holds the transaction
   int64_t WriteTrial(const TrialRecord& t);
+
+  struct SensorData {
+    std::optional<core::DepthImage> depth;
+    std::vector<Eigen::Vector3f> cloud;
+  };
+  // the trial's sensor data decoded: nullopt when it has none, an error when it does not decode
+  std::optional<Result<SensorData>> ReadSensorData(int64_t id) const {
+    auto sd = Prepare(
+        "SELECT kind, data, width, height, fx, fy, cx, cy, depth_unit, cam_px, cam_py, cam_pz, "
+        "cam_qw, cam_qx, cam_qy, cam_qz FROM sensor_data WHERE trial_id = ?");
+    sd.Bind(1, id);
+    if (!sd.Step()) return std::nullopt;
+    SensorData out;
+    const std::string where = "trial " + std::to_string(id) + ": ";
+    if (sd.TextView(0) == "cloud") {
+      auto cloud = DecodeCloud(sd.Blob(1));
+      if (!cloud) return Result<SensorData>::Error(where + cloud.error());
+      out.cloud = std::move(cloud).value();
+      return Result<SensorData>::Ok(std::move(out));
+    }
+    core::DepthImage d;
+    d.camera = {static_cast<int>(sd.Int(2)),
+                static_cast<int>(sd.Int(3)),
+                sd.Double(4),
+                sd.Double(5),
+                sd.Double(6),
+                sd.Double(7)};
+    d.depth_unit = sd.Double(8);
+    d.X_WC = ReadPose(sd, 9);
+    auto depth = DecodeDepthPng(sd.Blob(1), d.camera);
+    if (!depth) return Result<SensorData>::Error(where + depth.error());
+    d.depth = std::move(depth).value();
+    out.depth = std::move(d);
+    return Result<SensorData>::Ok(std::move(out));
+  }
   // prepared statements, kept for reuse (declared after db: destroyed before it)
   mutable std::map<std::string, std::unique_ptr<Statement>, std::less<>> statements;
   // the statement for `sql`, prepared once and reset for this use; valid until the next
@@ -644,31 +679,11 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
   t.features = ReadFeatures(s, 19);
 
   if (sensor_data) {
-    auto sd = impl_->Prepare(
-        "SELECT kind, data, width, height, fx, fy, cx, cy, depth_unit, cam_px, cam_py, cam_pz, "
-        "cam_qw, cam_qx, cam_qy, "
-        "cam_qz FROM sensor_data WHERE trial_id = ?");
-    sd.Bind(1, id);
-    if (sd.Step()) {
-      if (sd.Text(0) == "depth_png") {
-        core::DepthImage d;
-        d.camera = {static_cast<int>(sd.Int(2)),
-                    static_cast<int>(sd.Int(3)),
-                    sd.Double(4),
-                    sd.Double(5),
-                    sd.Double(6),
-                    sd.Double(7)};
-        d.depth_unit = sd.Double(8);
-        d.X_WC = ReadPose(sd, 9);
-        auto depth = DecodeDepthPng(sd.Blob(1), d.camera);
-        if (!depth) throw std::runtime_error("trial " + std::to_string(id) + ": " + depth.error());
-        d.depth = std::move(depth).value();
-        t.depth = std::move(d);
-      } else {
-        auto cloud = DecodeCloud(sd.Blob(1));
-        if (!cloud) throw std::runtime_error("trial " + std::to_string(id) + ": " + cloud.error());
-        t.cloud = std::move(cloud).value();
-      }
+    if (auto data = impl_->ReadSensorData(id)) {
+      if (!data->ok()) throw std::runtime_error(data->error());
+      Impl::SensorData decoded = std::move(*data).value();
+      t.depth = std::move(decoded.depth);
+      t.cloud = std::move(decoded.cloud);
     }
   }
   auto pose = impl_->Prepare(
@@ -722,35 +737,17 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
 
 Result<std::vector<Eigen::Vector3f>> Store::LoadCloud(int64_t id) const {
   using R = Result<std::vector<Eigen::Vector3f>>;
-  auto sd = impl_->Prepare(
-      "SELECT kind, data, width, height, fx, fy, cx, cy, depth_unit, cam_px, cam_py, cam_pz, "
-      "cam_qw, cam_qx, cam_qy, "
-      "cam_qz FROM sensor_data WHERE trial_id = ?");
-  sd.Bind(1, id);
-  if (!sd.Step()) {
+  auto data = impl_->ReadSensorData(id);
+  if (!data) {
     auto exists = impl_->Prepare("SELECT 1 FROM trials WHERE id = ?");
     exists.Bind(1, id);
     return R::Error(exists.Step() ? "trial " + std::to_string(id) + " has no sensor data"
                                   : "no trial with id " + std::to_string(id));
   }
-  if (sd.Text(0) == "cloud") {
-    auto cloud = DecodeCloud(sd.Blob(1));
-    if (!cloud) return R::Error("trial " + std::to_string(id) + ": " + cloud.error());
-    return cloud;
-  }
-  core::DepthImage d;
-  d.camera = {static_cast<int>(sd.Int(2)),
-              static_cast<int>(sd.Int(3)),
-              sd.Double(4),
-              sd.Double(5),
-              sd.Double(6),
-              sd.Double(7)};
-  d.depth_unit = sd.Double(8);
-  d.X_WC = ReadPose(sd, 9);
-  auto depth = DecodeDepthPng(sd.Blob(1), d.camera);
-  if (!depth) return R::Error("trial " + std::to_string(id) + ": " + depth.error());
-  d.depth = std::move(depth).value();
-  return R::Ok(core::DepthImageToCloud(d));
+  if (!data->ok()) return R::Error(data->error());
+  Impl::SensorData decoded = std::move(*data).value();
+  if (decoded.depth) return R::Ok(core::DepthImageToCloud(*decoded.depth));
+  return R::Ok(std::move(decoded.cloud));
 }
 
 int64_t Store::TrialCount() const {
