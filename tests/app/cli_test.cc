@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 #include "tests/app/cli_runner.h"
+#include "tests/test_dir.h"
 
 namespace {
 
@@ -19,17 +20,9 @@ using binpick::testing::CliRun;
 
 class CliTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           (std::string("binpick_cli_") +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
-            std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
   std::string P(const std::string& name) const { return (dir_ / name).string(); }
-  std::filesystem::path dir_;
+  binpick::testing::TestDir test_dir_{"binpick_cli_"};
+  const std::filesystem::path& dir_ = test_dir_.path();
 };
 
 TEST_F(CliTest, HelpOnEverySubcommandExitsZero) {

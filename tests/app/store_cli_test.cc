@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 #include "tests/app/cli_runner.h"
+#include "tests/test_dir.h"
 
 namespace {
 
@@ -25,16 +26,9 @@ int OneLine(const std::string& s) { return static_cast<int>(std::count(s.begin()
 class StoreCliTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           (std::string("binpick_store_cli_") +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
-            std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
     store_ = P("s.db");
     ASSERT_EQ(Binpick("init " + store_).code, 0);
   }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
   std::string P(const std::string& name) const { return (dir_ / name).string(); }
   int TrialCount() {
     const CliRun r = Binpick("trials --json " + store_);
@@ -68,7 +62,8 @@ class StoreCliTest : public ::testing::Test {
     std::ofstream(path) << meta.dump();
     return path;
   }
-  std::filesystem::path dir_;
+  binpick::testing::TestDir test_dir_{"binpick_store_cli_"};
+  const std::filesystem::path& dir_ = test_dir_.path();
   std::string store_;
 };
 

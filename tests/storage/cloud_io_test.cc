@@ -7,20 +7,15 @@
 #include <gtest/gtest.h>
 
 #include "storage/file_io.h"
+#include "tests/test_dir.h"
 
 namespace binpick::storage {
 namespace {
 
 class CloudIoTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("binpick_cloud_io_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-  std::filesystem::path dir_;
+  binpick::testing::TestDir test_dir_{"binpick_cloud_io_"};
+  const std::filesystem::path& dir_ = test_dir_.path();
   const std::vector<Eigen::Vector3f> points_ = {
       {0.1f, -0.2f, 0.3f}, {1.5f, 2.25f, -3.125f}, {0, 0, 0}};
 };

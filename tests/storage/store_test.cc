@@ -13,29 +13,22 @@
 
 #include "core/random.h"
 #include "storage/codecs.h"
+#include "tests/test_dir.h"
 
 namespace binpick::storage {
 namespace {
 
 class StoreTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           (std::string("binpick_store_") +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
-            std::to_string(::getpid()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-    path_ = dir_ / "s.db";
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
+  void SetUp() override { path_ = dir_ / "s.db"; }
 
   std::unique_ptr<Store> Create() {
     auto s = Store::Open(path_, Store::Mode::kCreate);
     EXPECT_TRUE(s) << s.error();
     return std::move(s).value();
   }
-  std::filesystem::path dir_;
+  binpick::testing::TestDir test_dir_{"binpick_store_"};
+  const std::filesystem::path& dir_ = test_dir_.path();
   std::filesystem::path path_;
 };
 
