@@ -17,6 +17,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterLearnCommands(app);
   binpick::app::RegisterSynthCommands(app);
   binpick::app::RegisterStoreCommands(app);
+  binpick::app::RegisterSimCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -8,16 +8,20 @@ find_package(nlohmann_json REQUIRED)
 add_library(binpick_core
   camera.cc
   cloud_index.cc
+  depth_sensor.cc
   discriminator.cc
   error.cc
   evaluation.cc
   features.cc
   geometry.cc
+  grasp_planner.cc
   grasp_selection.cc
   gripper_model.cc
   linear_svm.cc
+  part_model.cc
   random.cc
   random_forest.cc
+  robot_cell.cc
   swept_volume.cc
   synthetic_scenes.cc
   target_surface.cc
@@ -29,3 +33,4 @@ target_link_libraries(binpick_core
   PRIVATE ${BINPICK_LIBLINEAR} ZLIB::ZLIB nlohmann_json::nlohmann_json
           VTK::CommonCore VTK::CommonDataModel)
 binpick_set_warnings(binpick_core)
+add_subdirectory(sim)

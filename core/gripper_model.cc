@@ -50,6 +50,8 @@ void GripperModel::Validate() const {
   non_negative(margin, "margin");
   non_negative(closed_half_opening, "joint.closed_half_opening");
   positive(link_length, "joint.link_length");
+  positive(palm_width, "palm.width");
+  positive(palm_depth, "palm.depth");
   BINPICK_THROW_UNLESS(
       std::isfinite(min_joint_angle) && std::isfinite(max_joint_angle) &&
           min_joint_angle < max_joint_angle,
@@ -100,6 +102,11 @@ GripperModel ParseGripperModelJson(std::string_view json_text) {
     read(jt, "min_angle", g.min_joint_angle, "joint.");
     read(jt, "max_angle", g.max_joint_angle, "joint.");
   }
+  if (j.contains("palm")) {
+    const auto& p = j["palm"];
+    read(p, "width", g.palm_width, "palm.");
+    read(p, "depth", g.palm_depth, "palm.");
+  }
   g.Validate();
   return g;
 }
@@ -119,6 +126,7 @@ std::string GripperModelToJson(const GripperModel& g) {
                 {"link_length", g.link_length},
                 {"min_angle", g.min_joint_angle},
                 {"max_angle", g.max_joint_angle}};
+  j["palm"] = {{"width", g.palm_width}, {"depth", g.palm_depth}};
   return j.dump(2);
 }
 

@@ -38,6 +38,10 @@ struct GripperModel {
   double link_length = 0.04;         ///< [m]
   double min_joint_angle = 0.0;      ///< [rad]
   double max_joint_angle = 1.0;      ///< [rad]
+  /// The palm: a box below the finger roots, x in [−palm_width/2, palm_width/2], y spanning
+  /// both fingers at preshape, z in [finger_base_z − palm_depth, finger_base_z].
+  double palm_width = 0.030;  ///< [m]
+  double palm_depth = 0.020;  ///< [m]
 
   /// z of the finger tips in G: the bottom of the swept volume [m].
   double tip_z() const { return finger_base_z + finger_length; }

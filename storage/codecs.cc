@@ -143,4 +143,19 @@ Result<std::vector<Eigen::Vector3f>> DecodeCloud(std::span<const uint8_t> bytes)
   return R::Ok(std::move(points));
 }
 
+std::vector<uint8_t> EncodeRgbPng(int width, int height, std::span<const uint8_t> rgb) {
+  BINPICK_THROW_UNLESS(width > 0 && height > 0 &&
+                           rgb.size() == static_cast<size_t>(width) * height * 3,
+                       "RGB image of " << width << "x" << height << " needs "
+                                       << static_cast<size_t>(width) * height * 3
+                                       << " bytes, got " << rgb.size());
+  cv::Mat bgr(height, width, CV_8UC3);
+  for (size_t i = 0; i < rgb.size(); i += 3) {
+    bgr.data[i] = rgb[i + 2], bgr.data[i + 1] = rgb[i + 1], bgr.data[i + 2] = rgb[i];
+  }
+  std::vector<uint8_t> out;
+  cv::imencode(".png", bgr, out);
+  return out;
+}
+
 }  // namespace binpick::storage

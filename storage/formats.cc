@@ -258,4 +258,74 @@ FeatureTable ParseFeatureCsv(std::string_view text) {
   return t;
 }
 
+std::string GraspDatabaseToJson(const GraspDatabaseFile& db) {
+  nlohmann::ordered_json j;
+  j["format"] = "binpick-grasp-database";
+  j["version"] = 1;
+  j["part"] = db.part;
+  j["gripper"] = db.gripper;
+  j["seed"] = db.seed;
+  j["stability_index"] = "gravity safety factor (docs/robot-cell.md)";
+  nlohmann::ordered_json grasps = nlohmann::ordered_json::array();
+  for (size_t i = 0; i < db.grasps.size(); ++i) {
+    const core::GraspRecord& g = db.grasps[i];
+    const Eigen::Quaterniond q(g.X_OG.linear());
+    const Eigen::Vector3d p = g.X_OG.translation();
+    nlohmann::ordered_json e;
+    e["position"] = {p.x(), p.y(), p.z()};
+    e["quaternion"] = {q.w(), q.x(), q.y(), q.z()};
+    e["finger_joint_angles"] = g.finger_joint_angles;
+    e["stability"] = g.stability;
+    if (i < db.widths.size()) e["width"] = db.widths[i];
+    grasps.push_back(e);
+  }
+  j["grasps"] = grasps;
+  return j.dump(1) + "\n";
+}
+
+GraspDatabaseFile ParseGraspDatabaseJson(std::string_view text) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw std::invalid_argument(std::string("grasp database is not valid JSON: ") + e.what());
+  }
+  BINPICK_THROW_UNLESS(j.is_object() && j.value("format", "") == "binpick-grasp-database",
+                       "grasp database must be an object with \"format\": "
+                       "\"binpick-grasp-database\"");
+  BINPICK_THROW_UNLESS(j.value("version", 0) == 1, "grasp database version "
+                                                       << j.value("version", 0)
+                                                       << " is not supported (1 is)");
+  GraspDatabaseFile db;
+  db.part = j.value("part", "");
+  db.gripper = j.value("gripper", "");
+  db.seed = j.value("seed", uint64_t{0});
+  BINPICK_THROW_UNLESS(j.contains("grasps") && j["grasps"].is_array(),
+                       "grasp database has no \"grasps\" array");
+  for (std::size_t i = 0; i < j["grasps"].size(); ++i) {
+    const nlohmann::json& g = j["grasps"][i];
+    const std::string where = "grasps[" + std::to_string(i) + "]";
+    BINPICK_THROW_UNLESS(g.is_object() && g.contains("position") && g.contains("quaternion") &&
+                             g.contains("finger_joint_angles") && g.contains("stability"),
+                         where << " needs position, quaternion, finger_joint_angles, stability");
+    const nlohmann::json& q = g["quaternion"];
+    BINPICK_THROW_UNLESS(q.is_array() && q.size() == 4, where << ".quaternion must be [w, x, y, z]");
+    core::GraspRecord r;
+    try {
+      r.X_OG = core::PoseFromPositionQuaternion(
+          ReadVec3(g["position"], where + ".position"),
+          Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
+                             q[3].get<double>()));
+      r.finger_joint_angles = g["finger_joint_angles"].get<std::vector<double>>();
+      r.stability = g["stability"].get<double>();
+      db.widths.push_back(g.value("width", 0.0));
+    } catch (const nlohmann::json::exception& e) {
+      throw std::invalid_argument(where + ": " + e.what());
+    }
+    BINPICK_THROW_UNLESS(std::isfinite(r.stability), where << ".stability is not finite");
+    db.grasps.push_back(std::move(r));
+  }
+  return db;
+}
+
 }  // namespace binpick::storage

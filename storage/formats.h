@@ -9,6 +9,7 @@
 
 #include "core/discriminator.h"
 #include "core/features.h"
+#include "core/grasp_selection.h"
 #include "core/gripper_model.h"
 
 namespace binpick::storage {
@@ -22,6 +23,19 @@ std::vector<core::Grasp> ParseGraspsJson(std::string_view text, const core::Grip
 
 /// The grasps file text for `grasps`.
 std::string GraspsToJson(const std::vector<core::Grasp>& grasps);
+
+/// A part's grasp database as a file (format "binpick-grasp-database", docs/formats.md).
+struct GraspDatabaseFile {
+  std::string part;     ///< the part's name
+  std::string gripper;  ///< the gripper's name
+  uint64_t seed = 0;    ///< the planner's seed
+  std::vector<core::GraspRecord> grasps;  ///< X_OG, finger joint angles, stability index
+  std::vector<double> widths;             ///< part section between the contacts [m]
+};
+/// The JSON text of a grasp database (numbers with 17 significant digits: exact round trip).
+std::string GraspDatabaseToJson(const GraspDatabaseFile& db);
+/// Parses GraspDatabaseToJson's text. @throws std::invalid_argument naming the grasp and field.
+GraspDatabaseFile ParseGraspDatabaseJson(std::string_view text);
 
 /// A feature table: one row per trial, with its label (+1, −1).
 struct FeatureTable {

@@ -13,13 +13,16 @@ endfunction()
 
 binpick_add_test(core_tests
   core/cloud_index_test.cc
+  core/depth_sensor_test.cc
   core/discriminator_test.cc
   core/evaluation_test.cc
   core/features_test.cc
+  core/grasp_planner_test.cc
   core/grasp_selection_test.cc
   core/gripper_model_test.cc
   core/random_forest_test.cc
   core/linear_svm_test.cc
+  core/part_model_test.cc
   core/swept_volume_test.cc
   core/synthetic_scenes_test.cc
   core/target_surface_test.cc
@@ -31,7 +34,10 @@ binpick_add_test(storage_tests
 )
 find_package(SQLite3 REQUIRED)
 target_link_libraries(storage_tests PRIVATE SQLite::SQLite3)
-binpick_add_test(app_tests app/cli_test.cc app/store_cli_test.cc)
+binpick_add_test(sim_tests sim/simulated_cell_test.cc)
+find_package(mujoco REQUIRED)
+target_link_libraries(sim_tests PRIVATE binpick_sim mujoco::mujoco)
+binpick_add_test(app_tests app/cli_test.cc app/sim_cli_test.cc app/store_cli_test.cc)
 find_package(nlohmann_json REQUIRED)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")

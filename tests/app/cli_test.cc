@@ -26,7 +26,8 @@ class CliTest : public ::testing::Test {
 };
 
 TEST_F(CliTest, HelpOnEverySubcommandExitsZero) {
-  for (const char* sub : {"", "features", "train", "evaluate", "synth", "demo"}) {
+  for (const char* sub : {"", "features", "train", "evaluate", "synth", "demo", "make-assets",
+                          "plan-grasps", "sim-scene", "sim-grasp"}) {
     const CliRun r = Binpick(std::string(sub) + " --help");
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub;

@@ -1,0 +1,31 @@
+#pragma once
+/// @file
+/// Helpers of the simulated-cell commands: parts and grasp databases from assets/parts.
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "core/part_model.h"
+#include "core/sim/simulated_cell.h"
+#include "storage/formats.h"
+
+namespace binpick::app {
+
+/// The part file of `name_or_path`: a path to a part JSON, or the name of one in assets/parts.
+std::filesystem::path PartFile(const std::string& name_or_path);
+/// A part with its mesh, read from its JSON and the mesh file next to it.
+/// @throws std::runtime_error when a file cannot be read; std::invalid_argument when bad.
+core::PartModel LoadPart(const std::string& name_or_path);
+/// The grasp database file of a part: NAME.grasps.json beside its part file.
+std::filesystem::path GraspDatabaseFileOf(const std::string& name_or_path);
+/// The part's grasp database. @throws std::runtime_error when missing (the message says how to
+///   make it), std::invalid_argument when bad or planned for another part.
+storage::GraspDatabaseFile LoadGraspDatabase(const std::string& name_or_path);
+/// The default simulated cell for a part type with `num_parts` parts per pile.
+sim::CellConfig DefaultCellConfig(const std::string& part, int num_parts,
+                                  const std::string& gripper_path = "");
+/// Makes the cell. @throws std::runtime_error with MuJoCo's message if it refuses the model.
+std::unique_ptr<sim::SimulatedCell> MakeCell(const sim::CellConfig& config);
+
+}  // namespace binpick::app

@@ -1,0 +1,64 @@
+#pragma once
+/// @file
+/// A mechanical part as binpick knows it: a triangle mesh for the sensor, rendering and pose
+/// estimation, and, for physics, an exact composition of convex primitives (MuJoCo collides a
+/// mesh as its convex hull, so concave parts are built from pieces). Lengths in metres, in the
+/// part frame O; mass in kilograms.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/geometry.h"
+
+namespace binpick::core {
+
+/// One convex collision piece of a part.
+struct PartPiece {
+  enum class Shape { kBox, kCylinder };
+  Shape shape = Shape::kBox;
+  /// Box: full edge lengths (x, y, z). Cylinder: (radius, radius, length), axis along the
+  /// piece's z [m].
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();
+  Pose X_OP = Pose::Identity();  ///< the piece's centre frame in the part frame O
+
+  /// The piece's volume [m³] (the exact primitive, not the faceted mesh).
+  double Volume() const;
+};
+
+/// A constant description of a part. The pieces do not overlap, so the mass is density times
+/// the sum of their volumes.
+struct PartModel {
+  std::string name;
+  std::string description;        ///< one line for people
+  TriangleMesh mesh;              ///< closed, outward normals, in O [m]
+  std::vector<PartPiece> pieces;  ///< physics pieces in O
+  double density = 2700;          ///< [kg/m³] (aluminium)
+  double friction = 0.8;          ///< sliding friction coefficient against everything
+
+  /// density × Σ piece volumes [kg].
+  double Mass() const;
+  /// The centre of mass in O [m], from the pieces.
+  Eigen::Vector3d CenterOfMass() const;
+  /// Checks names, sizes, poses and the mesh. @throws std::invalid_argument naming the field.
+  void Validate() const;
+};
+
+/// The parts binpick generates itself (assets/parts is written from these by
+/// `binpick make-assets`): "l_bracket" and "flanged_shaft".
+std::vector<std::string> BuiltInPartNames();
+/// One built-in part. @throws std::invalid_argument for an unknown name (the message lists the
+///   known ones).
+PartModel MakeBuiltInPart(std::string_view name);
+
+/// A closed cylinder mesh of `segments` sides around z, centred at the origin.
+TriangleMesh MakeCylinderMesh(double radius, double length, int segments);
+
+/// The JSON text of a part without its mesh (format "binpick-part", docs/formats.md); the mesh
+/// lives in the file named by `mesh_file`.
+std::string PartModelToJson(const PartModel& part, std::string_view mesh_file);
+/// Parses the JSON written by PartModelToJson; the mesh is left empty and the mesh file name is
+/// stored in `mesh_file`. @throws std::invalid_argument naming the bad field.
+PartModel ParsePartModelJson(std::string_view json_text, std::string* mesh_file);
+
+}  // namespace binpick::core

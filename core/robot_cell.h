@@ -1,0 +1,76 @@
+#pragma once
+/// @file
+/// The picking cell as the pipeline sees it: capture a depth frame, execute a grasp, report
+/// what happened. The simulated MuJoCo cell (core/sim) is one implementation; a real cell (a
+/// bridge to a robot controller and a sensor driver) is another. docs/robot-cell.md says what
+/// an implementation must provide. World frame W: the cell's base frame, z up, metres.
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/gripper_model.h"
+#include "core/result.h"
+
+namespace binpick::core {
+
+/// The phases of one pick, in order. Contacts are reported with the phase they began in.
+enum class PickPhase { kApproach, kClosing, kLift, kTransfer };
+std::string_view PickPhaseName(PickPhase p);  ///< "approach", "closing", "lift", "transfer"
+
+/// A finger (or the palm) touching a part other than the target.
+struct FingerContact {
+  int finger = 1;        ///< +1 or −1 (core::Finger), 0 for the palm
+  int part = 0;          ///< the cell's index of the touched part (ground truth in simulation;
+                         ///< a real cell reports −1 when it cannot tell)
+  PickPhase phase = PickPhase::kApproach;
+  double time = 0;       ///< since the approach started [s]
+};
+
+/// Why a pick ended as it did.
+enum class PickResult {
+  kSuccess,        ///< the target was held and outside the box at the end
+  kMissed,         ///< the fingers closed without holding the target
+  kDropped,        ///< the target was held after closing but not at the end
+  kStillInBox,     ///< held at the end but not out of the box
+  kWrongPart,      ///< something other than the target ended in the hand
+};
+std::string_view PickResultName(PickResult r);
+
+/// What the cell reports of one executed grasp.
+struct PickOutcome {
+  bool success = false;     ///< the paper's definition: grasped, lifted, placed out of the box
+  PickResult result = PickResult::kMissed;
+  std::vector<FingerContact> contacts;  ///< first touch of each (finger, part, phase)
+  double final_opening = 0;  ///< inner-face distance of the fingers at the end [m]
+  /// The target's displacement relative to the palm from the end of closing to the end of the
+  /// pick [m]; present when the target was held throughout (simulation only).
+  std::optional<double> slip;
+  double duration = 0;      ///< of the whole pick, cell time [s]
+};
+
+/// What the cell is asked to execute: the grasp and which part the pipeline means to pick.
+struct PickRequest {
+  Grasp grasp;      ///< wrist at the grasp, in W, with preshape and grasp openings
+  int target = -1;  ///< the intended part (the cell's index), −1 when unknown to the cell
+};
+
+/// A picking cell. Implementations are not thread-safe: one caller at a time.
+class RobotCell {
+ public:
+  virtual ~RobotCell();
+  /// A short human-readable name ("simulated MuJoCo cell", "hironx@192.168.0.10").
+  virtual std::string name() const = 0;
+  /// The gripper the cell carries.
+  virtual const GripperModel& gripper() const = 0;
+  /// Captures one depth frame with its intrinsics and camera pose in W. Failure (sensor
+  /// unplugged, timeout) is an error value.
+  virtual Result<DepthImage> Capture() = 0;
+  /// Moves approach → preshape → grasp, closes, lifts and moves out of the box, and reports.
+  /// An error value means the cell could not run the motion at all (not that the pick failed).
+  virtual Result<PickOutcome> Execute(const PickRequest& request) = 0;
+};
+
+}  // namespace binpick::core

@@ -1,0 +1,6 @@
+# binpick_sim: the simulated picking cell (MuJoCo 2.2.2). Depends on core; MuJoCo stays inside.
+find_package(mujoco REQUIRED)
+
+add_library(binpick_sim simulated_cell.cc)
+target_link_libraries(binpick_sim PUBLIC binpick_core PRIVATE mujoco::mujoco)
+binpick_set_warnings(binpick_sim)

@@ -1,0 +1,633 @@
+#include "core/sim/simulated_cell.h"
+
+#include <mujoco/mujoco.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <numbers>
+#include <set>
+#include <sstream>
+#include <tuple>
+
+#include "core/error.h"
+#include "core/random.h"
+
+namespace binpick::sim {
+namespace {
+
+using core::Pose;
+using Eigen::Vector3d;
+
+constexpr double kOverdrive = 0.02;  // closing target beyond fully closed, so the force saturates
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+// smooth start and stop: 3s² − 2s³
+double Smooth(double s) {
+  s = std::clamp(s, 0.0, 1.0);
+  return s * s * (3 - 2 * s);
+}
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+std::string Vec(const Vector3d& v) { return Num(v.x()) + " " + Num(v.y()) + " " + Num(v.z()); }
+std::string Quat(const Eigen::Matrix3d& R) {
+  const Eigen::Quaterniond q(R);
+  return Num(q.w()) + " " + Num(q.x()) + " " + Num(q.y()) + " " + Num(q.z());
+}
+
+Pose ParkedGripperPose() {
+  Pose X = Pose::Identity();
+  X.translation() = Vector3d(0, 0, 1.5);
+  return X;
+}
+
+Pose SetAsidePose(int i) {
+  Pose X = Pose::Identity();
+  X.translation() = Vector3d(2.0 + 0.15 * i, 0, 0.05);
+  return X;
+}
+
+}  // namespace
+
+// ----------------------------------------------------------------------------------- BinModel
+
+std::vector<core::Box> BinModel::Pieces() const {
+  const double hx = inner_x / 2, hy = inner_y / 2, t = wall_thickness, f = floor_thickness;
+  const double top = wall_height;
+  return {
+      {{-hx - t, -hy - t, -f}, {hx + t, hy + t, 0}},  // floor
+      {{-hx - t, -hy - t, 0}, {-hx, hy + t, top}},    // −x wall
+      {{hx, -hy - t, 0}, {hx + t, hy + t, top}},      // +x wall
+      {{-hx, -hy - t, 0}, {hx, -hy, top}},            // −y wall
+      {{-hx, hy, 0}, {hx, hy + t, top}},              // +y wall
+  };
+}
+
+Eigen::Vector2d BinModel::OuterHalfSize() const {
+  return {inner_x / 2 + wall_thickness, inner_y / 2 + wall_thickness};
+}
+
+bool BinModel::Inside(const Vector3d& p) const {
+  // a part heaped above the rim is still in the bin; one carried high above it is not
+  return std::abs(p.x()) < inner_x / 2 && std::abs(p.y()) < inner_y / 2 && p.z() > -1e-3 &&
+         p.z() < wall_height + 0.1;
+}
+
+void BinModel::Validate() const {
+  for (auto [v, name] : {std::pair{inner_x, "inner_x"}, {inner_y, "inner_y"},
+                         {wall_height, "wall_height"}, {wall_thickness, "wall_thickness"},
+                         {floor_thickness, "floor_thickness"}}) {
+    BINPICK_THROW_UNLESS(std::isfinite(v) && v > 0, "bin " << name << " " << v << " must be > 0");
+  }
+}
+
+// --------------------------------------------------------------------------------- CellConfig
+
+Pose CellConfig::DefaultCameraPose() {
+  Pose X = Pose::Identity();
+  // camera z (optical axis) = −z_W, x = x_W, y = −y_W
+  X.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  X.translation() = Vector3d(0, 0, 0.6);
+  return X;
+}
+
+void CellConfig::Validate() const {
+  gripper.Validate();
+  part.Validate();
+  BINPICK_THROW_UNLESS(!part.mesh.faces.empty(),
+                       "cell part '" << part.name << "' has no mesh (the sensor needs one)");
+  bin.Validate();
+  sensor.Validate();
+  BINPICK_THROW_UNLESS(num_parts >= 1 && num_parts <= 100,
+                       "cell num_parts " << num_parts << " must be in [1, 100]");
+  BINPICK_THROW_UNLESS(physics.timestep > 0 && physics.timestep <= 0.01,
+                       "cell physics timestep " << physics.timestep << " must be in (0, 0.01] s");
+  BINPICK_THROW_UNLESS(physics.impratio >= 1, "cell impratio " << physics.impratio << " must be >= 1");
+  BINPICK_THROW_UNLESS(physics.noslip_iterations >= 0,
+                       "cell noslip_iterations " << physics.noslip_iterations << " must be >= 0");
+  BINPICK_THROW_UNLESS(physics.finger_kp > 0 && physics.finger_force_limit > 0 &&
+                           physics.weld_time_constant > 0,
+                       "cell finger gain, force limit and weld time constant must be > 0");
+  BINPICK_THROW_UNLESS(motion.approach_speed > 0 && motion.close_time > 0 &&
+                           motion.lift_time > 0 && motion.transfer_time > 0 &&
+                           motion.hold_time >= 0 && motion.lift_height >= 0,
+                       "cell pick motion speeds and durations must be > 0");
+  BINPICK_THROW_UNLESS(settle_time_limit > 0 && settle_speed > 0 && settle_angular_speed > 0,
+                       "cell settle limits must be > 0");
+  BINPICK_THROW_UNLESS(X_WC.matrix().allFinite(), "cell camera pose is not finite");
+}
+
+// ---------------------------------------------------------------------------------------- MJCF
+
+std::string CellMjcf(const CellConfig& config, const std::vector<Pose>& X_WO,
+                     const std::string& mesh_file) {
+  const core::GripperModel& g = config.gripper;
+  const PhysicsSettings& ph = config.physics;
+  std::ostringstream x;
+  x << "<mujoco model=\"binpick-cell\">\n"
+    << "  <!-- written by binpick; physics settings explained in docs/robot-cell.md -->\n"
+    << "  <compiler angle=\"radian\" autolimits=\"true\"/>\n"
+    << "  <option timestep=\"" << Num(ph.timestep) << "\" cone=\"elliptic\" impratio=\""
+    << Num(ph.impratio) << "\" noslip_iterations=\"" << ph.noslip_iterations
+    << "\" gravity=\"0 0 -9.81\"/>\n"
+    << "  <size njmax=\"1000\" nconmax=\"200\" nstack=\"600000\"/>\n"
+    << "  <default>\n    <geom friction=\"" << Num(config.part.friction)
+    << " 0.02 0.001\" condim=\"4\" solref=\"0.005 1\"/>\n  </default>\n";
+  if (!mesh_file.empty()) {
+    x << "  <asset>\n    <mesh name=\"" << config.part.name << "\" file=\"" << mesh_file
+      << "\"/>\n  </asset>\n";
+  }
+  x << "  <worldbody>\n"
+    << "    <light pos=\"0 0 1.5\" dir=\"0 0 -1\" directional=\"true\"/>\n"
+    << "    <geom name=\"ground\" type=\"plane\" size=\"0 0 0.05\" pos=\"0 0 "
+    << Num(-config.bin.floor_thickness) << "\" rgba=\".6 .6 .6 1\"/>\n";
+  const char* bin_names[] = {"bin_floor", "bin_wall_mx", "bin_wall_px", "bin_wall_my",
+                             "bin_wall_py"};
+  const std::vector<core::Box> pieces = config.bin.Pieces();
+  for (size_t i = 0; i < pieces.size(); ++i) {
+    x << "    <geom name=\"" << bin_names[i] << "\" type=\"box\" size=\""
+      << Vec(pieces[i].Size() / 2) << "\" pos=\"" << Vec((pieces[i].lo + pieces[i].hi) / 2)
+      << "\" rgba=\".35 .45 .6 1\"/>\n";
+  }
+  for (size_t i = 0; i < X_WO.size(); ++i) {
+    x << "    <body name=\"part" << i << "\" pos=\"" << Vec(X_WO[i].translation()) << "\" quat=\""
+      << Quat(X_WO[i].linear()) << "\">\n      <freejoint name=\"part" << i << "\"/>\n";
+    for (size_t k = 0; k < config.part.pieces.size(); ++k) {
+      const core::PartPiece& p = config.part.pieces[k];
+      const bool box = p.shape == core::PartPiece::Shape::kBox;
+      x << "      <geom name=\"part" << i << "_piece" << k << "\" type=\""
+        << (box ? "box" : "cylinder") << "\" size=\""
+        << (box ? Vec(p.size / 2) : Num(p.size.x()) + " " + Num(p.size.z() / 2)) << "\" pos=\""
+        << Vec(p.X_OP.translation()) << "\" quat=\"" << Quat(p.X_OP.linear()) << "\" density=\""
+        << Num(config.part.density) << "\" rgba=\".8 .6 .3 1\"/>\n";
+    }
+    if (!mesh_file.empty()) {
+      x << "      <geom type=\"mesh\" mesh=\"" << config.part.name
+        << "\" contype=\"0\" conaffinity=\"0\" density=\"0\" group=\"1\" rgba=\".9 .7 .4 1\"/>\n";
+    }
+    x << "    </body>\n";
+  }
+  const Pose park = ParkedGripperPose();
+  const double half_max = g.max_opening() / 2;
+  const double t = g.finger_thickness;
+  const double zc = g.finger_base_z + g.finger_length / 2;
+  const double palm_y = g.preshape_opening / 2 + t;
+  const double half_pre = g.preshape_opening / 2;
+  x << "    <body name=\"gripper_target\" mocap=\"true\" pos=\"" << Vec(park.translation())
+    << "\"/>\n"
+    << "    <body name=\"palm\" pos=\"" << Vec(park.translation()) << "\">\n"
+    << "      <freejoint name=\"palm\"/>\n"
+    << "      <geom name=\"palm\" type=\"box\" size=\""
+    << Vec(Vector3d(g.palm_width / 2, palm_y, g.palm_depth / 2)) << "\" pos=\"0 0 "
+    << Num(g.finger_base_z - g.palm_depth / 2) << "\" mass=\"0.3\" rgba=\".3 .3 .3 1\"/>\n";
+  for (int side : {+1, -1}) {
+    const std::string n = side > 0 ? "finger_p" : "finger_m";
+    x << "      <body name=\"" << n << "\">\n"
+      << "        <joint name=\"" << n << "\" type=\"slide\" axis=\"0 " << side
+      << " 0\" range=\"0 " << Num(half_max) << "\" damping=\"3\" ref=\"0\"/>\n"
+      << "        <geom name=\"" << n << "\" type=\"box\" size=\""
+      << Vec(Vector3d(g.finger_width / 2, t / 2, g.finger_length / 2)) << "\" pos=\"0 "
+      << Num(side * t / 2) << " " << Num(zc) << "\" mass=\"0.03\" rgba=\".2 .2 .2 1\"/>\n"
+      << "      </body>\n";
+  }
+  x << "    </body>\n  </worldbody>\n"
+    << "  <equality>\n    <weld body1=\"palm\" body2=\"gripper_target\" solref=\""
+    << Num(ph.weld_time_constant) << " 1\"/>\n  </equality>\n"
+    << "  <actuator>\n";
+  for (const char* n : {"finger_p", "finger_m"}) {
+    x << "    <position name=\"" << n << "\" joint=\"" << n << "\" kp=\"" << Num(ph.finger_kp)
+      << "\" forcerange=\"" << Num(-ph.finger_force_limit) << " " << Num(ph.finger_force_limit)
+      << "\" ctrlrange=\"" << Num(-kOverdrive) << " " << Num(half_max) << "\"/>\n";
+  }
+  x << "  </actuator>\n"
+    << "  <keyframe>\n    <key name=\"preshape\" qpos=\"";
+  // qpos order: each part's free joint (7), the palm's (7), the two fingers
+  for (const Pose& X : X_WO) x << Vec(X.translation()) << " " << Quat(X.linear()) << " ";
+  x << Vec(park.translation()) << " 1 0 0 0 " << Num(half_pre) << " " << Num(half_pre)
+    << "\" ctrl=\"" << Num(half_pre) << " " << Num(half_pre) << "\" mpos=\""
+    << Vec(park.translation()) << "\"/>\n  </keyframe>\n"
+    << "</mujoco>\n";
+  return x.str();
+}
+
+// ------------------------------------------------------------------------------ SimulatedCell
+
+struct SimulatedCell::Impl {
+  mjModel* m = nullptr;
+  mjData* d = nullptr;
+  mjData* pile = nullptr;  // the state right after NewPile / SetPile
+  std::vector<int> part_body, part_qpos, part_dof;
+  int palm_qpos = 0, palm_dof = 0, finger_qpos[2] = {0, 0}, finger_dof[2] = {0, 0};
+  int mocap = 0, actuator[2] = {0, 0};
+  std::vector<int> geom_part;    // part index of each geom, −1 if none
+  std::vector<int> geom_finger;  // +1, −1, 0 (palm) or kNotGripper
+  static constexpr int kNotGripper = 99;
+
+  ~Impl() {
+    if (pile != nullptr) mj_deleteData(pile);
+    if (d != nullptr) mj_deleteData(d);
+    if (m != nullptr) mj_deleteModel(m);
+  }
+
+  void SetFree(int qpos_adr, int dof_adr, const Pose& X) {
+    const Eigen::Quaterniond q(X.linear());
+    for (int k = 0; k < 3; ++k) d->qpos[qpos_adr + k] = X.translation()[k];
+    d->qpos[qpos_adr + 3] = q.w(), d->qpos[qpos_adr + 4] = q.x();
+    d->qpos[qpos_adr + 5] = q.y(), d->qpos[qpos_adr + 6] = q.z();
+    for (int k = 0; k < 6; ++k) d->qvel[dof_adr + k] = 0;
+  }
+  Pose BodyPose(int body) const {
+    Pose X = Pose::Identity();
+    const mjtNum* p = d->xpos + 3 * body;
+    const mjtNum* q = d->xquat + 4 * body;
+    X.translation() = Vector3d(p[0], p[1], p[2]);
+    X.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+    return X;
+  }
+  void SetMocap(const Pose& X) {
+    const Eigen::Quaterniond q(X.linear());
+    for (int k = 0; k < 3; ++k) d->mocap_pos[3 * mocap + k] = X.translation()[k];
+    d->mocap_quat[4 * mocap] = q.w(), d->mocap_quat[4 * mocap + 1] = q.x();
+    d->mocap_quat[4 * mocap + 2] = q.y(), d->mocap_quat[4 * mocap + 3] = q.z();
+  }
+  void SetGripper(const Pose& X_WG, double opening) {
+    SetFree(palm_qpos, palm_dof, X_WG);
+    SetMocap(X_WG);
+    for (int k = 0; k < 2; ++k) {
+      d->qpos[finger_qpos[k]] = opening / 2;
+      d->qvel[finger_dof[k]] = 0;
+      d->ctrl[actuator[k]] = opening / 2;
+    }
+  }
+  // true when both fingers touch `part`
+  bool Held(int part) const {
+    bool touch[2] = {false, false};
+    for (int c = 0; c < d->ncon; ++c) {
+      const mjContact& con = d->contact[c];
+      for (auto [a, b] : {std::pair{con.geom1, con.geom2}, {con.geom2, con.geom1}}) {
+        if (geom_part[b] != part) continue;
+        if (geom_finger[a] == 1) touch[0] = true;
+        if (geom_finger[a] == -1) touch[1] = true;
+      }
+    }
+    return touch[0] && touch[1];
+  }
+  // what MuJoCo flagged since the last reset: overflowing buffers or numbers gone bad
+  std::string Warnings() const {
+    std::string out;
+    const std::pair<int, const char*> kinds[] = {
+        {mjWARN_CONTACTFULL, "contact buffer full"}, {mjWARN_CNSTRFULL, "constraint buffer full"},
+        {mjWARN_BADQPOS, "bad qpos"}, {mjWARN_BADQVEL, "bad qvel"}, {mjWARN_BADQACC, "bad qacc"}};
+    for (const auto& [kind, what] : kinds) {
+      if (d->warning[kind].number > 0) out += (out.empty() ? "" : ", ") + std::string(what);
+    }
+    return out;
+  }
+  void ClearWarnings() {
+    for (mjWarningStat& w : d->warning) w = {};
+  }
+  double MaxPartSpeed(double* angular) const {
+    double v = 0, w = 0;
+    for (int dof : part_dof) {
+      v = std::max(v, Vector3d(d->qvel[dof], d->qvel[dof + 1], d->qvel[dof + 2]).norm());
+      w = std::max(w, Vector3d(d->qvel[dof + 3], d->qvel[dof + 4], d->qvel[dof + 5]).norm());
+    }
+    *angular = w;
+    return v;
+  }
+};
+
+SimulatedCell::SimulatedCell(const CellConfig& config)
+    : config_(config), impl_(std::make_unique<Impl>()) {}
+
+SimulatedCell::~SimulatedCell() = default;
+
+core::Result<std::unique_ptr<SimulatedCell>> SimulatedCell::Create(const CellConfig& config) {
+  config.Validate();
+  std::unique_ptr<SimulatedCell> cell(new SimulatedCell(config));
+  std::vector<Pose> poses;
+  for (int i = 0; i < config.num_parts; ++i) poses.push_back(SetAsidePose(i));
+  const std::string xml = CellMjcf(config, poses, "");
+  auto vfs = std::make_unique<mjVFS>();
+  mj_defaultVFS(vfs.get());
+  if (mj_makeEmptyFileVFS(vfs.get(), "cell.xml", static_cast<int>(xml.size())) != 0) {
+    return core::Result<std::unique_ptr<SimulatedCell>>::Error("MuJoCo VFS refused the model");
+  }
+  const int f = mj_findFileVFS(vfs.get(), "cell.xml");
+  std::memcpy(vfs->filedata[f], xml.data(), xml.size());
+  char error[1024] = "";
+  Impl& im = *cell->impl_;
+  im.m = mj_loadXML("cell.xml", vfs.get(), error, sizeof error);
+  mj_deleteVFS(vfs.get());
+  if (im.m == nullptr) {
+    return core::Result<std::unique_ptr<SimulatedCell>>::Error(
+        std::string("MuJoCo refused the cell model: ") + error);
+  }
+  im.d = mj_makeData(im.m);
+  im.pile = mj_makeData(im.m);
+  const mjModel* m = im.m;
+  for (int i = 0; i < config.num_parts; ++i) {
+    const std::string name = "part" + std::to_string(i);
+    const int body = mj_name2id(m, mjOBJ_BODY, name.c_str());
+    BINPICK_DEMAND(body >= 0);
+    im.part_body.push_back(body);
+    im.part_qpos.push_back(m->jnt_qposadr[m->body_jntadr[body]]);
+    im.part_dof.push_back(m->jnt_dofadr[m->body_jntadr[body]]);
+  }
+  const int palm = mj_name2id(m, mjOBJ_BODY, "palm");
+  im.palm_qpos = m->jnt_qposadr[m->body_jntadr[palm]];
+  im.palm_dof = m->jnt_dofadr[m->body_jntadr[palm]];
+  const char* fingers[2] = {"finger_p", "finger_m"};
+  for (int k = 0; k < 2; ++k) {
+    const int j = mj_name2id(m, mjOBJ_JOINT, fingers[k]);
+    im.finger_qpos[k] = m->jnt_qposadr[j];
+    im.finger_dof[k] = m->jnt_dofadr[j];
+    im.actuator[k] = mj_name2id(m, mjOBJ_ACTUATOR, fingers[k]);
+  }
+  im.mocap = m->body_mocapid[mj_name2id(m, mjOBJ_BODY, "gripper_target")];
+  im.geom_part.assign(m->ngeom, -1);
+  im.geom_finger.assign(m->ngeom, Impl::kNotGripper);
+  for (int gid = 0; gid < m->ngeom; ++gid) {
+    const int body = m->geom_bodyid[gid];
+    const auto it = std::find(im.part_body.begin(), im.part_body.end(), body);
+    if (it != im.part_body.end()) im.geom_part[gid] = static_cast<int>(it - im.part_body.begin());
+  }
+  im.geom_finger[mj_name2id(m, mjOBJ_GEOM, "finger_p")] = 1;
+  im.geom_finger[mj_name2id(m, mjOBJ_GEOM, "finger_m")] = -1;
+  im.geom_finger[mj_name2id(m, mjOBJ_GEOM, "palm")] = 0;
+  if (auto empty = cell->SetPile({}, 0, false); !empty) {
+    return core::Result<std::unique_ptr<SimulatedCell>>::Error(empty.error());
+  }
+  return core::Result<std::unique_ptr<SimulatedCell>>::Ok(std::move(cell));
+}
+
+core::Result<core::Unit> SimulatedCell::NewPile(uint64_t seed) {
+  core::Rng rng(seed);
+  const BinModel& bin = config_.bin;
+  double radius = 0;
+  for (const Vector3d& v : config_.part.mesh.vertices) radius = std::max(radius, v.norm());
+  std::vector<Pose> poses;
+  for (int i = 0; i < config_.num_parts; ++i) {
+    Pose X = Pose::Identity();
+    // drop over the middle of the bin so that the parts pile up against each other
+    const double span_x = config_.drop_spread * std::max(0.0, bin.inner_x / 2 - radius * 0.6);
+    const double span_y = config_.drop_spread * std::max(0.0, bin.inner_y / 2 - radius * 0.6);
+    const double x = core::UniformReal(rng, -span_x, span_x);
+    const double y = core::UniformReal(rng, -span_y, span_y);
+    // uniform random rotation (Shoemake)
+    const double u1 = core::UniformUnit(rng), u2 = core::UniformUnit(rng), u3 = core::UniformUnit(rng);
+    const Eigen::Quaterniond q(std::sqrt(u1) * std::cos(2 * std::numbers::pi * u3),
+                               std::sqrt(1 - u1) * std::sin(2 * std::numbers::pi * u2),
+                               std::sqrt(1 - u1) * std::cos(2 * std::numbers::pi * u2),
+                               std::sqrt(u1) * std::sin(2 * std::numbers::pi * u3));
+    X.linear() = q.normalized().toRotationMatrix();
+    // the lowest height at which the part's bounding sphere clears those already placed
+    double z = radius + 0.002;
+    for (const Pose& other : poses) {
+      const double dxy = std::hypot(other.translation().x() - x, other.translation().y() - y);
+      const double reach = 2 * radius + config_.drop_height;
+      if (dxy < reach) z = std::max(z, other.translation().z() + std::sqrt(reach * reach - dxy * dxy));
+    }
+    X.translation() = Vector3d(x, y, z);
+    poses.push_back(X);
+  }
+  return SetPile(poses, seed, true);
+}
+
+core::Result<core::Unit> SimulatedCell::SetPile(const std::vector<Pose>& X_WO, uint64_t seed,
+                                                bool settle) {
+  BINPICK_THROW_UNLESS(static_cast<int>(X_WO.size()) <= config_.num_parts,
+                       "SetPile: " << X_WO.size() << " poses for a cell of "
+                                   << config_.num_parts << " parts");
+  const auto start = std::chrono::steady_clock::now();
+  Impl& im = *impl_;
+  mj_resetData(im.m, im.d);
+  for (int i = 0; i < config_.num_parts; ++i) {
+    const Pose X = i < static_cast<int>(X_WO.size()) ? X_WO[i] : SetAsidePose(i);
+    BINPICK_THROW_UNLESS(X.matrix().allFinite(), "SetPile: pose " << i << " is not finite");
+    im.SetFree(im.part_qpos[i], im.part_dof[i], X);
+  }
+  im.SetGripper(ParkedGripperPose(), config_.gripper.preshape_opening);
+  mj_forward(im.m, im.d);
+  int steps = 0;
+  if (settle) {
+    const int max_steps = static_cast<int>(config_.settle_time_limit / config_.physics.timestep);
+    int calm = 0;
+    while (steps < max_steps && calm < 50) {
+      mj_step(im.m, im.d);
+      ++steps;
+      double w = 0;
+      const double v = im.MaxPartSpeed(&w);
+      calm = (v < config_.settle_speed && w < config_.settle_angular_speed && steps > 100) ? calm + 1 : 0;
+    }
+  }
+  mj_copyData(im.pile, im.m, im.d);
+  pile_seed_ = seed;
+  captures_ = 0;
+  last_frame_ = {};
+  timings_.settle = Seconds(start);
+  timings_.settle_steps = steps;
+  RecordPeaks();
+  const std::string warnings = im.Warnings();
+  if (!warnings.empty()) {
+    return core::Result<core::Unit>::Error("MuJoCo flagged the pile's simulation: " + warnings);
+  }
+  return core::Result<core::Unit>::Ok({});
+}
+
+void SimulatedCell::RestorePile() {
+  mj_copyData(impl_->d, impl_->m, impl_->pile);
+  captures_ = 0;
+}
+
+std::vector<Pose> SimulatedCell::PartPoses() const {
+  std::vector<Pose> out;
+  for (int body : impl_->part_body) out.push_back(impl_->BodyPose(body));
+  return out;
+}
+
+std::vector<bool> SimulatedCell::PartsInBin() const {
+  std::vector<bool> out;
+  for (int body : impl_->part_body) {
+    const mjtNum* c = impl_->d->xipos + 3 * body;
+    out.push_back(config_.bin.Inside(Vector3d(c[0], c[1], c[2])));
+  }
+  return out;
+}
+
+core::Result<core::DepthImage> SimulatedCell::Capture() {
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<core::TriangleMesh> statics;
+  core::TriangleMesh ground = core::MakeBoxMesh(Vector3d(3, 3, 0.1));
+  statics.push_back(core::Transformed(
+      ground, Pose(Eigen::Translation3d(0, 0, -config_.bin.floor_thickness - 0.05))));
+  for (const core::Box& b : config_.bin.Pieces()) {
+    statics.push_back(core::Transformed(core::MakeBoxMesh(b.Size()),
+                                        Pose(Eigen::Translation3d((b.lo + b.hi) / 2))));
+  }
+  std::vector<core::PlacedMesh> meshes;
+  for (const core::TriangleMesh& s : statics) meshes.push_back({&s, Pose::Identity(), -2});
+  const std::vector<Pose> poses = PartPoses();
+  const std::vector<bool> in_bin = PartsInBin();
+  for (size_t i = 0; i < poses.size(); ++i) {
+    if (in_bin[i]) meshes.push_back({&config_.part.mesh, poses[i], static_cast<int>(i)});
+  }
+  core::Rng rng(core::SplitMix64(pile_seed_ ^ core::SplitMix64(0xC0FFEEull + captures_)));
+  ++captures_;
+  last_frame_ = core::RenderDepth(config_.sensor, config_.X_WC, meshes, &rng);
+  timings_.capture = Seconds(start);
+  return core::Result<core::DepthImage>::Ok(last_frame_.image);
+}
+
+core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& request) {
+  using R = core::Result<core::PickOutcome>;
+  const core::GripperModel& g = config_.gripper;
+  const core::Grasp& grasp = request.grasp;
+  BINPICK_THROW_UNLESS(grasp.X_WG.matrix().allFinite(), "Execute: grasp pose is not finite");
+  BINPICK_THROW_UNLESS(grasp.preshape_opening > 0 && grasp.preshape_opening <= g.max_opening() + 1e-9,
+                       "Execute: preshape opening " << grasp.preshape_opening << " m is outside (0, "
+                                                    << g.max_opening() << "]");
+  BINPICK_THROW_UNLESS(request.target >= -1 && request.target < config_.num_parts,
+                       "Execute: target " << request.target << " is not a part of this cell (0.."
+                                          << config_.num_parts - 1 << " or -1)");
+  if (request.target >= 0 && !PartsInBin()[request.target]) {
+    return R::Error("part " + std::to_string(request.target) + " is not in the bin");
+  }
+  const auto start = std::chrono::steady_clock::now();
+  Impl& im = *impl_;
+  const PickMotion& mo = config_.motion;
+  const double dt = config_.physics.timestep;
+  const Pose X_WG = grasp.X_WG;
+  const Pose X_WA = X_WG * Eigen::Translation3d(0, 0, -g.approach_distance);
+  im.SetGripper(X_WA, grasp.preshape_opening);
+  im.ClearWarnings();
+  mj_forward(im.m, im.d);
+
+  core::PickOutcome out;
+  std::set<std::tuple<int, int, int>> seen;  // (finger, part, phase)
+  double t = 0;
+  int steps = 0;
+  const int target = request.target;
+  auto step = [&](core::PickPhase phase) {
+    mj_step(im.m, im.d);
+    ++steps;
+    t += dt;
+    for (int c = 0; c < im.d->ncon; ++c) {
+      const mjContact& con = im.d->contact[c];
+      for (auto [a, b] : {std::pair{con.geom1, con.geom2}, {con.geom2, con.geom1}}) {
+        const int finger = im.geom_finger[a];
+        const int part = im.geom_part[b];
+        if (finger == Impl::kNotGripper || part < 0 || part == target) continue;
+        if (seen.emplace(finger, part, static_cast<int>(phase)).second) {
+          out.contacts.push_back({finger, part, phase, t});
+        }
+      }
+    }
+  };
+  auto run = [&](core::PickPhase phase, double duration, auto&& set_targets) {
+    const int n = std::max(1, static_cast<int>(std::lround(duration / dt)));
+    for (int k = 1; k <= n; ++k) {
+      set_targets(Smooth(static_cast<double>(k) / n));
+      step(phase);
+    }
+  };
+  // approach: from the approach pose to the grasp pose along the approach direction
+  run(core::PickPhase::kApproach, g.approach_distance / mo.approach_speed, [&](double s) {
+    im.SetMocap(X_WG * Eigen::Translation3d(0, 0, -g.approach_distance * (1 - s)));
+  });
+  // closing: drive past closed so that each finger presses with its force limit
+  for (int k = 0; k < 2; ++k) im.d->ctrl[im.actuator[k]] = -kOverdrive;
+  run(core::PickPhase::kClosing, mo.close_time, [](double) {});
+  const bool held_after_close = target >= 0 && im.Held(target);
+  const int palm_body = im.m->jnt_bodyid[mj_name2id(im.m, mjOBJ_JOINT, "palm")];
+  const Pose X_PT_closed =
+      target >= 0 ? im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target])
+                  : Pose::Identity();
+  // lift straight up, then carry along +x out of the bin
+  Pose X_W_lift = X_WG;
+  run(core::PickPhase::kLift, mo.lift_time, [&](double s) {
+    X_W_lift = X_WG;
+    X_W_lift.translation().z() += mo.lift_height * s;
+    im.SetMocap(X_W_lift);
+  });
+  run(core::PickPhase::kTransfer, mo.transfer_time, [&](double s) {
+    Pose X = X_W_lift;
+    X.translation().x() += mo.transfer_distance * s;
+    im.SetMocap(X);
+  });
+  run(core::PickPhase::kTransfer, mo.hold_time, [](double) {});
+
+  const bool held = target >= 0 && im.Held(target);
+  bool other_held = false;
+  for (int i = 0; i < config_.num_parts; ++i) other_held |= i != target && im.Held(i);
+  bool outside = false;
+  if (target >= 0) {
+    const mjtNum* c = im.d->xipos + 3 * im.part_body[target];
+    const Eigen::Vector2d half = config_.bin.OuterHalfSize();
+    outside = (std::abs(c[0]) > half.x() || std::abs(c[1]) > half.y()) && c[2] > 0;
+  }
+  if (held && outside) {
+    out.result = core::PickResult::kSuccess;
+  } else if (held) {
+    out.result = core::PickResult::kStillInBox;
+  } else if (other_held) {
+    out.result = core::PickResult::kWrongPart;
+  } else if (held_after_close) {
+    out.result = core::PickResult::kDropped;
+  } else {
+    out.result = core::PickResult::kMissed;
+  }
+  out.success = out.result == core::PickResult::kSuccess;
+  if (held_after_close && held) {
+    const Pose X_PT = im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target]);
+    out.slip = (X_PT.translation() - X_PT_closed.translation()).norm();
+  }
+  out.final_opening = im.d->qpos[im.finger_qpos[0]] + im.d->qpos[im.finger_qpos[1]];
+  out.duration = t;
+  const std::string warnings = im.Warnings();
+
+  // tidy the cell: parts outside the bin are set aside, the gripper parked, the pile settles
+  const std::vector<bool> in_bin = PartsInBin();
+  for (int i = 0; i < config_.num_parts; ++i) {
+    if (!in_bin[i]) im.SetFree(im.part_qpos[i], im.part_dof[i], SetAsidePose(i));
+  }
+  im.SetGripper(ParkedGripperPose(), g.preshape_opening);
+  mj_forward(im.m, im.d);
+  int calm = 0;
+  for (int k = 0; k < static_cast<int>(0.5 / dt) && calm < 50; ++k) {
+    mj_step(im.m, im.d);
+    ++steps;
+    double w = 0;
+    const double v = im.MaxPartSpeed(&w);
+    calm = (v < config_.settle_speed && w < config_.settle_angular_speed) ? calm + 1 : 0;
+  }
+  timings_.execute = Seconds(start);
+  timings_.execute_steps = steps;
+  RecordPeaks();
+  if (!warnings.empty()) return R::Error("MuJoCo flagged the pick's simulation: " + warnings);
+  return R::Ok(std::move(out));
+}
+
+void SimulatedCell::RecordPeaks() {
+  const mjData* d = impl_->d;
+  timings_.peak_contacts = std::max(timings_.peak_contacts, d->maxuse_con);
+  timings_.peak_constraints = std::max(timings_.peak_constraints, d->maxuse_efc);
+  timings_.peak_stack_bytes =
+      std::max(timings_.peak_stack_bytes, static_cast<double>(d->maxuse_stack) * sizeof(mjtNum));
+}
+
+std::string SimulatedCell::SceneMjcf(const std::string& mesh_file) const {
+  return CellMjcf(config_, PartPoses(), mesh_file);
+}
+
+}  // namespace binpick::sim

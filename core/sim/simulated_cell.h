@@ -1,0 +1,164 @@
+#pragma once
+/// @file
+/// The simulated picking cell: a MuJoCo 2.2.2 bin of one part type, an Xtion PRO-like depth
+/// sensor above it and the two-finger gripper on a motion-capture body. Implements
+/// core::RobotCell. Nothing of MuJoCo appears here. World frame W: z up, origin at the centre of
+/// the bin floor's top face, metres. docs/robot-cell.md describes the physics and its settings.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/depth_sensor.h"
+#include "core/geometry.h"
+#include "core/gripper_model.h"
+#include "core/part_model.h"
+#include "core/result.h"
+#include "core/robot_cell.h"
+
+namespace binpick::sim {
+
+/// The bin: a floor and four walls, centred at the origin of W with its floor's top at z = 0.
+struct BinModel {
+  double inner_x = 0.17;      ///< inside length along x [m]
+  double inner_y = 0.14;      ///< inside width along y [m]
+  double wall_height = 0.08;  ///< top of the walls above the floor's top face [m]
+  double wall_thickness = 0.01;
+  double floor_thickness = 0.01;
+  /// The bin's solid pieces as boxes in W: floor, −x, +x, −y, +y walls.
+  std::vector<core::Box> Pieces() const;
+  /// The outer footprint half-sizes (x, y) [m].
+  Eigen::Vector2d OuterHalfSize() const;
+  /// True when the world point lies over the inside of the bin, no higher than 0.1 m above
+  /// its rim.
+  bool Inside(const Eigen::Vector3d& p_W) const;
+  /// @throws std::invalid_argument naming the bad field.
+  void Validate() const;
+};
+
+/// MuJoCo's physics settings (docs/robot-cell.md says why each).
+struct PhysicsSettings {
+  double timestep = 0.001;  ///< [s]
+  double impratio = 10;
+  int noslip_iterations = 3;
+  double finger_kp = 300;          ///< finger position servo gain [N/m]
+  double finger_force_limit = 15;  ///< per finger [N]
+  double weld_time_constant = 0.01;  ///< palm–mocap weld solref [s]
+};
+
+/// The motion of one pick (speeds and durations in cell time).
+struct PickMotion {
+  double approach_speed = 0.1;   ///< approach pose → grasp pose [m/s]
+  double close_time = 0.35;      ///< fingers closing [s]
+  double lift_height = 0.15;     ///< straight up after closing [m]
+  double lift_time = 0.6;        ///< [s]
+  double transfer_distance = 0.30;  ///< then along +x, out of the bin [m]
+  double transfer_time = 0.8;    ///< [s]
+  double hold_time = 0.2;        ///< still, before judging [s]
+};
+
+/// Everything that defines the cell. Constant once the cell is made.
+struct CellConfig {
+  core::GripperModel gripper;
+  core::PartModel part;  ///< the part type of the pile (with its mesh)
+  BinModel bin;
+  core::DepthSensorModel sensor;
+  core::Pose X_WC = DefaultCameraPose();  ///< the sensor, in W
+  int num_parts = 9;                      ///< parts per pile (the paper's 9)
+  PhysicsSettings physics;
+  PickMotion motion;
+  double settle_time_limit = 3.0;  ///< stop settling after this much cell time [s]
+  double settle_speed = 0.01;      ///< settled when every part moves slower [m/s] …
+  double settle_angular_speed = 0.1;  ///< … and turns slower [rad/s] for 50 steps
+  double drop_height = 0.01;       ///< gap between stacked parts when dropping [m]
+  double drop_spread = 0.6;        ///< drop positions span this fraction of the free floor
+
+  /// Straight down onto the bin from 0.6 m above its floor, image x along W's x.
+  static core::Pose DefaultCameraPose();
+  /// @throws std::invalid_argument naming the bad field.
+  void Validate() const;
+};
+
+/// Where the time of the last pile or pick went (wall-clock seconds).
+struct CellTimings {
+  double settle = 0;   ///< dropping and settling the pile
+  double capture = 0;  ///< rendering the depth frame
+  double execute = 0;  ///< the pick's physics
+  int settle_steps = 0;
+  int execute_steps = 0;
+  int peak_contacts = 0;         ///< most contacts in one step so far
+  int peak_constraints = 0;      ///< most constraint rows in one step so far
+  double peak_stack_bytes = 0;   ///< most of MuJoCo's stack used so far [bytes]
+};
+
+/// The simulated cell. Deterministic: the same config and seeds give the same piles, frames
+/// and outcomes, bit for bit, on the same machine and build.
+class SimulatedCell final : public core::RobotCell {
+ public:
+  /// Builds the MuJoCo model. An error value when MuJoCo refuses it (its message included).
+  /// @throws std::invalid_argument for an invalid config.
+  static core::Result<std::unique_ptr<SimulatedCell>> Create(const CellConfig& config);
+  ~SimulatedCell() override;
+  SimulatedCell(const SimulatedCell&) = delete;
+  SimulatedCell& operator=(const SimulatedCell&) = delete;
+
+  std::string name() const override { return "simulated MuJoCo cell"; }
+  const core::GripperModel& gripper() const override { return config_.gripper; }
+  /// Renders the depth frame of the current pile; noise drawn from the pile's seed and the
+  /// number of captures made of it.
+  core::Result<core::DepthImage> Capture() override;
+  /// Executes the pick on the current pile, which keeps what the pick did to it: a part out
+  /// of the bin afterwards is set aside on the floor beyond the camera's view. An error value
+  /// when the target is no longer in the bin or MuJoCo flagged the simulation.
+  /// @throws std::invalid_argument for a non-finite grasp, an opening the gripper cannot make
+  ///   or a target index out of range.
+  core::Result<core::PickOutcome> Execute(const core::PickRequest& request) override;
+
+  /// Drops config.num_parts parts at poses drawn from `seed` into the bin and settles them.
+  /// An error value when MuJoCo flagged the simulation (a full contact buffer, bad numbers);
+  /// the pile is then still there, as it came out.
+  core::Result<core::Unit> NewPile(uint64_t seed);
+  /// Places parts at the given poses (at most config.num_parts; the others are set aside),
+  /// then settles them if asked. For tests and replay; `seed` seeds the sensor noise only.
+  /// @throws std::invalid_argument for too many or non-finite poses.
+  core::Result<core::Unit> SetPile(const std::vector<core::Pose>& X_WO, uint64_t seed,
+                                   bool settle);
+  /// Returns the pile to its state right after NewPile or SetPile.
+  void RestorePile();
+
+  const CellConfig& config() const { return config_; }
+  /// The seed of the current pile.
+  uint64_t pile_seed() const { return pile_seed_; }
+  /// Ground-truth poses of every part of the pile, in W (including parts set aside).
+  std::vector<core::Pose> PartPoses() const;
+  /// Which parts are still in the bin.
+  std::vector<bool> PartsInBin() const;
+  /// The last capture with its per-pixel part ids (−1 none, −2 bin or floor); empty before the
+  /// first capture.
+  const core::DepthFrame& last_frame() const { return last_frame_; }
+  const CellTimings& timings() const { return timings_; }
+
+  /// The current scene as a self-contained MuJoCo model file (MJCF) that MuJoCo's own tools
+  /// load. With `mesh_file` non-empty, each part also gets a visual-only mesh geom reading that
+  /// file (next to the MJCF).
+  std::string SceneMjcf(const std::string& mesh_file) const;
+
+ private:
+  struct Impl;
+  explicit SimulatedCell(const CellConfig& config);
+  void RecordPeaks();
+  CellConfig config_;
+  std::unique_ptr<Impl> impl_;
+  uint64_t pile_seed_ = 0;
+  int captures_ = 0;
+  core::DepthFrame last_frame_;
+  CellTimings timings_;
+};
+
+/// The MJCF text of a cell with the parts at X_WO (the cell's own model, and what SceneMjcf
+/// writes). Exposed for tests.
+std::string CellMjcf(const CellConfig& config, const std::vector<core::Pose>& X_WO,
+                     const std::string& mesh_file);
+
+}  // namespace binpick::sim

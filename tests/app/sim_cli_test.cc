@@ -1,0 +1,130 @@
+// The simulated cell's commands, run as a user would.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "storage/cloud_io.h"
+#include "storage/codecs.h"
+#include "storage/file_io.h"
+#include "tests/app/cli_runner.h"
+#include "tests/test_dir.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using binpick::testing::Binpick;
+using binpick::testing::CliRun;
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class SimCliTest : public ::testing::Test {
+ protected:
+  std::string P(const std::string& name) const { return (dir_ / name).string(); }
+  binpick::testing::TestDir test_dir_{"binpick_simcli_"};
+  const fs::path& dir_ = test_dir_.path();
+};
+
+TEST_F(SimCliTest, CommittedAssetsAreWhatTheGeneratorMakes) {
+  const CliRun r = Binpick("make-assets --out " + P("parts"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const fs::path committed = fs::path(BINPICK_ASSETS_DIR) / "parts";
+  for (const char* f : {"l_bracket.json", "l_bracket.stl", "flanged_shaft.json",
+                        "flanged_shaft.stl"}) {
+    EXPECT_EQ(Slurp(dir_ / "parts" / f), Slurp(committed / f)) << f;
+  }
+  // and the grasp databases are the planner's with the default seed
+  for (const char* part : {"l_bracket", "flanged_shaft"}) {
+    const std::string out = P(std::string(part) + ".grasps.json");
+    const CliRun g = Binpick(std::string("plan-grasps ") + part + " --out " + out);
+    ASSERT_EQ(g.code, 0) << g.err;
+    EXPECT_NE(g.out.find("planned 170 grasps"), std::string::npos) << g.out;
+    EXPECT_EQ(Slurp(out), Slurp(committed / (std::string(part) + ".grasps.json"))) << part;
+  }
+}
+
+TEST_F(SimCliTest, SimSceneWritesConsistentFilesDeterministically) {
+  const CliRun r = Binpick("sim-scene --seed 4 --out " + P("a"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* f : {"depth.png", "preview.png", "cloud.pcd", "poses.json", "scene.xml",
+                        "l_bracket.stl"}) {
+    EXPECT_TRUE(fs::exists(dir_ / "a" / f)) << f;
+  }
+  const nlohmann::json poses = nlohmann::json::parse(Slurp(dir_ / "a" / "poses.json"));
+  EXPECT_EQ(poses["format"], "binpick-sim-scene");
+  ASSERT_EQ(poses["parts"].size(), 9u);
+  int in_bin = 0, seen = 0;
+  for (const auto& p : poses["parts"]) {
+    in_bin += p["in_bin"].get<bool>();
+    seen += p["visible_pixels"].get<int>() > 0;
+  }
+  EXPECT_EQ(in_bin, 9);
+  EXPECT_GE(seen, 5);  // a pile hides some parts, never most
+  // the cloud is the depth image back-projected: one point per pixel with a return
+  const auto png = binpick::storage::ReadBinaryFile(dir_ / "a" / "depth.png");
+  ASSERT_TRUE(png.ok());
+  const auto depth = binpick::storage::DecodeDepthPng(png.value(), binpick::core::PinholeCamera{});
+  ASSERT_TRUE(depth.ok()) << depth.error();
+  const auto cloud = binpick::storage::ReadCloud(dir_ / "a" / "cloud.pcd");
+  ASSERT_TRUE(cloud.ok()) << cloud.error();
+  const auto returns = std::count_if(depth.value().begin(), depth.value().end(),
+                                     [](uint16_t v) { return v > 0; });
+  EXPECT_EQ(static_cast<long>(cloud.value().size()), returns);
+  EXPECT_GT(returns, 200000);
+  // the same seed in another process: the same bytes
+  ASSERT_EQ(Binpick("sim-scene --seed 4 --out " + P("b")).code, 0);
+  EXPECT_EQ(Slurp(dir_ / "a" / "depth.png"), Slurp(dir_ / "b" / "depth.png"));
+  EXPECT_EQ(Slurp(dir_ / "a" / "poses.json"), Slurp(dir_ / "b" / "poses.json"));
+  EXPECT_EQ(Slurp(dir_ / "a" / "scene.xml"), Slurp(dir_ / "b" / "scene.xml"));
+  ASSERT_EQ(Binpick("sim-scene --seed 5 --out " + P("c")).code, 0);
+  EXPECT_NE(Slurp(dir_ / "a" / "poses.json"), Slurp(dir_ / "c" / "poses.json"));
+}
+
+TEST_F(SimCliTest, SimGraspReportsTheSameOutcomeEveryRun) {
+  auto run = [] {
+    const CliRun r = Binpick("sim-grasp --seed 1 --part 3 --grasp 0 --json");
+    EXPECT_EQ(r.code, 0) << r.err;
+    nlohmann::json j = nlohmann::json::parse(r.out);
+    j.erase("wall_time");
+    return j;
+  };
+  const nlohmann::json a = run(), b = run();
+  EXPECT_EQ(a, b);
+  EXPECT_TRUE(a.contains("success"));
+  const std::string result = a["result"];
+  EXPECT_EQ(a["success"].get<bool>(), result == "success");
+  for (const auto& c : a["contacts"]) {
+    EXPECT_NE(c["part"].get<int>(), 3);  // contacts are with neighbours only
+    const std::string phase = c["phase"];
+    EXPECT_TRUE(phase == "approach" || phase == "closing" || phase == "lift" ||
+                phase == "transfer")
+        << phase;
+  }
+  const CliRun text = Binpick("sim-grasp --seed 1 --part 3 --grasp 0");
+  EXPECT_EQ(text.code, 0);
+  EXPECT_NE(text.out.find("outcome: "), std::string::npos) << text.out;
+}
+
+TEST_F(SimCliTest, BadArgumentsAreNamed) {
+  const CliRun g = Binpick("sim-grasp --seed 1 --part 0 --grasp 9999");
+  EXPECT_EQ(g.code, 1);
+  EXPECT_NE(g.err.find("--grasp 9999 is not in 0..169"), std::string::npos) << g.err;
+  const CliRun p = Binpick("sim-grasp --seed 1 --part 9 --grasp 0");
+  EXPECT_EQ(p.code, 1);
+  EXPECT_NE(p.err.find("--part 9"), std::string::npos) << p.err;
+  const CliRun t = Binpick("sim-scene --part-type teapot --out " + P("t"));
+  EXPECT_EQ(t.code, 1);
+  EXPECT_NE(t.err.find("teapot"), std::string::npos) << t.err;
+  EXPECT_EQ(Binpick("sim-scene --seed 1").code, 2);  // --out missing
+}
+
+}  // namespace

@@ -1,0 +1,196 @@
+// The simulated cell: determinism, a clean grasp that holds, a grasp blocked by a neighbour.
+#include "core/sim/simulated_cell.h"
+
+#include <mujoco/mujoco.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "core/grasp_planner.h"
+#include "core/part_model.h"
+#include "storage/cloud_io.h"
+#include "tests/test_dir.h"
+
+namespace binpick::sim {
+namespace {
+
+using core::Pose;
+using Eigen::Vector3d;
+
+CellConfig BracketCell(int parts) {
+  CellConfig config;
+  config.part = core::MakeBuiltInPart("l_bracket");
+  config.num_parts = parts;
+  return config;
+}
+
+std::unique_ptr<SimulatedCell> Make(const CellConfig& config) {
+  auto cell = SimulatedCell::Create(config);
+  EXPECT_TRUE(cell.ok()) << cell.error();
+  return std::move(cell).value();
+}
+
+// An L-bracket lying on its base plate (plate z in O is [-0.020, -0.012]) at (x, y) on the floor.
+Pose FlatBracket(double x, double y) {
+  Pose X = Pose::Identity();
+  X.translation() = Vector3d(x, y, 0.020);
+  return X;
+}
+
+// A top-down grasp across the plate's 30 mm width at x, fingertips 1 mm above the floor.
+core::PickRequest AcrossPlate(const core::GripperModel& g, double x, double y, int target) {
+  core::PickRequest r;
+  r.grasp.X_WG.linear().col(0) = -Vector3d::UnitX();
+  r.grasp.X_WG.linear().col(1) = Vector3d::UnitY();
+  r.grasp.X_WG.linear().col(2) = -Vector3d::UnitZ();
+  r.grasp.X_WG.translation() = Vector3d(x, y, 0.001 + g.tip_z());
+  r.grasp.preshape_opening = g.preshape_opening;
+  r.grasp.grasp_opening = 0.030;
+  r.target = target;
+  return r;
+}
+
+TEST(SimulatedCell, SameSeedSamePileFrameAndOutcome) {
+  const CellConfig config = BracketCell(9);
+  auto a = Make(config);
+  auto b = Make(config);
+  ASSERT_TRUE(a->NewPile(42).ok());
+  ASSERT_TRUE(b->NewPile(42).ok());
+  const auto pa = a->PartPoses(), pb = b->PartPoses();
+  ASSERT_EQ(pa.size(), 9u);
+  for (size_t i = 0; i < pa.size(); ++i) {
+    EXPECT_EQ(pa[i].matrix(), pb[i].matrix()) << "part " << i;
+  }
+  const auto fa = a->Capture(), fb = b->Capture();
+  ASSERT_TRUE(fa.ok() && fb.ok());
+  EXPECT_EQ(fa.value().depth, fb.value().depth);
+  // a second capture of the same pile draws fresh noise, identically in both cells
+  const auto fa2 = a->Capture(), fb2 = b->Capture();
+  EXPECT_NE(fa.value().depth, fa2.value().depth);
+  EXPECT_EQ(fa2.value().depth, fb2.value().depth);
+  // the same pick on both gives the same outcome, contacts and all
+  core::PickRequest r = AcrossPlate(config.gripper, pa[4].translation().x(),
+                                    pa[4].translation().y(), 4);
+  r.grasp.X_WG.translation().z() = pa[4].translation().z() + 0.11;
+  const auto oa = a->Execute(r), ob = b->Execute(r);
+  ASSERT_TRUE(oa.ok() && ob.ok());
+  EXPECT_EQ(oa.value().result, ob.value().result);
+  EXPECT_EQ(oa.value().final_opening, ob.value().final_opening);
+  ASSERT_EQ(oa.value().contacts.size(), ob.value().contacts.size());
+  for (size_t i = 0; i < oa.value().contacts.size(); ++i) {
+    EXPECT_EQ(oa.value().contacts[i].part, ob.value().contacts[i].part);
+    EXPECT_EQ(oa.value().contacts[i].time, ob.value().contacts[i].time);
+  }
+  // a different seed makes a different pile
+  ASSERT_TRUE(b->NewPile(43).ok());
+  EXPECT_NE(b->PartPoses()[0].matrix(), pa[0].matrix());
+}
+
+TEST(SimulatedCell, PileSettlesInsideTheBin) {
+  auto cell = Make(BracketCell(9));
+  for (uint64_t seed : {1u, 2u, 3u}) {
+    ASSERT_TRUE(cell->NewPile(seed).ok());
+    const std::vector<bool> in = cell->PartsInBin();
+    EXPECT_EQ(std::count(in.begin(), in.end(), true), 9) << "seed " << seed;
+    // settled before the time limit
+    EXPECT_LT(cell->timings().settle_steps, 3000) << "seed " << seed;
+    // resting: nothing left moving once settled
+    for (const Pose& X : cell->PartPoses()) EXPECT_LT(X.translation().z(), 0.15);
+  }
+}
+
+TEST(SimulatedCell, CleanGraspOfAnIsolatedPartHoldsThroughLiftAndTransfer) {
+  auto cell = Make(BracketCell(1));
+  ASSERT_TRUE(cell->SetPile({FlatBracket(0.01, 0.0)}, 7, true).ok());
+  const Pose before = cell->PartPoses()[0];
+  EXPECT_LT((before.translation() - Vector3d(0.01, 0, 0.02)).norm(), 1e-3);
+  const auto out = cell->Execute(AcrossPlate(cell->gripper(), 0.02, 0.0, 0));
+  ASSERT_TRUE(out.ok()) << out.error();
+  EXPECT_TRUE(out.value().success) << core::PickResultName(out.value().result);
+  ASSERT_TRUE(out.value().slip.has_value());
+  EXPECT_LT(*out.value().slip, 0.005);
+  EXPECT_TRUE(out.value().contacts.empty());
+  // the fingers stopped on the plate's 30 mm width
+  EXPECT_NEAR(out.value().final_opening, 0.030, 0.002);
+  // afterwards the part is set aside: the bin is empty
+  EXPECT_FALSE(cell->PartsInBin()[0]);
+}
+
+TEST(SimulatedCell, FingerLandingOnABlockedNeighbourFails) {
+  auto cell = Make(BracketCell(2));
+  // the neighbour lies flat beside the target's +y edge, 2 mm away: the +y finger comes down
+  // on its plate, which the floor does not let go lower
+  ASSERT_TRUE(cell->SetPile({FlatBracket(0.01, -0.02), FlatBracket(0.01, 0.012)}, 7, true).ok());
+  const auto out = cell->Execute(AcrossPlate(cell->gripper(), 0.02, -0.02, 0));
+  ASSERT_TRUE(out.ok()) << out.error();
+  EXPECT_FALSE(out.value().success);
+  bool blocked_finger_touched = false;
+  for (const core::FingerContact& c : out.value().contacts) {
+    if (c.finger == 1 && c.part == 1 && c.phase == core::PickPhase::kApproach) {
+      blocked_finger_touched = true;
+    }
+  }
+  EXPECT_TRUE(blocked_finger_touched);
+  // the same grasp without the neighbour succeeds: the neighbour made the difference
+  auto alone = Make(BracketCell(2));
+  ASSERT_TRUE(alone->SetPile({FlatBracket(0.01, -0.02)}, 7, true).ok());
+  const auto clean = alone->Execute(AcrossPlate(alone->gripper(), 0.02, -0.02, 0));
+  ASSERT_TRUE(clean.ok());
+  EXPECT_TRUE(clean.value().success) << core::PickResultName(clean.value().result);
+}
+
+TEST(SimulatedCell, RestorePileUndoesAPick) {
+  auto cell = Make(BracketCell(1));
+  ASSERT_TRUE(cell->SetPile({FlatBracket(0.0, 0.0)}, 3, true).ok());
+  const Pose settled = cell->PartPoses()[0];
+  ASSERT_TRUE(cell->Execute(AcrossPlate(cell->gripper(), 0.01, 0.0, 0)).ok());
+  EXPECT_GT((cell->PartPoses()[0].translation() - settled.translation()).norm(), 0.1);
+  cell->RestorePile();
+  EXPECT_EQ(cell->PartPoses()[0].matrix(), settled.matrix());
+}
+
+TEST(SimulatedCell, BadRequestsAreRefused) {
+  auto cell = Make(BracketCell(1));
+  ASSERT_TRUE(cell->SetPile({FlatBracket(0.0, 0.0)}, 3, true).ok());
+  core::PickRequest r = AcrossPlate(cell->gripper(), 0.0, 0.0, 5);
+  EXPECT_THROW((void)cell->Execute(r), std::invalid_argument);
+  r.target = 0;
+  r.grasp.preshape_opening = 1.0;
+  EXPECT_THROW((void)cell->Execute(r), std::invalid_argument);
+  CellConfig bad = BracketCell(0);
+  EXPECT_THROW((void)SimulatedCell::Create(bad), std::invalid_argument);
+}
+
+TEST(SimulatedCell, WrittenSceneLoadsInMuJoCo) {
+  const testing::TestDir dir("sim_scene_mjcf");
+  auto cell = Make(BracketCell(9));
+  ASSERT_TRUE(cell->NewPile(5).ok());
+  const std::string xml = cell->SceneMjcf("l_bracket.stl");
+  {
+    std::ofstream(dir.path() / "scene.xml") << xml;
+  }
+  ASSERT_TRUE(storage::WriteMeshStl(dir.path() / "l_bracket.stl", cell->config().part.mesh).ok());
+  char error[1000] = "";
+  mjModel* m = mj_loadXML((dir.path() / "scene.xml").c_str(), nullptr, error, sizeof error);
+  ASSERT_NE(m, nullptr) << error;
+  EXPECT_EQ(m->nmesh, 1);
+  EXPECT_EQ(m->nmocap, 1);
+  // nine free parts and the palm: 10 free joints, plus two finger slides
+  EXPECT_EQ(m->njnt, 12);
+  // the part's mass is the pieces' (the visual mesh has no mass)
+  const int body = mj_name2id(m, mjOBJ_BODY, "part3");
+  EXPECT_NEAR(m->body_mass[body], cell->config().part.Mass(), 1e-9);
+  // the parts start where the cell has them
+  mjData* d = mj_makeData(m);
+  mj_forward(m, d);
+  const Vector3d p(d->xpos[3 * body], d->xpos[3 * body + 1], d->xpos[3 * body + 2]);
+  EXPECT_LT((p - cell->PartPoses()[3].translation()).norm(), 1e-8);
+  mj_deleteData(d);
+  mj_deleteModel(m);
+}
+
+}  // namespace
+}  // namespace binpick::sim
