@@ -3,6 +3,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
 add_library(binpick_app_lib STATIC
+  cmd_demo.cc
   cmd_features.cc
   cmd_learn.cc
   cmd_sim.cc
@@ -10,6 +11,7 @@ add_library(binpick_app_lib STATIC
   cmd_synth.cc
   common.cc
   learning.cc
+  sim_trials.cc
   sim_util.cc
 )
 target_include_directories(binpick_app_lib PUBLIC ${PROJECT_SOURCE_DIR})

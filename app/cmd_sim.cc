@@ -80,27 +80,55 @@ void PlanGraspsCommand(const std::string& part_name, const std::string& out, uin
   }
 }
 
-// a picture for people: each part in its own colour, the bin and floor grey, shaded by depth
+// a picture for people: each part in its own colour, the bin light and the floor dark grey,
+// shaded by depth, cropped to the bin, each sensor pixel drawn 2 x 2
 std::vector<uint8_t> PreviewPng(const core::DepthFrame& frame) {
   static constexpr uint8_t kColours[10][3] = {
       {230, 25, 75},  {60, 180, 75},  {255, 225, 25}, {0, 130, 200},  {245, 130, 48},
       {145, 30, 180}, {70, 240, 240}, {240, 50, 230}, {210, 245, 60}, {250, 190, 212}};
   const core::DepthImage& im = frame.image;
+  const int w = im.camera.width, h = im.camera.height;
+  int u0 = w, u1 = -1, v0 = h, v1 = -1;
   uint16_t lo = 0xffff, hi = 0;
-  for (uint16_t v : im.depth) {
-    if (v > 0) lo = std::min(lo, v), hi = std::max(hi, v);
-  }
-  std::vector<uint8_t> rgb(im.depth.size() * 3, 0);
-  for (size_t i = 0; i < im.depth.size(); ++i) {
-    if (im.depth[i] == 0) continue;  // no return: black
-    const double near = hi > lo ? 1.0 - 0.6 * (im.depth[i] - lo) / double(hi - lo) : 1.0;
-    const int id = frame.object[i];
-    for (int c = 0; c < 3; ++c) {
-      const double base = id >= 0 ? kColours[id % 10][c] : 170.0;
-      rgb[3 * i + c] = static_cast<uint8_t>(std::clamp(base * near, 0.0, 255.0));
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const size_t i = static_cast<size_t>(v) * w + u;
+      if (frame.object[i] < -2 || im.depth[i] == 0) continue;  // floor or no return
+      u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+      lo = std::min(lo, im.depth[i]), hi = std::max(hi, im.depth[i]);
     }
   }
-  return storage::EncodeRgbPng(im.camera.width, im.camera.height, rgb);
+  if (u1 < 0) u0 = 0, u1 = w - 1, v0 = 0, v1 = h - 1;  // nothing but floor: the whole image
+  constexpr int kMargin = 8;
+  u0 = std::max(0, u0 - kMargin), v0 = std::max(0, v0 - kMargin);
+  u1 = std::min(w - 1, u1 + kMargin), v1 = std::min(h - 1, v1 + kMargin);
+  const int cw = u1 - u0 + 1, ch = v1 - v0 + 1;
+  std::vector<uint8_t> rgb(static_cast<size_t>(cw) * ch * 3, 0);
+  for (int v = v0; v <= v1; ++v) {
+    for (int u = u0; u <= u1; ++u) {
+      const size_t i = static_cast<size_t>(v) * w + u;
+      if (im.depth[i] == 0) continue;  // no return: black
+      const double near =
+          hi > lo ? std::clamp(1.0 - 0.6 * (im.depth[i] - lo) / double(hi - lo), 0.3, 1.0) : 1.0;
+      const int id = frame.object[i];
+      uint8_t* out = &rgb[(static_cast<size_t>(v - v0) * cw + (u - u0)) * 3];
+      for (int c = 0; c < 3; ++c) {
+        const double base = id >= 0 ? kColours[id % 10][c] : id == -2 ? 190.0 : 90.0;
+        out[c] = static_cast<uint8_t>(std::clamp(base * near, 0.0, 255.0));
+      }
+    }
+  }
+  // each sensor pixel as 2 x 2, so that a pile of 200 pixels is big enough to look at
+  std::vector<uint8_t> big(rgb.size() * 4);
+  for (int y = 0; y < 2 * ch; ++y) {
+    for (int x = 0; x < 2 * cw; ++x) {
+      for (int c = 0; c < 3; ++c) {
+        big[(static_cast<size_t>(y) * 2 * cw + x) * 3 + c] =
+            rgb[(static_cast<size_t>(y / 2) * cw + x / 2) * 3 + c];
+      }
+    }
+  }
+  return storage::EncodeRgbPng(2 * cw, 2 * ch, big);
 }
 
 struct SceneOptions {

@@ -20,6 +20,7 @@ void RegisterLearnCommands(CLI::App& app);
 void RegisterSynthCommands(CLI::App& app);
 void RegisterStoreCommands(CLI::App& app);
 void RegisterSimCommands(CLI::App& app);
+void RegisterDemoCommand(CLI::App& app);
 
 /// The assets folder: $BINPICK_ASSETS if set, else the source tree's assets/.
 std::filesystem::path AssetsDir();

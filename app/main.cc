@@ -18,6 +18,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterSynthCommands(app);
   binpick::app::RegisterStoreCommands(app);
   binpick::app::RegisterSimCommands(app);
+  binpick::app::RegisterDemoCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -9,3 +9,7 @@ binpick_set_warnings(binpick_bench)
 add_executable(binpick_store_bench store_bench.cc)
 target_link_libraries(binpick_store_bench PRIVATE binpick_core binpick_storage)
 binpick_set_warnings(binpick_store_bench)
+
+add_executable(binpick_sim_bench sim_bench.cc)
+target_link_libraries(binpick_sim_bench PRIVATE binpick_core binpick_sim)
+binpick_set_warnings(binpick_sim_bench)

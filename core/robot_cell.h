@@ -48,6 +48,10 @@ struct PickOutcome {
   /// The target's displacement relative to the palm from the end of closing to the end of the
   /// pick [m]; present when the target was held throughout (simulation only).
   std::optional<double> slip;
+  /// The same displacement as a vector in the wrist frame G [m].
+  std::optional<Eigen::Vector3d> slip_G;
+  /// The target's rotation relative to the palm over the same span [rad].
+  std::optional<double> slip_angle;
   double duration = 0;      ///< of the whole pick, cell time [s]
 };
 

@@ -22,6 +22,8 @@ namespace {
 using core::Pose;
 using Eigen::Vector3d;
 
+constexpr int kFingerColumns = 1;  // finger boxes across the finger (x)
+constexpr int kFingerRows = 3;     // and along it (z)
 constexpr double kOverdrive = 0.02;  // closing target beyond fully closed, so the force saturates
 
 double Seconds(std::chrono::steady_clock::time_point since) {
@@ -140,7 +142,7 @@ std::string CellMjcf(const CellConfig& config, const std::vector<Pose>& X_WO,
     << "  <option timestep=\"" << Num(ph.timestep) << "\" cone=\"elliptic\" impratio=\""
     << Num(ph.impratio) << "\" noslip_iterations=\"" << ph.noslip_iterations
     << "\" gravity=\"0 0 -9.81\"/>\n"
-    << "  <size njmax=\"1000\" nconmax=\"200\" nstack=\"600000\"/>\n"
+    << "  <size njmax=\"1200\" nconmax=\"300\" nstack=\"800000\"/>\n"
     << "  <default>\n    <geom friction=\"" << Num(config.part.friction)
     << " 0.02 0.001\" condim=\"4\" solref=\"0.005 1\"/>\n  </default>\n";
   if (!mesh_file.empty()) {
@@ -180,7 +182,6 @@ std::string CellMjcf(const CellConfig& config, const std::vector<Pose>& X_WO,
   const Pose park = ParkedGripperPose();
   const double half_max = g.max_opening() / 2;
   const double t = g.finger_thickness;
-  const double zc = g.finger_base_z + g.finger_length / 2;
   const double palm_y = g.preshape_opening / 2 + t;
   const double half_pre = g.preshape_opening / 2;
   x << "    <body name=\"gripper_target\" mocap=\"true\" pos=\"" << Vec(park.translation())
@@ -195,14 +196,28 @@ std::string CellMjcf(const CellConfig& config, const std::vector<Pose>& X_WO,
     x << "      <body name=\"" << n << "\">\n"
       << "        <joint name=\"" << n << "\" type=\"slide\" axis=\"0 " << side
       << " 0\" range=\"0 " << Num(half_max) << "\" damping=\"3\" ref=\"0\"/>\n"
-      << "        <geom name=\"" << n << "\" type=\"box\" size=\""
-      << Vec(Vector3d(g.finger_width / 2, t / 2, g.finger_length / 2)) << "\" pos=\"0 "
-      << Num(side * t / 2) << " " << Num(zc) << "\" mass=\"0.03\" rgba=\".2 .2 .2 1\"/>\n"
+      ;
+    // the finger as a grid of boxes (kFingerColumns along x, kFingerRows along z): MuJoCo 2.2.2
+    // gives one contact point per convex pair, and a line contact (a pad on a cylinder) or a
+    // face contact needs several
+    for (int k = 0; k < kFingerColumns * kFingerRows; ++k) {
+      const double wx = g.finger_width / kFingerColumns, lz = g.finger_length / kFingerRows;
+      const int col = k % kFingerColumns, row = k / kFingerColumns;
+      x << "        <geom name=\"" << n << k << "\" type=\"box\" size=\""
+        << Vec(Vector3d(wx / 2, t / 2, lz / 2)) << "\" pos=\""
+        << Num(-g.finger_width / 2 + wx * (col + 0.5)) << " " << Num(side * t / 2) << " "
+        << Num(g.finger_base_z + lz * (row + 0.5)) << "\" mass=\""
+        << Num(0.03 / (kFingerColumns * kFingerRows)) << "\" rgba=\".2 .2 .2 1\"/>\n";
+    }
+    x
       << "      </body>\n";
   }
   x << "    </body>\n  </worldbody>\n"
     << "  <equality>\n    <weld body1=\"palm\" body2=\"gripper_target\" solref=\""
-    << Num(ph.weld_time_constant) << " 1\"/>\n  </equality>\n"
+    << Num(ph.weld_time_constant) << " 1\"/>\n"
+    // a parallel-jaw gripper: the fingers move symmetrically (q_m = q_p)
+    << "    <joint joint1=\"finger_m\" joint2=\"finger_p\" polycoef=\"0 1 0 0 0\" solref=\"0.005 1\"/>\n"
+    << "  </equality>\n"
     << "  <actuator>\n";
   for (const char* n : {"finger_p", "finger_m"}) {
     x << "    <position name=\"" << n << "\" joint=\"" << n << "\" kp=\"" << Num(ph.finger_kp)
@@ -362,8 +377,10 @@ core::Result<std::unique_ptr<SimulatedCell>> SimulatedCell::Create(const CellCon
     const auto it = std::find(im.part_body.begin(), im.part_body.end(), body);
     if (it != im.part_body.end()) im.geom_part[gid] = static_cast<int>(it - im.part_body.begin());
   }
-  im.geom_finger[mj_name2id(m, mjOBJ_GEOM, "finger_p")] = 1;
-  im.geom_finger[mj_name2id(m, mjOBJ_GEOM, "finger_m")] = -1;
+  for (int k = 0; k < kFingerColumns * kFingerRows; ++k) {
+    im.geom_finger[mj_name2id(m, mjOBJ_GEOM, ("finger_p" + std::to_string(k)).c_str())] = 1;
+    im.geom_finger[mj_name2id(m, mjOBJ_GEOM, ("finger_m" + std::to_string(k)).c_str())] = -1;
+  }
   im.geom_finger[mj_name2id(m, mjOBJ_GEOM, "palm")] = 0;
   if (auto empty = cell->SetPile({}, 0, false); !empty) {
     return core::Result<std::unique_ptr<SimulatedCell>>::Error(empty.error());
@@ -476,7 +493,9 @@ core::Result<core::DepthImage> SimulatedCell::Capture() {
                                         Pose(Eigen::Translation3d((b.lo + b.hi) / 2))));
   }
   std::vector<core::PlacedMesh> meshes;
-  for (const core::TriangleMesh& s : statics) meshes.push_back({&s, Pose::Identity(), -2});
+  for (size_t k = 0; k < statics.size(); ++k) {
+    meshes.push_back({&statics[k], Pose::Identity(), k == 0 ? -3 : -2});  // floor −3, bin −2
+  }
   const std::vector<Pose> poses = PartPoses();
   const std::vector<bool> in_bin = PartsInBin();
   for (size_t i = 0; i < poses.size(); ++i) {
@@ -487,6 +506,26 @@ core::Result<core::DepthImage> SimulatedCell::Capture() {
   last_frame_ = core::RenderDepth(config_.sensor, config_.X_WC, meshes, &rng);
   timings_.capture = Seconds(start);
   return core::Result<core::DepthImage>::Ok(last_frame_.image);
+}
+
+std::vector<double> SimulatedCell::VisibleFractions() const {
+  if (last_frame_.object.empty()) return {};
+  const std::vector<Pose> poses = PartPoses();
+  const std::vector<bool> in_bin = PartsInBin();
+  std::vector<int> seen(poses.size(), 0);
+  for (int32_t id : last_frame_.object) {
+    if (id >= 0) ++seen[id];
+  }
+  std::vector<double> out(poses.size(), 0.0);
+  for (size_t i = 0; i < poses.size(); ++i) {
+    if (!in_bin[i]) continue;
+    // the part alone, noiseless, through the same camera: its full footprint
+    const core::PlacedMesh alone{&config_.part.mesh, poses[i], 0};
+    const core::DepthFrame f = core::RenderDepth(config_.sensor, config_.X_WC, {&alone, 1}, nullptr);
+    const auto footprint = std::count(f.object.begin(), f.object.end(), 0);
+    if (footprint > 0) out[i] = std::min(1.0, static_cast<double>(seen[i]) / footprint);
+  }
+  return out;
 }
 
 core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& request) {
@@ -590,7 +629,9 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
   out.success = out.result == core::PickResult::kSuccess;
   if (held_after_close && held) {
     const Pose X_PT = im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target]);
-    out.slip = (X_PT.translation() - X_PT_closed.translation()).norm();
+    out.slip_G = X_PT.translation() - X_PT_closed.translation();
+    out.slip = out.slip_G->norm();
+    out.slip_angle = Eigen::AngleAxisd(X_PT_closed.linear().transpose() * X_PT.linear()).angle();
   }
   out.final_opening = im.d->qpos[im.finger_qpos[0]] + im.d->qpos[im.finger_qpos[1]];
   out.duration = t;

@@ -134,9 +134,13 @@ class SimulatedCell final : public core::RobotCell {
   std::vector<core::Pose> PartPoses() const;
   /// Which parts are still in the bin.
   std::vector<bool> PartsInBin() const;
-  /// The last capture with its per-pixel part ids (−1 none, −2 bin or floor); empty before the
-  /// first capture.
+  /// The last capture with its per-pixel part ids (−1 no return, −2 bin, −3 floor); empty
+  /// before the first capture.
   const core::DepthFrame& last_frame() const { return last_frame_; }
+  /// For each part, the fraction of the pixels it would cover alone in the last capture's
+  /// view that show it in that capture (0 for parts out of the bin or out of view; empty before
+  /// the first capture). Ground truth for "how visible": a real sensor cannot know it.
+  std::vector<double> VisibleFractions() const;
   const CellTimings& timings() const { return timings_; }
 
   /// The current scene as a self-contained MuJoCo model file (MJCF) that MuJoCo's own tools

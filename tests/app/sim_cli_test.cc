@@ -1,6 +1,7 @@
 // The simulated cell's commands, run as a user would.
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
 
@@ -112,6 +113,36 @@ TEST_F(SimCliTest, SimGraspReportsTheSameOutcomeEveryRun) {
   const CliRun text = Binpick("sim-grasp --seed 1 --part 3 --grasp 0");
   EXPECT_EQ(text.code, 0);
   EXPECT_NE(text.out.find("outcome: "), std::string::npos) << text.out;
+}
+
+TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
+  const CliRun r = Binpick("demo --out " + P("demo") + " --trials 14 --test-trials 3 --cv 3");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // it says what is simulated and what is a stand-in
+  EXPECT_NE(r.out.find("simulated MuJoCo cell"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("stand-ins"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("[svm] model 1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("[rf] model 2"), std::string::npos) << r.out;
+  const std::string store = P("demo/store.db");
+  const CliRun check = Binpick("check " + store);
+  EXPECT_EQ(check.code, 0) << check.out << check.err;
+  const CliRun trials = Binpick("trials " + store + " --json");
+  ASSERT_EQ(trials.code, 0) << trials.err;
+  const nlohmann::json list = nlohmann::json::parse(trials.out);
+  ASSERT_EQ(list.size(), 14u);
+  for (const auto& t : list) {
+    EXPECT_EQ(t["source"], "simulated");
+    // the label is the physics' outcome, as ingested
+    EXPECT_EQ(t["label"], t["outcome"]);
+  }
+  const CliRun show = Binpick("show " + store + " 1");
+  EXPECT_EQ(show.code, 0);
+  // every visible part's pose times the 170 grasps of its database
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(show.out, m, std::regex(R"((\d+) part pose\(s\), (\d+) candidate)")))
+      << show.out;
+  EXPECT_GE(std::stoi(m[1]), 1);
+  EXPECT_EQ(std::stoi(m[2]), 170 * std::stoi(m[1]));
 }
 
 TEST_F(SimCliTest, BadArgumentsAreNamed) {

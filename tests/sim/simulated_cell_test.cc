@@ -119,6 +119,41 @@ TEST(SimulatedCell, CleanGraspOfAnIsolatedPartHoldsThroughLiftAndTransfer) {
   EXPECT_FALSE(cell->PartsInBin()[0]);
 }
 
+TEST(SimulatedCell, CleanGraspsOfAStandingShaftHoldItsLineContacts) {
+  // a flat pad on a cylinder touches along a line; the finger is a grid of boxes so that MuJoCo
+  // (one contact point per convex pair) holds it at several points. Every near-vertical grasp
+  // of the database whose fingers clear the floor must hold with little slip.
+  CellConfig config = BracketCell(1);
+  config.part = core::MakeBuiltInPart("flanged_shaft");
+  auto cell = Make(config);
+  Pose standing = Pose::Identity();
+  standing.translation() = Vector3d(0, 0, 0.035);  // on its flange
+  ASSERT_TRUE(cell->SetPile({standing}, 3, true).ok());
+  const Pose rest = cell->PartPoses()[0];
+  core::Rng rng(1);
+  const auto db = core::PlanGrasps(config.part, config.gripper, core::GraspPlannerConfig{}, rng);
+  const core::Box floor = config.bin.Pieces()[0];
+  const core::TriangleMesh floor_mesh =
+      core::Transformed(core::MakeBoxMesh(floor.Size()),
+                        Pose(Eigen::Translation3d((floor.lo + floor.hi) / 2)));
+  int tried = 0, held = 0;
+  for (size_t i = 0; i < db.size(); ++i) {
+    const Pose X_WG = rest * db[i].record.X_OG;
+    if (X_WG.linear().col(2).z() > -0.7) continue;  // within 45° of straight down
+    if (core::GripperCollidesWithMesh(config.gripper, X_WG, db[i].width, floor_mesh)) continue;
+    cell->RestorePile();
+    const auto out = cell->Execute({{X_WG, config.gripper.preshape_opening, db[i].width}, 0});
+    ASSERT_TRUE(out.ok()) << out.error();
+    ++tried;
+    held += out.value().success;
+    if (out.value().slip) {
+      EXPECT_LT(*out.value().slip, 0.005) << "grasp " << i;
+    }
+  }
+  EXPECT_GE(tried, 20);
+  EXPECT_GE(held, tried - 1);
+}
+
 TEST(SimulatedCell, FingerLandingOnABlockedNeighbourFails) {
   auto cell = Make(BracketCell(2));
   // the neighbour lies flat beside the target's +y edge, 2 mm away: the +y finger comes down

@@ -1,0 +1,114 @@
+#include "app/sim_trials.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "core/cloud_index.h"
+#include "core/grasp_planner.h"
+
+namespace binpick::app {
+
+SimTrialRunner::SimTrialRunner(SimTrialSetup setup)
+    : setup_(std::move(setup)),
+      extractor_(setup_.cell != nullptr ? setup_.cell->gripper() : core::GripperModel{},
+                 core::FeatureConfig{}) {
+  if (setup_.cell == nullptr) throw std::invalid_argument("SimTrialRunner: no cell");
+  if (setup_.grasps.empty()) throw std::invalid_argument("SimTrialRunner: empty grasp database");
+  surface_ = std::make_unique<core::TargetSurface>(setup_.cell->config().part.mesh);
+  for (const core::Box& b : setup_.cell->config().bin.Pieces()) {
+    core::Append(bin_mesh_, core::Transformed(core::MakeBoxMesh(b.Size()),
+                                              core::Pose(Eigen::Translation3d((b.lo + b.hi) / 2))));
+  }
+}
+
+SimTrialRunner::~SimTrialRunner() = default;
+
+bool SimTrialRunner::Reachable(const core::Grasp& grasp_W) const {
+  const Eigen::Vector3d approach = grasp_W.X_WG.linear().col(2);
+  if (approach.dot(-Eigen::Vector3d::UnitZ()) < std::cos(setup_.max_approach_tilt)) return false;
+  return !core::GripperCollidesWithMesh(setup_.cell->gripper(), grasp_W.X_WG,
+                                        grasp_W.grasp_opening, bin_mesh_);
+}
+
+SimTrial SimTrialRunner::Run(uint64_t seed) {
+  sim::SimulatedCell& cell = *setup_.cell;
+  if (auto pile = cell.NewPile(seed); !pile) throw std::runtime_error(pile.error());
+  auto frame = cell.Capture();
+  if (!frame) throw std::runtime_error(frame.error());
+  const std::vector<double> visible = cell.VisibleFractions();
+  const std::vector<core::Pose> truth = cell.PartPoses();
+
+  SimTrial trial;
+  storage::TrialRecord& r = trial.record;
+  r.source = storage::TrialSource::kSimulated;
+  r.source_detail =
+      "simulated cell, training mode; poses: ground truth of parts at least half visible; "
+      "reachability: approach within 45 deg of vertical, no finger-bin collision";
+  r.seed = seed;
+  r.part_id = setup_.part_id;
+  r.gripper_id = setup_.gripper_id;
+  r.depth = frame.value();
+
+  std::vector<int> object_part;  // trial pose index → cell part index
+  std::vector<core::Pose> object_poses;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    if (visible[i] < setup_.min_visible) continue;
+    object_part.push_back(static_cast<int>(i));
+    object_poses.push_back(truth[i]);
+    r.poses.push_back({setup_.part_id, truth[i], 0.0, truth[i]});
+  }
+  const std::vector<core::GraspCandidate> candidates =
+      core::MakeCandidates(setup_.grasps, object_poses, cell.gripper());
+  trial.candidates = static_cast<int>(candidates.size());
+  const std::vector<Eigen::Vector3f> cloud = core::DepthImageToCloud(frame.value());
+  const core::CloudIndex index(cloud);
+  core::SelectionConfig selection;
+  selection.training_mode = true;
+  const core::SelectionResult chosen = core::SelectGrasp(
+      candidates, selection, [&](const core::GraspCandidate& c) { return Reachable(c.grasp_W); },
+      [&](const core::GraspCandidate& c) {
+        const core::TargetInstance target{surface_.get(), object_poses[c.object]};
+        return extractor_.Compute(index, c.grasp_W, &target);
+      },
+      nullptr);
+  for (size_t k = 0; k < candidates.size(); ++k) {
+    const core::GraspCandidate& c = candidates[k];
+    const core::CandidateEvaluation& e = chosen.candidates[k];
+    storage::CandidateRecord cr;
+    cr.object = c.object;
+    cr.grasp = c.grasp;
+    cr.grasp_W = c.grasp_W;
+    cr.stability = c.stability;
+    cr.subset = e.subset;
+    cr.reachable = e.fate != core::CandidateFate::kUnreachable &&
+                   e.fate != core::CandidateFate::kLaterSubset;
+    cr.fate = e.fate;
+    cr.features = e.features;
+    trial.reachable += cr.reachable;
+    r.candidates.push_back(std::move(cr));
+  }
+  if (!chosen.chosen) return trial;  // nothing reachable: recorded, not executed
+
+  const core::GraspCandidate& pick = candidates[*chosen.chosen];
+  r.chosen_candidate = *chosen.chosen;
+  r.executed_grasp = pick.grasp_W;
+  r.features = chosen.candidates[*chosen.chosen].features;
+  auto outcome = cell.Execute({pick.grasp_W, object_part[pick.object]});
+  if (!outcome) throw std::runtime_error(outcome.error());
+  trial.executed = true;
+  trial.outcome = outcome.value();
+  r.outcome = trial.outcome.success ? storage::Outcome::kSuccess : storage::Outcome::kFailure;
+  r.label = storage::LabelOf(r.outcome);
+  for (const core::FingerContact& c : trial.outcome.contacts) {
+    if (c.finger == 0) continue;  // the store keeps finger contacts (the paper's); the palm's not
+    // contacts name the trial's pose index; a part not among the poses (hidden) gets −1
+    int object = -1;
+    for (size_t o = 0; o < object_part.size(); ++o) {
+      if (object_part[o] == c.part) object = static_cast<int>(o);
+    }
+    r.contacts.push_back({c.finger, object, std::string(core::PickPhaseName(c.phase)), c.time});
+  }
+  return trial;
+}
+
+}  // namespace binpick::app

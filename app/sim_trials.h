@@ -1,0 +1,63 @@
+#pragma once
+/// @file
+/// Training-mode trials on the simulated cell (paper IV-B: α = β = 0, no discriminator, choose by
+/// stability index), written as store records. Until the pipeline's perception and IK exist
+/// (its own issue), two stand-ins are used and recorded as such in each trial:
+/// - poses: the simulator's ground truth of every part in the bin that is at least
+///   `min_visible` visible (error 0);
+/// - reachability: the approach within `max_approach_tilt` of straight down and no collision of
+///   the fingers or palm with the bin along the approach and at the grasp.
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "core/features.h"
+#include "core/grasp_selection.h"
+#include "core/robot_cell.h"
+#include "core/sim/simulated_cell.h"
+#include "core/target_surface.h"
+#include "storage/store.h"
+
+namespace binpick::app {
+
+/// What the training trials need; made once per run.
+struct SimTrialSetup {
+  sim::SimulatedCell* cell = nullptr;     ///< not owned
+  std::vector<core::GraspRecord> grasps;  ///< the part's database
+  std::optional<int64_t> part_id;         ///< in the store, if any
+  std::optional<int64_t> gripper_id;
+  double min_visible = 0.5;
+  double max_approach_tilt = 0.785;  ///< [rad] (45°)
+};
+
+/// One trial's record, and whether a grasp was executed at all.
+struct SimTrial {
+  storage::TrialRecord record;
+  bool executed = false;
+  core::PickOutcome outcome;
+  int candidates = 0;
+  int reachable = 0;
+};
+
+/// Runs trials on fresh piles (one per seed). Not thread-safe (the cell is not).
+class SimTrialRunner {
+ public:
+  /// @throws std::invalid_argument for a null cell or an empty grasp database.
+  explicit SimTrialRunner(SimTrialSetup setup);
+  ~SimTrialRunner();
+  /// A new pile from `seed`, captured, a candidate chosen in training mode and executed.
+  /// @throws std::runtime_error when the cell fails (MuJoCo flagged the simulation).
+  SimTrial Run(uint64_t seed);
+  /// The stand-in reachability (exposed for tests).
+  bool Reachable(const core::Grasp& grasp_W) const;
+
+ private:
+  SimTrialSetup setup_;
+  core::FeatureExtractor extractor_;
+  std::unique_ptr<core::TargetSurface> surface_;
+  core::TriangleMesh bin_mesh_;
+};
+
+}  // namespace binpick::app
