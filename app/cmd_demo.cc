@@ -87,8 +87,8 @@ void RunDemo(const DemoOptions& o) {
   train.layout = test.layout = core::FeatureLayout::Of(core::FeatureConfig{});
   int skipped = 0, test_skipped = 0;
   RunTrials(runner, o.trials, o.seed, "training picks", store.get(), train, &skipped);
-  RunTrials(runner, o.test_trials, core::SplitMix64(o.seed) ^ 0x7e57ull, "held-out picks",
-            nullptr, test, &test_skipped);
+  RunTrials(runner, o.test_trials, core::SplitMix64(o.seed) ^ 0x7e57ull, "held-out picks", nullptr,
+            test, &test_skipped);
   auto count = [](const storage::FeatureTable& t) {
     int pos = 0;
     for (int y : t.labels) pos += y > 0;
@@ -153,8 +153,9 @@ void RunDemo(const DemoOptions& o) {
 void RegisterDemoCommand(CLI::App& app) {
   auto d = std::make_shared<DemoOptions>();
   CLI::App* demo = app.add_subcommand(
-      "demo", "The main job: simulated training-mode picks into a store, both discriminators "
-              "trained on them, their metrics");
+      "demo",
+      "The main job: simulated training-mode picks into a store, both discriminators "
+      "trained on them, their metrics");
   demo->add_option("--out", d->out, "Output folder")->capture_default_str();
   demo->add_option("--part-type", d->part, "Part of the piles (assets/parts)")
       ->capture_default_str();

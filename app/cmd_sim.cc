@@ -43,8 +43,8 @@ void MakeAssets(const std::string& out_dir) {
                                        core::PartModelToJson(part, name + ".stl")));
     std::cout << "wrote " << (dir / (name + ".json")).string() << " and " << name << ".stl ("
               << part.mesh.faces.size() << " triangles, " << part.pieces.size()
-              << " collision pieces, " << std::fixed << std::setprecision(1)
-              << part.Mass() * 1000 << " g)\n";
+              << " collision pieces, " << std::fixed << std::setprecision(1) << part.Mass() * 1000
+              << " g)\n";
   }
 }
 
@@ -171,8 +171,13 @@ void SimScene(const SceneOptions& o, const std::string& out_dir) {
   j["seed"] = o.seed;
   j["part"] = cell->config().part.name;
   const core::PinholeCamera& k = depth.camera;
-  j["camera"] = {{"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy},
-                 {"cx", k.cx},       {"cy", k.cy},         {"depth_unit", depth.depth_unit},
+  j["camera"] = {{"width", k.width},
+                 {"height", k.height},
+                 {"fx", k.fx},
+                 {"fy", k.fy},
+                 {"cx", k.cx},
+                 {"cy", k.cy},
+                 {"depth_unit", depth.depth_unit},
                  {"X_WC", PoseJson(depth.X_WC)}};
   nlohmann::ordered_json parts = nlohmann::ordered_json::array();
   for (size_t i = 0; i < poses.size(); ++i) {
@@ -186,13 +191,12 @@ void SimScene(const SceneOptions& o, const std::string& out_dir) {
   j["settle"] = {{"steps", cell->timings().settle_steps},
                  {"cell_time_s", cell->timings().settle_steps * cell->config().physics.timestep}};
   Check(storage::WriteTextFileAtomic(dir / "poses.json", j.dump(2) + "\n"));
-  std::cout << "pile of " << poses.size() << " " << cell->config().part.name << " (seed "
-            << o.seed << ") settled in " << cell->timings().settle_steps << " steps ("
-            << std::fixed << std::setprecision(2) << cell->timings().settle << " s); "
-            << cloud.size() << " points\n"
+  std::cout << "pile of " << poses.size() << " " << cell->config().part.name << " (seed " << o.seed
+            << ") settled in " << cell->timings().settle_steps << " steps (" << std::fixed
+            << std::setprecision(2) << cell->timings().settle << " s); " << cloud.size()
+            << " points\n"
             << "wrote " << (dir / "depth.png").string()
-            << ", preview.png, cloud.pcd, poses.json, scene.xml, "
-            << mesh_file << "\n";
+            << ", preview.png, cloud.pcd, poses.json, scene.xml, " << mesh_file << "\n";
 }
 
 void SimGrasp(const SceneOptions& o, int part_index, int grasp_index, bool json) {
@@ -250,13 +254,17 @@ void SimGrasp(const SceneOptions& o, int part_index, int grasp_index, bool json)
             << " (stability " << std::setprecision(3) << record.stability << ")\n"
             << "outcome: " << (out.success ? "success" : "failure") << " ("
             << core::PickResultName(out.result) << ")";
-  if (out.slip) std::cout << ", slip " << std::fixed << std::setprecision(1) << *out.slip * 1000 << " mm";
+  if (out.slip)
+    std::cout << ", slip " << std::fixed << std::setprecision(1) << *out.slip * 1000 << " mm";
   std::cout << "\n";
   if (out.contacts.empty()) std::cout << "contacts with neighbours: none\n";
   for (const core::FingerContact& c : out.contacts) {
-    std::cout << "contact: " << (c.finger == 0 ? "palm" : c.finger > 0 ? "finger +y" : "finger -y")
-              << " touched part " << c.part << " during " << core::PickPhaseName(c.phase)
-              << " at " << std::fixed << std::setprecision(3) << c.time << " s\n";
+    std::cout << "contact: "
+              << (c.finger == 0  ? "palm"
+                  : c.finger > 0 ? "finger +y"
+                                 : "finger -y")
+              << " touched part " << c.part << " during " << core::PickPhaseName(c.phase) << " at "
+              << std::fixed << std::setprecision(3) << c.time << " s\n";
   }
 }
 
@@ -264,8 +272,9 @@ void AddSceneOptions(CLI::App* cmd, SceneOptions& o) {
   cmd->add_option("--seed", o.seed, "the pile's seed")->capture_default_str();
   cmd->add_option("--part-type", o.part, "part of the pile: a name in assets/parts or a part JSON")
       ->capture_default_str();
-  cmd->add_option("--parts", o.parts, "parts in the pile")->capture_default_str()->check(
-      CLI::Range(1, 100));
+  cmd->add_option("--parts", o.parts, "parts in the pile")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
   cmd->add_option("--gripper", o.gripper, "gripper JSON (default assets/grippers/hironx.json)");
 }
 
@@ -280,8 +289,9 @@ void RegisterSimCommands(CLI::App& app) {
     cmd->callback([out] { MakeAssets(*out); });
   }
   {
-    auto* cmd = app.add_subcommand("plan-grasps", "plan a part's grasp database (antipodal "
-                                                  "grasps with stability index)");
+    auto* cmd = app.add_subcommand("plan-grasps",
+                                   "plan a part's grasp database (antipodal "
+                                   "grasps with stability index)");
     struct Opts {
       std::string part, out, gripper;
       uint64_t seed = 1;
@@ -291,15 +301,17 @@ void RegisterSimCommands(CLI::App& app) {
     cmd->add_option("PART", o->part, "a part name in assets/parts or a part JSON")->required();
     cmd->add_option("--out", o->out, "output file (default: PART.grasps.json beside the part)");
     cmd->add_option("--seed", o->seed, "planner seed")->capture_default_str();
-    cmd->add_option("--count", o->count, "grasps wanted")->capture_default_str()->check(
-        CLI::Range(1, 100000));
+    cmd->add_option("--count", o->count, "grasps wanted")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 100000));
     cmd->add_option("--gripper", o->gripper, "gripper JSON (default assets/grippers/hironx.json)");
     cmd->callback([o] { PlanGraspsCommand(o->part, o->out, o->seed, o->count, o->gripper); });
   }
   {
     auto* cmd = app.add_subcommand(
-        "sim-scene", "drop a pile in the simulated cell and write its depth image (16-bit PNG), "
-                     "cloud (PCD), ground-truth poses (JSON) and MuJoCo model (MJCF)");
+        "sim-scene",
+        "drop a pile in the simulated cell and write its depth image (16-bit PNG), "
+        "cloud (PCD), ground-truth poses (JSON) and MuJoCo model (MJCF)");
     auto o = std::make_shared<SceneOptions>();
     auto out = std::make_shared<std::string>();
     AddSceneOptions(cmd, *o);

@@ -26,8 +26,8 @@ SimTrialRunner::~SimTrialRunner() = default;
 bool SimTrialRunner::Reachable(const core::Grasp& grasp_W) const {
   const Eigen::Vector3d approach = grasp_W.X_WG.linear().col(2);
   if (approach.dot(-Eigen::Vector3d::UnitZ()) < std::cos(setup_.max_approach_tilt)) return false;
-  return !core::GripperCollidesWithMesh(setup_.cell->gripper(), grasp_W.X_WG,
-                                        grasp_W.grasp_opening, bin_mesh_);
+  return !core::GripperCollidesWithMesh(setup_.cell->gripper(), grasp_W.X_WG, grasp_W.grasp_opening,
+                                        bin_mesh_);
 }
 
 SimTrial SimTrialRunner::Run(uint64_t seed) {
@@ -80,8 +80,8 @@ SimTrial SimTrialRunner::Run(uint64_t seed) {
     cr.grasp_W = c.grasp_W;
     cr.stability = c.stability;
     cr.subset = e.subset;
-    cr.reachable = e.fate != core::CandidateFate::kUnreachable &&
-                   e.fate != core::CandidateFate::kLaterSubset;
+    cr.reachable =
+        e.fate != core::CandidateFate::kUnreachable && e.fate != core::CandidateFate::kLaterSubset;
     cr.fate = e.fate;
     cr.features = e.features;
     trial.reachable += cr.reachable;

@@ -9,7 +9,7 @@
 namespace binpick::app {
 
 std::filesystem::path PartFile(const std::string& name_or_path) {
-  const std::filesystem::path p(name_or_path);
+  std::filesystem::path p(name_or_path);
   if (p.extension() == ".json" || name_or_path.find('/') != std::string::npos) return p;
   return AssetsDir() / "parts" / (name_or_path + ".json");
 }
@@ -44,8 +44,8 @@ storage::GraspDatabaseFile LoadGraspDatabase(const std::string& name_or_path) {
   const std::filesystem::path file = GraspDatabaseFileOf(name_or_path);
   auto text = storage::ReadTextFile(file);
   if (!text) {
-    throw std::runtime_error(text.error() + " (make it with 'binpick plan-grasps " +
-                             name_or_path + "')");
+    throw std::runtime_error(text.error() + " (make it with 'binpick plan-grasps " + name_or_path +
+                             "')");
   }
   storage::GraspDatabaseFile db;
   try {
@@ -55,8 +55,8 @@ storage::GraspDatabaseFile LoadGraspDatabase(const std::string& name_or_path) {
   }
   const std::string expected = PartFile(name_or_path).stem().string();
   if (db.part != expected) {
-    throw std::invalid_argument(file.string() + " was planned for part '" + db.part +
-                                "', not '" + expected + "'");
+    throw std::invalid_argument(file.string() + " was planned for part '" + db.part + "', not '" +
+                                expected + "'");
   }
   return db;
 }

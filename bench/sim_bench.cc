@@ -74,8 +74,8 @@ int main(int argc, char** argv) {
   sim::CellConfig config;
   config.part = core::MakeBuiltInPart(part_name);
   core::Rng planner_rng(1);
-  const auto db = core::PlanGrasps(config.part, config.gripper, core::GraspPlannerConfig{},
-                                   planner_rng);
+  const auto db =
+      core::PlanGrasps(config.part, config.gripper, core::GraspPlannerConfig{}, planner_rng);
 
   const auto t0 = Clock::now();
   auto made = sim::SimulatedCell::Create(config);
@@ -144,17 +144,19 @@ int main(int argc, char** argv) {
   sim::CellConfig single = config;
   single.num_parts = 1;
   auto lone = std::move(sim::SimulatedCell::Create(single)).value();
-  std::printf("\nisolated %s, every database grasp within 45 deg of vertical whose fingers clear "
-              "the floor:\n",
-              part_name.c_str());
+  std::printf(
+      "\nisolated %s, every database grasp within 45 deg of vertical whose fingers clear "
+      "the floor:\n",
+      part_name.c_str());
   const core::Box floor_box = single.bin.Pieces()[0];
-  const core::TriangleMesh floor_mesh = core::Transformed(
-      core::MakeBoxMesh(floor_box.Size()),
-      core::Pose(Eigen::Translation3d((floor_box.lo + floor_box.hi) / 2)));
+  const core::TriangleMesh floor_mesh =
+      core::Transformed(core::MakeBoxMesh(floor_box.Size()),
+                        core::Pose(Eigen::Translation3d((floor_box.lo + floor_box.hi) / 2)));
   for (int orientation = 0; orientation < 2; ++orientation) {
     core::Pose X = core::Pose::Identity();
     X.translation() = Eigen::Vector3d(0, 0, 0.05);
-    if (orientation == 1) X.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).matrix();
+    if (orientation == 1)
+      X.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).matrix();
     if (!lone->SetPile({X}, 1, true)) return 1;
     const core::Pose rest = lone->PartPoses()[0];
     int tried = 0, held = 0;
@@ -182,10 +184,11 @@ int main(int argc, char** argv) {
         worst_slip = std::max(worst_slip, *o.value().slip);
       }
     }
-    std::printf("  resting pose %d (centre %.1f mm above the floor): %d of %d succeeded (%d more "
-                "would hit the floor); slip median %.2f mm, max %.2f mm\n",
-                orientation, rest.translation().z() * 1000, held, tried, floor_hits,
-                slip.v.empty() ? 0.0 : slip.Median() * 1000, worst_slip * 1000);
+    std::printf(
+        "  resting pose %d (centre %.1f mm above the floor): %d of %d succeeded (%d more "
+        "would hit the floor); slip median %.2f mm, max %.2f mm\n",
+        orientation, rest.translation().z() * 1000, held, tried, floor_hits,
+        slip.v.empty() ? 0.0 : slip.Median() * 1000, worst_slip * 1000);
   }
   return 0;
 }

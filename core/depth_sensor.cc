@@ -40,10 +40,10 @@ void DepthSensorModel::Validate() const {
                                         << "] m is empty or does not fit 16-bit depth");
   BINPICK_THROW_UNLESS(std::isfinite(noise_coefficient) && noise_coefficient >= 0,
                        "sensor noise_coefficient " << noise_coefficient << " must be >= 0");
-  BINPICK_THROW_UNLESS(grazing_start >= 0 && grazing_limit >= grazing_start &&
-                           grazing_limit <= M_PI / 2,
-                       "sensor grazing angles " << grazing_start << ", " << grazing_limit
-                                                << " rad must satisfy 0 <= start <= limit <= pi/2");
+  BINPICK_THROW_UNLESS(
+      grazing_start >= 0 && grazing_limit >= grazing_start && grazing_limit <= M_PI / 2,
+      "sensor grazing angles " << grazing_start << ", " << grazing_limit
+                               << " rad must satisfy 0 <= start <= limit <= pi/2");
 }
 
 double RayCastPixel(const PinholeCamera& camera, double u, double v, const TriangleMesh& mesh_C) {
@@ -102,7 +102,8 @@ DepthFrame RenderDepth(const DepthSensorModel& sensor, const Pose& X_WC,
           const std::size_t i = static_cast<std::size_t>(v) * k.width + u;
           if (t <= 0 || t >= depth[i]) continue;
           depth[i] = t;
-          cos_incidence[i] = static_cast<float>(std::abs(normal.dot(dir)) / (normal_norm * dir.norm()));
+          cos_incidence[i] =
+              static_cast<float>(std::abs(normal.dot(dir)) / (normal_norm * dir.norm()));
           object[i] = placed.id;
         }
       }
@@ -127,8 +128,8 @@ DepthFrame RenderDepth(const DepthSensorModel& sensor, const Pose& X_WC,
     if (keep && c < cos_start && rng != nullptr) {
       // the chance of a return falls linearly in angle from grazing_start to grazing_limit
       const double angle = std::acos(std::clamp(c, 0.0, 1.0));
-      const double p_return =
-          (sensor.grazing_limit - angle) / std::max(1e-12, sensor.grazing_limit - sensor.grazing_start);
+      const double p_return = (sensor.grazing_limit - angle) /
+                              std::max(1e-12, sensor.grazing_limit - sensor.grazing_start);
       keep = drop_draw < p_return;
     }
     z += sensor.noise_coefficient * z * z * noise_draw;

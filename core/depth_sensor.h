@@ -16,16 +16,17 @@
 namespace binpick::core {
 
 /// Constant description of the sensor. Defaults follow the Xtion PRO's data sheet where it has
-/// one (640×480, 58°×45° field of view, up to 3.5 m; returns from 0.4 m, nearer than the data sheet's 0.8 m, as such sensors give in practice) and published Kinect-class noise studies
-/// (σ ≈ 1.43e-3·z² m, Khoshelham and Elberink 2012) where it has not; docs/robot-cell.md.
+/// one (640×480, 58°×45° field of view, up to 3.5 m; returns from 0.4 m, nearer than the data
+/// sheet's 0.8 m, as such sensors give in practice) and published Kinect-class noise studies (σ
+/// ≈ 1.43e-3·z² m, Khoshelham and Elberink 2012) where it has not; docs/robot-cell.md.
 struct DepthSensorModel {
-  PinholeCamera camera;            ///< intrinsics [px]
-  double depth_unit = 0.001;       ///< quantisation step [m]
-  double min_range = 0.4;          ///< nearest depth with a return [m] (data sheet: 0.8)
-  double max_range = 3.5;          ///< farthest depth with a return [m]
+  PinholeCamera camera;                ///< intrinsics [px]
+  double depth_unit = 0.001;           ///< quantisation step [m]
+  double min_range = 0.4;              ///< nearest depth with a return [m] (data sheet: 0.8)
+  double max_range = 3.5;              ///< farthest depth with a return [m]
   double noise_coefficient = 1.43e-3;  ///< k in σ(z) = k·z² [1/m]
-  double grazing_start = 1.13;     ///< incidence angle where returns start to drop [rad] (65°)
-  double grazing_limit = 1.40;     ///< incidence angle beyond which no return comes [rad] (80°)
+  double grazing_start = 1.13;         ///< incidence angle where returns start to drop [rad] (65°)
+  double grazing_limit = 1.40;  ///< incidence angle beyond which no return comes [rad] (80°)
 
   /// @throws std::invalid_argument naming the bad field.
   void Validate() const;

@@ -54,10 +54,9 @@ class SurfaceSampler {
   // a point and the index of its face
   std::pair<Vector3d, int> Sample(Rng& rng) const {
     const double pick = UniformUnit(rng) * area();
-    const int f = static_cast<int>(
-        std::min<size_t>(std::upper_bound(cumulative_.begin(), cumulative_.end(), pick) -
-                             cumulative_.begin(),
-                         cumulative_.size() - 1));
+    const int f = static_cast<int>(std::min<size_t>(
+        std::upper_bound(cumulative_.begin(), cumulative_.end(), pick) - cumulative_.begin(),
+        cumulative_.size() - 1));
     const double r1 = std::sqrt(UniformUnit(rng)), r2 = UniformUnit(rng);
     const Eigen::Vector3i& i = mesh_.faces[f];
     const Vector3d p = (1 - r1) * mesh_.vertices[i[0]] + r1 * (1 - r2) * mesh_.vertices[i[1]] +
@@ -96,9 +95,9 @@ void GraspPlannerConfig::Validate() const {
                        "planner approach_angles " << approach_angles << " must be > 0");
   BINPICK_THROW_UNLESS(max_normal_angle > 0 && max_normal_angle < std::numbers::pi / 2,
                        "planner max_normal_angle " << max_normal_angle << " must be in (0, pi/2)");
-  BINPICK_THROW_UNLESS(min_width > 0 && clearance >= 0,
-                       "planner min_width " << min_width << " and clearance " << clearance
-                                            << " must be positive");
+  BINPICK_THROW_UNLESS(min_width > 0 && clearance >= 0, "planner min_width "
+                                                            << min_width << " and clearance "
+                                                            << clearance << " must be positive");
   BINPICK_THROW_UNLESS(min_contact_depth > 0 && max_contact_depth >= min_contact_depth,
                        "planner contact depth range [" << min_contact_depth << ", "
                                                        << max_contact_depth << "] is empty");
@@ -147,8 +146,8 @@ std::vector<Box> GripperBoxes(const GripperModel& gripper, double opening) {
   boxes.push_back({{-w, opening / 2, zb}, {w, opening / 2 + t, zt}});
   boxes.push_back({{-w, -opening / 2 - t, zb}, {w, -opening / 2, zt}});
   const double y = gripper.preshape_opening / 2 + t;
-  boxes.push_back({{-gripper.palm_width / 2, -y, zb - gripper.palm_depth},
-                   {gripper.palm_width / 2, y, zb}});
+  boxes.push_back(
+      {{-gripper.palm_width / 2, -y, zb - gripper.palm_depth}, {gripper.palm_width / 2, y, zb}});
   return boxes;
 }
 
@@ -191,13 +190,11 @@ bool GripperCollidesWithMesh(const GripperModel& gripper, const Pose& X_OG, doub
 }
 
 double GravitySafetyFactor(const Vector3d& com_G, double contact_z, double width, double mass,
-                           double friction, double patch_radius,
-                           const GraspPlannerConfig& config) {
+                           double friction, double patch_radius, const GraspPlannerConfig& config) {
   BINPICK_THROW_UNLESS(width > 0 && mass > 0 && friction > 0 && patch_radius > 0,
-                       "GravitySafetyFactor: width " << width << ", mass " << mass
-                                                     << ", friction " << friction
-                                                     << " and patch radius " << patch_radius
-                                                     << " must be > 0");
+                       "GravitySafetyFactor: width " << width << ", mass " << mass << ", friction "
+                                                     << friction << " and patch radius "
+                                                     << patch_radius << " must be > 0");
   const Vector3d r = com_G - Vector3d(0, 0, contact_z);
   const double weight = mass * config.gravity;
   // gravity directions: +z_G and a Fibonacci spiral over the cap of half-angle gravity_cone
@@ -247,8 +244,8 @@ std::vector<PlannedGrasp> PlanGrasps(const PartModel& part, const GripperModel& 
   const double max_depth = std::min(config.max_contact_depth, gripper.finger_length - 0.002);
 
   std::vector<PlannedGrasp> out;
-  for (int sample = 0; sample < config.max_contact_samples &&
-                       static_cast<int>(out.size()) < config.target_count;
+  for (int sample = 0;
+       sample < config.max_contact_samples && static_cast<int>(out.size()) < config.target_count;
        ++sample) {
     const auto [p1, f1] = sampler.Sample(rng);
     const Vector3d n1 = FaceNormal(mesh, f1);
@@ -258,8 +255,8 @@ std::vector<PlannedGrasp> PlanGrasps(const PartModel& part, const GripperModel& 
     for (size_t f = 0; f < mesh.faces.size(); ++f) {
       if (static_cast<int>(f) == f1) continue;
       const Eigen::Vector3i& i = mesh.faces[f];
-      const double t = RayTriangle(p1, -n1, mesh.vertices[i[0]], mesh.vertices[i[1]],
-                                   mesh.vertices[i[2]]);
+      const double t =
+          RayTriangle(p1, -n1, mesh.vertices[i[0]], mesh.vertices[i[1]], mesh.vertices[i[2]]);
       if (t > 1e-7 && (t_best < 0 || t < t_best)) t_best = t, f2 = static_cast<int>(f);
     }
     const double phase = UniformUnit(rng) * 2 * std::numbers::pi / config.approach_angles;
@@ -268,7 +265,7 @@ std::vector<PlannedGrasp> PlanGrasps(const PartModel& part, const GripperModel& 
     if (std::acos(std::clamp(-n2.dot(n1), -1.0, 1.0)) > config.max_normal_angle) continue;
     const Vector3d p2 = p1 - t_best * n1;
     const Vector3d centre = (p1 + p2) / 2;
-    const Vector3d y = n1;  // the +y finger presses on p1
+    const Vector3d& y = n1;  // the +y finger presses on p1
     const Vector3d a = y.unitOrthogonal();
     const Vector3d b = y.cross(a);
     for (int k = 0; k < config.approach_angles; ++k) {
@@ -301,9 +298,9 @@ std::vector<PlannedGrasp> PlanGrasps(const PartModel& part, const GripperModel& 
         dense_G[s] = X_GO * dense_O[s];
         dense_n_G[s] = X_GO.linear() * dense_n_O[s];
       }
-      const double area = std::min(
-          PatchArea(dense_G, dense_n_G, area_per_sample, gripper, t_best, +1),
-          PatchArea(dense_G, dense_n_G, area_per_sample, gripper, t_best, -1));
+      const double area =
+          std::min(PatchArea(dense_G, dense_n_G, area_per_sample, gripper, t_best, +1),
+                   PatchArea(dense_G, dense_n_G, area_per_sample, gripper, t_best, -1));
       const double rho =
           std::max(config.pad_radius, 2.0 / 3.0 * std::sqrt(area / std::numbers::pi));
       PlannedGrasp g;
@@ -312,12 +309,12 @@ std::vector<PlannedGrasp> PlanGrasps(const PartModel& part, const GripperModel& 
       g.contact_minus_O = p2;
       g.patch_radius = rho;
       g.record.X_OG = X_OG;
-      const double half = std::clamp((t_best / 2 - gripper.closed_half_opening) / gripper.link_length,
-                                     0.0, 1.0);
+      const double half =
+          std::clamp((t_best / 2 - gripper.closed_half_opening) / gripper.link_length, 0.0, 1.0);
       const double theta = std::asin(half);
       g.record.finger_joint_angles = {theta, theta};
-      g.record.stability = GravitySafetyFactor(X_GO * com_O, contact_z, t_best, mass,
-                                               part.friction, rho, config);
+      g.record.stability =
+          GravitySafetyFactor(X_GO * com_O, contact_z, t_best, mass, part.friction, rho, config);
       out.push_back(std::move(g));
       if (static_cast<int>(out.size()) >= config.target_count) break;
     }

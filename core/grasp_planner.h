@@ -18,32 +18,32 @@ namespace binpick::core {
 
 /// Parameters of the planner.
 struct GraspPlannerConfig {
-  int target_count = 170;             ///< grasps wanted (the paper's database has d = 172)
-  int max_contact_samples = 40000;    ///< surface points tried before giving up
-  int approach_angles = 8;            ///< approach directions tried per contact pair
-  double max_normal_angle = 0.26;     ///< contact normal to grasp axis [rad] (15°, well inside
-                                      ///< the friction cone atan 0.8 = 38.7°)
-  double min_width = 0.004;           ///< narrowest part section grasped [m]
-  double clearance = 0.004;           ///< preshape opening minus width, at least [m]
-  double min_contact_depth = 0.006;   ///< contact point above the finger tip, range [m]
+  int target_count = 170;            ///< grasps wanted (the paper's database has d = 172)
+  int max_contact_samples = 40000;   ///< surface points tried before giving up
+  int approach_angles = 8;           ///< approach directions tried per contact pair
+  double max_normal_angle = 0.26;    ///< contact normal to grasp axis [rad] (15°, well inside
+                                     ///< the friction cone atan 0.8 = 38.7°)
+  double min_width = 0.004;          ///< narrowest part section grasped [m]
+  double clearance = 0.004;          ///< preshape opening minus width, at least [m]
+  double min_contact_depth = 0.006;  ///< contact point above the finger tip, range [m]
   double max_contact_depth = 0.030;
-  double min_separation = 0.004;      ///< distinct grasps differ by this much position [m] …
-  double min_rotation = 0.25;         ///< … or this much rotation [rad]
-  double grip_force = 15;             ///< normal force of each finger [N] (the cell's limit)
-  double gravity = 9.81;              ///< [m/s²]
-  double pad_radius = 0.002;          ///< least effective radius of a finger's contact patch [m]
-  double gravity_cone = 0.785;        ///< gravity directions considered, about +z_G [rad]
+  double min_separation = 0.004;  ///< distinct grasps differ by this much position [m] …
+  double min_rotation = 0.25;     ///< … or this much rotation [rad]
+  double grip_force = 15;         ///< normal force of each finger [N] (the cell's limit)
+  double gravity = 9.81;          ///< [m/s²]
+  double pad_radius = 0.002;      ///< least effective radius of a finger's contact patch [m]
+  double gravity_cone = 0.785;    ///< gravity directions considered, about +z_G [rad]
   /// @throws std::invalid_argument naming the bad field.
   void Validate() const;
 };
 
 /// What the planner knows of one grasp besides its database record.
 struct PlannedGrasp {
-  GraspRecord record;                     ///< X_OG, finger joint angles, stability index
-  double width = 0;                       ///< part section between the contacts [m]
-  Eigen::Vector3d contact_plus_O;         ///< contact of the +y finger, in O [m]
-  Eigen::Vector3d contact_minus_O;        ///< contact of the −y finger, in O [m]
-  double patch_radius = 0;                ///< effective contact patch radius used [m]
+  GraspRecord record;               ///< X_OG, finger joint angles, stability index
+  double width = 0;                 ///< part section between the contacts [m]
+  Eigen::Vector3d contact_plus_O;   ///< contact of the +y finger, in O [m]
+  Eigen::Vector3d contact_minus_O;  ///< contact of the −y finger, in O [m]
+  double patch_radius = 0;          ///< effective contact patch radius used [m]
 };
 
 /// Plans up to config.target_count grasps, sorted by stability index, most stable first.

@@ -96,16 +96,15 @@ PartModel MakeLBracket() {
   const double length = 0.060, height = 0.040, width = 0.030, t = 0.008;
   PartModel part;
   part.name = "l_bracket";
-  part.description =
-      "L-bracket, aluminium: base 60 x 30 x 8 mm, upright 40 mm high and 8 mm thick";
+  part.description = "L-bracket, aluminium: base 60 x 30 x 8 mm, upright 40 mm high and 8 mm thick";
   const Vector2d o(-length / 2, -height / 2);  // bounding-box corner in (x, z)
   const std::vector<Vector2d> profile = {o + Vector2d(0, 0),      o + Vector2d(length, 0),
                                          o + Vector2d(length, t), o + Vector2d(t, t),
                                          o + Vector2d(t, height), o + Vector2d(0, height)};
   part.mesh = Extrude(profile, width);
   part.pieces.push_back(BoxPiece({length, width, t}, {0, 0, -height / 2 + t / 2}));
-  part.pieces.push_back(
-      BoxPiece({t, width, height - t}, {-length / 2 + t / 2, 0, -height / 2 + t + (height - t) / 2}));
+  part.pieces.push_back(BoxPiece({t, width, height - t},
+                                 {-length / 2 + t / 2, 0, -height / 2 + t + (height - t) / 2}));
   return part;
 }
 
@@ -118,8 +117,8 @@ PartModel MakeFlangedShaft() {
   part.description =
       "flanged shaft, aluminium: shaft 18 mm diameter, flange 40 mm diameter x 8 mm, 70 mm long";
   const double z0 = -total / 2, z1 = z0 + flange_t, z2 = total / 2;
-  part.mesh = Revolve({{0, z0}, {flange_r, z0}, {flange_r, z1}, {shaft_r, z1}, {shaft_r, z2}, {0, z2}},
-                      48);
+  part.mesh =
+      Revolve({{0, z0}, {flange_r, z0}, {flange_r, z1}, {shaft_r, z1}, {shaft_r, z2}, {0, z2}}, 48);
   part.pieces.push_back(CylinderPiece(flange_r, flange_t, {0, 0, (z0 + z1) / 2}));
   part.pieces.push_back(CylinderPiece(shaft_r, z2 - z1, {0, 0, (z1 + z2) / 2}));
   return part;
@@ -132,8 +131,8 @@ nlohmann::json PoseJson(const Pose& X) {
 }
 
 Vector3d Vec3(const nlohmann::json& j, const std::string& what) {
-  BINPICK_THROW_UNLESS(j.is_array() && j.size() == 3, "part field '" << what
-                                                                      << "' must be 3 numbers");
+  BINPICK_THROW_UNLESS(j.is_array() && j.size() == 3,
+                       "part field '" << what << "' must be 3 numbers");
   return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
 }
 
@@ -174,9 +173,8 @@ void PartModel::Validate() const {
                          "part '" << name << "': piece " << i << " size " << p.size.transpose()
                                   << " must be positive");
     BINPICK_THROW_UNLESS(p.shape == PartPiece::Shape::kBox || p.size.x() == p.size.y(),
-                         "part '" << name << "': cylinder piece " << i
-                                  << " needs equal radii, got " << p.size.x() << " and "
-                                  << p.size.y());
+                         "part '" << name << "': cylinder piece " << i << " needs equal radii, got "
+                                  << p.size.x() << " and " << p.size.y());
     BINPICK_THROW_UNLESS(p.X_OP.matrix().allFinite(),
                          "part '" << name << "': piece " << i << " pose is not finite");
   }
@@ -188,8 +186,8 @@ std::vector<std::string> BuiltInPartNames() { return {"l_bracket", "flanged_shaf
 PartModel MakeBuiltInPart(std::string_view name) {
   if (name == "l_bracket") return MakeLBracket();
   if (name == "flanged_shaft") return MakeFlangedShaft();
-  BINPICK_THROW_UNLESS(false, "unknown built-in part '" << name
-                                                        << "' (known: l_bracket, flanged_shaft)");
+  BINPICK_THROW_UNLESS(false,
+                       "unknown built-in part '" << name << "' (known: l_bracket, flanged_shaft)");
   return {};
 }
 
@@ -236,9 +234,9 @@ PartModel ParsePartModelJson(std::string_view json_text, std::string* mesh_file)
   } catch (const nlohmann::json::exception& e) {
     BINPICK_THROW_UNLESS(false, "part file is not JSON: " << e.what());
   }
-  BINPICK_THROW_UNLESS(j.value("format", "") == "binpick-part",
-                       "part file format must be 'binpick-part', got '" << j.value("format", "")
-                                                                        << "'");
+  BINPICK_THROW_UNLESS(
+      j.value("format", "") == "binpick-part",
+      "part file format must be 'binpick-part', got '" << j.value("format", "") << "'");
   BINPICK_THROW_UNLESS(j.value("version", 0) == 1,
                        "part file version " << j.value("version", 0) << " is not supported (1)");
   PartModel part;
@@ -263,10 +261,10 @@ PartModel ParsePartModelJson(std::string_view json_text, std::string* mesh_file)
       }
       const nlohmann::json& q = jp.at("quaternion");
       BINPICK_THROW_UNLESS(q.is_array() && q.size() == 4, "piece quaternion must be 4 numbers");
-      p.X_OP = PoseFromPositionQuaternion(
-          Vec3(jp.at("position"), "position"),
-          Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
-                             q[3].get<double>()));
+      p.X_OP =
+          PoseFromPositionQuaternion(Vec3(jp.at("position"), "position"),
+                                     Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(),
+                                                        q[2].get<double>(), q[3].get<double>()));
       part.pieces.push_back(p);
     }
   } catch (const nlohmann::json::exception& e) {

@@ -22,29 +22,29 @@ std::string_view PickPhaseName(PickPhase p);  ///< "approach", "closing", "lift"
 
 /// A finger (or the palm) touching a part other than the target.
 struct FingerContact {
-  int finger = 1;        ///< +1 or −1 (core::Finger), 0 for the palm
-  int part = 0;          ///< the cell's index of the touched part (ground truth in simulation;
-                         ///< a real cell reports −1 when it cannot tell)
+  int finger = 1;  ///< +1 or −1 (core::Finger), 0 for the palm
+  int part = 0;    ///< the cell's index of the touched part (ground truth in simulation;
+                   ///< a real cell reports −1 when it cannot tell)
   PickPhase phase = PickPhase::kApproach;
-  double time = 0;       ///< since the approach started [s]
+  double time = 0;  ///< since the approach started [s]
 };
 
 /// Why a pick ended as it did.
 enum class PickResult {
-  kSuccess,        ///< the target was held and outside the box at the end
-  kMissed,         ///< the fingers closed without holding the target
-  kDropped,        ///< the target was held after closing but not at the end
-  kStillInBox,     ///< held at the end but not out of the box
-  kWrongPart,      ///< something other than the target ended in the hand
+  kSuccess,     ///< the target was held and outside the box at the end
+  kMissed,      ///< the fingers closed without holding the target
+  kDropped,     ///< the target was held after closing but not at the end
+  kStillInBox,  ///< held at the end but not out of the box
+  kWrongPart,   ///< something other than the target ended in the hand
 };
 std::string_view PickResultName(PickResult r);
 
 /// What the cell reports of one executed grasp.
 struct PickOutcome {
-  bool success = false;     ///< the paper's definition: grasped, lifted, placed out of the box
+  bool success = false;  ///< the paper's definition: grasped, lifted, placed out of the box
   PickResult result = PickResult::kMissed;
   std::vector<FingerContact> contacts;  ///< first touch of each (finger, part, phase)
-  double final_opening = 0;  ///< inner-face distance of the fingers at the end [m]
+  double final_opening = 0;             ///< inner-face distance of the fingers at the end [m]
   /// The target's displacement relative to the palm from the end of closing to the end of the
   /// pick [m]; present when the target was held throughout (simulation only).
   std::optional<double> slip;
@@ -52,7 +52,7 @@ struct PickOutcome {
   std::optional<Eigen::Vector3d> slip_G;
   /// The target's rotation relative to the palm over the same span [rad].
   std::optional<double> slip_angle;
-  double duration = 0;      ///< of the whole pick, cell time [s]
+  double duration = 0;  ///< of the whole pick, cell time [s]
 };
 
 /// What the cell is asked to execute: the grasp and which part the pipeline means to pick.

@@ -144,11 +144,10 @@ Result<std::vector<Eigen::Vector3f>> DecodeCloud(std::span<const uint8_t> bytes)
 }
 
 std::vector<uint8_t> EncodeRgbPng(int width, int height, std::span<const uint8_t> rgb) {
-  BINPICK_THROW_UNLESS(width > 0 && height > 0 &&
-                           rgb.size() == static_cast<size_t>(width) * height * 3,
-                       "RGB image of " << width << "x" << height << " needs "
-                                       << static_cast<size_t>(width) * height * 3
-                                       << " bytes, got " << rgb.size());
+  BINPICK_THROW_UNLESS(
+      width > 0 && height > 0 && rgb.size() == static_cast<size_t>(width) * height * 3,
+      "RGB image of " << width << "x" << height << " needs "
+                      << static_cast<size_t>(width) * height * 3 << " bytes, got " << rgb.size());
   cv::Mat bgr(height, width, CV_8UC3);
   for (size_t i = 0; i < rgb.size(); i += 3) {
     bgr.data[i] = rgb[i + 2], bgr.data[i + 1] = rgb[i + 1], bgr.data[i + 2] = rgb[i];

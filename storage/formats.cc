@@ -309,7 +309,8 @@ GraspDatabaseFile ParseGraspDatabaseJson(std::string_view text) {
                              g.contains("finger_joint_angles") && g.contains("stability"),
                          where << " needs position, quaternion, finger_joint_angles, stability");
     const nlohmann::json& q = g["quaternion"];
-    BINPICK_THROW_UNLESS(q.is_array() && q.size() == 4, where << ".quaternion must be [w, x, y, z]");
+    BINPICK_THROW_UNLESS(q.is_array() && q.size() == 4,
+                         where << ".quaternion must be [w, x, y, z]");
     core::GraspRecord r;
     try {
       r.X_OG = core::PoseFromPositionQuaternion(

@@ -26,9 +26,9 @@ std::string GraspsToJson(const std::vector<core::Grasp>& grasps);
 
 /// A part's grasp database as a file (format "binpick-grasp-database", docs/formats.md).
 struct GraspDatabaseFile {
-  std::string part;     ///< the part's name
-  std::string gripper;  ///< the gripper's name
-  uint64_t seed = 0;    ///< the planner's seed
+  std::string part;                       ///< the part's name
+  std::string gripper;                    ///< the gripper's name
+  uint64_t seed = 0;                      ///< the planner's seed
   std::vector<core::GraspRecord> grasps;  ///< X_OG, finger joint angles, stability index
   std::vector<double> widths;             ///< part section between the contacts [m]
 };

@@ -22,8 +22,8 @@ namespace {
 using core::Pose;
 using Eigen::Vector3d;
 
-constexpr int kFingerColumns = 1;  // finger boxes across the finger (x)
-constexpr int kFingerRows = 3;     // and along it (z)
+constexpr int kFingerColumns = 1;    // finger boxes across the finger (x)
+constexpr int kFingerRows = 3;       // and along it (z)
 constexpr double kOverdrive = 0.02;  // closing target beyond fully closed, so the force saturates
 
 double Seconds(std::chrono::steady_clock::time_point since) {
@@ -86,8 +86,10 @@ bool BinModel::Inside(const Vector3d& p) const {
 }
 
 void BinModel::Validate() const {
-  for (auto [v, name] : {std::pair{inner_x, "inner_x"}, {inner_y, "inner_y"},
-                         {wall_height, "wall_height"}, {wall_thickness, "wall_thickness"},
+  for (auto [v, name] : {std::pair{inner_x, "inner_x"},
+                         {inner_y, "inner_y"},
+                         {wall_height, "wall_height"},
+                         {wall_thickness, "wall_thickness"},
                          {floor_thickness, "floor_thickness"}}) {
     BINPICK_THROW_UNLESS(std::isfinite(v) && v > 0, "bin " << name << " " << v << " must be > 0");
   }
@@ -114,15 +116,16 @@ void CellConfig::Validate() const {
                        "cell num_parts " << num_parts << " must be in [1, 100]");
   BINPICK_THROW_UNLESS(physics.timestep > 0 && physics.timestep <= 0.01,
                        "cell physics timestep " << physics.timestep << " must be in (0, 0.01] s");
-  BINPICK_THROW_UNLESS(physics.impratio >= 1, "cell impratio " << physics.impratio << " must be >= 1");
+  BINPICK_THROW_UNLESS(physics.impratio >= 1,
+                       "cell impratio " << physics.impratio << " must be >= 1");
   BINPICK_THROW_UNLESS(physics.noslip_iterations >= 0,
                        "cell noslip_iterations " << physics.noslip_iterations << " must be >= 0");
-  BINPICK_THROW_UNLESS(physics.finger_kp > 0 && physics.finger_force_limit > 0 &&
-                           physics.weld_time_constant > 0,
-                       "cell finger gain, force limit and weld time constant must be > 0");
-  BINPICK_THROW_UNLESS(motion.approach_speed > 0 && motion.close_time > 0 &&
-                           motion.lift_time > 0 && motion.transfer_time > 0 &&
-                           motion.hold_time >= 0 && motion.lift_height >= 0,
+  BINPICK_THROW_UNLESS(
+      physics.finger_kp > 0 && physics.finger_force_limit > 0 && physics.weld_time_constant > 0,
+      "cell finger gain, force limit and weld time constant must be > 0");
+  BINPICK_THROW_UNLESS(motion.approach_speed > 0 && motion.close_time > 0 && motion.lift_time > 0 &&
+                           motion.transfer_time > 0 && motion.hold_time >= 0 &&
+                           motion.lift_height >= 0,
                        "cell pick motion speeds and durations must be > 0");
   BINPICK_THROW_UNLESS(settle_time_limit > 0 && settle_speed > 0 && settle_angular_speed > 0,
                        "cell settle limits must be > 0");
@@ -194,9 +197,8 @@ std::string CellMjcf(const CellConfig& config, const std::vector<Pose>& X_WO,
   for (int side : {+1, -1}) {
     const std::string n = side > 0 ? "finger_p" : "finger_m";
     x << "      <body name=\"" << n << "\">\n"
-      << "        <joint name=\"" << n << "\" type=\"slide\" axis=\"0 " << side
-      << " 0\" range=\"0 " << Num(half_max) << "\" damping=\"3\" ref=\"0\"/>\n"
-      ;
+      << "        <joint name=\"" << n << "\" type=\"slide\" axis=\"0 " << side << " 0\" range=\"0 "
+      << Num(half_max) << "\" damping=\"3\" ref=\"0\"/>\n";
     // the finger as a grid of boxes (kFingerColumns along x, kFingerRows along z): MuJoCo 2.2.2
     // gives one contact point per convex pair, and a line contact (a pad on a cylinder) or a
     // face contact needs several
@@ -209,14 +211,15 @@ std::string CellMjcf(const CellConfig& config, const std::vector<Pose>& X_WO,
         << Num(g.finger_base_z + lz * (row + 0.5)) << "\" mass=\""
         << Num(0.03 / (kFingerColumns * kFingerRows)) << "\" rgba=\".2 .2 .2 1\"/>\n";
     }
-    x
-      << "      </body>\n";
+    x << "      </body>\n";
   }
   x << "    </body>\n  </worldbody>\n"
     << "  <equality>\n    <weld body1=\"palm\" body2=\"gripper_target\" solref=\""
-    << Num(ph.weld_time_constant) << " 1\"/>\n"
+    << Num(ph.weld_time_constant)
+    << " 1\"/>\n"
     // a parallel-jaw gripper: the fingers move symmetrically (q_m = q_p)
-    << "    <joint joint1=\"finger_m\" joint2=\"finger_p\" polycoef=\"0 1 0 0 0\" solref=\"0.005 1\"/>\n"
+    << "    <joint joint1=\"finger_m\" joint2=\"finger_p\" polycoef=\"0 1 0 0 0\" solref=\"0.005 "
+       "1\"/>\n"
     << "  </equality>\n"
     << "  <actuator>\n";
   for (const char* n : {"finger_p", "finger_m"}) {
@@ -263,17 +266,18 @@ struct SimulatedCell::Impl {
   }
   Pose BodyPose(int body) const {
     Pose X = Pose::Identity();
-    const mjtNum* p = d->xpos + 3 * body;
-    const mjtNum* q = d->xquat + 4 * body;
+    const mjtNum* p = d->xpos + 3 * static_cast<ptrdiff_t>(body);
+    const mjtNum* q = d->xquat + 4 * static_cast<ptrdiff_t>(body);
     X.translation() = Vector3d(p[0], p[1], p[2]);
     X.linear() = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
     return X;
   }
   void SetMocap(const Pose& X) {
     const Eigen::Quaterniond q(X.linear());
-    for (int k = 0; k < 3; ++k) d->mocap_pos[3 * mocap + k] = X.translation()[k];
-    d->mocap_quat[4 * mocap] = q.w(), d->mocap_quat[4 * mocap + 1] = q.x();
-    d->mocap_quat[4 * mocap + 2] = q.y(), d->mocap_quat[4 * mocap + 3] = q.z();
+    mjtNum* pos = d->mocap_pos + 3 * static_cast<ptrdiff_t>(mocap);
+    mjtNum* quat = d->mocap_quat + 4 * static_cast<ptrdiff_t>(mocap);
+    for (int k = 0; k < 3; ++k) pos[k] = X.translation()[k];
+    quat[0] = q.w(), quat[1] = q.x(), quat[2] = q.y(), quat[3] = q.z();
   }
   void SetGripper(const Pose& X_WG, double opening) {
     SetFree(palm_qpos, palm_dof, X_WG);
@@ -300,9 +304,11 @@ struct SimulatedCell::Impl {
   // what MuJoCo flagged since the last reset: overflowing buffers or numbers gone bad
   std::string Warnings() const {
     std::string out;
-    const std::pair<int, const char*> kinds[] = {
-        {mjWARN_CONTACTFULL, "contact buffer full"}, {mjWARN_CNSTRFULL, "constraint buffer full"},
-        {mjWARN_BADQPOS, "bad qpos"}, {mjWARN_BADQVEL, "bad qvel"}, {mjWARN_BADQACC, "bad qacc"}};
+    const std::pair<int, const char*> kinds[] = {{mjWARN_CONTACTFULL, "contact buffer full"},
+                                                 {mjWARN_CNSTRFULL, "constraint buffer full"},
+                                                 {mjWARN_BADQPOS, "bad qpos"},
+                                                 {mjWARN_BADQVEL, "bad qvel"},
+                                                 {mjWARN_BADQACC, "bad qacc"}};
     for (const auto& [kind, what] : kinds) {
       if (d->warning[kind].number > 0) out += (out.empty() ? "" : ", ") + std::string(what);
     }
@@ -331,6 +337,7 @@ core::Result<std::unique_ptr<SimulatedCell>> SimulatedCell::Create(const CellCon
   config.Validate();
   std::unique_ptr<SimulatedCell> cell(new SimulatedCell(config));
   std::vector<Pose> poses;
+  poses.reserve(config.num_parts);
   for (int i = 0; i < config.num_parts; ++i) poses.push_back(SetAsidePose(i));
   const std::string xml = CellMjcf(config, poses, "");
   auto vfs = std::make_unique<mjVFS>();
@@ -402,7 +409,8 @@ core::Result<core::Unit> SimulatedCell::NewPile(uint64_t seed) {
     const double x = core::UniformReal(rng, -span_x, span_x);
     const double y = core::UniformReal(rng, -span_y, span_y);
     // uniform random rotation (Shoemake)
-    const double u1 = core::UniformUnit(rng), u2 = core::UniformUnit(rng), u3 = core::UniformUnit(rng);
+    const double u1 = core::UniformUnit(rng), u2 = core::UniformUnit(rng),
+                 u3 = core::UniformUnit(rng);
     const Eigen::Quaterniond q(std::sqrt(u1) * std::cos(2 * std::numbers::pi * u3),
                                std::sqrt(1 - u1) * std::sin(2 * std::numbers::pi * u2),
                                std::sqrt(1 - u1) * std::cos(2 * std::numbers::pi * u2),
@@ -413,7 +421,8 @@ core::Result<core::Unit> SimulatedCell::NewPile(uint64_t seed) {
     for (const Pose& other : poses) {
       const double dxy = std::hypot(other.translation().x() - x, other.translation().y() - y);
       const double reach = 2 * radius + config_.drop_height;
-      if (dxy < reach) z = std::max(z, other.translation().z() + std::sqrt(reach * reach - dxy * dxy));
+      if (dxy < reach)
+        z = std::max(z, other.translation().z() + std::sqrt(reach * reach - dxy * dxy));
     }
     X.translation() = Vector3d(x, y, z);
     poses.push_back(X);
@@ -423,9 +432,9 @@ core::Result<core::Unit> SimulatedCell::NewPile(uint64_t seed) {
 
 core::Result<core::Unit> SimulatedCell::SetPile(const std::vector<Pose>& X_WO, uint64_t seed,
                                                 bool settle) {
-  BINPICK_THROW_UNLESS(static_cast<int>(X_WO.size()) <= config_.num_parts,
-                       "SetPile: " << X_WO.size() << " poses for a cell of "
-                                   << config_.num_parts << " parts");
+  BINPICK_THROW_UNLESS(
+      static_cast<int>(X_WO.size()) <= config_.num_parts,
+      "SetPile: " << X_WO.size() << " poses for a cell of " << config_.num_parts << " parts");
   const auto start = std::chrono::steady_clock::now();
   Impl& im = *impl_;
   mj_resetData(im.m, im.d);
@@ -445,7 +454,9 @@ core::Result<core::Unit> SimulatedCell::SetPile(const std::vector<Pose>& X_WO, u
       ++steps;
       double w = 0;
       const double v = im.MaxPartSpeed(&w);
-      calm = (v < config_.settle_speed && w < config_.settle_angular_speed && steps > 100) ? calm + 1 : 0;
+      calm = (v < config_.settle_speed && w < config_.settle_angular_speed && steps > 100)
+                 ? calm + 1
+                 : 0;
     }
   }
   mj_copyData(im.pile, im.m, im.d);
@@ -476,7 +487,7 @@ std::vector<Pose> SimulatedCell::PartPoses() const {
 std::vector<bool> SimulatedCell::PartsInBin() const {
   std::vector<bool> out;
   for (int body : impl_->part_body) {
-    const mjtNum* c = impl_->d->xipos + 3 * body;
+    const mjtNum* c = impl_->d->xipos + 3 * static_cast<ptrdiff_t>(body);
     out.push_back(config_.bin.Inside(Vector3d(c[0], c[1], c[2])));
   }
   return out;
@@ -521,7 +532,8 @@ std::vector<double> SimulatedCell::VisibleFractions() const {
     if (!in_bin[i]) continue;
     // the part alone, noiseless, through the same camera: its full footprint
     const core::PlacedMesh alone{&config_.part.mesh, poses[i], 0};
-    const core::DepthFrame f = core::RenderDepth(config_.sensor, config_.X_WC, {&alone, 1}, nullptr);
+    const core::DepthFrame f =
+        core::RenderDepth(config_.sensor, config_.X_WC, {&alone, 1}, nullptr);
     const auto footprint = std::count(f.object.begin(), f.object.end(), 0);
     if (footprint > 0) out[i] = std::min(1.0, static_cast<double>(seen[i]) / footprint);
   }
@@ -533,9 +545,10 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
   const core::GripperModel& g = config_.gripper;
   const core::Grasp& grasp = request.grasp;
   BINPICK_THROW_UNLESS(grasp.X_WG.matrix().allFinite(), "Execute: grasp pose is not finite");
-  BINPICK_THROW_UNLESS(grasp.preshape_opening > 0 && grasp.preshape_opening <= g.max_opening() + 1e-9,
-                       "Execute: preshape opening " << grasp.preshape_opening << " m is outside (0, "
-                                                    << g.max_opening() << "]");
+  BINPICK_THROW_UNLESS(
+      grasp.preshape_opening > 0 && grasp.preshape_opening <= g.max_opening() + 1e-9,
+      "Execute: preshape opening " << grasp.preshape_opening << " m is outside (0, "
+                                   << g.max_opening() << "]");
   BINPICK_THROW_UNLESS(request.target >= -1 && request.target < config_.num_parts,
                        "Execute: target " << request.target << " is not a part of this cell (0.."
                                           << config_.num_parts - 1 << " or -1)");
@@ -611,7 +624,7 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
   for (int i = 0; i < config_.num_parts; ++i) other_held |= i != target && im.Held(i);
   bool outside = false;
   if (target >= 0) {
-    const mjtNum* c = im.d->xipos + 3 * im.part_body[target];
+    const mjtNum* c = im.d->xipos + 3 * static_cast<ptrdiff_t>(im.part_body[target]);
     const Eigen::Vector2d half = config_.bin.OuterHalfSize();
     outside = (std::abs(c[0]) > half.x() || std::abs(c[1]) > half.y()) && c[2] > 0;
   }

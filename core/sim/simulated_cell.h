@@ -42,20 +42,20 @@ struct PhysicsSettings {
   double timestep = 0.001;  ///< [s]
   double impratio = 10;
   int noslip_iterations = 3;
-  double finger_kp = 300;          ///< finger position servo gain [N/m]
-  double finger_force_limit = 15;  ///< per finger [N]
+  double finger_kp = 300;            ///< finger position servo gain [N/m]
+  double finger_force_limit = 15;    ///< per finger [N]
   double weld_time_constant = 0.01;  ///< palm–mocap weld solref [s]
 };
 
 /// The motion of one pick (speeds and durations in cell time).
 struct PickMotion {
-  double approach_speed = 0.1;   ///< approach pose → grasp pose [m/s]
-  double close_time = 0.35;      ///< fingers closing [s]
-  double lift_height = 0.15;     ///< straight up after closing [m]
-  double lift_time = 0.6;        ///< [s]
+  double approach_speed = 0.1;      ///< approach pose → grasp pose [m/s]
+  double close_time = 0.35;         ///< fingers closing [s]
+  double lift_height = 0.15;        ///< straight up after closing [m]
+  double lift_time = 0.6;           ///< [s]
   double transfer_distance = 0.30;  ///< then along +x, out of the bin [m]
-  double transfer_time = 0.8;    ///< [s]
-  double hold_time = 0.2;        ///< still, before judging [s]
+  double transfer_time = 0.8;       ///< [s]
+  double hold_time = 0.2;           ///< still, before judging [s]
 };
 
 /// Everything that defines the cell. Constant once the cell is made.
@@ -68,11 +68,11 @@ struct CellConfig {
   int num_parts = 9;                      ///< parts per pile (the paper's 9)
   PhysicsSettings physics;
   PickMotion motion;
-  double settle_time_limit = 3.0;  ///< stop settling after this much cell time [s]
-  double settle_speed = 0.01;      ///< settled when every part moves slower [m/s] …
+  double settle_time_limit = 3.0;     ///< stop settling after this much cell time [s]
+  double settle_speed = 0.01;         ///< settled when every part moves slower [m/s] …
   double settle_angular_speed = 0.1;  ///< … and turns slower [rad/s] for 50 steps
-  double drop_height = 0.01;       ///< gap between stacked parts when dropping [m]
-  double drop_spread = 0.6;        ///< drop positions span this fraction of the free floor
+  double drop_height = 0.01;          ///< gap between stacked parts when dropping [m]
+  double drop_spread = 0.6;           ///< drop positions span this fraction of the free floor
 
   /// Straight down onto the bin from 0.6 m above its floor, image x along W's x.
   static core::Pose DefaultCameraPose();
@@ -87,9 +87,9 @@ struct CellTimings {
   double execute = 0;  ///< the pick's physics
   int settle_steps = 0;
   int execute_steps = 0;
-  int peak_contacts = 0;         ///< most contacts in one step so far
-  int peak_constraints = 0;      ///< most constraint rows in one step so far
-  double peak_stack_bytes = 0;   ///< most of MuJoCo's stack used so far [bytes]
+  int peak_contacts = 0;        ///< most contacts in one step so far
+  int peak_constraints = 0;     ///< most constraint rows in one step so far
+  double peak_stack_bytes = 0;  ///< most of MuJoCo's stack used so far [bytes]
 };
 
 /// The simulated cell. Deterministic: the same config and seeds give the same piles, frames
@@ -122,8 +122,7 @@ class SimulatedCell final : public core::RobotCell {
   /// Places parts at the given poses (at most config.num_parts; the others are set aside),
   /// then settles them if asked. For tests and replay; `seed` seeds the sensor noise only.
   /// @throws std::invalid_argument for too many or non-finite poses.
-  core::Result<core::Unit> SetPile(const std::vector<core::Pose>& X_WO, uint64_t seed,
-                                   bool settle);
+  core::Result<core::Unit> SetPile(const std::vector<core::Pose>& X_WO, uint64_t seed, bool settle);
   /// Returns the pile to its state right after NewPile or SetPile.
   void RestorePile();
 

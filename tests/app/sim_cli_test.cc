@@ -39,8 +39,8 @@ TEST_F(SimCliTest, CommittedAssetsAreWhatTheGeneratorMakes) {
   const CliRun r = Binpick("make-assets --out " + P("parts"));
   ASSERT_EQ(r.code, 0) << r.err;
   const fs::path committed = fs::path(BINPICK_ASSETS_DIR) / "parts";
-  for (const char* f : {"l_bracket.json", "l_bracket.stl", "flanged_shaft.json",
-                        "flanged_shaft.stl"}) {
+  for (const char* f :
+       {"l_bracket.json", "l_bracket.stl", "flanged_shaft.json", "flanged_shaft.stl"}) {
     EXPECT_EQ(Slurp(dir_ / "parts" / f), Slurp(committed / f)) << f;
   }
   // and the grasp databases are the planner's with the default seed
@@ -56,8 +56,8 @@ TEST_F(SimCliTest, CommittedAssetsAreWhatTheGeneratorMakes) {
 TEST_F(SimCliTest, SimSceneWritesConsistentFilesDeterministically) {
   const CliRun r = Binpick("sim-scene --seed 4 --out " + P("a"));
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* f : {"depth.png", "preview.png", "cloud.pcd", "poses.json", "scene.xml",
-                        "l_bracket.stl"}) {
+  for (const char* f :
+       {"depth.png", "preview.png", "cloud.pcd", "poses.json", "scene.xml", "l_bracket.stl"}) {
     EXPECT_TRUE(fs::exists(dir_ / "a" / f)) << f;
   }
   const nlohmann::json poses = nlohmann::json::parse(Slurp(dir_ / "a" / "poses.json"));
@@ -77,8 +77,8 @@ TEST_F(SimCliTest, SimSceneWritesConsistentFilesDeterministically) {
   ASSERT_TRUE(depth.ok()) << depth.error();
   const auto cloud = binpick::storage::ReadCloud(dir_ / "a" / "cloud.pcd");
   ASSERT_TRUE(cloud.ok()) << cloud.error();
-  const auto returns = std::count_if(depth.value().begin(), depth.value().end(),
-                                     [](uint16_t v) { return v > 0; });
+  const auto returns =
+      std::count_if(depth.value().begin(), depth.value().end(), [](uint16_t v) { return v > 0; });
   EXPECT_EQ(static_cast<long>(cloud.value().size()), returns);
   EXPECT_GT(returns, 200000);
   // the same seed in another process: the same bytes
@@ -106,8 +106,7 @@ TEST_F(SimCliTest, SimGraspReportsTheSameOutcomeEveryRun) {
   for (const auto& c : a["contacts"]) {
     EXPECT_NE(c["part"].get<int>(), 3);  // contacts are with neighbours only
     const std::string phase = c["phase"];
-    EXPECT_TRUE(phase == "approach" || phase == "closing" || phase == "lift" ||
-                phase == "transfer")
+    EXPECT_TRUE(phase == "approach" || phase == "closing" || phase == "lift" || phase == "transfer")
         << phase;
   }
   const CliRun text = Binpick("sim-grasp --seed 1 --part 3 --grasp 0");
@@ -139,7 +138,8 @@ TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
   EXPECT_EQ(show.code, 0);
   // every visible part's pose times the 170 grasps of its database
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(show.out, m, std::regex(R"((\d+) part pose\(s\), (\d+) candidate)")))
+  ASSERT_TRUE(
+      std::regex_search(show.out, m, std::regex(R"((\d+) part pose\(s\), (\d+) candidate)")))
       << show.out;
   EXPECT_GE(std::stoi(m[1]), 1);
   EXPECT_EQ(std::stoi(m[2]), 170 * std::stoi(m[1]));

@@ -87,7 +87,9 @@ TEST(PlanGrasps, BoxGraspsAreAntipodalCollisionFreeAndSpanItsSides) {
     // no collision of the gripper with the box, and the joint angles give the width
     EXPECT_FALSE(GripperCollidesWithMesh(g, pg.record.X_OG, pg.width, box.mesh));
     EXPECT_NEAR(g.OpeningFromJointAngles(pg.record.finger_joint_angles), pg.width, 1e-9);
-    if (i > 0) EXPECT_LE(pg.record.stability, grasps[i - 1].record.stability);
+    if (i > 0) {
+      EXPECT_LE(pg.record.stability, grasps[i - 1].record.stability);
+    }
   }
   EXPECT_GT(across_x, 10);
   EXPECT_GT(across_y, 10);

@@ -72,8 +72,8 @@ TEST(SimulatedCell, SameSeedSamePileFrameAndOutcome) {
   EXPECT_NE(fa.value().depth, fa2.value().depth);
   EXPECT_EQ(fa2.value().depth, fb2.value().depth);
   // the same pick on both gives the same outcome, contacts and all
-  core::PickRequest r = AcrossPlate(config.gripper, pa[4].translation().x(),
-                                    pa[4].translation().y(), 4);
+  core::PickRequest r =
+      AcrossPlate(config.gripper, pa[4].translation().x(), pa[4].translation().y(), 4);
   r.grasp.X_WG.translation().z() = pa[4].translation().z() + 0.11;
   const auto oa = a->Execute(r), ob = b->Execute(r);
   ASSERT_TRUE(oa.ok() && ob.ok());
@@ -133,9 +133,8 @@ TEST(SimulatedCell, CleanGraspsOfAStandingShaftHoldItsLineContacts) {
   core::Rng rng(1);
   const auto db = core::PlanGrasps(config.part, config.gripper, core::GraspPlannerConfig{}, rng);
   const core::Box floor = config.bin.Pieces()[0];
-  const core::TriangleMesh floor_mesh =
-      core::Transformed(core::MakeBoxMesh(floor.Size()),
-                        Pose(Eigen::Translation3d((floor.lo + floor.hi) / 2)));
+  const core::TriangleMesh floor_mesh = core::Transformed(
+      core::MakeBoxMesh(floor.Size()), Pose(Eigen::Translation3d((floor.lo + floor.hi) / 2)));
   int tried = 0, held = 0;
   for (size_t i = 0; i < db.size(); ++i) {
     const Pose X_WG = rest * db[i].record.X_OG;
@@ -204,9 +203,7 @@ TEST(SimulatedCell, WrittenSceneLoadsInMuJoCo) {
   auto cell = Make(BracketCell(9));
   ASSERT_TRUE(cell->NewPile(5).ok());
   const std::string xml = cell->SceneMjcf("l_bracket.stl");
-  {
-    std::ofstream(dir.path() / "scene.xml") << xml;
-  }
+  { std::ofstream(dir.path() / "scene.xml") << xml; }
   ASSERT_TRUE(storage::WriteMeshStl(dir.path() / "l_bracket.stl", cell->config().part.mesh).ok());
   char error[1000] = "";
   mjModel* m = mj_loadXML((dir.path() / "scene.xml").c_str(), nullptr, error, sizeof error);
