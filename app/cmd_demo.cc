@@ -59,11 +59,11 @@ void RunDemo(const DemoOptions& o) {
   fs::create_directories(dir);
   std::cout << "binpick demo: training-mode picks on the simulated MuJoCo cell (" << o.part
             << ", 9 parts a pile, a fresh pile per trial)\n"
-            << "  outcomes come from the physics; two stand-ins until the pipeline exists: poses "
+            << "  outcomes come from the physics, reachability from the arm's inverse kinematics "
+               "and a gripper-bin\n"
+            << "  collision check; one stand-in until the pipeline's perception exists: the poses "
                "are the simulator's\n"
-            << "  ground truth of parts at least half visible, reachability is an approach within "
-               "45 deg of vertical\n"
-            << "  with no finger-bin collision (docs/robot-cell.md)\n";
+            << "  ground truth of the parts at least half visible (docs/robot-cell.md)\n";
   const fs::path store_path = dir / "store.db";
   for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(store_path.string() + suffix);
   auto opened = storage::Store::Open(store_path, storage::Store::Mode::kCreate);

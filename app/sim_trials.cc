@@ -11,7 +11,8 @@ namespace binpick::app {
 SimTrialRunner::SimTrialRunner(SimTrialSetup setup)
     : setup_(std::move(setup)),
       extractor_(setup_.cell != nullptr ? setup_.cell->gripper() : core::GripperModel{},
-                 core::FeatureConfig{}) {
+                 core::FeatureConfig{}),
+      arm_(core::ArmModel::HiroNxLeftArm()) {
   if (setup_.cell == nullptr) throw std::invalid_argument("SimTrialRunner: no cell");
   if (setup_.grasps.empty()) throw std::invalid_argument("SimTrialRunner: empty grasp database");
   surface_ = std::make_unique<core::TargetSurface>(setup_.cell->config().part.mesh);
@@ -24,10 +25,15 @@ SimTrialRunner::SimTrialRunner(SimTrialSetup setup)
 SimTrialRunner::~SimTrialRunner() = default;
 
 bool SimTrialRunner::Reachable(const core::Grasp& grasp_W) const {
-  const Eigen::Vector3d approach = grasp_W.X_WG.linear().col(2);
-  if (approach.dot(-Eigen::Vector3d::UnitZ()) < std::cos(setup_.max_approach_tilt)) return false;
-  return !core::GripperCollidesWithMesh(setup_.cell->gripper(), grasp_W.X_WG, grasp_W.grasp_opening,
-                                        bin_mesh_);
+  if (core::GripperCollidesWithMesh(setup_.cell->gripper(), grasp_W.X_WG, grasp_W.grasp_opening,
+                                    bin_mesh_)) {
+    return false;
+  }
+  const auto at_grasp = arm_.Solve(grasp_W.X_WG);
+  if (!at_grasp) return false;
+  const core::Pose X_WA =
+      grasp_W.X_WG * Eigen::Translation3d(0, 0, -setup_.cell->gripper().approach_distance);
+  return arm_.Solve(X_WA, *at_grasp).has_value();
 }
 
 SimTrial SimTrialRunner::Run(uint64_t seed) {
@@ -42,8 +48,9 @@ SimTrial SimTrialRunner::Run(uint64_t seed) {
   storage::TrialRecord& r = trial.record;
   r.source = storage::TrialSource::kSimulated;
   r.source_detail =
-      "simulated cell, training mode; poses: ground truth of parts at least half visible; "
-      "reachability: approach within 45 deg of vertical, no finger-bin collision";
+      "simulated cell, training mode; poses: ground truth of parts at least half visible "
+      "(stand-in for pose estimation); reachability: arm IK at approach and grasp, no "
+      "gripper-bin collision";
   r.seed = seed;
   r.part_id = setup_.part_id;
   r.gripper_id = setup_.gripper_id;

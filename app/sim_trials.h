@@ -1,18 +1,18 @@
 #pragma once
 /// @file
 /// Training-mode trials on the simulated cell (paper IV-B: α = β = 0, no discriminator, choose by
-/// stability index), written as store records. Until the pipeline's perception and IK exist
-/// (its own issue), two stand-ins are used and recorded as such in each trial:
-/// - poses: the simulator's ground truth of every part in the bin that is at least
-///   `min_visible` visible (error 0);
-/// - reachability: the approach within `max_approach_tilt` of straight down and no collision of
-///   the fingers or palm with the bin along the approach and at the grasp.
+/// stability index), written as store records. Reachability is the pipeline's: inverse
+/// kinematics of the arm at the approach and grasp poses, and no collision of the fingers or
+/// palm with the bin along the approach and at the grasp. Until the pipeline's perception exists
+/// (its own issue), one stand-in is used and recorded as such in each trial: the poses are the
+/// simulator's ground truth of every part in the bin at least `min_visible` visible (error 0).
 
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <vector>
 
+#include "core/arm_kinematics.h"
 #include "core/features.h"
 #include "core/grasp_selection.h"
 #include "core/robot_cell.h"
@@ -29,7 +29,6 @@ struct SimTrialSetup {
   std::optional<int64_t> part_id;         ///< in the store, if any
   std::optional<int64_t> gripper_id;
   double min_visible = 0.5;
-  double max_approach_tilt = 0.785;  ///< [rad] (45°)
 };
 
 /// One trial's record, and whether a grasp was executed at all.
@@ -50,7 +49,7 @@ class SimTrialRunner {
   /// A new pile from `seed`, captured, a candidate chosen in training mode and executed.
   /// @throws std::runtime_error when the cell fails (MuJoCo flagged the simulation).
   SimTrial Run(uint64_t seed);
-  /// The stand-in reachability (exposed for tests).
+  /// The arm reaches the grasp and its approach pose, and the gripper misses the bin.
   bool Reachable(const core::Grasp& grasp_W) const;
 
  private:
@@ -58,6 +57,7 @@ class SimTrialRunner {
   core::FeatureExtractor extractor_;
   std::unique_ptr<core::TargetSurface> surface_;
   core::TriangleMesh bin_mesh_;
+  core::ArmKinematics arm_;
 };
 
 }  // namespace binpick::app

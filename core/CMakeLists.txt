@@ -4,8 +4,10 @@ find_package(ZLIB REQUIRED)
 find_library(BINPICK_LIBLINEAR linear REQUIRED)
 find_path(BINPICK_LIBLINEAR_INCLUDE linear.h REQUIRED)
 find_package(nlohmann_json REQUIRED)
+find_package(orocos_kdl REQUIRED)
 
 add_library(binpick_core
+  arm_kinematics.cc
   camera.cc
   cloud_index.cc
   depth_sensor.cc
@@ -27,10 +29,10 @@ add_library(binpick_core
   target_surface.cc
 )
 target_include_directories(binpick_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_include_directories(binpick_core SYSTEM PRIVATE ${BINPICK_LIBLINEAR_INCLUDE})
+target_include_directories(binpick_core SYSTEM PRIVATE ${BINPICK_LIBLINEAR_INCLUDE} ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(binpick_core
   PUBLIC Eigen3::Eigen
-  PRIVATE ${BINPICK_LIBLINEAR} ZLIB::ZLIB nlohmann_json::nlohmann_json
+  PRIVATE ${BINPICK_LIBLINEAR} ${orocos_kdl_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json
           VTK::CommonCore VTK::CommonDataModel)
 binpick_set_warnings(binpick_core)
 add_subdirectory(sim)

@@ -12,6 +12,7 @@ function(binpick_add_test name)
 endfunction()
 
 binpick_add_test(core_tests
+  core/arm_kinematics_test.cc
   core/cloud_index_test.cc
   core/depth_sensor_test.cc
   core/discriminator_test.cc

@@ -119,7 +119,7 @@ TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
   ASSERT_EQ(r.code, 0) << r.err;
   // it says what is simulated and what is a stand-in
   EXPECT_NE(r.out.find("simulated MuJoCo cell"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("stand-ins"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("stand-in"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("[svm] model 1"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("[rf] model 2"), std::string::npos) << r.out;
   const std::string store = P("demo/store.db");
