@@ -23,6 +23,9 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 # Debian's VTK 9.1 config (loaded by PCL's) links VTK::mpi against MPI::MPI_C: define it first
 find_package(MPI COMPONENTS C)
+# PCL (and through it VTK's full target set) found once here, so that every folder below sees
+# the same imported targets: finding PCL in a folder after a narrower find_package(VTK) fails
+find_package(PCL 1.13 REQUIRED COMPONENTS common io search segmentation)
 
 add_subdirectory(core)
 add_subdirectory(storage)

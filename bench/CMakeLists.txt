@@ -11,5 +11,5 @@ target_link_libraries(binpick_store_bench PRIVATE binpick_core binpick_storage)
 binpick_set_warnings(binpick_store_bench)
 
 add_executable(binpick_sim_bench sim_bench.cc)
-target_link_libraries(binpick_sim_bench PRIVATE binpick_core binpick_sim)
+target_link_libraries(binpick_sim_bench PRIVATE binpick_core binpick_perception binpick_sim)
 binpick_set_warnings(binpick_sim_bench)

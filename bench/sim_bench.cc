@@ -13,6 +13,7 @@
 #include "core/camera.h"
 #include "core/grasp_planner.h"
 #include "core/part_model.h"
+#include "core/perception/segmentation.h"
 #include "core/sim/simulated_cell.h"
 
 namespace {
@@ -86,7 +87,16 @@ int main(int argc, char** argv) {
   auto cell = std::move(made).value();
   std::printf("cell model built in %.3f s (once per process)\n", Seconds(t0));
 
-  Stats settle, capture, cloud, execute, total, settle_steps, execute_steps;
+  Stats settle, capture, cloud, segment, part_sized, execute, total, settle_steps, execute_steps;
+  core::SegmentationConfig seg_config;
+  seg_config.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
+                           {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
+  {
+    const core::Box b = config.part.mesh.Bounds();
+    Eigen::Vector3d e = b.Size();
+    std::sort(e.data(), e.data() + 3, std::greater<>());
+    seg_config.part_extents = e;
+  }
   int successes = 0, executed = 0;
   for (int i = 0; i < trials; ++i) {
     const auto start = Clock::now();
@@ -98,6 +108,12 @@ int main(int argc, char** argv) {
     const auto c0 = Clock::now();
     const std::vector<Eigen::Vector3f> points = core::DepthImageToCloud(frame.value());
     const double cloud_s = Seconds(c0);
+    const auto s0 = Clock::now();
+    const std::vector<core::Segment> segments = core::SegmentCloud(points, seg_config);
+    segment.Add(Seconds(s0));
+    int sized = 0;
+    for (const core::Segment& s : segments) sized += s.part_sized;
+    part_sized.Add(sized);
     const core::PickRequest request = ChooseGrasp(*cell, db);
     if (request.target < 0) continue;
     const auto outcome = cell->Execute(request);
@@ -105,7 +121,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "pick %d: %s\n", i, outcome.error().c_str());
       return 1;
     }
-    total.Add(Seconds(start));
+    total.Add(Seconds(start) - segment.v.back());  // a trial of the cell alone
     ++executed;
     successes += outcome.value().success;
     settle.Add(cell->timings().settle);
@@ -125,6 +141,8 @@ int main(int argc, char** argv) {
   row("drop and settle the pile", settle, 1, "s");
   row("capture (ray-cast depth frame)", capture, 1, "s");
   row("depth image to cloud", cloud, 1, "s");
+  row("segmentation (not part of a trial)", segment, 1, "s");
+  row("part-sized segments a pile", part_sized, 1, " ");
   row("execute the grasp (and tidy)", execute, 1, "s");
   row("whole trial", total, 1, "s");
   row("settle steps (1 ms each)", settle_steps, 1, " ");

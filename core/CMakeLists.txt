@@ -36,3 +36,4 @@ target_link_libraries(binpick_core
           VTK::CommonCore VTK::CommonDataModel)
 binpick_set_warnings(binpick_core)
 add_subdirectory(sim)
+add_subdirectory(perception)

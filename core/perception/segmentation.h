@@ -1,0 +1,48 @@
+#pragma once
+/// @file
+/// The pipeline's first perception step (paper III and VI-A): remove the box, split the rest of
+/// the cloud into segments by Euclidean clustering on a KD-tree (PCL), and keep the segments whose
+/// bounding box is similar in size to the part's. World frame W, metres. PCL stays in the .cc.
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/geometry.h"
+
+namespace binpick::core {
+
+/// Parameters of segmentation.
+struct SegmentationConfig {
+  /// The inside of the box in W (its floor's top face at lo.z, its inner walls at lo/hi x, y);
+  /// points outside it, or within `box_margin` of its floor or walls, are removed.
+  Box box_inside;
+  double box_margin = 0.003;        ///< [m]
+  double cluster_tolerance = 0.003; ///< neighbour distance of Euclidean clustering [m]
+  int min_points = 100;             ///< smaller clusters are noise
+  int max_points = 200000;
+  /// The part's bounding-box extents, sorted largest first [m].
+  Eigen::Vector3d part_extents = Eigen::Vector3d::Zero();
+  /// A segment is part-sized when its largest extent (principal axes, sorted) lies in
+  /// [min_fraction, max_fraction] × the part's largest and none of its others exceeds
+  /// max_fraction × the part's corresponding extent.
+  double min_fraction = 0.35;
+  double max_fraction = 1.25;
+  /// @throws std::invalid_argument naming the bad field.
+  void Validate() const;
+};
+
+/// One cluster of the cloud.
+struct Segment {
+  std::vector<int> indices;  ///< into the input cloud
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< [m, W]
+  Eigen::Vector3d extents = Eigen::Vector3d::Zero();   ///< along its principal axes, sorted [m]
+  bool part_sized = false;  ///< its bounding box is similar in size to the part's
+};
+
+/// The segments of `cloud_W`, largest first. Deterministic.
+/// @throws std::invalid_argument for an invalid config.
+std::vector<Segment> SegmentCloud(const std::vector<Eigen::Vector3f>& cloud_W,
+                                  const SegmentationConfig& config);
+
+}  // namespace binpick::core
