@@ -10,5 +10,9 @@ function(binpick_set_warnings target)
     list(JOIN BINPICK_SANITIZE "," _san)
     target_compile_options(${target} PRIVATE -fsanitize=${_san} -fno-omit-frame-pointer)
     target_link_options(${target} PUBLIC -fsanitize=${_san})
+    # Eigen turns to its own aligned allocator under AddressSanitizer, while the libraries we
+    # link (Orocos KDL, PCL) were built with malloc's: memory one allocates, the other frees.
+    # glibc's malloc aligns to 16 bytes with or without ASan, so keep Eigen on it everywhere.
+    target_compile_definitions(${target} PRIVATE EIGEN_MALLOC_ALREADY_ALIGNED=1)
   endif()
 endfunction()
