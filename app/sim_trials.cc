@@ -16,10 +16,7 @@ SimTrialRunner::SimTrialRunner(SimTrialSetup setup)
   if (setup_.cell == nullptr) throw std::invalid_argument("SimTrialRunner: no cell");
   if (setup_.grasps.empty()) throw std::invalid_argument("SimTrialRunner: empty grasp database");
   surface_ = std::make_unique<core::TargetSurface>(setup_.cell->config().part.mesh);
-  for (const core::Box& b : setup_.cell->config().bin.Pieces()) {
-    core::Append(bin_mesh_, core::Transformed(core::MakeBoxMesh(b.Size()),
-                                              core::Pose(Eigen::Translation3d((b.lo + b.hi) / 2))));
-  }
+  bin_mesh_ = setup_.cell->config().bin.Mesh();
 }
 
 SimTrialRunner::~SimTrialRunner() = default;

@@ -75,6 +75,15 @@ std::vector<core::Box> BinModel::Pieces() const {
   };
 }
 
+core::TriangleMesh BinModel::Mesh() const {
+  core::TriangleMesh mesh;
+  for (const core::Box& b : Pieces()) {
+    core::Append(mesh, core::Transformed(core::MakeBoxMesh(b.Size()),
+                                         Pose(Eigen::Translation3d((b.lo + b.hi) / 2))));
+  }
+  return mesh;
+}
+
 Eigen::Vector2d BinModel::OuterHalfSize() const {
   return {inner_x / 2 + wall_thickness, inner_y / 2 + wall_thickness};
 }
@@ -495,18 +504,11 @@ std::vector<bool> SimulatedCell::PartsInBin() const {
 
 core::Result<core::DepthImage> SimulatedCell::Capture() {
   const auto start = std::chrono::steady_clock::now();
-  std::vector<core::TriangleMesh> statics;
-  core::TriangleMesh ground = core::MakeBoxMesh(Vector3d(3, 3, 0.1));
-  statics.push_back(core::Transformed(
-      ground, Pose(Eigen::Translation3d(0, 0, -config_.bin.floor_thickness - 0.05))));
-  for (const core::Box& b : config_.bin.Pieces()) {
-    statics.push_back(core::Transformed(core::MakeBoxMesh(b.Size()),
-                                        Pose(Eigen::Translation3d((b.lo + b.hi) / 2))));
-  }
-  std::vector<core::PlacedMesh> meshes;
-  for (size_t k = 0; k < statics.size(); ++k) {
-    meshes.push_back({&statics[k], Pose::Identity(), k == 0 ? -3 : -2});  // floor −3, bin −2
-  }
+  const core::TriangleMesh ground = core::MakeBoxMesh(Vector3d(3, 3, 0.1));
+  const core::TriangleMesh bin = config_.bin.Mesh();
+  std::vector<core::PlacedMesh> meshes = {
+      {&ground, Pose(Eigen::Translation3d(0, 0, -config_.bin.floor_thickness - 0.05)), -3},
+      {&bin, Pose::Identity(), -2}};
   const std::vector<Pose> poses = PartPoses();
   const std::vector<bool> in_bin = PartsInBin();
   for (size_t i = 0; i < poses.size(); ++i) {

@@ -28,6 +28,9 @@ struct BinModel {
   double floor_thickness = 0.01;
   /// The bin's solid pieces as boxes in W: floor, −x, +x, −y, +y walls.
   std::vector<core::Box> Pieces() const;
+  /// The pieces as one closed-box-per-piece triangle mesh in W (for the sensor and collision
+  /// checks against the bin).
+  core::TriangleMesh Mesh() const;
   /// The outer footprint half-sizes (x, y) [m].
   Eigen::Vector2d OuterHalfSize() const;
   /// True when the world point lies over the inside of the bin, no higher than 0.1 m above
