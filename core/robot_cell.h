@@ -58,7 +58,9 @@ struct PickOutcome {
 /// What the cell is asked to execute: the grasp and which part the pipeline means to pick.
 struct PickRequest {
   Grasp grasp;      ///< wrist at the grasp, in W, with preshape and grasp openings
-  int target = -1;  ///< the intended part (the cell's index), −1 when unknown to the cell
+  /// The intended part (the cell's index), −1 when unknown to the cell. The simulated cell needs
+  /// it to judge success: with −1 the result is wrong-part when something is held, else missed.
+  int target = -1;
 };
 
 /// A picking cell. Implementations are not thread-safe: one caller at a time.
