@@ -22,6 +22,32 @@ Eigen::Vector3d ReadVec3(const nlohmann::json& j, const std::string& where) {
   }
   return v;
 }
+
+// "position" [x, y, z] and "quaternion" [w, x, y, z] of a JSON object, as a pose
+core::Pose ReadPose(const nlohmann::json& g, const std::string& where) {
+  BINPICK_THROW_UNLESS(g.contains("position") && g.contains("quaternion"),
+                       where << " needs \"position\" and \"quaternion\"");
+  const Eigen::Vector3d p = ReadVec3(g["position"], where + ".position");
+  const nlohmann::json& q = g["quaternion"];
+  BINPICK_THROW_UNLESS(q.is_array() && q.size() == 4 && q[0].is_number() && q[1].is_number() &&
+                           q[2].is_number() && q[3].is_number(),
+                       where << ".quaternion must be [w, x, y, z]");
+  try {
+    return core::PoseFromPositionQuaternion(
+        p, Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
+                              q[3].get<double>()));
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(where + ": " + e.what());
+  }
+}
+
+// writes X as "position" and "quaternion" into `e`
+void WritePose(nlohmann::ordered_json& e, const core::Pose& X) {
+  const Eigen::Quaterniond q(X.linear());
+  const Eigen::Vector3d p = X.translation();
+  e["position"] = {p.x(), p.y(), p.z()};
+  e["quaternion"] = {q.w(), q.x(), q.y(), q.z()};
+}
 }  // namespace
 
 std::vector<core::Grasp> ParseGraspsJson(std::string_view text, const core::GripperModel& gripper) {
@@ -44,21 +70,8 @@ std::vector<core::Grasp> ParseGraspsJson(std::string_view text, const core::Grip
     const nlohmann::json& g = j["grasps"][i];
     const std::string where = "grasps[" + std::to_string(i) + "]";
     BINPICK_THROW_UNLESS(g.is_object(), where << " is not an object");
-    BINPICK_THROW_UNLESS(g.contains("position") && g.contains("quaternion"),
-                         where << " needs \"position\" and \"quaternion\"");
-    const Eigen::Vector3d p = ReadVec3(g["position"], where + ".position");
-    const nlohmann::json& q = g["quaternion"];
-    BINPICK_THROW_UNLESS(q.is_array() && q.size() == 4 && q[0].is_number() && q[1].is_number() &&
-                             q[2].is_number() && q[3].is_number(),
-                         where << ".quaternion must be [w, x, y, z]");
     core::Grasp grasp;
-    try {
-      grasp.X_WG = core::PoseFromPositionQuaternion(
-          p, Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
-                                q[3].get<double>()));
-    } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(where + ": " + e.what());
-    }
+    grasp.X_WG = ReadPose(g, where);
     grasp.preshape_opening = gripper.preshape_opening;
     if (g.contains("preshape_opening")) {
       BINPICK_THROW_UNLESS(g["preshape_opening"].is_number(),
@@ -101,11 +114,8 @@ std::string GraspsToJson(const std::vector<core::Grasp>& grasps) {
   j["version"] = 1;
   j["grasps"] = nlohmann::json::array();
   for (const core::Grasp& g : grasps) {
-    const Eigen::Quaterniond q(g.X_WG.linear());
-    const Eigen::Vector3d p = g.X_WG.translation();
     nlohmann::ordered_json e;
-    e["position"] = {p.x(), p.y(), p.z()};
-    e["quaternion"] = {q.w(), q.x(), q.y(), q.z()};
+    WritePose(e, g.X_WG);
     e["preshape_opening"] = g.preshape_opening;
     e["grasp_opening"] = g.grasp_opening;
     j["grasps"].push_back(e);
@@ -269,11 +279,8 @@ std::string GraspDatabaseToJson(const GraspDatabaseFile& db) {
   nlohmann::ordered_json grasps = nlohmann::ordered_json::array();
   for (size_t i = 0; i < db.grasps.size(); ++i) {
     const core::GraspRecord& g = db.grasps[i];
-    const Eigen::Quaterniond q(g.X_OG.linear());
-    const Eigen::Vector3d p = g.X_OG.translation();
     nlohmann::ordered_json e;
-    e["position"] = {p.x(), p.y(), p.z()};
-    e["quaternion"] = {q.w(), q.x(), q.y(), q.z()};
+    WritePose(e, g.X_OG);
     e["finger_joint_angles"] = g.finger_joint_angles;
     e["stability"] = g.stability;
     if (i < db.widths.size()) e["width"] = db.widths[i];
@@ -308,15 +315,9 @@ GraspDatabaseFile ParseGraspDatabaseJson(std::string_view text) {
     BINPICK_THROW_UNLESS(g.is_object() && g.contains("position") && g.contains("quaternion") &&
                              g.contains("finger_joint_angles") && g.contains("stability"),
                          where << " needs position, quaternion, finger_joint_angles, stability");
-    const nlohmann::json& q = g["quaternion"];
-    BINPICK_THROW_UNLESS(q.is_array() && q.size() == 4,
-                         where << ".quaternion must be [w, x, y, z]");
     core::GraspRecord r;
+    r.X_OG = ReadPose(g, where);
     try {
-      r.X_OG = core::PoseFromPositionQuaternion(
-          ReadVec3(g["position"], where + ".position"),
-          Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
-                             q[3].get<double>()));
       r.finger_joint_angles = g["finger_joint_angles"].get<std::vector<double>>();
       r.stability = g["stability"].get<double>();
       db.widths.push_back(g.value("width", 0.0));

@@ -63,6 +63,37 @@ TEST(GraspsJson, ErrorsNameTheGraspAndField) {
             std::string::npos);
 }
 
+TEST(GraspDatabaseJson, RoundTripIsExactAndErrorsNameTheGrasp) {
+  GraspDatabaseFile db;
+  db.part = "l_bracket";
+  db.gripper = "g";
+  db.seed = 7;
+  core::GraspRecord r;
+  r.X_OG = core::PoseFromPositionQuaternion({0.01, -0.02, 0.1234567890123},
+                                            Eigen::Quaterniond(0.3, 0.1, -0.7, 0.2));
+  r.finger_joint_angles = {0.25, 0.25};
+  r.stability = 3.14159;
+  db.grasps = {r, r};
+  db.widths = {0.03, 0.02};
+  const GraspDatabaseFile back = ParseGraspDatabaseJson(GraspDatabaseToJson(db));
+  EXPECT_EQ(back.part, "l_bracket");
+  EXPECT_EQ(back.seed, 7u);
+  ASSERT_EQ(back.grasps.size(), 2u);
+  EXPECT_TRUE(back.grasps[1].X_OG.isApprox(r.X_OG, 1e-15));
+  EXPECT_EQ(back.grasps[1].finger_joint_angles, r.finger_joint_angles);
+  EXPECT_EQ(back.grasps[1].stability, r.stability);
+  EXPECT_EQ(back.widths, db.widths);
+  std::string text = GraspDatabaseToJson(db);
+  const size_t at = text.rfind("\"quaternion\"");
+  text.replace(at, 12, "\"quaternio\"");
+  try {
+    (void)ParseGraspDatabaseJson(text);
+    FAIL() << "a grasp without a quaternion was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("grasps[1]"), std::string::npos) << e.what();
+  }
+}
+
 TEST(FeatureCsv, RoundTripKeepsEveryValue) {
   FeatureTable t;
   core::SweptVolumeFeatures f;
