@@ -254,7 +254,7 @@ struct SimulatedCell::Impl {
   mjData* d = nullptr;
   mjData* pile = nullptr;  // the state right after NewPile / SetPile
   std::vector<int> part_body, part_qpos, part_dof;
-  int palm_qpos = 0, palm_dof = 0, finger_qpos[2] = {0, 0}, finger_dof[2] = {0, 0};
+  int palm_body = 0, palm_qpos = 0, palm_dof = 0, finger_qpos[2] = {0, 0}, finger_dof[2] = {0, 0};
   int mocap = 0, actuator[2] = {0, 0};
   std::vector<int> geom_part;    // part index of each geom, −1 if none
   std::vector<int> geom_finger;  // +1, −1, 0 (palm) or kNotGripper
@@ -376,6 +376,7 @@ core::Result<std::unique_ptr<SimulatedCell>> SimulatedCell::Create(const CellCon
     im.part_dof.push_back(m->jnt_dofadr[m->body_jntadr[body]]);
   }
   const int palm = mj_name2id(m, mjOBJ_BODY, "palm");
+  im.palm_body = palm;
   im.palm_qpos = m->jnt_qposadr[m->body_jntadr[palm]];
   im.palm_dof = m->jnt_dofadr[m->body_jntadr[palm]];
   const char* fingers[2] = {"finger_p", "finger_m"};
@@ -603,7 +604,7 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
   for (int k = 0; k < 2; ++k) im.d->ctrl[im.actuator[k]] = -kOverdrive;
   run(core::PickPhase::kClosing, mo.close_time, [](double) {});
   const bool held_after_close = target >= 0 && im.Held(target);
-  const int palm_body = im.m->jnt_bodyid[mj_name2id(im.m, mjOBJ_JOINT, "palm")];
+  const int palm_body = im.palm_body;
   const Pose X_PT_closed =
       target >= 0 ? im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target])
                   : Pose::Identity();
