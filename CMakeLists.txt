@@ -25,7 +25,8 @@ find_package(Threads REQUIRED)
 find_package(MPI COMPONENTS C)
 # PCL (and through it VTK's full target set) found once here, so that every folder below sees
 # the same imported targets: finding PCL in a folder after a narrower find_package(VTK) fails
-find_package(PCL 1.13 REQUIRED COMPONENTS common io search segmentation)
+find_package(PCL 1.13 REQUIRED COMPONENTS common io search kdtree filters features segmentation registration recognition)
+find_package(TBB REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(storage)

@@ -59,7 +59,11 @@ SimTrial SimTrialRunner::Run(uint64_t seed) {
     if (visible[i] < setup_.min_visible) continue;
     object_part.push_back(static_cast<int>(i));
     object_poses.push_back(truth[i]);
-    r.poses.push_back({setup_.part_id, truth[i], 0.0, truth[i]});
+    storage::PartPoseRecord pose;
+    pose.part_id = setup_.part_id;
+    pose.X_WO = truth[i];
+    pose.X_WO_true = truth[i];
+    r.poses.push_back(pose);
   }
   const std::vector<core::GraspCandidate> candidates =
       core::MakeCandidates(setup_.grasps, object_poses, cell.gripper());
@@ -69,7 +73,11 @@ SimTrial SimTrialRunner::Run(uint64_t seed) {
   core::SelectionConfig selection;
   selection.training_mode = true;
   const core::SelectionResult chosen = core::SelectGrasp(
-      candidates, selection, [&](const core::GraspCandidate& c) { return Reachable(c.grasp_W); },
+      candidates, selection,
+      [&](const core::GraspCandidate& c) {
+        return Reachable(c.grasp_W) ? core::Reachability::kReachable
+                                    : core::Reachability::kUnreachable;
+      },
       [&](const core::GraspCandidate& c) {
         const core::TargetInstance target{surface_.get(), object_poses[c.object]};
         return extractor_.Compute(index, c.grasp_W, &target);

@@ -13,3 +13,7 @@ binpick_set_warnings(binpick_store_bench)
 add_executable(binpick_sim_bench sim_bench.cc)
 target_link_libraries(binpick_sim_bench PRIVATE binpick_core binpick_perception binpick_sim)
 binpick_set_warnings(binpick_sim_bench)
+
+add_executable(binpick_pose_bench pose_bench.cc)
+target_link_libraries(binpick_pose_bench PRIVATE binpick_core binpick_perception binpick_sim)
+binpick_set_warnings(binpick_pose_bench)

@@ -64,8 +64,12 @@ binpick::storage::TrialRecord PickTrial(Rng& rng, bool with_depth) {
   t.source = storage::TrialSource::kSimulated;
   t.seed = rng();
   if (with_depth) t.depth = BinDepth(rng);
-  for (int i = 0; i < 9; ++i)
-    t.poses.push_back({std::nullopt, core::Pose::Identity(), 0.003, core::Pose::Identity()});
+  for (int i = 0; i < 9; ++i) {
+    storage::PartPoseRecord pose;
+    pose.error = 0.003;
+    pose.X_WO_true = core::Pose::Identity();
+    t.poses.push_back(pose);
+  }
   // 450 candidates (the paper's d e / f), a third of them featurised
   for (int i = 0; i < 450; ++i) {
     storage::CandidateRecord c;

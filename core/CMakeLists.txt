@@ -32,7 +32,7 @@ target_include_directories(binpick_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(binpick_core SYSTEM PRIVATE ${BINPICK_LIBLINEAR_INCLUDE} ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(binpick_core
   PUBLIC Eigen3::Eigen
-  PRIVATE ${BINPICK_LIBLINEAR} ${orocos_kdl_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json
+  PRIVATE ${BINPICK_LIBLINEAR} TBB::tbb ${orocos_kdl_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json
           VTK::CommonCore VTK::CommonDataModel)
 binpick_set_warnings(binpick_core)
 add_subdirectory(sim)

@@ -1,5 +1,7 @@
 #include "core/grasp_selection.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -84,6 +86,8 @@ std::string_view CandidateFateName(CandidateFate fate) {
       return "chosen";
     case CandidateFate::kUnreachable:
       return "unreachable";
+    case CandidateFate::kCollidesWithBox:
+      return "collides-with-box";
     case CandidateFate::kPredictedFailure:
       return "predicted-failure";
     case CandidateFate::kLowerIndex:
@@ -96,7 +100,7 @@ std::string_view CandidateFateName(CandidateFate fate) {
 
 SelectionResult SelectGrasp(
     std::span<const GraspCandidate> candidates, const SelectionConfig& config,
-    const std::function<bool(const GraspCandidate&)>& is_reachable,
+    const std::function<Reachability(const GraspCandidate&)>& is_reachable,
     const std::function<SweptVolumeFeatures(const GraspCandidate&)>& compute_features,
     const Discriminator* discriminator) {
   BINPICK_THROW_UNLESS(std::isfinite(config.alpha) && config.alpha >= 0,
@@ -117,27 +121,43 @@ SelectionResult SelectGrasp(
   const double alpha = config.training_mode ? 0.0 : config.alpha;
   const double beta = config.training_mode ? 0.0 : config.beta;
 
+  // one candidate's reachability, features and prediction; writes only its own evaluation
+  auto evaluate = [&](std::size_t i) {
+    CandidateEvaluation& e = result.candidates[i];
+    const Reachability reach = is_reachable(candidates[i]);
+    if (reach != Reachability::kReachable) {
+      e.fate = reach == Reachability::kCollidesWithBox ? CandidateFate::kCollidesWithBox
+                                                       : CandidateFate::kUnreachable;
+      return;
+    }
+    e.features = compute_features(candidates[i]);
+    e.index = config.training_mode ? candidates[i].stability
+                                   : -(alpha * e.features->sum_h + beta * e.features->sum_d);
+    if (use_discriminator) {
+      e.prediction = discriminator->Predict(*e.features);
+      if (!e.prediction->success) {
+        e.fate = CandidateFate::kPredictedFailure;
+        return;
+      }
+    }
+    e.fate = CandidateFate::kLowerIndex;
+  };
   for (int k = 0; k < result.split.num_subsets() && !result.chosen; ++k) {
-    std::vector<int> eligible;
+    std::vector<std::size_t> members;
     for (std::size_t i = 0; i < candidates.size(); ++i) {
-      CandidateEvaluation& e = result.candidates[i];
-      if (e.subset != k) continue;
-      if (!is_reachable(candidates[i])) {
-        e.fate = CandidateFate::kUnreachable;
-        continue;
+      if (result.candidates[i].subset == k) members.push_back(i);
+    }
+    if (config.parallel) {
+      tbb::parallel_for(std::size_t{0}, members.size(),
+                        [&](std::size_t m) { evaluate(members[m]); });
+    } else {
+      for (const std::size_t i : members) evaluate(i);
+    }
+    std::vector<int> eligible;
+    for (const std::size_t i : members) {
+      if (result.candidates[i].fate == CandidateFate::kLowerIndex) {
+        eligible.push_back(static_cast<int>(i));
       }
-      e.features = compute_features(candidates[i]);
-      e.index = config.training_mode ? candidates[i].stability
-                                     : -(alpha * e.features->sum_h + beta * e.features->sum_d);
-      if (use_discriminator) {
-        e.prediction = discriminator->Predict(*e.features);
-        if (!e.prediction->success) {
-          e.fate = CandidateFate::kPredictedFailure;
-          continue;
-        }
-      }
-      e.fate = CandidateFate::kLowerIndex;
-      eligible.push_back(static_cast<int>(i));
     }
     if (eligible.empty()) continue;
     // highest index; ties to the more stable grasp, then the earlier candidate

@@ -55,13 +55,15 @@ QualitySplit SplitByQuality(std::span<const double> stability, int f);
 /// Why a candidate was or was not chosen.
 enum class CandidateFate {
   kChosen,
-  kUnreachable,       ///< IK failed or the fingers hit the box
+  kUnreachable,       ///< IK found no arm configuration at the grasp or its approach
+  kCollidesWithBox,   ///< the fingers or the palm hit the box
   kPredictedFailure,  ///< the discriminator predicted failure
   kLowerIndex,        ///< eligible, but another in its subset had a higher index
   kLaterSubset,       ///< not evaluated: an earlier subset produced the choice
 };
 
-/// "chosen", "unreachable", "predicted-failure", "lower-index" or "later-subset".
+/// "chosen", "unreachable", "collides-with-box", "predicted-failure", "lower-index" or
+/// "later-subset".
 std::string_view CandidateFateName(CandidateFate fate);
 
 /// What selection found out about one candidate.
@@ -73,6 +75,13 @@ struct CandidateEvaluation {
   double index = 0;  ///< I = −(αΣh + βΣd) [m] (training mode: the stability index)
 };
 
+/// What the reachability check found for one candidate.
+enum class Reachability {
+  kReachable,
+  kUnreachable,      ///< no arm configuration (IK) at the grasp or its approach
+  kCollidesWithBox,  ///< the fingers or the palm hit the box
+};
+
 /// Parameters of selection.
 struct SelectionConfig {
   int num_subsets = 3;  ///< f (paper VI)
@@ -80,6 +89,9 @@ struct SelectionConfig {
   double beta = 1.0;    ///< weight of Σd in I
   /// Training mode (paper IV-B): α = β = 0, no discriminator, choose by stability index.
   bool training_mode = false;
+  /// Evaluate a subset's candidates (reachability, features, prediction) in parallel (TBB).
+  /// The callbacks must then be safe to call from several threads. The result is the same.
+  bool parallel = false;
 };
 
 /// The choice and every candidate's fate.
@@ -96,7 +108,7 @@ struct SelectionResult {
 /// @throws std::invalid_argument for a bad config (f < 1, negative or non-finite α, β).
 SelectionResult SelectGrasp(
     std::span<const GraspCandidate> candidates, const SelectionConfig& config,
-    const std::function<bool(const GraspCandidate&)>& is_reachable,
+    const std::function<Reachability(const GraspCandidate&)>& is_reachable,
     const std::function<SweptVolumeFeatures(const GraspCandidate&)>& compute_features,
     const Discriminator* discriminator);
 

@@ -121,6 +121,7 @@ PartModel MakeFlangedShaft() {
       Revolve({{0, z0}, {flange_r, z0}, {flange_r, z1}, {shaft_r, z1}, {shaft_r, z2}, {0, z2}}, 48);
   part.pieces.push_back(CylinderPiece(flange_r, flange_t, {0, 0, (z0 + z1) / 2}));
   part.pieces.push_back(CylinderPiece(shaft_r, z2 - z1, {0, 0, (z1 + z2) / 2}));
+  part.symmetry_axis = Vector3d::UnitZ();
   return part;
 }
 
@@ -224,6 +225,10 @@ std::string PartModelToJson(const PartModel& part, std::string_view mesh_file) {
     pieces.push_back(jp);
   }
   j["pieces"] = pieces;
+  if (part.symmetry_axis) {
+    const Vector3d& a = *part.symmetry_axis;
+    j["symmetry_axis"] = {a.x(), a.y(), a.z()};
+  }
   return j.dump(2) + "\n";
 }
 
@@ -266,6 +271,13 @@ PartModel ParsePartModelJson(std::string_view json_text, std::string* mesh_file)
                                      Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(),
                                                         q[2].get<double>(), q[3].get<double>()));
       part.pieces.push_back(p);
+    }
+    if (j.contains("symmetry_axis")) {
+      const Vector3d a = Vec3(j.at("symmetry_axis"), "symmetry_axis");
+      BINPICK_THROW_UNLESS(
+          std::abs(a.norm() - 1) < 1e-6,
+          "part field 'symmetry_axis' must be a unit vector, got norm " << a.norm());
+      part.symmetry_axis = a;
     }
   } catch (const nlohmann::json::exception& e) {
     BINPICK_THROW_UNLESS(false, "part file field: " << e.what());

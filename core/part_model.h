@@ -5,6 +5,7 @@
 /// mesh as its convex hull, so concave parts are built from pieces). Lengths in metres, in the
 /// part frame O; mass in kilograms.
 
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -35,6 +36,9 @@ struct PartModel {
   std::vector<PartPiece> pieces;  ///< physics pieces in O
   double density = 2700;          ///< [kg/m³] (aluminium)
   double friction = 0.8;          ///< sliding friction coefficient against everything
+  /// For a part of revolution: the unit axis in O, through O's origin, about which any rotation
+  /// maps the part onto itself (poses are compared modulo it). Empty: no symmetry.
+  std::optional<Eigen::Vector3d> symmetry_axis;
 
   /// density × Σ piece volumes [kg].
   double Mass() const;

@@ -1,6 +1,8 @@
 // The one translation unit of storage that includes OpenCV and libpng.
 #include "storage/codecs.h"
 
+#include <limits>
+
 #include <png.h>
 
 #include <algorithm>
@@ -155,6 +157,47 @@ std::vector<uint8_t> EncodeRgbPng(int width, int height, std::span<const uint8_t
   std::vector<uint8_t> out;
   cv::imencode(".png", bgr, out);
   return out;
+}
+
+std::vector<uint8_t> EncodeIndices(std::span<const int> indices) {
+  std::vector<uint8_t> out;
+  out.reserve(indices.size() + 4);
+  int64_t previous = -1;
+  for (std::size_t k = 0; k < indices.size(); ++k) {
+    BINPICK_THROW_UNLESS(indices[k] > previous, "EncodeIndices: index " << indices[k] << " at " << k
+                                                                        << " is not increasing");
+    auto delta = static_cast<uint64_t>(indices[k] - previous);
+    previous = indices[k];
+    do {
+      uint8_t byte = delta & 0x7f;
+      delta >>= 7;
+      if (delta != 0) byte |= 0x80;
+      out.push_back(byte);
+    } while (delta != 0);
+  }
+  return out;
+}
+
+core::Result<std::vector<int>> DecodeIndices(std::span<const uint8_t> bytes) {
+  using R = core::Result<std::vector<int>>;
+  std::vector<int> out;
+  int64_t value = -1;
+  uint64_t delta = 0;
+  int shift = 0;
+  for (const uint8_t byte : bytes) {
+    if (shift > 28) return R::Error("segment indices: a varint is too long");
+    delta |= static_cast<uint64_t>(byte & 0x7f) << shift;
+    shift += 7;
+    if ((byte & 0x80) == 0) {
+      value += static_cast<int64_t>(delta);
+      if (value > std::numeric_limits<int>::max()) return R::Error("segment indices overflow");
+      out.push_back(static_cast<int>(value));
+      delta = 0;
+      shift = 0;
+    }
+  }
+  if (shift != 0) return R::Error("segment indices: the last varint is truncated");
+  return R::Ok(std::move(out));
 }
 
 }  // namespace binpick::storage

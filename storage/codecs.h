@@ -32,6 +32,12 @@ std::vector<uint8_t> EncodeRgbPng(int width, int height, std::span<const uint8_t
 /// position (all first bytes of x, then all second bytes, …), which compresses float data well.
 std::vector<uint8_t> EncodeCloud(std::span<const Eigen::Vector3f> points);
 
+/// Increasing non-negative indices as LEB128 varints of their differences (a segment's points:
+/// about one byte each). @throws std::invalid_argument if they are not increasing and >= 0.
+std::vector<uint8_t> EncodeIndices(std::span<const int> indices);
+/// Decodes EncodeIndices's bytes; an error for truncated or overflowing bytes.
+core::Result<std::vector<int>> DecodeIndices(std::span<const uint8_t> bytes);
+
 /// Decodes EncodeCloud's bytes; an error for anything else.
 core::Result<std::vector<Eigen::Vector3f>> DecodeCloud(std::span<const uint8_t> bytes);
 

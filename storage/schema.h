@@ -173,6 +173,69 @@ CREATE VIEW trial_overview AS
             FROM predictions p WHERE p.trial_id = t.id ORDER BY p.model_id DESC LIMIT 1) AS predicted
     FROM trials t;
 )sql",
+    // 1 -> 2: the live pipeline's trials (mode, model, status, pile, stage times), segments,
+    // pose gating, box collisions as a candidate fate, the arm's joints, palm contacts
+    R"sql(
+ALTER TABLE trials ADD COLUMN mode TEXT CHECK (mode IN ('training', 'discriminator'));
+ALTER TABLE trials ADD COLUMN model_id INTEGER REFERENCES models(id);
+ALTER TABLE trials ADD COLUMN status TEXT NOT NULL DEFAULT 'executed'
+  CHECK (status IN ('executed', 'skipped', 'nothing-to-pick'));
+ALTER TABLE trials ADD COLUMN pile_seed INTEGER;
+ALTER TABLE trials ADD COLUMN pile_pick INTEGER;
+ALTER TABLE trials ADD COLUMN timings_json TEXT;
+
+ALTER TABLE part_poses ADD COLUMN segment_idx INTEGER;
+ALTER TABLE part_poses ADD COLUMN accepted INTEGER NOT NULL DEFAULT 1;
+ALTER TABLE part_poses ADD COLUMN inlier_fraction REAL;
+
+CREATE TABLE segments (
+  trial_id   INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+  idx        INTEGER NOT NULL,
+  points     INTEGER NOT NULL,
+  cx REAL NOT NULL, cy REAL NOT NULL, cz REAL NOT NULL,
+  ex REAL NOT NULL, ey REAL NOT NULL, ez REAL NOT NULL,
+  part_sized INTEGER NOT NULL,
+  indices    BLOB NOT NULL,
+  PRIMARY KEY (trial_id, idx)
+) WITHOUT ROWID;
+
+CREATE TABLE candidates_v2 (
+  trial_id   INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+  idx        INTEGER NOT NULL,
+  object_idx INTEGER NOT NULL,
+  grasp_idx  INTEGER NOT NULL,
+  px REAL NOT NULL, py REAL NOT NULL, pz REAL NOT NULL,
+  qw REAL NOT NULL, qx REAL NOT NULL, qy REAL NOT NULL, qz REAL NOT NULL,
+  preshape   REAL NOT NULL,
+  opening    REAL NOT NULL,
+  stability  REAL NOT NULL,
+  subset     INTEGER NOT NULL,
+  reachable  INTEGER NOT NULL,
+  fate       TEXT NOT NULL CHECK (fate IN ('chosen', 'unreachable', 'collides-with-box', 'predicted-failure', 'lower-index', 'later-subset')),
+  n INTEGER, sum_h REAL, sum_d REAL, histogram BLOB, removed_as_target INTEGER,
+  model_id   INTEGER REFERENCES models(id),
+  predicted  INTEGER,
+  score      REAL,
+  joints     BLOB,
+  PRIMARY KEY (trial_id, idx)
+) WITHOUT ROWID;
+INSERT INTO candidates_v2 SELECT *, NULL FROM candidates;
+DROP TABLE candidates;
+ALTER TABLE candidates_v2 RENAME TO candidates;
+
+CREATE TABLE contacts_v2 (
+  trial_id INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+  idx      INTEGER NOT NULL,
+  finger   INTEGER NOT NULL CHECK (finger IN (-1, 0, 1)),
+  part_idx INTEGER NOT NULL,
+  phase    TEXT NOT NULL CHECK (phase IN ('approach', 'closing', 'lift', 'transfer')),
+  time     REAL NOT NULL,
+  PRIMARY KEY (trial_id, idx)
+) WITHOUT ROWID;
+INSERT INTO contacts_v2 SELECT * FROM contacts;
+DROP TABLE contacts;
+ALTER TABLE contacts_v2 RENAME TO contacts;
+)sql",
 };
 
 }  // namespace binpick::storage::internal

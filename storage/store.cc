@@ -72,12 +72,39 @@ Label LabelOf(Outcome o) {
                                   : Label::kUnlabelled;
 }
 
+std::string_view TrialModeName(TrialMode m) {
+  return m == TrialMode::kTraining ? "training" : "discriminator";
+}
+std::string_view TrialStatusName(TrialStatus s) {
+  switch (s) {
+    case TrialStatus::kExecuted:
+      return "executed";
+    case TrialStatus::kSkipped:
+      return "skipped";
+    case TrialStatus::kNothingToPick:
+      return "nothing-to-pick";
+  }
+  return "executed";
+}
+std::optional<TrialMode> ParseTrialMode(std::string_view s) {
+  for (auto m : {TrialMode::kTraining, TrialMode::kDiscriminator}) {
+    if (TrialModeName(m) == s) return m;
+  }
+  return std::nullopt;
+}
+std::optional<TrialStatus> ParseTrialStatus(std::string_view s) {
+  for (auto v : {TrialStatus::kExecuted, TrialStatus::kSkipped, TrialStatus::kNothingToPick}) {
+    if (TrialStatusName(v) == s) return v;
+  }
+  return std::nullopt;
+}
+
 namespace {
 
 std::optional<core::CandidateFate> ParseFate(std::string_view s) {
   for (auto f : {core::CandidateFate::kChosen, core::CandidateFate::kUnreachable,
-                 core::CandidateFate::kPredictedFailure, core::CandidateFate::kLowerIndex,
-                 core::CandidateFate::kLaterSubset}) {
+                 core::CandidateFate::kCollidesWithBox, core::CandidateFate::kPredictedFailure,
+                 core::CandidateFate::kLowerIndex, core::CandidateFate::kLaterSubset}) {
     if (core::CandidateFateName(f) == s) return f;
   }
   return std::nullopt;
@@ -504,12 +531,26 @@ void Store::Impl::CheckTrial(const TrialRecord& t) const {
       "chosen candidate " << t.chosen_candidate.value_or(-1) << " is outside the "
                           << t.candidates.size() << " candidates");
   if (t.depth) t.depth->Validate();
+  for (std::size_t i = 0; i < t.segments.size(); ++i) {
+    const std::vector<int>& idx = t.segments[i].indices;
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      BINPICK_THROW_UNLESS(idx[k] >= 0 && (k == 0 || idx[k] > idx[k - 1]),
+                           "segment " << i << " point index " << idx[k] << " at " << k
+                                      << " is negative or not increasing");
+    }
+  }
+  for (std::size_t i = 0; i < t.poses.size(); ++i) {
+    const auto& seg = t.poses[i].segment;
+    BINPICK_THROW_UNLESS(
+        !seg || (*seg >= 0 && *seg < static_cast<int>(t.segments.size())),
+        "pose " << i << " names segment " << seg.value_or(-1) << " of " << t.segments.size());
+  }
   for (const Eigen::Vector3f& p : t.cloud) {
     BINPICK_THROW_UNLESS(p.allFinite(), "the trial's cloud has a non-finite point");
   }
   for (const ContactRecord& c : t.contacts) {
-    BINPICK_THROW_UNLESS(c.finger == 1 || c.finger == -1,
-                         "contact finger must be +1 or -1, got " << c.finger);
+    BINPICK_THROW_UNLESS(c.finger == 1 || c.finger == -1 || c.finger == 0,
+                         "contact finger must be +1, -1 or 0 (the palm), got " << c.finger);
     BINPICK_THROW_UNLESS(
         c.phase == "approach" || c.phase == "closing" || c.phase == "lift" || c.phase == "transfer",
         "contact phase '" << c.phase << "' is not approach, closing, lift or transfer");
@@ -523,8 +564,9 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
       "chosen_candidate, grasp_px, grasp_py, grasp_pz, grasp_qw, grasp_qx, grasp_qy, grasp_qz, "
       "grasp_preshape, "
       "grasp_opening, n, sum_h, sum_d, histogram, removed_as_target, pose_count, candidate_count, "
-      "contact_count) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, 0, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "contact_count, mode, model_id, status, pile_seed, pile_pick, timings_json) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, 0, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
+      "?, ?, ?, ?, ?, ?)");
   s.Bind(1, t.created_at.empty() ? NowUtc() : t.created_at)
       .Bind(2, SourceName(t.source))
       .Bind(3, t.source_detail);
@@ -549,6 +591,25 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
   s.Bind(24, static_cast<int64_t>(t.poses.size()))
       .Bind(25, static_cast<int64_t>(t.candidates.size()));
   s.Bind(26, static_cast<int64_t>(t.contacts.size()));
+  if (t.mode) {
+    s.Bind(27, TrialModeName(*t.mode));
+  } else {
+    s.BindNull(27);
+  }
+  s.Bind(28, t.model_id).Bind(29, TrialStatusName(t.status));
+  if (t.pile_seed) {
+    s.Bind(30, static_cast<int64_t>(*t.pile_seed));
+  } else {
+    s.BindNull(30);
+  }
+  s.Bind(31, t.pile_pick);
+  if (t.timings.empty()) {
+    s.BindNull(32);
+  } else {
+    nlohmann::ordered_json j = nlohmann::ordered_json::object();
+    for (const auto& [stage, seconds] : t.timings) j[stage] = seconds;
+    s.Bind(32, j.dump());
+  }
   try {
     s.Run();
   } catch (const SqliteError& e) {
@@ -591,11 +652,23 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
     }
     sd.Run();
   }
+  auto segment = Prepare(
+      "INSERT INTO segments (trial_id, idx, points, cx, cy, cz, ex, ey, ez, part_sized, indices) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  for (std::size_t i = 0; i < t.segments.size(); ++i) {
+    const SegmentRecord& g = t.segments[i];
+    segment.Bind(1, id)
+        .Bind(2, static_cast<int64_t>(i))
+        .Bind(3, static_cast<int64_t>(g.indices.size()));
+    for (int k = 0; k < 3; ++k) segment.Bind(4 + k, g.centroid[k]).Bind(7 + k, g.extents[k]);
+    segment.Bind(10, g.part_sized ? 1 : 0).Bind(11, EncodeIndices(g.indices));
+    segment.Run();
+  }
   auto pose = Prepare(
       "INSERT INTO part_poses (trial_id, idx, part_id, px, py, pz, qw, qx, qy, qz, error, true_px, "
       "true_py, true_pz, "
-      "true_qw, true_qx, true_qy, true_qz) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-      "?, ?)");
+      "true_qw, true_qx, true_qy, true_qz, segment_idx, accepted, inlier_fraction) VALUES (?, ?, "
+      "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   for (std::size_t i = 0; i < t.poses.size(); ++i) {
     const PartPoseRecord& p = t.poses[i];
     pose.Bind(1, id).Bind(2, static_cast<int64_t>(i)).Bind(3, p.part_id);
@@ -606,14 +679,15 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
     } else {
       BindNullPose(pose, 12);
     }
+    pose.Bind(19, p.segment).Bind(20, p.accepted ? 1 : 0).Bind(21, p.inlier_fraction);
     pose.Run();
   }
   auto cand = Prepare(
       "INSERT INTO candidates (trial_id, idx, object_idx, grasp_idx, px, py, pz, qw, qx, qy, qz, "
       "preshape, opening, "
       "stability, subset, reachable, fate, n, sum_h, sum_d, histogram, removed_as_target, "
-      "model_id, predicted, score) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "model_id, predicted, score, joints) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   for (std::size_t i = 0; i < t.candidates.size(); ++i) {
     const CandidateRecord& c = t.candidates[i];
     cand.Bind(1, id).Bind(2, static_cast<int64_t>(i)).Bind(3, c.object).Bind(4, c.grasp);
@@ -628,6 +702,13 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
       cand.Bind(24, c.prediction->success ? 1 : 0).Bind(25, c.prediction->score);
     } else {
       cand.BindNull(24).BindNull(25);
+    }
+    if (c.joints.empty()) {
+      cand.BindNull(26);
+    } else {
+      std::vector<uint8_t> bytes(c.joints.size() * sizeof(double));
+      std::memcpy(bytes.data(), c.joints.data(), bytes.size());
+      cand.Bind(26, std::span<const uint8_t>(bytes));
     }
     cand.Run();
   }
@@ -660,7 +741,8 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
       "label_version, "
       "chosen_candidate, grasp_px, grasp_py, grasp_pz, grasp_qw, grasp_qx, grasp_qy, grasp_qz, "
       "grasp_preshape, "
-      "grasp_opening, n, sum_h, sum_d, histogram, removed_as_target FROM trials WHERE id = ?");
+      "grasp_opening, n, sum_h, sum_d, histogram, removed_as_target, mode, model_id, status, "
+      "pile_seed, pile_pick, timings_json FROM trials WHERE id = ?");
   s.Bind(1, id);
   if (!s.Step()) return std::nullopt;
   TrialRecord t;
@@ -677,6 +759,19 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
   if (!s.IsNull(9)) t.chosen_candidate = static_cast<int>(s.Int(9));
   if (!s.IsNull(10)) t.executed_grasp = core::Grasp{ReadPose(s, 10), s.Double(17), s.Double(18)};
   t.features = ReadFeatures(s, 19);
+  if (!s.IsNull(24)) t.mode = ParseTrialMode(s.Text(24));
+  t.model_id = s.OptInt(25);
+  t.status = ParseTrialStatus(s.Text(26)).value_or(TrialStatus::kExecuted);
+  if (!s.IsNull(27)) t.pile_seed = static_cast<uint64_t>(s.Int(27));
+  if (!s.IsNull(28)) t.pile_pick = static_cast<int>(s.Int(28));
+  if (!s.IsNull(29)) {
+    const auto j = nlohmann::ordered_json::parse(s.Text(29), nullptr, false);
+    if (j.is_object()) {
+      for (const auto& [stage, seconds] : j.items()) {
+        if (seconds.is_number()) t.timings.emplace_back(stage, seconds.get<double>());
+      }
+    }
+  }
 
   if (sensor_data) {
     if (auto data = impl_->ReadSensorData(id)) {
@@ -686,9 +781,27 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
       t.cloud = std::move(decoded.cloud);
     }
   }
+  auto segment = impl_->Prepare(
+      "SELECT cx, cy, cz, ex, ey, ez, part_sized, indices FROM segments WHERE trial_id = ? "
+      "ORDER BY idx");
+  segment.Bind(1, id);
+  while (segment.Step()) {
+    SegmentRecord g;
+    for (int k = 0; k < 3; ++k) {
+      g.centroid[k] = segment.Double(k);
+      g.extents[k] = segment.Double(3 + k);
+    }
+    g.part_sized = segment.Int(6) != 0;
+    auto indices = DecodeIndices(segment.Blob(7));
+    if (!indices) {
+      throw std::runtime_error("trial " + std::to_string(id) + ": " + indices.error());
+    }
+    g.indices = std::move(indices).value();
+    t.segments.push_back(std::move(g));
+  }
   auto pose = impl_->Prepare(
       "SELECT part_id, px, py, pz, qw, qx, qy, qz, error, true_px, true_py, true_pz, true_qw, "
-      "true_qx, true_qy, true_qz "
+      "true_qx, true_qy, true_qz, segment_idx, accepted, inlier_fraction "
       "FROM part_poses WHERE trial_id = ? ORDER BY idx");
   pose.Bind(1, id);
   while (pose.Step()) {
@@ -697,12 +810,16 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
     p.X_WO = ReadPose(pose, 1);
     p.error = pose.Double(8);
     if (!pose.IsNull(9)) p.X_WO_true = ReadPose(pose, 9);
+    if (!pose.IsNull(16)) p.segment = static_cast<int>(pose.Int(16));
+    p.accepted = pose.Int(17) != 0;
+    if (!pose.IsNull(18)) p.inlier_fraction = pose.Double(18);
     t.poses.push_back(p);
   }
   auto cand = impl_->Prepare(
       "SELECT object_idx, grasp_idx, px, py, pz, qw, qx, qy, qz, preshape, opening, stability, "
       "subset, reachable, fate, "
-      "n, sum_h, sum_d, histogram, removed_as_target, model_id, predicted, score FROM candidates "
+      "n, sum_h, sum_d, histogram, removed_as_target, model_id, predicted, score, joints FROM "
+      "candidates "
       "WHERE trial_id = ? "
       "ORDER BY idx");
   cand.Bind(1, id);
@@ -718,6 +835,11 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
     c.features = ReadFeatures(cand, 15);
     c.model_id = cand.OptInt(20);
     if (!cand.IsNull(21)) c.prediction = core::Prediction{cand.Int(21) != 0, cand.Double(22)};
+    if (!cand.IsNull(23)) {
+      const std::vector<uint8_t> bytes = cand.Blob(23);
+      c.joints.resize(bytes.size() / sizeof(double));
+      std::memcpy(c.joints.data(), bytes.data(), c.joints.size() * sizeof(double));
+    }
     t.candidates.push_back(std::move(c));
   }
   auto contact = impl_->Prepare(

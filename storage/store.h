@@ -23,7 +23,7 @@
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 2;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -46,9 +46,34 @@ Label LabelOf(Outcome o);
 struct PartPoseRecord {
   std::optional<int64_t> part_id;
   core::Pose X_WO = core::Pose::Identity();
-  double error = 0;                     ///< the estimator's error norm [m]
-  std::optional<core::Pose> X_WO_true;  ///< ground truth (simulated cell)
+  double error = 0;                       ///< the estimator's error norm [m]
+  std::optional<core::Pose> X_WO_true;    ///< ground truth (simulated cell)
+  std::optional<int> segment;             ///< the segment it was estimated from
+  bool accepted = true;                   ///< passed the error gate: candidates are made from it
+  std::optional<double> inlier_fraction;  ///< of the segment's points within 3 mm of the model
 };
+
+/// A segment of a trial's cloud (the pipeline's clustering).
+struct SegmentRecord {
+  std::vector<int> indices;  ///< into the trial's cloud (the depth image's valid pixels in
+                             ///< row order), increasing
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< [m, W]
+  Eigen::Vector3d extents = Eigen::Vector3d::Zero();   ///< along its principal axes [m]
+  bool part_sized = false;
+};
+
+/// How a trial chose its grasp.
+enum class TrialMode { kTraining, kDiscriminator };
+/// Whether a trial's grasp was executed.
+enum class TrialStatus {
+  kExecuted,
+  kSkipped,        ///< the best candidate was predicted to fail (pick --stop-on-predicted-failure)
+  kNothingToPick,  ///< no accepted pose, or no candidate was reachable
+};
+std::string_view TrialModeName(TrialMode m);      ///< "training", "discriminator"
+std::string_view TrialStatusName(TrialStatus s);  ///< "executed", "skipped", "nothing-to-pick"
+std::optional<TrialMode> ParseTrialMode(std::string_view s);
+std::optional<TrialStatus> ParseTrialStatus(std::string_view s);
 
 /// One grasp candidate of a trial and what selection made of it.
 struct CandidateRecord {
@@ -62,11 +87,12 @@ struct CandidateRecord {
   std::optional<core::SweptVolumeFeatures> features;
   std::optional<int64_t> model_id;  ///< the model that predicted, if any
   std::optional<core::Prediction> prediction;
+  std::vector<double> joints;  ///< the arm's joint angles at the grasp [rad], when IK solved
 };
 
 /// A finger touching a part other than the target.
 struct ContactRecord {
-  int finger = 1;      ///< +1 or −1 (core::Finger)
+  int finger = 1;      ///< +1 or −1 (core::Finger), 0 for the palm
   int part_index = 0;  ///< index into the trial's poses
   std::string phase;   ///< "approach", "closing", "lift" or "transfer"
   double time = 0;     ///< since the approach started [s]
@@ -89,6 +115,7 @@ struct TrialRecord {
   std::optional<int64_t> gripper_id;
   std::optional<core::DepthImage> depth;  ///< sensor data: a depth image, and/or
   std::vector<Eigen::Vector3f> cloud;     ///< a cloud (imported clouds) [m, world]
+  std::vector<SegmentRecord> segments;
   std::vector<PartPoseRecord> poses;
   std::vector<CandidateRecord> candidates;
   std::optional<int> chosen_candidate;
@@ -96,8 +123,15 @@ struct TrialRecord {
   std::optional<core::SweptVolumeFeatures> features;  ///< of the executed grasp
   Outcome outcome = Outcome::kUnknown;
   std::vector<ContactRecord> contacts;
-  Label label = Label::kUnlabelled;           ///< at ingest; later changes go through Relabel
-  int label_version = 0;                      ///< set by the store
+  Label label = Label::kUnlabelled;  ///< at ingest; later changes go through Relabel
+  int label_version = 0;             ///< set by the store
+  std::optional<TrialMode> mode;     ///< of the picking pipeline's trials
+  std::optional<int64_t> model_id;   ///< the discriminator that chose, if any
+  TrialStatus status = TrialStatus::kExecuted;
+  std::optional<uint64_t> pile_seed;  ///< the simulated pile this trial picked from
+  std::optional<int> pile_pick;       ///< 0 for a pile's first pick, then 1, 2, …
+  /// Stage times of the decision and the pick, in order ("segment", "pose", …) [s].
+  std::vector<std::pair<std::string, double>> timings;
   std::vector<PredictionRecord> predictions;  ///< loaded; stored with AddPredictions
 };
 

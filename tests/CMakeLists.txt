@@ -35,7 +35,8 @@ binpick_add_test(storage_tests
 )
 find_package(SQLite3 REQUIRED)
 target_link_libraries(storage_tests PRIVATE SQLite::SQLite3)
-binpick_add_test(sim_tests sim/segmentation_test.cc sim/simulated_cell_test.cc)
+binpick_add_test(sim_tests sim/pose_estimation_test.cc sim/segmentation_test.cc
+                 sim/simulated_cell_test.cc)
 find_package(mujoco REQUIRED)
 target_link_libraries(sim_tests PRIVATE binpick_sim binpick_perception mujoco::mujoco)
 binpick_add_test(app_tests app/cli_test.cc app/sim_cli_test.cc app/store_cli_test.cc)

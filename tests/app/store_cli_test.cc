@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include "storage/store.h"
 #include "tests/app/cli_runner.h"
 #include "tests/test_dir.h"
 
@@ -158,7 +159,9 @@ TEST_F(StoreCliTest, NotAStoreAndNewerStoresAreClearErrors) {
   EXPECT_NE(r.err.find("not a SQLite database"), std::string::npos);
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(store_.c_str(), &db), SQLITE_OK);
-  sqlite3_exec(db, "PRAGMA user_version = 2", nullptr, nullptr, nullptr);
+  const std::string newer_version =
+      "PRAGMA user_version = " + std::to_string(binpick::storage::kSchemaVersion + 1);
+  sqlite3_exec(db, newer_version.c_str(), nullptr, nullptr, nullptr);
   sqlite3_close(db);
   const CliRun newer = Binpick("trials " + store_);
   EXPECT_EQ(newer.code, 1);

@@ -75,8 +75,12 @@ class SelectGraspTest : public ::testing::Test {
       candidates_.push_back(c);
     }
   }
-  std::function<bool(const GraspCandidate&)> Reachable(std::set<int> unreachable) {
-    return [unreachable](const GraspCandidate& c) { return !unreachable.contains(c.grasp); };
+  std::function<Reachability(const GraspCandidate&)> Reachable(std::set<int> unreachable,
+                                                               std::set<int> in_box = {}) {
+    return [unreachable, in_box](const GraspCandidate& c) {
+      if (in_box.contains(c.grasp)) return Reachability::kCollidesWithBox;
+      return unreachable.contains(c.grasp) ? Reachability::kUnreachable : Reachability::kReachable;
+    };
   }
   std::function<SweptVolumeFeatures(const GraspCandidate&)> FeaturesOf() {
     return [this](const GraspCandidate& c) {
@@ -149,6 +153,35 @@ TEST_F(SelectGraspTest, NothingQualifies) {
                   FeaturesOf(), &discriminator_);
   EXPECT_FALSE(r.chosen);
   for (const auto& c : r.candidates) EXPECT_EQ(c.fate, CandidateFate::kUnreachable);
+}
+
+TEST_F(SelectGraspTest, BoxCollisionsHaveTheirOwnFate) {
+  // grasp 1 (subset 0's only predicted success) hits the box: subset 0 yields nothing
+  const SelectionResult r = SelectGrasp(candidates_, SelectionConfig{}, Reachable({}, {1}),
+                                        FeaturesOf(), &discriminator_);
+  EXPECT_EQ(r.candidates[1].fate, CandidateFate::kCollidesWithBox);
+  EXPECT_FALSE(r.candidates[1].features);
+  ASSERT_TRUE(r.chosen);
+  EXPECT_NE(r.candidates[*r.chosen].subset, 0);
+  EXPECT_EQ(CandidateFateName(CandidateFate::kCollidesWithBox), "collides-with-box");
+}
+
+TEST_F(SelectGraspTest, ParallelEvaluationGivesTheSameResult) {
+  SelectionConfig parallel;
+  parallel.parallel = true;
+  auto features = [this](const GraspCandidate& c) { return features_.at(c.grasp); };
+  for (const std::set<int>& unreachable :
+       {std::set<int>{}, std::set<int>{1}, std::set<int>{0, 1, 2}}) {
+    const SelectionResult a = SelectGrasp(candidates_, SelectionConfig{}, Reachable(unreachable),
+                                          features, &discriminator_);
+    const SelectionResult b =
+        SelectGrasp(candidates_, parallel, Reachable(unreachable), features, &discriminator_);
+    ASSERT_EQ(a.chosen, b.chosen);
+    for (size_t i = 0; i < a.candidates.size(); ++i) {
+      EXPECT_EQ(a.candidates[i].fate, b.candidates[i].fate) << i;
+      EXPECT_EQ(a.candidates[i].index, b.candidates[i].index) << i;
+    }
+  }
 }
 
 TEST(MakeCandidates, ComposesPosesAndOpenings) {

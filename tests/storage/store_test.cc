@@ -13,6 +13,7 @@
 
 #include "core/random.h"
 #include "storage/codecs.h"
+#include "storage/schema.h"
 #include "tests/test_dir.h"
 
 namespace binpick::storage {
@@ -80,8 +81,24 @@ TrialRecord FullTrial(core::Rng& rng) {
   t.source_detail = "sim cell";
   t.seed = 1234567890123ULL;
   t.depth = SomeDepth(64, 48, rng);
-  t.poses = {{std::nullopt, SomePose(0.1), 0.004, SomePose(0.11)},
-             {std::nullopt, SomePose(0.2), 0.009, std::nullopt}};
+  t.segments = {{{3, 4, 5, 900, 1000}, {0.01, 0.02, 0.03}, {0.06, 0.03, 0.01}, true},
+                {{7, 8}, {0.1, 0.2, 0.3}, {0.002, 0.001, 0}, false}};
+  PartPoseRecord p0;
+  p0.X_WO = SomePose(0.1);
+  p0.error = 0.004;
+  p0.X_WO_true = SomePose(0.11);
+  p0.segment = 0;
+  p0.inlier_fraction = 0.97;
+  PartPoseRecord p1;
+  p1.X_WO = SomePose(0.2);
+  p1.error = 0.009;
+  p1.accepted = false;
+  t.poses = {p0, p1};
+  t.mode = TrialMode::kDiscriminator;
+  t.status = TrialStatus::kExecuted;
+  t.pile_seed = 77;
+  t.pile_pick = 2;
+  t.timings = {{"segment", 0.05}, {"pose", 0.4}, {"execute", 0.7}};
   for (int i = 0; i < 6; ++i) {
     CandidateRecord c;
     c.object = i % 2;
@@ -95,6 +112,8 @@ TrialRecord FullTrial(core::Rng& rng) {
                       : core::CandidateFate::kLaterSubset;
     if (c.reachable) c.features = SomeFeatures(i + 1);
     if (i == 1) c.prediction = core::Prediction{false, -0.25};
+    if (i == 2) c.fate = core::CandidateFate::kCollidesWithBox;
+    if (i == 0) c.joints = {0.1, -0.2, 0.3, -0.4, 0.5, -0.6};
     t.candidates.push_back(c);
   }
   t.chosen_candidate = 0;
@@ -102,7 +121,7 @@ TrialRecord FullTrial(core::Rng& rng) {
   t.features = t.candidates[0].features;
   t.outcome = Outcome::kFailure;
   t.label = Label::kFailure;
-  t.contacts = {{1, 1, "approach", 0.25}, {-1, 1, "closing", 0.6}};
+  t.contacts = {{1, 1, "approach", 0.25}, {-1, 1, "closing", 0.6}, {0, 0, "lift", 0.9}};
   return t;
 }
 
@@ -155,9 +174,32 @@ TEST_F(StoreTest, TrialRoundTripKeepsEveryField) {
   EXPECT_EQ(out->features->n, in.features->n);
   EXPECT_EQ(out->outcome, Outcome::kFailure);
   EXPECT_EQ(out->label, Label::kFailure);
-  ASSERT_EQ(out->contacts.size(), 2u);
+  ASSERT_EQ(out->contacts.size(), 3u);
   EXPECT_EQ(out->contacts[1].phase, "closing");
   EXPECT_EQ(out->contacts[1].finger, -1);
+  EXPECT_EQ(out->contacts[2].finger, 0);  // the palm
+  // the live pipeline's fields (schema 2)
+  ASSERT_EQ(out->segments.size(), 2u);
+  EXPECT_EQ(out->segments[0].indices, in.segments[0].indices);
+  EXPECT_EQ(out->segments[1].indices, in.segments[1].indices);
+  EXPECT_TRUE(out->segments[0].part_sized);
+  EXPECT_FALSE(out->segments[1].part_sized);
+  EXPECT_EQ(out->segments[1].centroid, in.segments[1].centroid);
+  EXPECT_EQ(out->segments[0].extents, in.segments[0].extents);
+  EXPECT_EQ(out->poses[0].segment, 0);
+  EXPECT_EQ(out->poses[0].inlier_fraction, 0.97);
+  EXPECT_TRUE(out->poses[0].accepted);
+  EXPECT_FALSE(out->poses[1].accepted);
+  EXPECT_FALSE(out->poses[1].segment);
+  EXPECT_EQ(out->candidates[2].fate, core::CandidateFate::kCollidesWithBox);
+  EXPECT_EQ(out->candidates[0].joints, in.candidates[0].joints);
+  EXPECT_TRUE(out->candidates[1].joints.empty());
+  EXPECT_EQ(out->mode, TrialMode::kDiscriminator);
+  EXPECT_EQ(out->status, TrialStatus::kExecuted);
+  EXPECT_EQ(out->pile_seed, 77u);
+  EXPECT_EQ(out->pile_pick, 2);
+  EXPECT_EQ(out->timings, in.timings);
+  EXPECT_FALSE(out->model_id);
   EXPECT_TRUE(store->CheckIntegrity()) << store->CheckIntegrity().error();
   // without sensor data the rest is the same
   const auto light = store->LoadTrial(id, false);
@@ -417,6 +459,67 @@ TEST_F(StoreTest, MigratesFromVersionZero) {
   sqlite3_close(db);
 }
 
+TEST_F(StoreTest, MigratesAVersionOneStoreWithItsTrials) {
+  // a store as binpick wrote it at schema 1, with one trial, candidate and contact
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  auto exec = [&](const std::string& sql) {
+    char* err = nullptr;
+    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK) << err;
+  };
+  exec(internal::kMigrations[0]);
+  exec(
+      "INSERT INTO store_info VALUES ('bins_y', '5'), ('bins_z', '5'), ('bin_width_y', '0.01'), "
+      "('bin_width_z', '0.01')");
+  exec(
+      "INSERT INTO trials (id, created_at, source, outcome, label, pose_count, candidate_count, "
+      "contact_count) VALUES (1, '2026-01-01T00:00:00.000Z', 'simulated', 'success', 'success', "
+      "0, 1, 1)");
+  exec(
+      "INSERT INTO candidates (trial_id, idx, object_idx, grasp_idx, px, py, pz, qw, qx, qy, qz, "
+      "preshape, opening, stability, subset, reachable, fate) VALUES (1, 0, 0, 3, 0, 0, 0, 1, 0, "
+      "0, 0, 0.06, 0.03, 0.5, 0, 1, 'chosen')");
+  exec("INSERT INTO contacts VALUES (1, 0, 1, 0, 'closing', 0.5)");
+  exec(
+      "INSERT INTO label_changes (trial_id, version, new_label, changed_by, changed_at) VALUES "
+      "(1, 0, 'success', 'ingest', '2026-01-01T00:00:00.000Z')");
+  exec("PRAGMA application_id = " + std::to_string(internal::kApplicationId));
+  exec("PRAGMA user_version = 1");
+  sqlite3_close(db);
+
+  auto r = Store::Open(path_, Store::Mode::kOpenExisting);
+  ASSERT_TRUE(r) << r.error();
+  Store& store = *r.value();
+  EXPECT_TRUE(store.CheckIntegrity()) << store.CheckIntegrity().error();
+  const auto t = store.LoadTrial(1);
+  ASSERT_TRUE(t);
+  ASSERT_EQ(t->candidates.size(), 1u);
+  EXPECT_EQ(t->candidates[0].grasp, 3);
+  EXPECT_EQ(t->candidates[0].fate, core::CandidateFate::kChosen);
+  EXPECT_TRUE(t->candidates[0].joints.empty());
+  ASSERT_EQ(t->contacts.size(), 1u);
+  EXPECT_EQ(t->contacts[0].phase, "closing");
+  EXPECT_EQ(t->status, TrialStatus::kExecuted);  // the default for old trials
+  EXPECT_FALSE(t->mode);
+  EXPECT_TRUE(t->segments.empty());
+  // and the migrated store takes the new fields
+  core::Rng rng(9);
+  const int64_t id = store.AddTrial(FullTrial(rng));
+  EXPECT_EQ(store.LoadTrial(id)->segments.size(), 2u);
+}
+
+TEST_F(StoreTest, BadSegmentsAndPoseReferencesAreRefused) {
+  auto store = Create();
+  core::Rng rng(3);
+  TrialRecord t = FullTrial(rng);
+  t.segments[0].indices = {5, 4};
+  EXPECT_THROW(store->AddTrial(t), std::invalid_argument);
+  t = FullTrial(rng);
+  t.poses[1].segment = 2;  // only 2 segments
+  EXPECT_THROW(store->AddTrial(t), std::invalid_argument);
+  EXPECT_EQ(store->TrialCount(), 0);
+}
+
 TEST_F(StoreTest, KilledWriterLeavesEveryTrialCompleteOrAbsent) {
   { Create(); }
   core::Rng delays(5);
@@ -509,6 +612,19 @@ TEST(Codecs, DepthPngIsLosslessAndBadBytesAreErrors) {
   core::PinholeCamera small = d.camera;
   small.width = 320;
   EXPECT_NE(DecodeDepthPng(png, small).error().find("640x480"), std::string::npos);
+}
+
+TEST(Codecs, IndicesRoundTripAndBadBytesAreErrors) {
+  const std::vector<int> idx = {0, 1, 2, 130, 20000, 307199};
+  const auto bytes = EncodeIndices(idx);
+  EXPECT_EQ(bytes.size(), 1u + 1 + 1 + 2 + 3 + 3);  // varints of 1, 1, 1, 128, 19870, 287199
+  const auto back = DecodeIndices(bytes);
+  ASSERT_TRUE(back);
+  EXPECT_EQ(back.value(), idx);
+  EXPECT_TRUE(DecodeIndices(std::vector<uint8_t>{}).value().empty());
+  EXPECT_FALSE(DecodeIndices(std::vector<uint8_t>{0x80}));  // truncated
+  EXPECT_THROW(EncodeIndices(std::vector<int>{3, 3}), std::invalid_argument);
+  EXPECT_THROW(EncodeIndices(std::vector<int>{-1}), std::invalid_argument);
 }
 
 TEST(Codecs, CloudCodecIsLossless) {

@@ -1,0 +1,138 @@
+#pragma once
+/// @file
+/// Pose estimation of one part per segment, as the paper does it (III, VI-A): a coarse pose by
+/// CVFH (Clustered Viewpoint Feature Histogram) matched against a database of partial views of
+/// the part model rendered over a tessellated sphere, the roll about the viewing direction by
+/// CRH (Camera Roll Histogram) alignment, then ICP (point to plane) against the model's surface.
+/// Each estimate carries the error norm that gates it (the paper's threshold: 0.007 m). All of
+/// it on PCL 1.13, inside the .cc; this header is PCL-free.
+///
+/// Frames: W world, C camera (z along the optical axis, x right, y down), O the part's frame.
+/// Units: metres, radians.
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/camera.h"
+#include "core/geometry.h"
+#include "core/perception/segmentation.h"
+
+namespace binpick::core {
+
+/// A part's rotational symmetry, for comparing poses. A part is either without symmetry, or
+/// has a continuous symmetry about an axis through a point (a part of revolution).
+struct PartSymmetry {
+  std::optional<Eigen::Vector3d> axis_O;  ///< unit axis in O
+  Eigen::Vector3d point_O = Eigen::Vector3d::Zero();
+};
+
+/// Parameters of the view database and of matching. The defaults are the ones measured in
+/// docs/performance.md.
+struct PoseEstimationConfig {
+  /// Views from the vertices of an icosahedron subdivided this many times (0: 12 views, 1: 42,
+  /// 2: 162, 3: 642).
+  int sphere_subdivisions = 2;
+  double view_distance = 0.55;   ///< camera to part centre when rendering views [m]
+  double voxel = 0.002;          ///< voxel-grid leaf of views and segments [m]
+  double normal_radius = 0.005;  ///< radius of normal estimation [m]
+  /// CVFH: the angle between neighbouring normals within one smooth region [rad], and the
+  /// distance between neighbours of one region [m].
+  double cvfh_angle = 0.13;
+  double cvfh_cluster_tolerance = 0.006;
+  int nearest_views = 20;    ///< the views nearest in CVFH space that are tried
+  int refined = 8;           ///< distinct hypotheses (view × roll) refined by ICP, best first
+  int score_points = 100;    ///< segment points (evenly spread) that score hypotheses
+  int icp_points = 400;      ///< segment points (evenly spread) that ICP aligns
+  int icp_iterations = 20;   ///< per ICP stage (two stages: 10 mm then 4 mm correspondences)
+  int model_points = 5000;   ///< samples of the model surface that ICP aligns to
+  double max_error = 0.007;  ///< the gate on the error norm [m] (paper VI)
+  /// Visibility (ours, beyond the paper): with the depth frame given, the model is rendered at
+  /// each refined pose, and a pixel where the camera saw more than `see_through` behind the
+  /// model's surface is a violation: the part cannot be there. The pose with the least
+  /// error + visibility_weight × violation fraction wins, and is accepted only with at most
+  /// `max_violations` of its pixels violated.
+  double see_through = 0.005;       ///< [m]
+  double visibility_weight = 0.02;  ///< [m]
+  double max_violations = 0.15;
+  /// A pose is ambiguous, and not accepted, when another refined pose (more than 5° or 5 mm
+  /// away, modulo `symmetry`) costs less than this more [m].
+  double ambiguity_margin = 0.0004;
+  PartSymmetry symmetry;  ///< of the part: poses equal modulo it are not alternatives
+  uint64_t seed = 1;      ///< of the model surface sampling
+  /// @throws std::invalid_argument naming the bad field.
+  void Validate() const;
+};
+
+/// The difference between an estimate and the truth, modulo the part's symmetry.
+struct PoseError {
+  double translation = 0;  ///< distance of the part-frame origins [m] (of the axis points,
+                           ///< for a symmetric part)
+  double rotation = 0;     ///< angle of the relative rotation [rad] (of the axes, for a
+                           ///< symmetric part)
+};
+PoseError ComparePoses(const Pose& X_WO_estimate, const Pose& X_WO_true,
+                       const PartSymmetry& symmetry);
+
+/// One segment's estimate.
+struct PoseEstimate {
+  Pose X_WO = Pose::Identity();
+  /// The error norm: RMS distance of the segment's points to the model surface at X_WO [m].
+  double error = 0;
+  /// Fraction of the segment's points within 3 mm of the model surface at X_WO.
+  double inlier_fraction = 0;
+  /// Fraction of the model's pixels at X_WO where the camera saw through it (0 without a
+  /// depth frame).
+  double violations = 0;
+  /// Another pose explains the points about as well (PoseEstimationConfig::ambiguity_margin).
+  bool ambiguous = false;
+  /// error <= max_error, violations <= max_violations, and not ambiguous.
+  bool accepted = false;
+  int view = -1;       ///< the database view that gave the coarse pose
+  int hypotheses = 0;  ///< view × roll hypotheses scored
+};
+
+/// A part's view database and its estimator. Building it renders the views (about 0.3 s for
+/// 162 views); Estimate is const and safe to call from several threads.
+class PoseEstimator {
+ public:
+  /// @throws std::invalid_argument for an invalid config or an empty mesh.
+  PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationConfig& config);
+  ~PoseEstimator();
+  PoseEstimator(const PoseEstimator&) = delete;
+  PoseEstimator& operator=(const PoseEstimator&) = delete;
+
+  const PoseEstimationConfig& config() const;
+  int num_views() const;
+
+  /// The pose of the part seen as `points_W` by a camera at X_WC. With `frame` (the depth
+  /// frame the points come from) poses are also checked for visibility. nullopt when the
+  /// segment gives no descriptor (too few points after downsampling).
+  std::optional<PoseEstimate> Estimate(std::span<const Eigen::Vector3f> points_W, const Pose& X_WC,
+                                       const DepthImage* frame = nullptr) const;
+
+  /// The error norm, inliers and visibility violations of the part at X_WO against the
+  /// points (all of them, not downsampled): what Estimate judges its poses by.
+  PoseEstimate Evaluate(std::span<const Eigen::Vector3f> points_W, const Pose& X_WO,
+                        const DepthImage* frame = nullptr) const;
+
+  /// Estimate for every part-sized segment of `cloud_W` (DepthImageToCloud of `frame`), in
+  /// parallel (TBB); entries of other segments, and of segments without a descriptor, are
+  /// nullopt. Deterministic: the result does not depend on the number of threads.
+  std::vector<std::optional<PoseEstimate>> EstimateSegments(
+      const DepthImage& frame, const std::vector<Eigen::Vector3f>& cloud_W,
+      std::span<const Segment> segments) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The vertices of an icosahedron subdivided `subdivisions` times, on the unit sphere.
+std::vector<Eigen::Vector3d> TessellatedSphere(int subdivisions);
+
+}  // namespace binpick::core

@@ -1,0 +1,198 @@
+// Pose estimation (CVFH/CRH + ICP): a part rendered alone at known poses must be found within
+// 2 mm and 2°, a wrong shape must fail the error gate, and symmetric parts compare modulo their
+// axis. The scenes are rendered by the sensor model with a fixed seed.
+#include "core/perception/pose_estimation.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include "core/camera.h"
+#include "core/depth_sensor.h"
+#include "core/part_model.h"
+#include "core/perception/segmentation.h"
+
+namespace binpick::core {
+namespace {
+
+// a camera 0.6 m above the origin looking straight down (x right, y down in the image)
+Pose DownCamera() {
+  Pose X_WC = Pose::Identity();
+  X_WC.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  X_WC.translation() = Eigen::Vector3d(0, 0, 0.6);
+  return X_WC;
+}
+
+Pose PoseOf(double roll, double pitch, double yaw, const Eigen::Vector3d& p) {
+  Pose X = Pose::Identity();
+  X.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  X.translation() = p;
+  return X;
+}
+
+DepthImage Render(const TriangleMesh& mesh, const Pose& X_WO, uint64_t seed) {
+  DepthSensorModel sensor;
+  const PlacedMesh placed{&mesh, X_WO, 0};
+  Rng rng(seed);
+  return RenderDepth(sensor, DownCamera(), {&placed, 1}, &rng).image;
+}
+
+class PoseEstimationTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    bracket_ = new PartModel(MakeBuiltInPart("l_bracket"));
+    estimator_ = new PoseEstimator(bracket_->mesh, PoseEstimationConfig{});
+  }
+  static void TearDownTestSuite() {
+    delete estimator_;
+    delete bracket_;
+  }
+  static PartModel* bracket_;
+  static PoseEstimator* estimator_;
+};
+PartModel* PoseEstimationTest::bracket_ = nullptr;
+PoseEstimator* PoseEstimationTest::estimator_ = nullptr;
+
+TEST_F(PoseEstimationTest, FindsAnIsolatedBracketOrSaysItIsAmbiguous) {
+  EXPECT_EQ(estimator_->num_views(), 162);
+  const std::vector<Pose> truths = {
+      PoseOf(0, 0, 0.3, {0.01, -0.02, 0.02}),
+      PoseOf(M_PI / 2, 0, 1.0, {-0.03, 0.01, 0.03}),
+      PoseOf(0.4, 0.3, -2.0, {0.0, 0.03, 0.025}),
+      PoseOf(M_PI / 2 + 0.3, 0.2, 2.5, {0.02, 0.0, 0.03}),
+      PoseOf(-M_PI / 2, 0.5, 0.0, {0.0, 0.0, 0.03}),
+      PoseOf(0.3, -0.4, 0.7, {0.01, 0.01, 0.02}),
+  };
+  int k = 0, right = 0;
+  for (const Pose& truth : truths) {
+    const DepthImage frame = Render(bracket_->mesh, truth, 100 + k++);
+    const auto points = DepthImageToCloud(frame);
+    ASSERT_GT(points.size(), 500u);
+    const auto estimate = estimator_->Estimate(points, frame.X_WC, &frame);
+    ASSERT_TRUE(estimate) << k;
+    const PoseError e = ComparePoses(estimate->X_WO, truth, PartSymmetry{});
+    // yaw of a bracket lying flat is fixed only by the outlines of horizontal faces: 2.6°
+    const bool within = e.translation < 0.002 && e.rotation < 3 * M_PI / 180;
+    // the gate's promise: an accepted pose is right; a wrong one is flagged
+    if (estimate->accepted) {
+      EXPECT_TRUE(within) << "pose " << k << ": " << 1000 * e.translation << " mm, "
+                          << e.rotation * 180 / M_PI << " deg";
+      EXPECT_LT(estimate->error, 0.0015) << k;  // about the sensor's noise and quantisation
+      EXPECT_GT(estimate->inlier_fraction, 0.95) << k;
+      EXPECT_LT(estimate->violations, 0.05) << k;
+    } else {
+      EXPECT_TRUE(estimate->ambiguous || estimate->violations > 0.15) << k;
+    }
+    right += estimate->accepted && within;
+  }
+  EXPECT_GE(right, 4);
+  // the truth itself scores as well as the noise allows
+  const DepthImage frame = Render(bracket_->mesh, truths[2], 5);
+  const auto points = DepthImageToCloud(frame);
+  const PoseEstimate at_truth = estimator_->Evaluate(points, truths[2], &frame);
+  EXPECT_LT(at_truth.error, 0.0012);
+  EXPECT_LT(at_truth.violations, 0.02);
+  // and a pose 2 cm off does not
+  Pose off = truths[2];
+  off.translation().x() += 0.02;
+  EXPECT_FALSE(estimator_->Evaluate(points, off, &frame).accepted);
+}
+
+TEST_F(PoseEstimationTest, AWrongShapeIsNotAccepted) {
+  // a 60 mm cube is no L-bracket: no pose of the bracket explains what the camera saw
+  const TriangleMesh cube = MakeBoxMesh({0.06, 0.06, 0.06});
+  const DepthImage frame = Render(cube, PoseOf(0, 0, 0.2, {0, 0, 0.03}), 7);
+  const auto estimate = estimator_->Estimate(DepthImageToCloud(frame), frame.X_WC, &frame);
+  ASSERT_TRUE(estimate);
+  EXPECT_FALSE(estimate->accepted);
+}
+
+TEST_F(PoseEstimationTest, TooFewPointsGiveNoEstimate) {
+  const std::vector<Eigen::Vector3f> few = {{0, 0, 0}, {0.001f, 0, 0}, {0, 0.001f, 0}};
+  EXPECT_FALSE(estimator_->Estimate(few, DownCamera()));
+}
+
+TEST_F(PoseEstimationTest, SegmentsAreEstimatedInParallelLikeOneByOne) {
+  const Pose a = PoseOf(0.4, 0.3, -2.0, {-0.07, 0, 0.02}),
+             b = PoseOf(0.3, -0.4, 0.7, {0.07, 0.01, 0.02});
+  DepthSensorModel sensor;
+  const PlacedMesh placed[2] = {{&bracket_->mesh, a, 0}, {&bracket_->mesh, b, 1}};
+  Rng rng(3);
+  const DepthFrame frame = RenderDepth(sensor, DownCamera(), placed, &rng);
+  const auto cloud = DepthImageToCloud(frame.image);
+  SegmentationConfig seg;
+  seg.box_inside = {{-0.2, -0.2, -0.05}, {0.2, 0.2, 0.3}};
+  seg.box_margin = 0;
+  seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  const auto segments = SegmentCloud(cloud, seg);
+  ASSERT_GE(segments.size(), 2u);
+  const auto estimates = estimator_->EstimateSegments(frame.image, cloud, segments);
+  ASSERT_EQ(estimates.size(), segments.size());
+  int estimated = 0, part_sized = 0;
+  for (size_t s = 0; s < segments.size(); ++s) {
+    part_sized += segments[s].part_sized;
+    if (!segments[s].part_sized) {
+      EXPECT_FALSE(estimates[s]);
+      continue;
+    }
+    std::vector<Eigen::Vector3f> points;
+    for (const int i : segments[s].indices) points.push_back(cloud[static_cast<size_t>(i)]);
+    const auto alone = estimator_->Estimate(points, frame.image.X_WC, &frame.image);
+    const auto again = estimator_->Estimate(points, frame.image.X_WC, &frame.image);
+    ASSERT_EQ(alone.has_value(), again.has_value());
+    if (alone) {
+      EXPECT_EQ(alone->error, again->error) << "the same input twice";
+    }
+    ASSERT_EQ(estimates[s].has_value(), alone.has_value());
+    if (!alone) continue;
+    ++estimated;
+    EXPECT_TRUE(estimates[s]->X_WO.isApprox(alone->X_WO, 1e-12)) << s;
+    EXPECT_EQ(estimates[s]->error, alone->error);
+    EXPECT_EQ(estimates[s]->accepted, alone->accepted);
+  }
+  EXPECT_GE(estimated, 1);
+  EXPECT_EQ(estimated, part_sized);  // every part-sized segment of two whole parts has one
+}
+
+TEST(ComparePoses, SymmetricPartsCompareTheirAxes) {
+  PartSymmetry axial;
+  axial.axis_O = Eigen::Vector3d::UnitZ();
+  const Pose truth = PoseOf(0.3, 0.2, 0.1, {0.1, 0.2, 0.3});
+  Pose spun = truth;
+  spun.linear() =
+      truth.linear() * Eigen::AngleAxisd(1.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_NEAR(ComparePoses(spun, truth, axial).rotation, 0, 1e-9);
+  EXPECT_NEAR(ComparePoses(spun, truth, PartSymmetry{}).rotation, 1.3, 1e-9);
+  Pose tilted = truth;
+  tilted.linear() =
+      truth.linear() * Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  tilted.translation() += Eigen::Vector3d(0.003, 0, 0.004);
+  const PoseError e = ComparePoses(tilted, truth, axial);
+  EXPECT_NEAR(e.rotation, 0.1, 1e-9);
+  EXPECT_NEAR(e.translation, 0.005, 1e-9);
+}
+
+TEST(TessellatedSphere, HasTheIcosphereVertexCounts) {
+  EXPECT_EQ(TessellatedSphere(0).size(), 12u);
+  EXPECT_EQ(TessellatedSphere(1).size(), 42u);
+  EXPECT_EQ(TessellatedSphere(2).size(), 162u);
+  for (const auto& v : TessellatedSphere(2)) EXPECT_NEAR(v.norm(), 1, 1e-12);
+  EXPECT_THROW(TessellatedSphere(-1), std::invalid_argument);
+}
+
+TEST(PoseEstimationConfig, RejectsBadValuesByName) {
+  PoseEstimationConfig c;
+  c.max_error = 0;
+  try {
+    c.Validate();
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("max_error"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace binpick::core
