@@ -1,6 +1,7 @@
 // binpick train / evaluate: the discriminators on a store's labelled trials or on a feature CSV.
 #include <iostream>
 #include <memory>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -222,8 +223,22 @@ void RunEvaluate(const EvaluateOptions& o) {
 }  // namespace
 
 StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
-                              const TrainingParams& params, int cv_folds) {
-  const StoreDataset d = LabelledTrials(store, {});
+                              const TrainingParams& params, int cv_folds,
+                              const std::optional<std::vector<int64_t>>& only_trials) {
+  StoreDataset d = LabelledTrials(store, {});
+  if (only_trials) {
+    const std::set<int64_t> keep(only_trials->begin(), only_trials->end());
+    StoreDataset kept;
+    kept.table.layout = d.table.layout;
+    for (size_t i = 0; i < d.items.size(); ++i) {
+      if (!keep.contains(d.items[i].trial_id)) continue;
+      kept.table.rows.push_back(d.table.rows[i]);
+      kept.table.labels.push_back(d.table.labels[i]);
+      kept.table.trial_ids.push_back(d.table.trial_ids[i]);
+      kept.items.push_back(d.items[i]);
+    }
+    d = std::move(kept);
+  }
   const core::Dataset data = core::MakeDataset(kind, d.table.layout, d.table.rows, d.table.labels);
   StoredTraining out;
   out.trained = TrainAndValidate(data, params, cv_folds);

@@ -390,8 +390,19 @@ void RunShow(const std::string& path, int64_t id, bool json) {
     auto e = PoseJson(p.X_WO);
     e["part_id"] = p.part_id ? nlohmann::json(*p.part_id) : nlohmann::json(nullptr);
     e["error"] = p.error;
+    e["accepted"] = p.accepted;
+    e["segment"] = p.segment ? nlohmann::json(*p.segment) : nlohmann::json(nullptr);
+    if (p.X_WO_true) e["true"] = PoseJson(*p.X_WO_true);
     j["poses"].push_back(e);
   }
+  j["status"] = storage::TrialStatusName(t->status);
+  j["mode"] = t->mode ? nlohmann::json(storage::TrialModeName(*t->mode)) : nlohmann::json(nullptr);
+  j["model_id"] = t->model_id ? nlohmann::json(*t->model_id) : nlohmann::json(nullptr);
+  j["pile_seed"] = t->pile_seed ? nlohmann::json(*t->pile_seed) : nlohmann::json(nullptr);
+  j["pile_pick"] = t->pile_pick ? nlohmann::json(*t->pile_pick) : nlohmann::json(nullptr);
+  j["segments"] = t->segments.size();
+  j["timings"] = nlohmann::ordered_json::object();
+  for (const auto& [stage, seconds] : t->timings) j["timings"][stage] = seconds;
   j["candidates"] = t->candidates.size();
   j["candidate_fates"] = fates;
   j["contacts"] = nlohmann::json::array();
@@ -415,13 +426,29 @@ void RunShow(const std::string& path, int64_t id, bool json) {
   std::cout << "\n  outcome " << storage::OutcomeName(t->outcome) << ", label "
             << storage::LabelName(t->label) << " (version " << t->label_version << ", "
             << history.size() - 1 << " change(s))\n";
+  if (t->mode) {
+    std::cout << "  " << storage::TrialModeName(*t->mode) << " mode";
+    if (t->model_id) std::cout << " (model " << *t->model_id << ")";
+    std::cout << ", " << storage::TrialStatusName(t->status);
+    if (t->pile_seed)
+      std::cout << ", pile " << *t->pile_seed << " pick " << t->pile_pick.value_or(0);
+    std::cout << "; " << t->segments.size() << " segment(s)\n";
+  }
+  if (!t->timings.empty()) {
+    std::cout << "  times:";
+    for (const auto& [stage, seconds] : t->timings)
+      std::cout << " " << stage << " " << seconds << " s";
+    std::cout << "\n";
+  }
   if (t->features) {
     std::cout << "  features: n " << t->features->n << ", sum_h " << t->features->sum_h
               << " m, sum_d " << t->features->sum_d << " m, " << t->features->removed_as_target
               << " target points removed\n";
   }
-  std::cout << "  " << t->poses.size() << " part pose(s), " << t->candidates.size()
-            << " candidate(s)";
+  const auto accepted = std::count_if(t->poses.begin(), t->poses.end(),
+                                      [](const storage::PartPoseRecord& p) { return p.accepted; });
+  std::cout << "  " << t->poses.size() << " part pose(s) (" << accepted << " accepted), "
+            << t->candidates.size() << " candidate(s)";
   for (const auto& [fate, n] : fates) std::cout << ", " << n << " " << fate;
   std::cout << ", " << t->contacts.size() << " contact(s)\n";
   for (const auto& p : t->predictions) {

@@ -21,6 +21,8 @@ void RegisterSynthCommands(CLI::App& app);
 void RegisterStoreCommands(CLI::App& app);
 void RegisterSimCommands(CLI::App& app);
 void RegisterDemoCommand(CLI::App& app);
+void RegisterPickCommands(CLI::App& app);
+void RegisterCurveCommand(CLI::App& app);
 
 /// The assets folder: $BINPICK_ASSETS if set, else the source tree's assets/.
 std::filesystem::path AssetsDir();

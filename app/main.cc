@@ -19,6 +19,8 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterStoreCommands(app);
   binpick::app::RegisterSimCommands(app);
   binpick::app::RegisterDemoCommand(app);
+  binpick::app::RegisterPickCommands(app);
+  binpick::app::RegisterCurveCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

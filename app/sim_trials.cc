@@ -1,5 +1,7 @@
 #include "app/sim_trials.h"
 
+#include "app/pick_trials.h"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -111,15 +113,7 @@ SimTrial SimTrialRunner::Run(uint64_t seed) {
   trial.outcome = outcome.value();
   r.outcome = trial.outcome.success ? storage::Outcome::kSuccess : storage::Outcome::kFailure;
   r.label = storage::LabelOf(r.outcome);
-  for (const core::FingerContact& c : trial.outcome.contacts) {
-    if (c.finger == 0) continue;  // the store keeps finger contacts (the paper's); the palm's not
-    // contacts name the trial's pose index; a part not among the poses (hidden) gets −1
-    int object = -1;
-    for (size_t o = 0; o < object_part.size(); ++o) {
-      if (object_part[o] == c.part) object = static_cast<int>(o);
-    }
-    r.contacts.push_back({c.finger, object, std::string(core::PickPhaseName(c.phase)), c.time});
-  }
+  r.contacts = ContactRecords(trial.outcome.contacts, object_part);
   return trial;
 }
 

@@ -3,7 +3,9 @@
 /// Helpers shared by the store commands.
 
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "app/learning.h"
 #include "core/discriminator.h"
@@ -28,10 +30,12 @@ struct StoredTraining {
   int predictions = 0;  ///< trials the new model's predictions were stored for
 };
 
-/// Trains `kind` on every labelled trial with features, stores the model with its training set,
-/// digest and cross-validation metrics, and stores its predictions for every trial with features.
+/// Trains `kind` on every labelled trial with features (or only those of `only_trials`), stores
+/// the model with its training set, digest and cross-validation metrics, and stores its
+/// predictions for every trial with features.
 /// @throws std::invalid_argument for an unusable training set (e.g. a single class).
-StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
-                              const TrainingParams& params, int cv_folds);
+StoredTraining TrainIntoStore(
+    storage::Store& store, core::ModelKind kind, const TrainingParams& params, int cv_folds,
+    const std::optional<std::vector<int64_t>>& only_trials = std::nullopt);
 
 }  // namespace binpick::app

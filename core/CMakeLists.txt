@@ -37,3 +37,4 @@ target_link_libraries(binpick_core
 binpick_set_warnings(binpick_core)
 add_subdirectory(sim)
 add_subdirectory(perception)
+add_subdirectory(pipeline)

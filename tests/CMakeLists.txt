@@ -39,7 +39,8 @@ binpick_add_test(sim_tests sim/pose_estimation_test.cc sim/segmentation_test.cc
                  sim/simulated_cell_test.cc)
 find_package(mujoco REQUIRED)
 target_link_libraries(sim_tests PRIVATE binpick_sim binpick_perception mujoco::mujoco)
-binpick_add_test(app_tests app/cli_test.cc app/sim_cli_test.cc app/store_cli_test.cc)
+binpick_add_test(app_tests app/cli_test.cc app/pick_cli_test.cc app/sim_cli_test.cc
+                 app/store_cli_test.cc)
 find_package(nlohmann_json REQUIRED)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")

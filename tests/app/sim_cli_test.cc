@@ -138,11 +138,12 @@ TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
   EXPECT_EQ(show.code, 0);
   // every visible part's pose times the 170 grasps of its database
   std::smatch m;
-  ASSERT_TRUE(
-      std::regex_search(show.out, m, std::regex(R"((\d+) part pose\(s\), (\d+) candidate)")))
+  ASSERT_TRUE(std::regex_search(
+      show.out, m, std::regex(R"((\d+) part pose\(s\) \((\d+) accepted\), (\d+) candidate)")))
       << show.out;
   EXPECT_GE(std::stoi(m[1]), 1);
-  EXPECT_EQ(std::stoi(m[2]), 170 * std::stoi(m[1]));
+  EXPECT_EQ(std::stoi(m[2]), std::stoi(m[1]));  // the stand-in's poses are all accepted
+  EXPECT_EQ(std::stoi(m[3]), 170 * std::stoi(m[1]));
 }
 
 TEST_F(SimCliTest, BadArgumentsAreNamed) {

@@ -1,0 +1,196 @@
+// binpick learning-curve: precision and accuracy of the discriminators against the number of
+// training trials, on a held-out part of a store's executed picks (the paper's stated future
+// work, docs/results.md).
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <numeric>
+#include <sstream>
+
+#include "app/commands.h"
+#include "app/learning.h"
+#include "app/progress.h"
+#include "app/sim_util.h"
+#include "app/store_util.h"
+#include "core/cloud_index.h"
+#include "core/evaluation.h"
+#include "core/features.h"
+#include "core/random.h"
+#include "core/target_surface.h"
+
+namespace binpick::app {
+namespace {
+
+struct CurveOptions {
+  std::string store;
+  std::string part = "l_bracket";
+  std::vector<int> sizes = {25, 50, 100, 200, 400, 700, 1000};
+  double test_fraction = 0.3;
+  int repeats = 5;
+  uint64_t seed = 1;
+};
+
+struct Item {
+  core::SweptVolumeFeatures coarse;  // the store's 5 × 5 features
+  core::SweptVolumeFeatures fine;    // recomputed, 10 × 10 bins of 5 mm
+  int label = 0;
+};
+
+struct Column {
+  std::string name;
+  core::ModelKind kind;
+  bool fine;
+};
+
+void RunCurve(const CurveOptions& o) {
+  auto store = OpenStore(o.store);
+  const core::PartModel part = LoadPart(o.part);
+  const core::TargetSurface surface(part.mesh);
+  core::FeatureConfig fine_config;
+  fine_config.bins_y = fine_config.bins_z = 10;
+  fine_config.bin_width_y = fine_config.bin_width_z = 0.005;
+  const core::GripperModel gripper = LoadGripper("");
+  const core::FeatureExtractor fine_extractor(gripper, fine_config);
+
+  std::vector<Item> items;
+  const auto rows = store->ListTrials({});
+  Progress progress("features", static_cast<int>(rows.size()));
+  int done = 0;
+  for (const auto& row : rows) {
+    progress.Step(++done);
+    if (row.label == storage::Label::kUnlabelled || !row.has_features) continue;
+    const auto t = store->LoadTrial(row.id, false);
+    if (!t->executed_grasp || !t->chosen_candidate) continue;
+    auto cloud = store->LoadCloud(row.id);
+    if (!cloud) throw std::runtime_error(cloud.error());
+    const core::CloudIndex index(cloud.value());
+    const auto& pose = t->poses.at(
+        static_cast<size_t>(t->candidates.at(static_cast<size_t>(*t->chosen_candidate)).object));
+    const core::TargetInstance target{&surface, pose.X_WO};
+    Item it;
+    it.coarse = *t->features;
+    it.fine = fine_extractor.Compute(index, *t->executed_grasp, &target);
+    it.label = t->label == storage::Label::kSuccess ? 1 : -1;
+    // the finer histogram bins the same points: anything else means another part or gripper
+    // (up to a point at the target's 3 mm margin may flip, and the sums agree to 2e-4 relative,
+    // measured: the stored poses went through quaternions)
+    if (std::abs(it.fine.n - it.coarse.n) > std::max(2, it.coarse.n / 100) ||
+        std::abs(it.fine.sum_h - it.coarse.sum_h) > 0.002 + 0.02 * std::abs(it.coarse.sum_h)) {
+      throw std::runtime_error("trial " + std::to_string(row.id) + ": recomputed features (n " +
+                               std::to_string(it.fine.n) + ") differ from the stored ones (n " +
+                               std::to_string(it.coarse.n) + "): is --part-type " + o.part +
+                               " the trials' part?");
+    }
+    items.push_back(std::move(it));
+  }
+  if (items.size() < 20) {
+    throw std::invalid_argument("learning-curve needs at least 20 labelled picks, " + o.store +
+                                " has " + std::to_string(items.size()));
+  }
+  core::Rng rng(o.seed);
+  std::vector<size_t> order(items.size());
+  std::iota(order.begin(), order.end(), 0);
+  core::Shuffle(std::span<size_t>(order), rng);
+  const size_t n_test = std::max<size_t>(10, static_cast<size_t>(o.test_fraction * items.size()));
+  const std::vector<size_t> test(order.begin(),
+                                 order.begin() + static_cast<std::ptrdiff_t>(n_test));
+  const std::vector<size_t> pool(order.begin() + static_cast<std::ptrdiff_t>(n_test), order.end());
+
+  const core::FeatureLayout coarse_layout = store->layout();
+  const core::FeatureLayout fine_layout = core::FeatureLayout::Of(fine_config);
+  const std::vector<Column> columns = {{"SVM (sum h, sum d)", core::ModelKind::kLinearSvm, false},
+                                       {"RF 5x5 (25-D)", core::ModelKind::kRandomForest, false},
+                                       {"RF 10x10 (100-D)", core::ModelKind::kRandomForest, true}};
+  auto dataset = [&](const std::vector<size_t>& idx, const Column& c) {
+    std::vector<core::SweptVolumeFeatures> f;
+    std::vector<int> y;
+    for (const size_t i : idx) {
+      f.push_back(c.fine ? items[i].fine : items[i].coarse);
+      y.push_back(items[i].label);
+    }
+    return core::MakeDataset(c.kind, c.fine ? fine_layout : coarse_layout, f, y);
+  };
+  int test_pos = 0;
+  for (const size_t i : test) test_pos += items[i].label > 0;
+  std::cout << "learning curves on " << o.store << ": " << items.size() << " labelled picks; "
+            << test.size() << " held out (" << test_pos << " success), training sets drawn from "
+            << pool.size() << "; mean of " << o.repeats << " draws (seed " << o.seed << ")\n"
+            << "precision = success among the held-out picks predicted to succeed; accuracy over "
+               "all held-out picks\n\n";
+  std::cout << "| training trials |";
+  for (const Column& c : columns) std::cout << " " << c.name << " precision | accuracy |";
+  std::cout << "\n| --- |";
+  for (size_t k = 0; k < columns.size(); ++k) std::cout << " --- | --- |";
+  std::cout << "\n";
+  TrainingParams params;
+  for (const int size : o.sizes) {
+    if (static_cast<size_t>(size) > pool.size()) break;
+    std::cout << "| " << size << " |";
+    for (const Column& c : columns) {
+      double precision = 0, accuracy = 0;
+      int n_precision = 0, n = 0;
+      const core::Dataset test_set = dataset(test, c);
+      for (int r = 0; r < o.repeats; ++r) {
+        std::vector<size_t> draw = pool;
+        core::Rng draw_rng(core::SplitMix64(o.seed * 1000003 + static_cast<uint64_t>(size) * 31 +
+                                            static_cast<uint64_t>(r)));
+        core::Shuffle(std::span<size_t>(draw), draw_rng);
+        draw.resize(static_cast<size_t>(size));
+        const core::Dataset train = dataset(draw, c);
+        const auto [pos, neg] = train.ClassCounts();
+        if (pos == 0 || neg == 0) continue;
+        params.seed = draw_rng();
+        const TrainedModel m = TrainAndValidate(train, params, 0);
+        const core::ConfusionMatrix cm = core::Evaluate(*m.model, test_set);
+        accuracy += cm.Accuracy().value_or(0);
+        ++n;
+        if (const auto p = cm.PrecisionOfPredictedSuccess()) {
+          precision += *p;
+          ++n_precision;
+        }
+      }
+      std::ostringstream cell;
+      cell << std::fixed << std::setprecision(1);
+      if (n_precision > 0) {
+        cell << 100 * precision / n_precision << " %";
+      } else {
+        cell << "n/a";
+      }
+      cell << " | ";
+      if (n > 0) {
+        cell << 100 * accuracy / n << " %";
+      } else {
+        cell << "n/a";
+      }
+      std::cout << " " << cell.str() << " |";
+    }
+    std::cout << "\n" << std::flush;
+  }
+}
+
+}  // namespace
+
+void RegisterCurveCommand(CLI::App& app) {
+  auto o = std::make_shared<CurveOptions>();
+  CLI::App* c = app.add_subcommand(
+      "learning-curve",
+      "Precision and accuracy of the SVM, the 5 x 5 and a 10 x 10 random forest against the "
+      "number of training picks, on a held-out part of a store's labelled picks");
+  c->add_option("store", o->store, "Store file")->required();
+  c->add_option("--part-type", o->part, "The trials' part (for the finer histogram's target)")
+      ->capture_default_str();
+  c->add_option("--sizes", o->sizes, "Training-set sizes, comma-separated")
+      ->delimiter(',')
+      ->capture_default_str();
+  c->add_option("--test-fraction", o->test_fraction, "Held-out fraction")
+      ->capture_default_str()
+      ->check(CLI::Range(0.05, 0.9));
+  c->add_option("--repeats", o->repeats, "Draws per size")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  c->add_option("--seed", o->seed, "Seed")->capture_default_str();
+  c->callback([o] { RunCurve(*o); });
+}
+
+}  // namespace binpick::app

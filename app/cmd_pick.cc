@@ -1,0 +1,312 @@
+// binpick collect / pick / experiment: the live picking pipeline on the simulated cell, every
+// trial into a store (paper III and VI).
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+#include "app/commands.h"
+#include "app/pick_trials.h"
+#include "app/progress.h"
+#include "app/sim_util.h"
+#include "app/store_util.h"
+#include "core/evaluation.h"
+#include "storage/file_io.h"
+
+namespace binpick::app {
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+
+extern "C" void OnInterrupt(int) {
+  g_interrupted = true;
+  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends at once
+}
+
+// Ctrl-C ends the run after the current trial while one of these lives.
+class InterruptAfterTrial {
+ public:
+  InterruptAfterTrial() {
+    g_interrupted = false;
+    previous_ = std::signal(SIGINT, OnInterrupt);
+  }
+  ~InterruptAfterTrial() { std::signal(SIGINT, previous_); }
+  bool interrupted() const { return g_interrupted; }
+
+ private:
+  void (*previous_)(int) = SIG_DFL;
+};
+
+struct RunOptions {
+  std::string store;
+  std::string part = "l_bracket";
+  int trials = 20;
+  uint64_t seed = 1;
+  bool fresh_pile = false;
+  int64_t model = 0;
+  bool stop_on_predicted_failure = false;
+};
+
+// The cell, the pipeline, and the part and gripper rows of a run.
+struct Rig {
+  sim::CellConfig config;
+  storage::GraspDatabaseFile db;
+  std::vector<uint8_t> mesh;
+  std::unique_ptr<sim::SimulatedCell> cell;
+  std::unique_ptr<core::PickingPipeline> pipeline;
+  int64_t part_id = 0;
+  int64_t gripper_id = 0;
+};
+
+// Reads the part and its grasp database and builds the cell and the pipeline: everything that
+// can fail on bad input, before any store is touched.
+Rig MakeRig(const std::string& part) {
+  Rig rig;
+  rig.config = DefaultCellConfig(part, 9);
+  rig.db = LoadGraspDatabase(part);
+  auto mesh =
+      storage::ReadBinaryFile(PartFile(part).parent_path() / (rig.config.part.name + ".stl"));
+  if (!mesh) throw std::runtime_error(mesh.error());
+  rig.mesh = std::move(mesh).value();
+  rig.cell = MakeCell(rig.config);
+  rig.pipeline =
+      std::make_unique<core::PickingPipeline>(SimPipelineConfig(*rig.cell, rig.db.grasps));
+  return rig;
+}
+
+// The part (once per store) and the gripper rows of the run.
+void AddToStore(Rig& rig, storage::Store& store) {
+  if (auto found = store.FindPart(rig.config.part.name)) {
+    rig.part_id = *found;
+  } else {
+    rig.part_id = store.AddPart(rig.config.part.name, "stl", rig.mesh);
+    store.SetGraspDatabase(rig.part_id, rig.db.grasps);
+  }
+  rig.gripper_id = store.AddGripper(rig.config.gripper);
+}
+
+// What a run did, for its summary.
+struct Tally {
+  int trials = 0, executed = 0, successes = 0, nothing = 0, skipped = 0;
+  std::vector<int64_t> executed_ids;
+  core::ConfusionMatrix confusion;  // prediction of the executed grasp against the outcome
+  std::map<std::string, std::vector<double>> timings;
+  std::vector<double> candidates, accepted_poses;  // per trial
+  double seconds = 0;
+};
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// Runs until `executed` picks were executed (or `trials` trials, whichever `count_executed`
+// says), Ctrl-C, or done.
+Tally RunTrials(storage::Store& store, PickTrialRunner& runner, const PickMode& mode, int n,
+                bool count_executed, const std::string& what) {
+  Tally t;
+  Progress progress(what, n);
+  InterruptAfterTrial interrupt;
+  const auto start = std::chrono::steady_clock::now();
+  while ((count_executed ? t.executed : t.trials) < n && !interrupt.interrupted()) {
+    // a bound on trials that execute nothing, so a pile the pipeline cannot read ends the run
+    if (t.trials >= 20 * n + 20) break;
+    PickTrial trial = runner.Next(mode);
+    const int64_t id = store.AddTrial(trial.record);
+    for (const storage::PredictionRecord& p : trial.record.predictions) {
+      store.AddPredictions(p.model_id, {{id, p.prediction}});  // the chooser's verdict
+    }
+    ++t.trials;
+    for (const auto& [stage, s] : trial.record.timings) t.timings[stage].push_back(s);
+    t.candidates.push_back(static_cast<double>(trial.record.candidates.size()));
+    t.accepted_poses.push_back(static_cast<double>(
+        std::count_if(trial.record.poses.begin(), trial.record.poses.end(),
+                      [](const storage::PartPoseRecord& p) { return p.accepted; })));
+    if (trial.record.status == storage::TrialStatus::kNothingToPick) ++t.nothing;
+    if (trial.record.status == storage::TrialStatus::kSkipped) ++t.skipped;
+    if (trial.executed) {
+      ++t.executed;
+      t.successes += trial.success;
+      t.executed_ids.push_back(id);
+      if (!trial.record.predictions.empty()) {
+        t.confusion.Add(trial.success ? 1 : -1,
+                        trial.record.predictions.front().prediction.success ? 1 : -1);
+      }
+    }
+    std::ostringstream tally;
+    tally << t.successes << " of " << t.executed << " picks succeeded";
+    progress.Step(count_executed ? t.executed : t.trials, tally.str());
+  }
+  t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (interrupt.interrupted()) {
+    std::cerr << "\ninterrupted: " << t.trials << " trials written, nothing lost\n";
+  }
+  return t;
+}
+
+void PrintTally(const Tally& t, const std::string& what) {
+  std::cout << what << ": " << t.trials << " trials, " << t.executed << " picks executed, "
+            << t.successes << " succeeded ("
+            << Percent(t.executed > 0 ? std::optional<double>(double(t.successes) / t.executed)
+                                      : std::nullopt)
+            << "), " << t.nothing << " found nothing to pick, " << t.skipped << " skipped; "
+            << std::fixed << std::setprecision(1) << t.seconds << " s (" << std::setprecision(0)
+            << (t.seconds > 0 ? 3600 * t.trials / t.seconds : 0) << " trials/hour)\n";
+  std::cout << "  median per trial: " << Median(t.accepted_poses) << " accepted poses, "
+            << Median(t.candidates) << " candidates; stage times:";
+  for (const char* stage : {"segment", "pose", "candidates", "select", "decide", "execute"}) {
+    const auto it = t.timings.find(stage);
+    if (it == t.timings.end()) continue;
+    std::cout << " " << stage << " " << std::setprecision(3) << Median(it->second) << " s";
+  }
+  std::cout << "\n";
+}
+
+std::unique_ptr<storage::Store> OpenOrCreate(const std::string& path) {
+  auto opened = storage::Store::Open(path, storage::Store::Mode::kCreate);
+  if (!opened) throw std::runtime_error(opened.error());
+  return std::move(opened).value();
+}
+
+void RunCollect(const RunOptions& o) {
+  Rig rig = MakeRig(o.part);
+  auto store = OpenOrCreate(o.store);
+  AddToStore(rig, *store);
+  PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
+  PickMode mode;
+  mode.fresh_pile = o.fresh_pile;
+  const Tally t = RunTrials(*store, runner, mode, o.trials, false, "collect");
+  PrintTally(t, "collect (training mode) into " + o.store);
+}
+
+void RunPick(const RunOptions& o) {
+  auto store = OpenStore(o.store);
+  const std::unique_ptr<core::Discriminator> model = LoadStoredModel(*store, o.model);
+  Rig rig = MakeRig(o.part);
+  AddToStore(rig, *store);
+  PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
+  PickMode mode;
+  mode.training = false;
+  mode.discriminator = model.get();
+  mode.model_id = o.model;
+  mode.stop_on_predicted_failure = o.stop_on_predicted_failure;
+  mode.fresh_pile = o.fresh_pile;
+  const Tally t = RunTrials(*store, runner, mode, o.trials, false, "pick");
+  PrintTally(t, "pick with model " + std::to_string(o.model) + " into " + o.store);
+  std::cout << "  predictions of the executed grasps against their outcomes:\n"
+            << FormatConfusion(t.confusion, "    ");
+}
+
+struct ExperimentOptions {
+  std::string store;
+  std::string part = "l_bracket";
+  uint64_t seed = 1;
+  int baseline = 20, svm_train = 50, rf_train = 98, test = 50;
+};
+
+void RunExperiment(const ExperimentOptions& o) {
+  Rig rig = MakeRig(o.part);
+  auto store = OpenOrCreate(o.store);
+  AddToStore(rig, *store);
+  PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
+  std::cout << "binpick experiment: paper VI on the simulated cell (" << o.part << ", seed "
+            << o.seed << "); counts are executed picks\n";
+  PickMode training;
+  const Tally baseline = RunTrials(*store, runner, training, o.baseline, true, "baseline");
+  PrintTally(baseline, "baseline without discriminator");
+  const Tally svm_set = RunTrials(*store, runner, training, o.svm_train, true, "SVM training set");
+  PrintTally(svm_set, "SVM training set (training mode)");
+  const Tally rf_set = RunTrials(*store, runner, training, o.rf_train, true, "RF training set");
+  PrintTally(rf_set, "RF training set (training mode)");
+  TrainingParams params;
+  params.seed = o.seed;
+  const char* names[2] = {"I (linear SVM)", "II (random forest)"};
+  int table = 0;
+  for (const auto& [kind, set] : {std::pair{core::ModelKind::kLinearSvm, &svm_set},
+                                  std::pair{core::ModelKind::kRandomForest, &rf_set}}) {
+    const StoredTraining trained = TrainIntoStore(*store, kind, params, 5, set->executed_ids);
+    const auto [pos, neg] = trained.data_counts;
+    std::cout << "\n"
+              << core::ModelKindName(kind) << " model " << trained.model_id << " trained on "
+              << pos + neg << " picks (" << pos << " success, " << neg << " failure)\n";
+    PickMode mode;
+    mode.training = false;
+    mode.discriminator = trained.trained.model.get();
+    mode.model_id = trained.model_id;
+    const Tally test = RunTrials(*store, runner, mode, o.test, true,
+                                 std::string(core::ModelKindName(kind)) + " test picks");
+    PrintTally(test, "test picks with the " + std::string(core::ModelKindName(kind)));
+    std::cout << "Table " << names[table++] << ": picking experiment, success/failure identified "
+              << "by the model\n"
+              << FormatConfusion(test.confusion, "  ");
+  }
+  std::cout << "\nbaseline success rate without discriminator: "
+            << Percent(baseline.executed > 0
+                           ? std::optional<double>(double(baseline.successes) / baseline.executed)
+                           : std::nullopt)
+            << " (" << baseline.successes << " of " << baseline.executed << ")\n";
+}
+
+void AddRunOptions(CLI::App* c, RunOptions& o) {
+  c->add_option("store", o.store, "Store file")->required();
+  c->add_option("--trials", o.trials, "Trials (each recorded, executed or not)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  c->add_option("--seed", o.seed, "Seed of the piles")->capture_default_str();
+  c->add_option("--part-type", o.part, "Part of the piles (assets/parts)")->capture_default_str();
+  c->add_flag("--fresh-pile", o.fresh_pile,
+              "A new pile for every trial (default: pick each pile until the bin is empty)");
+}
+
+}  // namespace
+
+void RegisterPickCommands(CLI::App& app) {
+  auto c = std::make_shared<RunOptions>();
+  CLI::App* collect = app.add_subcommand(
+      "collect",
+      "Training-mode picks (paper IV-B: no discriminator, choice by stability index) on the "
+      "simulated cell through the live pipeline, every trial into STORE (created if missing)");
+  AddRunOptions(collect, *c);
+  collect->callback([c] { RunCollect(*c); });
+
+  auto p = std::make_shared<RunOptions>();
+  CLI::App* pick = app.add_subcommand(
+      "pick",
+      "Discriminator-mode picks with a stored model; each trial records the model and its "
+      "prediction");
+  AddRunOptions(pick, *p);
+  pick->add_option("--model", p->model, "Model id in STORE (binpick models STORE)")->required();
+  pick->add_flag("--stop-on-predicted-failure", p->stop_on_predicted_failure,
+                 "Record a trial whose best candidate is predicted to fail as skipped instead of "
+                 "executing it");
+  pick->callback([p] { RunPick(*p); });
+
+  auto e = std::make_shared<ExperimentOptions>();
+  CLI::App* experiment = app.add_subcommand(
+      "experiment",
+      "Paper VI on the simulated cell: a baseline without discriminator, training sets for the "
+      "SVM and the random forest, test picks with each; prints Tables I and II");
+  experiment->add_option("store", e->store, "Store file (created if missing)")->required();
+  experiment->add_option("--seed", e->seed, "Seed")->capture_default_str();
+  experiment->add_option("--part-type", e->part, "Part of the piles")->capture_default_str();
+  experiment->add_option("--baseline", e->baseline, "Baseline picks")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  experiment->add_option("--svm-train", e->svm_train, "SVM training picks")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  experiment->add_option("--rf-train", e->rf_train, "RF training picks")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  experiment->add_option("--test", e->test, "Test picks per model")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  experiment->callback([e] { RunExperiment(*e); });
+}
+
+}  // namespace binpick::app

@@ -1,0 +1,173 @@
+#include "app/pick_trials.h"
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <stdexcept>
+
+#include "core/random.h"
+
+namespace binpick::app {
+
+core::PipelineConfig SimPipelineConfig(const sim::SimulatedCell& cell,
+                                       const std::vector<core::GraspRecord>& grasps) {
+  const sim::CellConfig& c = cell.config();
+  core::PipelineConfig p;
+  p.part_mesh = c.part.mesh;
+  p.grasps = grasps;
+  p.gripper = cell.gripper();
+  p.bin_mesh = c.bin.Mesh();
+  p.segmentation.box_inside = {{-c.bin.inner_x / 2, -c.bin.inner_y / 2, 0},
+                               {c.bin.inner_x / 2, c.bin.inner_y / 2, 1}};
+  Eigen::Vector3d e = c.part.mesh.Bounds().Size();
+  std::sort(e.data(), e.data() + 3, std::greater<>());
+  p.segmentation.part_extents = e;
+  p.pose.symmetry.axis_O = c.part.symmetry_axis;
+  return p;
+}
+
+PickTrialRunner::PickTrialRunner(sim::SimulatedCell* cell, const core::PickingPipeline* pipeline,
+                                 std::optional<int64_t> part_id, std::optional<int64_t> gripper_id,
+                                 uint64_t seed)
+    : cell_(cell), pipeline_(pipeline), part_id_(part_id), gripper_id_(gripper_id), seed_(seed) {
+  if (cell_ == nullptr || pipeline_ == nullptr) {
+    throw std::invalid_argument("PickTrialRunner: no cell or no pipeline");
+  }
+}
+
+PickTrial PickTrialRunner::Next(const PickMode& mode) {
+  using Clock = std::chrono::steady_clock;
+  const auto in_bin = cell_->PartsInBin();
+  const bool bin_empty = std::none_of(in_bin.begin(), in_bin.end(), [](bool b) { return b; });
+  if (!pile_seed_ || mode.fresh_pile || bin_empty) {
+    pile_seed_ = core::SplitMix64(seed_ + static_cast<uint64_t>(piles_++));
+    pile_pick_ = 0;
+    if (auto pile = cell_->NewPile(*pile_seed_); !pile) throw std::runtime_error(pile.error());
+  }
+  auto frame = cell_->Capture();
+  if (!frame) throw std::runtime_error(frame.error());
+  const std::vector<core::Pose> truth = cell_->PartPoses();
+  const std::vector<int32_t>& ids = cell_->last_frame().object;
+
+  const core::Decision d =
+      pipeline_->Decide(frame.value(), mode.training, mode.training ? nullptr : mode.discriminator);
+
+  PickTrial trial;
+  storage::TrialRecord& r = trial.record;
+  r.source = storage::TrialSource::kSimulated;
+  r.source_detail = std::string("simulated cell, ") +
+                    (mode.training ? "training mode" : "discriminator mode") +
+                    "; poses: CVFH/CRH + ICP estimates, gated (docs/perception.md)";
+  r.seed = *pile_seed_;
+  r.pile_seed = *pile_seed_;
+  r.pile_pick = pile_pick_++;
+  r.part_id = part_id_;
+  r.gripper_id = gripper_id_;
+  r.mode = mode.training ? storage::TrialMode::kTraining : storage::TrialMode::kDiscriminator;
+  if (!mode.training) r.model_id = mode.model_id;
+  r.depth = frame.value();
+  r.timings = d.timings;
+
+  // ground truth of each segment: the part most of its points belong to (cloud order = the
+  // frame's valid pixels in row order)
+  std::vector<int> pixel_of_point;
+  for (size_t i = 0; i < frame.value().depth.size(); ++i) {
+    if (frame.value().depth[i] > 0) pixel_of_point.push_back(static_cast<int>(i));
+  }
+  std::vector<int> segment_part(d.segments.size(), -1);
+  for (size_t s = 0; s < d.segments.size(); ++s) {
+    storage::SegmentRecord g;
+    g.indices = d.segments[s].indices;
+    std::sort(g.indices.begin(), g.indices.end());
+    g.centroid = d.segments[s].centroid;
+    g.extents = d.segments[s].extents;
+    g.part_sized = d.segments[s].part_sized;
+    std::map<int, int> votes;
+    for (const int i : g.indices)
+      ++votes[ids[static_cast<size_t>(pixel_of_point[static_cast<size_t>(i)])]];
+    int best = 0;
+    for (const auto& [id, n] : votes) {
+      if (n > best) {
+        best = n;
+        segment_part[s] = id;
+      }
+    }
+    r.segments.push_back(std::move(g));
+  }
+  std::vector<int> pose_part;  // the cell's part index of each pose (−1: none)
+  for (const auto& [segment, estimate] : d.poses) {
+    storage::PartPoseRecord p;
+    p.part_id = part_id_;
+    p.X_WO = estimate.X_WO;
+    p.error = estimate.error;
+    p.segment = segment;
+    p.accepted = estimate.accepted;
+    p.inlier_fraction = estimate.inlier_fraction;
+    const int part = segment_part[static_cast<size_t>(segment)];
+    if (part >= 0) p.X_WO_true = truth[static_cast<size_t>(part)];
+    pose_part.push_back(part >= 0 ? part : -1);
+    r.poses.push_back(p);
+  }
+  for (size_t k = 0; k < d.candidates.size(); ++k) {
+    const core::GraspCandidate& c = d.candidates[k];
+    const core::CandidateEvaluation& e = d.selection.candidates[k];
+    storage::CandidateRecord cr;
+    cr.object = c.object;
+    cr.grasp = c.grasp;
+    cr.grasp_W = c.grasp_W;
+    cr.stability = c.stability;
+    cr.subset = e.subset;
+    cr.fate = e.fate;
+    cr.reachable = e.fate != core::CandidateFate::kUnreachable &&
+                   e.fate != core::CandidateFate::kCollidesWithBox &&
+                   e.fate != core::CandidateFate::kLaterSubset;
+    cr.features = e.features;
+    cr.prediction = e.prediction;
+    if (e.prediction) cr.model_id = mode.model_id;
+    cr.joints = d.joints[k];
+    r.candidates.push_back(std::move(cr));
+  }
+  if (!d.chosen) {
+    r.status = storage::TrialStatus::kNothingToPick;
+    pile_seed_.reset();  // the pile is stuck for the pipeline: start a new one next time
+    return trial;
+  }
+  const core::GraspCandidate& pick = d.candidates[static_cast<size_t>(*d.chosen)];
+  r.chosen_candidate = *d.chosen;
+  r.features = d.selection.candidates[static_cast<size_t>(*d.chosen)].features;
+  if (const auto& p = d.selection.candidates[static_cast<size_t>(*d.chosen)].prediction;
+      p && mode.model_id) {
+    r.predictions.push_back({*mode.model_id, *p});
+  }
+  if (d.chosen_predicted_failure && mode.stop_on_predicted_failure) {
+    r.status = storage::TrialStatus::kSkipped;
+    pile_seed_.reset();
+    return trial;
+  }
+  r.executed_grasp = pick.grasp_W;
+  const auto t = Clock::now();
+  auto outcome = cell_->Execute({pick.grasp_W, pose_part[static_cast<size_t>(pick.object)]});
+  if (!outcome) throw std::runtime_error(outcome.error());
+  r.timings.emplace_back("execute", std::chrono::duration<double>(Clock::now() - t).count());
+  trial.executed = true;
+  trial.success = outcome.value().success;
+  r.outcome = trial.success ? storage::Outcome::kSuccess : storage::Outcome::kFailure;
+  r.label = storage::LabelOf(r.outcome);
+  r.contacts = ContactRecords(outcome.value().contacts, pose_part);
+  return trial;
+}
+
+std::vector<storage::ContactRecord> ContactRecords(const std::vector<core::FingerContact>& contacts,
+                                                   const std::vector<int>& part_of_pose) {
+  std::vector<storage::ContactRecord> out;
+  for (const core::FingerContact& c : contacts) {
+    int object = -1;  // a part not among the poses (hidden, or not estimated)
+    for (size_t o = 0; o < part_of_pose.size(); ++o) {
+      if (part_of_pose[o] == c.part) object = static_cast<int>(o);
+    }
+    out.push_back({c.finger, object, std::string(core::PickPhaseName(c.phase)), c.time});
+  }
+  return out;
+}
+
+}  // namespace binpick::app

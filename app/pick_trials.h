@@ -1,0 +1,65 @@
+#pragma once
+/// @file
+/// Picking trials on the simulated cell through the live pipeline (core/pipeline): capture,
+/// decide, execute, and one store record per trial with everything the GUI needs. Piles are
+/// picked until the bin is empty (or, with `fresh_pile`, one pile per trial). The simulator's
+/// ground truth is attached to the record (true poses, the target's identity for judging the
+/// pick) but never seen by the pipeline.
+
+#include <cstdint>
+#include <optional>
+
+#include "core/discriminator.h"
+#include "core/pipeline/picking_pipeline.h"
+#include "core/sim/simulated_cell.h"
+#include "storage/store.h"
+
+namespace binpick::app {
+
+/// How trials choose.
+struct PickMode {
+  bool training = true;                                ///< α = β = 0, by stability index
+  const core::Discriminator* discriminator = nullptr;  ///< discriminator mode; not owned
+  std::optional<int64_t> model_id;                     ///< the discriminator's id in the store
+  bool stop_on_predicted_failure = false;              ///< record as skipped instead of executing
+  bool fresh_pile = false;                             ///< a new pile for every trial
+};
+
+/// One trial's record and what happened.
+struct PickTrial {
+  storage::TrialRecord record;
+  bool executed = false;
+  bool success = false;
+};
+
+/// Runs trials one after the other. Not thread-safe (the cell is not).
+class PickTrialRunner {
+ public:
+  /// @throws std::invalid_argument for null pointers.
+  PickTrialRunner(sim::SimulatedCell* cell, const core::PickingPipeline* pipeline,
+                  std::optional<int64_t> part_id, std::optional<int64_t> gripper_id, uint64_t seed);
+  /// The next trial: on the current pile, or on a new one (from the runner's seed sequence)
+  /// when there is none, the bin is empty, the last trial found nothing to pick or skipped, or
+  /// `mode.fresh_pile`. @throws std::runtime_error when the cell fails.
+  PickTrial Next(const PickMode& mode);
+
+ private:
+  sim::SimulatedCell* cell_;
+  const core::PickingPipeline* pipeline_;
+  std::optional<int64_t> part_id_, gripper_id_;
+  uint64_t seed_;
+  int piles_ = 0;
+  std::optional<uint64_t> pile_seed_;
+  int pile_pick_ = 0;
+};
+
+/// The cell's contacts as store records: each names the trial's pose whose part (the cell's
+/// index, `part_of_pose`) it touched, or −1. The palm's contacts are kept (finger 0).
+std::vector<storage::ContactRecord> ContactRecords(const std::vector<core::FingerContact>& contacts,
+                                                   const std::vector<int>& part_of_pose);
+
+/// The pipeline's configuration for the simulated cell `cell` and a grasp database.
+core::PipelineConfig SimPipelineConfig(const sim::SimulatedCell& cell,
+                                       const std::vector<core::GraspRecord>& grasps);
+
+}  // namespace binpick::app

@@ -1,0 +1,190 @@
+// The live pipeline's commands (collect, pick, experiment), run as a user would, and the store
+// records they write.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "storage/store.h"
+#include "tests/app/cli_runner.h"
+#include "tests/test_dir.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using binpick::storage::Store;
+using binpick::testing::Binpick;
+using binpick::testing::CliRun;
+
+class PickCliTest : public ::testing::Test {
+ protected:
+  std::string P(const std::string& name) const { return (dir_ / name).string(); }
+  std::unique_ptr<Store> Open(const std::string& path) {
+    auto s = Store::Open(path, Store::Mode::kOpenExisting);
+    EXPECT_TRUE(s) << (s ? "" : s.error());
+    return std::move(s).value();
+  }
+  binpick::testing::TestDir test_dir_{"binpick_pickcli_"};
+  const fs::path& dir_ = test_dir_.path();
+};
+
+TEST_F(PickCliTest, CollectRecordsEveryTrialWithWhatTheGuiNeeds) {
+  const CliRun r = Binpick("collect " + P("s.db") + " --trials 4 --seed 3");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("4 trials"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("trials/hour"), std::string::npos) << r.out;
+  auto store = Open(P("s.db"));
+  ASSERT_EQ(store->TrialCount(), 4);
+  EXPECT_TRUE(store->CheckIntegrity()) << store->CheckIntegrity().error();
+  int executed = 0, with_poses = 0;
+  for (int64_t id = 1; id <= 4; ++id) {
+    const auto t = store->LoadTrial(id);
+    ASSERT_TRUE(t);
+    EXPECT_EQ(t->mode, binpick::storage::TrialMode::kTraining);
+    ASSERT_TRUE(t->depth);
+    EXPECT_FALSE(t->segments.empty());
+    ASSERT_TRUE(t->pile_seed);
+    EXPECT_EQ(t->seed, t->pile_seed);
+    ASSERT_FALSE(t->timings.empty());
+    EXPECT_EQ(t->timings.front().first, "cloud");
+    with_poses += !t->poses.empty();
+    for (const auto& p : t->poses) {
+      ASSERT_TRUE(p.segment);
+      EXPECT_LT(*p.segment, static_cast<int>(t->segments.size()));
+      EXPECT_EQ(p.accepted, p.error <= 0.007 && p.accepted);  // accepted implies the paper's gate
+    }
+    for (const auto& c : t->candidates) {
+      EXPECT_TRUE(t->poses[static_cast<size_t>(c.object)].accepted);  // only from accepted poses
+      if (c.fate == binpick::core::CandidateFate::kChosen ||
+          c.fate == binpick::core::CandidateFate::kLowerIndex) {
+        EXPECT_EQ(c.joints.size(), 6u);  // the arm reached it
+        EXPECT_TRUE(c.features);
+      }
+    }
+    if (t->status == binpick::storage::TrialStatus::kExecuted) {
+      ++executed;
+      ASSERT_TRUE(t->chosen_candidate);
+      EXPECT_NE(t->outcome, binpick::storage::Outcome::kUnknown);
+      EXPECT_TRUE(t->features);
+    } else {
+      EXPECT_EQ(t->status, binpick::storage::TrialStatus::kNothingToPick);
+      EXPECT_EQ(t->outcome, binpick::storage::Outcome::kUnknown);
+    }
+  }
+  EXPECT_GE(with_poses, 1);
+  // the same pile is picked again after a pick; a new pile starts after nothing-to-pick
+  const auto t2 = store->LoadTrial(2);
+  const auto t1 = store->LoadTrial(1);
+  if (t1->status == binpick::storage::TrialStatus::kExecuted) {
+    EXPECT_EQ(t2->pile_seed, t1->pile_seed);
+    EXPECT_EQ(*t2->pile_pick, *t1->pile_pick + 1);
+  } else {
+    EXPECT_NE(t2->pile_seed, t1->pile_seed);
+    EXPECT_EQ(*t2->pile_pick, 0);
+  }
+  // the same seed gives the same trials
+  ASSERT_EQ(Binpick("collect " + P("again.db") + " --trials 4 --seed 3").code, 0);
+  auto again = Open(P("again.db"));
+  for (int64_t id = 1; id <= 4; ++id) {
+    const auto a = store->LoadTrial(id), b = again->LoadTrial(id);
+    EXPECT_EQ(a->status, b->status) << id;
+    EXPECT_EQ(a->outcome, b->outcome) << id;
+    EXPECT_EQ(a->candidates.size(), b->candidates.size()) << id;
+    EXPECT_EQ(a->chosen_candidate, b->chosen_candidate) << id;
+  }
+}
+
+TEST_F(PickCliTest, FreshPileStartsANewPileEveryTrial) {
+  ASSERT_EQ(Binpick("collect " + P("f.db") + " --trials 3 --seed 5 --fresh-pile").code, 0);
+  auto store = Open(P("f.db"));
+  const auto a = store->LoadTrial(1), b = store->LoadTrial(2), c = store->LoadTrial(3);
+  EXPECT_NE(a->pile_seed, b->pile_seed);
+  EXPECT_NE(b->pile_seed, c->pile_seed);
+  EXPECT_EQ(*c->pile_pick, 0);
+}
+
+TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
+  const CliRun r = Binpick("experiment " + P("e.db") +
+                           " --seed 2 --baseline 2 --svm-train 8 --rf-train 8 --test 2");
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_NE(r.out.find("Table I (linear SVM)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Table II (random forest)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("baseline success rate without discriminator"), std::string::npos);
+  auto store = Open(P("e.db"));
+  const auto models = store->ListModels();
+  ASSERT_EQ(models.size(), 2u);
+  EXPECT_EQ(models[0].training_size, 8);
+  // discriminator-mode trials name their model and carry its prediction
+  int with_model = 0;
+  for (const auto& row : store->ListTrials({})) {
+    const auto t = store->LoadTrial(row.id, false);
+    if (t->mode != binpick::storage::TrialMode::kDiscriminator) continue;
+    ++with_model;
+    ASSERT_TRUE(t->model_id);
+    if (t->status == binpick::storage::TrialStatus::kExecuted) {
+      bool by_its_model = false;
+      for (const auto& p : t->predictions) by_its_model |= p.model_id == *t->model_id;
+      EXPECT_TRUE(by_its_model) << "trial " << row.id;
+    }
+  }
+  EXPECT_GE(with_model, 4);
+  const std::string id = std::to_string(models[0].id);
+  const CliRun pick = Binpick("pick " + P("e.db") + " --model " + id +
+                              " --trials 2 --seed 9 --stop-on-predicted-failure");
+  ASSERT_EQ(pick.code, 0) << pick.err;
+  EXPECT_NE(pick.out.find("pick with model " + id), std::string::npos) << pick.out;
+  // learning curves from the same store: one row per size that fits, three models
+  const CliRun curve = Binpick("learning-curve " + P("e.db") + " --sizes 5,10,1000 --repeats 2");
+  ASSERT_EQ(curve.code, 0) << curve.err;
+  EXPECT_NE(curve.out.find("| 5 |"), std::string::npos) << curve.out;
+  EXPECT_NE(curve.out.find("| 10 |"), std::string::npos) << curve.out;
+  EXPECT_EQ(curve.out.find("| 1000 |"), std::string::npos) << curve.out;  // more than the pool
+  EXPECT_NE(curve.out.find("RF 10x10 (100-D)"), std::string::npos);
+  EXPECT_EQ(Binpick("learning-curve " + P("e.db") + " --part-type flanged_shaft").code, 1);
+  const CliRun bad = Binpick("pick " + P("e.db") + " --model 99 --trials 1");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("99"), std::string::npos) << bad.err;
+}
+
+TEST_F(PickCliTest, CtrlCEndsAfterTheCurrentTrialWithNothingLost) {
+  const std::string store = P("c.db");
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::execl(BINPICK_EXE, BINPICK_EXE, "collect", store.c_str(), "--trials", "100", "--seed", "4",
+            static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // wait for the first trial to land, then interrupt
+  for (int i = 0; i < 600; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    auto s = Store::Open(store, Store::Mode::kOpenExisting);
+    if (s && s.value()->TrialCount() >= 1) break;
+  }
+  ::kill(pid, SIGINT);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  auto s = Open(store);
+  EXPECT_GE(s->TrialCount(), 1);
+  EXPECT_LT(s->TrialCount(), 100);
+  EXPECT_TRUE(s->CheckIntegrity()) << s->CheckIntegrity().error();
+}
+
+TEST_F(PickCliTest, BadArgumentsAreClearErrors) {
+  EXPECT_EQ(Binpick("collect").code, 2);  // the store is required
+  EXPECT_EQ(Binpick("collect " + P("z.db") + " --trials 0").code, 2);
+  const CliRun part = Binpick("collect " + P("z.db") + " --trials 1 --part-type gear");
+  EXPECT_EQ(part.code, 1);
+  EXPECT_NE(part.err.find("gear"), std::string::npos) << part.err;
+  EXPECT_FALSE(fs::exists(P("z.db")));  // nothing written for bad input
+}
+
+}  // namespace
