@@ -30,6 +30,7 @@ find_package(TBB REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(storage)
+add_subdirectory(render)
 add_subdirectory(app)
 
 if(BINPICK_BUILD_TESTS)

@@ -1,4 +1,4 @@
-# binpick: the command line. Depends on core and storage.
+# binpick: the command line. Depends on core, storage and render.
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
@@ -8,17 +8,20 @@ add_library(binpick_app_lib STATIC
   cmd_features.cc
   cmd_learn.cc
   cmd_pick.cc
+  cmd_render.cc
   cmd_sim.cc
   cmd_store.cc
   cmd_synth.cc
   common.cc
   learning.cc
   pick_trials.cc
+  render_util.cc
+  report.cc
   sim_trials.cc
   sim_util.cc
 )
 target_include_directories(binpick_app_lib PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(binpick_app_lib PUBLIC binpick_core binpick_pipeline binpick_sim binpick_storage CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(binpick_app_lib PUBLIC binpick_core binpick_pipeline binpick_render binpick_sim binpick_storage CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(binpick_app_lib PRIVATE BINPICK_SOURCE_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
 binpick_set_warnings(binpick_app_lib)
 

@@ -46,6 +46,36 @@ std::unique_ptr<core::Discriminator> LoadStoredModel(const Store& store, int64_t
   }
 }
 
+storage::TrialFilter MakeFilter(const std::string& label, const std::string& outcome,
+                                const std::string& predicted, const std::string& source,
+                                int64_t model) {
+  storage::TrialFilter f;
+  if (!label.empty()) {
+    f.label = storage::ParseLabel(label);
+    if (!f.label)
+      throw std::invalid_argument("--label must be success, failure or unlabelled, got " + label);
+  }
+  if (!outcome.empty()) {
+    f.outcome = storage::ParseOutcome(outcome);
+    if (!f.outcome)
+      throw std::invalid_argument("--outcome must be success, failure or unknown, got " + outcome);
+  }
+  if (!predicted.empty()) {
+    if (predicted != "success" && predicted != "failure") {
+      throw std::invalid_argument("--predicted must be success or failure, got " + predicted);
+    }
+    f.predicted_success = predicted == "success";
+  }
+  if (!source.empty()) {
+    f.source = storage::ParseSource(source);
+    if (!f.source)
+      throw std::invalid_argument("--source must be simulated, real, imported or synthetic, got " +
+                                  source);
+  }
+  if (model > 0) f.model_id = model;
+  return f;
+}
+
 namespace {
 
 nlohmann::ordered_json PoseJson(const core::Pose& X) {
@@ -181,13 +211,7 @@ void RunImport(const ImportOptions& o) {
         if (!pose.part_id)
           throw std::invalid_argument(o.meta + ": no part named " + name + " in the store");
         const auto stored = store->PartMesh(*pose.part_id);
-        const std::filesystem::path tmp =
-            std::filesystem::temp_directory_path() /
-            ("binpick_part_" + std::to_string(::getpid()) + "." + stored->first);
-        if (auto w = storage::WriteFileAtomic(tmp, stored->second); !w)
-          throw std::runtime_error(w.error());
-        auto read = storage::ReadMesh(tmp);
-        std::filesystem::remove(tmp);
+        auto read = storage::ParseMesh(stored->first, stored->second);
         if (!read) throw std::runtime_error("stored part " + name + ": " + read.error());
         mesh = std::move(read).value();
       } else if (target.contains("mesh")) {
@@ -289,36 +313,6 @@ struct TrialsOptions {
   int64_t model = 0;
   bool json = false;
 };
-
-storage::TrialFilter MakeFilter(const std::string& label, const std::string& outcome,
-                                const std::string& predicted, const std::string& source,
-                                int64_t model) {
-  storage::TrialFilter f;
-  if (!label.empty()) {
-    f.label = storage::ParseLabel(label);
-    if (!f.label)
-      throw std::invalid_argument("--label must be success, failure or unlabelled, got " + label);
-  }
-  if (!outcome.empty()) {
-    f.outcome = storage::ParseOutcome(outcome);
-    if (!f.outcome)
-      throw std::invalid_argument("--outcome must be success, failure or unknown, got " + outcome);
-  }
-  if (!predicted.empty()) {
-    if (predicted != "success" && predicted != "failure") {
-      throw std::invalid_argument("--predicted must be success or failure, got " + predicted);
-    }
-    f.predicted_success = predicted == "success";
-  }
-  if (!source.empty()) {
-    f.source = storage::ParseSource(source);
-    if (!f.source)
-      throw std::invalid_argument("--source must be simulated, real, imported or synthetic, got " +
-                                  source);
-  }
-  if (model > 0) f.model_id = model;
-  return f;
-}
 
 void RunTrials(const TrialsOptions& o) {
   auto store = OpenStore(o.store);

@@ -21,6 +21,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterDemoCommand(app);
   binpick::app::RegisterPickCommands(app);
   binpick::app::RegisterCurveCommand(app);
+  binpick::app::RegisterRenderCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

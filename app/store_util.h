@@ -17,6 +17,11 @@ namespace binpick::app {
 std::unique_ptr<storage::Store> OpenStore(const std::string& path);
 /// The name recorded with a label change: `by` when set, else $USER, else "unknown".
 std::string WhoIs(const std::string& by);
+/// A trial filter from the command line's --label, --outcome, --predicted, --source and
+/// --model texts (empty: no filter). @throws std::invalid_argument naming a bad value.
+storage::TrialFilter MakeFilter(const std::string& label, const std::string& outcome,
+                                const std::string& predicted, const std::string& source,
+                                int64_t model);
 /// The store's model `id` as a discriminator. @throws std::runtime_error for an unknown id or
 ///   damaged bytes.
 std::unique_ptr<core::Discriminator> LoadStoredModel(const storage::Store& store, int64_t id);

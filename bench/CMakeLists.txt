@@ -17,3 +17,7 @@ binpick_set_warnings(binpick_sim_bench)
 add_executable(binpick_pose_bench pose_bench.cc)
 target_link_libraries(binpick_pose_bench PRIVATE binpick_core binpick_perception binpick_sim)
 binpick_set_warnings(binpick_pose_bench)
+
+add_executable(binpick_render_bench render_bench.cc)
+target_link_libraries(binpick_render_bench PRIVATE binpick_app_lib)
+binpick_set_warnings(binpick_render_bench)

@@ -4,7 +4,10 @@
 /// and PLY clouds through PCL's readers; STL and PLY meshes through VTK's. PCL and VTK stay in
 /// the .cc files.
 
+#include <cstdint>
 #include <filesystem>
+#include <span>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -25,6 +28,10 @@ core::Result<core::Unit> WriteCloudPcd(const std::filesystem::path& path,
 
 /// Reads a triangle mesh from .stl (ascii or binary) or .ply; polygons are triangulated.
 core::Result<core::TriangleMesh> ReadMesh(const std::filesystem::path& path);
+
+/// Parses mesh bytes as stored in a trial store (`format` "stl" or "ply"); an error value for
+/// an unknown format or bytes that do not parse.
+core::Result<core::TriangleMesh> ParseMesh(std::string_view format, std::span<const uint8_t> bytes);
 
 /// Writes a binary STL file.
 core::Result<core::Unit> WriteMeshStl(const std::filesystem::path& path,

@@ -25,7 +25,7 @@ void AppendBytes(png_structp png, png_bytep data, png_size_t n) {
 }
 void NoFlush(png_structp) {}
 [[noreturn]] void PngError(png_structp, png_const_charp message) {
-  throw std::runtime_error(std::string("libpng could not encode a depth PNG: ") + message);
+  throw std::runtime_error(std::string("libpng could not encode a PNG: ") + message);
 }
 void PngWarning(png_structp, png_const_charp) {}
 
@@ -156,6 +156,37 @@ std::vector<uint8_t> EncodeRgbPng(int width, int height, std::span<const uint8_t
   }
   std::vector<uint8_t> out;
   cv::imencode(".png", bgr, out);
+  return out;
+}
+
+std::vector<uint8_t> EncodeRgbaPng(int width, int height, std::span<const uint8_t> rgba,
+                                   int level) {
+  BINPICK_THROW_UNLESS(
+      width > 0 && height > 0 && rgba.size() == static_cast<size_t>(width) * height * 4,
+      "RGBA image of " << width << "x" << height << " needs "
+                       << static_cast<size_t>(width) * height * 4 << " bytes, got " << rgba.size());
+  std::vector<uint8_t> out;
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, PngError, PngWarning);
+  BINPICK_DEMAND(png != nullptr);
+  png_infop info = png_create_info_struct(png);
+  struct Guard {
+    png_structp* png;
+    png_infop* info;
+    ~Guard() { png_destroy_write_struct(png, info); }
+  } guard{&png, &info};
+  png_set_write_fn(png, &out, AppendBytes, NoFlush);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,
+               PNG_COLOR_TYPE_RGB_ALPHA, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+               PNG_FILTER_TYPE_DEFAULT);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_UP | PNG_FILTER_SUB);
+  png_set_compression_level(png, std::clamp(level, 0, 9));
+  png_write_info(png, info);
+  std::vector<png_bytep> rows(static_cast<size_t>(height));
+  for (int y = 0; y < height; ++y)
+    rows[static_cast<size_t>(y)] =
+        const_cast<png_bytep>(rgba.data()) + static_cast<size_t>(y) * width * 4;
+  png_write_image(png, rows.data());
+  png_write_end(png, nullptr);
   return out;
 }
 

@@ -1,6 +1,10 @@
 // The one translation unit of storage that includes VTK.
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cctype>
+#include <string>
 #include <system_error>
 
 #include <vtkCellArray.h>
@@ -16,6 +20,7 @@
 #include <vtkTriangleFilter.h>
 
 #include "storage/cloud_io.h"
+#include "storage/file_io.h"
 
 namespace binpick::storage {
 
@@ -73,6 +78,23 @@ Result<core::TriangleMesh> ReadMesh(const std::filesystem::path& path) {
   }
   if (mesh.faces.empty()) return R::Error("mesh " + path.string() + " has no triangles");
   return R::Ok(std::move(mesh));
+}
+
+Result<core::TriangleMesh> ParseMesh(std::string_view format, std::span<const uint8_t> bytes) {
+  using R = Result<core::TriangleMesh>;
+  if (format != "stl" && format != "ply")
+    return R::Error("mesh format '" + std::string(format) + "' is neither stl nor ply");
+  // VTK 9.1's STL reader reads files only: go through a private temporary file
+  static std::atomic<int> counter{0};
+  const std::filesystem::path tmp =
+      std::filesystem::temp_directory_path() /
+      ("binpick_mesh_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + "." +
+       std::string(format));
+  if (auto w = WriteFileAtomic(tmp, bytes); !w) return R::Error(w.error());
+  auto mesh = ReadMesh(tmp);
+  std::error_code ec;
+  std::filesystem::remove(tmp, ec);
+  return mesh;
 }
 
 Result<Unit> WriteMeshStl(const std::filesystem::path& path, const core::TriangleMesh& mesh) {

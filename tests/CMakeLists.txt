@@ -39,9 +39,11 @@ binpick_add_test(sim_tests sim/pose_estimation_test.cc sim/segmentation_test.cc
                  sim/simulated_cell_test.cc)
 find_package(mujoco REQUIRED)
 target_link_libraries(sim_tests PRIVATE binpick_sim binpick_perception mujoco::mujoco)
+binpick_add_test(render_tests render/render_test.cc)
+target_link_libraries(render_tests PRIVATE binpick_render)
 binpick_add_test(app_tests app/cli_test.cc app/pick_cli_test.cc app/sim_cli_test.cc
-                 app/store_cli_test.cc)
+                 app/store_cli_test.cc app/render_cli_test.cc)
 find_package(nlohmann_json REQUIRED)
-target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3)
+target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(app_tests binpick)

@@ -1,0 +1,141 @@
+#include "app/render_util.h"
+
+#include <imgui.h>
+
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+#include "app/commands.h"
+#include "core/sim/simulated_cell.h"
+#include "storage/cloud_io.h"
+
+namespace binpick::app {
+
+TrialAssetCache::TrialAssetCache(const storage::Store& store)
+    : store_(store),
+      bin_(sim::BinModel{}.Pieces()) {}
+
+render::TrialAssets TrialAssetCache::For(const storage::TrialRecord& trial) {
+  render::TrialAssets a;
+  std::optional<int64_t> part = trial.part_id;
+  if (!part)
+    for (const auto& p : trial.poses)
+      if (p.part_id) part = p.part_id;
+  if (part) {
+    auto it = meshes_.find(*part);
+    if (it == meshes_.end()) {
+      std::shared_ptr<const core::TriangleMesh> mesh;
+      if (const auto stored = store_.PartMesh(*part)) {
+        auto parsed = storage::ParseMesh(stored->first, stored->second);
+        if (!parsed)
+          throw std::runtime_error("part " + std::to_string(*part) + ": " + parsed.error());
+        mesh = std::make_shared<const core::TriangleMesh>(std::move(parsed).value());
+      }
+      it = meshes_.emplace(*part, mesh).first;
+    }
+    a.part_mesh = it->second;
+  }
+  if (trial.gripper_id) {
+    auto it = grippers_.find(*trial.gripper_id);
+    if (it == grippers_.end()) {
+      auto g = store_.LoadGripper(*trial.gripper_id);
+      it = grippers_.emplace(*trial.gripper_id, g ? *g : LoadGripper("")).first;
+    }
+    a.gripper = it->second;
+  } else {
+    a.gripper = LoadGripper("");
+  }
+  const core::FeatureLayout layout = store_.layout();
+  a.features.bins_y = layout.bins_y;
+  a.features.bins_z = layout.bins_z;
+  a.features.bin_width_y = layout.bin_width_y;
+  a.features.bin_width_z = layout.bin_width_z;
+  if (trial.source == storage::TrialSource::kSimulated) a.bin = bin_;
+  return a;
+}
+
+std::unique_ptr<render::HeadlessUi> MakeHeadlessUi() {
+  auto ui = render::HeadlessUi::Create();
+  if (!ui) throw std::runtime_error("cannot render headless: " + ui.error());
+  return std::move(ui).value();
+}
+
+namespace {
+
+std::string Caption(const storage::TrialRecord& t, const render::TrialScene& scene) {
+  std::ostringstream o;
+  o << "trial " << t.id << "  |  " << storage::SourceName(t.source);
+  if (t.mode) o << ", " << storage::TrialModeName(*t.mode);
+  o << ", " << storage::TrialStatusName(t.status) << "  |  outcome "
+    << storage::OutcomeName(t.outcome) << ", label " << storage::LabelName(t.label);
+  if (t.features) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "\nn = %d   sum h = %.4f m   sum d = %.4f m   (%d target points removed)",
+                  t.features->n, t.features->sum_h, t.features->sum_d, scene.target);
+    o << buf;
+  }
+  for (const auto& p : t.predictions) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "\nmodel %lld: %s (score %.3f)",
+                  static_cast<long long>(p.model_id), p.prediction.success ? "success" : "failure",
+                  p.prediction.score);
+    o << buf;
+  }
+  return o.str();
+}
+
+}  // namespace
+
+PreparedTrial PrepareTrial(storage::Store& store, TrialAssetCache& assets, int64_t trial_id,
+                           const render::TrialSceneOptions& options) {
+  auto trial = store.LoadTrial(trial_id, false);
+  if (!trial)
+    throw std::invalid_argument("no trial " + std::to_string(trial_id) + " in " +
+                                store.path().string());
+  auto cloud = store.LoadCloud(trial_id);
+  if (!cloud) throw std::runtime_error(cloud.error());
+  PreparedTrial p;
+  p.scene = render::BuildTrialScene(*trial, cloud.value(), assets.For(*trial), options);
+  p.trial = std::move(*trial);
+  return p;
+}
+
+render::Image TrialSnapshot(render::HeadlessUi& ui, storage::Store& store,
+                            TrialAssetCache& assets, int64_t trial_id,
+                            const SnapshotOptions& o) {
+  return DrawTrial(ui, PrepareTrial(store, assets, trial_id, o.scene), o);
+}
+
+render::Image DrawTrial(render::HeadlessUi& ui, const PreparedTrial& prepared,
+                        const SnapshotOptions& o) {
+  const render::TrialScene& scene = prepared.scene;
+  const render::OrbitCamera camera =
+      render::TrialCamera(scene, o.view, static_cast<double>(o.width) / o.height);
+  const unsigned texture = ui.renderer().Draw(scene.scene, camera, o.width, o.height);
+  if (!o.overlay) return ui.renderer().ReadBack();
+  const std::string caption = Caption(prepared.trial, scene);
+  const auto legend = render::TrialLegend(o.scene);  const float w = static_cast<float>(o.width), h = static_cast<float>(o.height);
+  return ui.Frame(o.width, o.height, [&] {
+    ImDrawList* dl = ImGui::GetBackgroundDrawList();
+    dl->AddImage(render::TextureId(texture), ImVec2(0, 0), ImVec2(w, h), ImVec2(0, 1),
+                 ImVec2(1, 0));
+    const ImVec2 size = ImGui::CalcTextSize(caption.c_str());
+    dl->AddRectFilled(ImVec2(6, 6), ImVec2(18 + size.x, 18 + size.y), IM_COL32(0, 0, 0, 150), 3);
+    dl->AddText(ImVec2(12, 12), IM_COL32(240, 240, 240, 255), caption.c_str());
+    const float fh = ImGui::GetFontSize();
+    float lw = 0;
+    for (const auto& e : legend) lw = std::max(lw, ImGui::CalcTextSize(e.name.c_str()).x);
+    const float x0 = w - lw - 40, y0 = h - 12 - fh * static_cast<float>(legend.size()) - 8;
+    dl->AddRectFilled(ImVec2(x0 - 6, y0 - 6), ImVec2(w - 6, h - 6), IM_COL32(0, 0, 0, 150), 3);
+    float y = y0;
+    for (const auto& e : legend) {
+      dl->AddRectFilled(ImVec2(x0, y + 3), ImVec2(x0 + 12, y + fh - 3),
+                        ImGui::ColorConvertFloat4ToU32(ImVec4(e.color.r, e.color.g, e.color.b, 1)));
+      dl->AddText(ImVec2(x0 + 20, y), IM_COL32(235, 235, 235, 255), e.name.c_str());
+      y += fh;
+    }
+  }, 1);
+}
+
+}  // namespace binpick::app

@@ -1,0 +1,60 @@
+#pragma once
+/// @file
+/// What the snapshot, report and GUI commands share: a store's trials as scenes and pictures.
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "render/headless_ui.h"
+#include "render/trial_scene.h"
+#include "storage/store.h"
+
+namespace binpick::app {
+
+/// The constant inputs of trial scenes from one store (part meshes and grippers read once).
+class TrialAssetCache {
+ public:
+  explicit TrialAssetCache(const storage::Store& store);
+  /// The trial's part mesh (from the store), gripper (the store's, else the default), the
+  /// store's feature layout, and the simulated cell's bin for simulated trials.
+  /// @throws std::runtime_error if the stored mesh does not parse.
+  render::TrialAssets For(const storage::TrialRecord& trial);
+
+ private:
+  const storage::Store& store_;
+  std::map<int64_t, std::shared_ptr<const core::TriangleMesh>> meshes_;
+  std::map<int64_t, core::GripperModel> grippers_;
+  std::vector<core::Box> bin_;  // the simulated cell's (trials record no bin)
+};
+
+/// How a snapshot looks.
+struct SnapshotOptions {
+  render::ViewPreset view = render::ViewPreset::kFront;
+  int width = 1024, height = 768;
+  render::TrialSceneOptions scene;
+  bool overlay = true;  ///< the caption (trial, outcome, features, predictions) and legend
+};
+
+/// A trial loaded with its cloud and built into a scene, ready to draw from any view.
+struct PreparedTrial {
+  storage::TrialRecord trial;  ///< without sensor data
+  render::TrialScene scene;
+};
+/// Loads trial `trial_id` and builds its scene.
+/// @throws std::invalid_argument for an unknown trial id; std::runtime_error for damaged data.
+PreparedTrial PrepareTrial(storage::Store& store, TrialAssetCache& assets, int64_t trial_id,
+                           const render::TrialSceneOptions& options);
+/// The prepared trial drawn from `options.view` at options' size, with the overlay when
+/// asked (options.scene is not used: the scene is built).
+render::Image DrawTrial(render::HeadlessUi& ui, const PreparedTrial& prepared,
+                        const SnapshotOptions& options);
+/// PrepareTrial then DrawTrial.
+render::Image TrialSnapshot(render::HeadlessUi& ui, storage::Store& store,
+                            TrialAssetCache& assets, int64_t trial_id,
+                            const SnapshotOptions& options);
+
+/// Creates the headless UI. @throws std::runtime_error with EGL's reason.
+std::unique_ptr<render::HeadlessUi> MakeHeadlessUi();
+
+}  // namespace binpick::app

@@ -1,0 +1,47 @@
+#pragma once
+/// @file
+/// Dear ImGui frames drawn with no display: the report's charts and the GUI's headless
+/// snapshots come from the same ImGui code as the window. Owns a HeadlessContext, an ImGui
+/// context with binpick's style, ImGui's OpenGL3 backend and a Renderer on that context.
+#include <functional>
+#include <memory>
+
+#include "core/result.h"
+#include "render/gl_context.h"
+#include "render/image.h"
+#include "render/renderer.h"
+
+namespace binpick::render {
+
+/// binpick's ImGui look, for the window and headless alike: DejaVu Sans at `font_px` (ImGui's
+/// built-in font when the file is missing), dark colours. Call after ImGui::CreateContext.
+void ApplyImGuiStyle(float font_px = 15);
+
+/// Off-screen ImGui frames. One per thread; it makes its context current on creation.
+class HeadlessUi {
+ public:
+  /// An error value when no headless OpenGL 3.3 context can be made (see HeadlessContext).
+  static core::Result<std::unique_ptr<HeadlessUi>> Create(float font_px = 15);
+  ~HeadlessUi();
+  HeadlessUi(const HeadlessUi&) = delete;
+  HeadlessUi& operator=(const HeadlessUi&) = delete;
+
+  /// The 3D renderer on this context (its textures can be drawn with ImGui::Image or
+  /// AddImage, v flipped).
+  Renderer& renderer();
+  /// Runs `frames` ImGui frames of width × height pixels, each calling `draw` between
+  /// NewFrame and Render (with a fixed 1/60 s time step and no input), and returns the last
+  /// frame's pixels. Windows that size themselves need two frames to settle.
+  /// @throws std::invalid_argument for a size outside 1…8192 or frames < 1.
+  Image Frame(int width, int height, const std::function<void()>& draw, int frames = 2);
+
+ private:
+  struct Impl;
+  explicit HeadlessUi(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The ImTextureID of a GL texture name (for ImGui::Image with a Renderer's texture).
+void* TextureId(unsigned gl_texture);
+
+}  // namespace binpick::render

@@ -1,0 +1,380 @@
+// The render library: camera math and scene building without pixels; the renderer, charts and
+// headless frames against golden images (a tolerance absorbs nothing but rounding: the same
+// input gives the same pixels on this machine, which one test checks exactly).
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <numbers>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <imgui.h>
+
+#include "core/geometry.h"
+#include "render/camera.h"
+#include "render/charts.h"
+#include "render/headless_ui.h"
+#include "render/image.h"
+#include "render/renderer.h"
+#include "render/scene.h"
+#include "render/trial_scene.h"
+#include "tests/test_dir.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using binpick::core::Box;
+using binpick::core::Pose;
+using namespace binpick::render;
+
+// Projects a world point to normalised device coordinates.
+Eigen::Vector3d Ndc(const OrbitCamera& c, double aspect, const Eigen::Vector3d& p) {
+  const Eigen::Vector4f h = c.Projection(aspect) * c.View() * p.cast<float>().homogeneous();
+  return (h.head<3>() / h.w()).cast<double>();
+}
+
+TEST(CameraTest, FitKeepsEveryCornerInViewForEachPreset) {
+  const Box box{{-0.1, -0.07, 0}, {0.1, 0.07, 0.09}};
+  for (const ViewPreset v : {ViewPreset::kTop, ViewPreset::kFront, ViewPreset::kGrasp}) {
+    for (const double aspect : {4.0 / 3, 0.5, 2.0}) {
+      const OrbitCamera c = OrbitCamera::Fit(box, v, aspect);
+      double extreme = 0;
+      for (int i = 0; i < 8; ++i) {
+        const Eigen::Vector3d corner(i & 1 ? box.hi.x() : box.lo.x(), i & 2 ? box.hi.y() : box.lo.y(),
+                                     i & 4 ? box.hi.z() : box.lo.z());
+        const Eigen::Vector3d n = Ndc(c, aspect, corner);
+        EXPECT_LE(std::abs(n.x()), 1.0) << ViewPresetName(v) << " aspect " << aspect;
+        EXPECT_LE(std::abs(n.y()), 1.0) << ViewPresetName(v) << " aspect " << aspect;
+        EXPECT_GT(n.z(), -1.0);
+        EXPECT_LT(n.z(), 1.0);
+        extreme = std::max({extreme, std::abs(n.x()), std::abs(n.y())});
+      }
+      // fitted, not merely inside: some corner is near the border (the fit leaves 4 %)
+      EXPECT_GT(extreme, 0.9) << ViewPresetName(v) << " aspect " << aspect;
+    }
+  }
+  EXPECT_THROW(OrbitCamera::Fit(Box{{1, 0, 0}, {0, 0, 0}}, ViewPreset::kTop, 1), std::invalid_argument);
+  EXPECT_THROW(OrbitCamera::Fit(box, ViewPreset::kTop, 0), std::invalid_argument);
+}
+
+TEST(CameraTest, TopViewLooksStraightDownWithImageXAlongWorldX) {
+  const OrbitCamera c = OrbitCamera::Fit(Box{{-1, -1, 0}, {1, 1, 0}}, ViewPreset::kTop, 1);
+  const Eigen::Matrix3d a = c.Axes();
+  EXPECT_NEAR(a.col(2).z(), -1, 1e-4);  // forward is down
+  EXPECT_NEAR(a.col(0).x(), 1, 1e-12);  // right is +x
+  EXPECT_GT(Ndc(c, 1, {0.5, 0, 0}).x(), 0);
+  EXPECT_GT(Ndc(c, 1, {0, 0.5, 0}).y(), 0);  // +y is up in the image
+}
+
+TEST(CameraTest, OrbitClampsPitchAndPanMovesTheTargetInTheViewPlane) {
+  OrbitCamera c;
+  c.Orbit(0, 1e6);
+  EXPECT_NEAR(c.pitch, 89.5 * std::numbers::pi / 180, 1e-12);
+  c.Orbit(0, -1e6);
+  EXPECT_NEAR(c.pitch, -89.5 * std::numbers::pi / 180, 1e-12);
+  OrbitCamera p;
+  const Eigen::Vector3d before = p.target;
+  const Eigen::Vector3d forward = p.Axes().col(2);
+  p.Pan(100, -40, 600);
+  EXPECT_GT((p.target - before).norm(), 0);
+  EXPECT_NEAR((p.target - before).dot(forward), 0, 1e-12);
+  // dragging right moves the scene right: the target moves left
+  EXPECT_LT((p.target - before).dot(p.Axes().col(0)), 0);
+  EXPECT_THROW(p.Pan(1, 1, 0), std::invalid_argument);
+}
+
+TEST(CameraTest, ZoomKeepsThePointUnderTheCursorInPlace) {
+  OrbitCamera c;
+  c.target = {0.1, 0.0, 0.05};
+  c.distance = 0.6;
+  const double w = 800, h = 600;
+  const auto [origin, dir] = c.Ray(620, 150, w, h);
+  const Eigen::Vector3d under = origin + 0.55 * dir;  // a point on the cursor's ray
+  const Eigen::Vector3d before = Ndc(c, w / h, under);
+  c.Zoom(2, under);
+  EXPECT_NEAR(c.distance, 0.6 * 0.85 * 0.85, 1e-12);
+  const Eigen::Vector3d after = Ndc(c, w / h, under);
+  EXPECT_NEAR(after.x(), before.x(), 1e-5);
+  EXPECT_NEAR(after.y(), before.y(), 1e-5);
+}
+
+TEST(CameraTest, RayThroughTheCentreHitsTheTarget) {
+  OrbitCamera c;
+  c.target = {0.2, -0.1, 0.3};
+  const auto [o, d] = c.Ray(399.5, 299.5, 800, 600);
+  EXPECT_NEAR((o + c.distance * d - c.target).norm(), 0, 1e-9);
+  EXPECT_THROW(c.Ray(0, 0, 0, 10), std::invalid_argument);
+}
+
+TEST(SceneTest, BoundsAxesAndEdges) {
+  Scene s;
+  EXPECT_THROW(s.Bounds(), std::invalid_argument);
+  s.points.push_back({"p", {{1, 2, 3}, {-1, 0, 0}}, {}, 2});
+  Pose X = Pose::Identity();
+  X.translation() = Eigen::Vector3d(0, 0, 5);
+  s.boxes.push_back({"b", Box{{0, 0, 0}, {1, 1, 1}}, X});
+  const Box b = s.Bounds();
+  EXPECT_EQ(b.lo, Eigen::Vector3d(-1, 0, 0));
+  EXPECT_EQ(b.hi, Eigen::Vector3d(1, 2, 6));
+  EXPECT_EQ(BoxEdges(Box{{0, 0, 0}, {1, 2, 3}}, Pose::Identity()).size(), 24u);
+  const LineLayer axes = AxesLayer("a", X, 0.1);
+  ASSERT_EQ(axes.ends.size(), 6u);
+  EXPECT_TRUE(axes.ends[5].isApprox(Eigen::Vector3f(0, 0, 5.1f)));
+}
+
+TEST(SceneTest, FeatureEdgesOfABoxAreItsTwelveEdges) {
+  const auto mesh = binpick::core::MakeBoxMesh({1, 2, 3});
+  EXPECT_EQ(FeatureEdges(mesh).size(), 12u);  // the faces' diagonals are left out
+}
+
+TEST(ChartsTest, NiceTicksAndViridis) {
+  EXPECT_THAT(NiceTicks(0, 1, 5), ::testing::ElementsAre(0, 0.2, 0.4, 0.6000000000000001, 0.8, 1));
+  const auto t = NiceTicks(0, 0.05, 5);
+  ASSERT_GE(t.size(), 2u);
+  EXPECT_NEAR(t[1] - t[0], 0.01, 1e-12);
+  EXPECT_TRUE(NiceTicks(1, 1).empty());
+  const Rgba lo = Viridis(0), hi = Viridis(1);
+  EXPECT_NEAR(lo.r, 0.267, 1e-3);
+  EXPECT_NEAR(hi.g, 0.906, 1e-3);
+  EXPECT_NEAR(Viridis(-5).r, lo.r, 0);
+}
+
+TEST(ImageTest, PngRoundTripAndComparison) {
+  binpick::testing::TestDir dir("binpick_image_");
+  Image a = Image::Filled(7, 5, 10, 20, 30);
+  a.at(3, 2)[0] = 200;
+  ASSERT_TRUE(WritePng(dir.path() / "a.png", a));
+  const auto b = ReadPng(dir.path() / "a.png");
+  ASSERT_TRUE(b) << b.error();
+  EXPECT_EQ(b.value().rgba, a.rgba);
+  Image c = a;
+  c.at(0, 0)[1] = 120;  // one pixel differs by 100
+  const ImageDifference d = CompareImages(a, c, 32);
+  EXPECT_EQ(d.max_abs, 100);
+  EXPECT_NEAR(d.fraction_over, 1.0 / 35, 1e-12);
+  EXPECT_NEAR(d.mean_abs, 100.0 / (35 * 4), 1e-12);
+  EXPECT_THROW(CompareImages(a, Image::Filled(5, 7, 0, 0, 0)), std::invalid_argument);
+  EXPECT_FALSE(ReadPng(dir.path() / "missing.png"));
+  EXPECT_THROW(Image::Filled(0, 3, 0, 0, 0), std::invalid_argument);
+}
+
+// The headless UI shared by the pixel tests (one EGL context for the process).
+HeadlessUi& Ui() {
+  static std::unique_ptr<HeadlessUi> ui = [] {
+    auto made = HeadlessUi::Create();
+    if (!made) ADD_FAILURE() << "no headless rendering: " << made.error();
+    return made ? std::move(made).value() : nullptr;
+  }();
+  if (!ui) std::abort();
+  return *ui;
+}
+
+// Compares `image` with tests/data/golden/<name>.png; BINPICK_UPDATE_GOLDEN=1 rewrites it.
+void ExpectGolden(const Image& image, const std::string& name) {
+  const fs::path golden = fs::path(BINPICK_TEST_DATA_DIR) / "golden" / (name + ".png");
+  if (std::getenv("BINPICK_UPDATE_GOLDEN") != nullptr) {
+    ASSERT_TRUE(WritePng(golden, image));
+    return;
+  }
+  const auto expected = ReadPng(golden);
+  ASSERT_TRUE(expected) << expected.error() << " (BINPICK_UPDATE_GOLDEN=1 writes it)";
+  const ImageDifference d = CompareImages(image, expected.value());
+  EXPECT_LT(d.mean_abs, 0.5) << name;
+  EXPECT_LT(d.fraction_over, 0.002) << name << ": " << d.fraction_over * 100 << " % of pixels differ";
+  if (d.fraction_over >= 0.002) (void)WritePng(fs::temp_directory_path() / (name + "_actual.png"), image);
+}
+
+// A red unit-ish cube on a grey floor of points, a translucent blue box beside it, axes.
+Scene AnalyticScene() {
+  Scene s;
+  s.background = {0, 0, 0, 1};
+  auto cube = std::make_shared<binpick::core::TriangleMesh>(binpick::core::MakeBoxMesh({0.1, 0.1, 0.1}));
+  Pose X = Pose::Identity();
+  X.translation() = Eigen::Vector3d(0, 0, 0.05);
+  s.meshes.push_back({"cube", cube, X, {0.9f, 0.1f, 0.1f, 1}, true});
+  PointLayer floor{"floor", {}, {{0.6f, 0.6f, 0.6f, 1}}, 3};
+  for (int i = -10; i <= 10; ++i)
+    for (int j = -10; j <= 10; ++j) floor.points.emplace_back(0.02f * i, 0.02f * j, 0.f);
+  s.points.push_back(floor);
+  s.boxes.push_back({"glass", Box{{0.08, -0.05, 0}, {0.18, 0.05, 0.1}}, Pose::Identity(),
+                     {0.2f, 0.4f, 1.0f, 0.4f}, {0.5f, 0.7f, 1.0f, 1}});
+  s.lines.push_back(AxesLayer("axes", Pose::Identity(), 0.15, 2));
+  return s;
+}
+
+TEST(RendererTest, DrawsTheAnalyticSceneWhereTheCameraSaysAndAlwaysTheSame) {
+  HeadlessUi& ui = Ui();
+  const Scene s = AnalyticScene();
+  const OrbitCamera top = OrbitCamera::Fit(s.Bounds(), ViewPreset::kTop, 160.0 / 120);
+  const Image a = ui.renderer().Render(s, top, 160, 120);
+  ASSERT_EQ(a.width, 160);
+  ASSERT_EQ(a.height, 120);
+  // the cube's top face projects to the image where the camera maps it (off the axes drawn
+  // through its centre)
+  const Eigen::Vector3d n = Ndc(top, 160.0 / 120, {-0.03, -0.03, 0.1});
+  const int px = static_cast<int>((n.x() + 1) / 2 * 160), py = static_cast<int>((1 - n.y()) / 2 * 120);
+  const uint8_t* c = a.at(px, py);
+  EXPECT_GT(c[0], 120);
+  EXPECT_LT(c[1], 60);
+  EXPECT_LT(c[2], 60);
+  // the translucent box tints what is behind it blue; a corner outside everything is background
+  const Eigen::Vector3d g = Ndc(top, 160.0 / 120, {0.16, 0.04, 0.1});
+  const uint8_t* glass = a.at(static_cast<int>((g.x() + 1) / 2 * 160), static_cast<int>((1 - g.y()) / 2 * 120));
+  EXPECT_GT(glass[2], glass[0]);
+  EXPECT_EQ(a.at(0, 0)[0], 0);
+  EXPECT_EQ(a.at(0, 0)[3], 255);
+  // the same input, the same pixels
+  const Image b = ui.renderer().Render(s, top, 160, 120);
+  EXPECT_EQ(a.rgba, b.rgba);
+  ExpectGolden(a, "analytic_top");
+  ExpectGolden(ui.renderer().Render(s, OrbitCamera::Fit(s.Bounds(), ViewPreset::kFront, 160.0 / 120), 160, 120),
+               "analytic_front");
+  EXPECT_THROW(ui.renderer().Render(s, top, 0, 10), std::invalid_argument);
+}
+
+TEST(ChartsTest, HeatMapAndConfusionMatrixMatchTheirGoldenImages) {
+  HeadlessUi& ui = Ui();
+  HeatMapChart heat;
+  heat.title = "analytic histogram";
+  for (int i = 0; i < 25; ++i) heat.values.push_back(i % 7);
+  const Image h = ui.Frame(300, 260, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 300, 260}, heat); }, 1);
+  ExpectGolden(h, "chart_heat_map");
+  ConfusionChart conf{"Table I", {}};
+  conf.matrix.succeeded_identified_success = 32;
+  conf.matrix.succeeded_identified_failure = 1;
+  conf.matrix.failed_identified_success = 13;
+  conf.matrix.failed_identified_failure = 4;
+  const Image c = ui.Frame(360, 220, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 360, 220}, conf); }, 1);
+  ExpectGolden(c, "chart_confusion");
+  // the matrix's correct cells are green, the errors red
+  EXPECT_GT(c.at(130, 80)[1], c.at(130, 80)[0]);
+  EXPECT_GT(c.at(280, 80)[0], c.at(280, 80)[1]);
+  heat.values.pop_back();
+  EXPECT_THROW(ui.Frame(100, 100, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 100, 100}, heat); }),
+               std::invalid_argument);
+}
+
+// A grasp from above whose swept volume holds known points, with a box-shaped target between
+// the fingers: 7 points in a finger's volume, 5 within 3 mm of the target (removed), 10 far.
+struct AnalyticTrial {
+  binpick::storage::TrialRecord trial;
+  std::vector<Eigen::Vector3f> cloud;
+  TrialAssets assets;
+};
+
+AnalyticTrial MakeAnalyticTrial() {
+  AnalyticTrial a;
+  const binpick::core::GripperModel g;  // the defaults: tip at z = 0.135 in G
+  a.assets.gripper = g;
+  a.assets.part_mesh = std::make_shared<binpick::core::TriangleMesh>(
+      binpick::core::MakeBoxMesh({0.02, 0.028, 0.02}));
+  Pose X_WG = Pose::Identity();
+  X_WG.linear() = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  X_WG.translation() = Eigen::Vector3d(0, 0, 0.145);  // tips 1 cm above the floor
+  Pose X_GO = Pose::Identity();
+  X_GO.translation() = Eigen::Vector3d(0, 0, 0.125);
+  auto& t = a.trial;
+  t.id = 1;
+  binpick::storage::PartPoseRecord pose;
+  pose.X_WO = X_WG * X_GO;
+  pose.X_WO_true = pose.X_WO;
+  t.poses.push_back(pose);
+  binpick::storage::CandidateRecord cand;
+  cand.grasp_W = {X_WG, 0.06, 0.03};
+  cand.fate = binpick::core::CandidateFate::kChosen;
+  t.candidates.push_back(cand);
+  t.chosen_candidate = 0;
+  t.executed_grasp = cand.grasp_W;
+  for (int k = 0; k < 7; ++k)  // finger +y's closing sweep, 16 mm from the target's face
+    a.cloud.push_back((X_WG * Eigen::Vector3d(-0.006 + 0.002 * k, 0.030, 0.12)).cast<float>());
+  for (int k = 0; k < 5; ++k)  // 2 mm from the target's +y face, inside the volume
+    a.cloud.push_back((X_WG * Eigen::Vector3d(-0.004 + 0.002 * k, 0.016, 0.12)).cast<float>());
+  for (int k = 0; k < 10; ++k) a.cloud.emplace_back(0.3f, 0.3f + 0.01f * k, 0.f);
+  binpick::storage::SegmentRecord seg;
+  for (int i = 0; i < 12; ++i) seg.indices.push_back(i);
+  t.segments.push_back(seg);
+  return a;
+}
+
+TEST(TrialSceneTest, ClassifiesTheAnalyticCloudAndDrawsEveryLayer) {
+  const AnalyticTrial a = MakeAnalyticTrial();
+  TrialSceneOptions o;
+  o.candidates = true;
+  const TrialScene s = BuildTrialScene(a.trial, a.cloud, a.assets, o);
+  EXPECT_EQ(s.inside, 7);
+  EXPECT_EQ(s.target, 5);
+  EXPECT_EQ(s.other, 10);
+  // cloud, then the volume's points drawn again on top
+  ASSERT_EQ(s.scene.points.size(), 2u);
+  EXPECT_EQ(s.scene.points[1].points.size(), 12u);
+  // four sweeps (approach and closing, two fingers); no bin for this trial
+  EXPECT_EQ(s.scene.boxes.size(), 4u);
+  int gripper = 0, poses = 0;
+  for (const auto& m : s.scene.meshes) {
+    gripper += m.name.rfind("gripper", 0) == 0;
+    poses += m.name.find("pose") != std::string::npos;
+  }
+  EXPECT_EQ(gripper, 6);  // palm and two fingers, at the grasp and at the approach
+  EXPECT_EQ(poses, 2);    // estimated and true
+  ASSERT_TRUE(s.grasp_region);
+  EXPECT_TRUE(s.grasp_region->Contains(a.trial.executed_grasp->X_WG * Eigen::Vector3d(0, 0, 0.12)));
+  ASSERT_EQ(s.scene.lines.size(), 2u);  // the grasp frame, the candidates
+  EXPECT_EQ(s.scene.lines[1].ends.size(), 4u);
+
+  // by segment: the 12 segmented points take segment 0's colour, the rest are dim
+  o.coloring = CloudColoring::kSegment;
+  const TrialScene seg = BuildTrialScene(a.trial, a.cloud, a.assets, o);
+  ASSERT_EQ(seg.scene.points.size(), 1u);
+  EXPECT_FLOAT_EQ(seg.scene.points[0].colors[0].r, SegmentColor(0).r);
+  EXPECT_NE(seg.scene.points[0].colors[15].r, SegmentColor(0).r);
+
+  // with the bin: five pieces, and the overview frames the bin
+  TrialAssets with_bin = a.assets;
+  with_bin.bin = {Box{{-0.1, -0.1, -0.01}, {0.1, 0.1, 0}}, Box{{-0.1, -0.1, 0}, {-0.09, 0.1, 0.08}}};
+  const TrialScene b = BuildTrialScene(a.trial, a.cloud, with_bin, {});
+  EXPECT_EQ(b.scene.boxes.size(), 6u);
+  EXPECT_NEAR(b.overview.hi.z(), 0.08, 1e-12);
+
+  // bad records are named
+  AnalyticTrial bad = MakeAnalyticTrial();
+  bad.trial.segments[0].indices.push_back(99);
+  EXPECT_THROW(BuildTrialScene(bad.trial, bad.cloud, bad.assets, o), std::invalid_argument);
+  bad = MakeAnalyticTrial();
+  bad.trial.candidates[0].object = 3;
+  EXPECT_THROW(BuildTrialScene(bad.trial, bad.cloud, bad.assets, {}), std::invalid_argument);
+}
+
+TEST(TrialSceneTest, TheGraspViewLooksAcrossTheClosingPlane) {
+  const AnalyticTrial a = MakeAnalyticTrial();
+  const TrialScene s = BuildTrialScene(a.trial, a.cloud, a.assets, {});
+  const OrbitCamera c = TrialCamera(s, ViewPreset::kGrasp, 4.0 / 3);
+  const Eigen::Vector3d closing = a.trial.executed_grasp->X_WG.linear().col(1);
+  // the fingers lie side by side: the view direction is across the closing axis
+  EXPECT_NEAR(c.Axes().col(2).dot(closing), 0, 1e-9);
+  // the grasp region is in view
+  for (const Eigen::Vector3d& p : {s.grasp_region->lo, s.grasp_region->hi}) {
+    const Eigen::Vector3d n = Ndc(c, 4.0 / 3, p);
+    EXPECT_LE(std::abs(n.x()), 1.0);
+    EXPECT_LE(std::abs(n.y()), 1.0);
+  }
+  // without an executed grasp it falls back to the front view of the overview
+  binpick::storage::TrialRecord none = a.trial;
+  none.executed_grasp.reset();
+  none.chosen_candidate.reset();
+  const TrialScene n = BuildTrialScene(none, a.cloud, a.assets, {});
+  EXPECT_FALSE(n.grasp_region);
+  EXPECT_EQ(n.inside + n.target, 0);
+  const OrbitCamera f = TrialCamera(n, ViewPreset::kGrasp, 1);
+  EXPECT_NEAR(f.pitch, 35 * std::numbers::pi / 180, 1e-12);
+}
+
+TEST(TrialSceneTest, TheAnalyticTrialSnapshotMatchesItsGoldenImage) {
+  const AnalyticTrial a = MakeAnalyticTrial();
+  TrialSceneOptions o;
+  o.point_size_px = 4;
+  const TrialScene s = BuildTrialScene(a.trial, a.cloud, a.assets, o);
+  const Image im = Ui().renderer().Render(s.scene, TrialCamera(s, ViewPreset::kGrasp, 200.0 / 150), 200, 150);
+  ExpectGolden(im, "analytic_trial_grasp");
+}
+
+}  // namespace
