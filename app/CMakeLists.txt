@@ -1,11 +1,15 @@
 # binpick: the command line. Depends on core, storage and render.
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
+find_package(glfw3 REQUIRED)
+set(OpenGL_GL_PREFERENCE GLVND)
+find_package(OpenGL REQUIRED COMPONENTS OpenGL)
 
 add_library(binpick_app_lib STATIC
   cmd_curve.cc
   cmd_demo.cc
   cmd_features.cc
+  cmd_gui.cc
   cmd_learn.cc
   cmd_pick.cc
   cmd_render.cc
@@ -13,15 +17,18 @@ add_library(binpick_app_lib STATIC
   cmd_store.cc
   cmd_synth.cc
   common.cc
+  gui_view.cc
   learning.cc
   pick_trials.cc
   render_util.cc
   report.cc
   sim_trials.cc
   sim_util.cc
+  workbench.cc
 )
 target_include_directories(binpick_app_lib PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(binpick_app_lib PUBLIC binpick_core binpick_pipeline binpick_render binpick_sim binpick_storage CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(binpick_app_lib PUBLIC binpick_core binpick_pipeline binpick_render binpick_sim binpick_storage CLI11::CLI11 nlohmann_json::nlohmann_json
+  PRIVATE glfw OpenGL::OpenGL)
 target_compile_definitions(binpick_app_lib PRIVATE BINPICK_SOURCE_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
 binpick_set_warnings(binpick_app_lib)
 

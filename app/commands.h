@@ -24,6 +24,7 @@ void RegisterDemoCommand(CLI::App& app);
 void RegisterPickCommands(CLI::App& app);
 void RegisterCurveCommand(CLI::App& app);
 void RegisterRenderCommands(CLI::App& app);
+void RegisterGuiCommand(CLI::App& app);
 
 /// The assets folder: $BINPICK_ASSETS if set, else the source tree's assets/.
 std::filesystem::path AssetsDir();

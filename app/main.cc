@@ -22,6 +22,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterPickCommands(app);
   binpick::app::RegisterCurveCommand(app);
   binpick::app::RegisterRenderCommands(app);
+  binpick::app::RegisterGuiCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

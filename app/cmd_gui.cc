@@ -1,0 +1,168 @@
+// binpick gui: the workbench in a GLFW window, or headless over a script of UI actions.
+#include <GLFW/glfw3.h>
+#include <backends/imgui_impl_glfw.h>
+#include <backends/imgui_impl_opengl3.h>
+#include <imgui.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <regex>
+#include <stdexcept>
+#include <string>
+
+#include "app/commands.h"
+#include "app/gui_view.h"
+#include "app/store_util.h"
+#include "app/workbench.h"
+#include "render/headless_ui.h"
+
+namespace binpick::app {
+namespace {
+
+struct GuiArgs {
+  std::string store;
+  bool headless = false;
+  std::string script;
+  std::string snapshot;
+  std::string size = "1600x1000";
+  std::string by;
+  int frames = 0;
+};
+
+std::pair<int, int> ParseWindowSize(const std::string& s) {
+  std::smatch m;
+  static const std::regex re(R"((\d{2,5})x(\d{2,5}))");
+  if (!std::regex_match(s, m, re)) throw std::invalid_argument("--size must be WxH, got " + s);
+  const int w = std::stoi(m[1]), h = std::stoi(m[2]);
+  if (w < 640 || h < 400 || w > 8192 || h > 8192)
+    throw std::invalid_argument("--size must be within 640x400 and 8192x8192, got " + s);
+  return {w, h};
+}
+
+std::unique_ptr<Workbench> OpenWorkbench(const GuiArgs& a) {
+  auto wb = Workbench::Open(a.store, WhoIs(a.by));
+  if (!wb) throw std::runtime_error(wb.error());
+  return std::move(wb).value();
+}
+
+void RunHeadless(const GuiArgs& a) {
+  if (a.snapshot.empty()) throw std::invalid_argument("--headless needs --snapshot out.png");
+  const auto [w, h] = ParseWindowSize(a.size);
+  auto wb = OpenWorkbench(a);
+  auto ui = MakeHeadlessUi();
+  TrialAssetCache assets(wb->store());
+  ViewState view;
+  if (!wb->visible().empty()) wb->Next();  // the first trial, as the window opens
+  if (!a.script.empty()) {
+    std::ifstream in(a.script);
+    if (!in) throw std::runtime_error("cannot read the script " + a.script);
+    std::string line;
+    int n = 0;
+    while (std::getline(in, line)) {
+      ++n;
+      if (auto r = RunScriptLine(*wb, view, line); !r)
+        throw std::invalid_argument(a.script + ":" + std::to_string(n) + ": " + r.error());
+    }
+  }
+  // three frames: windows size themselves, the 3D view fits its camera, then the picture
+  const render::Image image =
+      ui->Frame(w, h, [&] { DrawWorkbench(*wb, view, ui->renderer(), assets); }, 3);
+  if (auto r = render::WritePng(a.snapshot, image); !r) throw std::runtime_error(r.error());
+  std::cout << "wrote " << a.snapshot << " (" << w << "x" << h << ")\n";
+}
+
+void RunWindow(const GuiArgs& a) {
+  if (std::getenv("DISPLAY") == nullptr && std::getenv("WAYLAND_DISPLAY") == nullptr)
+    throw std::runtime_error(
+        "no display (DISPLAY is not set): use --headless --snapshot out.png, or binpick report");
+  const auto [w, h] = ParseWindowSize(a.size);
+  auto wb = OpenWorkbench(a);
+  if (!glfwInit()) throw std::runtime_error("GLFW could not initialise the display");
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
+  glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+  GLFWwindow* window = glfwCreateWindow(w, h, ("binpick: " + a.store).c_str(), nullptr, nullptr);
+  if (window == nullptr) {
+    glfwTerminate();
+    throw std::runtime_error("GLFW could not open a 3.3 core OpenGL window");
+  }
+  glfwMakeContextCurrent(window);
+  glfwSwapInterval(1);
+  IMGUI_CHECKVERSION();
+  ImGui::CreateContext();
+  render::ApplyImGuiStyle(15);
+  ImGui_ImplGlfw_InitForOpenGL(window, true);
+  ImGui_ImplOpenGL3_Init("#version 330 core");
+  {
+    auto renderer = render::Renderer::Create();
+    if (!renderer) throw std::runtime_error(renderer.error());
+    TrialAssetCache assets(wb->store());
+    ViewState view;
+    if (!wb->visible().empty()) wb->Next();
+    int shot = 0, frame = 0;
+    while (!glfwWindowShouldClose(window)) {
+      ++frame;
+      glfwPollEvents();
+      ImGui_ImplOpenGL3_NewFrame();
+      ImGui_ImplGlfw_NewFrame();
+      ImGui::NewFrame();
+      DrawWorkbench(*wb, view, *renderer.value(), assets);
+      ImGui::Render();
+      int fw = 0, fh = 0;
+      glfwGetFramebufferSize(window, &fw, &fh);
+      glViewport(0, 0, fw, fh);
+      glClearColor(0.08f, 0.09f, 0.1f, 1);
+      glClear(GL_COLOR_BUFFER_BIT);
+      ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+      if (view.screenshot_requested) {
+        view.screenshot_requested = false;
+        render::Image im = render::ReadFramebuffer(fw, fh);
+        for (size_t i = 3; i < im.rgba.size(); i += 4) im.rgba[i] = 255;
+        const std::string name = "binpick-screenshot-" + std::to_string(++shot) + ".png";
+        const auto r = render::WritePng(name, im);
+        view.status = r ? "saved " + name : r.error();
+      }
+      if (a.frames > 0 && frame >= a.frames) {
+        if (!a.snapshot.empty()) {
+          render::Image im = render::ReadFramebuffer(fw, fh);
+          for (size_t i = 3; i < im.rgba.size(); i += 4) im.rgba[i] = 255;
+          if (auto r = render::WritePng(a.snapshot, im); !r) throw std::runtime_error(r.error());
+          std::cout << "wrote " << a.snapshot << " (" << fw << "x" << fh << ")\n";
+        }
+        break;
+      }
+      glfwSwapBuffers(window);
+    }
+  }
+  ImGui_ImplOpenGL3_Shutdown();
+  ImGui_ImplGlfw_Shutdown();
+  ImGui::DestroyContext();
+  glfwDestroyWindow(window);
+  glfwTerminate();
+}
+
+}  // namespace
+
+void RegisterGuiCommand(CLI::App& app) {
+  auto a = std::make_shared<GuiArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "gui", "The workbench window: review, relabel (S/F/U, Ctrl+Z), browse (J/K), 3D view of each "
+             "trial; --headless runs a script of UI actions and saves the window as PNG");
+  cmd->add_option("store", a->store, "Store file")->required();
+  cmd->add_flag("--headless", a->headless, "No window: render off-screen (EGL), for CI");
+  cmd->add_option("--script", a->script, "With --headless: a file of UI actions (docs/gui.md)");
+  cmd->add_option("--snapshot", a->snapshot,
+                  "The PNG to write: with --headless after the script, in a window after --frames");
+  cmd->add_option("--frames", a->frames, "In a window: close after N frames (0: when closed)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--size", a->size, "Window size WxH")->capture_default_str();
+  cmd->add_option("--by", a->by, "Name recorded with label changes (default $USER)");
+  cmd->callback([a] {
+    if (a->headless) RunHeadless(*a);
+    else RunWindow(*a);
+  });
+}
+
+}  // namespace binpick::app

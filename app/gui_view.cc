@@ -1,0 +1,564 @@
+#include "app/gui_view.h"
+
+#include <imgui.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <sstream>
+
+#include "core/linear_svm.h"
+#include "render/headless_ui.h"
+
+namespace binpick::app {
+namespace {
+
+const char* kLabelNames[] = {"any", "success", "failure", "unlabelled"};
+const char* kOutcomeNames[] = {"any", "success", "failure", "unknown"};
+const char* kPredictedNames[] = {"any", "success", "failure"};
+const char* kSourceNames[] = {"any", "simulated", "real", "imported", "synthetic"};
+const char* kOrderNames[] = {"id", "newest first", "review queue"};
+
+std::string Pct(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3f", v);
+  return b;
+}
+
+ImVec4 LabelColor(storage::Label l) {
+  switch (l) {
+    case storage::Label::kSuccess: return {0.35f, 0.85f, 0.45f, 1};
+    case storage::Label::kFailure: return {0.95f, 0.40f, 0.35f, 1};
+    case storage::Label::kUnlabelled: return {0.65f, 0.65f, 0.68f, 1};
+  }
+  return {1, 1, 1, 1};
+}
+
+std::string PredictionText(const std::optional<core::Prediction>& p) {
+  if (!p) return "-";
+  return std::string(p->success ? "S " : "F ") + Pct(p->score);
+}
+
+void SetStatus(ViewState& v, const core::Result<storage::LabelChange>& r, const std::string& what) {
+  if (r) {
+    v.status = what + ": trial " + std::to_string(r.value().trial_id) + " is now " +
+               std::string(storage::LabelName(r.value().new_label)) + " (version " +
+               std::to_string(r.value().version) + ", saved)";
+  } else {
+    v.status = what + ": " + r.error();
+  }
+}
+
+void EnsureScene(Workbench& wb, ViewState& v, TrialAssetCache& assets, double aspect) {
+  const auto id = wb.selected();
+  if (!id) {
+    v.prepared.reset();
+    return;
+  }
+  const bool layers_changed = v.prepared_layers.coloring != v.layers.coloring ||
+                              v.prepared_layers.bin != v.layers.bin ||
+                              v.prepared_layers.estimated_poses != v.layers.estimated_poses ||
+                              v.prepared_layers.true_poses != v.layers.true_poses ||
+                              v.prepared_layers.gripper != v.layers.gripper ||
+                              v.prepared_layers.swept_volumes != v.layers.swept_volumes ||
+                              v.prepared_layers.grasp_axes != v.layers.grasp_axes ||
+                              v.prepared_layers.candidates != v.layers.candidates;
+  if (v.prepared && v.prepared_for == *id && !layers_changed) return;
+  const bool new_trial = !v.prepared || v.prepared_for != *id;
+  try {
+    v.prepared = PrepareTrial(wb.store(), assets, *id, v.layers);
+    v.prepared_for = *id;
+    v.prepared_layers = v.layers;
+    if (new_trial || !v.camera_fitted) ResetCamera(v, aspect);
+  } catch (const std::exception& e) {
+    v.prepared.reset();
+    v.status = "trial " + std::to_string(*id) + ": " + e.what();
+  }
+}
+
+void Browser(Workbench& wb, ViewState& v) {
+  RowFilter f = wb.filter();
+  int label = f.label ? 1 + static_cast<int>(*f.label == storage::Label::kSuccess   ? 0
+                                             : *f.label == storage::Label::kFailure ? 1
+                                                                                   : 2)
+                      : 0;
+  int outcome = !f.outcome                              ? 0
+                : *f.outcome == storage::Outcome::kSuccess ? 1
+                : *f.outcome == storage::Outcome::kFailure ? 2
+                                                           : 3;
+  int predicted = f.predicted_success ? (*f.predicted_success ? 1 : 2) : 0;
+  int source = f.source ? 1 + static_cast<int>(*f.source) : 0;
+  bool changed = false;
+  ImGui::PushItemWidth(110);
+  changed |= ImGui::Combo("label", &label, kLabelNames, 4);
+  ImGui::SameLine();
+  changed |= ImGui::Combo("outcome", &outcome, kOutcomeNames, 4);
+  changed |= ImGui::Combo("predicted", &predicted, kPredictedNames, 3);
+  ImGui::SameLine();
+  changed |= ImGui::Combo("source", &source, kSourceNames, 5);
+  int order = static_cast<int>(wb.order());
+  if (ImGui::Combo("order", &order, kOrderNames, 3)) wb.SetOrder(static_cast<RowOrder>(order));
+  ImGui::SameLine();
+  static int jump = 0;
+  if (ImGui::InputInt("go to id", &jump, 0, 0, ImGuiInputTextFlags_EnterReturnsTrue)) {
+    v.status = wb.Select(jump) ? "trial " + std::to_string(jump) : "no trial " + std::to_string(jump);
+  }
+  ImGui::PopItemWidth();
+  if (changed) {
+    f.label = label == 0 ? std::nullopt
+                         : std::optional(label == 1   ? storage::Label::kSuccess
+                                         : label == 2 ? storage::Label::kFailure
+                                                      : storage::Label::kUnlabelled);
+    f.outcome = outcome == 0 ? std::nullopt
+                             : std::optional(outcome == 1   ? storage::Outcome::kSuccess
+                                             : outcome == 2 ? storage::Outcome::kFailure
+                                                            : storage::Outcome::kUnknown);
+    f.predicted_success = predicted == 0 ? std::nullopt : std::optional(predicted == 1);
+    f.source = source == 0 ? std::nullopt : std::optional(static_cast<storage::TrialSource>(source - 1));
+    wb.SetFilter(f);
+  }
+  ImGui::Text("%zu of %zu trials", wb.visible().size(), wb.rows().size());
+  const ImGuiTableFlags flags = ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY |
+                                ImGuiTableFlags_BordersInnerV | ImGuiTableFlags_SizingStretchProp;
+  if (ImGui::BeginTable("trials", 6, flags)) {
+    ImGui::TableSetupScrollFreeze(0, 1);
+    ImGui::TableSetupColumn("id");
+    ImGui::TableSetupColumn("outcome");
+    ImGui::TableSetupColumn("label");
+    ImGui::TableSetupColumn("SVM");
+    ImGui::TableSetupColumn("RF");
+    ImGui::TableSetupColumn("review");
+    ImGui::TableHeadersRow();
+    ImGuiListClipper clipper;
+    const auto& visible = wb.visible();
+    clipper.Begin(static_cast<int>(visible.size()));
+    // keep the selection in view when it moved by keys
+    static std::optional<int64_t> scrolled_to;
+    int selected_pos = -1;
+    if (wb.selected() && scrolled_to != wb.selected()) {
+      for (size_t k = 0; k < visible.size(); ++k)
+        if (wb.rows()[visible[k]].id == *wb.selected()) selected_pos = static_cast<int>(k);
+      scrolled_to = wb.selected();
+      if (selected_pos >= 0) clipper.ForceDisplayRangeByIndices(selected_pos, selected_pos + 1);
+    }
+    while (clipper.Step()) {
+      for (int k = clipper.DisplayStart; k < clipper.DisplayEnd; ++k) {
+        const TrialRow& r = wb.rows()[visible[static_cast<size_t>(k)]];
+        ImGui::TableNextRow();
+        ImGui::TableNextColumn();
+        char id[32];
+        std::snprintf(id, sizeof id, "%lld", static_cast<long long>(r.id));
+        if (ImGui::Selectable(id, wb.selected() == r.id, ImGuiSelectableFlags_SpanAllColumns))
+          wb.Select(r.id);
+        if (k == selected_pos) ImGui::SetScrollHereY(0.5f);
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(storage::OutcomeName(r.outcome).data());
+        ImGui::TableNextColumn();
+        ImGui::TextColored(LabelColor(r.label), "%s", storage::LabelName(r.label).data());
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(PredictionText(r.svm).c_str());
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(PredictionText(r.rf).c_str());
+        ImGui::TableNextColumn();
+        ImGui::Text("%.2f", r.review_priority);
+      }
+    }
+    ImGui::EndTable();
+  }
+}
+
+void View3D(ViewState& v, render::Renderer& renderer) {
+  // view presets and layers
+  for (const auto p : {render::ViewPreset::kTop, render::ViewPreset::kFront, render::ViewPreset::kGrasp}) {
+    if (ImGui::RadioButton(render::ViewPresetName(p).data(), v.preset == p)) {
+      v.preset = p;
+      v.camera_fitted = false;
+    }
+    ImGui::SameLine();
+  }
+  ImGui::Checkbox("bin", &v.layers.bin);
+  ImGui::SameLine();
+  ImGui::Checkbox("poses", &v.layers.estimated_poses);
+  ImGui::SameLine();
+  ImGui::Checkbox("truth", &v.layers.true_poses);
+  ImGui::SameLine();
+  ImGui::Checkbox("gripper", &v.layers.gripper);
+  ImGui::SameLine();
+  ImGui::Checkbox("volumes", &v.layers.swept_volumes);
+  ImGui::SameLine();
+  ImGui::Checkbox("candidates", &v.layers.candidates);
+  ImGui::SameLine();
+  bool by_segment = v.layers.coloring == render::CloudColoring::kSegment;
+  if (ImGui::Checkbox("segments", &by_segment))
+    v.layers.coloring = by_segment ? render::CloudColoring::kSegment : render::CloudColoring::kClass;
+  const ImVec2 size = ImGui::GetContentRegionAvail();
+  const int w = std::max(16, static_cast<int>(size.x)), h = std::max(16, static_cast<int>(size.y));
+  if (!v.prepared) {
+    ImGui::TextDisabled("select a trial");
+    return;
+  }
+  if (!v.camera_fitted) ResetCamera(v, static_cast<double>(w) / h);
+  const unsigned tex = renderer.Draw(v.prepared->scene.scene, v.camera, w, h);
+  const ImVec2 origin = ImGui::GetCursorScreenPos();
+  ImGui::Image(render::TextureId(tex), ImVec2(static_cast<float>(w), static_cast<float>(h)),
+               ImVec2(0, 1), ImVec2(1, 0));
+  const bool hovered = ImGui::IsItemHovered();
+  ImGuiIO& io = ImGui::GetIO();
+  if (hovered) {
+    const bool shift = io.KeyShift;
+    if (ImGui::IsMouseDragging(ImGuiMouseButton_Left) && !shift)
+      v.camera.Orbit(io.MouseDelta.x, io.MouseDelta.y);
+    if (ImGui::IsMouseDragging(ImGuiMouseButton_Middle) ||
+        (ImGui::IsMouseDragging(ImGuiMouseButton_Left) && shift))
+      v.camera.Pan(io.MouseDelta.x, io.MouseDelta.y, h);
+    if (io.MouseWheel != 0) {
+      const auto [o, d] = v.camera.Ray(io.MousePos.x - origin.x, io.MousePos.y - origin.y, w, h);
+      v.camera.Zoom(io.MouseWheel, o + v.camera.distance * d);
+    }
+    if (!io.WantTextInput && ImGui::IsKeyPressed('R')) {
+      ResetCamera(v, static_cast<double>(w) / h);
+      v.status = "view reset";
+    }
+    if (!io.WantTextInput && ImGui::IsKeyPressed('F'))
+      v.status = FocusGrasp(v, static_cast<double>(w) / h) ? "focused on the chosen grasp"
+                                                            : "this trial executed no grasp";
+  }
+  // legend in the corner
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  float y = origin.y + 6;
+  for (const auto& e : render::TrialLegend(v.layers)) {
+    dl->AddRectFilled(ImVec2(origin.x + 6, y + 3), ImVec2(origin.x + 16, y + 13),
+                      ImGui::ColorConvertFloat4ToU32(ImVec4(e.color.r, e.color.g, e.color.b, 1)));
+    dl->AddText(ImVec2(origin.x + 22, y), IM_COL32(230, 230, 230, 220), e.name.c_str());
+    y += ImGui::GetFontSize();
+  }
+}
+
+void LoadPlane(Workbench& wb, ViewState& v) {
+  std::vector<const TrialRow*> labelled;
+  for (const auto& r : wb.rows())
+    if (r.label != storage::Label::kUnlabelled && r.has_features) labelled.push_back(&r);
+  v.plane_total = static_cast<int>(labelled.size());
+  std::vector<render::PlanePoint> pts;
+  const size_t n = std::min(labelled.size(), static_cast<size_t>(v.plane_limit));
+  for (size_t k = 0; k < n; ++k) {
+    // evenly spaced through the store when it holds more than the limit
+    const TrialRow* r = labelled[k * labelled.size() / std::max<size_t>(n, 1)];
+    const auto t = wb.store().LoadTrial(r->id, false);
+    if (t && t->features)
+      pts.push_back({t->features->sum_h, t->features->sum_d, r->label == storage::Label::kSuccess ? 1 : -1});
+  }
+  v.plane = std::move(pts);
+}
+
+void TrialPanel(Workbench& wb, ViewState& v) {
+  const storage::TrialRecord* t = wb.SelectedTrial();
+  if (!t) {
+    ImGui::TextDisabled("no trial selected (click one, or J / K)");
+    return;
+  }
+  ImGui::Text("trial %lld  %s", static_cast<long long>(t->id), t->created_at.c_str());
+  ImGui::Text("%s%s%s, %s", storage::SourceName(t->source).data(), t->mode ? ", " : "",
+              t->mode ? storage::TrialModeName(*t->mode).data() : "",
+              storage::TrialStatusName(t->status).data());
+  ImGui::Text("outcome %s   label ", storage::OutcomeName(t->outcome).data());
+  ImGui::SameLine(0, 0);
+  ImGui::TextColored(LabelColor(t->label), "%s", storage::LabelName(t->label).data());
+  ImGui::SameLine();
+  ImGui::TextDisabled("(version %d)", t->label_version);
+  // relabel
+  if (ImGui::Button("S success")) SetStatus(v, wb.Relabel(storage::Label::kSuccess, v.reason), "relabel");
+  ImGui::SameLine();
+  if (ImGui::Button("F failure")) SetStatus(v, wb.Relabel(storage::Label::kFailure, v.reason), "relabel");
+  ImGui::SameLine();
+  if (ImGui::Button("U unlabelled")) SetStatus(v, wb.Relabel(storage::Label::kUnlabelled, v.reason), "relabel");
+  char reason[160];
+  std::snprintf(reason, sizeof reason, "%s", v.reason.c_str());
+  ImGui::SetNextItemWidth(-1);
+  if (ImGui::InputTextWithHint("##reason", "reason for the next relabel (optional)", reason, sizeof reason))
+    v.reason = reason;
+  t = wb.SelectedTrial();  // a relabel reloads it
+  if (!t) return;
+  ImGui::Separator();
+  if (t->features) {
+    ImGui::Text("n %d   sum h %.4f m   sum d %.4f m", t->features->n, t->features->sum_h, t->features->sum_d);
+    if (v.prepared) ImGui::TextDisabled("%d target points removed", v.prepared->scene.target);
+  } else {
+    ImGui::TextDisabled("no features (nothing executed)");
+  }
+  for (const auto& p : t->predictions)
+    ImGui::Text("model %lld: %s (score %.3f)", static_cast<long long>(p.model_id),
+                p.prediction.success ? "success" : "failure", p.prediction.score);
+  const float w = ImGui::GetContentRegionAvail().x;
+  if (t->features && ImGui::CollapsingHeader("histogram and SVM plane", ImGuiTreeNodeFlags_DefaultOpen)) {
+    core::FeatureConfig fc;
+    const core::FeatureLayout layout = wb.store().layout();
+    fc.bins_y = layout.bins_y;
+    fc.bins_z = layout.bins_z;
+    fc.bin_width_y = layout.bin_width_y;
+    fc.bin_width_z = layout.bin_width_z;
+    if (static_cast<int>(t->features->histogram.size()) == fc.histogram_size()) {
+      const ImVec2 p = ImGui::GetCursorScreenPos();
+      const float hh = std::min(w * 0.85f, 260.0f);
+      render::Draw(ImGui::GetWindowDrawList(), {p.x, p.y, w, hh},
+                   render::HistogramChart(*t->features, fc, "histogram of (d, h)"));
+      ImGui::Dummy(ImVec2(w, hh));
+    }
+    if (!v.plane) LoadPlane(wb, v);
+    render::FeaturePlaneChart plane;
+    plane.title = "(sum h, sum d): " + std::to_string(v.plane->size()) + " of " +
+                  std::to_string(v.plane_total) + " labelled trials; this one ringed";
+    plane.points = *v.plane;
+    plane.marked = render::PlanePoint{t->features->sum_h, t->features->sum_d, 0};
+    if (wb.newest_svm()) {
+      if (const auto m = wb.store().LoadModel(*wb.newest_svm())) {
+        const auto model = core::DeserializeModel(m->bytes);
+        if (const auto* svm = dynamic_cast<const core::LinearSvm*>(model.get())) {
+          const auto [a, c] = svm->RawHyperplane();
+          plane.line = std::array<double, 3>{a[0], a[1], c};
+        }
+      }
+    }
+    const ImVec2 p = ImGui::GetCursorScreenPos();
+    const float ph = std::min(w * 0.75f, 260.0f);
+    render::Draw(ImGui::GetWindowDrawList(), {p.x, p.y, w, ph}, plane);
+    ImGui::Dummy(ImVec2(w, ph));
+  }
+  if (v.show_history && ImGui::CollapsingHeader("label history", ImGuiTreeNodeFlags_DefaultOpen)) {
+    for (const auto& c : wb.store().History(t->id)) {
+      ImGui::Text("v%d %s -> %s  %s  %s%s%s", c.version,
+                  c.old_label ? storage::LabelName(*c.old_label).data() : "(ingest)",
+                  storage::LabelName(c.new_label).data(), c.changed_by.c_str(), c.changed_at.c_str(),
+                  c.reason.empty() ? "" : "  ", c.reason.c_str());
+    }
+  }
+  if (v.show_candidates && ImGui::CollapsingHeader("candidates")) {
+    if (ImGui::BeginTable("candidates", 5, ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY,
+                          ImVec2(0, 220))) {
+      ImGui::TableSetupScrollFreeze(0, 1);
+      for (const char* c : {"#", "fate", "subset", "stability", "prediction"}) ImGui::TableSetupColumn(c);
+      ImGui::TableHeadersRow();
+      ImGuiListClipper clip;
+      clip.Begin(static_cast<int>(t->candidates.size()));
+      while (clip.Step())
+        for (int i = clip.DisplayStart; i < clip.DisplayEnd; ++i) {
+          const auto& c = t->candidates[static_cast<size_t>(i)];
+          ImGui::TableNextRow();
+          ImGui::TableNextColumn();
+          ImGui::Text("%d", i);
+          ImGui::TableNextColumn();
+          const render::Rgba col = render::FateColor(c.fate);
+          ImGui::TextColored(ImVec4(col.r, col.g, col.b, 1), "%s", core::CandidateFateName(c.fate).data());
+          ImGui::TableNextColumn();
+          ImGui::Text("%d", c.subset);
+          ImGui::TableNextColumn();
+          ImGui::Text("%.3f", c.stability);
+          ImGui::TableNextColumn();
+          ImGui::TextUnformatted(PredictionText(c.prediction).c_str());
+        }
+      ImGui::EndTable();
+    }
+  }
+}
+
+void Help(ViewState& v) {
+  if (!v.show_help) return;
+  ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x / 2, ImGui::GetIO().DisplaySize.y / 2),
+                          ImGuiCond_Always, ImVec2(0.5f, 0.5f));
+  ImGui::Begin("Keys (H closes)", &v.show_help,
+               ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoCollapse);
+  const char* keys[][2] = {
+      {"S / F / U", "label the trial success / failure / unlabelled (saved at once)"},
+      {"Ctrl+Z, Ctrl+Shift+Z", "undo, redo the session's label changes"},
+      {"J or Right, K or Left", "next, previous trial in the filtered list"},
+      {"left drag", "orbit the 3D view"},
+      {"middle drag, Shift+left drag", "pan"},
+      {"wheel", "zoom toward the cursor"},
+      {"R (over the 3D view)", "reset the view"},
+      {"F (over the 3D view)", "focus the chosen grasp (elsewhere F labels failure)"},
+      {"P", "save a screenshot (PNG in the working folder)"},
+      {"H", "this help"}};
+  if (ImGui::BeginTable("keys", 2, ImGuiTableFlags_RowBg)) {
+    for (const auto& k : keys) {
+      ImGui::TableNextRow();
+      ImGui::TableNextColumn();
+      ImGui::TextUnformatted(k[0]);
+      ImGui::TableNextColumn();
+      ImGui::TextUnformatted(k[1]);
+    }
+    ImGui::EndTable();
+  }
+  ImGui::End();
+}
+
+}  // namespace
+
+void ResetCamera(ViewState& v, double aspect) {
+  if (!v.prepared) return;
+  v.camera = render::TrialCamera(v.prepared->scene, v.preset, aspect);
+  v.camera_fitted = true;
+}
+
+bool FocusGrasp(ViewState& v, double aspect) {
+  if (!v.prepared || !v.prepared->scene.grasp_region) return false;
+  v.camera = render::TrialCamera(v.prepared->scene, render::ViewPreset::kGrasp, aspect);
+  v.camera_fitted = true;
+  return true;
+}
+
+void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer, TrialAssetCache& assets) {
+  ImGuiIO& io = ImGui::GetIO();
+  const float W = io.DisplaySize.x, H = io.DisplaySize.y;
+  const float status_h = ImGui::GetFrameHeight() + 6;
+  const float left = std::max(300.0f, W * 0.26f), right = std::max(320.0f, W * 0.28f);
+  const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize |
+                                 ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoBringToFrontOnFocus;
+  // keys, unless a text field has them
+  if (!io.WantTextInput) {
+    const bool ctrl = io.KeyCtrl, shift = io.KeyShift;
+    // F and R over the 3D view are handled there
+    if (ctrl && ImGui::IsKeyPressed('Z')) SetStatus(v, shift ? wb.Redo() : wb.Undo(), shift ? "redo" : "undo");
+    if (!ctrl && ImGui::IsKeyPressed('S')) SetStatus(v, wb.Relabel(storage::Label::kSuccess, v.reason), "relabel");
+    if (!ctrl && ImGui::IsKeyPressed('U')) SetStatus(v, wb.Relabel(storage::Label::kUnlabelled, v.reason), "relabel");
+    if (ImGui::IsKeyPressed('J') || ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_RightArrow))) wb.Next();
+    if (ImGui::IsKeyPressed('K') || ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_LeftArrow))) wb.Previous();
+    if (ImGui::IsKeyPressed('H')) v.show_help = !v.show_help;
+    if (ImGui::IsKeyPressed('P')) v.screenshot_requested = true;
+  }
+  const float center_w = W - left - right;
+  EnsureScene(wb, v, assets, std::max(1.0f, center_w) / std::max(1.0f, H - status_h));
+
+  ImGui::SetNextWindowPos(ImVec2(0, 0));
+  ImGui::SetNextWindowSize(ImVec2(left, H - status_h));
+  ImGui::Begin("Trials", nullptr, fixed);
+  Browser(wb, v);
+  ImGui::End();
+
+  ImGui::SetNextWindowPos(ImVec2(left, 0));
+  ImGui::SetNextWindowSize(ImVec2(center_w, H - status_h));
+  ImGui::PushStyleVar(ImGuiStyleVar_WindowPadding, ImVec2(4, 4));
+  ImGui::Begin("3D view", nullptr, fixed);
+  View3D(v, renderer);
+  // F over the view focuses; anywhere else it labels failure
+  if (!io.WantTextInput && !io.KeyCtrl && ImGui::IsKeyPressed('F') &&
+      !ImGui::IsWindowHovered(ImGuiHoveredFlags_ChildWindows))
+    SetStatus(v, wb.Relabel(storage::Label::kFailure, v.reason), "relabel");
+  ImGui::End();
+  ImGui::PopStyleVar();
+
+  ImGui::SetNextWindowPos(ImVec2(W - right, 0));
+  ImGui::SetNextWindowSize(ImVec2(right, H - status_h));
+  ImGui::Begin("Trial", nullptr, fixed);
+  TrialPanel(wb, v);
+  ImGui::End();
+
+  ImGui::SetNextWindowPos(ImVec2(0, H - status_h));
+  ImGui::SetNextWindowSize(ImVec2(W, status_h));
+  ImGui::Begin("status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar);
+  ImGui::TextUnformatted(v.status.empty() ? "H: keys" : v.status.c_str());
+  ImGui::SameLine(W - 330);
+  ImGui::TextDisabled("%s  |  undo %s  redo %s", wb.store().path().filename().c_str(),
+                      wb.CanUndo() ? "yes" : "no", wb.CanRedo() ? "yes" : "no");
+  ImGui::End();
+  Help(v);
+}
+
+core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::string& line) {
+  using R = core::Result<core::Unit>;
+  std::istringstream in(line);
+  std::string cmd;
+  if (!(in >> cmd) || cmd[0] == '#') return R::Ok({});
+  auto bad = [&](const std::string& why) { return R::Error("script line '" + line + "': " + why); };
+  auto from_change = [&](const core::Result<storage::LabelChange>& r) {
+    SetStatus(v, r, cmd);
+    return r ? R::Ok({}) : bad(r.error());
+  };
+  if (cmd == "select") {
+    int64_t id = 0;
+    if (!(in >> id)) return bad("select needs a trial id");
+    return wb.Select(id) ? R::Ok({}) : bad("no trial " + std::to_string(id));
+  }
+  if (cmd == "next") return wb.Next() ? R::Ok({}) : bad("no next trial");
+  if (cmd == "prev") return wb.Previous() ? R::Ok({}) : bad("no previous trial");
+  if (cmd == "label") {
+    std::string name, reason, word;
+    in >> name;
+    while (in >> word) reason += (reason.empty() ? "" : " ") + word;
+    const auto l = storage::ParseLabel(name);
+    if (!l) return bad("label must be success, failure or unlabelled");
+    return from_change(wb.Relabel(*l, reason));
+  }
+  if (cmd == "undo") return from_change(wb.Undo());
+  if (cmd == "redo") return from_change(wb.Redo());
+  if (cmd == "filter") {
+    RowFilter f;
+    std::string kv;
+    while (in >> kv) {
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos) return bad("filter takes key=value pairs");
+      const std::string k = kv.substr(0, eq), val = kv.substr(eq + 1);
+      if (k == "label") {
+        f.label = storage::ParseLabel(val);
+        if (!f.label) return bad("bad label " + val);
+      } else if (k == "outcome") {
+        f.outcome = storage::ParseOutcome(val);
+        if (!f.outcome) return bad("bad outcome " + val);
+      } else if (k == "predicted") {
+        if (val != "success" && val != "failure") return bad("predicted must be success or failure");
+        f.predicted_success = val == "success";
+      } else if (k == "source") {
+        f.source = storage::ParseSource(val);
+        if (!f.source) return bad("bad source " + val);
+      } else if (k == "priority") {
+        try {
+          f.min_priority = std::stod(val);
+        } catch (const std::exception&) {
+          return bad("priority must be a number");
+        }
+      } else {
+        return bad("unknown filter key " + k);
+      }
+    }
+    wb.SetFilter(f);
+    return R::Ok({});
+  }
+  if (cmd == "order") {
+    std::string o;
+    in >> o;
+    if (o == "id") wb.SetOrder(RowOrder::kId);
+    else if (o == "newest") wb.SetOrder(RowOrder::kIdDescending);
+    else if (o == "review") wb.SetOrder(RowOrder::kReview);
+    else return bad("order must be id, newest or review");
+    return R::Ok({});
+  }
+  if (cmd == "view") {
+    std::string name;
+    in >> name;
+    const auto p = render::ParseViewPreset(name);
+    if (!p) return bad("view must be top, front or grasp");
+    v.preset = *p;
+    v.camera_fitted = false;
+    return R::Ok({});
+  }
+  if (cmd == "layer" || cmd == "panel") {
+    std::string name, state;
+    in >> name >> state;
+    if (state != "on" && state != "off") return bad("say on or off");
+    const bool on = state == "on";
+    if (cmd == "panel" && name == "help") v.show_help = on;
+    else if (cmd == "panel" && name == "candidates") v.show_candidates = on;
+    else if (cmd == "panel" && name == "history") v.show_history = on;
+    else if (cmd == "layer" && name == "bin") v.layers.bin = on;
+    else if (cmd == "layer" && name == "poses") v.layers.estimated_poses = on;
+    else if (cmd == "layer" && name == "truth") v.layers.true_poses = on;
+    else if (cmd == "layer" && name == "gripper") v.layers.gripper = on;
+    else if (cmd == "layer" && name == "volumes") v.layers.swept_volumes = on;
+    else if (cmd == "layer" && name == "candidates") v.layers.candidates = on;
+    else if (cmd == "layer" && name == "segments")
+      v.layers.coloring = on ? render::CloudColoring::kSegment : render::CloudColoring::kClass;
+    else return bad("unknown " + cmd + " " + name);
+    return R::Ok({});
+  }
+  return bad("unknown action " + cmd);
+}
+
+}  // namespace binpick::app

@@ -1,0 +1,186 @@
+#include "app/workbench.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+namespace binpick::app {
+
+double ReviewPriority(const TrialRow& r) {
+  double p = 0;
+  if (r.rf) p += 1 - std::abs(2 * std::clamp(r.rf->score, 0.0, 1.0) - 1);
+  if (r.rf && r.svm && r.rf->success != r.svm->success) p += 1;
+  if (r.outcome != storage::Outcome::kUnknown && storage::LabelOf(r.outcome) != r.label) p += 1;
+  return p;
+}
+
+core::Result<std::unique_ptr<Workbench>> Workbench::Open(const std::string& path,
+                                                         const std::string& user) {
+  using R = core::Result<std::unique_ptr<Workbench>>;
+  auto store = storage::Store::Open(path, storage::Store::Mode::kOpenExisting);
+  if (!store) return R::Error(store.error());
+  return R::Ok(std::make_unique<Workbench>(std::move(store).value(), user));
+}
+
+Workbench::Workbench(std::unique_ptr<storage::Store> store, std::string user)
+    : store_(std::move(store)), user_(std::move(user)) {
+  Reload();
+}
+
+void Workbench::Reload() {
+  newest_svm_.reset();
+  newest_rf_.reset();
+  for (const auto& m : store_->ListModels()) {
+    if (m.kind == core::ModelKind::kLinearSvm) newest_svm_ = m.id;
+    if (m.kind == core::ModelKind::kRandomForest) newest_rf_ = m.id;
+  }
+  rows_.clear();
+  for (const auto& s : store_->ListTrials()) {
+    TrialRow r;
+    r.id = s.id;
+    r.source = s.source;
+    r.part_id = s.part_id;
+    r.outcome = s.outcome;
+    r.label = s.label;
+    r.has_features = s.has_features;
+    rows_.push_back(r);
+  }
+  // each model's stored predictions, one query per model
+  auto predictions = [&](std::optional<int64_t> model, auto member) {
+    if (!model) return;
+    storage::TrialFilter f;
+    f.model_id = model;
+    // both listings are in id order: merge them
+    size_t i = 0;
+    for (const auto& l : store_->ListTrials(f)) {
+      while (i < rows_.size() && rows_[i].id < l.id) ++i;
+      if (i < rows_.size() && rows_[i].id == l.id) rows_[i].*member = l.prediction;
+    }
+  };
+  predictions(newest_svm_, &TrialRow::svm);
+  predictions(newest_rf_, &TrialRow::rf);
+  for (auto& r : rows_) r.review_priority = ReviewPriority(r);
+  if (selected_ && !Row(*selected_)) selected_.reset();
+  selected_trial_.reset();
+  Refilter();
+}
+
+void Workbench::SetFilter(const RowFilter& filter) {
+  filter_ = filter;
+  Refilter();
+}
+
+void Workbench::SetOrder(RowOrder order) {
+  order_ = order;
+  Refilter();
+}
+
+void Workbench::Refilter() {
+  visible_.clear();
+  for (size_t i = 0; i < rows_.size(); ++i) {
+    const TrialRow& r = rows_[i];
+    if (filter_.label && r.label != *filter_.label) continue;
+    if (filter_.outcome && r.outcome != *filter_.outcome) continue;
+    if (filter_.source && r.source != *filter_.source) continue;
+    if (filter_.part_id && r.part_id != filter_.part_id) continue;
+    if (filter_.predicted_success) {
+      const auto& p = r.rf ? r.rf : r.svm;
+      if (!p || p->success != *filter_.predicted_success) continue;
+    }
+    if (r.review_priority < filter_.min_priority) continue;
+    visible_.push_back(i);
+  }
+  switch (order_) {
+    case RowOrder::kId: break;
+    case RowOrder::kIdDescending: std::reverse(visible_.begin(), visible_.end()); break;
+    case RowOrder::kReview:
+      std::stable_sort(visible_.begin(), visible_.end(), [&](size_t a, size_t b) {
+        return rows_[a].review_priority > rows_[b].review_priority;
+      });
+      break;
+  }
+}
+
+const TrialRow* Workbench::Row(int64_t id) const {
+  // rows are in id order
+  const auto it = std::lower_bound(rows_.begin(), rows_.end(), id,
+                                   [](const TrialRow& r, int64_t v) { return r.id < v; });
+  return it != rows_.end() && it->id == id ? &*it : nullptr;
+}
+
+bool Workbench::Select(int64_t id) {
+  if (!Row(id)) return false;
+  if (selected_ != id) selected_trial_.reset();
+  selected_ = id;
+  return true;
+}
+
+bool Workbench::Next() {
+  if (visible_.empty()) return false;
+  auto pos = std::find_if(visible_.begin(), visible_.end(),
+                          [&](size_t i) { return selected_ && rows_[i].id == *selected_; });
+  if (pos == visible_.end()) return Select(rows_[visible_.front()].id);
+  if (pos + 1 == visible_.end()) return false;
+  return Select(rows_[*(pos + 1)].id);
+}
+
+bool Workbench::Previous() {
+  if (visible_.empty()) return false;
+  auto pos = std::find_if(visible_.begin(), visible_.end(),
+                          [&](size_t i) { return selected_ && rows_[i].id == *selected_; });
+  if (pos == visible_.end()) return Select(rows_[visible_.back()].id);
+  if (pos == visible_.begin()) return false;
+  return Select(rows_[*(pos - 1)].id);
+}
+
+const storage::TrialRecord* Workbench::SelectedTrial() {
+  if (!selected_) return nullptr;
+  if (!selected_trial_ || selected_trial_->id != *selected_) {
+    auto t = store_->LoadTrial(*selected_, false);
+    if (!t) return nullptr;
+    selected_trial_ = std::move(t);
+  }
+  return &*selected_trial_;
+}
+
+void Workbench::UpdateRow(int64_t id, storage::Label label) {
+  const auto it = std::lower_bound(rows_.begin(), rows_.end(), id,
+                                   [](const TrialRow& r, int64_t v) { return r.id < v; });
+  if (it == rows_.end() || it->id != id) return;
+  it->label = label;
+  it->review_priority = ReviewPriority(*it);
+  if (selected_trial_ && selected_trial_->id == id) selected_trial_.reset();
+  Refilter();
+}
+
+core::Result<storage::LabelChange> Workbench::Relabel(storage::Label label,
+                                                      const std::string& reason) {
+  using R = core::Result<storage::LabelChange>;
+  if (!selected_) return R::Error("no trial is selected");
+  auto change = store_->Relabel(*selected_, label, user_, reason);
+  if (!change) return change;
+  undo_.push_back(*selected_);
+  redo_.clear();
+  UpdateRow(*selected_, label);
+  return change;
+}
+
+core::Result<storage::LabelChange> Workbench::Step(bool undo) {
+  using R = core::Result<storage::LabelChange>;
+  std::vector<int64_t>& from = undo ? undo_ : redo_;
+  std::vector<int64_t>& to = undo ? redo_ : undo_;
+  if (from.empty()) return R::Error(undo ? "nothing to undo in this session" : "nothing to redo");
+  const int64_t id = from.back();
+  auto change = undo ? store_->Undo(id, user_) : store_->Redo(id, user_);
+  if (!change) return change;
+  from.pop_back();
+  to.push_back(id);
+  Select(id);
+  UpdateRow(id, change.value().new_label);
+  return change;
+}
+
+core::Result<storage::LabelChange> Workbench::Undo() { return Step(true); }
+core::Result<storage::LabelChange> Workbench::Redo() { return Step(false); }
+
+}  // namespace binpick::app

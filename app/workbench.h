@@ -1,0 +1,117 @@
+#pragma once
+/// @file
+/// The GUI's state and every action behind it, without pixels: the trial list with its
+/// filter, order and selection, relabelling with undo and redo across trials, the review queue.
+/// The GUI (gui_view.h) draws a Workbench and calls these actions; tests and headless scripts
+/// call them directly. Every label change is written to the store at once.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/result.h"
+#include "storage/store.h"
+
+namespace binpick::app {
+
+/// One row of the trial browser.
+struct TrialRow {
+  int64_t id = 0;
+  storage::TrialSource source = storage::TrialSource::kImported;
+  std::optional<int64_t> part_id;
+  storage::Outcome outcome = storage::Outcome::kUnknown;
+  storage::Label label = storage::Label::kUnlabelled;
+  bool has_features = false;
+  std::optional<core::Prediction> svm;  ///< by the newest SVM model
+  std::optional<core::Prediction> rf;   ///< by the newest random forest
+  /// How much a relabel would matter, for the review queue: the forest's uncertainty
+  /// 1 − |2p − 1| in [0, 1], + 1 when the SVM and the forest disagree, + 1 when the label
+  /// differs from the observed outcome. 0 without predictions.
+  double review_priority = 0;
+};
+
+/// The browser's filter; empty fields do not filter.
+struct RowFilter {
+  std::optional<storage::Label> label;
+  std::optional<storage::Outcome> outcome;
+  std::optional<bool> predicted_success;  ///< by the forest, else the SVM
+  std::optional<storage::TrialSource> source;
+  std::optional<int64_t> part_id;
+  double min_priority = 0;  ///< keep rows whose review priority is at least this
+};
+
+/// The browser's order.
+enum class RowOrder { kId, kIdDescending, kReview };
+
+/// The GUI's state over one open store. One thread uses it.
+class Workbench {
+ public:
+  /// Opens the store and loads its trial list. An error value when the store cannot be opened.
+  static core::Result<std::unique_ptr<Workbench>> Open(const std::string& path,
+                                                       const std::string& user);
+  /// Over a store already open (tests).
+  Workbench(std::unique_ptr<storage::Store> store, std::string user);
+
+  storage::Store& store() { return *store_; }
+  const std::vector<TrialRow>& rows() const { return rows_; }
+  /// Indexes into rows() of the rows the filter keeps, in the current order.
+  const std::vector<size_t>& visible() const { return visible_; }
+  std::optional<int64_t> newest_svm() const { return newest_svm_; }
+  std::optional<int64_t> newest_rf() const { return newest_rf_; }
+
+  void SetFilter(const RowFilter& filter);
+  const RowFilter& filter() const { return filter_; }
+  void SetOrder(RowOrder order);
+  RowOrder order() const { return order_; }
+  /// Reloads the trial list and the models (after trials or models were added elsewhere);
+  /// the selection stays when its trial still exists.
+  void Reload();
+
+  /// The selected trial's id, if any.
+  std::optional<int64_t> selected() const { return selected_; }
+  /// Selects trial `id` (whether or not the filter shows it); false for an unknown id.
+  bool Select(int64_t id);
+  /// The next / previous visible trial after the selection (the first / last when nothing
+  /// visible is selected); false at the end of the list.
+  bool Next();
+  bool Previous();
+  /// The selected trial's full record (sensor data not loaded), cached.
+  const storage::TrialRecord* SelectedTrial();
+
+  /// Sets the selected trial's label, recorded with `reason` and the user. Clears the redo
+  /// list. An error value when nothing is selected.
+  core::Result<storage::LabelChange> Relabel(storage::Label label, const std::string& reason = "");
+  /// Undoes the newest label change made in this session (on whichever trial) and selects that
+  /// trial; an error value when there is none.
+  core::Result<storage::LabelChange> Undo();
+  /// Re-applies the change undone last; an error value when there is none.
+  core::Result<storage::LabelChange> Redo();
+  bool CanUndo() const { return !undo_.empty(); }
+  bool CanRedo() const { return !redo_.empty(); }
+
+  /// The row of trial `id`, or nullptr.
+  const TrialRow* Row(int64_t id) const;
+
+ private:
+  void Refilter();
+  // undo (true) or redo (false) the newest entry of its list
+  core::Result<storage::LabelChange> Step(bool undo);
+  void UpdateRow(int64_t id, storage::Label label);
+  std::unique_ptr<storage::Store> store_;
+  std::string user_;
+  std::vector<TrialRow> rows_;
+  std::vector<size_t> visible_;
+  RowFilter filter_;
+  RowOrder order_ = RowOrder::kId;
+  std::optional<int64_t> selected_;
+  std::optional<storage::TrialRecord> selected_trial_;
+  std::optional<int64_t> newest_svm_, newest_rf_;
+  std::vector<int64_t> undo_;  // trials whose newest session change can be undone, newest last
+  std::vector<int64_t> redo_;
+};
+
+/// The review priority of a row from its predictions, label and outcome (see TrialRow).
+double ReviewPriority(const TrialRow& row);
+
+}  // namespace binpick::app

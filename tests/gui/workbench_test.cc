@@ -1,0 +1,283 @@
+// The GUI's state and actions without pixels (relabel, undo, redo, filter, order, review
+// queue, scripts), then the headless window against a golden image and the real window under
+// Xvfb. The store is analytic: twelve trials whose features, outcomes and clouds are set here.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+
+#include <gtest/gtest.h>
+#include <imgui.h>
+
+#include "app/gui_view.h"
+#include "app/store_util.h"
+#include "app/workbench.h"
+#include "render/headless_ui.h"
+#include "render/image.h"
+#include "tests/test_dir.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace binpick;
+using app::RowFilter;
+using app::RowOrder;
+using app::Workbench;
+using storage::Label;
+using storage::Outcome;
+
+// Trial k (1-based id k+1-1): successes have small sums, failures large ones, so both models
+// learn the split; trial 4 is labelled against its outcome (failure observed, success label).
+std::vector<storage::TrialRecord> AnalyticTrials() {
+  std::vector<storage::TrialRecord> out;
+  for (int k = 0; k < 12; ++k) {
+    storage::TrialRecord t;
+    t.created_at = "2026-01-02T03:04:" + std::string(k < 10 ? "0" : "") + std::to_string(k) + ".000Z";
+    t.source = k % 3 == 0 ? storage::TrialSource::kImported : storage::TrialSource::kSimulated;
+    const bool success = k % 2 == 0;
+    t.outcome = success ? Outcome::kSuccess : Outcome::kFailure;
+    t.label = k == 3 ? Label::kSuccess : storage::LabelOf(t.outcome);
+    core::SweptVolumeFeatures f;
+    f.histogram.assign(25, 0);
+    f.n = success ? 2 + k : 40 + 3 * k;
+    f.histogram[success ? 0 : 12] = f.n;
+    f.sum_h = 0.002 * f.n;
+    f.sum_d = 0.001 * f.n;
+    t.features = f;
+    core::Pose X_WG = core::Pose::Identity();
+    X_WG.linear() = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    X_WG.translation() = Eigen::Vector3d(0.01 * k, 0, 0.145);
+    storage::CandidateRecord c;
+    c.grasp_W = {X_WG, 0.06, 0.03};
+    c.fate = core::CandidateFate::kChosen;
+    c.features = f;
+    t.candidates.push_back(c);
+    t.poses.push_back({});
+    t.chosen_candidate = 0;
+    t.executed_grasp = c.grasp_W;
+    for (int i = -12; i <= 12; ++i)
+      for (int j = -12; j <= 12; ++j) t.cloud.emplace_back(0.01f * i, 0.01f * j, 0.f);
+    for (int i = 0; i < 6; ++i)
+      t.cloud.push_back((X_WG * Eigen::Vector3d(0.002 * i, 0.03, 0.12)).cast<float>());
+    out.push_back(t);
+  }
+  return out;
+}
+
+class WorkbenchTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = (dir_.path() / "s.db").string();
+    auto s = storage::Store::Open(path_, storage::Store::Mode::kCreate);
+    ASSERT_TRUE(s) << s.error();
+    s.value()->AddTrials(AnalyticTrials());
+    app::TrainingParams params;
+    params.forest.num_trees = 20;
+    app::TrainIntoStore(*s.value(), core::ModelKind::kLinearSvm, params, 0);
+    app::TrainIntoStore(*s.value(), core::ModelKind::kRandomForest, params, 0);
+    wb_ = std::make_unique<Workbench>(std::move(s).value(), "tester");
+  }
+  // The label as another process would read it now.
+  Label StoredLabel(int64_t id) {
+    auto other = storage::Store::Open(path_, storage::Store::Mode::kOpenExisting);
+    return other.value()->LoadTrial(id, false)->label;
+  }
+  binpick::testing::TestDir dir_{"binpick_workbench_"};
+  std::string path_;
+  std::unique_ptr<Workbench> wb_;
+};
+
+TEST_F(WorkbenchTest, LoadsEveryTrialWithBothModelsPredictions) {
+  ASSERT_EQ(wb_->rows().size(), 12u);
+  EXPECT_EQ(wb_->visible().size(), 12u);
+  ASSERT_TRUE(wb_->newest_svm());
+  ASSERT_TRUE(wb_->newest_rf());
+  for (const auto& r : wb_->rows()) {
+    ASSERT_TRUE(r.svm) << r.id;
+    ASSERT_TRUE(r.rf) << r.id;
+  }
+  // the analytic split is learnt: trial 1 (a small-sum success) is predicted success by both
+  EXPECT_TRUE(wb_->Row(1)->svm->success);
+  EXPECT_TRUE(wb_->Row(1)->rf->success);
+  EXPECT_FALSE(wb_->Row(2)->rf->success);
+}
+
+TEST_F(WorkbenchTest, RelabelIsStoredAtOnceAndUndoRedoWorkAcrossTrials) {
+  EXPECT_FALSE(wb_->Relabel(Label::kFailure));  // nothing selected
+  ASSERT_TRUE(wb_->Select(3));
+  ASSERT_TRUE(wb_->Relabel(Label::kFailure, "slipped on the video"));
+  EXPECT_EQ(StoredLabel(3), Label::kFailure);  // written, not buffered
+  ASSERT_TRUE(wb_->Select(5));
+  ASSERT_TRUE(wb_->Relabel(Label::kUnlabelled));
+  EXPECT_EQ(wb_->Row(5)->label, Label::kUnlabelled);
+  // undo goes back through the session's changes, newest first, selecting each trial
+  ASSERT_TRUE(wb_->Undo());
+  EXPECT_EQ(*wb_->selected(), 5);
+  EXPECT_EQ(StoredLabel(5), Label::kSuccess);
+  ASSERT_TRUE(wb_->Undo());
+  EXPECT_EQ(*wb_->selected(), 3);
+  EXPECT_EQ(StoredLabel(3), Label::kSuccess);
+  EXPECT_FALSE(wb_->Undo());
+  ASSERT_TRUE(wb_->Redo());
+  EXPECT_EQ(StoredLabel(3), Label::kFailure);
+  EXPECT_TRUE(wb_->CanRedo());
+  // a new change drops what was left to redo
+  ASSERT_TRUE(wb_->Select(7));
+  ASSERT_TRUE(wb_->Relabel(Label::kSuccess));
+  EXPECT_FALSE(wb_->CanRedo());
+  EXPECT_FALSE(wb_->Redo());
+  // the history has the reason and the user
+  const auto h = wb_->store().History(3);
+  ASSERT_GE(h.size(), 2u);
+  EXPECT_EQ(h[1].reason, "slipped on the video");
+  EXPECT_EQ(h[1].changed_by, "tester");
+}
+
+TEST_F(WorkbenchTest, FilterOrderAndNavigation) {
+  RowFilter f;
+  f.label = Label::kFailure;
+  wb_->SetFilter(f);
+  EXPECT_EQ(wb_->visible().size(), 5u);  // six failures, one of them labelled success
+  for (size_t i : wb_->visible()) EXPECT_EQ(wb_->rows()[i].label, Label::kFailure);
+  f = {};
+  f.outcome = Outcome::kSuccess;
+  f.source = storage::TrialSource::kSimulated;
+  wb_->SetFilter(f);
+  for (size_t i : wb_->visible()) {
+    EXPECT_EQ(wb_->rows()[i].outcome, Outcome::kSuccess);
+    EXPECT_EQ(wb_->rows()[i].source, storage::TrialSource::kSimulated);
+  }
+  f = {};
+  f.predicted_success = false;
+  wb_->SetFilter(f);
+  for (size_t i : wb_->visible()) EXPECT_FALSE(wb_->rows()[i].rf->success);
+  // navigation walks the filtered list and stops at its ends
+  wb_->SetFilter({});
+  wb_->SetOrder(RowOrder::kIdDescending);
+  ASSERT_TRUE(wb_->Next());
+  EXPECT_EQ(*wb_->selected(), 12);
+  ASSERT_TRUE(wb_->Next());
+  EXPECT_EQ(*wb_->selected(), 11);
+  ASSERT_TRUE(wb_->Previous());
+  EXPECT_EQ(*wb_->selected(), 12);
+  EXPECT_FALSE(wb_->Previous());
+  EXPECT_FALSE(wb_->Select(99));
+  EXPECT_EQ(*wb_->selected(), 12);
+}
+
+TEST_F(WorkbenchTest, TheReviewQueuePutsTheLabelAgainstItsOutcomeFirst) {
+  wb_->SetOrder(RowOrder::kReview);
+  const auto& rows = wb_->rows();
+  const auto& v = wb_->visible();
+  for (size_t k = 1; k < v.size(); ++k)
+    EXPECT_GE(rows[v[k - 1]].review_priority, rows[v[k]].review_priority);
+  // trial 4 failed but is labelled success: at least 1 for that alone
+  EXPECT_GE(wb_->Row(4)->review_priority, 1.0);
+  EXPECT_EQ(rows[v.front()].id, 4);
+  // the priority formula on hand-made rows
+  app::TrialRow r;
+  r.outcome = Outcome::kSuccess;
+  r.label = Label::kSuccess;
+  r.rf = core::Prediction{true, 0.5};
+  r.svm = core::Prediction{false, -0.2};
+  EXPECT_DOUBLE_EQ(app::ReviewPriority(r), 1.0 + 1.0);  // most uncertain, and they disagree
+  r.rf = core::Prediction{true, 1.0};
+  r.svm = core::Prediction{true, 0.3};
+  EXPECT_DOUBLE_EQ(app::ReviewPriority(r), 0.0);
+  RowFilter f;
+  f.min_priority = 1.0;
+  wb_->SetFilter(f);
+  for (size_t i : wb_->visible()) EXPECT_GE(rows[i].review_priority, 1.0);
+}
+
+TEST_F(WorkbenchTest, ScriptLinesDriveTheSameActionsAndNameBadLines) {
+  app::ViewState view;
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "select 5"));  // a success
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "label failure seen twice"));
+  EXPECT_EQ(StoredLabel(5), Label::kFailure);
+  EXPECT_EQ(wb_->store().History(5).back().reason, "seen twice");
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "undo"));
+  EXPECT_EQ(StoredLabel(5), Label::kSuccess);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "redo"));
+  EXPECT_EQ(StoredLabel(5), Label::kFailure);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "filter label=failure outcome=failure"));
+  EXPECT_EQ(wb_->visible().size(), 5u);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "order review"));
+  EXPECT_EQ(wb_->order(), RowOrder::kReview);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "view grasp"));
+  EXPECT_EQ(view.preset, render::ViewPreset::kGrasp);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "layer segments on"));
+  EXPECT_EQ(view.layers.coloring, render::CloudColoring::kSegment);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "panel help on"));
+  EXPECT_TRUE(view.show_help);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "# a comment"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, ""));
+  for (const char* bad : {"select 99", "label maybe", "filter colour=red", "order random",
+                          "view side", "layer bin sideways", "jump 3", "redo", "select"}) {
+    const auto r = app::RunScriptLine(*wb_, view, bad);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_NE(r.error().find(bad), std::string::npos) << r.error();
+  }
+  EXPECT_EQ(wb_->visible().size(), 5u);  // the bad filter left the filter as it was
+}
+
+TEST_F(WorkbenchTest, TheHeadlessWindowMatchesItsGoldenImage) {
+  auto ui = render::HeadlessUi::Create();
+  ASSERT_TRUE(ui) << ui.error();
+  app::TrialAssetCache assets(wb_->store());
+  app::ViewState view;
+  for (const char* line : {"select 4", "view grasp", "panel history off"})
+    ASSERT_TRUE(app::RunScriptLine(*wb_, view, line));
+  const render::Image im = ui.value()->Frame(
+      1280, 800, [&] { app::DrawWorkbench(*wb_, view, ui.value()->renderer(), assets); }, 3);
+  // the same state, the same pixels
+  const render::Image again = ui.value()->Frame(
+      1280, 800, [&] { app::DrawWorkbench(*wb_, view, ui.value()->renderer(), assets); }, 3);
+  EXPECT_EQ(im.rgba, again.rgba);
+  const fs::path golden = fs::path(BINPICK_TEST_DATA_DIR) / "golden" / "gui_grasp.png";
+  if (std::getenv("BINPICK_UPDATE_GOLDEN") != nullptr) {
+    ASSERT_TRUE(render::WritePng(golden, im));
+    return;
+  }
+  const auto expected = render::ReadPng(golden);
+  ASSERT_TRUE(expected) << expected.error();
+  const auto d = render::CompareImages(im, expected.value());
+  EXPECT_LT(d.mean_abs, 0.5);
+  EXPECT_LT(d.fraction_over, 0.002) << d.fraction_over;
+  if (d.fraction_over >= 0.002) (void)render::WritePng(fs::temp_directory_path() / "gui_grasp_actual.png", im);
+}
+
+TEST_F(WorkbenchTest, TheRealWindowOpensUnderXvfb) {
+  if (std::system("command -v xvfb-run > /dev/null") != 0) GTEST_FAIL() << "xvfb-run is missing (apt-get install xvfb)";
+  const fs::path shot = dir_.path() / "window.png";
+  const std::string cmd = "xvfb-run -a -s '-screen 0 1400x900x24' " + std::string(BINPICK_EXE) +
+                          " gui " + path_ + " --frames 4 --size 1280x800 --snapshot " + shot.string() +
+                          " > " + (dir_.path() / "out.txt").string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << cmd;
+  const auto im = render::ReadPng(shot);
+  ASSERT_TRUE(im) << im.error();
+  EXPECT_EQ(im.value().width, 1280);
+  EXPECT_EQ(im.value().height, 800);
+  // the window drew the workbench: the trial browser's title bar and a lit 3D view, not black
+  size_t lit = 0;
+  for (size_t i = 0; i < im.value().rgba.size(); i += 4) lit += im.value().rgba[i] + im.value().rgba[i + 1] > 100;
+  EXPECT_GT(lit, im.value().rgba.size() / 4 / 20);
+}
+
+TEST(GuiCliTest, WithoutADisplayTheWindowSaysWhatToDoInstead) {
+  binpick::testing::TestDir dir("binpick_guicli_");
+  const std::string store = (dir.path() / "e.db").string();
+  ASSERT_TRUE(storage::Store::Open(store, storage::Store::Mode::kCreate));
+  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(BINPICK_EXE) + " gui " +
+                          store + " 2> " + (dir.path() / "err.txt").string();
+  const int status = std::system(cmd.c_str());
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1);
+  std::ifstream in(dir.path() / "err.txt");
+  const std::string err((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(err.find("--headless"), std::string::npos) << err;
+}
+
+}  // namespace
