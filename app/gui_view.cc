@@ -197,7 +197,16 @@ void View3D(ViewState& v, render::Renderer& renderer) {
     return;
   }
   if (!v.camera_fitted) ResetCamera(v, static_cast<double>(w) / h);
-  const unsigned tex = renderer.Draw(v.prepared->scene.scene, v.camera, w, h);
+  auto& last = v.drawn;
+  const render::Scene& scene = v.prepared->scene.scene;
+  if (scene.revision == 0 || last.revision != scene.revision || last.width != w ||
+      last.height != h || last.target != v.camera.target || last.distance != v.camera.distance ||
+      last.yaw != v.camera.yaw || last.pitch != v.camera.pitch || last.texture == 0) {
+    last = {scene.revision, w, h, v.camera.target, v.camera.distance, v.camera.yaw, v.camera.pitch,
+         renderer.Draw(scene, v.camera, w, h)};
+    ++v.redraws;
+  }
+  const unsigned tex = last.texture;
   const ImVec2 origin = ImGui::GetCursorScreenPos();
   ImGui::Image(render::TextureId(tex), ImVec2(static_cast<float>(w), static_cast<float>(h)),
                ImVec2(0, 1), ImVec2(1, 0));
@@ -309,22 +318,32 @@ void TrialPanel(Workbench& wb, ViewState& v) {
                   std::to_string(v.plane_total) + " labelled trials; this one ringed";
     plane.points = *v.plane;
     plane.marked = render::PlanePoint{t->features->sum_h, t->features->sum_d, 0};
-    if (wb.newest_svm()) {
-      if (const auto m = wb.store().LoadModel(*wb.newest_svm())) {
-        const auto model = core::DeserializeModel(m->bytes);
-        if (const auto* svm = dynamic_cast<const core::LinearSvm*>(model.get())) {
-          const auto [a, c] = svm->RawHyperplane();
-          plane.line = std::array<double, 3>{a[0], a[1], c};
+    if (v.line_for_model != wb.newest_svm()) {
+      v.line_for_model = wb.newest_svm();
+      v.svm_line.reset();
+      if (wb.newest_svm())
+        if (const auto m = wb.store().LoadModel(*wb.newest_svm())) {
+          const auto model = core::DeserializeModel(m->bytes);
+          if (const auto* svm = dynamic_cast<const core::LinearSvm*>(model.get())) {
+            const auto [a, c] = svm->RawHyperplane();
+            v.svm_line = std::array<double, 3>{a[0], a[1], c};
+          }
         }
-      }
     }
+    plane.line = v.svm_line;
     const ImVec2 p = ImGui::GetCursorScreenPos();
     const float ph = std::min(w * 0.75f, 260.0f);
     render::Draw(ImGui::GetWindowDrawList(), {p.x, p.y, w, ph}, plane);
     ImGui::Dummy(ImVec2(w, ph));
   }
   if (v.show_history && ImGui::CollapsingHeader("label history", ImGuiTreeNodeFlags_DefaultOpen)) {
-    for (const auto& c : wb.store().History(t->id)) {
+    if (v.history_for != t->id || v.history_version != t->label_version ||
+        (!v.history.empty() && v.history.size() < static_cast<size_t>(t->label_version) + 1)) {
+      v.history = wb.store().History(t->id);
+      v.history_for = t->id;
+      v.history_version = t->label_version;
+    }
+    for (const auto& c : v.history) {
       ImGui::Text("v%d %s -> %s  %s  %s%s%s", c.version,
                   c.old_label ? storage::LabelName(*c.old_label).data() : "(ingest)",
                   storage::LabelName(c.new_label).data(), c.changed_by.c_str(), c.changed_at.c_str(),

@@ -3,6 +3,7 @@
 /// The workbench window drawn with Dear ImGui: trial browser, 3D view, trial panel (features,
 /// predictions, histogram, SVM plane, candidates, label history), relabelling, help. A function
 /// of the Workbench and a ViewState; the same code draws in a GLFW window and headless.
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -35,6 +36,22 @@ struct ViewState {
   std::optional<std::vector<render::PlanePoint>> plane;
   int plane_total = 0;
   int plane_limit = 600;
+  // per-trial and per-model facts read from the store once, not every frame
+  int64_t history_for = 0;
+  int history_version = -1;
+  std::vector<storage::LabelChange> history;
+  std::optional<int64_t> line_for_model;
+  std::optional<std::array<double, 3>> svm_line;
+  // the 3D view is drawn again only when its camera, scene or size changed: a software
+  // renderer needs ~80 ms for 100,000 points, a still view costs nothing
+  struct Drawn {
+    uint64_t revision = 0;
+    int width = 0, height = 0;
+    Eigen::Vector3d target = Eigen::Vector3d::Zero();
+    double distance = 0, yaw = 0, pitch = 0;
+    unsigned texture = 0;
+  } drawn;
+  int redraws = 0;  ///< 3D redraws so far (for tests and the frame benchmark)
   bool screenshot_requested = false;  ///< P: the window saves its next frame
 };
 

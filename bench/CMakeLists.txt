@@ -21,3 +21,7 @@ binpick_set_warnings(binpick_pose_bench)
 add_executable(binpick_render_bench render_bench.cc)
 target_link_libraries(binpick_render_bench PRIVATE binpick_app_lib)
 binpick_set_warnings(binpick_render_bench)
+
+add_executable(binpick_gui_bench gui_bench.cc)
+target_link_libraries(binpick_gui_bench PRIVATE binpick_app_lib)
+binpick_set_warnings(binpick_gui_bench)

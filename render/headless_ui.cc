@@ -98,7 +98,8 @@ HeadlessUi::~HeadlessUi() {
 
 Renderer& HeadlessUi::renderer() { return *impl_->renderer; }
 
-Image HeadlessUi::Frame(int width, int height, const std::function<void()>& draw, int frames) {
+Image HeadlessUi::Frame(int width, int height, const std::function<void()>& draw, int frames,
+                        bool read_back) {
   BINPICK_THROW_UNLESS(width >= 1 && height >= 1 && width <= 8192 && height <= 8192,
                        "frame size must be within 1..8192, got " << width << "x" << height);
   BINPICK_THROW_UNLESS(frames >= 1, "frames must be >= 1, got " << frames);
@@ -121,6 +122,11 @@ Image HeadlessUi::Frame(int width, int height, const std::function<void()>& draw
   glClearColor(bg.x * 0.8f, bg.y * 0.8f, bg.z * 0.8f, 1);
   glClear(GL_COLOR_BUFFER_BIT);
   ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+  if (!read_back) {
+    glFinish();
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    return {};
+  }
   Image im = ReadFramebuffer(width, height);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   // ImGui blends alpha into the target too: the picture is opaque

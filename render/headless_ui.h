@@ -32,8 +32,11 @@ class HeadlessUi {
   /// Runs `frames` ImGui frames of width × height pixels, each calling `draw` between
   /// NewFrame and Render (with a fixed 1/60 s time step and no input), and returns the last
   /// frame's pixels. Windows that size themselves need two frames to settle.
+  /// Without `read_back` it waits for the GPU to finish and returns an empty image (for
+  /// timing frames as a window would draw them).
   /// @throws std::invalid_argument for a size outside 1…8192 or frames < 1.
-  Image Frame(int width, int height, const std::function<void()>& draw, int frames = 2);
+  Image Frame(int width, int height, const std::function<void()>& draw, int frames = 2,
+              bool read_back = true);
 
  private:
   struct Impl;

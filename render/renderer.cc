@@ -9,8 +9,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -191,6 +193,8 @@ std::vector<std::pair<int, int>> FeatureEdges(const core::TriangleMesh& mesh, do
 
 struct Renderer::Impl {
   int samples = 4;
+  uint64_t cached_revision = 0;
+  std::vector<std::unique_ptr<Batch>> cached_points;
   GLuint mesh_program = 0, point_program = 0;
   GLuint msaa_fbo = 0, msaa_color = 0, msaa_depth = 0;
   GLuint resolve_fbo = 0, resolve_texture = 0;
@@ -260,6 +264,7 @@ core::Result<std::unique_ptr<Renderer>> Renderer::Create(int msaa_samples) {
 Renderer::Renderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
 Renderer::~Renderer() {
+  impl_->cached_points.clear();
   impl_->Release();
   glDeleteProgram(impl_->mesh_program);
   glDeleteProgram(impl_->point_program);
@@ -329,18 +334,25 @@ unsigned Renderer::Draw(const Scene& scene, const OrbitCamera& camera, int width
   // opaque meshes
   for (const MeshItem& item : scene.meshes)
     if (item.mesh && item.color.a >= 1) draw_mesh(MeshTriangles(*item.mesh), item.X_WM, item.color);
-  // points
-  for (const PointLayer& layer : scene.points) {
-    std::vector<float> v;
-    v.reserve(layer.points.size() * 7);
-    for (size_t i = 0; i < layer.points.size(); ++i) {
-      const Eigen::Vector3f& p = layer.points[i];
-      if (!p.allFinite()) continue;
-      v.insert(v.end(), {p.x(), p.y(), p.z()});
-      PushColor(v, ColorAt(layer.colors, i));
+  // points: kept on the GPU while the scene's revision stays
+  if (scene.revision == 0 || scene.revision != m.cached_revision) {
+    m.cached_points.clear();
+    for (const PointLayer& layer : scene.points) {
+      std::vector<float> v;
+      v.reserve(layer.points.size() * 7);
+      for (size_t i = 0; i < layer.points.size(); ++i) {
+        const Eigen::Vector3f& p = layer.points[i];
+        if (!p.allFinite()) continue;
+        v.insert(v.end(), {p.x(), p.y(), p.z()});
+        PushColor(v, ColorAt(layer.colors, i));
+      }
+      m.cached_points.push_back(std::make_unique<Batch>(v, std::initializer_list<int>{3, 4}));
     }
-    use_points(layer.size_px, true);
-    Batch(v, {3, 4}).Draw(GL_POINTS);
+    m.cached_revision = scene.revision;
+  }
+  for (size_t k = 0; k < scene.points.size() && k < m.cached_points.size(); ++k) {
+    use_points(scene.points[k].size_px, true);
+    m.cached_points[k]->Draw(GL_POINTS);
   }
   for (const LineLayer& layer : scene.lines) draw_lines(layer.ends, layer.colors, layer.width_px);
   // mesh outlines: the feature edges (not the diagonals of flat faces)

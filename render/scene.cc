@@ -1,5 +1,6 @@
 #include "render/scene.h"
 
+#include <atomic>
 #include <stdexcept>
 
 namespace binpick::render {
@@ -40,6 +41,11 @@ core::Box Scene::Bounds() const {
     for (const auto& c : Corners(box.box_F)) Grow(b, any, box.X_WF * c);
   if (!any) throw std::invalid_argument("the scene is empty: it has no bounds");
   return b;
+}
+
+uint64_t NewSceneRevision() {
+  static std::atomic<uint64_t> next{1};
+  return next++;
 }
 
 LineLayer AxesLayer(const std::string& name, const core::Pose& X_WF, double length,

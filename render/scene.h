@@ -3,6 +3,7 @@
 /// What the 3D view draws: a constant description of points, lines, shaded meshes and
 /// translucent boxes in the world frame W. Built by BuildTrialScene (trial_scene.h) or by
 /// hand; drawn by Renderer. No GL here.
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -59,11 +60,18 @@ struct Scene {
   std::vector<MeshItem> meshes;
   std::vector<BoxItem> boxes;
   Rgba background{0.11f, 0.12f, 0.14f, 1};
+  /// Non-zero: the renderer may keep this scene's point buffers on the GPU between draws, as
+  /// long as the revision is unchanged. Take one from NewSceneRevision() whenever the points
+  /// change; 0 (the default) uploads them on every draw.
+  uint64_t revision = 0;
 
   /// The axis-aligned bounds in W of every point, line end, mesh vertex and box corner.
   /// @throws std::invalid_argument if the scene is empty.
   core::Box Bounds() const;
 };
+
+/// A revision number no other scene of this process has.
+uint64_t NewSceneRevision();
 
 /// The three axes of frame X_WF as red (x), green (y) and blue (z) segments `length` long.
 LineLayer AxesLayer(const std::string& name, const core::Pose& X_WF, double length,

@@ -137,6 +137,7 @@ TrialScene BuildTrialScene(const storage::TrialRecord& trial,
                            const TrialSceneOptions& o) {
   TrialScene out;
   Scene& s = out.scene;
+  s.revision = NewSceneRevision();
   const core::GripperModel& g = assets.gripper;
 
   // the target: the chosen candidate's pose
