@@ -222,9 +222,8 @@ void RunEvaluate(const EvaluateOptions& o) {
 
 }  // namespace
 
-StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
-                              const TrainingParams& params, int cv_folds,
-                              const std::optional<std::vector<int64_t>>& only_trials) {
+PreparedTraining PrepareTraining(const storage::Store& store, core::ModelKind kind,
+                                 const std::optional<std::vector<int64_t>>& only_trials) {
   StoreDataset d = LabelledTrials(store, {});
   if (only_trials) {
     const std::set<int64_t> keep(only_trials->begin(), only_trials->end());
@@ -239,10 +238,16 @@ StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
     }
     d = std::move(kept);
   }
-  const core::Dataset data = core::MakeDataset(kind, d.table.layout, d.table.rows, d.table.labels);
+  PreparedTraining p{kind, core::MakeDataset(kind, d.table.layout, d.table.rows, d.table.labels),
+                     std::move(d.items)};
+  return p;
+}
+
+StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepared,
+                            const TrainingParams& params, TrainedModel trained) {
   StoredTraining out;
-  out.trained = TrainAndValidate(data, params, cv_folds);
-  out.data_counts = data.ClassCounts();
+  out.trained = std::move(trained);
+  out.data_counts = prepared.data.ClassCounts();
   nlohmann::ordered_json cv;
   if (out.trained.cv) {
     cv["folds"] = out.trained.cv->folds;
@@ -251,12 +256,12 @@ StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
   }
   cv["training_confusion"] = nlohmann::json::parse(ConfusionJson(out.trained.training));
   storage::ModelRecord record;
-  record.kind = kind;
-  record.params_json = ParamsJson(kind, params);
+  record.kind = prepared.kind;
+  record.params_json = ParamsJson(prepared.kind, params);
   record.cv_json = cv.dump();
   record.bytes = out.trained.model->Serialize();
-  out.model_id = store.AddModel(record, d.items);
-  out.digest = storage::TrainingSetDigest(d.items);
+  out.model_id = store.AddModel(record, prepared.items);
+  out.digest = storage::TrainingSetDigest(prepared.items);
   // the new model's verdict on every trial with features, so listings can filter by it
   std::vector<std::pair<int64_t, core::Prediction>> predictions;
   for (const auto& row : store.ListTrials({})) {
@@ -267,6 +272,13 @@ StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
   store.AddPredictions(out.model_id, predictions);
   out.predictions = static_cast<int>(predictions.size());
   return out;
+}
+
+StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
+                              const TrainingParams& params, int cv_folds,
+                              const std::optional<std::vector<int64_t>>& only_trials) {
+  const PreparedTraining prepared = PrepareTraining(store, kind, only_trials);
+  return KeepTraining(store, prepared, params, TrainAndValidate(prepared.data, params, cv_folds));
 }
 
 void RegisterLearnCommands(CLI::App& app) {

@@ -9,6 +9,7 @@
 #include <map>
 #include <sstream>
 
+#include "app/cell_run.h"
 #include "app/commands.h"
 #include "app/pick_trials.h"
 #include "app/progress.h"
@@ -264,6 +265,41 @@ void AddRunOptions(CLI::App* c, RunOptions& o) {
 }
 
 }  // namespace
+
+void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
+  try {
+    Rig rig = MakeRig(request.part);
+    auto store = OpenOrCreate(request.store);
+    std::unique_ptr<core::Discriminator> model;
+    if (request.model) model = LoadStoredModel(*store, *request.model);
+    AddToStore(rig, *store);
+    PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id,
+                           request.seed);
+    PickMode mode;
+    mode.fresh_pile = request.fresh_pile;
+    if (model) {
+      mode.training = false;
+      mode.discriminator = model.get();
+      mode.model_id = *request.model;
+      mode.stop_on_predicted_failure = request.stop_on_predicted_failure;
+    }
+    while (progress.trials < request.trials && !progress.cancel) {
+      PickTrial trial = runner.Next(mode);
+      const int64_t id = store->AddTrial(trial.record);
+      for (const storage::PredictionRecord& p : trial.record.predictions)
+        store->AddPredictions(p.model_id, {{id, p.prediction}});
+      if (trial.executed) {
+        ++progress.executed;
+        progress.successes += trial.success ? 1 : 0;
+      }
+      ++progress.trials;
+    }
+  } catch (const std::exception& e) {
+    std::lock_guard lock(progress.mutex);
+    progress.error = e.what();
+  }
+  progress.done = true;
+}
 
 void RegisterPickCommands(CLI::App& app) {
   auto c = std::make_shared<RunOptions>();

@@ -3,8 +3,11 @@
 #include <imgui.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "core/linear_svm.h"
 #include "render/headless_ui.h"
@@ -379,6 +382,131 @@ void TrialPanel(Workbench& wb, ViewState& v) {
   }
 }
 
+
+void RetrainPanel(Workbench& wb, ViewState& v) {
+  RetrainJob& job = v.retrain;
+  if (!job.open) return;
+  ImGui::SetNextWindowSize(ImVec2(820, 0), ImGuiCond_Always);
+  ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x * 0.5f, 60), ImGuiCond_Always, ImVec2(0.5f, 0));
+  ImGui::SetNextWindowBgAlpha(1.0f);
+  ImGui::Begin("Retrain", &job.open, ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_AlwaysAutoResize);
+  const bool busy = job.running() || job.result;
+  int kind = job.kind == core::ModelKind::kLinearSvm ? 0 : 1;
+  if (busy) ImGui::BeginDisabled();
+  ImGui::RadioButton("linear SVM on (sum h, sum d)", &kind, 0);
+  ImGui::SameLine();
+  ImGui::RadioButton("random forest on the histogram", &kind, 1);
+  job.kind = kind == 0 ? core::ModelKind::kLinearSvm : core::ModelKind::kRandomForest;
+  ImGui::PushItemWidth(120);
+  if (kind == 0) {
+    ImGui::InputDouble("C", &job.params.svm.c, 0, 0, "%.3g");
+    ImGui::SameLine();
+    ImGui::InputDouble("weight success", &job.params.svm.weight_success, 0, 0, "%.3g");
+    ImGui::SameLine();
+    ImGui::InputDouble("weight failure", &job.params.svm.weight_failure, 0, 0, "%.3g");
+  } else {
+    ImGui::InputInt("trees", &job.params.forest.num_trees);
+    ImGui::SameLine();
+    ImGui::InputInt("depth", &job.params.forest.max_depth);
+    ImGui::SameLine();
+    ImGui::InputDouble("subsample", &job.params.forest.subsample, 0, 0, "%.2f");
+  }
+  int seed = static_cast<int>(job.params.seed);
+  if (ImGui::InputInt("seed", &seed)) job.params.seed = static_cast<uint64_t>(std::max(0, seed));
+  ImGui::SameLine();
+  ImGui::InputInt("CV folds", &job.folds);
+  job.folds = std::clamp(job.folds, 0, 20);
+  ImGui::PopItemWidth();
+  int labelled = 0;
+  for (const auto& r : wb.rows()) labelled += r.label != storage::Label::kUnlabelled && r.has_features;
+  if (ImGui::Button(("Train on the " + std::to_string(labelled) + " labelled trials").c_str())) {
+    const auto r = StartRetrain(wb, job);
+    if (!r) job.message = r.error();
+  }
+  if (busy) ImGui::EndDisabled();
+  if (job.running()) {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
+    ImGui::SameLine();
+    ImGui::ProgressBar(static_cast<float>(std::fmod(s, 2.0) / 2.0), ImVec2(200, 0), "training...");
+  }
+  ImGui::TextUnformatted(job.message.c_str());
+  if (job.result) {
+    const float w = 390, h = 230;
+    ImVec2 p = ImGui::GetCursorScreenPos();
+    core::ConfusionMatrix fresh = job.result->cv ? job.result->cv->pooled : job.result->training;
+    render::Draw(ImGui::GetWindowDrawList(), {p.x, p.y, w, h},
+                 render::ConfusionChart{job.result->cv ? "new model, cross-validated" : "new model, on its training set", fresh});
+    const auto current = job.kind == core::ModelKind::kLinearSvm ? wb.newest_svm() : wb.newest_rf();
+    if (current) {
+      if (const auto m = wb.store().LoadModel(*current)) {
+        const auto cv = nlohmann::json::parse(m->cv_json.empty() ? "{}" : m->cv_json);
+        if (cv.contains("confusion")) {
+          core::ConfusionMatrix old;
+          old.succeeded_identified_success = cv["confusion"].value("succeeded_identified_success", 0);
+          old.succeeded_identified_failure = cv["confusion"].value("succeeded_identified_failure", 0);
+          old.failed_identified_success = cv["confusion"].value("failed_identified_success", 0);
+          old.failed_identified_failure = cv["confusion"].value("failed_identified_failure", 0);
+          render::Draw(ImGui::GetWindowDrawList(), {p.x + w + 10, p.y, w, h},
+                       render::ConfusionChart{"current model " + std::to_string(*current) + ", cross-validated", old});
+        }
+      }
+    }
+    ImGui::Dummy(ImVec2(2 * w + 10, h));
+    if (ImGui::Button("Keep")) {
+      const auto r = KeepRetrained(wb, job);
+      v.status = r ? "stored model " + std::to_string(r.value()) : r.error();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Discard")) DiscardRetrained(job);
+  }
+  ImGui::End();
+}
+
+void RunPanel(Workbench& wb, ViewState& v) {
+  RunJob& job = v.run;
+  if (!job.open) return;
+  ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x * 0.5f, 80), ImGuiCond_Always, ImVec2(0.5f, 0));
+  ImGui::SetNextWindowBgAlpha(1.0f);
+  ImGui::Begin("Run the simulated cell", &job.open, ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_AlwaysAutoResize);
+  const bool running = job.running();
+  if (running) ImGui::BeginDisabled();
+  int mode = job.discriminator ? 1 : 0;
+  ImGui::RadioButton("collect (training mode)", &mode, 0);
+  ImGui::SameLine();
+  ImGui::RadioButton("pick with the newest model", &mode, 1);
+  job.discriminator = mode == 1;
+  ImGui::PushItemWidth(120);
+  ImGui::InputInt("trials", &job.request.trials);
+  job.request.trials = std::clamp(job.request.trials, 1, 100000);
+  ImGui::SameLine();
+  int seed = static_cast<int>(job.request.seed);
+  if (ImGui::InputInt("seed", &seed)) job.request.seed = static_cast<uint64_t>(std::max(0, seed));
+  ImGui::PopItemWidth();
+  ImGui::Checkbox("fresh pile every trial", &job.request.fresh_pile);
+  if (job.discriminator) {
+    ImGui::SameLine();
+    ImGui::Checkbox("stop on predicted failure", &job.request.stop_on_predicted_failure);
+  }
+  if (ImGui::Button("Start")) {
+    const auto r = StartRun(wb, job);
+    v.status = r ? "running the simulated cell on " + wb.store().path().filename().string() : r.error();
+  }
+  if (running) ImGui::EndDisabled();
+  if (job.progress) {
+    const int n = job.progress->trials, total = job.request.trials;
+    char overlay[96];
+    std::snprintf(overlay, sizeof overlay, "%d / %d trials, %d of %d picks succeeded", n, total,
+                  job.progress->successes.load(), job.progress->executed.load());
+    ImGui::ProgressBar(static_cast<float>(n) / std::max(1, total), ImVec2(420, 0), overlay);
+    if (running) {
+      ImGui::SameLine();
+      if (ImGui::Button("Cancel")) job.progress->cancel = true;
+      if (job.progress->cancel) ImGui::TextDisabled("cancelling after the current trial...");
+    }
+  }
+  ImGui::End();
+}
+
 void Help(ViewState& v) {
   if (!v.show_help) return;
   ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x / 2, ImGui::GetIO().DisplaySize.y / 2),
@@ -409,7 +537,110 @@ void Help(ViewState& v) {
   ImGui::End();
 }
 
+void RetrainPanel(Workbench& wb, ViewState& v);
+void RunPanel(Workbench& wb, ViewState& v);
+
 }  // namespace
+
+core::Result<core::Unit> StartRetrain(Workbench& wb, RetrainJob& job) {
+  using R = core::Result<core::Unit>;
+  if (job.running() || job.result) return R::Error("a training is running or waiting for keep or discard");
+  try {
+    job.prepared = PrepareTraining(wb.store(), job.kind);
+    job.prepared->data.ValidateForTraining();
+  } catch (const std::invalid_argument& e) {
+    job.prepared.reset();
+    return R::Error(std::string("cannot train: ") + e.what());
+  }
+  job.started = std::chrono::steady_clock::now();
+  // the worker gets its own copy of the data: the store stays on this thread
+  job.future = std::async(std::launch::async,
+                          [data = job.prepared->data, params = job.params, folds = job.folds] {
+                            return TrainAndValidate(data, params, folds);
+                          });
+  job.message = "training " + std::string(core::ModelKindName(job.kind)) + " on " +
+                std::to_string(job.prepared->items.size()) + " labelled trials";
+  return R::Ok({});
+}
+
+bool PollRetrain(RetrainJob& job, bool block) {
+  if (job.running()) {
+    if (!block && job.future.wait_for(std::chrono::seconds(0)) != std::future_status::ready)
+      return false;
+    try {
+      job.result = job.future.get();
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
+      char buf[64];
+      std::snprintf(buf, sizeof buf, " in %.2f s", s);
+      job.message = "trained" + std::string(buf) + ": keep or discard";
+    } catch (const std::exception& e) {
+      job.message = std::string("training failed: ") + e.what();
+      job.prepared.reset();
+    }
+  }
+  return job.result.has_value();
+}
+
+core::Result<int64_t> KeepRetrained(Workbench& wb, RetrainJob& job) {
+  using R = core::Result<int64_t>;
+  if (!job.result || !job.prepared) return R::Error("no trained model to keep");
+  const StoredTraining stored = KeepTraining(wb.store(), *job.prepared, job.params, std::move(*job.result));
+  job.result.reset();
+  job.prepared.reset();
+  job.message = "kept as model " + std::to_string(stored.model_id);
+  wb.Reload();
+  return R::Ok(stored.model_id);
+}
+
+void DiscardRetrained(RetrainJob& job) {
+  job.result.reset();
+  job.prepared.reset();
+  job.message = "discarded";
+}
+
+RunJob::~RunJob() {
+  if (thread.joinable()) {
+    progress->cancel = true;
+    thread.join();
+  }
+}
+
+core::Result<core::Unit> StartRun(Workbench& wb, RunJob& job) {
+  using R = core::Result<core::Unit>;
+  if (job.running()) return R::Error("a run is going on");
+  if (job.thread.joinable()) job.thread.join();
+  job.request.store = wb.store().path().string();
+  job.request.model.reset();
+  if (job.discriminator) {
+    job.request.model = wb.newest_rf() ? wb.newest_rf() : wb.newest_svm();
+    if (!job.request.model) return R::Error("pick needs a model: retrain one first");
+  }
+  job.progress = std::make_unique<CellRunProgress>();
+  job.reloaded_at = 0;
+  job.last_reload = std::chrono::steady_clock::now();
+  job.thread = std::thread([request = job.request, progress = job.progress.get()] {
+    RunCellTrials(request, *progress);
+  });
+  return R::Ok({});
+}
+
+std::optional<std::string> PollRun(Workbench& wb, RunJob& job, bool force) {
+  if (!job.progress) return std::nullopt;
+  const int trials = job.progress->trials;
+  const auto now = std::chrono::steady_clock::now();
+  const bool finished = job.progress->done;
+  if (trials != job.reloaded_at && (force || finished || now - job.last_reload > std::chrono::seconds(1))) {
+    wb.Reload();
+    job.reloaded_at = trials;
+    job.last_reload = now;
+  }
+  if (finished && job.thread.joinable()) {
+    job.thread.join();
+    std::lock_guard lock(job.progress->mutex);
+    if (!job.progress->error.empty()) return job.progress->error;
+  }
+  return std::nullopt;
+}
 
 void ResetCamera(ViewState& v, double aspect) {
   if (!v.prepared) return;
@@ -473,11 +704,19 @@ void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer, Tria
   ImGui::SetNextWindowPos(ImVec2(0, H - status_h));
   ImGui::SetNextWindowSize(ImVec2(W, status_h));
   ImGui::Begin("status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar);
+  if (ImGui::SmallButton("Retrain")) v.retrain.open = !v.retrain.open;
+  ImGui::SameLine();
+  if (ImGui::SmallButton(v.run.running() ? "Run (running)" : "Run")) v.run.open = !v.run.open;
+  ImGui::SameLine();
   ImGui::TextUnformatted(v.status.empty() ? "H: keys" : v.status.c_str());
   ImGui::SameLine(W - 330);
   ImGui::TextDisabled("%s  |  undo %s  redo %s", wb.store().path().filename().c_str(),
                       wb.CanUndo() ? "yes" : "no", wb.CanRedo() ? "yes" : "no");
   ImGui::End();
+  PollRetrain(v.retrain, false);
+  if (const auto error = PollRun(wb, v.run, false)) v.status = "the run stopped: " + *error;
+  RetrainPanel(wb, v);
+  RunPanel(wb, v);
   Help(v);
 }
 
@@ -566,6 +805,8 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
     if (cmd == "panel" && name == "help") v.show_help = on;
     else if (cmd == "panel" && name == "candidates") v.show_candidates = on;
     else if (cmd == "panel" && name == "history") v.show_history = on;
+    else if (cmd == "panel" && name == "retrain") v.retrain.open = on;
+    else if (cmd == "panel" && name == "run") v.run.open = on;
     else if (cmd == "layer" && name == "bin") v.layers.bin = on;
     else if (cmd == "layer" && name == "poses") v.layers.estimated_poses = on;
     else if (cmd == "layer" && name == "truth") v.layers.true_poses = on;
@@ -575,6 +816,53 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
     else if (cmd == "layer" && name == "segments")
       v.layers.coloring = on ? render::CloudColoring::kSegment : render::CloudColoring::kClass;
     else return bad("unknown " + cmd + " " + name);
+    return R::Ok({});
+  }
+  if (cmd == "retrain") {
+    std::string kind;
+    in >> kind;
+    const auto k = core::ParseModelKind(kind);
+    if (!k) return bad("retrain svm or rf");
+    v.retrain.kind = *k;
+    int folds = 0;
+    if (in >> folds) v.retrain.folds = folds;
+    const auto r = StartRetrain(wb, v.retrain);
+    return r ? R::Ok({}) : bad(r.error());
+  }
+  if (cmd == "keep") {
+    PollRetrain(v.retrain, true);
+    const auto r = KeepRetrained(wb, v.retrain);
+    if (!r) return bad(r.error());
+    v.status = "stored model " + std::to_string(r.value());
+    return R::Ok({});
+  }
+  if (cmd == "discard") {
+    PollRetrain(v.retrain, true);
+    if (!v.retrain.result) return bad("no trained model to discard");
+    DiscardRetrained(v.retrain);
+    return R::Ok({});
+  }
+  if (cmd == "run") {
+    std::string what;
+    int trials = 0;
+    uint64_t seed = 1;
+    if (!(in >> what >> trials >> seed) || (what != "collect" && what != "pick") || trials < 1)
+      return bad("run collect|pick TRIALS SEED");
+    v.run.discriminator = what == "pick";
+    v.run.request.trials = trials;
+    v.run.request.seed = seed;
+    const auto r = StartRun(wb, v.run);
+    return r ? R::Ok({}) : bad(r.error());
+  }
+  if (cmd == "cancel") {
+    if (!v.run.running()) return bad("no run is going on");
+    v.run.progress->cancel = true;
+    return R::Ok({});
+  }
+  if (cmd == "wait") {
+    PollRetrain(v.retrain, true);
+    if (v.run.thread.joinable()) v.run.thread.join();
+    if (const auto error = PollRun(wb, v.run, true)) return bad("the run stopped: " + *error);
     return R::Ok({});
   }
   return bad("unknown action " + cmd);

@@ -4,12 +4,19 @@
 /// predictions, histogram, SVM plane, candidates, label history), relabelling, help. A function
 /// of the Workbench and a ViewState; the same code draws in a GLFW window and headless.
 #include <array>
+#include <chrono>
 #include <cstdint>
+#include <future>
+#include <memory>
+#include <thread>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "app/cell_run.h"
+#include "app/learning.h"
 #include "app/render_util.h"
+#include "app/store_util.h"
 #include "app/workbench.h"
 #include "render/camera.h"
 #include "render/charts.h"
@@ -17,8 +24,55 @@
 
 namespace binpick::app {
 
+/// The Retrain panel: a model trained on the current labels on a worker thread, shown beside
+/// the current one, then kept (stored with its provenance) or discarded.
+struct RetrainJob {
+  bool open = false;
+  core::ModelKind kind = core::ModelKind::kRandomForest;
+  TrainingParams params;
+  int folds = 5;
+  std::optional<PreparedTraining> prepared;  ///< the training set read when it started
+  std::future<TrainedModel> future;          ///< valid while training
+  std::chrono::steady_clock::time_point started;
+  std::optional<TrainedModel> result;  ///< trained, waiting for keep or discard
+  std::string message;
+  bool running() const { return future.valid(); }
+};
+/// Starts training `job.kind` on the workbench's current labels; an error value for an
+/// unusable training set or when a training is already running or waiting.
+core::Result<core::Unit> StartRetrain(Workbench& wb, RetrainJob& job);
+/// Moves a finished training into job.result; true when there is one (waits when `block`).
+bool PollRetrain(RetrainJob& job, bool block);
+/// Stores the trained model (and its predictions) and reloads the workbench; returns its id.
+core::Result<int64_t> KeepRetrained(Workbench& wb, RetrainJob& job);
+void DiscardRetrained(RetrainJob& job);
+
+/// The Run panel: collect or pick on the simulated cell on a worker thread; new trials appear
+/// in the browser while it runs.
+struct RunJob {
+  bool open = false;
+  CellRunRequest request;
+  bool discriminator = false;  ///< pick with the newest random forest (else the newest SVM)
+  std::unique_ptr<CellRunProgress> progress;
+  std::thread thread;
+  int reloaded_at = 0;  ///< trials seen at the last reload
+  std::chrono::steady_clock::time_point last_reload;
+  bool running() const { return progress && !progress->done; }
+  RunJob() = default;
+  RunJob(const RunJob&) = delete;
+  RunJob& operator=(const RunJob&) = delete;
+  ~RunJob();
+};
+/// Starts the run on the workbench's store; an error value when one is running.
+core::Result<core::Unit> StartRun(Workbench& wb, RunJob& job);
+/// Reloads the workbench when new trials were written (at most once a second unless
+/// `force`), and joins a finished run. Returns the run's error, if it ended with one.
+std::optional<std::string> PollRun(Workbench& wb, RunJob& job, bool force);
+
 /// What the window shows besides the workbench's state: camera, layers, open panels.
 struct ViewState {
+  RetrainJob retrain;
+  RunJob run;
   render::TrialSceneOptions layers;
   render::ViewPreset preset = render::ViewPreset::kFront;
   render::OrbitCamera camera;
@@ -68,7 +122,8 @@ bool FocusGrasp(ViewState& view, double aspect);
 /// Runs one line of a headless script (docs/gui.md): select N, next, prev, label
 /// success|failure|unlabelled [reason...], undo, redo, filter [label=L] [outcome=O]
 /// [predicted=P] [source=S] [priority=X], order id|newest|review, view top|front|grasp,
-/// layer NAME on|off, panel help|candidates|history on|off. Blank lines and # comments do nothing.
+/// layer NAME on|off, panel help|candidates|history|retrain|run on|off, retrain svm|rf [folds],
+/// keep, discard, run collect|pick TRIALS SEED, cancel, wait (for training and runs to end). Blank lines and # comments do nothing.
 /// An error value names the bad line; the state is unchanged then.
 core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& view, const std::string& line);
 

@@ -35,6 +35,21 @@ struct StoredTraining {
   int predictions = 0;  ///< trials the new model's predictions were stored for
 };
 
+/// A training set read from a store, ready to train on another thread.
+struct PreparedTraining {
+  core::ModelKind kind = core::ModelKind::kLinearSvm;
+  core::Dataset data;
+  std::vector<storage::TrainingItem> items;  ///< its trials with their label versions
+};
+/// Reads the training set of `kind`: every labelled trial with features (or those of
+/// `only_trials`). @throws std::invalid_argument for an unusable set (e.g. a single class).
+PreparedTraining PrepareTraining(const storage::Store& store, core::ModelKind kind,
+                                 const std::optional<std::vector<int64_t>>& only_trials = std::nullopt);
+/// Stores a model trained on `prepared` with its provenance and its predictions for every
+/// trial with features.
+StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepared,
+                            const TrainingParams& params, TrainedModel trained);
+
 /// Trains `kind` on every labelled trial with features (or only those of `only_trials`), stores
 /// the model with its training set, digest and cross-validation metrics, and stores its
 /// predictions for every trial with features.

@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(nlohmann_json REQUIRED)
 include(GoogleTest)
 
 function(binpick_add_test name)
@@ -42,12 +43,11 @@ target_link_libraries(sim_tests PRIVATE binpick_sim binpick_perception mujoco::m
 binpick_add_test(render_tests render/render_test.cc)
 target_link_libraries(render_tests PRIVATE binpick_render)
 binpick_add_test(gui_tests gui/workbench_test.cc)
-target_link_libraries(gui_tests PRIVATE binpick_app_lib)
+target_link_libraries(gui_tests PRIVATE binpick_app_lib nlohmann_json::nlohmann_json)
 target_compile_definitions(gui_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(gui_tests binpick)
 binpick_add_test(app_tests app/cli_test.cc app/pick_cli_test.cc app/sim_cli_test.cc
                  app/store_cli_test.cc app/render_cli_test.cc)
-find_package(nlohmann_json REQUIRED)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(app_tests binpick)

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 #include <imgui.h>
+#include <nlohmann/json.hpp>
 
 #include "app/gui_view.h"
 #include "app/store_util.h"
@@ -221,6 +222,68 @@ TEST_F(WorkbenchTest, ScriptLinesDriveTheSameActionsAndNameBadLines) {
     EXPECT_NE(r.error().find(bad), std::string::npos) << r.error();
   }
   EXPECT_EQ(wb_->visible().size(), 5u);  // the bad filter left the filter as it was
+}
+
+TEST_F(WorkbenchTest, RetrainOnAWorkerThreadThenKeepOrDiscard) {
+  app::ViewState view;
+  const size_t models = wb_->store().ListModels().size();
+  const auto old_svm = wb_->newest_svm();
+  // relabel first: the new model is trained on today's labels
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "select 4"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "label failure"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "retrain svm 3"));
+  const auto twice = app::RunScriptLine(*wb_, view, "retrain rf");
+  ASSERT_FALSE(twice);  // one training at a time
+  EXPECT_NE(twice.error().find("running or waiting"), std::string::npos) << twice.error();
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "keep"));
+  ASSERT_EQ(wb_->store().ListModels().size(), models + 1);
+  ASSERT_TRUE(wb_->newest_svm());
+  EXPECT_NE(*wb_->newest_svm(), *old_svm);
+  // the kept model has its training set with the new label version, and its predictions
+  const auto items = wb_->store().TrainingSet(*wb_->newest_svm());
+  ASSERT_EQ(items.size(), 12u);
+  EXPECT_EQ(items[3].trial_id, 4);
+  EXPECT_EQ(items[3].label, Label::kFailure);
+  EXPECT_EQ(items[3].label_version, 1);
+  EXPECT_TRUE(wb_->Row(1)->svm);
+  const auto cv = nlohmann::json::parse(wb_->store().LoadModel(*wb_->newest_svm())->cv_json);
+  EXPECT_EQ(cv["folds"].get<int>(), 3);
+  // discard stores nothing
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "retrain rf 0"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "discard"));
+  EXPECT_EQ(wb_->store().ListModels().size(), models + 1);
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "keep"));
+  // one class only: a clear refusal, nothing started
+  for (int id = 1; id <= 12; ++id) {
+    ASSERT_TRUE(wb_->Select(id));
+    ASSERT_TRUE(wb_->Relabel(Label::kSuccess));
+  }
+  const auto one = app::RunScriptLine(*wb_, view, "retrain svm");
+  ASSERT_FALSE(one);
+  EXPECT_NE(one.error().find("cannot train"), std::string::npos) << one.error();
+  EXPECT_FALSE(view.retrain.running());
+}
+
+TEST_F(WorkbenchTest, RunTheSimulatedCellFromTheGuiAndCancelIt) {
+  app::ViewState view;
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "run collect 2 5"));
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "run collect 2 5"));  // one run at a time
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "wait"));
+  EXPECT_EQ(wb_->rows().size(), 14u);  // the new trials are in the browser
+  EXPECT_EQ(wb_->rows().back().source, storage::TrialSource::kSimulated);
+  // cancel ends the run after the current trial, with what was written kept
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "run collect 40 6"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "cancel"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "wait"));
+  EXPECT_LT(wb_->rows().size(), 14u + 40u);
+  EXPECT_EQ(static_cast<int>(wb_->rows().size()), 14 + view.run.progress->trials.load());
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "cancel"));
+  // pick needs a model of the store: there is one, the newest forest
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "run pick 1 7"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "wait"));
+  const auto last = wb_->store().LoadTrial(wb_->rows().back().id, false);
+  ASSERT_TRUE(last->model_id);
+  EXPECT_EQ(*last->model_id, *wb_->newest_rf());
 }
 
 TEST_F(WorkbenchTest, TheHeadlessWindowMatchesItsGoldenImage) {

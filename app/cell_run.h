@@ -1,0 +1,38 @@
+#pragma once
+/// @file
+/// collect and pick as a job another thread can run and watch: the GUI's Run panel. The job
+/// opens its own store connection (SQLite WAL: the GUI keeps reading and relabelling meanwhile)
+/// and ends after the current trial when cancelled, with every trial so far written.
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+
+namespace binpick::app {
+
+/// What to run on the simulated cell.
+struct CellRunRequest {
+  std::string store;
+  std::string part = "l_bracket";
+  int trials = 10;
+  uint64_t seed = 1;
+  std::optional<int64_t> model;  ///< discriminator mode with this model; training mode without
+  bool stop_on_predicted_failure = false;
+  bool fresh_pile = false;
+};
+
+/// Shared between the job and its watcher.
+struct CellRunProgress {
+  std::atomic<int> trials{0}, executed{0}, successes{0};
+  std::atomic<bool> cancel{false};  ///< set by the watcher: stop after the current trial
+  std::atomic<bool> done{false};    ///< set by the job last
+  std::mutex mutex;
+  std::string error;  ///< why the job stopped early (under `mutex`); empty on success
+};
+
+/// Runs the request on the calling thread, updating `progress`; never throws (an error ends
+/// the job and is kept in progress.error).
+void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress);
+
+}  // namespace binpick::app
