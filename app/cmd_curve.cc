@@ -1,8 +1,11 @@
 // binpick learning-curve: precision and accuracy of the discriminators against the number of
 // training trials, on a held-out part of a store's executed picks (the paper's stated future
 // work, docs/results.md).
+#include <imgui.h>
+
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <numeric>
@@ -11,6 +14,7 @@
 #include "app/commands.h"
 #include "app/learning.h"
 #include "app/progress.h"
+#include "app/render_util.h"
 #include "app/sim_util.h"
 #include "app/store_util.h"
 #include "core/cloud_index.h"
@@ -18,6 +22,7 @@
 #include "core/features.h"
 #include "core/random.h"
 #include "core/target_surface.h"
+#include "render/charts.h"
 
 namespace binpick::app {
 namespace {
@@ -29,6 +34,7 @@ struct CurveOptions {
   double test_fraction = 0.3;
   int repeats = 5;
   uint64_t seed = 1;
+  std::string plot;
 };
 
 struct Item {
@@ -124,6 +130,15 @@ void RunCurve(const CurveOptions& o) {
   for (size_t k = 0; k < columns.size(); ++k) std::cout << " --- | --- |";
   std::cout << "\n";
   TrainingParams params;
+  // the chart's series: precision and accuracy of each column, in percent
+  std::vector<render::LineSeries> series;
+  const render::Rgba colours[] = {{0.95f, 0.75f, 0.25f, 1}, {0.35f, 0.75f, 0.95f, 1}, {0.75f, 0.45f, 0.95f, 1}};
+  for (size_t k = 0; k < columns.size(); ++k) {
+    series.push_back({columns[k].name + " precision", {}, {}, colours[k]});
+    render::Rgba faint = colours[k];
+    faint.r *= 0.6f, faint.g *= 0.6f, faint.b *= 0.6f;
+    series.push_back({columns[k].name + " accuracy", {}, {}, faint});
+  }
   for (const int size : o.sizes) {
     if (static_cast<size_t>(size) > pool.size()) break;
     std::cout << "| " << size << " |";
@@ -152,6 +167,15 @@ void RunCurve(const CurveOptions& o) {
       }
       std::ostringstream cell;
       cell << std::fixed << std::setprecision(1);
+      const size_t k = static_cast<size_t>(&c - columns.data());
+      if (n_precision > 0) {
+        series[2 * k].x.push_back(size);
+        series[2 * k].y.push_back(100 * precision / n_precision);
+      }
+      if (n > 0) {
+        series[2 * k + 1].x.push_back(size);
+        series[2 * k + 1].y.push_back(100 * accuracy / n);
+      }
       if (n_precision > 0) {
         cell << 100 * precision / n_precision << " %";
       } else {
@@ -166,6 +190,21 @@ void RunCurve(const CurveOptions& o) {
       std::cout << " " << cell.str() << " |";
     }
     std::cout << "\n" << std::flush;
+  }
+  if (!o.plot.empty()) {
+    render::LineChart chart;
+    chart.title = "learning curves on " + std::filesystem::path(o.store).filename().string() + ": " +
+                  std::to_string(test.size()) + " held-out picks, mean of " + std::to_string(o.repeats) +
+                  " draws";
+    chart.x_label = "training picks";
+    chart.y_label = "held-out precision (bright) and accuracy (dim) [%]";
+    chart.series = series;
+    auto ui = MakeHeadlessUi();
+    const render::Image im = ui->Frame(900, 560, [&] {
+      render::Draw(ImGui::GetBackgroundDrawList(), render::Rect{0, 0, 900, 560}, chart);
+    }, 1);
+    if (auto w = render::WritePng(o.plot, im); !w) throw std::runtime_error(w.error());
+    std::cout << "\nwrote " << o.plot << "\n";
   }
 }
 
@@ -190,6 +229,7 @@ void RegisterCurveCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   c->add_option("--seed", o->seed, "Seed")->capture_default_str();
+  c->add_option("--plot", o->plot, "Also draw the curves into this PNG (no display needed)");
   c->callback([o] { RunCurve(*o); });
 }
 

@@ -5,6 +5,7 @@
 #include <imgui.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -48,6 +49,7 @@ std::unique_ptr<Workbench> OpenWorkbench(const GuiArgs& a) {
 }
 
 void RunHeadless(const GuiArgs& a) {
+  if (a.store.empty()) throw std::invalid_argument("--headless needs a STORE");
   if (a.snapshot.empty()) throw std::invalid_argument("--headless needs --snapshot out.png");
   const auto [w, h] = ParseWindowSize(a.size);
   auto wb = OpenWorkbench(a);
@@ -73,12 +75,63 @@ void RunHeadless(const GuiArgs& a) {
   std::cout << "wrote " << a.snapshot << " (" << w << "x" << h << ")\n";
 }
 
+// Ends the ImGui frame and draws it into the window's back buffer; returns the buffer's size.
+std::pair<int, int> RenderImGuiFrame(GLFWwindow* window) {
+  ImGui::Render();
+  int fw = 0, fh = 0;
+  glfwGetFramebufferSize(window, &fw, &fh);
+  glViewport(0, 0, fw, fh);
+  glClearColor(0.08f, 0.09f, 0.1f, 1);
+  glClear(GL_COLOR_BUFFER_BIT);
+  ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+  return {fw, fh};
+}
+
+// Without a STORE: one window offering to create a demo store; the workbench on it, or null
+// when the window was closed.
+std::unique_ptr<Workbench> StartScreen(GLFWwindow* window, const GuiArgs& a) {
+  const std::string path = "out/gui-demo/store.db";
+  std::string error;
+  while (!glfwWindowShouldClose(window)) {
+    glfwPollEvents();
+    ImGui_ImplOpenGL3_NewFrame();
+    ImGui_ImplGlfw_NewFrame();
+    ImGui::NewFrame();
+    const ImVec2 d = ImGui::GetIO().DisplaySize;
+    ImGui::SetNextWindowPos(ImVec2(d.x / 2, d.y / 2), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
+    ImGui::Begin("binpick", nullptr, ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoCollapse);
+    ImGui::TextUnformatted("No store was given (binpick gui STORE opens one).");
+    ImGui::Text("Create a demo store at %s and fill it with training-mode picks", path.c_str());
+    ImGui::TextUnformatted("from the simulated cell (40 trials, a few minutes; you can watch them arrive)?");
+    bool create = ImGui::Button("Create the demo store");
+    ImGui::SameLine();
+    const bool quit = ImGui::Button("Quit");
+    if (!error.empty()) ImGui::TextColored(ImVec4(1, 0.4f, 0.4f, 1), "%s", error.c_str());
+    ImGui::End();
+    RenderImGuiFrame(window);
+    glfwSwapBuffers(window);
+    if (quit) return nullptr;
+    if (create) {
+      std::error_code ec;
+      std::filesystem::create_directories(std::filesystem::path(path).parent_path(), ec);
+      auto store = storage::Store::Open(path, storage::Store::Mode::kCreate);
+      if (!store) {
+        error = store.error();
+        continue;
+      }
+      return std::make_unique<Workbench>(std::move(store).value(), WhoIs(a.by));
+    }
+  }
+  return nullptr;
+}
+
 void RunWindow(const GuiArgs& a) {
   if (std::getenv("DISPLAY") == nullptr && std::getenv("WAYLAND_DISPLAY") == nullptr)
     throw std::runtime_error(
         "no display (DISPLAY is not set): use --headless --snapshot out.png, or binpick report");
   const auto [w, h] = ParseWindowSize(a.size);
-  auto wb = OpenWorkbench(a);
+  std::unique_ptr<Workbench> wb;
+  if (!a.store.empty()) wb = OpenWorkbench(a);
   if (!glfwInit()) throw std::runtime_error("GLFW could not initialise the display");
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
@@ -98,9 +151,27 @@ void RunWindow(const GuiArgs& a) {
   {
     auto renderer = render::Renderer::Create();
     if (!renderer) throw std::runtime_error(renderer.error());
+    if (!wb) wb = StartScreen(window, a);
+    if (!wb) {
+      ImGui_ImplOpenGL3_Shutdown();
+      ImGui_ImplGlfw_Shutdown();
+      ImGui::DestroyContext();
+      glfwDestroyWindow(window);
+      glfwTerminate();
+      return;
+    }
     TrialAssetCache assets(wb->store());
     ViewState view;
     if (!wb->visible().empty()) wb->Next();
+    if (wb->rows().empty()) {
+      // a new demo store: fill it from the simulated cell while the operator watches
+      view.run.open = true;
+      view.run.request.trials = 40;
+      view.run.request.fresh_pile = true;
+      if (auto r = StartRun(*wb, view.run); !r) view.status = r.error();
+      else view.status = "collecting 40 training-mode trials into " + wb->store().path().string() +
+                         "; retrain when they are in";
+    }
     int shot = 0, frame = 0;
     while (!glfwWindowShouldClose(window)) {
       ++frame;
@@ -109,13 +180,7 @@ void RunWindow(const GuiArgs& a) {
       ImGui_ImplGlfw_NewFrame();
       ImGui::NewFrame();
       DrawWorkbench(*wb, view, *renderer.value(), assets);
-      ImGui::Render();
-      int fw = 0, fh = 0;
-      glfwGetFramebufferSize(window, &fw, &fh);
-      glViewport(0, 0, fw, fh);
-      glClearColor(0.08f, 0.09f, 0.1f, 1);
-      glClear(GL_COLOR_BUFFER_BIT);
-      ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+      const auto [fw, fh] = RenderImGuiFrame(window);
       if (view.screenshot_requested) {
         view.screenshot_requested = false;
         render::Image im = render::ReadFramebuffer(fw, fh);
@@ -150,7 +215,9 @@ void RegisterGuiCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "gui", "The workbench window: review, relabel (S/F/U, Ctrl+Z), browse (J/K), 3D view of each "
              "trial; --headless runs a script of UI actions and saves the window as PNG");
-  cmd->add_option("store", a->store, "Store file")->required();
+  cmd->add_option("store", a->store,
+                  "Store file; without one the window offers to create a demo store with the "
+                  "simulated cell");
   cmd->add_flag("--headless", a->headless, "No window: render off-screen (EGL), for CI");
   cmd->add_option("--script", a->script, "With --headless: a file of UI actions (docs/gui.md)");
   cmd->add_option("--snapshot", a->snapshot,

@@ -19,7 +19,7 @@ const char* kLabelNames[] = {"any", "success", "failure", "unlabelled"};
 const char* kOutcomeNames[] = {"any", "success", "failure", "unknown"};
 const char* kPredictedNames[] = {"any", "success", "failure"};
 const char* kSourceNames[] = {"any", "simulated", "real", "imported", "synthetic"};
-const char* kOrderNames[] = {"id", "newest first", "review queue"};
+const char* kOrderNames[] = {"oldest first (id)", "newest first", "review queue"};
 
 std::string Pct(double v) {
   char b[32];
@@ -98,6 +98,27 @@ void Browser(Workbench& wb, ViewState& v) {
   changed |= ImGui::Combo("predicted", &predicted, kPredictedNames, 3);
   ImGui::SameLine();
   changed |= ImGui::Combo("source", &source, kSourceNames, 5);
+  float min_priority = static_cast<float>(f.min_priority);
+  if (ImGui::SliderFloat("review >=", &min_priority, 0.0f, 3.0f, "%.2f")) {
+    f.min_priority = min_priority;
+    changed = true;
+  }
+  // parts, when the store holds trials of more than one
+  std::vector<int64_t> parts;
+  for (const auto& r : wb.rows())
+    if (r.part_id && std::find(parts.begin(), parts.end(), *r.part_id) == parts.end())
+      parts.push_back(*r.part_id);
+  if (parts.size() > 1) {
+    ImGui::SameLine();
+    std::string current = f.part_id ? "part " + std::to_string(*f.part_id) : "any part";
+    if (ImGui::BeginCombo("part", current.c_str())) {
+      if (ImGui::Selectable("any part", !f.part_id)) f.part_id.reset(), changed = true;
+      for (const int64_t p : parts)
+        if (ImGui::Selectable(("part " + std::to_string(p)).c_str(), f.part_id == p))
+          f.part_id = p, changed = true;
+      ImGui::EndCombo();
+    }
+  }
   int order = static_cast<int>(wb.order());
   if (ImGui::Combo("order", &order, kOrderNames, 3)) wb.SetOrder(static_cast<RowOrder>(order));
   ImGui::SameLine();
@@ -117,7 +138,7 @@ void Browser(Workbench& wb, ViewState& v) {
                                                             : storage::Outcome::kUnknown);
     f.predicted_success = predicted == 0 ? std::nullopt : std::optional(predicted == 1);
     f.source = source == 0 ? std::nullopt : std::optional(static_cast<storage::TrialSource>(source - 1));
-    wb.SetFilter(f);
+    wb.SetFilter(f);  // label, outcome, prediction, source, review priority, part
   }
   ImGui::Text("%zu of %zu trials", wb.visible().size(), wb.rows().size());
   const ImGuiTableFlags flags = ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY |

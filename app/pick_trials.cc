@@ -82,16 +82,9 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
     g.centroid = d.segments[s].centroid;
     g.extents = d.segments[s].extents;
     g.part_sized = d.segments[s].part_sized;
-    std::map<int, int> votes;
-    for (const int i : g.indices)
-      ++votes[ids[static_cast<size_t>(pixel_of_point[static_cast<size_t>(i)])]];
-    int best = 0;
-    for (const auto& [id, n] : votes) {
-      if (n > best) {
-        best = n;
-        segment_part[s] = id;
-      }
-    }
+    segment_part[s] = core::MajorityLabel(g.indices, [&](int i) {
+                        return ids[static_cast<size_t>(pixel_of_point[static_cast<size_t>(i)])];
+                      }).value_or(-1);
     r.segments.push_back(std::move(g));
   }
   std::vector<int> pose_part;  // the cell's part index of each pose (−1: none)
@@ -108,25 +101,7 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
     pose_part.push_back(part >= 0 ? part : -1);
     r.poses.push_back(p);
   }
-  for (size_t k = 0; k < d.candidates.size(); ++k) {
-    const core::GraspCandidate& c = d.candidates[k];
-    const core::CandidateEvaluation& e = d.selection.candidates[k];
-    storage::CandidateRecord cr;
-    cr.object = c.object;
-    cr.grasp = c.grasp;
-    cr.grasp_W = c.grasp_W;
-    cr.stability = c.stability;
-    cr.subset = e.subset;
-    cr.fate = e.fate;
-    cr.reachable = e.fate != core::CandidateFate::kUnreachable &&
-                   e.fate != core::CandidateFate::kCollidesWithBox &&
-                   e.fate != core::CandidateFate::kLaterSubset;
-    cr.features = e.features;
-    cr.prediction = e.prediction;
-    if (e.prediction) cr.model_id = mode.model_id;
-    cr.joints = d.joints[k];
-    r.candidates.push_back(std::move(cr));
-  }
+  r.candidates = CandidateRecords(d.candidates, d.selection.candidates, d.joints, mode.model_id);
   if (!d.chosen) {
     r.status = storage::TrialStatus::kNothingToPick;
     pile_seed_.reset();  // the pile is stuck for the pipeline: start a new one next time
@@ -155,6 +130,36 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   r.label = storage::LabelOf(r.outcome);
   r.contacts = ContactRecords(outcome.value().contacts, pose_part);
   return trial;
+}
+
+std::vector<storage::CandidateRecord> CandidateRecords(
+    const std::vector<core::GraspCandidate>& candidates,
+    const std::vector<core::CandidateEvaluation>& evaluations,
+    const std::vector<std::vector<double>>& joints, std::optional<int64_t> model_id) {
+  BINPICK_DEMAND(evaluations.size() == candidates.size());
+  BINPICK_DEMAND(joints.empty() || joints.size() == candidates.size());
+  std::vector<storage::CandidateRecord> out;
+  out.reserve(candidates.size());
+  for (size_t k = 0; k < candidates.size(); ++k) {
+    const core::GraspCandidate& c = candidates[k];
+    const core::CandidateEvaluation& e = evaluations[k];
+    storage::CandidateRecord cr;
+    cr.object = c.object;
+    cr.grasp = c.grasp;
+    cr.grasp_W = c.grasp_W;
+    cr.stability = c.stability;
+    cr.subset = e.subset;
+    cr.fate = e.fate;
+    cr.reachable = e.fate != core::CandidateFate::kUnreachable &&
+                   e.fate != core::CandidateFate::kCollidesWithBox &&
+                   e.fate != core::CandidateFate::kLaterSubset;
+    cr.features = e.features;
+    cr.prediction = e.prediction;
+    if (e.prediction) cr.model_id = model_id;
+    if (!joints.empty()) cr.joints = joints[k];
+    out.push_back(std::move(cr));
+  }
+  return out;
 }
 
 std::vector<storage::ContactRecord> ContactRecords(const std::vector<core::FingerContact>& contacts,

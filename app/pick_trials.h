@@ -53,6 +53,13 @@ class PickTrialRunner {
   int pile_pick_ = 0;
 };
 
+/// Selection's verdict on every candidate as store records (fate, subset, features,
+/// prediction by `model_id`, IK joints when `joints` is not empty).
+std::vector<storage::CandidateRecord> CandidateRecords(
+    const std::vector<core::GraspCandidate>& candidates,
+    const std::vector<core::CandidateEvaluation>& evaluations,
+    const std::vector<std::vector<double>>& joints, std::optional<int64_t> model_id);
+
 /// The cell's contacts as store records: each names the trial's pose whose part (the cell's
 /// index, `part_of_pose`) it touched, or −1. The palm's contacts are kept (finger 0).
 std::vector<storage::ContactRecord> ContactRecords(const std::vector<core::FingerContact>& contacts,

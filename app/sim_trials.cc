@@ -85,22 +85,8 @@ SimTrial SimTrialRunner::Run(uint64_t seed) {
         return extractor_.Compute(index, c.grasp_W, &target);
       },
       nullptr);
-  for (size_t k = 0; k < candidates.size(); ++k) {
-    const core::GraspCandidate& c = candidates[k];
-    const core::CandidateEvaluation& e = chosen.candidates[k];
-    storage::CandidateRecord cr;
-    cr.object = c.object;
-    cr.grasp = c.grasp;
-    cr.grasp_W = c.grasp_W;
-    cr.stability = c.stability;
-    cr.subset = e.subset;
-    cr.reachable =
-        e.fate != core::CandidateFate::kUnreachable && e.fate != core::CandidateFate::kLaterSubset;
-    cr.fate = e.fate;
-    cr.features = e.features;
-    trial.reachable += cr.reachable;
-    r.candidates.push_back(std::move(cr));
-  }
+  r.candidates = CandidateRecords(candidates, chosen.candidates, {}, std::nullopt);
+  for (const auto& cr : r.candidates) trial.reachable += cr.reachable;
   if (!chosen.chosen) return trial;  // nothing reachable: recorded, not executed
 
   const core::GraspCandidate& pick = candidates[*chosen.chosen];

@@ -98,11 +98,9 @@ int main(int argc, char** argv) {
       ++sized;
       if (!estimated[s]) continue;
       ++estimates;
-      std::map<int, int> votes;
-      for (const int i : segments[s].indices) ++votes[truth[static_cast<size_t>(i)]];
-      const int part = std::max_element(votes.begin(), votes.end(), [](auto& a, auto& b) {
-                         return a.second < b.second;
-                       })->first;
+      const int part = core::MajorityLabel(segments[s].indices, [&](int i) {
+                         return truth[static_cast<size_t>(i)];
+                       }).value_or(-1);
       bool right = false;
       if (part >= 0) {
         const core::PoseError err =
@@ -119,7 +117,10 @@ int main(int argc, char** argv) {
         std::printf(
             "pile %d segment %zu: part %d (%d of %zu points, %.0f %% visible): error norm "
             "%.2f mm, inliers %.2f, violations %.2f, %s%s -> %.1f mm %.1f deg from truth\n",
-            p, s, part, votes[part], segments[s].indices.size(), 100 * visible[part],
+            p, s, part,
+            static_cast<int>(std::count_if(segments[s].indices.begin(), segments[s].indices.end(),
+                                           [&](int i) { return truth[static_cast<size_t>(i)] == part; })),
+            segments[s].indices.size(), 100 * visible[part],
             1000 * estimated[s]->error, estimated[s]->inlier_fraction, estimated[s]->violations,
             estimated[s]->accepted ? "accepted" : "rejected",
             estimated[s]->ambiguous ? " (ambiguous)" : "", 1000 * err.translation,

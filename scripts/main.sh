@@ -3,7 +3,8 @@
 # The main job: `binpick demo` (training-mode picks on the simulated MuJoCo cell written as trials
 # into out/demo/store.db, both discriminators trained into that store, their metrics printed;
 # 6 to 7 minutes on 2 cores), then `binpick report` writes the headless snapshot report of that
-# store to out/demo/report/index.html (about 20 s). The GUI comes with its issue.
+# store to out/demo/report/index.html (about 20 s); where there is a display the workbench GUI
+# then opens on the store.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/install-deps.sh"
@@ -12,4 +13,8 @@ build="${BINPICK_BUILD_DIR:-$root/build}"
 out="${BINPICK_OUT:-$root/out/demo}"
 "$build/app/binpick" demo --out "$out" "$@"
 "$build/app/binpick" report "$out/store.db" --out "$out/report"
-echo "open $out/report/index.html in a browser (no server needed)"
+echo "the report: $out/report/index.html (open it in a browser; no server needed)"
+if [[ -n "${DISPLAY:-}${WAYLAND_DISPLAY:-}" ]]; then
+  exec "$build/app/binpick" gui "$out/store.db"
+fi
+echo "no display: the GUI was not opened (binpick gui $out/store.db where there is one)"

@@ -352,9 +352,8 @@ struct PoseEstimator::Impl {
     Described described;
   };
   std::vector<View> views;
-  pcl::PointCloud<pcl::PointNormal>::Ptr model{new pcl::PointCloud<pcl::PointNormal>};  // in O
-  CloudXyz::Ptr model_xyz{new CloudXyz};  // the same samples without normals, for ICP
-  pcl::KdTreeFLANN<pcl::PointNormal> model_tree;
+  CloudXyz::Ptr model_xyz{new CloudXyz};  // samples of the model surface in O (ICP's target)
+  pcl::KdTreeFLANN<pcl::PointXYZ> model_tree;
 
   // the RMS distance of the points (moved by X_OP into O) to the model surface [m], and the
   // fraction of them within 3 mm of it
@@ -373,10 +372,7 @@ struct PoseEstimator::Impl {
 
   // squared distance of p_O to the nearest model sample
   float NearestSq(const Vector3f& p_O) const {
-    pcl::PointNormal q{};
-    q.x = p_O.x();
-    q.y = p_O.y();
-    q.z = p_O.z();
+    const pcl::PointXYZ q(p_O.x(), p_O.y(), p_O.z());
     pcl::Indices idx(1);
     std::vector<float> d2(1);
     model_tree.nearestKSearch(q, 1, idx, d2);
@@ -396,7 +392,7 @@ PoseEstimator::PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationCon
   m.config = config;
   m.mesh = mesh_O;
 
-  // the model surface: area-weighted samples with the faces' normals
+  // the model surface: area-weighted samples
   std::vector<double> cumulative;
   double area = 0;
   for (const Eigen::Vector3i& f : mesh_O.faces) {
@@ -421,18 +417,10 @@ PoseEstimator::PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationCon
       v = 1 - v;
     }
     const Vector3d p = a + u * (b - a) + v * (c - a);
-    const Vector3d n = (b - a).cross(c - a).normalized();
-    pcl::PointNormal q{};
-    q.x = static_cast<float>(p.x());
-    q.y = static_cast<float>(p.y());
-    q.z = static_cast<float>(p.z());
-    q.normal_x = static_cast<float>(n.x());
-    q.normal_y = static_cast<float>(n.y());
-    q.normal_z = static_cast<float>(n.z());
-    m.model->push_back(q);
-    m.model_xyz->push_back(pcl::PointXYZ(q.x, q.y, q.z));
+    m.model_xyz->push_back(
+        pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
   }
-  m.model_tree.setInputCloud(m.model);
+  m.model_tree.setInputCloud(m.model_xyz);
 
   // the views: an exact (noise-free, 1 mm quantised) sensor looking at the part's centre
   const Box bounds = mesh_O.Bounds();

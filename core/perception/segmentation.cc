@@ -1,5 +1,6 @@
 #include "core/perception/segmentation.h"
 
+#include <map>
 #include <algorithm>
 #include <cmath>
 
@@ -91,6 +92,17 @@ std::vector<Segment> SegmentCloud(const std::vector<Eigen::Vector3f>& cloud_W,
     return a.indices.size() > b.indices.size();
   });
   return out;
+}
+
+std::optional<int> MajorityLabel(std::span<const int> indices,
+                                 const std::function<int(int)>& label_of) {
+  std::map<int, int> votes;
+  for (const int i : indices) ++votes[label_of(i)];
+  std::optional<int> best;
+  int most = 0;
+  for (const auto& [label, n] : votes)
+    if (n > most) most = n, best = label;
+  return best;
 }
 
 }  // namespace binpick::core

@@ -4,6 +4,9 @@
 /// the cloud into segments by Euclidean clustering on a KD-tree (PCL), and keep the segments whose
 /// bounding box is similar in size to the part's. World frame W, metres. PCL stays in the .cc.
 
+#include <functional>
+#include <optional>
+#include <span>
 #include <vector>
 
 #include <Eigen/Core>
@@ -44,5 +47,10 @@ struct Segment {
 /// @throws std::invalid_argument for an invalid config.
 std::vector<Segment> SegmentCloud(const std::vector<Eigen::Vector3f>& cloud_W,
                                   const SegmentationConfig& config);
+
+/// The most frequent value of `label_of(i)` over the points `indices` (a segment's ground truth:
+/// the part most of its points belong to); the smallest such value on a tie, nullopt when
+/// `indices` is empty.
+std::optional<int> MajorityLabel(std::span<const int> indices, const std::function<int(int)>& label_of);
 
 }  // namespace binpick::core

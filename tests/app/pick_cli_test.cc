@@ -140,8 +140,12 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
   ASSERT_EQ(pick.code, 0) << pick.err;
   EXPECT_NE(pick.out.find("pick with model " + id), std::string::npos) << pick.out;
   // learning curves from the same store: one row per size that fits, three models
-  const CliRun curve = Binpick("learning-curve " + P("e.db") + " --sizes 5,10,1000 --repeats 2");
+  const CliRun curve = Binpick("learning-curve " + P("e.db") + " --sizes 5,10,1000 --repeats 2 --plot " +
+                              P("curves.png"));
   ASSERT_EQ(curve.code, 0) << curve.err;
+  // the chart, drawn with no display
+  ASSERT_TRUE(fs::exists(P("curves.png")));
+  EXPECT_GT(fs::file_size(P("curves.png")), 5000u);
   EXPECT_NE(curve.out.find("| 5 |"), std::string::npos) << curve.out;
   EXPECT_NE(curve.out.find("| 10 |"), std::string::npos) << curve.out;
   EXPECT_EQ(curve.out.find("| 1000 |"), std::string::npos) << curve.out;  // more than the pool
