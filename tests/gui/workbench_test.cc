@@ -286,20 +286,20 @@ TEST_F(WorkbenchTest, RunTheSimulatedCellFromTheGuiAndCancelIt) {
   EXPECT_EQ(*last->model_id, *wb_->newest_rf());
 }
 
-TEST_F(WorkbenchTest, TheHeadlessWindowMatchesItsGoldenImage) {
+// Draws the workbench after `script` and compares it with tests/data/golden/<name>.png
+// (BINPICK_UPDATE_GOLDEN=1 rewrites it); also checks that the same state gives the same pixels.
+void ExpectGoldenWindow(Workbench& wb, const std::vector<std::string>& script, const std::string& name) {
   auto ui = render::HeadlessUi::Create();
   ASSERT_TRUE(ui) << ui.error();
-  app::TrialAssetCache assets(wb_->store());
+  app::TrialAssetCache assets(wb.store());
   app::ViewState view;
-  for (const char* line : {"select 4", "view grasp", "panel history off"})
-    ASSERT_TRUE(app::RunScriptLine(*wb_, view, line));
+  for (const std::string& line : script) ASSERT_TRUE(app::RunScriptLine(wb, view, line)) << line;
   const render::Image im = ui.value()->Frame(
-      1280, 800, [&] { app::DrawWorkbench(*wb_, view, ui.value()->renderer(), assets); }, 3);
-  // the same state, the same pixels
+      1280, 800, [&] { app::DrawWorkbench(wb, view, ui.value()->renderer(), assets); }, 3);
   const render::Image again = ui.value()->Frame(
-      1280, 800, [&] { app::DrawWorkbench(*wb_, view, ui.value()->renderer(), assets); }, 3);
+      1280, 800, [&] { app::DrawWorkbench(wb, view, ui.value()->renderer(), assets); }, 3);
   EXPECT_EQ(im.rgba, again.rgba);
-  const fs::path golden = fs::path(BINPICK_TEST_DATA_DIR) / "golden" / "gui_grasp.png";
+  const fs::path golden = fs::path(BINPICK_TEST_DATA_DIR) / "golden" / (name + ".png");
   if (std::getenv("BINPICK_UPDATE_GOLDEN") != nullptr) {
     ASSERT_TRUE(render::WritePng(golden, im));
     return;
@@ -307,9 +307,18 @@ TEST_F(WorkbenchTest, TheHeadlessWindowMatchesItsGoldenImage) {
   const auto expected = render::ReadPng(golden);
   ASSERT_TRUE(expected) << expected.error();
   const auto d = render::CompareImages(im, expected.value());
-  EXPECT_LT(d.mean_abs, 0.5);
-  EXPECT_LT(d.fraction_over, 0.002) << d.fraction_over;
-  if (d.fraction_over >= 0.002) (void)render::WritePng(fs::temp_directory_path() / "gui_grasp_actual.png", im);
+  EXPECT_LT(d.mean_abs, 0.5) << name;
+  EXPECT_LT(d.fraction_over, 0.002) << name << ": " << d.fraction_over;
+  if (d.fraction_over >= 0.002) (void)render::WritePng(fs::temp_directory_path() / (name + "_actual.png"), im);
+}
+
+TEST_F(WorkbenchTest, TheHeadlessWindowMatchesItsGoldenImages) {
+  // the trial view with its grasp close-up, histogram and SVM plane
+  ExpectGoldenWindow(*wb_, {"select 4", "view grasp", "panel history off"}, "gui_grasp");
+  // the review queue from the top, by segment, with the help over it
+  ExpectGoldenWindow(*wb_, {"order review", "next", "view top", "layer segments on",
+                            "panel history off", "panel help on"},
+                     "gui_review_help");
 }
 
 TEST_F(WorkbenchTest, TheRealWindowOpensUnderXvfb) {
