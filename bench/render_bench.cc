@@ -57,33 +57,35 @@ int main(int argc, char** argv) {
       app::PreparedTrial p;
       p.scene = render::BuildTrialScene(*t, cloud.value(), assets.For(*t), o.scene);
       p.trial = std::move(*t);
+      // the overlaid snapshot first, on the new scene (its points uploaded), then the plain 3D
+      // draw of the same scene (points already on the GPU)
       const auto c = Clock::now();
+      const render::Image im = app::DrawTrial(*ui, p, o);
+      const auto d = Clock::now();
+      const auto encoded = render::EncodePng(im);
+      const auto e = Clock::now();
       app::SnapshotOptions plain = o;
       plain.overlay = false;
       const render::Image im3d = app::DrawTrial(*ui, p, plain);
-      const auto d = Clock::now();
-      const render::Image im = app::DrawTrial(*ui, p, o);
-      const auto e = Clock::now();
-      const auto encoded = render::EncodePng(im);
       const auto f = Clock::now();
       points = cloud.value().size();
       bytes = encoded.size();
       if (i == 0) continue;  // warm-up: shaders, font atlas, caches
       load.push_back(Ms(b - a));
       scene.push_back(Ms(c - b));
-      draw.push_back(Ms(d - c));
-      overlay.push_back(Ms(e - d));
-      png.push_back(Ms(f - e));
-      // a snapshot is load + scene + one overlaid draw + PNG
-      total.push_back(Ms(b - a) + Ms(c - b) + Ms(e - d) + Ms(f - e));
+      overlay.push_back(Ms(d - c));
+      png.push_back(Ms(e - d));
+      draw.push_back(Ms(f - e));
+      // a snapshot: load, scene, one overlaid draw with the upload, PNG
+      total.push_back(Ms(e - a));
     }
     std::printf("trial %lld of %s: %zu points, 1024x768, %d repeats (median ms)\n",
                 static_cast<long long>(trial), argv[1], points, repeats);
     std::printf("  headless context + ImGui + renderer creation (once): %.1f ms\n", init_ms);
     std::printf("  load trial and cloud      %8.1f\n", Median(load));
     std::printf("  build scene (classify)    %8.1f\n", Median(scene));
-    std::printf("  3D draw + read back       %8.1f\n", Median(draw));
-    std::printf("  3D draw + overlay + read  %8.1f\n", Median(overlay));
+    std::printf("  upload + 3D draw + overlay + read back  %8.1f\n", Median(overlay));
+    std::printf("  3D draw again + read back (points on the GPU)  %8.1f\n", Median(draw));
     std::printf("  PNG encode (%zu KiB)     %8.1f\n", bytes / 1024, Median(png));
     std::printf("  snapshot total            %8.1f   (goal <= 300 ms)\n", Median(total));
   } catch (const std::exception& e) {
