@@ -321,11 +321,16 @@ void Draw(ImDrawList* dl, const Rect& r, const LineChart& c) {
       dl->AddCircleFilled(ImVec2(f.X(s.x[i]), f.Y(s.y[i])), 3.5f, col, 10);
   }
   dl->PopClipRect();
+  // the legend in the lower right corner, on a panel of its own
   const float fh = ImGui::GetFontSize();
-  float ly = f.y1 - 6 - fh * static_cast<float>(c.series.size());
+  float lw = 0;
+  for (const LineSeries& s : c.series) lw = std::max(lw, TextSize(s.name).x);
+  const float lx = f.x1 - lw - 40, ly0 = f.y1 - 10 - fh * static_cast<float>(c.series.size());
+  dl->AddRectFilled(ImVec2(lx - 6, ly0 - 4), ImVec2(f.x1 - 4, f.y1 - 4), IM_COL32(32, 34, 38, 230), 3);
+  float ly = ly0;
   for (const LineSeries& s : c.series) {
-    dl->AddLine(ImVec2(f.x1 - 170, ly + fh / 2), ImVec2(f.x1 - 150, ly + fh / 2), Col(s.color), 2);
-    Text(dl, f.x1 - 145, ly, kText, s.name);
+    dl->AddLine(ImVec2(lx, ly + fh / 2), ImVec2(lx + 20, ly + fh / 2), Col(s.color), 2);
+    Text(dl, lx + 26, ly, kText, s.name);
     ly += fh;
   }
 }

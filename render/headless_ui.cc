@@ -112,7 +112,13 @@ Image HeadlessUi::Frame(int width, int height, const std::function<void()>& draw
   for (int i = 0; i < frames; ++i) {
     ImGui_ImplOpenGL3_NewFrame();
     ImGui::NewFrame();
-    draw();
+    try {
+      draw();
+    } catch (...) {
+      // close the frame so that the next one can start, then pass the error on
+      ImGui::EndFrame();
+      throw;
+    }
     ImGui::Render();
   }
   impl_->Resize(width, height);

@@ -32,6 +32,7 @@ class HeadlessUi {
   /// Runs `frames` ImGui frames of width × height pixels, each calling `draw` between
   /// NewFrame and Render (with a fixed 1/60 s time step and no input), and returns the last
   /// frame's pixels. Windows that size themselves need two frames to settle.
+  /// An exception from `draw` ends the frame and propagates: the next Frame works.
   /// Without `read_back` it waits for the GPU to finish and returns an empty image (for
   /// timing frames as a window would draw them).
   /// @throws std::invalid_argument for a size outside 1…8192 or frames < 1.

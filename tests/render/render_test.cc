@@ -232,7 +232,7 @@ TEST(RendererTest, DrawsTheAnalyticSceneWhereTheCameraSaysAndAlwaysTheSame) {
   EXPECT_THROW(ui.renderer().Render(s, top, 0, 10), std::invalid_argument);
 }
 
-TEST(ChartsTest, HeatMapAndConfusionMatrixMatchTheirGoldenImages) {
+TEST(ChartsTest, EveryChartMatchesItsGoldenImage) {
   HeadlessUi& ui = Ui();
   HeatMapChart heat;
   heat.title = "analytic histogram";
@@ -249,6 +249,25 @@ TEST(ChartsTest, HeatMapAndConfusionMatrixMatchTheirGoldenImages) {
   // the matrix's correct cells are green, the errors red
   EXPECT_GT(c.at(130, 80)[1], c.at(130, 80)[0]);
   EXPECT_GT(c.at(280, 80)[0], c.at(280, 80)[1]);
+  // a learning curve and a histogram of predicted values
+  LineChart curve;
+  curve.title = "analytic curves";
+  curve.x_label = "training picks";
+  curve.y_label = "percent";
+  curve.series = {{"rising", {25, 100, 400, 1000}, {60, 70, 76, 80}, {0.35f, 0.75f, 0.95f, 1}},
+                  {"flat", {25, 100, 400, 1000}, {70, 70, 69, 69}, {0.95f, 0.75f, 0.25f, 1}}};
+  ExpectGolden(ui.Frame(420, 260, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 420, 260}, curve); }, 1),
+               "chart_lines");
+  ValueHistogramChart values;
+  values.title = "analytic values";
+  values.x_label = "p";
+  values.success_values = {0.9, 0.8, 0.85, 0.6, 0.55};
+  values.failure_values = {0.1, 0.2, 0.45, 0.6};
+  ExpectGolden(ui.Frame(360, 220, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 360, 220}, values); }, 1),
+               "chart_values");
+  curve.series[0].y.pop_back();
+  EXPECT_THROW(ui.Frame(100, 100, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 100, 100}, curve); }),
+               std::invalid_argument);
   heat.values.pop_back();
   EXPECT_THROW(ui.Frame(100, 100, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 100, 100}, heat); }),
                std::invalid_argument);
