@@ -29,15 +29,22 @@ void NoFlush(png_structp) {}
 }
 void PngWarning(png_structp, png_const_charp) {}
 
-}  // namespace
+// How one PNG is written: its header, row filters and zlib settings.
+struct PngLayout {
+  int width = 0, height = 0;
+  int bit_depth = 8;
+  int color_type = PNG_COLOR_TYPE_RGB_ALPHA;
+  int filters = PNG_FILTER_SUB;
+  int level = 1;
+  int strategy = Z_DEFAULT_STRATEGY;
+  bool swap_16 = false;  // samples are little-endian 16-bit (PNG stores them big-endian)
+};
 
-std::vector<uint8_t> EncodeDepthPng(const core::DepthImage& image, int level) {
-  image.Validate();
-  // libpng directly, not cv::imencode: OpenCV 4.6 always lets libpng try all five row filters
-  // (adaptive), which doubles the encoding time of a depth image; one Sub filter and Huffman
-  // coding give a file of the same size (docs/performance.md has the figures)
+// `rows[r]` points at row r's bytes.
+std::vector<uint8_t> WritePngRows(const PngLayout& l, const std::vector<png_bytep>& rows,
+                                  std::size_t reserve) {
   std::vector<uint8_t> out;
-  out.reserve(image.depth.size());
+  out.reserve(reserve);
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, PngError, PngWarning);
   if (png == nullptr) throw std::runtime_error("libpng could not start");
   png_infop info = png_create_info_struct(png);
@@ -47,25 +54,43 @@ std::vector<uint8_t> EncodeDepthPng(const core::DepthImage& image, int level) {
     ~Guard() { png_destroy_write_struct(png, info); }
   } guard{&png, &info};
   png_set_write_fn(png, &out, AppendBytes, NoFlush);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(l.width), static_cast<png_uint_32>(l.height),
+               l.bit_depth, l.color_type, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
+               PNG_FILTER_TYPE_DEFAULT);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, l.filters);
+  png_set_compression_level(png, std::clamp(l.level, 0, 9));
+  png_set_compression_strategy(png, l.strategy);
+  png_write_info(png, info);
+  if (l.swap_16) png_set_swap(png);
+  png_write_image(png, const_cast<png_bytepp>(rows.data()));
+  png_write_end(png, nullptr);
+  return out;
+}
+
+}  // namespace
+
+std::vector<uint8_t> EncodeDepthPng(const core::DepthImage& image, int level) {
+  image.Validate();
+  // libpng directly, not cv::imencode: OpenCV 4.6 always lets libpng try all five row filters
+  // (adaptive), which doubles the encoding time of a depth image; one Sub filter and Huffman
+  // coding give a file of the same size (docs/performance.md has the figures)
   const int width = image.camera.width;
   const int height = image.camera.height;
-  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 16,
-               PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-               PNG_FILTER_TYPE_DEFAULT);
-  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
-  png_set_compression_level(png, std::clamp(level, 0, 9));
-  png_set_compression_strategy(png, Z_HUFFMAN_ONLY);
-  png_write_info(png, info);
-  // PNG stores 16-bit samples big-endian
-  png_set_swap(png);
   std::vector<png_bytep> rows(static_cast<std::size_t>(height));
   for (int r = 0; r < height; ++r) {
     rows[r] = reinterpret_cast<png_bytep>(
         const_cast<uint16_t*>(&image.depth[static_cast<std::size_t>(r) * width]));
   }
-  png_write_image(png, rows.data());
-  png_write_end(png, nullptr);
-  return out;
+  PngLayout l;
+  l.width = width;
+  l.height = height;
+  l.bit_depth = 16;
+  l.color_type = PNG_COLOR_TYPE_GRAY;
+  l.filters = PNG_FILTER_SUB;
+  l.level = level;
+  l.strategy = Z_HUFFMAN_ONLY;
+  l.swap_16 = true;
+  return WritePngRows(l, rows, image.depth.size());
 }
 
 Result<std::vector<uint16_t>> DecodeDepthPng(std::span<const uint8_t> png,
@@ -165,29 +190,16 @@ std::vector<uint8_t> EncodeRgbaPng(int width, int height, std::span<const uint8_
       width > 0 && height > 0 && rgba.size() == static_cast<size_t>(width) * height * 4,
       "RGBA image of " << width << "x" << height << " needs "
                        << static_cast<size_t>(width) * height * 4 << " bytes, got " << rgba.size());
-  std::vector<uint8_t> out;
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, PngError, PngWarning);
-  BINPICK_DEMAND(png != nullptr);
-  png_infop info = png_create_info_struct(png);
-  struct Guard {
-    png_structp* png;
-    png_infop* info;
-    ~Guard() { png_destroy_write_struct(png, info); }
-  } guard{&png, &info};
-  png_set_write_fn(png, &out, AppendBytes, NoFlush);
-  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height), 8,
-               PNG_COLOR_TYPE_RGB_ALPHA, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-               PNG_FILTER_TYPE_DEFAULT);
-  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_UP | PNG_FILTER_SUB);
-  png_set_compression_level(png, std::clamp(level, 0, 9));
-  png_write_info(png, info);
   std::vector<png_bytep> rows(static_cast<size_t>(height));
   for (int y = 0; y < height; ++y)
     rows[static_cast<size_t>(y)] =
         const_cast<png_bytep>(rgba.data()) + static_cast<size_t>(y) * width * 4;
-  png_write_image(png, rows.data());
-  png_write_end(png, nullptr);
-  return out;
+  PngLayout l;
+  l.width = width;
+  l.height = height;
+  l.filters = PNG_FILTER_UP | PNG_FILTER_SUB;
+  l.level = level;
+  return WritePngRows(l, rows, rgba.size() / 4);
 }
 
 std::vector<uint8_t> EncodeIndices(std::span<const int> indices) {
