@@ -122,9 +122,9 @@ void Browser(Workbench& wb, ViewState& v) {
   int order = static_cast<int>(wb.order());
   if (ImGui::Combo("order", &order, kOrderNames, 3)) wb.SetOrder(static_cast<RowOrder>(order));
   ImGui::SameLine();
-  static int jump = 0;
-  if (ImGui::InputInt("go to id", &jump, 0, 0, ImGuiInputTextFlags_EnterReturnsTrue)) {
-    v.status = wb.Select(jump) ? "trial " + std::to_string(jump) : "no trial " + std::to_string(jump);
+  if (ImGui::InputInt("go to id", &v.jump_to, 0, 0, ImGuiInputTextFlags_EnterReturnsTrue)) {
+    v.status = wb.Select(v.jump_to) ? "trial " + std::to_string(v.jump_to)
+                                    : "no trial " + std::to_string(v.jump_to);
   }
   ImGui::PopItemWidth();
   if (changed) {
@@ -156,8 +156,8 @@ void Browser(Workbench& wb, ViewState& v) {
     const auto& visible = wb.visible();
     clipper.Begin(static_cast<int>(visible.size()));
     // keep the selection in view when it moved by keys
-    static std::optional<int64_t> scrolled_to;
     int selected_pos = -1;
+    std::optional<int64_t>& scrolled_to = v.scrolled_to;
     if (wb.selected() && scrolled_to != wb.selected()) {
       for (size_t k = 0; k < visible.size(); ++k)
         if (wb.rows()[visible[k]].id == *wb.selected()) selected_pos = static_cast<int>(k);

@@ -81,6 +81,8 @@ struct ViewState {
   bool show_history = true;
   std::string status;  ///< the last action's message (bottom line)
   std::string reason;  ///< the reason typed for the next relabel
+  int jump_to = 0;     ///< the browser's "go to id" field
+  std::optional<int64_t> scrolled_to;  ///< the selection the browser last scrolled to
   // the 3D scene of the selected trial, rebuilt when the trial or the layers change
   std::optional<PreparedTrial> prepared;
   int64_t prepared_for = 0;
