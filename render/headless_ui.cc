@@ -7,7 +7,6 @@
 #include <imgui.h>
 
 #include <cstdint>
-#include <cstdlib>
 #include <filesystem>
 
 #include "core/error.h"
@@ -68,7 +67,7 @@ core::Result<std::unique_ptr<HeadlessUi>> HeadlessUi::Create(float font_px) {
   if (!context) return R::Error(context.error());
   auto impl = std::make_unique<Impl>();
   impl->context = std::move(context).value();
-  auto renderer = Renderer::Create(std::getenv("BINPICK_MSAA") ? std::atoi(std::getenv("BINPICK_MSAA")) : 4);
+  auto renderer = Renderer::Create();
   if (!renderer) return R::Error(renderer.error());
   impl->renderer = std::move(renderer).value();
   IMGUI_CHECKVERSION();
