@@ -9,7 +9,6 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
-#include <regex>
 #include <stdexcept>
 #include <string>
 
@@ -32,16 +31,6 @@ struct GuiArgs {
   int frames = 0;
 };
 
-std::pair<int, int> ParseWindowSize(const std::string& s) {
-  std::smatch m;
-  static const std::regex re(R"((\d{2,5})x(\d{2,5}))");
-  if (!std::regex_match(s, m, re)) throw std::invalid_argument("--size must be WxH, got " + s);
-  const int w = std::stoi(m[1]), h = std::stoi(m[2]);
-  if (w < 640 || h < 400 || w > 8192 || h > 8192)
-    throw std::invalid_argument("--size must be within 640x400 and 8192x8192, got " + s);
-  return {w, h};
-}
-
 std::unique_ptr<Workbench> OpenWorkbench(const GuiArgs& a) {
   auto wb = Workbench::Open(a.store, WhoIs(a.by));
   if (!wb) throw std::runtime_error(wb.error());
@@ -51,7 +40,7 @@ std::unique_ptr<Workbench> OpenWorkbench(const GuiArgs& a) {
 void RunHeadless(const GuiArgs& a) {
   if (a.store.empty()) throw std::invalid_argument("--headless needs a STORE");
   if (a.snapshot.empty()) throw std::invalid_argument("--headless needs --snapshot out.png");
-  const auto [w, h] = ParseWindowSize(a.size);
+  const auto [w, h] = ParseSize(a.size, 640, 400);
   auto wb = OpenWorkbench(a);
   auto ui = MakeHeadlessUi();
   TrialAssetCache assets(wb->store());
@@ -81,7 +70,8 @@ std::pair<int, int> RenderImGuiFrame(GLFWwindow* window) {
   int fw = 0, fh = 0;
   glfwGetFramebufferSize(window, &fw, &fh);
   glViewport(0, 0, fw, fh);
-  glClearColor(0.08f, 0.09f, 0.1f, 1);
+  const render::Rgba bg = render::FrameClearColor();
+  glClearColor(bg.r, bg.g, bg.b, 1);
   glClear(GL_COLOR_BUFFER_BIT);
   ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
   return {fw, fh};
@@ -129,7 +119,7 @@ void RunWindow(const GuiArgs& a) {
   if (std::getenv("DISPLAY") == nullptr && std::getenv("WAYLAND_DISPLAY") == nullptr)
     throw std::runtime_error(
         "no display (DISPLAY is not set): use --headless --snapshot out.png, or binpick report");
-  const auto [w, h] = ParseWindowSize(a.size);
+  const auto [w, h] = ParseSize(a.size, 640, 400);
   std::unique_ptr<Workbench> wb;
   if (!a.store.empty()) wb = OpenWorkbench(a);
   if (!glfwInit()) throw std::runtime_error("GLFW could not initialise the display");
@@ -162,6 +152,7 @@ void RunWindow(const GuiArgs& a) {
     }
     TrialAssetCache assets(wb->store());
     ViewState view;
+    view.draw_in_steps = true;
     if (!wb->visible().empty()) wb->Next();
     if (wb->rows().empty()) {
       // a new demo store: fill it from the simulated cell while the operator watches

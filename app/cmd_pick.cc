@@ -106,6 +106,15 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// Writes the trial with its chooser's verdict (the model's prediction of the executed grasp);
+// returns its id. The one write of collect, pick, experiment and the GUI's Run panel.
+int64_t StoreTrial(storage::Store& store, const PickTrial& trial) {
+  const int64_t id = store.AddTrial(trial.record);
+  for (const storage::PredictionRecord& p : trial.record.predictions)
+    store.AddPredictions(p.model_id, {{id, p.prediction}});
+  return id;
+}
+
 // Runs until `executed` picks were executed (or `trials` trials, whichever `count_executed`
 // says), Ctrl-C, or done.
 Tally RunTrials(storage::Store& store, PickTrialRunner& runner, const PickMode& mode, int n,
@@ -118,10 +127,7 @@ Tally RunTrials(storage::Store& store, PickTrialRunner& runner, const PickMode& 
     // a bound on trials that execute nothing, so a pile the pipeline cannot read ends the run
     if (t.trials >= 20 * n + 20) break;
     PickTrial trial = runner.Next(mode);
-    const int64_t id = store.AddTrial(trial.record);
-    for (const storage::PredictionRecord& p : trial.record.predictions) {
-      store.AddPredictions(p.model_id, {{id, p.prediction}});  // the chooser's verdict
-    }
+    const int64_t id = StoreTrial(store, trial);
     ++t.trials;
     for (const auto& [stage, s] : trial.record.timings) t.timings[stage].push_back(s);
     t.candidates.push_back(static_cast<double>(trial.record.candidates.size()));
@@ -284,10 +290,8 @@ void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
       mode.stop_on_predicted_failure = request.stop_on_predicted_failure;
     }
     while (progress.trials < request.trials && !progress.cancel) {
-      PickTrial trial = runner.Next(mode);
-      const int64_t id = store->AddTrial(trial.record);
-      for (const storage::PredictionRecord& p : trial.record.predictions)
-        store->AddPredictions(p.model_id, {{id, p.prediction}});
+      const PickTrial trial = runner.Next(mode);
+      StoreTrial(*store, trial);
       if (trial.executed) {
         ++progress.executed;
         progress.successes += trial.success ? 1 : 0;

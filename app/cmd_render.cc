@@ -2,7 +2,6 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
-#include <regex>
 #include <stdexcept>
 #include <string>
 
@@ -14,17 +13,6 @@
 
 namespace binpick::app {
 namespace {
-
-std::pair<int, int> ParseSize(const std::string& s) {
-  std::smatch m;
-  static const std::regex re(R"((\d{1,5})x(\d{1,5}))");
-  if (!std::regex_match(s, m, re))
-    throw std::invalid_argument("--size must be WxH in pixels, e.g. 1024x768; got " + s);
-  const int w = std::stoi(m[1]), h = std::stoi(m[2]);
-  if (w < 16 || h < 16 || w > 8192 || h > 8192)
-    throw std::invalid_argument("--size must be within 16x16 and 8192x8192, got " + s);
-  return {w, h};
-}
 
 struct SnapshotArgs {
   std::string store;
@@ -45,7 +33,7 @@ void RunSnapshot(const SnapshotArgs& a) {
   const auto view = render::ParseViewPreset(a.view);
   if (!view) throw std::invalid_argument("--view must be top, front or grasp, got " + a.view);
   o.view = *view;
-  std::tie(o.width, o.height) = ParseSize(a.size);
+  std::tie(o.width, o.height) = ParseSize(a.size, 16, 16);
   if (a.color_by == "class") o.scene.coloring = render::CloudColoring::kClass;
   else if (a.color_by == "segment") o.scene.coloring = render::CloudColoring::kSegment;
   else throw std::invalid_argument("--color-by must be class or segment, got " + a.color_by);
@@ -81,7 +69,7 @@ void RunReport(const ReportArgs& a) {
   if (a.model > 0) o.model_id = a.model;
   o.filter = MakeFilter(a.label, a.outcome, a.predicted, a.source, a.model);
   o.gallery = a.gallery;
-  std::tie(o.snapshot_width, o.snapshot_height) = ParseSize(a.size);
+  std::tie(o.snapshot_width, o.snapshot_height) = ParseSize(a.size, 16, 16);
   Progress progress("report gallery", a.gallery);
   const ReportResult r = WriteReport(*store, o, [&](int done, int total) {
     if (done == 1) progress = Progress("report gallery", total);

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include <CLI/CLI.hpp>
 
@@ -31,11 +32,18 @@ std::filesystem::path AssetsDir();
 /// The gripper at `path`, or assets/grippers/hironx.json when `path` is empty.
 /// @throws std::runtime_error if the file cannot be read; std::invalid_argument if it is bad.
 core::GripperModel LoadGripper(const std::string& path);
+/// A --size value "WxH" in pixels, each side within [min_w, 8192] × [min_h, 8192].
+/// @throws std::invalid_argument naming the value otherwise.
+std::pair<int, int> ParseSize(const std::string& text, int min_w, int min_h);
 /// "66.0 %" for 0.66, "n/a" when empty.
 std::string Percent(std::optional<double> rate);
 /// The paper-form confusion matrix and its rates as text lines, each prefixed by `indent`.
 std::string FormatConfusion(const core::ConfusionMatrix& cm, const std::string& indent);
 /// The confusion matrix and its rates as a JSON object text.
 std::string ConfusionJson(const core::ConfusionMatrix& cm);
+/// The cross-validated confusion matrix in a stored model's cv_json (its "confusion" object, as
+/// ConfusionJson wrote it); empty when the model was not cross-validated.
+/// @throws nlohmann::json::exception for text that is not JSON.
+std::optional<core::ConfusionMatrix> CrossValidatedConfusion(const std::string& cv_json);
 
 }  // namespace binpick::app

@@ -1,5 +1,6 @@
 #include <cstdlib>
 #include <iomanip>
+#include <regex>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -48,6 +49,30 @@ std::string FormatConfusion(const core::ConfusionMatrix& cm, const std::string& 
     << "   picking success rate: " << Percent(cm.SuccessRate()) << "   trials: " << cm.total()
     << "\n";
   return s.str();
+}
+
+std::pair<int, int> ParseSize(const std::string& text, int min_w, int min_h) {
+  std::smatch m;
+  static const std::regex re(R"((\d{1,5})x(\d{1,5}))");
+  if (!std::regex_match(text, m, re))
+    throw std::invalid_argument("--size must be WxH in pixels, e.g. 1024x768; got " + text);
+  const int w = std::stoi(m[1]), h = std::stoi(m[2]);
+  if (w < min_w || h < min_h || w > 8192 || h > 8192)
+    throw std::invalid_argument("--size must be within " + std::to_string(min_w) + "x" +
+                                std::to_string(min_h) + " and 8192x8192, got " + text);
+  return {w, h};
+}
+
+std::optional<core::ConfusionMatrix> CrossValidatedConfusion(const std::string& cv_json) {
+  const auto cv = nlohmann::json::parse(cv_json.empty() ? "{}" : cv_json);
+  if (!cv.contains("confusion")) return std::nullopt;
+  const auto& j = cv["confusion"];
+  core::ConfusionMatrix m;
+  m.succeeded_identified_success = j.value("succeeded_identified_success", 0);
+  m.succeeded_identified_failure = j.value("succeeded_identified_failure", 0);
+  m.failed_identified_success = j.value("failed_identified_success", 0);
+  m.failed_identified_failure = j.value("failed_identified_failure", 0);
+  return m;
 }
 
 std::string ConfusionJson(const core::ConfusionMatrix& cm) {

@@ -7,8 +7,7 @@
 #include <cstdio>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-
+#include "app/commands.h"
 #include "core/linear_svm.h"
 #include "render/headless_ui.h"
 
@@ -19,7 +18,16 @@ const char* kLabelNames[] = {"any", "success", "failure", "unlabelled"};
 const char* kOutcomeNames[] = {"any", "success", "failure", "unknown"};
 const char* kPredictedNames[] = {"any", "success", "failure"};
 const char* kSourceNames[] = {"any", "simulated", "real", "imported", "synthetic"};
-const char* kOrderNames[] = {"oldest first (id)", "newest first", "review queue"};
+// the 3D view's layer checkboxes, by the name the view and scripts use
+const std::pair<const char*, bool render::TrialSceneOptions::*> kLayerToggles[] = {
+    {"bin", &render::TrialSceneOptions::bin},
+    {"poses", &render::TrialSceneOptions::estimated_poses},
+    {"truth", &render::TrialSceneOptions::true_poses},
+    {"gripper", &render::TrialSceneOptions::gripper},
+    {"volumes", &render::TrialSceneOptions::swept_volumes},
+    {"candidates", &render::TrialSceneOptions::candidates}};
+const char* kOrderNames[] = {"oldest first (id)", "newest first (id)", "review queue",
+                             "newest first (date)", "most uncertain first"};
 
 std::string Pct(double v) {
   char b[32];
@@ -57,14 +65,7 @@ void EnsureScene(Workbench& wb, ViewState& v, TrialAssetCache& assets, double as
     v.prepared.reset();
     return;
   }
-  const bool layers_changed = v.prepared_layers.coloring != v.layers.coloring ||
-                              v.prepared_layers.bin != v.layers.bin ||
-                              v.prepared_layers.estimated_poses != v.layers.estimated_poses ||
-                              v.prepared_layers.true_poses != v.layers.true_poses ||
-                              v.prepared_layers.gripper != v.layers.gripper ||
-                              v.prepared_layers.swept_volumes != v.layers.swept_volumes ||
-                              v.prepared_layers.grasp_axes != v.layers.grasp_axes ||
-                              v.prepared_layers.candidates != v.layers.candidates;
+  const bool layers_changed = v.prepared_layers != v.layers;
   if (v.prepared && v.prepared_for == *id && !layers_changed) return;
   const bool new_trial = !v.prepared || v.prepared_for != *id;
   try {
@@ -91,19 +92,37 @@ void Browser(Workbench& wb, ViewState& v) {
   int predicted = f.predicted_success ? (*f.predicted_success ? 1 : 2) : 0;
   int source = f.source ? 1 + static_cast<int>(*f.source) : 0;
   bool changed = false;
-  ImGui::PushItemWidth(110);
+  // two filters a line, each a field and its name; the fields share what the names leave
+  const ImGuiStyle& style = ImGui::GetStyle();
+  const float names = ImGui::CalcTextSize("predicted").x + ImGui::CalcTextSize("chosen by").x;
+  const float field = std::clamp(
+      (ImGui::GetContentRegionAvail().x - names - 3 * style.ItemInnerSpacing.x - style.ItemSpacing.x) / 2,
+      60.0f, 140.0f);
+  ImGui::PushItemWidth(field);
   changed |= ImGui::Combo("label", &label, kLabelNames, 4);
   ImGui::SameLine();
   changed |= ImGui::Combo("outcome", &outcome, kOutcomeNames, 4);
   changed |= ImGui::Combo("predicted", &predicted, kPredictedNames, 3);
   ImGui::SameLine();
   changed |= ImGui::Combo("source", &source, kSourceNames, 5);
-  float min_priority = static_cast<float>(f.min_priority);
-  if (ImGui::SliderFloat("review >=", &min_priority, 0.0f, 3.0f, "%.2f")) {
-    f.min_priority = min_priority;
-    changed = true;
+  // the model that chose the grasp, and the parts when the store holds trials of more than one
+  {
+    auto model_name = [](const storage::ModelRecord& m) {
+      return "model " + std::to_string(m.id) + " (" + std::string(core::ModelKindName(m.kind)) + ")";
+    };
+    std::string current = !f.chosen_by       ? "any"
+                          : *f.chosen_by == 0 ? "none (training)"
+                                              : "model " + std::to_string(*f.chosen_by);
+    if (ImGui::BeginCombo("chosen by", current.c_str())) {
+      if (ImGui::Selectable("any", !f.chosen_by)) f.chosen_by.reset(), changed = true;
+      if (ImGui::Selectable("none (training)", f.chosen_by == 0)) f.chosen_by = 0, changed = true;
+      for (const auto& m : wb.models())
+        if (ImGui::Selectable(model_name(m).c_str(), f.chosen_by == m.id)) f.chosen_by = m.id, changed = true;
+      ImGui::EndCombo();
+    }
+    if (ImGui::IsItemHovered())
+      ImGui::SetTooltip("the model whose prediction chose the grasp (pick); none: training mode or imported");
   }
-  // parts, when the store holds trials of more than one
   std::vector<int64_t> parts;
   for (const auto& r : wb.rows())
     if (r.part_id && std::find(parts.begin(), parts.end(), *r.part_id) == parts.end())
@@ -119,8 +138,27 @@ void Browser(Workbench& wb, ViewState& v) {
       ImGui::EndCombo();
     }
   }
+  // the days the trials were made: applied when a field is left after an edit
+  ImGui::InputTextWithHint("##from", "from", v.from_day.data(), v.from_day.size(),
+                           ImGuiInputTextFlags_CharsDecimal);
+  const bool from_done = ImGui::IsItemDeactivatedAfterEdit();
+  ImGui::SameLine(0, style.ItemInnerSpacing.x);
+  ImGui::InputTextWithHint("days", "to", v.to_day.data(), v.to_day.size(),
+                           ImGuiInputTextFlags_CharsDecimal);
+  const bool to_done = ImGui::IsItemDeactivatedAfterEdit();
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("made on or after / on or before these days, YYYY-MM-DD (UTC); empty: open");
+  if (from_done || to_done) {
+    f.from_date = v.from_day.data();
+    f.to_date = v.to_day.data();
+    changed = true;
+  }
+  float min_priority = static_cast<float>(f.min_priority);
+  if (ImGui::SliderFloat("review >=", &min_priority, 0.0f, 3.0f, "%.2f")) {
+    f.min_priority = min_priority;
+    changed = true;
+  }
   int order = static_cast<int>(wb.order());
-  if (ImGui::Combo("order", &order, kOrderNames, 3)) wb.SetOrder(static_cast<RowOrder>(order));
+  if (ImGui::Combo("order", &order, kOrderNames, 5)) wb.SetOrder(static_cast<RowOrder>(order));
   ImGui::SameLine();
   if (ImGui::InputInt("go to id", &v.jump_to, 0, 0, ImGuiInputTextFlags_EnterReturnsTrue)) {
     v.status = wb.Select(v.jump_to) ? "trial " + std::to_string(v.jump_to)
@@ -138,7 +176,11 @@ void Browser(Workbench& wb, ViewState& v) {
                                                             : storage::Outcome::kUnknown);
     f.predicted_success = predicted == 0 ? std::nullopt : std::optional(predicted == 1);
     f.source = source == 0 ? std::nullopt : std::optional(static_cast<storage::TrialSource>(source - 1));
-    wb.SetFilter(f);  // label, outcome, prediction, source, review priority, part
+    try {
+      wb.SetFilter(f);  // label, outcome, prediction, source, part, model, days, review priority
+    } catch (const std::invalid_argument& e) {
+      v.status = e.what();  // a bad day: the filter stays as it was
+    }
   }
   ImGui::Text("%zu of %zu trials", wb.visible().size(), wb.rows().size());
   const ImGuiTableFlags flags = ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY |
@@ -173,6 +215,11 @@ void Browser(Workbench& wb, ViewState& v) {
         std::snprintf(id, sizeof id, "%lld", static_cast<long long>(r.id));
         if (ImGui::Selectable(id, wb.selected() == r.id, ImGuiSelectableFlags_SpanAllColumns))
           wb.Select(r.id);
+        if (ImGui::IsItemHovered()) {
+          const std::string by = r.chosen_by ? "chosen by model " + std::to_string(*r.chosen_by)
+                                             : "chosen by no model";
+          ImGui::SetTooltip("trial %s, %s, %s", id, r.created_at.c_str(), by.c_str());
+        }
         if (k == selected_pos) ImGui::SetScrollHereY(0.5f);
         ImGui::TableNextColumn();
         ImGui::TextUnformatted(storage::OutcomeName(r.outcome).data());
@@ -199,18 +246,10 @@ void View3D(ViewState& v, render::Renderer& renderer) {
     }
     ImGui::SameLine();
   }
-  ImGui::Checkbox("bin", &v.layers.bin);
-  ImGui::SameLine();
-  ImGui::Checkbox("poses", &v.layers.estimated_poses);
-  ImGui::SameLine();
-  ImGui::Checkbox("truth", &v.layers.true_poses);
-  ImGui::SameLine();
-  ImGui::Checkbox("gripper", &v.layers.gripper);
-  ImGui::SameLine();
-  ImGui::Checkbox("volumes", &v.layers.swept_volumes);
-  ImGui::SameLine();
-  ImGui::Checkbox("candidates", &v.layers.candidates);
-  ImGui::SameLine();
+  for (const auto& [name, member] : kLayerToggles) {
+    ImGui::Checkbox(name, &(v.layers.*member));
+    ImGui::SameLine();
+  }
   bool by_segment = v.layers.coloring == render::CloudColoring::kSegment;
   if (ImGui::Checkbox("segments", &by_segment))
     v.layers.coloring = by_segment ? render::CloudColoring::kSegment : render::CloudColoring::kClass;
@@ -223,17 +262,37 @@ void View3D(ViewState& v, render::Renderer& renderer) {
   if (!v.camera_fitted) ResetCamera(v, static_cast<double>(w) / h);
   auto& last = v.drawn;
   const render::Scene& scene = v.prepared->scene.scene;
-  if (scene.revision == 0 || last.revision != scene.revision || last.width != w ||
-      last.height != h || last.target != v.camera.target || last.distance != v.camera.distance ||
-      last.yaw != v.camera.yaw || last.pitch != v.camera.pitch || last.texture == 0) {
-    last = {scene.revision, w, h, v.camera.target, v.camera.distance, v.camera.yaw, v.camera.pitch,
-         renderer.Draw(scene, v.camera, w, h)};
+  const bool new_picture = scene.revision == 0 || last.revision != scene.revision ||
+                           last.width != w || last.height != h || last.texture == 0;
+  const bool moved = last.camera != v.camera;
+  // while the camera moves, a cheaper frame (fewer points, no multisampling); in full again
+  // on the first frame it stands still
+  // a moving frame is drawn at half size and shown magnified: a quarter of the fill, and its
+  // sparser points drawn twice as large
+  auto interactive = [&] {
+    return renderer.Draw(scene, v.camera, std::max(1, w / 2), std::max(1, h / 2),
+                         render::DrawOptions::Interactive());
+  };
+  if (v.draw_in_steps) {
+    // the window: a cheap picture at once, then the full one drawn over the next frames
+    if (new_picture || moved) {
+      last = {scene.revision, w, h, v.camera, false, interactive()};
+      ++v.redraws;
+    } else if (!last.full) {
+      if (const auto texture = renderer.DrawInSteps(scene, v.camera, w, h, ViewState::kPointsPerStep)) {
+        last.texture = *texture;
+        last.full = true;
+        ++v.redraws;
+      }
+    }
+  } else if (new_picture || moved || !last.full) {
+    const bool full = new_picture || !moved;
+    last = {scene.revision, w, h, v.camera, full, full ? renderer.Draw(scene, v.camera, w, h) : interactive()};
     ++v.redraws;
   }
   const unsigned tex = last.texture;
   const ImVec2 origin = ImGui::GetCursorScreenPos();
-  ImGui::Image(render::TextureId(tex), ImVec2(static_cast<float>(w), static_cast<float>(h)),
-               ImVec2(0, 1), ImVec2(1, 0));
+  render::OpaqueImage(tex, static_cast<float>(w), static_cast<float>(h));
   const bool hovered = ImGui::IsItemHovered();
   ImGuiIO& io = ImGui::GetIO();
   if (hovered) {
@@ -323,12 +382,7 @@ void TrialPanel(Workbench& wb, ViewState& v) {
                 p.prediction.success ? "success" : "failure", p.prediction.score);
   const float w = ImGui::GetContentRegionAvail().x;
   if (t->features && ImGui::CollapsingHeader("histogram and SVM plane", ImGuiTreeNodeFlags_DefaultOpen)) {
-    core::FeatureConfig fc;
-    const core::FeatureLayout layout = wb.store().layout();
-    fc.bins_y = layout.bins_y;
-    fc.bins_z = layout.bins_z;
-    fc.bin_width_y = layout.bin_width_y;
-    fc.bin_width_z = layout.bin_width_z;
+    const core::FeatureConfig fc = wb.store().layout().Config();
     if (static_cast<int>(t->features->histogram.size()) == fc.histogram_size()) {
       const ImVec2 p = ImGui::GetCursorScreenPos();
       const float hh = std::min(w * 0.85f, 260.0f);
@@ -445,10 +499,14 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
     if (!r) job.message = r.error();
   }
   if (busy) ImGui::EndDisabled();
-  if (job.running()) {
+  if (job.running() && job.progress) {
+    // models trained of all: the final one, then one per cross-validation fold
+    const int done = job.progress->done, total = job.progress->total;
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
+    char text[96];
+    std::snprintf(text, sizeof text, "%d of %d models, %.0f s", done, total, s);
     ImGui::SameLine();
-    ImGui::ProgressBar(static_cast<float>(std::fmod(s, 2.0) / 2.0), ImVec2(200, 0), "training...");
+    ImGui::ProgressBar(static_cast<float>(done) / static_cast<float>(std::max(1, total)), ImVec2(220, 0), text);
   }
   ImGui::TextUnformatted(job.message.c_str());
   if (job.result) {
@@ -460,16 +518,9 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
     const auto current = job.kind == core::ModelKind::kLinearSvm ? wb.newest_svm() : wb.newest_rf();
     if (current) {
       if (const auto m = wb.store().LoadModel(*current)) {
-        const auto cv = nlohmann::json::parse(m->cv_json.empty() ? "{}" : m->cv_json);
-        if (cv.contains("confusion")) {
-          core::ConfusionMatrix old;
-          old.succeeded_identified_success = cv["confusion"].value("succeeded_identified_success", 0);
-          old.succeeded_identified_failure = cv["confusion"].value("succeeded_identified_failure", 0);
-          old.failed_identified_success = cv["confusion"].value("failed_identified_success", 0);
-          old.failed_identified_failure = cv["confusion"].value("failed_identified_failure", 0);
+        if (const auto old = CrossValidatedConfusion(m->cv_json))
           render::Draw(ImGui::GetWindowDrawList(), {p.x + w + 10, p.y, w, h},
-                       render::ConfusionChart{"current model " + std::to_string(*current) + ", cross-validated", old});
-        }
+                       render::ConfusionChart{"current model " + std::to_string(*current) + ", cross-validated", *old});
       }
     }
     ImGui::Dummy(ImVec2(2 * w + 10, h));
@@ -574,11 +625,16 @@ core::Result<core::Unit> StartRetrain(Workbench& wb, RetrainJob& job) {
     return R::Error(std::string("cannot train: ") + e.what());
   }
   job.started = std::chrono::steady_clock::now();
+  job.progress = std::make_shared<RetrainJob::Progress>();
+  job.progress->total = ModelsToTrain(job.prepared->data, job.folds);
   // the worker gets its own copy of the data: the store stays on this thread
-  job.future = std::async(std::launch::async,
-                          [data = job.prepared->data, params = job.params, folds = job.folds] {
-                            return TrainAndValidate(data, params, folds);
-                          });
+  job.future = std::async(std::launch::async, [data = job.prepared->data, params = job.params,
+                                               folds = job.folds, progress = job.progress] {
+    return TrainAndValidate(data, params, folds, [progress](int done, int total) {
+      progress->total = total;
+      progress->done = done;
+    });
+  });
   job.message = "training " + std::string(core::ModelKindName(job.kind)) + " on " +
                 std::to_string(job.prepared->items.size()) + " labelled trials";
   return R::Ok({});
@@ -682,7 +738,7 @@ void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer, Tria
   const float status_h = ImGui::GetFrameHeight() + 6;
   const float left = std::max(300.0f, W * 0.26f), right = std::max(320.0f, W * 0.28f);
   const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize |
-                                 ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoBringToFrontOnFocus;
+                                 ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoBringToFrontOnFocus | ImGuiWindowFlags_NoBackground;
   // keys, unless a text field has them
   if (!io.WantTextInput) {
     const bool ctrl = io.KeyCtrl, shift = io.KeyShift;
@@ -787,6 +843,26 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
       } else if (k == "source") {
         f.source = storage::ParseSource(val);
         if (!f.source) return bad("bad source " + val);
+      } else if (k == "part") {
+        try {
+          f.part_id = std::stoll(val);
+        } catch (const std::exception&) {
+          return bad("part must be a part id");
+        }
+      } else if (k == "model") {
+        if (val == "none") {
+          f.chosen_by = 0;
+        } else {
+          try {
+            f.chosen_by = std::stoll(val);
+          } catch (const std::exception&) {
+            return bad("model must be a model id or none");
+          }
+          if (*f.chosen_by < 1) return bad("model must be a model id or none");
+        }
+      } else if (k == "from" || k == "to") {
+        if (!IsDay(val)) return bad(k + " must be a day YYYY-MM-DD, got " + val);
+        (k == "from" ? f.from_date : f.to_date) = val;
       } else if (k == "priority") {
         try {
           f.min_priority = std::stod(val);
@@ -797,7 +873,12 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
         return bad("unknown filter key " + k);
       }
     }
+    if (!f.from_date.empty() && !f.to_date.empty() && f.from_date > f.to_date)
+      return bad("from " + f.from_date + " is after to " + f.to_date);
     wb.SetFilter(f);
+    // the browser's day fields show the script's filter
+    std::snprintf(v.from_day.data(), v.from_day.size(), "%s", f.from_date.c_str());
+    std::snprintf(v.to_day.data(), v.to_day.size(), "%s", f.to_date.c_str());
     return R::Ok({});
   }
   if (cmd == "order") {
@@ -806,7 +887,9 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
     if (o == "id") wb.SetOrder(RowOrder::kId);
     else if (o == "newest") wb.SetOrder(RowOrder::kIdDescending);
     else if (o == "review") wb.SetOrder(RowOrder::kReview);
-    else return bad("order must be id, newest or review");
+    else if (o == "date") wb.SetOrder(RowOrder::kDate);
+    else if (o == "uncertainty") wb.SetOrder(RowOrder::kUncertainty);
+    else return bad("order must be id, newest, review, date or uncertainty");
     return R::Ok({});
   }
   if (cmd == "view") {
@@ -828,13 +911,11 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
     else if (cmd == "panel" && name == "history") v.show_history = on;
     else if (cmd == "panel" && name == "retrain") v.retrain.open = on;
     else if (cmd == "panel" && name == "run") v.run.open = on;
-    else if (cmd == "layer" && name == "bin") v.layers.bin = on;
-    else if (cmd == "layer" && name == "poses") v.layers.estimated_poses = on;
-    else if (cmd == "layer" && name == "truth") v.layers.true_poses = on;
-    else if (cmd == "layer" && name == "gripper") v.layers.gripper = on;
-    else if (cmd == "layer" && name == "volumes") v.layers.swept_volumes = on;
-    else if (cmd == "layer" && name == "candidates") v.layers.candidates = on;
-    else if (cmd == "layer" && name == "segments")
+    else if (cmd == "layer" && std::any_of(std::begin(kLayerToggles), std::end(kLayerToggles),
+                                           [&](const auto& t) { return name == t.first; })) {
+      for (const auto& [toggle, member] : kLayerToggles)
+        if (name == toggle) v.layers.*member = on;
+    } else if (cmd == "layer" && name == "segments")
       v.layers.coloring = on ? render::CloudColoring::kSegment : render::CloudColoring::kClass;
     else return bad("unknown " + cmd + " " + name);
     return R::Ok({});

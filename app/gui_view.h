@@ -4,6 +4,7 @@
 /// predictions, histogram, SVM plane, candidates, label history), relabelling, help. A function
 /// of the Workbench and a ViewState; the same code draws in a GLFW window and headless.
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <future>
@@ -33,6 +34,11 @@ struct RetrainJob {
   int folds = 5;
   std::optional<PreparedTraining> prepared;  ///< the training set read when it started
   std::future<TrainedModel> future;          ///< valid while training
+  /// Models trained so far and in all (the final one and one per fold), set by the worker.
+  struct Progress {
+    std::atomic<int> done{0}, total{1};
+  };
+  std::shared_ptr<Progress> progress;
   std::chrono::steady_clock::time_point started;
   std::optional<TrainedModel> result;  ///< trained, waiting for keep or discard
   std::string message;
@@ -82,6 +88,7 @@ struct ViewState {
   std::string status;  ///< the last action's message (bottom line)
   std::string reason;  ///< the reason typed for the next relabel
   int jump_to = 0;     ///< the browser's "go to id" field
+  std::array<char, 11> from_day{}, to_day{};  ///< the browser's day fields (YYYY-MM-DD)
   std::optional<int64_t> scrolled_to;  ///< the selection the browser last scrolled to
   // the 3D scene of the selected trial, rebuilt when the trial or the layers change
   std::optional<PreparedTrial> prepared;
@@ -99,15 +106,22 @@ struct ViewState {
   std::optional<int64_t> line_for_model;
   std::optional<std::array<double, 3>> svm_line;
   // the 3D view is drawn again only when its camera, scene or size changed: a software
-  // renderer needs ~80 ms for 100,000 points, a still view costs nothing
+  // renderer needs ~70 ms for 100,000 points, a still view costs nothing. Frames while the
+  // camera moves are drawn with DrawOptions::Interactive(), then once in full when it stops.
   struct Drawn {
     uint64_t revision = 0;
     int width = 0, height = 0;
-    Eigen::Vector3d target = Eigen::Vector3d::Zero();
-    double distance = 0, yaw = 0, pitch = 0;
+    render::OrbitCamera camera;
+    bool full = true;  ///< drawn with every point and multisampling
     unsigned texture = 0;
   } drawn;
   int redraws = 0;  ///< 3D redraws so far (for tests and the frame benchmark)
+  /// The window's way: after the camera stops (or a new trial), the full picture is drawn over
+  /// several frames (Renderer::DrawInSteps, kPointsPerStep points a frame) while the cheap one
+  /// shows, so that no frame waits for the whole cloud. Off (headless snapshots, reports): the
+  /// full picture is drawn at once.
+  bool draw_in_steps = false;
+  static constexpr int kPointsPerStep = 4000;
   bool screenshot_requested = false;  ///< P: the window saves its next frame
 };
 
@@ -123,7 +137,8 @@ bool FocusGrasp(ViewState& view, double aspect);
 
 /// Runs one line of a headless script (docs/gui.md): select N, next, prev, label
 /// success|failure|unlabelled [reason...], undo, redo, filter [label=L] [outcome=O]
-/// [predicted=P] [source=S] [priority=X], order id|newest|review, view top|front|grasp,
+/// [predicted=P] [source=S] [part=ID] [model=ID|none] [from=YYYY-MM-DD] [to=YYYY-MM-DD]
+/// [priority=X], order id|newest|review|date|uncertainty, view top|front|grasp,
 /// layer NAME on|off, panel help|candidates|history|retrain|run on|off, retrain svm|rf [folds],
 /// keep, discard, run collect|pick TRIALS SEED, cancel, wait (for training and runs to end). Blank lines and # comments do nothing.
 /// An error value names the bad line; the state is unchanged then.

@@ -28,15 +28,31 @@ core::Trainer TrainerLike(const core::Discriminator& model) {
   return MakeTrainer(model.kind(), p);
 }
 
+namespace {
+int CappedFolds(const core::Dataset& data, int cv_folds) {
+  const auto [pos, neg] = data.ClassCounts();
+  const int folds = std::min({cv_folds, pos, neg});
+  return folds >= 2 ? folds : 0;
+}
+}  // namespace
+
+int ModelsToTrain(const core::Dataset& data, int cv_folds) {
+  return 1 + CappedFolds(data, cv_folds);
+}
+
 TrainedModel TrainAndValidate(const core::Dataset& data, const TrainingParams& params,
-                              int cv_folds) {
+                              int cv_folds, const std::function<void(int, int)>& progress) {
   const core::Trainer trainer = MakeTrainer(data.kind, params);
+  const int folds = CappedFolds(data, cv_folds), total = 1 + folds;
   TrainedModel out;
   out.model = trainer(data);
   out.training = core::Evaluate(*out.model, data);
-  const auto [pos, neg] = data.ClassCounts();
-  const int folds = std::min({cv_folds, pos, neg});
-  if (folds >= 2) out.cv = core::CrossValidate(data, folds, params.seed, trainer);
+  if (progress) progress(1, total);
+  if (folds >= 2) {
+    out.cv = core::CrossValidate(data, folds, params.seed, trainer, [&](int done) {
+      if (progress) progress(1 + done, total);
+    });
+  }
   return out;
 }
 

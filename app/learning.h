@@ -2,6 +2,7 @@
 /// @file
 /// Training helpers shared by the commands: one set of hyper-parameters for both kinds.
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -30,10 +31,13 @@ struct TrainedModel {
 core::Trainer MakeTrainer(core::ModelKind kind, const TrainingParams& params);
 /// A trainer with the same kind and hyper-parameters as `model`.
 core::Trainer TrainerLike(const core::Discriminator& model);
+/// The models TrainAndValidate trains: the final one and one per fold (folds as it caps them).
+int ModelsToTrain(const core::Dataset& data, int cv_folds);
 /// Trains on all of `data`, and cross-validates with `cv_folds` folds when > 0 (capped at the
-/// smaller class's count, and skipped below 2).
+/// smaller class's count, and skipped below 2). `progress`, when given, is called on the calling
+/// thread with (models trained, ModelsToTrain) after each model.
 TrainedModel TrainAndValidate(const core::Dataset& data, const TrainingParams& params,
-                              int cv_folds);
+                              int cv_folds, const std::function<void(int, int)>& progress = {});
 /// One line: kind and hyper-parameters (and the SVM's boundary).
 std::string DescribeModel(const core::Discriminator& model);
 

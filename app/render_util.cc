@@ -46,11 +46,7 @@ render::TrialAssets TrialAssetCache::For(const storage::TrialRecord& trial) {
   } else {
     a.gripper = LoadGripper("");
   }
-  const core::FeatureLayout layout = store_.layout();
-  a.features.bins_y = layout.bins_y;
-  a.features.bins_z = layout.bins_z;
-  a.features.bin_width_y = layout.bin_width_y;
-  a.features.bin_width_z = layout.bin_width_z;
+  a.features = store_.layout().Config(a.features);
   if (trial.source == storage::TrialSource::kSimulated) a.bin = bin_;
   return a;
 }
@@ -115,7 +111,8 @@ render::Image DrawTrial(render::HeadlessUi& ui, const PreparedTrial& prepared,
   const unsigned texture = ui.renderer().Draw(scene.scene, camera, o.width, o.height);
   if (!o.overlay) return ui.renderer().ReadBack();
   const std::string caption = Caption(prepared.trial, scene);
-  const auto legend = render::TrialLegend(o.scene);  const float w = static_cast<float>(o.width), h = static_cast<float>(o.height);
+  const auto legend = render::TrialLegend(o.scene);
+  const float w = static_cast<float>(o.width), h = static_cast<float>(o.height);
   return ui.Frame(o.width, o.height, [&] {
     ImDrawList* dl = ImGui::GetBackgroundDrawList();
     dl->AddImage(render::TextureId(texture), ImVec2(0, 0), ImVec2(w, h), ImVec2(0, 1),

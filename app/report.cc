@@ -73,15 +73,6 @@ render::Image ChartImage(render::HeadlessUi& ui, const Chart& chart, int w, int 
       1);
 }
 
-core::ConfusionMatrix ConfusionFromJson(const nlohmann::json& j) {
-  core::ConfusionMatrix m;
-  m.succeeded_identified_success = j.value("succeeded_identified_success", 0);
-  m.succeeded_identified_failure = j.value("succeeded_identified_failure", 0);
-  m.failed_identified_success = j.value("failed_identified_success", 0);
-  m.failed_identified_failure = j.value("failed_identified_failure", 0);
-  return m;
-}
-
 struct Labelled {
   int64_t id = 0;
   int label = 0;  // +1 / −1
@@ -191,12 +182,7 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
     << " labelled otherwise than their observed outcome.</p>\n";
 
   // store-level charts: the (Σh, Σd) plane and the mean histograms by label
-  const core::FeatureLayout layout = store.layout();
-  core::FeatureConfig fc;
-  fc.bins_y = layout.bins_y;
-  fc.bins_z = layout.bins_z;
-  fc.bin_width_y = layout.bin_width_y;
-  fc.bin_width_z = layout.bin_width_z;
+  const core::FeatureConfig fc = store.layout().Config();
   if (!labelled.empty()) {
     h << "<h3>Features of the labelled trials</h3>\n<div class=\"row\">";
     for (const int label : {1, -1}) {
@@ -268,9 +254,9 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
       h << "<tr><td>cross-validation</td><td>" << cv["folds"].get<int>() << " folds, seed "
         << cv.value("seed", 0) << "</td></tr>";
     h << "</table>\n<div class=\"row\">";
-    if (cv.contains("confusion")) {
+    if (const auto pooled = CrossValidatedConfusion(m.cv_json)) {
       render::ConfusionChart c{"model " + std::to_string(m.id) + ": cross-validated (at training)",
-                               ConfusionFromJson(cv["confusion"])};
+                               *pooled};
       h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_cv", ChartImage(*ui, c, 420, 260))
         << "\" alt=\"cross-validated confusion matrix\">";
     }
@@ -336,14 +322,15 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
                                                              : "other";
     h << "<div class=\"card " << css << "\"><h3>trial " << id << ": " << CategoryName(category)
       << "</h3><div class=\"row\">";
-    const PreparedTrial prepared = PrepareTrial(store, assets, id, front.scene);
+    PreparedTrial prepared = PrepareTrial(store, assets, id, front.scene);
     h << "<img src=\"" << images.Write("trial_" + tag + "_front", DrawTrial(*ui, prepared, front))
       << "\" width=\"" << o.snapshot_width << "\" alt=\"trial " << id << " from the front\">";
     if (t.executed_grasp) {
-      // the close-up without the bin's walls, which would stand between camera and grasp
-      PreparedTrial close = prepared;
-      std::erase_if(close.scene.scene.boxes, [](const render::BoxItem& b) { return b.name == "bin"; });
-      h << "<img src=\"" << images.Write("trial_" + tag + "_grasp", DrawTrial(*ui, close, grasp))
+      // the close-up without the bin's walls, which would stand between camera and grasp: a
+      // changed scene, so a new revision (the renderer keeps buffers per revision)
+      std::erase_if(prepared.scene.scene.boxes, [](const render::BoxItem& b) { return b.name == "bin"; });
+      prepared.scene.scene.revision = render::NewSceneRevision();
+      h << "<img src=\"" << images.Write("trial_" + tag + "_grasp", DrawTrial(*ui, prepared, grasp))
         << "\" width=\"" << o.snapshot_width << "\" alt=\"trial " << id << " grasp\">";
     }
     if (t.features && static_cast<int>(t.features->histogram.size()) == fc.histogram_size())

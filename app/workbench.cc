@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <string_view>
+
+#include "core/error.h"
 
 namespace binpick::app {
 
@@ -12,6 +15,12 @@ double ReviewPriority(const TrialRow& r) {
   if (r.rf && r.svm && r.rf->success != r.svm->success) p += 1;
   if (r.outcome != storage::Outcome::kUnknown && storage::LabelOf(r.outcome) != r.label) p += 1;
   return p;
+}
+
+double Uncertainty(const TrialRow& r) {
+  if (r.rf) return 1 - std::abs(2 * std::clamp(r.rf->score, 0.0, 1.0) - 1);
+  if (r.svm) return std::exp(-std::abs(r.svm->score));
+  return -1;
 }
 
 core::Result<std::unique_ptr<Workbench>> Workbench::Open(const std::string& path,
@@ -30,31 +39,35 @@ Workbench::Workbench(std::unique_ptr<storage::Store> store, std::string user)
 void Workbench::Reload() {
   newest_svm_.reset();
   newest_rf_.reset();
-  for (const auto& m : store_->ListModels()) {
+  models_ = store_->ListModels();
+  for (const auto& m : models_) {
     if (m.kind == core::ModelKind::kLinearSvm) newest_svm_ = m.id;
     if (m.kind == core::ModelKind::kRandomForest) newest_rf_ = m.id;
   }
   rows_.clear();
-  for (const auto& s : store_->ListTrials()) {
+  // the listing without predictions, then each newest model's
+  storage::TrialFilter listing;
+  listing.with_predictions = false;
+  for (auto& s : store_->ListTrials(listing)) {
     TrialRow r;
     r.id = s.id;
+    r.created_at = std::move(s.created_at);
     r.source = s.source;
     r.part_id = s.part_id;
     r.outcome = s.outcome;
     r.label = s.label;
     r.has_features = s.has_features;
-    rows_.push_back(r);
+    r.chosen_by = s.chosen_by;
+    rows_.push_back(std::move(r));
   }
-  // each model's stored predictions, one query per model
   auto predictions = [&](std::optional<int64_t> model, auto member) {
     if (!model) return;
-    storage::TrialFilter f;
-    f.model_id = model;
-    // both listings are in id order: merge them
+    // both are in id order: merge them
     size_t i = 0;
-    for (const auto& l : store_->ListTrials(f)) {
-      while (i < rows_.size() && rows_[i].id < l.id) ++i;
-      if (i < rows_.size() && rows_[i].id == l.id) rows_[i].*member = l.prediction;
+    for (const auto& [trial, prediction] : store_->Predictions(*model)) {
+      while (i < rows_.size() && rows_[i].id < trial) ++i;
+      if (i == rows_.size()) break;
+      if (rows_[i].id == trial) rows_[i].*member = prediction;
     }
   };
   predictions(newest_svm_, &TrialRow::svm);
@@ -65,7 +78,23 @@ void Workbench::Reload() {
   Refilter();
 }
 
+bool IsDay(const std::string& t) {
+  if (t.size() != 10 || t[4] != '-' || t[7] != '-') return false;
+  for (const size_t i : {0, 1, 2, 3, 5, 6, 8, 9})
+    if (t[i] < '0' || t[i] > '9') return false;
+  const int month = std::stoi(t.substr(5, 2)), day = std::stoi(t.substr(8, 2));
+  return month >= 1 && month <= 12 && day >= 1 && day <= 31;
+}
+
 void Workbench::SetFilter(const RowFilter& filter) {
+  for (const std::string* d : {&filter.from_date, &filter.to_date})
+    BINPICK_THROW_UNLESS(d->empty() || IsDay(*d), "a date must be YYYY-MM-DD, got '" << *d << "'");
+  BINPICK_THROW_UNLESS(filter.from_date.empty() || filter.to_date.empty() ||
+                           filter.from_date <= filter.to_date,
+                       "the from date " << filter.from_date << " is after the to date "
+                                        << filter.to_date);
+  BINPICK_THROW_UNLESS(!filter.chosen_by || *filter.chosen_by >= 0,
+                       "a model id must be >= 0, got " << *filter.chosen_by);
   filter_ = filter;
   Refilter();
 }
@@ -83,6 +112,11 @@ void Workbench::Refilter() {
     if (filter_.outcome && r.outcome != *filter_.outcome) continue;
     if (filter_.source && r.source != *filter_.source) continue;
     if (filter_.part_id && r.part_id != filter_.part_id) continue;
+    if (filter_.chosen_by && r.chosen_by.value_or(0) != *filter_.chosen_by) continue;
+    // the day is the time's first ten characters, and days compare as text
+    const std::string_view day = std::string_view(r.created_at).substr(0, 10);
+    if (!filter_.from_date.empty() && day < filter_.from_date) continue;
+    if (!filter_.to_date.empty() && day > filter_.to_date) continue;
     if (filter_.predicted_success) {
       const auto& p = r.rf ? r.rf : r.svm;
       if (!p || p->success != *filter_.predicted_success) continue;
@@ -93,6 +127,18 @@ void Workbench::Refilter() {
   switch (order_) {
     case RowOrder::kId: break;
     case RowOrder::kIdDescending: std::reverse(visible_.begin(), visible_.end()); break;
+    case RowOrder::kDate:
+      // ISO 8601 UTC times compare as text; the same time, the newer id first
+      std::stable_sort(visible_.begin(), visible_.end(), [&](size_t a, size_t b) {
+        const int c = rows_[a].created_at.compare(rows_[b].created_at);
+        return c != 0 ? c > 0 : rows_[a].id > rows_[b].id;
+      });
+      break;
+    case RowOrder::kUncertainty:
+      std::stable_sort(visible_.begin(), visible_.end(), [&](size_t a, size_t b) {
+        return Uncertainty(rows_[a]) > Uncertainty(rows_[b]);
+      });
+      break;
     case RowOrder::kReview:
       std::stable_sort(visible_.begin(), visible_.end(), [&](size_t a, size_t b) {
         return rows_[a].review_priority > rows_[b].review_priority;

@@ -18,6 +18,8 @@ namespace binpick::app {
 /// One row of the trial browser.
 struct TrialRow {
   int64_t id = 0;
+  std::string created_at;  ///< ISO 8601 UTC
+  std::optional<int64_t> chosen_by;  ///< the model that chose the grasp (discriminator mode)
   storage::TrialSource source = storage::TrialSource::kImported;
   std::optional<int64_t> part_id;
   storage::Outcome outcome = storage::Outcome::kUnknown;
@@ -38,11 +40,21 @@ struct RowFilter {
   std::optional<bool> predicted_success;  ///< by the forest, else the SVM
   std::optional<storage::TrialSource> source;
   std::optional<int64_t> part_id;
+  /// > 0: the trials whose grasp that model chose (discriminator mode); 0: the trials no model
+  /// chose (training mode, imported).
+  std::optional<int64_t> chosen_by;
+  /// Created on or after / on or before these days (YYYY-MM-DD, UTC, inclusive); empty: open.
+  std::string from_date, to_date;
   double min_priority = 0;  ///< keep rows whose review priority is at least this
 };
 
-/// The browser's order.
-enum class RowOrder { kId, kIdDescending, kReview };
+/// Whether `text` is a day YYYY-MM-DD (month 01–12, day 01–31).
+bool IsDay(const std::string& text);
+
+/// The browser's order: by id (creation order), by id newest first, by the review queue, by
+/// creation time newest first (imported trials keep their own times, so this can differ from
+/// the id order), or by the models' uncertainty, most uncertain first (see Uncertainty).
+enum class RowOrder { kId, kIdDescending, kReview, kDate, kUncertainty };
 
 /// The GUI's state over one open store. One thread uses it.
 class Workbench {
@@ -57,9 +69,13 @@ class Workbench {
   const std::vector<TrialRow>& rows() const { return rows_; }
   /// Indexes into rows() of the rows the filter keeps, in the current order.
   const std::vector<size_t>& visible() const { return visible_; }
+  /// The store's models (without their bytes), oldest first, as of the last Reload.
+  const std::vector<storage::ModelRecord>& models() const { return models_; }
   std::optional<int64_t> newest_svm() const { return newest_svm_; }
   std::optional<int64_t> newest_rf() const { return newest_rf_; }
 
+  /// @throws std::invalid_argument for a from_date or to_date that is not YYYY-MM-DD, or
+  ///   from_date after to_date; the filter is unchanged then.
   void SetFilter(const RowFilter& filter);
   const RowFilter& filter() const { return filter_; }
   void SetOrder(RowOrder order);
@@ -106,6 +122,7 @@ class Workbench {
   RowOrder order_ = RowOrder::kId;
   std::optional<int64_t> selected_;
   std::optional<storage::TrialRecord> selected_trial_;
+  std::vector<storage::ModelRecord> models_;
   std::optional<int64_t> newest_svm_, newest_rf_;
   std::vector<int64_t> undo_;  // trials whose newest session change can be undone, newest last
   std::vector<int64_t> redo_;
@@ -113,5 +130,9 @@ class Workbench {
 
 /// The review priority of a row from its predictions, label and outcome (see TrialRow).
 double ReviewPriority(const TrialRow& row);
+/// How unsure the models are of a row, in [0, 1]: the forest's 1 − |2p − 1| (p its predicted
+/// probability of success), else the SVM's exp(−|score|) (1 on its boundary); −1 without
+/// predictions, so such rows sort last.
+double Uncertainty(const TrialRow& row);
 
 }  // namespace binpick::app

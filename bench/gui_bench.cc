@@ -18,6 +18,7 @@
 #include "app/workbench.h"
 #include "core/random.h"
 #include "render/headless_ui.h"
+#include "render/renderer.h"
 
 namespace {
 
@@ -53,6 +54,10 @@ storage::TrialRecord SmallTrial(core::Rng& rng, int k) {
 int main(int argc, char** argv) {
   const std::filesystem::path dir = argc > 1 ? argv[1] : "out/gui_bench";
   const int frames = argc > 2 ? std::atoi(argv[2]) : 30;
+  if (frames < 1) {
+    std::fprintf(stderr, "binpick_gui_bench: FRAMES must be >= 1, got %s\n", argv[2]);
+    return 2;
+  }
   try {
     std::filesystem::create_directories(dir);
     const std::string path = (dir / "100k.db").string();
@@ -109,37 +114,101 @@ int main(int argc, char** argv) {
     auto draw = [&] { app::DrawWorkbench(*wb, view, ui->renderer(), assets); };
     ui->Frame(1600, 1000, draw, 3);  // loads the trial and builds its scene once
     // still frames (the 3D view unchanged: the browser, panels and charts drawn again), and
-    // frames while the user orbits the view (the 3D view drawn again every frame)
-    std::vector<double> frame, orbit;
+    // frames while the user orbits the view (the 3D view drawn again every frame, as
+    // DrawOptions::Interactive()), then the first frame at rest (the 3D view in full)
+    std::vector<double> frame, orbit, build, settle;
+    auto timed_draw = [&] {
+      const auto a = Clock::now();
+      draw();
+      build.push_back(Ms(Clock::now() - a));
+    };
     for (int i = 0; i < frames; ++i) {
       const auto a = Clock::now();
-      ui->Frame(1600, 1000, draw, 1, false);
+      ui->Frame(1600, 1000, timed_draw, 1, false);
       frame.push_back(Ms(Clock::now() - a));
     }
+    // as the window does: while orbiting the cheap picture every frame; when the user lets go
+    // (every fifth frame here) the full picture drawn in steps over the following frames
+    view.draw_in_steps = true;
+    std::vector<double> stepped;  // the frames after letting go, until the picture is full
+    std::vector<int> steps;       // how many frames that took, each time
     const int before = view.redraws;
     for (int i = 0; i < frames; ++i) {
       view.camera.Orbit(3, 1);
       const auto a = Clock::now();
       ui->Frame(1600, 1000, draw, 1, false);
       orbit.push_back(Ms(Clock::now() - a));
-    }
-    std::printf("while orbiting (%d 3D redraws in %d frames): median %.1f ms\n", view.redraws - before,
-                frames, Median(orbit));
-    // the parts: the 3D view alone (drawn and read back), and ImGui's frame without the 3D view
-    std::vector<double> view3d, panels;
-    if (view.prepared) {
-      for (int i = 0; i < frames; ++i) {
-        view.camera.Orbit(3, 1);
-        const auto a = Clock::now();
-        (void)ui->renderer().Render(view.prepared->scene.scene, view.camera, 864, 950);
-        view3d.push_back(Ms(Clock::now() - a));
+      if (i % 5 == 4 || i == frames - 1) {
+        int n = 0;
+        do {
+          const auto b = Clock::now();
+          ui->Frame(1600, 1000, draw, 1, false);
+          stepped.push_back(Ms(Clock::now() - b));
+          ++n;
+        } while (!view.drawn.full && n < 1000);
+        steps.push_back(n);
       }
-      std::printf("3D view alone, 864x950, %zu points: median %.1f ms\n",
-                  view.prepared->scene.scene.points.front().points.size(), Median(view3d));
     }
-    std::printf("still headless frame, 1600x1000, %zu trials in the browser, %d-point cloud in the 3D view: median %.1f ms, max %.1f ms (%d frames, drawn to the end as a window would, not read back)\n",
+    // the headless way, for comparison: the full picture at once on the first frame at rest
+    view.draw_in_steps = false;
+    for (int i = 0; i < 5; ++i) {
+      view.camera.Orbit(3, 1);
+      ui->Frame(1600, 1000, draw, 1, false);
+      const auto b = Clock::now();
+      ui->Frame(1600, 1000, draw, 1, false);
+      settle.push_back(Ms(Clock::now() - b));
+    }
+    const int redraws = view.redraws - before;
+    std::printf("still frame, 1600x1000, %zu trials in the browser, %d-point cloud in the 3D view: median %.1f ms, max %.1f ms (%d frames, drawn to the end as a window would, not read back)\n",
                 wb->rows().size(), kCloud, Median(frame), *std::max_element(frame.begin(), frame.end()),
                 frames);
+    {
+      const ImDrawData* dd = ImGui::GetDrawData();
+      int cmds = 0;
+      for (int i = 0; i < dd->CmdListsCount; ++i) cmds += dd->CmdLists[i]->CmdBuffer.Size;
+      std::printf("  ImGui draw data: %d vertices, %d indices, %d lists, %d commands\n", dd->TotalVtxCount, dd->TotalIdxCount, dd->CmdListsCount, cmds);
+    }
+    std::printf("  of which building the widgets (DrawWorkbench, CPU): median %.1f ms; the rest is ImGui's draw data on the GL context\n",
+                Median(build));
+    const render::DrawOptions moving = render::DrawOptions::Interactive();
+    std::printf("frame while orbiting (3D view drawn with %d points, no multisampling): median %.1f ms, max %.1f ms (%d frames)\n",
+                moving.point_budget, Median(orbit), *std::max_element(orbit.begin(), orbit.end()), frames);
+    std::printf("frames after letting go, the full picture drawn in steps of %d points: median %.1f ms, max %.1f ms (%zu frames; %d to %d frames to the full picture; %d 3D redraws in all)\n",
+                app::ViewState::kPointsPerStep, Median(stepped), *std::max_element(stepped.begin(), stepped.end()),
+                stepped.size(), *std::min_element(steps.begin(), steps.end()),
+                *std::max_element(steps.begin(), steps.end()), redraws);
+    std::printf("the full picture at once instead (headless snapshots): the first frame at rest %.1f ms (median of %zu)\n",
+                Median(settle), settle.size());
+    // the 3D view's parts, drawn and read back at the size the window gives it
+    if (view.prepared) {
+      const render::Scene& scene = view.prepared->scene.scene;
+      render::Scene no_points = scene;
+      no_points.points.clear();
+      no_points.revision = render::NewSceneRevision();
+      struct Case {
+        const char* what;
+        const render::Scene* scene;
+        render::DrawOptions options;
+      };
+      const Case cases[] = {{"in full", &scene, {}},
+                            {"interactive", &scene, moving},
+                            {"in full without the points", &no_points, {}},
+                            {"interactive without the points", &no_points, moving}};
+      // interactive frames are drawn at half size (as the 3D view does while the camera moves)
+      for (const Case& c : cases) {
+        const int w = c.options.antialias ? view.drawn.width : std::max(1, view.drawn.width / 2);
+        const int h = c.options.antialias ? view.drawn.height : std::max(1, view.drawn.height / 2);
+        std::vector<double> t;
+        for (int i = 0; i < frames; ++i) {
+          view.camera.Orbit(3, 1);
+          const auto a = Clock::now();
+          (void)ui->renderer().Render(*c.scene, view.camera, w, h, c.options);
+          t.push_back(Ms(Clock::now() - a));
+        }
+        std::printf("  3D view alone %dx%d, %s (drawn and read back): median %.1f ms\n", w, h, c.what,
+                    Median(t));
+      }
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "binpick_gui_bench: %s\n", e.what());
     return 1;

@@ -41,6 +41,14 @@ struct FeatureLayout {
   static FeatureLayout Of(const FeatureConfig& c) {
     return {c.bins_y, c.bins_z, c.bin_width_y, c.bin_width_z};
   }
+  /// `base` (the default extractor settings) with this histogram layout.
+  FeatureConfig Config(FeatureConfig base = {}) const {
+    base.bins_y = bins_y;
+    base.bins_z = bins_z;
+    base.bin_width_y = bin_width_y;
+    base.bin_width_z = bin_width_z;
+    return base;
+  }
   bool operator==(const FeatureLayout&) const = default;
 };
 

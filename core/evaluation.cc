@@ -56,7 +56,7 @@ ConfusionMatrix Evaluate(const Discriminator& model, const Dataset& data) {
 }
 
 CrossValidationResult CrossValidate(const Dataset& data, int k, uint64_t seed,
-                                    const Trainer& train) {
+                                    const Trainer& train, const std::function<void(int)>& on_fold) {
   data.ValidateForTraining();
   const auto [pos, neg] = data.ClassCounts();
   BINPICK_THROW_UNLESS(k >= 2, "cross-validation needs at least 2 folds, got " << k);
@@ -96,6 +96,7 @@ CrossValidationResult CrossValidate(const Dataset& data, int k, uint64_t seed,
       out.per_fold[fold].Add(data.y[i], p.success ? 1 : -1);
       out.pooled.Add(data.y[i], p.success ? 1 : -1);
     }
+    if (on_fold) on_fold(fold + 1);
   }
   return out;
 }

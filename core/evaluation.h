@@ -59,7 +59,10 @@ struct CrossValidationResult {
 /// folds in turn, so every fold holds both classes in about the dataset's proportion.
 /// @throws std::invalid_argument if k < 2 or k exceeds the smaller class's count, or the
 ///   dataset is invalid for training.
+/// `on_fold`, when given, is called with the number of folds done after each one (1…k), on
+/// the calling thread.
 CrossValidationResult CrossValidate(const Dataset& data, int k, uint64_t seed,
-                                    const Trainer& train);
+                                    const Trainer& train,
+                                    const std::function<void(int)>& on_fold = {});
 
 }  // namespace binpick::core

@@ -26,6 +26,8 @@ struct OrbitCamera {
   double fov_y = 0.7;     ///< vertical field of view [rad]
   double near_fraction = 0.01;  ///< near plane = distance · near_fraction
 
+  bool operator==(const OrbitCamera&) const = default;
+
   /// The eye position [m, W].
   Eigen::Vector3d Eye() const;
   /// The camera's unit right, up and forward (eye → target) axes in W.

@@ -175,12 +175,14 @@ void Draw(ImDrawList* dl, const Rect& r, const FeaturePlaneChart& c) {
   const Frame f =
       Axes(dl, r, c.title, "sum h [m]", "sum d [m]", 0, xmax, 0, ymax);
   dl->PushClipRect(ImVec2(f.x0, f.y0), ImVec2(f.x1, f.y1), true);
-  // unlabelled first, then failures, then successes on top
+  // unlabelled first, then failures, then successes on top; square markers, 2 triangles each
+  // (an anti-aliased dot is 22, which a software rasteriser feels with hundreds of points)
   for (const int label : {0, -1, 1})
     for (const PlanePoint& p : c.points) {
       if (p.label != label) continue;
       const ImU32 col = label > 0 ? Col(kSuccess) : label < 0 ? Col(kFailure) : kDim;
-      dl->AddCircleFilled(ImVec2(f.X(p.sum_h), f.Y(p.sum_d)), 2.5f, col, 8);
+      const float x = std::round(f.X(p.sum_h)), y = std::round(f.Y(p.sum_d));
+      dl->AddRectFilled(ImVec2(x - 2, y - 2), ImVec2(x + 2, y + 2), col);
     }
   if (c.line) {
     // a_h x + a_d y + c = 0, clipped to the frame by sampling its two ends
@@ -205,7 +207,8 @@ void Draw(ImDrawList* dl, const Rect& r, const FeaturePlaneChart& c) {
            {"failure", Col(kFailure)}, {"success", Col(kSuccess)}}) {
     lx -= TextSize(name).x;
     Text(dl, lx, f.y0 + 4, kText, name);
-    dl->AddCircleFilled(ImVec2(lx - 7, f.y0 + 4 + fh / 2), 3.5f, col, 8);
+    const float my = std::round(f.y0 + 4 + fh / 2);
+    dl->AddRectFilled(ImVec2(lx - 10, my - 3), ImVec2(lx - 4, my + 3), col);
     lx -= 22;
   }
   if (c.line) {

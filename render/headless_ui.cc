@@ -36,6 +36,18 @@ void* TextureId(unsigned gl_texture) {
   return reinterpret_cast<void*>(static_cast<intptr_t>(gl_texture));
 }
 
+Rgba FrameClearColor() {
+  const ImVec4 bg = ImGui::GetStyle().Colors[ImGuiCol_WindowBg];
+  return {bg.x, bg.y, bg.z, 1};
+}
+
+void OpaqueImage(unsigned gl_texture, float width, float height) {
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  dl->AddCallback([](const ImDrawList*, const ImDrawCmd*) { glDisable(GL_BLEND); }, nullptr);
+  ImGui::Image(TextureId(gl_texture), ImVec2(width, height), ImVec2(0, 1), ImVec2(1, 0));
+  dl->AddCallback(ImDrawCallback_ResetRenderState, nullptr);
+}
+
 struct HeadlessUi::Impl {
   std::unique_ptr<HeadlessContext> context;
   ImGuiContext* imgui = nullptr;
@@ -123,8 +135,8 @@ Image HeadlessUi::Frame(int width, int height, const std::function<void()>& draw
   impl_->Resize(width, height);
   glBindFramebuffer(GL_FRAMEBUFFER, impl_->fbo);
   glViewport(0, 0, width, height);
-  const ImVec4 bg = ImGui::GetStyle().Colors[ImGuiCol_WindowBg];
-  glClearColor(bg.x * 0.8f, bg.y * 0.8f, bg.z * 0.8f, 1);
+  const Rgba bg = FrameClearColor();
+  glClearColor(bg.r, bg.g, bg.b, 1);
   glClear(GL_COLOR_BUFFER_BIT);
   ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
   if (!read_back) {

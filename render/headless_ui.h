@@ -10,6 +10,7 @@
 #include "render/gl_context.h"
 #include "render/image.h"
 #include "render/renderer.h"
+#include "render/scene.h"
 
 namespace binpick::render {
 
@@ -45,7 +46,19 @@ class HeadlessUi {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The colour a frame is cleared to before ImGui draws (the style's window background, opaque):
+/// windows drawn with ImGuiWindowFlags_NoBackground look the same as others over it, and a
+/// software rasteriser is spared filling their area twice. The window and HeadlessUi both use
+/// it. Call with an ImGui context current.
+Rgba FrameClearColor();
+
 /// The ImTextureID of a GL texture name (for ImGui::Image with a Renderer's texture).
 void* TextureId(unsigned gl_texture);
+
+/// Draws a Renderer texture as an opaque ImGui item of `size` pixels at the cursor (v flipped,
+/// as ImGui::Image with uv (0,1)-(1,0)), with blending off for it: the 3D view covers most of
+/// the window, and a software rasteriser fills an unblended quad markedly faster. The texture's
+/// alpha is ignored. For ImGui's OpenGL3 backend (it restores its state after the item).
+void OpaqueImage(unsigned gl_texture, float width, float height);
 
 }  // namespace binpick::render

@@ -60,9 +60,10 @@ struct Scene {
   std::vector<MeshItem> meshes;
   std::vector<BoxItem> boxes;
   Rgba background{0.11f, 0.12f, 0.14f, 1};
-  /// Non-zero: the renderer may keep this scene's point buffers on the GPU between draws, as
-  /// long as the revision is unchanged. Take one from NewSceneRevision() whenever the points
-  /// change; 0 (the default) uploads them on every draw.
+  /// Non-zero: the renderer may keep this scene's buffers (points, lines, meshes, boxes and
+  /// their outlines) on the GPU between draws, as long as the revision is unchanged. Take a new
+  /// one from NewSceneRevision() whenever anything in the scene changes; 0 (the default)
+  /// uploads everything on every draw.
   uint64_t revision = 0;
 
   /// The axis-aligned bounds in W of every point, line end, mesh vertex and box corner.

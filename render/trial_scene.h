@@ -37,6 +37,8 @@ struct TrialSceneOptions {
   bool grasp_axes = true;
   bool candidates = false;  ///< every candidate's finger-tip centre and approach, by fate
   float point_size_px = 2.5f;
+
+  bool operator==(const TrialSceneOptions&) const = default;
 };
 
 /// The constant inputs of a trial's scene besides the trial itself.

@@ -236,6 +236,12 @@ INSERT INTO contacts_v2 SELECT * FROM contacts;
 DROP TABLE contacts;
 ALTER TABLE contacts_v2 RENAME TO contacts;
 )sql",
+    // 2 -> 3: the listing's covering index also holds each trial's time and the model that
+    // chose its grasp, for the GUI's filters by date and by model
+    R"sql(
+DROP INDEX trials_listing;
+CREATE INDEX trials_listing ON trials(id, label, outcome, source, part_id, n, created_at, model_id);
+)sql",
 };
 
 }  // namespace binpick::storage::internal

@@ -897,10 +897,21 @@ Result<core::Unit> Store::CheckIntegrity() const {
   return Result<core::Unit>::Ok({});
 }
 
+std::vector<std::pair<int64_t, core::Prediction>> Store::Predictions(int64_t model_id) const {
+  auto p = impl_->Prepare(
+      "SELECT trial_id, success, score FROM predictions WHERE model_id = ? ORDER BY trial_id");
+  p.Bind(1, model_id);
+  std::vector<std::pair<int64_t, core::Prediction>> out;
+  while (p.Step()) out.emplace_back(p.Int(0), core::Prediction{p.Int(1) != 0, p.Double(2)});
+  return out;
+}
+
 std::vector<TrialSummary> Store::ListTrials(const TrialFilter& filter) const {
   // the model whose predictions are reported: the filter's, or the newest
   std::optional<int64_t> model = filter.model_id;
-  if (!model) {
+  BINPICK_THROW_UNLESS(filter.with_predictions || !filter.predicted_success,
+                       "filtering by prediction needs the predictions (with_predictions)");
+  if (!model && (filter.with_predictions || filter.predicted_success)) {
     auto m = impl_->Prepare("SELECT max(id) FROM models");
     m.Step();
     model = m.OptInt(0);
@@ -908,7 +919,8 @@ std::vector<TrialSummary> Store::ListTrials(const TrialFilter& filter) const {
   BINPICK_THROW_UNLESS(!filter.predicted_success || model,
                        "filtering by prediction needs a model; the store has none");
   auto s = impl_->Prepare(
-      "SELECT id, source, part_id, outcome, label, n IS NOT NULL FROM trials INDEXED BY "
+      "SELECT id, source, part_id, outcome, label, n IS NOT NULL, created_at, model_id FROM trials "
+      "INDEXED BY "
       "trials_listing "
       "WHERE (?1 IS NULL OR label = ?1) AND (?2 IS NULL OR outcome = ?2) AND (?3 IS NULL OR source "
       "= ?3) ORDER BY id");
@@ -937,19 +949,17 @@ std::vector<TrialSummary> Store::ListTrials(const TrialFilter& filter) const {
     r.outcome = ParseOutcome(s.TextView(3)).value_or(Outcome::kUnknown);
     r.label = ParseLabel(s.TextView(4)).value_or(Label::kUnlabelled);
     r.has_features = s.Int(5) != 0;
+    r.created_at = s.Text(6);
+    r.chosen_by = s.OptInt(7);
     rows.push_back(r);
   }
-  if (model) {
+  if (model && filter.with_predictions) {
     // both sides are in trial order: merge instead of a lookup per row
-    auto p = impl_->Prepare(
-        "SELECT trial_id, success, score FROM predictions WHERE model_id = ? ORDER BY trial_id");
-    p.Bind(1, *model);
     std::size_t i = 0;
-    while (p.Step() && i < rows.size()) {
-      const int64_t trial = p.Int(0);
+    for (const auto& [trial, prediction] : Predictions(*model)) {
       while (i < rows.size() && rows[i].id < trial) ++i;
-      if (i < rows.size() && rows[i].id == trial)
-        rows[i].prediction = core::Prediction{p.Int(1) != 0, p.Double(2)};
+      if (i == rows.size()) break;
+      if (rows[i].id == trial) rows[i].prediction = prediction;
     }
   }
   if (filter.predicted_success) {

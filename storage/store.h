@@ -23,7 +23,7 @@
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -135,14 +135,17 @@ struct TrialRecord {
   std::vector<PredictionRecord> predictions;  ///< loaded; stored with AddPredictions
 };
 
-/// One row of a trial listing (LoadTrial has the rest, the creation time among it).
+/// One row of a trial listing (LoadTrial has the rest).
 struct TrialSummary {
   int64_t id = 0;
+  std::string created_at;  ///< ISO 8601 UTC, as TrialRecord::created_at
   TrialSource source = TrialSource::kImported;
   std::optional<int64_t> part_id;
   Outcome outcome = Outcome::kUnknown;
   Label label = Label::kUnlabelled;
   bool has_features = false;
+  /// The model whose prediction chose the grasp (discriminator-mode trials); empty otherwise.
+  std::optional<int64_t> chosen_by;
   std::optional<core::Prediction> prediction;  ///< by the filter's model (or the newest)
 };
 
@@ -153,6 +156,7 @@ struct TrialFilter {
   std::optional<TrialSource> source;
   std::optional<bool> predicted_success;  ///< needs a model: `model_id` or the newest one
   std::optional<int64_t> model_id;        ///< whose predictions to report (default newest)
+  bool with_predictions = true;  ///< false: leave TrialSummary::prediction empty (faster)
 };
 
 /// One entry of a trial's label history. Undo appends an entry; nothing is ever deleted.
@@ -266,6 +270,9 @@ class Store {
   std::vector<ModelRecord> ListModels(bool with_bytes = false) const;
   std::optional<ModelRecord> LoadModel(int64_t id) const;
   std::vector<TrainingItem> TrainingSet(int64_t model_id) const;
+  /// The model's stored predictions of trials' executed grasps, in trial id order (empty for
+  /// an unknown model).
+  std::vector<std::pair<int64_t, core::Prediction>> Predictions(int64_t model_id) const;
   /// Stores (or replaces) predictions of trials' executed grasps by a model.
   void AddPredictions(int64_t model_id,
                       const std::vector<std::pair<int64_t, core::Prediction>>& predictions);

@@ -102,6 +102,15 @@ TEST(CrossValidate, SeedDecidesTheFolds) {
   EXPECT_NE(a.fold_of_sample, c.fold_of_sample);
 }
 
+TEST(CrossValidate, ReportsEachFoldAsItEnds) {
+  const Dataset d = Noisy(60, 2);
+  std::vector<int> calls;
+  const auto reported = CrossValidate(d, 4, 1, SvmTrainer(), [&](int done) { calls.push_back(done); });
+  EXPECT_EQ(calls, (std::vector<int>{1, 2, 3, 4}));
+  // the callback changes nothing
+  EXPECT_EQ(reported.pooled, CrossValidate(d, 4, 1, SvmTrainer()).pooled);
+}
+
 TEST(CrossValidate, RejectsTooManyFolds) {
   const Dataset d = Noisy(12, 3);  // 4 failures
   EXPECT_THROW(CrossValidate(d, 5, 1, SvmTrainer()), std::invalid_argument);

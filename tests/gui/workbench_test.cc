@@ -25,6 +25,7 @@ namespace fs = std::filesystem;
 using namespace binpick;
 using app::RowFilter;
 using app::RowOrder;
+using app::TrialRow;
 using app::Workbench;
 using storage::Label;
 using storage::Outcome;
@@ -168,6 +169,114 @@ TEST_F(WorkbenchTest, FilterOrderAndNavigation) {
   EXPECT_EQ(*wb_->selected(), 12);
 }
 
+// Filters by the model that chose the grasp and by day, and the order by date; bad days are
+// refused with the filter unchanged.
+TEST_F(WorkbenchTest, FilterByModelAndDayAndOrderByDate) {
+  // three more trials: two picked by model 2 (the forest) on other days, one imported trial made
+  // before all the others
+  std::vector<storage::TrialRecord> more = {AnalyticTrials()[0], AnalyticTrials()[1], AnalyticTrials()[2]};
+  more[0].created_at = "2026-02-10T08:00:00.000Z";
+  more[1].created_at = "2026-02-11T23:59:59.999Z";
+  for (int k : {0, 1}) {
+    more[static_cast<size_t>(k)].mode = storage::TrialMode::kDiscriminator;
+    more[static_cast<size_t>(k)].model_id = 2;
+  }
+  more[2].created_at = "2025-12-31T12:00:00.000Z";
+  const auto ids = wb_->store().AddTrials(more);  // 13, 14, 15
+  wb_->Reload();
+  ASSERT_EQ(wb_->rows().size(), 15u);
+  EXPECT_EQ(wb_->Row(14)->created_at, "2026-02-11T23:59:59.999Z");
+  EXPECT_EQ(wb_->Row(14)->chosen_by, 2);
+  EXPECT_FALSE(wb_->Row(15)->chosen_by);
+  ASSERT_EQ(wb_->models().size(), 2u);
+  auto visible_ids = [&] {
+    std::vector<int64_t> out;
+    for (size_t i : wb_->visible()) out.push_back(wb_->rows()[i].id);
+    return out;
+  };
+  RowFilter f;
+  f.chosen_by = 2;
+  wb_->SetFilter(f);
+  EXPECT_EQ(visible_ids(), (std::vector<int64_t>{ids[0], ids[1]}));
+  f.chosen_by = 0;  // chosen by no model: the twelve and the imported one
+  wb_->SetFilter(f);
+  EXPECT_EQ(wb_->visible().size(), 13u);
+  f.chosen_by = 1;  // the SVM chose none
+  wb_->SetFilter(f);
+  EXPECT_TRUE(wb_->visible().empty());
+  // days are inclusive at both ends, in UTC
+  f = {};
+  f.from_date = "2026-02-11";
+  wb_->SetFilter(f);
+  EXPECT_EQ(visible_ids(), (std::vector<int64_t>{ids[1]}));
+  f.from_date = "2026-01-02";
+  f.to_date = "2026-02-10";
+  wb_->SetFilter(f);
+  EXPECT_EQ(wb_->visible().size(), 13u);  // the twelve and trial 13
+  f = {};
+  f.to_date = "2025-12-31";
+  wb_->SetFilter(f);
+  EXPECT_EQ(visible_ids(), (std::vector<int64_t>{ids[2]}));
+  // bad days: refused, naming the value, and the filter stays
+  RowFilter bad;
+  bad.from_date = "2026-13-01";
+  EXPECT_THROW(
+      {
+        try {
+          wb_->SetFilter(bad);
+        } catch (const std::invalid_argument& e) {
+          EXPECT_NE(std::string(e.what()).find("2026-13-01"), std::string::npos) << e.what();
+          throw;
+        }
+      },
+      std::invalid_argument);
+  bad.from_date = "2026-02-11";
+  bad.to_date = "2026-02-10";
+  EXPECT_THROW(wb_->SetFilter(bad), std::invalid_argument);
+  EXPECT_EQ(wb_->filter().to_date, "2025-12-31");
+  EXPECT_EQ(visible_ids(), (std::vector<int64_t>{ids[2]}));
+  // newest first by date: 14, 13, then the twelve newest first, then the imported one of 2025
+  wb_->SetFilter({});
+  wb_->SetOrder(RowOrder::kDate);
+  const auto by_date = visible_ids();
+  ASSERT_EQ(by_date.size(), 15u);
+  EXPECT_EQ(by_date[0], ids[1]);
+  EXPECT_EQ(by_date[1], ids[0]);
+  EXPECT_EQ(by_date[2], 12);
+  EXPECT_EQ(by_date[13], 1);
+  EXPECT_EQ(by_date[14], ids[2]);
+  // the same through script lines
+  app::ViewState view;
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "filter model=2 from=2026-02-11"));
+  EXPECT_EQ(visible_ids(), (std::vector<int64_t>{ids[1]}));
+  EXPECT_STREQ(view.from_day.data(), "2026-02-11");
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "filter model=none part=1"));
+  EXPECT_TRUE(wb_->visible().empty());  // the analytic trials have no part
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "filter from=yesterday"));
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "filter model=0"));
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "filter from=2026-02-12 to=2026-02-11"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "order date"));
+  EXPECT_EQ(wb_->order(), RowOrder::kDate);
+  // most uncertain first: the forest's 1 - |2p - 1| falls along the list, and the rows no model
+  // predicted (13 to 15 were added after both were trained) come last
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "filter"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "order uncertainty"));
+  const auto& rows = wb_->rows();
+  double previous = 2;
+  for (size_t i : wb_->visible()) {
+    const double u = app::Uncertainty(rows[i]);
+    EXPECT_LE(u, previous) << rows[i].id;
+    previous = u;
+  }
+  const TrialRow& first = rows[wb_->visible().front()];
+  ASSERT_TRUE(first.rf);
+  EXPECT_DOUBLE_EQ(app::Uncertainty(first), 1 - std::abs(2 * first.rf->score - 1));
+  TrialRow none;
+  EXPECT_EQ(app::Uncertainty(none), -1);
+  none.svm = core::Prediction{true, 0};
+  EXPECT_EQ(app::Uncertainty(none), 1);  // on the SVM's boundary
+}
+
 TEST_F(WorkbenchTest, TheReviewQueuePutsTheLabelAgainstItsOutcomeFirst) {
   wb_->SetOrder(RowOrder::kReview);
   const auto& rows = wb_->rows();
@@ -235,6 +344,11 @@ TEST_F(WorkbenchTest, RetrainOnAWorkerThreadThenKeepOrDiscard) {
   const auto twice = app::RunScriptLine(*wb_, view, "retrain rf");
   ASSERT_FALSE(twice);  // one training at a time
   EXPECT_NE(twice.error().find("running or waiting"), std::string::npos) << twice.error();
+  // the progress counts models: the final one and one per fold, all done once it is trained
+  ASSERT_TRUE(view.retrain.progress);
+  EXPECT_EQ(view.retrain.progress->total, 4);
+  app::PollRetrain(view.retrain, true);
+  EXPECT_EQ(view.retrain.progress->done, 4);
   ASSERT_TRUE(app::RunScriptLine(*wb_, view, "keep"));
   ASSERT_EQ(wb_->store().ListModels().size(), models + 1);
   ASSERT_TRUE(wb_->newest_svm());
@@ -319,6 +433,64 @@ TEST_F(WorkbenchTest, TheHeadlessWindowMatchesItsGoldenImages) {
   ExpectGoldenWindow(*wb_, {"order review", "next", "view top", "layer segments on",
                             "panel history off", "panel help on"},
                      "gui_review_help");
+}
+
+// The 3D view is drawn again only when something changed; while the camera moves it is drawn
+// cheaply (half size, DrawOptions::Interactive()), and in full on the first frame it stands still.
+TEST_F(WorkbenchTest, TheViewIsDrawnCheaplyWhileItMovesAndInFullWhenItStops) {
+  auto ui = render::HeadlessUi::Create();
+  ASSERT_TRUE(ui) << ui.error();
+  app::TrialAssetCache assets(wb_->store());
+  app::ViewState view;
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "select 4"));
+  auto frame = [&] {
+    return ui.value()->Frame(1280, 800, [&] { app::DrawWorkbench(*wb_, view, ui.value()->renderer(), assets); }, 1);
+  };
+  frame();
+  frame();
+  const render::Image rest = frame();
+  const int drawn = view.redraws;
+  EXPECT_TRUE(view.drawn.full);
+  // standing still: no 3D redraw at all, the same picture
+  EXPECT_EQ(frame().rgba, rest.rgba);
+  EXPECT_EQ(view.redraws, drawn);
+  // the user drags: each frame draws the view again, cheaply
+  const render::OrbitCamera before = view.camera;
+  view.camera.Orbit(40, 0);
+  const render::Image moving = frame();
+  EXPECT_EQ(view.redraws, drawn + 1);
+  EXPECT_FALSE(view.drawn.full);
+  EXPECT_NE(moving.rgba, rest.rgba);
+  // the drag ends where it began: one full redraw gives the picture at rest again
+  view.camera = before;
+  frame();
+  EXPECT_FALSE(view.drawn.full);  // the camera moved back this frame
+  const render::Image settled = frame();
+  EXPECT_TRUE(view.drawn.full);
+  EXPECT_EQ(view.redraws, drawn + 3);
+  EXPECT_EQ(settled.rgba, rest.rgba);
+  frame();
+  EXPECT_EQ(view.redraws, drawn + 3);
+  // the window's way: the full picture drawn over the frames after the camera stops, the cheap
+  // one showing meanwhile, and then the same picture as drawn at once
+  view.draw_in_steps = true;
+  view.camera.Orbit(40, 0);
+  frame();
+  EXPECT_FALSE(view.drawn.full);
+  view.camera = before;
+  frame();  // moved back: cheap again
+  int frames = 0;
+  render::Image stepped;
+  do {
+    stepped = frame();
+    ++frames;
+  } while (!view.drawn.full && frames < 50);
+  EXPECT_TRUE(view.drawn.full);
+  // 631 points, one step of them: the start, the points, the lines, the translucent items a few
+  // a frame, the end
+  EXPECT_GE(frames, 5);
+  EXPECT_LE(frames, 10);
+  EXPECT_EQ(stepped.rgba, rest.rgba);
 }
 
 TEST_F(WorkbenchTest, TheRealWindowOpensUnderXvfb) {

@@ -1,10 +1,12 @@
 // The render library: camera math and scene building without pixels; the renderer, charts and
 // headless frames against golden images (a tolerance absorbs nothing but rounding: the same
 // input gives the same pixels on this machine, which one test checks exactly).
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <numbers>
+#include <optional>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -230,6 +232,139 @@ TEST(RendererTest, DrawsTheAnalyticSceneWhereTheCameraSaysAndAlwaysTheSame) {
   ExpectGolden(ui.renderer().Render(s, OrbitCamera::Fit(s.Bounds(), ViewPreset::kFront, 160.0 / 120), 160, 120),
                "analytic_front");
   EXPECT_THROW(ui.renderer().Render(s, top, 0, 10), std::invalid_argument);
+}
+
+// A point budget draws an even, deterministic subset, each layer its share; everything else in
+// the scene is drawn as before.
+TEST(RendererTest, APointBudgetDrawsAnEvenSubsetOfEveryLayer) {
+  HeadlessUi& ui = Ui();
+  Scene s;
+  s.background = {0, 0, 0, 1};
+  // two layers on the square [-0.5, 0.5]^2: 80 x 80 red points on its left half, 40 x 40 green
+  // ones on its right half (no two on one pixel)
+  PointLayer red{"red", {}, {{1, 0, 0, 1}}, 1}, green{"green", {}, {{0, 1, 0, 1}}, 1};
+  for (int i = 0; i < 80; ++i)
+    for (int j = 0; j < 80; ++j) red.points.emplace_back(-0.5f + i / 79.f * 0.48f, -0.5f + j / 79.f, 0.f);
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j) green.points.emplace_back(0.02f + i / 39.f * 0.48f, -0.5f + j / 39.f, 0.f);
+  s.points = {red, green};
+  s.revision = NewSceneRevision();
+  const OrbitCamera top = OrbitCamera::Fit(Box{{-0.5, -0.5, 0}, {0.5, 0.5, 0.001}}, ViewPreset::kTop, 1);
+  // counts lit pixels by colour, in the top and the bottom half of the picture
+  struct Count {
+    std::array<int, 2> red{}, green{};
+    int red_left = 0;  // red ones in the left quarter of the picture, the left half of the layer
+    int reds() const { return red[0] + red[1]; }
+    int greens() const { return green[0] + green[1]; }
+  };
+  auto count = [](const Image& im) {
+    Count c;
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x) {
+        const uint8_t* p = im.at(x, y);
+        const size_t half = y < im.height / 2 ? 0 : 1;
+        if (p[0] >= 128) {
+          ++c.red[half];
+          if (x < im.width / 4) ++c.red_left;
+        } else if (p[1] >= 128) ++c.green[half];
+      }
+    return c;
+  };
+  const DrawOptions sharp{0, false};
+  const Count all = count(ui.renderer().Render(s, top, 400, 400, sharp));
+  // 6,400 and 1,600 points, a pixel each at most (a round 1-pixel dot misses the pixel centre
+  // for about a fifth of them)
+  EXPECT_GT(all.reds(), 4800);
+  EXPECT_LE(all.reds(), 6400);
+  EXPECT_GT(all.greens(), 1200);
+  EXPECT_LE(all.greens(), 1600);
+  const DrawOptions budget{1000, false};
+  const Image a = ui.renderer().Render(s, top, 400, 400, budget);
+  const Count some = count(a);
+  // 800 red and 200 green: each layer's share of 1,000, drawn as the whole layer is
+  EXPECT_NEAR(some.reds(), 800.0 * all.reds() / 6400, 40);
+  EXPECT_NEAR(some.greens(), 200.0 * all.greens() / 1600, 20);
+  // spread over each layer: each half of the picture holds about half of it
+  EXPECT_NEAR(some.red[0], some.reds() / 2.0, 40);
+  EXPECT_NEAR(some.red_left, some.reds() / 2.0, 50);
+  EXPECT_NEAR(some.green[0], some.greens() / 2.0, 15);
+  // the same subset every time, and a budget above the count draws everything
+  EXPECT_EQ(a.rgba, ui.renderer().Render(s, top, 400, 400, budget).rgba);
+  const Count over = count(ui.renderer().Render(s, top, 400, 400, DrawOptions{100000, false}));
+  EXPECT_EQ(over.reds(), all.reds());
+  EXPECT_EQ(over.greens(), all.greens());
+  // the interactive options draw fewer points than the scene has, without multisampling
+  EXPECT_LT(DrawOptions::Interactive().point_budget, 100000);
+  EXPECT_FALSE(DrawOptions::Interactive().antialias);
+  EXPECT_THROW(ui.renderer().Render(s, top, 10, 10, DrawOptions{-1, true}), std::invalid_argument);
+  // the scene's other buffers are unaffected by the budget: an empty-points scene is the same
+  // picture either way
+  Scene boxes = AnalyticScene();
+  boxes.points.clear();
+  const OrbitCamera front = OrbitCamera::Fit(boxes.Bounds(), ViewPreset::kFront, 1);
+  EXPECT_EQ(ui.renderer().Render(boxes, front, 120, 120, sharp).rgba,
+            ui.renderer().Render(boxes, front, 120, 120, DrawOptions{10, false}).rgba);
+}
+
+// The renderer keeps a scene's buffers per revision: a new revision draws the new scene, and a
+// scene that lost an item under the same revision (a caller's mistake) is still drawn as it is.
+TEST(RendererTest, BuffersFollowTheSceneRevision) {
+  HeadlessUi& ui = Ui();
+  Scene s = AnalyticScene();
+  s.revision = NewSceneRevision();
+  const OrbitCamera front = OrbitCamera::Fit(s.Bounds(), ViewPreset::kFront, 1);
+  const Image with_glass = ui.renderer().Render(s, front, 120, 120);
+  EXPECT_EQ(ui.renderer().Render(s, front, 120, 120).rgba, with_glass.rgba);  // from the buffers
+  Scene without = s;
+  without.boxes.clear();
+  without.revision = 0;  // uploaded afresh
+  const Image expected = ui.renderer().Render(without, front, 120, 120);
+  EXPECT_NE(expected.rgba, with_glass.rgba);
+  (void)ui.renderer().Render(s, front, 120, 120);
+  without.revision = s.revision;  // the same revision, one box fewer
+  EXPECT_EQ(ui.renderer().Render(without, front, 120, 120).rgba, expected.rgba);
+  without.revision = NewSceneRevision();
+  EXPECT_EQ(ui.renderer().Render(without, front, 120, 120).rgba, expected.rgba);
+}
+
+// Drawn in steps, the picture is the one Draw makes at once, pixel for pixel; a new camera starts
+// it over, and a finished picture is returned again without drawing.
+TEST(RendererTest, DrawInStepsMakesTheSamePictureAsDraw) {
+  HeadlessUi& ui = Ui();
+  Scene s = AnalyticScene();  // 441 floor points, a cube, a translucent box, axes
+  PointLayer dots{"dots", {}, {{0.2f, 0.9f, 0.3f, 1}}, 4};
+  for (int i = 0; i < 50; ++i) dots.points.emplace_back(-0.1f + 0.004f * i, 0.12f, 0.02f);
+  s.points.push_back(dots);
+  s.revision = NewSceneRevision();
+  const OrbitCamera front = OrbitCamera::Fit(s.Bounds(), ViewPreset::kFront, 160.0 / 120);
+  const Image at_once = ui.renderer().Render(s, front, 160, 120);
+  // 491 points, 100 a step: the start (clear, opaque meshes), five steps of points, the lines,
+  // the one translucent box, the end
+  int calls = 0;
+  std::optional<unsigned> texture;
+  while (!texture && calls < 100) {
+    texture = ui.renderer().DrawInSteps(s, front, 160, 120, 100);
+    ++calls;
+  }
+  ASSERT_TRUE(texture);
+  EXPECT_EQ(calls, 9);
+  EXPECT_EQ(ui.renderer().ReadBack().rgba, at_once.rgba);
+  // done: the same texture at once, and the same pixels
+  EXPECT_EQ(ui.renderer().DrawInSteps(s, front, 160, 120, 100), texture);
+  EXPECT_EQ(ui.renderer().ReadBack().rgba, at_once.rgba);
+  // another camera starts over (and an interactive Draw in between does not disturb it)
+  OrbitCamera turned = front;
+  turned.Orbit(30, 0);
+  EXPECT_FALSE(ui.renderer().DrawInSteps(s, turned, 160, 120, 300));
+  (void)ui.renderer().Draw(s, turned, 80, 60, DrawOptions::Interactive());
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(ui.renderer().DrawInSteps(s, turned, 160, 120, 300));
+  ASSERT_TRUE(ui.renderer().DrawInSteps(s, turned, 160, 120, 300));
+  EXPECT_EQ(ui.renderer().ReadBack().rgba, ui.renderer().Render(s, turned, 160, 120).rgba);
+  // bad arguments
+  EXPECT_THROW(ui.renderer().DrawInSteps(s, front, 160, 120, 0), std::invalid_argument);
+  Scene unversioned = s;
+  unversioned.revision = 0;
+  EXPECT_THROW(ui.renderer().DrawInSteps(unversioned, front, 160, 120, 10), std::invalid_argument);
 }
 
 TEST(ChartsTest, EveryChartMatchesItsGoldenImage) {

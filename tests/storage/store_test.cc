@@ -293,6 +293,18 @@ TEST_F(StoreTest, ModelsKeepTheirTrainingSetAndPredictionsNameTheirModel) {
   const auto rows = store->ListTrials(yes);
   ASSERT_EQ(rows.size(), 1u);
   EXPECT_EQ(rows[0].id, items[0].trial_id);
+  // the model's predictions in trial order, and a listing without predictions
+  const auto predictions = store->Predictions(mid);
+  ASSERT_EQ(predictions.size(), 2u);
+  EXPECT_EQ(predictions[0].first, items[0].trial_id);
+  EXPECT_TRUE(predictions[0].second.success);
+  EXPECT_EQ(predictions[1].second.score, 0.2);
+  EXPECT_TRUE(store->Predictions(mid + 1).empty());
+  TrialFilter bare;
+  bare.with_predictions = false;
+  for (const auto& r : store->ListTrials(bare)) EXPECT_FALSE(r.prediction);
+  bare.predicted_success = true;
+  EXPECT_THROW(store->ListTrials(bare), std::invalid_argument);
   // an unlabelled trial cannot be in a training set
   EXPECT_THROW(store->AddModel(m, {{items[0].trial_id, 0, Label::kUnlabelled}}),
                std::invalid_argument);
@@ -459,18 +471,37 @@ TEST_F(StoreTest, MigratesFromVersionZero) {
   sqlite3_close(db);
 }
 
+// A file as binpick wrote it at schema `version` (its migrations up to there and the histogram
+// layout), left open for the caller to fill: Exec runs SQL on it and fails the test on an error.
+class OldStoreFile {
+ public:
+  OldStoreFile(const std::string& path, int version) {
+    EXPECT_EQ(sqlite3_open(path.c_str(), &db_), SQLITE_OK);
+    for (int v = 0; v < version; ++v) Exec(internal::kMigrations[v]);
+    Exec("INSERT INTO store_info VALUES ('bins_y', '5'), ('bins_z', '5'), ('bin_width_y', '0.01'), "
+         "('bin_width_z', '0.01')");
+    Exec("PRAGMA application_id = " + std::to_string(internal::kApplicationId));
+    Exec("PRAGMA user_version = " + std::to_string(version));
+  }
+  void Exec(const std::string& sql) {
+    char* err = nullptr;
+    EXPECT_EQ(sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK) << (err ? err : "");
+    sqlite3_free(err);
+  }
+  void Close() {
+    sqlite3_close(db_);
+    db_ = nullptr;
+  }
+  ~OldStoreFile() { if (db_) sqlite3_close(db_); }
+
+ private:
+  sqlite3* db_ = nullptr;
+};
+
 TEST_F(StoreTest, MigratesAVersionOneStoreWithItsTrials) {
   // a store as binpick wrote it at schema 1, with one trial, candidate and contact
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  auto exec = [&](const std::string& sql) {
-    char* err = nullptr;
-    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK) << err;
-  };
-  exec(internal::kMigrations[0]);
-  exec(
-      "INSERT INTO store_info VALUES ('bins_y', '5'), ('bins_z', '5'), ('bin_width_y', '0.01'), "
-      "('bin_width_z', '0.01')");
+  OldStoreFile file(path_, 1);
+  auto exec = [&](const std::string& sql) { file.Exec(sql); };
   exec(
       "INSERT INTO trials (id, created_at, source, outcome, label, pose_count, candidate_count, "
       "contact_count) VALUES (1, '2026-01-01T00:00:00.000Z', 'simulated', 'success', 'success', "
@@ -483,9 +514,7 @@ TEST_F(StoreTest, MigratesAVersionOneStoreWithItsTrials) {
   exec(
       "INSERT INTO label_changes (trial_id, version, new_label, changed_by, changed_at) VALUES "
       "(1, 0, 'success', 'ingest', '2026-01-01T00:00:00.000Z')");
-  exec("PRAGMA application_id = " + std::to_string(internal::kApplicationId));
-  exec("PRAGMA user_version = 1");
-  sqlite3_close(db);
+  file.Close();
 
   auto r = Store::Open(path_, Store::Mode::kOpenExisting);
   ASSERT_TRUE(r) << r.error();
@@ -506,6 +535,57 @@ TEST_F(StoreTest, MigratesAVersionOneStoreWithItsTrials) {
   core::Rng rng(9);
   const int64_t id = store.AddTrial(FullTrial(rng));
   EXPECT_EQ(store.LoadTrial(id)->segments.size(), 2u);
+}
+
+TEST_F(StoreTest, MigratesAVersionTwoStoreToAListingWithTimesAndModels) {
+  // a store as binpick wrote it at schema 2: a model and a trial it chose, a training trial
+  OldStoreFile file(path_, 2);
+  auto exec = [&](const std::string& sql) { file.Exec(sql); };
+  exec(
+      "INSERT INTO models (id, kind, created_at, params_json, training_digest, training_size, "
+      "cv_json, bytes) VALUES (4, 'svm', '2026-03-01T00:00:00.000Z', '{}', 'x', 0, '{}', x'00')");
+  exec(
+      "INSERT INTO trials (id, created_at, source, outcome, label, pose_count, candidate_count, "
+      "contact_count, mode, model_id) VALUES (1, '2026-03-02T10:00:00.000Z', 'simulated', "
+      "'success', 'success', 0, 0, 0, 'discriminator', 4), (2, '2026-03-03T11:00:00.000Z', "
+      "'simulated', 'failure', 'failure', 0, 0, 0, 'training', NULL)");
+  exec(
+      "INSERT INTO label_changes (trial_id, version, new_label, changed_by, changed_at) VALUES "
+      "(1, 0, 'success', 'ingest', '2026-03-02T10:00:00.000Z'), (2, 0, 'failure', 'ingest', "
+      "'2026-03-03T11:00:00.000Z')");
+  file.Close();
+
+  {
+    auto r = Store::Open(path_, Store::Mode::kOpenExisting);
+    ASSERT_TRUE(r) << r.error();
+    const auto integrity = r.value()->CheckIntegrity();
+    EXPECT_TRUE(integrity) << integrity.error();
+    const auto rows = r.value()->ListTrials();
+    ASSERT_EQ(rows.size(), 2u);
+    EXPECT_EQ(rows[0].created_at, "2026-03-02T10:00:00.000Z");
+    EXPECT_EQ(rows[0].chosen_by, 4);
+    EXPECT_EQ(rows[1].created_at, "2026-03-03T11:00:00.000Z");
+    EXPECT_FALSE(rows[1].chosen_by);
+  }
+  // the listing reads the index alone (it covers every column the listing asks for)
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* s = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db,
+                               "EXPLAIN QUERY PLAN SELECT id, source, part_id, outcome, label, n IS "
+                               "NOT NULL, created_at, model_id FROM trials INDEXED BY trials_listing "
+                               "ORDER BY id",
+                               -1, &s, nullptr),
+            SQLITE_OK);
+  std::string plan;
+  while (sqlite3_step(s) == SQLITE_ROW) plan += reinterpret_cast<const char*>(sqlite3_column_text(s, 3));
+  sqlite3_finalize(s);
+  EXPECT_NE(plan.find("COVERING INDEX trials_listing"), std::string::npos) << plan;
+  sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, nullptr);
+  sqlite3_step(s);
+  EXPECT_EQ(sqlite3_column_int(s, 0), 3);
+  sqlite3_finalize(s);
+  sqlite3_close(db);
 }
 
 TEST_F(StoreTest, BadSegmentsAndPoseReferencesAreRefused) {
