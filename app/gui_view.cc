@@ -20,6 +20,8 @@ const char* kPredictedNames[] = {"any", "success", "failure"};
 const char* kSourceNames[] = {"any", "simulated", "real", "imported", "synthetic"};
 // the 3D view's layer checkboxes, by the name the view and scripts use
 const std::pair<const char*, bool render::TrialSceneOptions::*> kLayerToggles[] = {
+    {"volume-points", &render::TrialSceneOptions::volume_points},
+    {"other-points", &render::TrialSceneOptions::other_points},
     {"bin", &render::TrialSceneOptions::bin},
     {"poses", &render::TrialSceneOptions::estimated_poses},
     {"truth", &render::TrialSceneOptions::true_poses},
@@ -157,6 +159,14 @@ void Browser(Workbench& wb, ViewState& v) {
     f.min_priority = min_priority;
     changed = true;
   }
+  ImGui::SameLine();
+  float min_uncertainty = static_cast<float>(f.min_uncertainty);
+  if (ImGui::SliderFloat("unsure >=", &min_uncertainty, 0.0f, 1.0f, "%.2f")) {
+    f.min_uncertainty = min_uncertainty;
+    changed = true;
+  }
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("the models' uncertainty: the forest's 1 - |2p - 1|, else the SVM's exp(-|score|)");
   int order = static_cast<int>(wb.order());
   if (ImGui::Combo("order", &order, kOrderNames, 5)) wb.SetOrder(static_cast<RowOrder>(order));
   ImGui::SameLine();
@@ -246,13 +256,24 @@ void View3D(ViewState& v, render::Renderer& renderer) {
     }
     ImGui::SameLine();
   }
-  for (const auto& [name, member] : kLayerToggles) {
-    ImGui::Checkbox(name, &(v.layers.*member));
-    ImGui::SameLine();
-  }
+  // the cloud: coloured by class or by segment, and either class shown or not; then the
+  // other layers on a second line
   bool by_segment = v.layers.coloring == render::CloudColoring::kSegment;
-  if (ImGui::Checkbox("segments", &by_segment))
+  if (ImGui::Checkbox("by segment", &by_segment))
     v.layers.coloring = by_segment ? render::CloudColoring::kSegment : render::CloudColoring::kClass;
+  ImGui::SameLine();
+  ImGui::Checkbox(by_segment ? "segment points" : "volume points", &v.layers.volume_points);
+  ImGui::SameLine();
+  ImGui::Checkbox(by_segment ? "unsegmented" : "other points", &v.layers.other_points);
+  bool first = true;
+  for (const auto& [name, member] : kLayerToggles) {
+    if (member == &render::TrialSceneOptions::volume_points ||
+        member == &render::TrialSceneOptions::other_points)
+      continue;
+    if (!first) ImGui::SameLine();
+    first = false;
+    ImGui::Checkbox(name, &(v.layers.*member));
+  }
   const ImVec2 size = ImGui::GetContentRegionAvail();
   const int w = std::max(16, static_cast<int>(size.x)), h = std::max(16, static_cast<int>(size.y));
   if (!v.prepared) {
@@ -863,6 +884,12 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
       } else if (k == "from" || k == "to") {
         if (!IsDay(val)) return bad(k + " must be a day YYYY-MM-DD, got " + val);
         (k == "from" ? f.from_date : f.to_date) = val;
+      } else if (k == "uncertainty") {
+        try {
+          f.min_uncertainty = std::stod(val);
+        } catch (const std::exception&) {
+          return bad("uncertainty must be a number");
+        }
       } else if (k == "priority") {
         try {
           f.min_priority = std::stod(val);

@@ -138,7 +138,7 @@ bool FocusGrasp(ViewState& view, double aspect);
 /// Runs one line of a headless script (docs/gui.md): select N, next, prev, label
 /// success|failure|unlabelled [reason...], undo, redo, filter [label=L] [outcome=O]
 /// [predicted=P] [source=S] [part=ID] [model=ID|none] [from=YYYY-MM-DD] [to=YYYY-MM-DD]
-/// [priority=X], order id|newest|review|date|uncertainty, view top|front|grasp,
+/// [priority=X] [uncertainty=X], order id|newest|review|date|uncertainty, view top|front|grasp,
 /// layer NAME on|off, panel help|candidates|history|retrain|run on|off, retrain svm|rf [folds],
 /// keep, discard, run collect|pick TRIALS SEED, cancel, wait (for training and runs to end). Blank lines and # comments do nothing.
 /// An error value names the bad line; the state is unchanged then.

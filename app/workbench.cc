@@ -122,6 +122,7 @@ void Workbench::Refilter() {
       if (!p || p->success != *filter_.predicted_success) continue;
     }
     if (r.review_priority < filter_.min_priority) continue;
+    if (filter_.min_uncertainty > 0 && Uncertainty(r) < filter_.min_uncertainty) continue;
     visible_.push_back(i);
   }
   switch (order_) {

@@ -46,6 +46,8 @@ struct RowFilter {
   /// Created on or after / on or before these days (YYYY-MM-DD, UTC, inclusive); empty: open.
   std::string from_date, to_date;
   double min_priority = 0;  ///< keep rows whose review priority is at least this
+  /// > 0: keep rows at least this uncertain (Uncertainty; rows without predictions go).
+  double min_uncertainty = 0;
 };
 
 /// Whether `text` is a day YYYY-MM-DD (month 01–12, day 01–31).

@@ -106,12 +106,14 @@ std::optional<ViewPreset> ParseViewPreset(std::string_view s) {
 std::vector<LegendEntry> TrialLegend(const TrialSceneOptions& o) {
   std::vector<LegendEntry> l;
   if (o.coloring == CloudColoring::kClass) {
-    l.push_back({"in the swept volume", kInside});
-    l.push_back({"removed as the target's", kTarget});
-    l.push_back({"other points", kOther});
+    if (o.volume_points) {
+      l.push_back({"in the swept volume", kInside});
+      l.push_back({"removed as the target's", kTarget});
+    }
+    if (o.other_points) l.push_back({"other points", kOther});
   } else {
-    l.push_back({"segments", SegmentColor(0)});
-    l.push_back({"not in a segment", kUnsegmented});
+    if (o.volume_points) l.push_back({"segments", SegmentColor(0)});
+    if (o.other_points) l.push_back({"not in a segment", kUnsegmented});
   }
   if (o.estimated_poses) {
     l.push_back({"estimated pose (accepted)", {kEstimated.r, kEstimated.g, kEstimated.b, 1}});
@@ -195,18 +197,38 @@ TrialScene BuildTrialScene(const storage::TrialRecord& trial,
         colors[static_cast<size_t>(i)] = SegmentColor(static_cast<int>(k));
       }
   }
-  PointLayer cloud{"cloud", {cloud_W.begin(), cloud_W.end()}, std::move(colors), o.point_size_px};
-  // points inside the volume drawn last and larger, so that they are never hidden
-  if (o.coloring == CloudColoring::kClass && out.inside + out.target > 0) {
-    PointLayer inside{"swept-volume points", {}, {}, o.point_size_px + 1.5f};
-    for (size_t i = 0; i < cloud_W.size(); ++i)
-      if (cls[i] != 0) {
-        inside.points.push_back(cloud_W[i]);
-        inside.colors.push_back(cls[i] == 1 ? kInside : kTarget);
-      }
-    s.points.push_back(std::move(cloud));
-    s.points.push_back(std::move(inside));
+  if (o.coloring == CloudColoring::kClass) {
+    // the others; then the points inside the volume, drawn last and larger, so that they are
+    // never hidden
+    if (o.other_points) {
+      PointLayer cloud{"cloud", {}, {}, o.point_size_px};
+      for (size_t i = 0; i < cloud_W.size(); ++i)
+        if (cls[i] == 0 || o.volume_points) {
+          cloud.points.push_back(cloud_W[i]);
+          cloud.colors.push_back(colors[i]);
+        }
+      s.points.push_back(std::move(cloud));
+    }
+    if (o.volume_points && out.inside + out.target > 0) {
+      PointLayer inside{"swept-volume points", {}, {}, o.point_size_px + 1.5f};
+      for (size_t i = 0; i < cloud_W.size(); ++i)
+        if (cls[i] != 0) {
+          inside.points.push_back(cloud_W[i]);
+          inside.colors.push_back(cls[i] == 1 ? kInside : kTarget);
+        }
+      s.points.push_back(std::move(inside));
+    }
   } else {
+    // by segment: the segments' points are the first class, the rest the other
+    std::vector<uint8_t> in_segment(cloud_W.size(), 0);
+    for (const auto& seg : trial.segments)
+      for (const int i : seg.indices) in_segment[static_cast<size_t>(i)] = 1;
+    PointLayer cloud{"cloud", {}, {}, o.point_size_px};
+    for (size_t i = 0; i < cloud_W.size(); ++i)
+      if (in_segment[i] ? o.volume_points : o.other_points) {
+        cloud.points.push_back(cloud_W[i]);
+        cloud.colors.push_back(colors[i]);
+      }
     s.points.push_back(std::move(cloud));
   }
 

@@ -29,6 +29,10 @@ enum class CloudColoring {
 /// Layers of a trial scene (the GUI's toggles).
 struct TrialSceneOptions {
   CloudColoring coloring = CloudColoring::kClass;
+  /// The cloud's classes: the points in the executed grasp's swept volume (with the target's),
+  /// and all others (by segment: the points in a segment, and the rest).
+  bool volume_points = true;
+  bool other_points = true;
   bool bin = true;
   bool estimated_poses = true;
   bool true_poses = true;

@@ -271,6 +271,22 @@ TEST_F(WorkbenchTest, FilterByModelAndDayAndOrderByDate) {
   const TrialRow& first = rows[wb_->visible().front()];
   ASSERT_TRUE(first.rf);
   EXPECT_DOUBLE_EQ(app::Uncertainty(first), 1 - std::abs(2 * first.rf->score - 1));
+  // and a filter on it: only rows at least this uncertain (none of the unpredicted ones); the
+  // most uncertain row's value keeps it and the rows as unsure
+  const double top = app::Uncertainty(first);
+  ASSERT_GT(top, 0);
+  RowFilter unsure;
+  unsure.min_uncertainty = top;
+  wb_->SetFilter(unsure);
+  ASSERT_FALSE(wb_->visible().empty());
+  size_t expected = 0;
+  for (const auto& r : rows) expected += app::Uncertainty(r) >= top;
+  EXPECT_EQ(wb_->visible().size(), expected);
+  EXPECT_LT(expected, rows.size());
+  for (size_t i : wb_->visible()) EXPECT_GE(app::Uncertainty(rows[i]), top) << rows[i].id;
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "filter uncertainty=0.25"));
+  EXPECT_EQ(wb_->filter().min_uncertainty, 0.25);
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "filter uncertainty=high"));
   TrialRow none;
   EXPECT_EQ(app::Uncertainty(none), -1);
   none.svm = core::Prediction{true, 0};

@@ -482,6 +482,26 @@ TEST(TrialSceneTest, ClassifiesTheAnalyticCloudAndDrawsEveryLayer) {
   EXPECT_FLOAT_EQ(seg.scene.points[0].colors[0].r, SegmentColor(0).r);
   EXPECT_NE(seg.scene.points[0].colors[15].r, SegmentColor(0).r);
 
+  // either class hidden: by class, the 10 others alone, or the 12 volume points alone (the
+  // cloud layer without them); by segment, the 12 segmented points, or the 10 others
+  o = {};
+  o.other_points = false;
+  TrialScene hidden = BuildTrialScene(a.trial, a.cloud, a.assets, o);
+  ASSERT_EQ(hidden.scene.points.size(), 1u);
+  EXPECT_EQ(hidden.scene.points[0].points.size(), 12u);
+  o = {};
+  o.volume_points = false;
+  hidden = BuildTrialScene(a.trial, a.cloud, a.assets, o);
+  ASSERT_EQ(hidden.scene.points.size(), 1u);
+  EXPECT_EQ(hidden.scene.points[0].points.size(), 10u);
+  EXPECT_EQ(hidden.inside, 7);  // the counts are the trial's, whatever is shown
+  for (const auto& e : TrialLegend(o)) EXPECT_NE(e.name, "in the swept volume");
+  o.coloring = CloudColoring::kSegment;
+  EXPECT_EQ(BuildTrialScene(a.trial, a.cloud, a.assets, o).scene.points[0].points.size(), 10u);
+  o.volume_points = true;
+  o.other_points = false;
+  EXPECT_EQ(BuildTrialScene(a.trial, a.cloud, a.assets, o).scene.points[0].points.size(), 12u);
+
   // with the bin: five pieces, and the overview frames the bin
   TrialAssets with_bin = a.assets;
   with_bin.bin = {Box{{-0.1, -0.1, -0.01}, {0.1, 0.1, 0}}, Box{{-0.1, -0.1, 0}, {-0.09, 0.1, 0.08}}};
