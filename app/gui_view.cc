@@ -31,6 +31,26 @@ const std::pair<const char*, bool render::TrialSceneOptions::*> kLayerToggles[] 
 const char* kOrderNames[] = {"oldest first (id)", "newest first (id)", "review queue",
                              "newest first (date)", "most uncertain first"};
 
+// The whole text as a number, or empty (std::stod alone reads "12abc" as 12).
+std::optional<double> Number(const std::string& text) {
+  size_t used = 0;
+  try {
+    const double x = std::stod(text, &used);
+    if (used == text.size() && std::isfinite(x)) return x;
+  } catch (const std::exception&) {
+  }
+  return std::nullopt;
+}
+std::optional<int64_t> WholeNumber(const std::string& text) {
+  size_t used = 0;
+  try {
+    const long long x = std::stoll(text, &used);
+    if (used == text.size()) return x;
+  } catch (const std::exception&) {
+  }
+  return std::nullopt;
+}
+
 std::string Pct(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.3f", v);
@@ -865,37 +885,19 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
         f.source = storage::ParseSource(val);
         if (!f.source) return bad("bad source " + val);
       } else if (k == "part") {
-        try {
-          f.part_id = std::stoll(val);
-        } catch (const std::exception&) {
-          return bad("part must be a part id");
-        }
+        f.part_id = WholeNumber(val);
+        if (!f.part_id) return bad("part must be a part id, got " + val);
       } else if (k == "model") {
-        if (val == "none") {
-          f.chosen_by = 0;
-        } else {
-          try {
-            f.chosen_by = std::stoll(val);
-          } catch (const std::exception&) {
-            return bad("model must be a model id or none");
-          }
-          if (*f.chosen_by < 1) return bad("model must be a model id or none");
-        }
+        f.chosen_by = val == "none" ? std::optional<int64_t>(0) : WholeNumber(val);
+        if (!f.chosen_by || (val != "none" && *f.chosen_by < 1))
+          return bad("model must be a model id or none, got " + val);
       } else if (k == "from" || k == "to") {
         if (!IsDay(val)) return bad(k + " must be a day YYYY-MM-DD, got " + val);
         (k == "from" ? f.from_date : f.to_date) = val;
-      } else if (k == "uncertainty") {
-        try {
-          f.min_uncertainty = std::stod(val);
-        } catch (const std::exception&) {
-          return bad("uncertainty must be a number");
-        }
-      } else if (k == "priority") {
-        try {
-          f.min_priority = std::stod(val);
-        } catch (const std::exception&) {
-          return bad("priority must be a number");
-        }
+      } else if (k == "uncertainty" || k == "priority") {
+        const std::optional<double> x = Number(val);
+        if (!x) return bad(k + " must be a number, got " + val);
+        (k == "uncertainty" ? f.min_uncertainty : f.min_priority) = *x;
       } else {
         return bad("unknown filter key " + k);
       }

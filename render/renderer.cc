@@ -125,9 +125,9 @@ class Batch {
   }
   Batch(const Batch&) = delete;
   Batch& operator=(const Batch&) = delete;
-  void Draw(GLenum mode, GLsizei max_count = -1) const {
+  void Draw(GLenum mode) const {
     glBindVertexArray(vao_);
-    glDrawArrays(mode, 0, max_count < 0 ? count_ : std::min(count_, max_count));
+    glDrawArrays(mode, 0, count_);
   }
   void DrawRange(GLenum mode, GLsizei first, GLsizei count) const {
     glBindVertexArray(vao_);

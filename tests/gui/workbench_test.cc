@@ -287,6 +287,10 @@ TEST_F(WorkbenchTest, FilterByModelAndDayAndOrderByDate) {
   ASSERT_TRUE(app::RunScriptLine(*wb_, view, "filter uncertainty=0.25"));
   EXPECT_EQ(wb_->filter().min_uncertainty, 0.25);
   EXPECT_FALSE(app::RunScriptLine(*wb_, view, "filter uncertainty=high"));
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "filter uncertainty=0.5x"));  // the whole text
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "filter part=12abc"));
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "filter model=2b"));
+  EXPECT_EQ(wb_->filter().min_uncertainty, 0.25);  // unchanged by the refused lines
   TrialRow none;
   EXPECT_EQ(app::Uncertainty(none), -1);
   none.svm = core::Prediction{true, 0};
