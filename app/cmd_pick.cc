@@ -50,6 +50,7 @@ struct RunOptions {
   bool fresh_pile = false;
   int64_t model = 0;
   bool stop_on_predicted_failure = false;
+  std::string perception = "cloud";
 };
 
 // The cell, the pipeline, and the part and gripper rows of a run.
@@ -65,7 +66,7 @@ struct Rig {
 
 // Reads the part and its grasp database and builds the cell and the pipeline: everything that
 // can fail on bad input, before any store is touched.
-Rig MakeRig(const std::string& part) {
+Rig MakeRig(const std::string& part, const std::string& perception) {
   Rig rig;
   rig.config = DefaultCellConfig(part, 9);
   rig.db = LoadGraspDatabase(part);
@@ -75,7 +76,8 @@ Rig MakeRig(const std::string& part) {
   rig.mesh = std::move(mesh).value();
   rig.cell = MakeCell(rig.config);
   rig.pipeline =
-      std::make_unique<core::PickingPipeline>(SimPipelineConfig(*rig.cell, rig.db.grasps));
+      std::make_unique<core::PickingPipeline>(
+          SimPipelineConfig(*rig.cell, rig.db.grasps, perception == "frame"));
   return rig;
 }
 
@@ -181,7 +183,7 @@ std::unique_ptr<storage::Store> OpenOrCreate(const std::string& path) {
 }
 
 void RunCollect(const RunOptions& o) {
-  Rig rig = MakeRig(o.part);
+  Rig rig = MakeRig(o.part, o.perception);
   auto store = OpenOrCreate(o.store);
   AddToStore(rig, *store);
   PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
@@ -194,7 +196,7 @@ void RunCollect(const RunOptions& o) {
 void RunPick(const RunOptions& o) {
   auto store = OpenStore(o.store);
   const std::unique_ptr<core::Discriminator> model = LoadStoredModel(*store, o.model);
-  Rig rig = MakeRig(o.part);
+  Rig rig = MakeRig(o.part, o.perception);
   AddToStore(rig, *store);
   PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
   PickMode mode;
@@ -214,10 +216,11 @@ struct ExperimentOptions {
   std::string part = "l_bracket";
   uint64_t seed = 1;
   int baseline = 20, svm_train = 50, rf_train = 98, test = 50;
+  std::string perception = "cloud";
 };
 
 void RunExperiment(const ExperimentOptions& o) {
-  Rig rig = MakeRig(o.part);
+  Rig rig = MakeRig(o.part, o.perception);
   auto store = OpenOrCreate(o.store);
   AddToStore(rig, *store);
   PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
@@ -259,6 +262,16 @@ void RunExperiment(const ExperimentOptions& o) {
             << " (" << baseline.successes << " of " << baseline.executed << ")\n";
 }
 
+void AddPerceptionOption(CLI::App* c, std::string& perception) {
+  c->add_option("--perception", perception,
+                "cloud: Euclidean clusters, poses judged by their segment alone (the paper's "
+                "way); frame: the depth frame segmented by its pixel grid, poses judged by the "
+                "whole frame (more parts found right, fewer wrong, but fewer picks: "
+                "docs/perception.md)")
+      ->check(CLI::IsMember({"cloud", "frame"}))
+      ->capture_default_str();
+}
+
 void AddRunOptions(CLI::App* c, RunOptions& o) {
   c->add_option("store", o.store, "Store file")->required();
   c->add_option("--trials", o.trials, "Trials (each recorded, executed or not)")
@@ -266,6 +279,7 @@ void AddRunOptions(CLI::App* c, RunOptions& o) {
       ->check(CLI::PositiveNumber);
   c->add_option("--seed", o.seed, "Seed of the piles")->capture_default_str();
   c->add_option("--part-type", o.part, "Part of the piles (assets/parts)")->capture_default_str();
+  AddPerceptionOption(c, o.perception);
   c->add_flag("--fresh-pile", o.fresh_pile,
               "A new pile for every trial (default: pick each pile until the bin is empty)");
 }
@@ -274,7 +288,7 @@ void AddRunOptions(CLI::App* c, RunOptions& o) {
 
 void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
   try {
-    Rig rig = MakeRig(request.part);
+    Rig rig = MakeRig(request.part, "cloud");
     auto store = OpenOrCreate(request.store);
     std::unique_ptr<core::Discriminator> model;
     if (request.model) model = LoadStoredModel(*store, *request.model);
@@ -334,6 +348,7 @@ void RegisterPickCommands(CLI::App& app) {
   experiment->add_option("store", e->store, "Store file (created if missing)")->required();
   experiment->add_option("--seed", e->seed, "Seed")->capture_default_str();
   experiment->add_option("--part-type", e->part, "Part of the piles")->capture_default_str();
+  AddPerceptionOption(experiment, e->perception);
   experiment->add_option("--baseline", e->baseline, "Baseline picks")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

@@ -10,7 +10,8 @@
 namespace binpick::app {
 
 core::PipelineConfig SimPipelineConfig(const sim::SimulatedCell& cell,
-                                       const std::vector<core::GraspRecord>& grasps) {
+                                       const std::vector<core::GraspRecord>& grasps,
+                                       bool frame_perception) {
   const sim::CellConfig& c = cell.config();
   core::PipelineConfig p;
   p.part_mesh = c.part.mesh;
@@ -23,6 +24,7 @@ core::PipelineConfig SimPipelineConfig(const sim::SimulatedCell& cell,
   std::sort(e.data(), e.data() + 3, std::greater<>());
   p.segmentation.part_extents = e;
   p.pose.symmetry.axis_O = c.part.symmetry_axis;
+  p.pose.frame_ranking = frame_perception;
   return p;
 }
 

@@ -65,8 +65,11 @@ std::vector<storage::CandidateRecord> CandidateRecords(
 std::vector<storage::ContactRecord> ContactRecords(const std::vector<core::FingerContact>& contacts,
                                                    const std::vector<int>& part_of_pose);
 
-/// The pipeline's configuration for the simulated cell `cell` and a grasp database.
+/// The pipeline's configuration for the simulated cell `cell` and a grasp database. With
+/// `frame_perception`, the depth frame is segmented by its pixel grid (core::SegmentFrame) and
+/// poses are ranked by the whole frame (PoseEstimationConfig::frame_ranking).
 core::PipelineConfig SimPipelineConfig(const sim::SimulatedCell& cell,
-                                       const std::vector<core::GraspRecord>& grasps);
+                                       const std::vector<core::GraspRecord>& grasps,
+                                       bool frame_perception = false);
 
 }  // namespace binpick::app

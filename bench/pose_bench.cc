@@ -4,13 +4,16 @@
 // truth). Reported: the fraction of the parts at least half visible whose accepted estimate is
 // within 5 mm and 5° (modulo the part's symmetry), the rate of accepted wrong poses, and the
 // time of each stage.
-//   build/bench/binpick_pose_bench [PILES] [PART] [SUBDIVISIONS] [-v]
-// -v prints every segment's estimate against the truth.
+//   build/bench/binpick_pose_bench [PILES] [PART] [SUBDIVISIONS] [-v [DIR]] [--frame]
+// -v prints every segment's estimate against the truth (and, with DIR, writes a picture of each
+// pile: its pixels by true part, and by segment); --frame segments the depth frame
+// (SegmentFrame) and judges poses by the whole frame (PoseEstimationConfig::frame_ranking).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +22,7 @@
 #include "core/perception/pose_estimation.h"
 #include "core/perception/segmentation.h"
 #include "core/sim/simulated_cell.h"
+#include "render/image.h"
 
 namespace {
 
@@ -35,16 +39,110 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+void Colour(int id, uint8_t* px) {
+  static const uint8_t k[][3] = {{230, 25, 75},  {60, 180, 75},  {255, 225, 25}, {0, 130, 200},
+                                 {245, 130, 48}, {145, 30, 180}, {70, 240, 240}, {240, 50, 230},
+                                 {210, 245, 60}, {250, 190, 212}, {0, 128, 128}, {170, 110, 40}};
+  const auto* c = k[static_cast<size_t>(id) % 12];
+  px[0] = c[0];
+  px[1] = c[1];
+  px[2] = c[2];
+  px[3] = 255;
+}
+
+// The pile's pixels coloured by true part (left) and by segment (right: part-sized segments in
+// colour, brighter when accepted; other segments grey), for looking at failures.
+void DumpPile(const std::string& dir, int pile, const core::DepthImage& image,
+              const std::vector<int32_t>& object, const std::vector<core::Segment>& segments,
+              const std::vector<std::optional<core::PoseEstimate>>& estimated) {
+  const int w = image.camera.width, h = image.camera.height;
+  render::Image out = render::Image::Filled(2 * w, h, 0, 0, 0);
+  std::vector<int> pixel_of;  // cloud index -> pixel
+  for (size_t i = 0; i < image.depth.size(); ++i) {
+    if (image.depth[i] > 0) pixel_of.push_back(static_cast<int>(i));
+  }
+  for (size_t i = 0; i < object.size(); ++i) {
+    const int x = static_cast<int>(i) % w, y = static_cast<int>(i) / w;
+    if (image.depth[i] == 0) continue;
+    if (object[i] >= 0) {
+      Colour(object[i], out.at(x, y));
+    } else {
+      uint8_t* px = out.at(x, y);
+      px[0] = px[1] = px[2] = 60;
+    }
+  }
+  for (size_t s = 0; s < segments.size(); ++s) {
+    for (const int i : segments[s].indices) {
+      const int pix = pixel_of[static_cast<size_t>(i)];
+      uint8_t* px = out.at(w + pix % w, pix / w);
+      if (segments[s].part_sized) {
+        Colour(static_cast<int>(s), px);
+        const bool ok = estimated[s] && estimated[s]->accepted;
+        if (!ok) {
+          for (int c = 0; c < 3; ++c) px[c] = static_cast<uint8_t>(px[c] / 2);
+        }
+      } else {
+        px[0] = px[1] = px[2] = 120;
+      }
+    }
+  }
+  // the bin's part of the frame, 3× enlarged
+  int x0 = w, x1 = 0, y0 = h, y1 = 0;
+  for (size_t i = 0; i < object.size(); ++i) {
+    if (object[i] < 0) continue;
+    x0 = std::min(x0, static_cast<int>(i) % w);
+    x1 = std::max(x1, static_cast<int>(i) % w);
+    y0 = std::min(y0, static_cast<int>(i) / w);
+    y1 = std::max(y1, static_cast<int>(i) / w);
+  }
+  if (x1 < x0) return;
+  x0 = std::max(0, x0 - 5), y0 = std::max(0, y0 - 5), x1 = std::min(w - 1, x1 + 5),
+  y1 = std::min(h - 1, y1 + 5);
+  const int cw = x1 - x0 + 1, ch = y1 - y0 + 1, k = 3;
+  render::Image crop = render::Image::Filled(2 * cw * k + k, ch * k, 255, 255, 255);
+  for (int half = 0; half < 2; ++half) {
+    for (int y = 0; y < ch * k; ++y) {
+      for (int x = 0; x < cw * k; ++x) {
+        const uint8_t* src = out.at(half * w + x0 + x / k, y0 + y / k);
+        std::copy(src, src + 4, crop.at(half * (cw * k + k) + x, y));
+      }
+    }
+  }
+  (void)render::WritePng(dir + "/pile" + std::to_string(pile) + ".png", crop);
+}
+
 }  // namespace
 
-int main(int argc, char** argv) {
+int main(int argc_in, char** argv_in) {
+  // "--frame": SegmentFrame and frame ranking (binpick collect --perception frame); by default
+  // SegmentCloud and poses judged by their segment
+  std::vector<char*> args;
+  bool by_frame = false;
+  for (int i = 0; i < argc_in; ++i) {
+    if (std::string(argv_in[i]) == "--frame") {
+      by_frame = true;
+    } else {
+      args.push_back(argv_in[i]);
+    }
+  }
+  const int argc = static_cast<int>(args.size());
+  char** argv = args.data();
   const int piles = argc > 1 ? std::atoi(argv[1]) : 20;
   const std::string part_name = argc > 2 ? argv[2] : "l_bracket";
   sim::CellConfig config;
   config.part = core::MakeBuiltInPart(part_name);
   core::PoseEstimationConfig pose_config;
   if (argc > 3) pose_config.sphere_subdivisions = std::atoi(argv[3]);
+  pose_config.frame_ranking = by_frame;
+  if (const char* e = std::getenv("BP_FLIP")) pose_config.flipped = std::atoi(e);
+  if (const char* e = std::getenv("BP_MAXV")) pose_config.max_violations = pose_config.frame_max_violations = std::atof(e);
+  if (const char* e = std::getenv("BP_REFINED")) pose_config.refined = pose_config.frame_refined = std::atoi(e);
+  if (const char* e = std::getenv("BP_NEAREST")) pose_config.nearest_views = pose_config.frame_nearest_views = std::atoi(e);
+  if (const char* e = std::getenv("BP_RANKED")) pose_config.frame_ranked = std::atoi(e);
+  if (const char* e = std::getenv("BP_ROUNDS")) pose_config.scene_rounds = std::atoi(e);
+  if (const char* e = std::getenv("BP_AMB")) pose_config.ambiguity_fraction = std::atof(e);
   const bool verbose = argc > 4 && std::string(argv[4]) == "-v";
+  const std::string dump = argc > 5 ? argv[5] : "";
   core::PartSymmetry symmetry;
   symmetry.axis_O = config.part.symmetry_axis;
   pose_config.symmetry = symmetry;
@@ -68,7 +166,7 @@ int main(int argc, char** argv) {
 
   const double tol_t = 0.005, tol_r = 5 * M_PI / 180;
   int half_visible = 0, found = 0, accepted = 0, accepted_wrong = 0, estimates = 0;
-  int rejected_right = 0, ambiguous = 0;
+  int rejected_right = 0, ambiguous = 0, with_segment = 0;
   std::vector<double> segment_s, estimate_s, per_segment_s, t_err, r_err;
   for (int p = 0; p < piles; ++p) {
     if (auto pile = cell->NewPile(5000 + p); !pile) {
@@ -86,13 +184,17 @@ int main(int argc, char** argv) {
     const std::vector<core::Pose> poses = cell->PartPoses();
 
     auto s0 = Clock::now();
-    const std::vector<core::Segment> segments = core::SegmentCloud(cloud, seg_config);
+    const std::vector<core::Segment> segments = by_frame
+                                                     ? core::SegmentFrame(image, seg_config)
+                                                     : core::SegmentCloud(cloud, seg_config);
     segment_s.push_back(Seconds(s0));
     s0 = Clock::now();
     const auto estimated = estimator.EstimateSegments(image, cloud, segments);
     estimate_s.push_back(Seconds(s0));
+    if (!dump.empty()) DumpPile(dump, p, image, cell->last_frame().object, segments, estimated);
     int sized = 0;
     std::map<int, bool> right_for_part;  // part → an accepted estimate within tolerance
+    std::map<int, bool> segmented;       // part → the majority of a part-sized segment
     for (size_t s = 0; s < segments.size(); ++s) {
       if (!segments[s].part_sized) continue;
       ++sized;
@@ -102,6 +204,7 @@ int main(int argc, char** argv) {
                          return truth[static_cast<size_t>(i)];
                        }).value_or(-1);
       bool right = false;
+      if (part >= 0) segmented[part] = true;
       if (part >= 0) {
         const core::PoseError err =
             core::ComparePoses(estimated[s]->X_WO, poses[static_cast<size_t>(part)], symmetry);
@@ -125,6 +228,13 @@ int main(int argc, char** argv) {
             estimated[s]->accepted ? "accepted" : "rejected",
             estimated[s]->ambiguous ? " (ambiguous)" : "", 1000 * err.translation,
             err.rotation * 180 / M_PI);
+        std::vector<Eigen::Vector3f> seg_points;
+        for (const int i : segments[s].indices) seg_points.push_back(cloud[static_cast<size_t>(i)]);
+        const core::PoseEstimate at_truth =
+            estimator.Evaluate(seg_points, poses[static_cast<size_t>(part)], &image);
+        std::printf("    explained %d through %d; at the truth: explained %d through %d, error %.2f mm\n",
+                    estimated[s]->explained_pixels, estimated[s]->through_pixels,
+                    at_truth.explained_pixels, at_truth.through_pixels, 1000 * at_truth.error);
       }
       ambiguous += estimated[s]->ambiguous;
       if (estimated[s]->accepted) {
@@ -140,13 +250,16 @@ int main(int argc, char** argv) {
       if (visible[i] < 0.5) continue;
       ++half_visible;
       found += right_for_part.count(static_cast<int>(i)) > 0;
+      with_segment += segmented.count(static_cast<int>(i)) > 0;
     }
   }
-  std::printf("\n%s, %d piles of 9 (seeds 5000..%d), %d views, 2 threads:\n", part_name.c_str(),
-              piles, 5000 + piles - 1, estimator.num_views());
+  std::printf("\n%s, %d piles of 9 (seeds 5000..%d), %d views, 2 threads, %s:\n",
+              part_name.c_str(), piles, 5000 + piles - 1, estimator.num_views(),
+              by_frame ? "SegmentFrame + frame ranking" : "SegmentCloud + segment ranking");
   std::printf("  parts at least half visible:            %d\n", half_visible);
   std::printf("  of them with an accepted estimate within 5 mm and 5 deg: %d (%.1f %%)\n", found,
               100.0 * found / std::max(1, half_visible));
+  std::printf("  of them the majority of a part-sized segment: %d\n", with_segment);
   std::printf("  estimates: %d, accepted (error <= %.3f m): %d\n", estimates, pose_config.max_error,
               accepted);
   std::printf("  accepted but wrong (> 5 mm or > 5 deg, or not a part): %d (%.1f %% of accepted)\n",

@@ -14,11 +14,11 @@
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
-#include <pcl/registration/icp.h>
 #include <pcl/search/kdtree.h>
 #include <tbb/parallel_for.h>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 
 #include "core/depth_sensor.h"
 #include "core/error.h"
@@ -54,6 +54,17 @@ void PoseEstimationConfig::Validate() const {
   BINPICK_THROW_UNLESS(model_points >= 100,
                        "pose estimation model_points " << model_points << " must be >= 100");
   BINPICK_THROW_UNLESS(max_error > 0, "pose estimation max_error " << max_error << " must be > 0");
+  BINPICK_THROW_UNLESS(explain_tolerance > 0, "pose estimation explain_tolerance "
+                                                  << explain_tolerance << " must be > 0");
+  BINPICK_THROW_UNLESS(frame_ranked >= 1 && frame_refined >= 1 && frame_nearest_views >= 1 && scene_rounds >= 0 &&
+                           flipped >= 0,
+                       "pose estimation frame_ranked " << frame_ranked << ", frame_refined "
+                                                       << frame_refined << " must be >= 1 and "
+                                                       << "scene_rounds " << scene_rounds
+                                                       << ", flipped " << flipped << " >= 0");
+  BINPICK_THROW_UNLESS(frame_max_violations >= 0 && frame_max_violations <= 1,
+                       "pose estimation frame_max_violations " << frame_max_violations
+                                                               << " must be in [0, 1]");
 }
 
 PoseError ComparePoses(const Pose& X_WO_estimate, const Pose& X_WO_true,
@@ -336,6 +347,119 @@ double Violations(const TriangleMesh& mesh, const PoseEstimationConfig& cfg,
   return seen > 0 ? through / static_cast<double>(seen) : 1.0;
 }
 
+// How the model at X_WO accounts for the frame: rendered into the pixels its bounding box
+// projects onto, each of its pixels is explained (the camera saw its surface, within
+// `explain_tolerance`), seen through (the camera saw more than see_through behind it: the part
+// cannot be there), or occluded / without a return (neutral).
+struct Explanation {
+  int footprint = 0;                 // pixels the model covers
+  int through = 0;                   // of them, seen through
+  std::vector<int> pixels;           // explained pixels (row-major index into the frame)
+  std::vector<Vector3f> points_W;    // their points
+  double Violations() const { return footprint > 0 ? through / static_cast<double>(footprint) : 1.0; }
+  // explained pixels less the seen-through ones, weighted: what a pose is ranked by
+  double Score(double through_weight) const {
+    return static_cast<double>(pixels.size()) - through_weight * through;
+  }
+};
+
+Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEstimationConfig& cfg,
+                    const DepthImage& image, const Pose& X_WO, double tolerance_scale = 1.0) {
+  Explanation e;
+  const PinholeCamera& cam = image.camera;
+  const Pose X_CO = image.X_WC.inverse() * X_WO;
+  double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
+  for (int c = 0; c < 8; ++c) {
+    const Vector3d corner((c & 1) ? bounds_O.hi.x() : bounds_O.lo.x(),
+                          (c & 2) ? bounds_O.hi.y() : bounds_O.lo.y(),
+                          (c & 4) ? bounds_O.hi.z() : bounds_O.lo.z());
+    const Vector3d q = X_CO * corner;
+    if (q.z() < 0.05) return e;  // behind or at the camera: nothing sensible to explain
+    const double u = cam.fx * q.x() / q.z() + cam.cx, v = cam.fy * q.y() / q.z() + cam.cy;
+    u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+  }
+  const int iu0 = std::clamp(static_cast<int>(std::floor(u0)) - 1, 0, cam.width - 1);
+  const int iv0 = std::clamp(static_cast<int>(std::floor(v0)) - 1, 0, cam.height - 1);
+  const int iu1 = std::clamp(static_cast<int>(std::ceil(u1)) + 1, 0, cam.width - 1);
+  const int iv1 = std::clamp(static_cast<int>(std::ceil(v1)) + 1, 0, cam.height - 1);
+  if (iu1 <= iu0 || iv1 <= iv0) return e;
+  // the model's depth over the pixels [iu0, iu1] × [iv0, iv1]: its front faces rasterised
+  // (closed mesh, outward normals), pixel centres at integer coordinates as RenderDepth has
+  // them, without the faces the sensor sees beyond its grazing limit
+  const int rw = iu1 - iu0 + 1, rh = iv1 - iv0 + 1;
+  std::vector<float> zbuf(static_cast<size_t>(rw * rh), std::numeric_limits<float>::infinity());
+  const DepthSensorModel sensor;
+  const double cos_limit = std::cos(sensor.grazing_limit);
+  std::vector<Vector3d> v_C;
+  v_C.reserve(mesh.vertices.size());
+  for (const Vector3d& v : mesh.vertices) v_C.push_back(X_CO * v);
+  for (const Eigen::Vector3i& f : mesh.faces) {
+    const Vector3d& a = v_C[static_cast<size_t>(f[0])];
+    const Vector3d& b = v_C[static_cast<size_t>(f[1])];
+    const Vector3d& c = v_C[static_cast<size_t>(f[2])];
+    if (a.z() <= 1e-3 || b.z() <= 1e-3 || c.z() <= 1e-3) continue;
+    const Vector3d normal = (b - a).cross(c - a);
+    if (normal.dot(a) >= 0) continue;  // a back face
+    const double normal_norm = normal.norm();
+    double pu[3], pv[3], iz[3];
+    const Vector3d* q[3] = {&a, &b, &c};
+    for (int i = 0; i < 3; ++i) {
+      pu[i] = cam.fx * q[i]->x() / q[i]->z() + cam.cx - iu0;
+      pv[i] = cam.fy * q[i]->y() / q[i]->z() + cam.cy - iv0;
+      iz[i] = 1.0 / q[i]->z();
+    }
+    const double area = (pu[1] - pu[0]) * (pv[2] - pv[0]) - (pu[2] - pu[0]) * (pv[1] - pv[0]);
+    if (std::abs(area) < 1e-12) continue;
+    const int fu0 = std::max(0, static_cast<int>(std::ceil(std::min({pu[0], pu[1], pu[2]}))));
+    const int fu1 = std::min(rw - 1, static_cast<int>(std::floor(std::max({pu[0], pu[1], pu[2]}))));
+    const int fv0 = std::max(0, static_cast<int>(std::ceil(std::min({pv[0], pv[1], pv[2]}))));
+    const int fv1 = std::min(rh - 1, static_cast<int>(std::floor(std::max({pv[0], pv[1], pv[2]}))));
+    for (int v = fv0; v <= fv1; ++v) {
+      for (int u = fu0; u <= fu1; ++u) {
+        // barycentric weights of the pixel centre
+        const double w0 = ((pu[1] - u) * (pv[2] - v) - (pu[2] - u) * (pv[1] - v)) / area;
+        const double w1 = ((pu[2] - u) * (pv[0] - v) - (pu[0] - u) * (pv[2] - v)) / area;
+        const double w2 = 1 - w0 - w1;
+        if (w0 < -1e-9 || w1 < -1e-9 || w2 < -1e-9) continue;
+        const auto z = static_cast<float>(1.0 / (w0 * iz[0] + w1 * iz[1] + w2 * iz[2]));
+        float& zb = zbuf[static_cast<size_t>(v * rw + u)];
+        if (z >= zb) continue;
+        const Vector3d dir((u + iu0 - cam.cx) / cam.fx, (v + iv0 - cam.cy) / cam.fy, 1.0);
+        // beyond the grazing limit the sensor has no return: the nearer face hides nothing
+        zb = std::abs(normal.dot(dir)) >= cos_limit * normal_norm * dir.norm()
+                 ? z
+                 : -std::numeric_limits<float>::infinity();
+      }
+    }
+  }
+  const Eigen::Matrix3f R = image.X_WC.linear().cast<float>();
+  const Vector3f t = image.X_WC.translation().cast<float>();
+  for (int v = 0; v < rh; ++v) {
+    for (int u = 0; u < rw; ++u) {
+      const float zb = zbuf[static_cast<size_t>(v * rw + u)];
+      if (!std::isfinite(zb)) continue;
+      // quantised as the sensor's depth
+      const double zm = std::round(zb / image.depth_unit) * image.depth_unit;
+      ++e.footprint;
+      const int pixel = (v + iv0) * cam.width + u + iu0;
+      const uint16_t zo = image.depth[static_cast<size_t>(pixel)];
+      if (zo == 0) continue;
+      const double z = zo * image.depth_unit;
+      const double dz = z - zm;
+      if (dz > tolerance_scale * cfg.see_through) {
+        ++e.through;
+      } else if (std::abs(dz) <= tolerance_scale * cfg.explain_tolerance) {
+        const Vector3f p_C(static_cast<float>((u + iu0 - cam.cx) / cam.fx * z),
+                           static_cast<float>((v + iv0 - cam.cy) / cam.fy * z),
+                           static_cast<float>(z));
+        e.pixels.push_back(pixel);
+        e.points_W.push_back(R * p_C + t);
+      }
+    }
+  }
+  return e;
+}
+
 float L1(const std::array<float, 308>& a, const std::array<float, 308>& b) {
   float s = 0;
   for (size_t i = 0; i < a.size(); ++i) s += std::abs(a[i] - b[i]);
@@ -347,6 +471,7 @@ float L1(const std::array<float, 308>& a, const std::array<float, 308>& b) {
 struct PoseEstimator::Impl {
   PoseEstimationConfig config;
   TriangleMesh mesh;
+  Box bounds;  // of the mesh, in O
   struct View {
     Pose X_CO;  // the model in the view's camera frame
     Described described;
@@ -370,13 +495,101 @@ struct PoseEstimator::Impl {
     return {std::sqrt(sum / n), inliers / n};
   }
 
+  // The nearest model sample by lookup: a grid over the model's bounding box and kGridMargin
+  // around it, each cell holding the sample nearest its centre; a query takes the nearest of
+  // the samples of its cell and the 26 around it. (PCL's KD-tree opens an OpenMP region per
+  // query, which cost 40 % of the estimation's time.) Outside the grid: the KD-tree.
+  static constexpr float kGridCell = 0.001f;
+  static constexpr float kGridMargin = 0.012f;
+  std::vector<Vector3f> samples;  // model_xyz as Eigen
+  Vector3f grid_lo = Vector3f::Zero();
+  Eigen::Vector3i grid_n = Eigen::Vector3i::Zero();
+  std::vector<int32_t> grid;  // per cell (x fastest), the sample nearest its centre
+
+  void BuildGrid() {
+    samples.clear();
+    for (const pcl::PointXYZ& p : *model_xyz) samples.emplace_back(p.x, p.y, p.z);
+    grid_lo = bounds.lo.cast<float>() - Vector3f::Constant(kGridMargin);
+    const Vector3f size = (bounds.hi - bounds.lo).cast<float>() + Vector3f::Constant(2 * kGridMargin);
+    for (int a = 0; a < 3; ++a) grid_n[a] = static_cast<int>(std::ceil(size[a] / kGridCell)) + 1;
+    grid.assign(static_cast<size_t>(grid_n.prod()), -1);
+    tbb::parallel_for(0, grid_n.z(), [&](int z) {
+      pcl::Indices idx(1);
+      std::vector<float> d2(1);
+      for (int y = 0; y < grid_n.y(); ++y) {
+        for (int x = 0; x < grid_n.x(); ++x) {
+          const Vector3f c = grid_lo + kGridCell * Vector3f(x + 0.5f, y + 0.5f, z + 0.5f);
+          model_tree.nearestKSearch(pcl::PointXYZ(c.x(), c.y(), c.z()), 1, idx, d2);
+          grid[static_cast<size_t>((z * grid_n.y() + y) * grid_n.x() + x)] = idx[0];
+        }
+      }
+    });
+  }
+
+  // the nearest model sample to p_O and its squared distance
+  std::pair<int, float> Nearest(const Vector3f& p_O) const {
+    const Vector3f g = (p_O - grid_lo) / kGridCell;
+    const int x = static_cast<int>(std::floor(g.x())), y = static_cast<int>(std::floor(g.y())),
+              z = static_cast<int>(std::floor(g.z()));
+    if (x < 1 || y < 1 || z < 1 || x >= grid_n.x() - 1 || y >= grid_n.y() - 1 ||
+        z >= grid_n.z() - 1 || !p_O.allFinite()) {
+      const pcl::PointXYZ q(p_O.x(), p_O.y(), p_O.z());
+      pcl::Indices idx(1);
+      std::vector<float> d2(1);
+      if (!p_O.allFinite() || model_tree.nearestKSearch(q, 1, idx, d2) < 1) {
+        return {-1, std::numeric_limits<float>::infinity()};
+      }
+      return {idx[0], d2[0]};
+    }
+    int best = -1;
+    float best_d2 = std::numeric_limits<float>::infinity();
+    for (int dz = -1; dz <= 1; ++dz) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        const size_t row = static_cast<size_t>(((z + dz) * grid_n.y() + y + dy) * grid_n.x());
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int k = grid[row + static_cast<size_t>(x + dx)];
+          if (k == best) continue;
+          const float d2 = (samples[static_cast<size_t>(k)] - p_O).squaredNorm();
+          if (d2 < best_d2) best_d2 = d2, best = k;
+        }
+      }
+    }
+    return {best, best_d2};
+  }
+
   // squared distance of p_O to the nearest model sample
-  float NearestSq(const Vector3f& p_O) const {
-    const pcl::PointXYZ q(p_O.x(), p_O.y(), p_O.z());
-    pcl::Indices idx(1);
-    std::vector<float> d2(1);
-    model_tree.nearestKSearch(q, 1, idx, d2);
-    return d2[0];
+  float NearestSq(const Vector3f& p_O) const { return Nearest(p_O).second; }
+
+  // Point-to-point ICP of points_C (in C) onto the model samples from X_OC, at most
+  // `iterations` steps with correspondences within `distance` [m]; stops when a step moves
+  // less than 1 µm and 1 µrad, or has fewer than 6 correspondences.
+  Pose Icp(Pose X_OC, std::span<const Vector3f> points_C, double distance, int iterations) const {
+    Eigen::Matrix3Xf from(3, static_cast<Eigen::Index>(points_C.size()));
+    Eigen::Matrix3Xf to(3, static_cast<Eigen::Index>(points_C.size()));
+    const auto max_d2 = static_cast<float>(distance * distance);
+    for (int it = 0; it < iterations; ++it) {
+      const Eigen::Isometry3f X = X_OC.cast<float>();
+      Eigen::Index n = 0;
+      for (const Vector3f& p_C : points_C) {
+        const Vector3f p = X * p_C;
+        const auto [k, d2] = Nearest(p);
+        if (k < 0 || d2 > max_d2) continue;
+        from.col(n) = p;
+        to.col(n) = samples[static_cast<size_t>(k)];
+        ++n;
+      }
+      if (n < 6) break;
+      const Eigen::Matrix4d T =
+          Eigen::umeyama(from.leftCols(n), to.leftCols(n), false).cast<double>();
+      if (!T.allFinite()) break;  // degenerate correspondences: keep the pose before
+      Pose step = Pose::Identity();
+      step.matrix() = T;
+      X_OC = step * X_OC;
+      if (step.translation().norm() < 1e-6 && Eigen::AngleAxisd(step.linear()).angle() < 1e-6) {
+        break;
+      }
+    }
+    return X_OC;
   }
 };
 
@@ -391,6 +604,7 @@ PoseEstimator::PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationCon
   Impl& m = *impl_;
   m.config = config;
   m.mesh = mesh_O;
+  m.bounds = mesh_O.Bounds();
 
   // the model surface: area-weighted samples
   std::vector<double> cumulative;
@@ -421,6 +635,7 @@ PoseEstimator::PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationCon
         pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
   }
   m.model_tree.setInputCloud(m.model_xyz);
+  m.BuildGrid();
 
   // the views: an exact (noise-free, 1 mm quantised) sensor looking at the part's centre
   const Box bounds = mesh_O.Bounds();
@@ -467,6 +682,12 @@ int PoseEstimator::num_views() const { return static_cast<int>(impl_->views.size
 std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> points_W,
                                                     const Pose& X_WC,
                                                     const DepthImage* frame) const {
+  return Estimate(points_W, X_WC, frame, nullptr);
+}
+
+std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> points_W,
+                                                    const Pose& X_WC, const DepthImage* frame,
+                                                    std::vector<int>* pixels) const {
   const Impl& m = *impl_;
   const PoseEstimationConfig& cfg = m.config;
   const Eigen::Isometry3f X_CW = X_WC.inverse().cast<float>();
@@ -482,7 +703,10 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     }
     ranked.emplace_back(best, static_cast<int>(v));
   }
-  const size_t k = std::min<size_t>(ranked.size(), static_cast<size_t>(cfg.nearest_views));
+  const size_t k = std::min<size_t>(
+      ranked.size(), static_cast<size_t>(frame != nullptr && cfg.frame_ranking
+                                              ? cfg.frame_nearest_views
+                                              : cfg.nearest_views));
   std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(k), ranked.end());
 
   // hypotheses: each near view at each CRH roll peak, scored by the clipped mean squared
@@ -556,24 +780,29 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       }
     }
   }
+  const bool by_frame = frame != nullptr && cfg.frame_ranking;
   std::stable_sort(hypotheses.begin(), hypotheses.end(),
                    [](const Hypothesis& a, const Hypothesis& b) { return a.score < b.score; });
+  if (by_frame) {
+    // the best by the segment's points ranked again by the frame: coarse poses, so with twice
+    // the tolerances
+    hypotheses.resize(std::min(hypotheses.size(), static_cast<size_t>(cfg.frame_ranked)));
+    for (Hypothesis& h : hypotheses) {
+      if (!std::isfinite(h.score)) continue;
+      h.score = -Explain(m.mesh, m.bounds, cfg, *frame, X_WC * h.X_CO, 2.0)
+                     .Score(cfg.through_weight);
+    }
+    std::stable_sort(hypotheses.begin(), hypotheses.end(),
+                     [](const Hypothesis& a, const Hypothesis& b) { return a.score < b.score; });
+  }
 
-  // ICP, point to point, in the model frame: the scene's points moved onto the model surface.
-  // (Point-to-plane diverges to NaN where the visible surface is one plane: PCL then aborts.)
-  pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
-  icp.setInputTarget(m.model_xyz);
-  icp.setMaximumIterations(cfg.icp_iterations);
-  icp.setTransformationEpsilon(1e-9);
-  icp.setEuclideanFitnessEpsilon(1e-10);
   PoseEstimate best;
   best.error = std::numeric_limits<double>::infinity();
   double best_cost = std::numeric_limits<double>::infinity();
-  std::vector<std::pair<double, Pose>> refined;  // cost and pose of each refined hypothesis
   best.hypotheses = static_cast<int>(hypotheses.size());
   // the best hypotheses that differ from each other (10° or 5 mm apart) are refined
   std::vector<size_t> chosen;
-  for (size_t h = 0; h < hypotheses.size() && static_cast<int>(chosen.size()) < cfg.refined; ++h) {
+  for (size_t h = 0; h < hypotheses.size() && static_cast<int>(chosen.size()) < (by_frame ? cfg.frame_refined : cfg.refined); ++h) {
     if (!std::isfinite(hypotheses[h].score)) break;
     bool distinct = true;
     for (const size_t c : chosen) {
@@ -582,53 +811,109 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     }
     if (distinct) chosen.push_back(h);
   }
+  // ICP, point to point, in the model frame: the scene's points moved onto the model surface,
+  // one stage per correspondence distance. (Point to plane diverges where the visible surface
+  // is a single plane.)
+  auto align = [&](Pose X_OC, const std::vector<Vector3f>& points_C,
+                   std::initializer_list<double> distances) {
+    for (const double corr : distances) X_OC = m.Icp(X_OC, points_C, corr, cfg.icp_iterations);
+    return X_OC;
+  };
+  const Eigen::Isometry3f X_CWf = X_WC.inverse().cast<float>();
+  struct Refined {
+    double cost;  // lower is better
+    Pose X_WO;
+  };
+  std::vector<Refined> refined;
+  Explanation best_explained;
+  // the starting poses: the chosen hypotheses after ICP on the segment; with a frame, the best
+  // of them also turned half a turn about each of the part's own axes (through its bounding
+  // box's centre) and aligned again. A face seen alone fits several faces of the part; only
+  // the whole frame can tell which (the rest of the part, seen across a depth step)
+  std::vector<std::pair<Pose, int>> starts;  // X_OC, view
   for (const size_t h : chosen) {
-    Pose X_OC = hypotheses[h].X_CO.inverse();
-    for (const double corr : {0.01, 0.004}) {
-      const Eigen::Isometry3f X_OCf = X_OC.cast<float>();
-      CloudXyz::Ptr source(new CloudXyz);
-      source->reserve(icp_C.size());
-      for (const Vector3f& p_C : icp_C) {
-        const Vector3f p = X_OCf * p_C;
-        source->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+    starts.emplace_back(align(hypotheses[h].X_CO.inverse(), icp_C, {0.01, 0.004}),
+                        hypotheses[h].view);
+  }
+  if (by_frame) {
+    std::vector<std::pair<double, size_t>> by_fit;
+    for (size_t i = 0; i < starts.size(); ++i) {
+      by_fit.emplace_back(m.Fit(score_C, starts[i].first.cast<float>()).first, i);
+    }
+    std::sort(by_fit.begin(), by_fit.end());
+    const size_t n = std::min<size_t>(by_fit.size(), static_cast<size_t>(cfg.flipped));
+    for (size_t f = 0; f < n; ++f) {
+      const auto [X_OC, view] = starts[by_fit[f].second];
+      // the segment's centroid in O stays where it is (its points stay on the face of the part
+      // they were fitted to, turned), or the part's centre does (they move to another face)
+      for (const Vector3d& centre :
+           {Vector3d(X_OC * scene.centroid.cast<double>()), Vector3d(0.5 * (m.bounds.lo + m.bounds.hi))}) {
+        for (int axis = 0; axis < 3; ++axis) {
+          Pose flip = Pose::Identity();  // in O, about the axis through the centre
+          flip.linear() = Eigen::AngleAxisd(M_PI, Vector3d::Unit(axis)).toRotationMatrix();
+          flip.translation() = centre - flip.linear() * centre;
+          starts.emplace_back(align(flip * X_OC, icp_C, {0.01, 0.004}), view);
+        }
       }
-      icp.setInputSource(source);
-      icp.setMaxCorrespondenceDistance(corr);
-      CloudXyz aligned;
-      icp.align(aligned);
-      const Eigen::Matrix4f T = icp.getFinalTransformation();
-      if (!T.allFinite()) break;  // a degenerate ICP step: keep the pose before it
-      Pose T_d = Pose::Identity();
-      T_d.matrix() = T.cast<double>();
-      X_OC = T_d * X_OC;
+    }
+  }
+  for (const auto& [X_OC_start, view] : starts) {
+    Pose X_OC = X_OC_start;
+    double violations = 0, explained = 0, cost = 0;
+    Explanation ex;
+    if (by_frame) {
+      // the scene's view of the pose: refined again on every point of the frame it explains
+      // (a part seen in several segments, across a depth step, is fitted to all of them), then
+      // ranked by the pixels it explains less those the camera sees through
+      ex = Explain(m.mesh, m.bounds, cfg, *frame, X_WC * X_OC.inverse());
+      for (int round = 0; round < cfg.scene_rounds && ex.points_W.size() >= 30; ++round) {
+        std::vector<Vector3f> explained_C;
+        explained_C.reserve(ex.points_W.size());
+        for (const Vector3f& p : ex.points_W) explained_C.push_back(X_CWf * p);
+        X_OC = align(X_OC, EvenlySpread(explained_C, cfg.icp_points), {0.004});
+        ex = Explain(m.mesh, m.bounds, cfg, *frame, X_WC * X_OC.inverse());
+      }
+      violations = ex.Violations();
+      explained = ex.footprint > 0 ? ex.pixels.size() / static_cast<double>(ex.footprint) : 0.0;
+      cost = -ex.Score(cfg.through_weight);
     }
     // the error norm over every point of the segment
     const auto [error, inlier_fraction] = m.Fit(scene_C, X_OC.cast<float>());
     const Pose X_WO = X_WC * X_OC.inverse();
-    const double violations =
-        frame != nullptr ? Violations(m.mesh, cfg, *frame, X_WO, points_W) : 0.0;
-    const double cost = error + cfg.visibility_weight * violations;
+    if (!by_frame) {
+      // the segment's fit, and with a frame its visibility (the model's pixels seen through)
+      violations = frame != nullptr ? Violations(m.mesh, cfg, *frame, X_WO, points_W) : 0.0;
+      cost = error + cfg.visibility_weight * violations;
+    }
     refined.push_back({cost, X_WO});
     if (cost < best_cost) {
       best_cost = cost;
       best.error = error;
       best.violations = violations;
+      best.explained = explained;
+      best.explained_pixels = static_cast<int>(ex.pixels.size());
+      best.through_pixels = ex.through;
       best.inlier_fraction = inlier_fraction;
-      best.view = hypotheses[h].view;
+      best.view = view;
       best.X_WO = X_WO;
+      best_explained = std::move(ex);
     }
   }
   // ambiguous: another refined pose, distinct modulo the part's symmetry, explains the points
   // about as well (a flat face seen alone fits a half turn of the part, for instance)
+  const double margin =
+      by_frame ? cfg.ambiguity_fraction * static_cast<double>(best_explained.pixels.size())
+               : cfg.ambiguity_margin;
   for (const auto& [cost, X_WO] : refined) {
     const PoseError d = ComparePoses(X_WO, best.X_WO, cfg.symmetry);
-    if ((d.rotation > 5 * M_PI / 180 || d.translation > 0.005) &&
-        cost - best_cost < cfg.ambiguity_margin) {
+    if ((d.rotation > 5 * M_PI / 180 || d.translation > 0.005) && cost - best_cost < margin) {
       best.ambiguous = true;
     }
   }
-  best.accepted =
-      best.error <= cfg.max_error && best.violations <= cfg.max_violations && !best.ambiguous;
+  best.accepted = best.error <= cfg.max_error &&
+                  best.violations <= (by_frame ? cfg.frame_max_violations : cfg.max_violations) &&
+                  (!by_frame || best.inlier_fraction >= cfg.frame_min_inliers) && !best.ambiguous;
+  if (pixels != nullptr) *pixels = std::move(best_explained.pixels);
   return best;
 }
 
@@ -639,28 +924,180 @@ PoseEstimate PoseEstimator::Evaluate(std::span<const Vector3f> points_W, const P
   e.X_WO = X_WO;
   if (points_W.empty()) return e;
   std::tie(e.error, e.inlier_fraction) = m.Fit(points_W, X_WO.inverse().cast<float>());
-  if (frame != nullptr) e.violations = Violations(m.mesh, m.config, *frame, X_WO, points_W);
-  e.accepted = e.error <= m.config.max_error && e.violations <= m.config.max_violations;
+  double max_violations = m.config.max_violations;
+  if (frame != nullptr) {
+    const Explanation ex = Explain(m.mesh, m.bounds, m.config, *frame, X_WO);
+    if (m.config.frame_ranking) {
+      e.violations = ex.Violations();
+      max_violations = m.config.frame_max_violations;
+    } else {
+      e.violations = Violations(m.mesh, m.config, *frame, X_WO, points_W);
+    }
+    e.explained = ex.footprint > 0 ? ex.pixels.size() / static_cast<double>(ex.footprint) : 0.0;
+    e.explained_pixels = static_cast<int>(ex.pixels.size());
+    e.through_pixels = ex.through;
+  }
+  e.accepted = e.error <= m.config.max_error && e.violations <= max_violations;
   return e;
 }
 
 std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
     const DepthImage& frame, const std::vector<Vector3f>& cloud_W,
     std::span<const Segment> segments) const {
+  const Impl& m = *impl_;
   std::vector<std::optional<PoseEstimate>> out(segments.size());
-  tbb::parallel_for(size_t{0}, segments.size(), [&](size_t s) {
-    if (!segments[s].part_sized) return;
-    std::vector<Vector3f> points;
-    points.reserve(segments[s].indices.size());
+  std::vector<int> pixel_of;  // cloud index -> pixel
+  pixel_of.reserve(cloud_W.size());
+  for (size_t i = 0; i < frame.depth.size(); ++i) {
+    if (frame.depth[i] > 0) pixel_of.push_back(static_cast<int>(i));
+  }
+  BINPICK_THROW_UNLESS(pixel_of.size() == cloud_W.size(),
+                       "EstimateSegments: the cloud has " << cloud_W.size()
+                                                          << " points, the frame " << pixel_of.size()
+                                                          << " returns");
+  for (size_t s = 0; s < segments.size(); ++s) {
     for (const int i : segments[s].indices) {
       BINPICK_THROW_UNLESS(i >= 0 && static_cast<size_t>(i) < cloud_W.size(),
                            "EstimateSegments: segment " << s << " has point index " << i
                                                         << " outside the cloud of "
                                                         << cloud_W.size());
-      points.push_back(cloud_W[static_cast<size_t>(i)]);
     }
-    out[s] = Estimate(points, frame.X_WC, &frame);
-  });
+  }
+  auto points_of = [&](const std::vector<int>& segs) {
+    std::vector<Vector3f> points;
+    for (const int s : segs) {
+      for (const int i : segments[static_cast<size_t>(s)].indices) {
+        points.push_back(cloud_W[static_cast<size_t>(i)]);
+      }
+    }
+    return points;
+  };
+  if (!m.config.frame_ranking) {
+    // every part-sized segment on its own, all in parallel
+    tbb::parallel_for(size_t{0}, segments.size(), [&](size_t s) {
+      if (segments[s].part_sized) out[s] = Estimate(points_of({static_cast<int>(s)}), frame.X_WC, &frame);
+    });
+    return out;
+  }
+
+  // Frame ranking. The candidates: each part-sized segment, and each pair of segments that
+  // touch in the image and together are no larger than the part (SegmentFrame cuts a part at a
+  // depth step or a concave edge: its base and the top of its upright, say). Largest first, in
+  // batches of kBatch estimated in parallel. After each batch, the pixels its accepted
+  // estimates explain are claimed: a later candidate mostly claimed is not estimated (a piece
+  // of a part found), and a later estimate mostly on claimed pixels is not accepted (the same
+  // part again, or a pose in conflict with it). A fixed batch keeps the result independent of
+  // the number of threads. A pair's estimate is recorded under its larger segment (`joined`
+  // names the other).
+  constexpr size_t kBatch = 2;
+  const double kClaimed = 0.5;
+  Eigen::Vector3d part = m.bounds.Size();
+  std::sort(part.data(), part.data() + 3, std::greater<>());
+  const int w = frame.camera.width, h = frame.camera.height;
+  std::vector<int> label(frame.depth.size(), -1);
+  for (size_t s = 0; s < segments.size(); ++s) {
+    for (const int i : segments[s].indices) label[static_cast<size_t>(pixel_of[static_cast<size_t>(i)])] = static_cast<int>(s);
+  }
+  std::map<std::pair<int, int>, int> touching;  // pairs of segments: pixels within 3 px
+  constexpr int kReach = 3;
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const int a = label[static_cast<size_t>(v * w + u)];
+      if (a < 0) continue;
+      for (int dv = 0; dv <= kReach; ++dv) {
+        for (int du = -kReach; du <= kReach; ++du) {
+          if ((dv == 0 && du <= 0) || u + du < 0 || u + du >= w || v + dv >= h) continue;
+          const int b = label[static_cast<size_t>((v + dv) * w + u + du)];
+          if (b >= 0 && b != a) ++touching[std::minmax(a, b)];
+        }
+      }
+    }
+  }
+  struct Candidate {
+    std::vector<int> segments;  // the first is the larger
+    size_t points = 0;
+  };
+  std::vector<Candidate> candidates;
+  for (size_t s = 0; s < segments.size(); ++s) {
+    if (segments[s].part_sized) candidates.push_back({{static_cast<int>(s)}, segments[s].indices.size()});
+  }
+  for (const auto& [pair, contacts] : touching) {
+    if (contacts < 5) continue;
+    auto [a, b] = pair;
+    if (segments[static_cast<size_t>(b)].indices.size() > segments[static_cast<size_t>(a)].indices.size()) {
+      std::swap(a, b);
+    }
+    std::vector<int> indices = segments[static_cast<size_t>(a)].indices;
+    indices.insert(indices.end(), segments[static_cast<size_t>(b)].indices.begin(),
+                   segments[static_cast<size_t>(b)].indices.end());
+    const Eigen::Vector3d e = PrincipalExtents(cloud_W, indices).first;
+    if ((e.array() > 1.15 * part.array()).any()) continue;
+    candidates.push_back({{a, b}, indices.size()});
+  }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Candidate& x, const Candidate& y) { return x.points > y.points; });
+
+  std::vector<uint8_t> claimed(frame.depth.size(), 0);
+  auto claimed_fraction = [&](const std::vector<int>& pixels) {
+    if (pixels.empty()) return 0.0;
+    size_t n = 0;
+    for (const int p : pixels) n += claimed[static_cast<size_t>(p)];
+    return n / static_cast<double>(pixels.size());
+  };
+  auto pixels_of = [&](const Candidate& c) {
+    std::vector<int> pixels;
+    for (const int s : c.segments) {
+      for (const int i : segments[static_cast<size_t>(s)].indices) pixels.push_back(pixel_of[static_cast<size_t>(i)]);
+    }
+    return pixels;
+  };
+  std::vector<uint8_t> done(segments.size(), 0);  // has an accepted estimate recorded
+  for (size_t next = 0; next < candidates.size();) {
+    std::vector<const Candidate*> batch;
+    // a batch holds candidates without a segment in common (a pair and its pieces wait: if the
+    // pair is accepted, its pieces are claimed)
+    auto shares = [&](const Candidate& c) {
+      for (const Candidate* b : batch) {
+        for (const int x : b->segments) {
+          if (std::find(c.segments.begin(), c.segments.end(), x) != c.segments.end()) return true;
+        }
+      }
+      return false;
+    };
+    size_t scan = next;
+    while (scan < candidates.size() && batch.size() < kBatch) {
+      const Candidate& c = candidates[scan++];
+      if (shares(c)) break;  // keep the order: it goes in a later batch
+      ++next;
+      if (done[static_cast<size_t>(c.segments[0])]) continue;
+      if (claimed_fraction(pixels_of(c)) < kClaimed) batch.push_back(&c);
+    }
+    std::vector<std::optional<PoseEstimate>> estimates(batch.size());
+    std::vector<std::vector<int>> explained(batch.size());
+    tbb::parallel_for(size_t{0}, batch.size(), [&](size_t k) {
+      estimates[k] = Estimate(points_of(batch[k]->segments), frame.X_WC, &frame, &explained[k]);
+      if (estimates[k] && batch[k]->segments.size() > 1) estimates[k]->joined = batch[k]->segments[1];
+    });
+    for (size_t k = 0; k < batch.size(); ++k) {
+      std::optional<PoseEstimate>& e = estimates[k];
+      if (!e) continue;
+      const size_t s = static_cast<size_t>(batch[k]->segments[0]);
+      if (e->accepted && claimed_fraction(explained[k]) >= kClaimed) {
+        e->accepted = false;
+        e->claimed = true;
+      }
+      if (done[s]) continue;  // an accepted estimate is recorded for this segment already
+      if (e->accepted) {
+        for (const int p : explained[k]) claimed[static_cast<size_t>(p)] = 1;
+        out[s] = std::move(e);
+        done[s] = 1;
+        for (const int other : batch[k]->segments) done[static_cast<size_t>(other)] = 1;
+      } else if (!out[s] || batch[k]->segments.size() == 1) {
+        // a segment's own estimate, rejected, is kept over a rejected pair's
+        out[s] = std::move(e);
+      }
+    }
+  }
   return out;
 }
 

@@ -3,7 +3,7 @@
 /// Pose estimation of one part per segment, as the paper does it (III, VI-A): a coarse pose by
 /// CVFH (Clustered Viewpoint Feature Histogram) matched against a database of partial views of
 /// the part model rendered over a tessellated sphere, the roll about the viewing direction by
-/// CRH (Camera Roll Histogram) alignment, then ICP (point to plane) against the model's surface.
+/// CRH (Camera Roll Histogram) alignment, then ICP (point to point) against the model's surface.
 /// Each estimate carries the error norm that gates it (the paper's threshold: 0.007 m). All of
 /// it on PCL 1.13, inside the .cc; this header is PCL-free.
 ///
@@ -62,6 +62,31 @@ struct PoseEstimationConfig {
   /// A pose is ambiguous, and not accepted, when another refined pose (more than 5° or 5 mm
   /// away, modulo `symmetry`) costs less than this more [m].
   double ambiguity_margin = 0.0004;
+  /// Frame ranking (ours, beyond the paper; off by default, `binpick collect --perception frame`
+  /// turns it on, and the pipeline then segments by SegmentFrame): with the depth frame given, hypotheses and refined
+  /// poses are judged by the whole frame instead of the segment alone. A pixel of the model is
+  /// explained when the camera saw its surface within `explain_tolerance`; the best
+  /// `frame_ranked` hypotheses (by the segment's points) are ranked again by explained pixels −
+  /// through_weight × seen-through pixels (with twice the tolerances: they are coarse), the best
+  /// `frame_refined` are refined by ICP on the segment, then aligned again `scene_rounds` times
+  /// to every point of the frame they explain (a part seen in several segments, across a depth
+  /// step, is fitted to all of them), and the best by the same rank wins. It is accepted with at
+  /// most `frame_max_violations` of its pixels seen through, and is ambiguous when another pose,
+  /// distinct modulo the symmetry, ranks within `ambiguity_fraction` of its explained pixels.
+  bool frame_ranking = false;
+  double explain_tolerance = 0.003;  ///< [m]
+  int frame_nearest_views = 60;  ///< nearest_views, with frame ranking
+  int frame_ranked = 150;
+  int frame_refined = 6;
+  int scene_rounds = 2;
+  double through_weight = 3;
+  double frame_max_violations = 0.035;
+  double frame_min_inliers = 0.95;  ///< of the segment's points within 3 mm of the model
+  double ambiguity_fraction = 0.03;
+  /// With frame ranking, this many of the best refined poses are also tried turned half a turn
+  /// about each of the part's axes (x_O, y_O, z_O through its bounding box's centre): a face
+  /// seen alone fits several faces of the part. Each costs three more refinements.
+  int flipped = 3;
   PartSymmetry symmetry;  ///< of the part: poses equal modulo it are not alternatives
   uint64_t seed = 1;      ///< of the model surface sampling
   /// @throws std::invalid_argument naming the bad field.
@@ -88,16 +113,28 @@ struct PoseEstimate {
   /// Fraction of the model's pixels at X_WO where the camera saw through it (0 without a
   /// depth frame).
   double violations = 0;
+  /// Fraction of the model's pixels at X_WO that the camera saw on its surface (0 without a
+  /// depth frame).
+  double explained = 0;
+  int explained_pixels = 0;  ///< the pixels explained (0 without a frame)
+  int through_pixels = 0;    ///< the model's pixels the camera saw through (0 without a frame)
   /// Another pose explains the points about as well (PoseEstimationConfig::ambiguity_margin).
   bool ambiguous = false;
-  /// error <= max_error, violations <= max_violations, and not ambiguous.
+  /// EstimateSegments: most of the pixels it explains belong to a part already estimated from
+  /// a larger segment (the same part again, or a pose in conflict with it).
+  bool claimed = false;
+  /// EstimateSegments with frame ranking: the estimate used this other segment's points as well
+  /// (the two touch and together are part-sized: one part cut in two); -1 when not.
+  int joined = -1;
+  /// error <= max_error, violations <= max_violations, not ambiguous and not claimed.
   bool accepted = false;
   int view = -1;       ///< the database view that gave the coarse pose
   int hypotheses = 0;  ///< view × roll hypotheses scored
 };
 
-/// A part's view database and its estimator. Building it renders the views (about 0.3 s for
-/// 162 views); Estimate is const and safe to call from several threads.
+/// A part's view database and its estimator. Building it renders the views and a grid of the
+/// nearest model samples (about 1.5 s for 162 views on 2 cores); Estimate is const and safe to
+/// call from several threads.
 class PoseEstimator {
  public:
   /// @throws std::invalid_argument for an invalid config or an empty mesh.
@@ -120,14 +157,23 @@ class PoseEstimator {
   PoseEstimate Evaluate(std::span<const Eigen::Vector3f> points_W, const Pose& X_WO,
                         const DepthImage* frame = nullptr) const;
 
-  /// Estimate for every part-sized segment of `cloud_W` (DepthImageToCloud of `frame`), in
-  /// parallel (TBB); entries of other segments, and of segments without a descriptor, are
-  /// nullopt. Deterministic: the result does not depend on the number of threads.
+  /// Estimate for the part-sized segments of `cloud_W` (DepthImageToCloud of `frame`), largest
+  /// first, two at a time in parallel (TBB). The pixels an accepted estimate explains are
+  /// claimed: a later segment mostly claimed is not estimated (a piece of a part already
+  /// found), and a later estimate mostly on claimed pixels is not accepted (`claimed`).
+  /// Entries of other segments, and of segments without a descriptor, are nullopt.
+  /// Deterministic: the result does not depend on the number of threads.
+  /// @throws std::invalid_argument if the cloud does not match the frame, or a segment's index
+  ///   lies outside it.
   std::vector<std::optional<PoseEstimate>> EstimateSegments(
       const DepthImage& frame, const std::vector<Eigen::Vector3f>& cloud_W,
       std::span<const Segment> segments) const;
 
  private:
+  // Estimate, and the frame pixels the estimate explains (with a frame).
+  std::optional<PoseEstimate> Estimate(std::span<const Eigen::Vector3f> points_W,
+                                       const Pose& X_WC, const DepthImage* frame,
+                                       std::vector<int>* pixels) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

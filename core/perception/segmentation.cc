@@ -1,8 +1,11 @@
 #include "core/perception/segmentation.h"
 
-#include <map>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <numeric>
 
 #include <Eigen/Eigenvalues>
 #include <pcl/point_cloud.h>
@@ -30,6 +33,48 @@ void SegmentationConfig::Validate() const {
   BINPICK_THROW_UNLESS(min_fraction > 0 && max_fraction >= min_fraction,
                        "segmentation size fractions [" << min_fraction << ", " << max_fraction
                                                        << "] are empty");
+}
+
+namespace {
+
+// A segment of the points `indices` of cloud_W: centroid, principal extents, part-sized test.
+Segment MakeSegment(const std::vector<Eigen::Vector3f>& cloud_W, std::vector<int> indices,
+                    const SegmentationConfig& config) {
+  Segment s;
+  s.indices = std::move(indices);
+  std::sort(s.indices.begin(), s.indices.end());
+  const auto [e, mean] = PrincipalExtents(cloud_W, s.indices);
+  s.centroid = mean;
+  s.extents = e;
+  const Eigen::Vector3d& p = config.part_extents;
+  s.part_sized = e.x() >= config.min_fraction * p.x() && e.x() <= config.max_fraction * p.x() &&
+                 e.y() <= config.max_fraction * p.y() && e.z() <= config.max_fraction * p.z();
+  return s;
+}
+
+}  // namespace
+
+std::pair<Eigen::Vector3d, Eigen::Vector3d> PrincipalExtents(
+    const std::vector<Eigen::Vector3f>& cloud_W, std::span<const int> indices) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  if (indices.empty()) return {Eigen::Vector3d::Zero(), mean};
+  for (int i : indices) mean += cloud_W[static_cast<size_t>(i)].cast<double>();
+  mean /= static_cast<double>(indices.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (int i : indices) {
+    const Eigen::Vector3d d = cloud_W[static_cast<size_t>(i)].cast<double>() - mean;
+    cov += d * d.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(cov);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (int i : indices) {
+    const Eigen::Vector3d q =
+        pca.eigenvectors().transpose() * (cloud_W[static_cast<size_t>(i)].cast<double>() - mean);
+    lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
+  }
+  Eigen::Vector3d e = hi - lo;
+  std::sort(e.data(), e.data() + 3, std::greater<>());
+  return {e, mean};
 }
 
 std::vector<Segment> SegmentCloud(const std::vector<Eigen::Vector3f>& cloud_W,
@@ -60,33 +105,176 @@ std::vector<Segment> SegmentCloud(const std::vector<Eigen::Vector3f>& cloud_W,
   ec.setInputCloud(inside);
   ec.extract(clusters);
   for (const pcl::PointIndices& c : clusters) {
-    Segment s;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int k : c.indices) {
-      s.indices.push_back(original[k]);
-      mean += cloud_W[original[k]].cast<double>();
+    std::vector<int> indices;
+    for (int k : c.indices) indices.push_back(original[k]);
+    out.push_back(MakeSegment(cloud_W, std::move(indices), config));
+  }
+  std::stable_sort(out.begin(), out.end(), [](const Segment& a, const Segment& b) {
+    return a.indices.size() > b.indices.size();
+  });
+  return out;
+}
+
+namespace {
+
+struct UnionFind {
+  std::vector<int> parent;
+  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int Find(int a) {
+    while (parent[static_cast<size_t>(a)] != a) {
+      parent[static_cast<size_t>(a)] = parent[static_cast<size_t>(parent[static_cast<size_t>(a)])];
+      a = parent[static_cast<size_t>(a)];
     }
-    std::sort(s.indices.begin(), s.indices.end());
-    mean /= static_cast<double>(c.indices.size());
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (int i : s.indices) {
-      const Eigen::Vector3d d = cloud_W[i].cast<double>() - mean;
-      cov += d * d.transpose();
+    return a;
+  }
+  void Join(int a, int b) {
+    a = Find(a), b = Find(b);
+    if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
+  }
+};
+
+}  // namespace
+
+std::vector<Segment> SegmentFrame(const DepthImage& frame, const SegmentationConfig& config) {
+  config.Validate();
+  BINPICK_THROW_UNLESS(config.smooth_angle > 0 && config.smooth_angle < M_PI / 2,
+                       "segmentation smooth_angle " << config.smooth_angle
+                                                    << " must be in (0, pi/2) rad");
+  BINPICK_THROW_UNLESS(config.normal_window >= 1 && config.normal_window <= 5,
+                       "segmentation normal_window " << config.normal_window
+                                                     << " must be in [1, 5] px");
+  const std::vector<Eigen::Vector3f> cloud_W = DepthImageToCloud(frame);  // validates the frame
+  const PinholeCamera& cam = frame.camera;
+  const int w = cam.width, h = cam.height;
+  const size_t n = static_cast<size_t>(w) * static_cast<size_t>(h);
+  const Box keep{config.box_inside.lo + Eigen::Vector3d::Constant(config.box_margin),
+                 {config.box_inside.hi.x() - config.box_margin,
+                  config.box_inside.hi.y() - config.box_margin, 1e9}};
+  // per pixel: its cloud index (-1: no return or outside the box)
+  std::vector<int> index(n, -1);
+  for (size_t i = 0, k = 0; i < n; ++i) {
+    if (frame.depth[i] == 0) continue;
+    if (keep.Contains(cloud_W[k].cast<double>())) index[i] = static_cast<int>(k);
+    ++k;
+  }
+  auto point = [&](size_t pixel) { return cloud_W[static_cast<size_t>(index[pixel])]; };
+  // normals by PCA over the window, of the neighbours within 4 windows' worth of depth
+  const int r = config.normal_window;
+  const Eigen::Vector3f towards_camera_W =
+      -frame.X_WC.linear().col(2).cast<float>();  // the camera looks along +z_C
+  std::vector<Eigen::Vector3f> normal(n, Eigen::Vector3f::Zero());
+  for (int v = r; v < h - r; ++v) {
+    for (int u = r; u < w - r; ++u) {
+      const size_t i = static_cast<size_t>(v) * w + u;
+      if (index[i] < 0) continue;
+      const Eigen::Vector3f c = point(i);
+      Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+      Eigen::Matrix3f outer = Eigen::Matrix3f::Zero();
+      int count = 0;
+      for (int dv = -r; dv <= r; ++dv) {
+        for (int du = -r; du <= r; ++du) {
+          const size_t j = static_cast<size_t>(v + dv) * w + (u + du);
+          if (index[j] < 0) continue;
+          const Eigen::Vector3f q = point(j) - c;  // centred: float sums keep their precision
+          if (q.norm() > config.cluster_tolerance * (r + 1)) continue;
+          mean += q;
+          outer += q * q.transpose();
+          ++count;
+        }
+      }
+      if (count < 5) continue;
+      mean /= static_cast<float>(count);
+      const Eigen::Matrix3f cov = outer / static_cast<float>(count) - mean * mean.transpose();
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> pca(cov);
+      Eigen::Vector3f nrm = pca.eigenvectors().col(0);
+      if (nrm.dot(towards_camera_W) < 0) nrm = -nrm;
+      normal[i] = nrm;
     }
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(cov);
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
-    for (int i : s.indices) {
-      const Eigen::Vector3d q = pca.eigenvectors().transpose() * (cloud_W[i].cast<double>() - mean);
-      lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
+  }
+  const float cos_smooth = static_cast<float>(std::cos(config.smooth_angle));
+  const auto tol = static_cast<float>(config.cluster_tolerance);
+  const auto plane_tol = static_cast<float>(config.plane_tolerance);
+  auto together = [&](size_t a, size_t b) {
+    if (index[a] < 0 || index[b] < 0) return false;
+    const Eigen::Vector3f pa = point(a), pb = point(b);
+    const Eigen::Vector3f d = pb - pa;
+    const Eigen::Vector3f& na = normal[a];
+    const Eigen::Vector3f& nb = normal[b];
+    // without normals (near the frame's edge): distance alone
+    if (na.isZero() || nb.isZero()) return d.norm() <= tol;
+    // off each other's tangent plane by more than the tolerance: a step between surfaces (on
+    // a steep face neighbours are far apart, but on its plane)
+    if (std::abs(na.dot(d)) > plane_tol || std::abs(nb.dot(d)) > plane_tol) return false;
+    if (d.norm() > 3 * tol) return false;
+    if (na.dot(nb) >= cos_smooth) return true;
+    return -d.dot(na - nb) > 0;  // convex: a ridge of one part
+  };
+  // core pixels: together with each of their 8 neighbours. Growing regions over core pixels
+  // only cuts the bridges, a pixel or two wide, where touching parts meet; the other pixels are
+  // then given to the region of a neighbour they belong with
+  std::vector<uint8_t> core(n, 0);
+  for (int v = 1; v + 1 < h; ++v) {
+    for (int u = 1; u + 1 < w; ++u) {
+      const size_t i = static_cast<size_t>(v) * w + u;
+      if (index[i] < 0) continue;
+      bool all = true;
+      for (int dv = -1; dv <= 1 && all; ++dv) {
+        for (int du = -1; du <= 1 && all; ++du) {
+          if (du == 0 && dv == 0) continue;
+          all = together(i, static_cast<size_t>(v + dv) * w + (u + du));
+        }
+      }
+      core[i] = all ? 1 : 0;
     }
-    Eigen::Vector3d e = hi - lo;
-    std::sort(e.data(), e.data() + 3, std::greater<>());
-    s.centroid = mean;
-    s.extents = e;
-    const Eigen::Vector3d& p = config.part_extents;
-    s.part_sized = e.x() >= config.min_fraction * p.x() && e.x() <= config.max_fraction * p.x() &&
-                   e.y() <= config.max_fraction * p.y() && e.z() <= config.max_fraction * p.z();
-    out.push_back(std::move(s));
+  }
+  UnionFind sets(n);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const size_t i = static_cast<size_t>(v) * w + u;
+      if (!core[i]) continue;
+      if (u + 1 < w && core[i + 1] && together(i, i + 1)) {
+        sets.Join(static_cast<int>(i), static_cast<int>(i + 1));
+      }
+      const size_t below = i + static_cast<size_t>(w);
+      if (v + 1 < h && core[below] && together(i, below)) {
+        sets.Join(static_cast<int>(i), static_cast<int>(below));
+      }
+    }
+  }
+  // the other pixels join a region they are together with, in up to two rounds (nearest first)
+  std::vector<int> region(n, -1);
+  for (size_t i = 0; i < n; ++i) {
+    if (core[i]) region[i] = sets.Find(static_cast<int>(i));
+  }
+  for (int round = 0; round < 2; ++round) {
+    std::vector<int> next = region;
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const size_t i = static_cast<size_t>(v) * w + u;
+        if (index[i] < 0 || region[i] >= 0) continue;
+        float best = std::numeric_limits<float>::max();
+        for (int dv = -1; dv <= 1; ++dv) {
+          for (int du = -1; du <= 1; ++du) {
+            if (u + du < 0 || u + du >= w || v + dv < 0 || v + dv >= h) continue;
+            const size_t j = static_cast<size_t>(v + dv) * w + (u + du);
+            if (region[j] < 0 || !together(i, j)) continue;
+            const float d = (point(i) - point(j)).norm();
+            if (d < best) best = d, next[i] = region[j];
+          }
+        }
+      }
+    }
+    region = std::move(next);
+  }
+  std::map<int, std::vector<int>> regions;
+  for (size_t i = 0; i < n; ++i) {
+    if (index[i] >= 0 && region[i] >= 0) regions[region[i]].push_back(index[i]);
+  }
+  std::vector<Segment> out;
+  for (auto& [root, indices] : regions) {
+    const int size = static_cast<int>(indices.size());
+    if (size < config.min_points || size > config.max_points) continue;
+    out.push_back(MakeSegment(cloud_W, std::move(indices), config));
   }
   std::stable_sort(out.begin(), out.end(), [](const Segment& a, const Segment& b) {
     return a.indices.size() > b.indices.size();

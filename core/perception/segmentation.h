@@ -6,11 +6,13 @@
 
 #include <functional>
 #include <optional>
+#include <utility>
 #include <span>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "core/camera.h"
 #include "core/geometry.h"
 
 namespace binpick::core {
@@ -31,6 +33,15 @@ struct SegmentationConfig {
   /// max_fraction × the part's corresponding extent.
   double min_fraction = 0.35;
   double max_fraction = 1.25;
+  /// Of SegmentFrame (an organised depth frame): two neighbouring pixels belong together when
+  /// their points are within `cluster_tolerance` and their normals either differ by at most
+  /// `smooth_angle` or meet convexly (a ridge; parts are split where surfaces meet in a valley,
+  /// as a part lying against another does). Normals are fitted over (2·normal_window + 1)²
+  /// pixels.
+  double smooth_angle = 0.45;  ///< [rad]
+  /// Neighbours farther than this off each other's tangent plane are apart (a step) [m].
+  double plane_tolerance = 0.0025;
+  int normal_window = 2;       ///< [px]
   /// @throws std::invalid_argument naming the bad field.
   void Validate() const;
 };
@@ -43,10 +54,23 @@ struct Segment {
   bool part_sized = false;  ///< its bounding box is similar in size to the part's
 };
 
+/// The extents of the points `indices` of `cloud_W` along their principal axes, sorted largest
+/// first [m], and their centroid.
+std::pair<Eigen::Vector3d, Eigen::Vector3d> PrincipalExtents(
+    const std::vector<Eigen::Vector3f>& cloud_W, std::span<const int> indices);
+
 /// The segments of `cloud_W`, largest first. Deterministic.
 /// @throws std::invalid_argument for an invalid config.
 std::vector<Segment> SegmentCloud(const std::vector<Eigen::Vector3f>& cloud_W,
                                   const SegmentationConfig& config);
+
+/// The segments of a depth frame, using its pixel grid: region growing over neighbouring
+/// pixels (4-connected) with the smoothness and convexity rule of SegmentationConfig, then the
+/// same box removal, size limits and part-sized test as SegmentCloud. Indices are into
+/// DepthImageToCloud(frame). Touching parts, which Euclidean clustering merges, are mostly split
+/// where they meet; a part may come in several pieces (faces seen across a depth step).
+/// Deterministic. @throws std::invalid_argument for an invalid config or frame.
+std::vector<Segment> SegmentFrame(const DepthImage& frame, const SegmentationConfig& config);
 
 /// The most frequent value of `label_of(i)` over the points `indices` (a segment's ground truth:
 /// the part most of its points belong to); the smallest such value on a tie, nullopt when

@@ -71,7 +71,8 @@ Decision PickingPipeline::Decide(const DepthImage& frame, bool training_mode,
   d.timings.emplace_back("cloud", Since(t));
 
   t = Clock::now();
-  d.segments = SegmentCloud(d.cloud, c.segmentation);
+  d.segments = c.pose.frame_ranking ? SegmentFrame(frame, c.segmentation)
+                                    : SegmentCloud(d.cloud, c.segmentation);
   d.timings.emplace_back("segment", Since(t));
 
   t = Clock::now();

@@ -30,6 +30,8 @@ struct PipelineConfig {
   GripperModel gripper;
   TriangleMesh bin_mesh;            ///< in W: what the gripper must not hit
   SegmentationConfig segmentation;  ///< box_inside and part_extents included
+  /// With pose.frame_ranking set, the frame is segmented by its pixel grid (SegmentFrame)
+  /// rather than as a cloud (SegmentCloud).
   PoseEstimationConfig pose;
   FeatureConfig features;
   SelectionConfig selection;  ///< training_mode is set per decision

@@ -3,6 +3,9 @@
 // axis. The scenes are rendered by the sensor model with a fixed seed.
 #include "core/perception/pose_estimation.h"
 
+#include <optional>
+#include <utility>
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -11,6 +14,7 @@
 #include "core/depth_sensor.h"
 #include "core/part_model.h"
 #include "core/perception/segmentation.h"
+#include "core/sim/simulated_cell.h"
 
 namespace binpick::core {
 namespace {
@@ -45,20 +49,26 @@ class PoseEstimationTest : public ::testing::Test {
   static void SetUpTestSuite() {
     bracket_ = new PartModel(MakeBuiltInPart("l_bracket"));
     estimator_ = new PoseEstimator(bracket_->mesh, PoseEstimationConfig{});
+    PoseEstimationConfig by_frame;
+    by_frame.frame_ranking = true;
+    frame_estimator_ = new PoseEstimator(bracket_->mesh, by_frame);
   }
   static void TearDownTestSuite() {
     delete estimator_;
+    delete frame_estimator_;
     delete bracket_;
   }
   static PartModel* bracket_;
-  static PoseEstimator* estimator_;
+  static PoseEstimator* estimator_;        // cloud perception (the default)
+  static PoseEstimator* frame_estimator_;  // frame ranking
 };
 PartModel* PoseEstimationTest::bracket_ = nullptr;
 PoseEstimator* PoseEstimationTest::estimator_ = nullptr;
+PoseEstimator* PoseEstimationTest::frame_estimator_ = nullptr;
 
-TEST_F(PoseEstimationTest, FindsAnIsolatedBracketOrSaysItIsAmbiguous) {
-  EXPECT_EQ(estimator_->num_views(), 162);
-  const std::vector<Pose> truths = {
+// Poses of a bracket alone above the floor: flat, on its side, tilted.
+std::vector<Pose> IsolatedTruths() {
+  return {
       PoseOf(0, 0, 0.3, {0.01, -0.02, 0.02}),
       PoseOf(M_PI / 2, 0, 1.0, {-0.03, 0.01, 0.03}),
       PoseOf(0.4, 0.3, -2.0, {0.0, 0.03, 0.025}),
@@ -66,20 +76,34 @@ TEST_F(PoseEstimationTest, FindsAnIsolatedBracketOrSaysItIsAmbiguous) {
       PoseOf(-M_PI / 2, 0.5, 0.0, {0.0, 0.0, 0.03}),
       PoseOf(0.3, -0.4, 0.7, {0.01, 0.01, 0.02}),
   };
+}
+
+// The estimate of the bracket rendered alone at `truth` (noise from `seed`), and whether it is
+// within 2 mm and 3° of it. (The yaw of a bracket lying flat is fixed only by the outlines of
+// its horizontal faces: 2.6°.)
+std::pair<std::optional<PoseEstimate>, bool> EstimateAlone(const PoseEstimator& estimator,
+                                                           const TriangleMesh& mesh,
+                                                           const Pose& truth, uint64_t seed) {
+  const DepthImage frame = Render(mesh, truth, seed);
+  const auto points = DepthImageToCloud(frame);
+  EXPECT_GT(points.size(), 500u);
+  auto estimate = estimator.Estimate(points, frame.X_WC, &frame);
+  if (!estimate) return {std::nullopt, false};
+  const PoseError e = ComparePoses(estimate->X_WO, truth, PartSymmetry{});
+  const bool within = e.translation < 0.002 && e.rotation < 3 * M_PI / 180;
+  return {std::move(estimate), within};
+}
+
+TEST_F(PoseEstimationTest, FindsAnIsolatedBracketOrSaysItIsAmbiguous) {
+  EXPECT_EQ(estimator_->num_views(), 162);
+  const std::vector<Pose> truths = IsolatedTruths();
   int k = 0, right = 0;
   for (const Pose& truth : truths) {
-    const DepthImage frame = Render(bracket_->mesh, truth, 100 + k++);
-    const auto points = DepthImageToCloud(frame);
-    ASSERT_GT(points.size(), 500u);
-    const auto estimate = estimator_->Estimate(points, frame.X_WC, &frame);
+    const auto [estimate, within] = EstimateAlone(*estimator_, bracket_->mesh, truth, 100 + k++);
     ASSERT_TRUE(estimate) << k;
-    const PoseError e = ComparePoses(estimate->X_WO, truth, PartSymmetry{});
-    // yaw of a bracket lying flat is fixed only by the outlines of horizontal faces: 2.6°
-    const bool within = e.translation < 0.002 && e.rotation < 3 * M_PI / 180;
     // the gate's promise: an accepted pose is right; a wrong one is flagged
     if (estimate->accepted) {
-      EXPECT_TRUE(within) << "pose " << k << ": " << 1000 * e.translation << " mm, "
-                          << e.rotation * 180 / M_PI << " deg";
+      EXPECT_TRUE(within) << "pose " << k;
       EXPECT_LT(estimate->error, 0.0015) << k;  // about the sensor's noise and quantisation
       EXPECT_GT(estimate->inlier_fraction, 0.95) << k;
       EXPECT_LT(estimate->violations, 0.05) << k;
@@ -101,13 +125,32 @@ TEST_F(PoseEstimationTest, FindsAnIsolatedBracketOrSaysItIsAmbiguous) {
   EXPECT_FALSE(estimator_->Evaluate(points, off, &frame).accepted);
 }
 
+TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
+  const std::vector<Pose> truths = IsolatedTruths();
+  int k = 0, right = 0;
+  for (const Pose& truth : truths) {
+    const auto [estimate, within] = EstimateAlone(*frame_estimator_, bracket_->mesh, truth, 100 + k++);
+    ASSERT_TRUE(estimate) << k;
+    if (estimate->accepted) {
+      EXPECT_TRUE(within) << "pose " << k;
+      // of the model's pixels at the pose (the sensor drops returns at steep faces)
+      EXPECT_GT(estimate->explained, 0.7) << k;
+      EXPECT_GT(estimate->explained_pixels, 500) << k;
+    }
+    right += estimate->accepted && within;
+  }
+  EXPECT_GE(right, 5);
+}
+
 TEST_F(PoseEstimationTest, AWrongShapeIsNotAccepted) {
   // a 60 mm cube is no L-bracket: no pose of the bracket explains what the camera saw
   const TriangleMesh cube = MakeBoxMesh({0.06, 0.06, 0.06});
   const DepthImage frame = Render(cube, PoseOf(0, 0, 0.2, {0, 0, 0.03}), 7);
-  const auto estimate = estimator_->Estimate(DepthImageToCloud(frame), frame.X_WC, &frame);
-  ASSERT_TRUE(estimate);
-  EXPECT_FALSE(estimate->accepted);
+  for (const PoseEstimator* estimator : {estimator_, frame_estimator_}) {
+    const auto estimate = estimator->Estimate(DepthImageToCloud(frame), frame.X_WC, &frame);
+    ASSERT_TRUE(estimate);
+    EXPECT_FALSE(estimate->accepted);
+  }
 }
 
 TEST_F(PoseEstimationTest, TooFewPointsGiveNoEstimate) {
@@ -155,6 +198,82 @@ TEST_F(PoseEstimationTest, SegmentsAreEstimatedInParallelLikeOneByOne) {
   }
   EXPECT_GE(estimated, 1);
   EXPECT_EQ(estimated, part_sized);  // every part-sized segment of two whole parts has one
+}
+
+TEST_F(PoseEstimationTest, APartCutInTwoSegmentsIsEstimatedOnceFromBoth) {
+  // a bracket lying on its base, the upright up: seen from above, its base and the top of its
+  // upright are 32 mm apart in depth, two segments of the frame. The estimate joins them, and
+  // the part is not estimated a second time from the smaller one
+  Pose truth = PoseOf(0, 0, 0.4, {0.0, 0.0, 0.020});
+  const TriangleMesh floor = MakeBoxMesh({0.3, 0.3, 0.01});
+  const PlacedMesh scene[2] = {{&floor, PoseOf(0, 0, 0, {0, 0, -0.005}), -1},
+                               {&bracket_->mesh, truth, 0}};
+  DepthSensorModel sensor;
+  Rng rng(21);
+  const DepthFrame frame = RenderDepth(sensor, DownCamera(), scene, &rng);
+  const auto cloud = DepthImageToCloud(frame.image);
+  SegmentationConfig seg;
+  seg.box_inside = {{-0.14, -0.14, 0.0}, {0.14, 0.14, 1}};
+  seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  const auto segments = SegmentFrame(frame.image, seg);
+  ASSERT_EQ(segments.size(), 2u);  // the base, then the upright's top
+  ASSERT_TRUE(segments[0].part_sized);
+  const auto estimates = frame_estimator_->EstimateSegments(frame.image, cloud, segments);
+  ASSERT_TRUE(estimates[0]);
+  EXPECT_TRUE(estimates[0]->accepted);
+  EXPECT_EQ(estimates[0]->joined, 1);
+  const PoseError e = ComparePoses(estimates[0]->X_WO, truth, PartSymmetry{});
+  EXPECT_LT(e.translation, 0.002);
+  EXPECT_LT(e.rotation, 2 * M_PI / 180);
+  EXPECT_GT(estimates[0]->explained, 0.9);  // of the model's pixels at the pose
+  // the upright's top alone is not estimated again (its pixels are claimed), or not accepted
+  EXPECT_TRUE(!estimates[1] || !estimates[1]->accepted);
+}
+
+// Simulated piles estimated both ways against the simulator's ground truth: frame perception
+// finds more parts, and accepts fewer wrong poses, than segment-only perception. (The bench,
+// binpick_pose_bench, measures the same over ten piles.)
+TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPerception) {
+  sim::CellConfig config;
+  config.part = *bracket_;
+  auto cell = std::move(sim::SimulatedCell::Create(config)).value();
+  SegmentationConfig seg;
+  seg.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
+                    {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
+  seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  struct Tally {
+    int right = 0, accepted = 0;
+  } frame_tally, cloud_tally;
+  for (uint64_t seed = 5000; seed < 5004; ++seed) {
+    ASSERT_TRUE(cell->NewPile(seed).ok());
+    const DepthImage image = cell->Capture().value();
+    const auto cloud = DepthImageToCloud(image);
+    std::vector<int> truth;
+    for (size_t i = 0; i < image.depth.size(); ++i) {
+      if (image.depth[i] > 0) truth.push_back(cell->last_frame().object[i]);
+    }
+    const std::vector<Pose> poses = cell->PartPoses();
+    auto score = [&](const std::vector<Segment>& segments, const PoseEstimator& estimator,
+                     Tally& tally) {
+      const auto estimates = estimator.EstimateSegments(image, cloud, segments);
+      for (size_t s = 0; s < segments.size(); ++s) {
+        if (!estimates[s] || !estimates[s]->accepted) continue;
+        ++tally.accepted;
+        const int part = MajorityLabel(segments[s].indices, [&](int i) {
+                           return truth[static_cast<size_t>(i)];
+                         }).value_or(-1);
+        if (part < 0) continue;
+        const PoseError e =
+            ComparePoses(estimates[s]->X_WO, poses[static_cast<size_t>(part)], PartSymmetry{});
+        tally.right += e.translation <= 0.005 && e.rotation <= 5 * M_PI / 180;
+      }
+    };
+    score(SegmentFrame(image, seg), *frame_estimator_, frame_tally);
+    score(SegmentCloud(cloud, seg), *estimator_, cloud_tally);
+  }
+  // measured on these four piles: frame 13 right of 15 accepted, cloud 3 of 5
+  EXPECT_GE(frame_tally.right, cloud_tally.right + 5);
+  EXPECT_LE(frame_tally.accepted - frame_tally.right, frame_tally.accepted / 4);
 }
 
 TEST(ComparePoses, SymmetricPartsCompareTheirAxes) {

@@ -3,11 +3,15 @@
 #include "core/perception/segmentation.h"
 
 #include <map>
+#include <set>
 
 #include <gtest/gtest.h>
 
 #include "core/camera.h"
+#include "core/depth_sensor.h"
+#include "core/geometry.h"
 #include "core/part_model.h"
+#include "core/random.h"
 #include "core/sim/simulated_cell.h"
 
 namespace binpick::core {
@@ -26,6 +30,15 @@ SegmentationConfig BracketConfig(const sim::BinModel& bin) {
   c.box_inside = {{-bin.inner_x / 2, -bin.inner_y / 2, 0}, {bin.inner_x / 2, bin.inner_y / 2, 1}};
   c.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
   return c;
+}
+
+// The cloud holds the pixels with a return in row order: their ground-truth part ids.
+std::vector<int> TruthOfEachPoint(const sim::SimulatedCell& cell, const DepthImage& image) {
+  std::vector<int> truth;
+  for (size_t i = 0; i < image.depth.size(); ++i) {
+    if (image.depth[i] > 0) truth.push_back(cell.last_frame().object[i]);
+  }
+  return truth;
 }
 
 TEST(Segmentation, SeparatesPartsRemovesTheBoxAndJudgesSize) {
@@ -63,11 +76,7 @@ TEST(Segmentation, SimulatedPilesGivePureSegments) {
     ASSERT_TRUE(cell->NewPile(seed).ok());
     const DepthImage image = cell->Capture().value();
     const std::vector<Eigen::Vector3f> cloud = DepthImageToCloud(image);
-    // the cloud holds the pixels with a return in row order: their ground-truth part ids
-    std::vector<int> truth;
-    for (size_t i = 0; i < image.depth.size(); ++i) {
-      if (image.depth[i] > 0) truth.push_back(cell->last_frame().object[i]);
-    }
+    const std::vector<int> truth = TruthOfEachPoint(*cell, image);
     ASSERT_EQ(truth.size(), cloud.size());
     for (const Segment& s : SegmentCloud(cloud, BracketConfig(config.bin))) {
       if (!s.part_sized) continue;
@@ -82,6 +91,166 @@ TEST(Segmentation, SimulatedPilesGivePureSegments) {
   // measured: 34 part-sized segments in these five piles, every one at least 90 % one part
   EXPECT_GE(part_sized, 25);
   EXPECT_GE(pure, part_sized * 95 / 100);
+}
+
+// A camera 0.6 m above the origin looking straight down.
+Pose DownCamera() {
+  Pose X_WC = Pose::Identity();
+  X_WC.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  X_WC.translation() = Eigen::Vector3d(0, 0, 0.6);
+  return X_WC;
+}
+
+Pose At(double x, double y, double z, double yaw = 0) {
+  Pose X = Pose::Identity();
+  X.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  X.translation() = Eigen::Vector3d(x, y, z);
+  return X;
+}
+
+// The scene seen by the sensor model from 0.6 m above, noise drawn from `seed`.
+DepthFrame RenderFromAbove(const std::vector<PlacedMesh>& scene, uint64_t seed) {
+  DepthSensorModel sensor;
+  Rng rng(seed);
+  return RenderDepth(sensor, DownCamera(), scene, &rng);
+}
+
+// Segmentation of bracket-sized parts on a floor at z = 0, without walls.
+SegmentationConfig FloorConfig() {
+  SegmentationConfig config;
+  config.box_inside = {{-0.14, -0.14, 0.0}, {0.14, 0.14, 1}};
+  config.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  return config;
+}
+
+// The segment each object's pixels mostly fall in, and how many of them; -1 when none.
+std::map<int, std::pair<int, int>> SegmentOfEachObject(const DepthFrame& frame,
+                                                       const std::vector<Segment>& segments) {
+  std::vector<int> object;  // per cloud point
+  for (size_t i = 0; i < frame.image.depth.size(); ++i) {
+    if (frame.image.depth[i] > 0) object.push_back(frame.object[i]);
+  }
+  std::map<int, std::map<int, int>> votes;
+  for (size_t s = 0; s < segments.size(); ++s) {
+    for (const int i : segments[s].indices) ++votes[object[static_cast<size_t>(i)]][static_cast<int>(s)];
+  }
+  std::map<int, std::pair<int, int>> out;
+  for (const auto& [id, by_segment] : votes) {
+    std::pair<int, int> best{-1, 0};
+    for (const auto& [s, n] : by_segment) {
+      if (n > best.second) best = {s, n};
+    }
+    out[id] = best;
+  }
+  return out;
+}
+
+TEST(SegmentFrame, SplitsPartsAtDepthStepsAndNarrowGaps) {
+  // two plates touching side by side, one 8 mm higher than the other (a depth step), and two
+  // blocks touching at the same height with a 1 mm gap between them
+  const TriangleMesh low = MakeBoxMesh({0.05, 0.03, 0.008});
+  const TriangleMesh high = MakeBoxMesh({0.05, 0.03, 0.016});
+  const TriangleMesh block = MakeBoxMesh({0.04, 0.03, 0.02});
+  const TriangleMesh floor = MakeBoxMesh({0.3, 0.3, 0.01});
+  const std::vector<PlacedMesh> scene = {
+      {&floor, At(0, 0, -0.005), -1},
+      {&low, At(-0.025, -0.04, 0.004), 0},
+      {&high, At(-0.025, -0.01, 0.008), 1},  // touches plate 0 along y = -0.025
+      {&block, At(0.03, 0.04, 0.01), 2},
+      {&block, At(0.071, 0.04, 0.01), 3},    // 1 mm from block 2
+  };
+  const DepthFrame frame = RenderFromAbove(scene, 11);
+  const SegmentationConfig config = FloorConfig();
+
+  const std::vector<Segment> by_frame = SegmentFrame(frame.image, config);
+  const auto where = SegmentOfEachObject(frame, by_frame);
+  ASSERT_EQ(where.count(0) + where.count(1) + where.count(2) + where.count(3), 4u);
+  // each object mostly in a segment of its own
+  std::set<int> segments_used;
+  for (int id = 0; id < 4; ++id) {
+    EXPECT_GE(where.at(id).first, 0) << "object " << id;
+    segments_used.insert(where.at(id).first);
+  }
+  EXPECT_EQ(segments_used.size(), 4u);
+  // the plates' segments are nearly all of their pixels, and part-sized
+  for (int id : {0, 1}) {
+    const Segment& s = by_frame[static_cast<size_t>(where.at(id).first)];
+    EXPECT_GE(where.at(id).second, 0.9 * static_cast<double>(s.indices.size())) << id;
+    EXPECT_TRUE(s.part_sized) << id;
+  }
+  // the cloud's clustering, 3 mm between neighbours, merges the blocks 1 mm apart
+  const std::vector<Segment> by_cloud = SegmentCloud(DepthImageToCloud(frame.image), config);
+  const auto merged = SegmentOfEachObject(frame, by_cloud);
+  EXPECT_EQ(merged.at(2).first, merged.at(3).first);
+
+  SegmentationConfig bad = config;
+  bad.smooth_angle = 2;
+  try {
+    (void)SegmentFrame(frame.image, bad);
+    FAIL() << "a smooth angle of 2 rad was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("smooth_angle"), std::string::npos) << e.what();
+  }
+}
+
+TEST(SegmentFrame, KeepsAnLBracketOnItsSideWhole) {
+  // an L-bracket lying on its side shows one L-shaped face: one segment, indices into the cloud
+  const PartModel bracket = MakeBuiltInPart("l_bracket");
+  Pose on_side = At(0, 0, 0.015);
+  on_side.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const TriangleMesh floor = MakeBoxMesh({0.3, 0.3, 0.01});
+  const std::vector<PlacedMesh> scene = {{&floor, At(0, 0, -0.005), -1},
+                                         {&bracket.mesh, on_side, 0}};
+  const DepthFrame frame = RenderFromAbove(scene, 12);
+  const SegmentationConfig config = FloorConfig();
+  const std::vector<Segment> segments = SegmentFrame(frame.image, config);
+  const auto cloud = DepthImageToCloud(frame.image);
+  ASSERT_EQ(segments.size(), 1u);
+  EXPECT_TRUE(segments[0].part_sized);
+  const auto where = SegmentOfEachObject(frame, segments);
+  EXPECT_EQ(where.at(0).second, static_cast<int>(segments[0].indices.size()));
+  for (const int i : segments[0].indices) {
+    EXPECT_GT(cloud[static_cast<size_t>(i)].z(), 0.02f);  // the L face, 30 mm up; no floor
+  }
+}
+
+TEST(SegmentFrame, SimulatedPilesGiveMorePartsTheirOwnSegment) {
+  sim::CellConfig config;
+  config.part = MakeBuiltInPart("l_bracket");
+  auto cell = std::move(sim::SimulatedCell::Create(config)).value();
+  int own_by_frame = 0, own_by_cloud = 0, part_sized = 0, pure = 0;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    ASSERT_TRUE(cell->NewPile(seed).ok());
+    const DepthImage image = cell->Capture().value();
+    const std::vector<Eigen::Vector3f> cloud = DepthImageToCloud(image);
+    const std::vector<int> truth = TruthOfEachPoint(*cell, image);
+    const std::vector<double> visible = cell->VisibleFractions();
+    auto own = [&](const std::vector<Segment>& segments, bool count_pure) {
+      std::set<int> parts;  // the majority part of each pure part-sized segment
+      for (const Segment& s : segments) {
+        if (!s.part_sized) continue;
+        std::map<int, int> count;
+        for (int i : s.indices) ++count[truth[static_cast<size_t>(i)]];
+        int best = -1, n = 0;
+        for (const auto& [id, c] : count) {
+          if (id >= 0 && c > n) best = id, n = c;
+        }
+        const bool is_pure = n >= 0.9 * static_cast<double>(s.indices.size());
+        if (count_pure) part_sized += 1, pure += is_pure;
+        if (is_pure) parts.insert(best);
+      }
+      int k = 0;
+      for (const int id : parts) k += visible[static_cast<size_t>(id)] >= 0.5;
+      return k;
+    };
+    own_by_frame += own(SegmentFrame(image, BracketConfig(config.bin)), true);
+    own_by_cloud += own(SegmentCloud(cloud, BracketConfig(config.bin)), false);
+  }
+  // measured: of the half-visible parts in these five piles, 28 have a pure part-sized
+  // segment of their own from the frame, 18 from the cloud; 52 of the frame's 54 part-sized
+  // segments are pure
+  EXPECT_GE(own_by_frame, own_by_cloud + 5);
+  EXPECT_GE(pure, part_sized * 90 / 100);
 }
 
 }  // namespace
