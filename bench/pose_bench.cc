@@ -40,9 +40,9 @@ double Median(std::vector<double> v) {
 }
 
 void Colour(int id, uint8_t* px) {
-  static const uint8_t k[][3] = {{230, 25, 75},  {60, 180, 75},  {255, 225, 25}, {0, 130, 200},
-                                 {245, 130, 48}, {145, 30, 180}, {70, 240, 240}, {240, 50, 230},
-                                 {210, 245, 60}, {250, 190, 212}, {0, 128, 128}, {170, 110, 40}};
+  static const uint8_t k[][3] = {{230, 25, 75},  {60, 180, 75},   {255, 225, 25}, {0, 130, 200},
+                                 {245, 130, 48}, {145, 30, 180},  {70, 240, 240}, {240, 50, 230},
+                                 {210, 245, 60}, {250, 190, 212}, {0, 128, 128},  {170, 110, 40}};
   const auto* c = k[static_cast<size_t>(id) % 12];
   px[0] = c[0];
   px[1] = c[1];
@@ -135,9 +135,12 @@ int main(int argc_in, char** argv_in) {
   if (argc > 3) pose_config.sphere_subdivisions = std::atoi(argv[3]);
   pose_config.frame_ranking = by_frame;
   if (const char* e = std::getenv("BP_FLIP")) pose_config.flipped = std::atoi(e);
-  if (const char* e = std::getenv("BP_MAXV")) pose_config.max_violations = pose_config.frame_max_violations = std::atof(e);
-  if (const char* e = std::getenv("BP_REFINED")) pose_config.refined = pose_config.frame_refined = std::atoi(e);
-  if (const char* e = std::getenv("BP_NEAREST")) pose_config.nearest_views = pose_config.frame_nearest_views = std::atoi(e);
+  if (const char* e = std::getenv("BP_MAXV"))
+    pose_config.max_violations = pose_config.frame_max_violations = std::atof(e);
+  if (const char* e = std::getenv("BP_REFINED"))
+    pose_config.refined = pose_config.frame_refined = std::atoi(e);
+  if (const char* e = std::getenv("BP_NEAREST"))
+    pose_config.nearest_views = pose_config.frame_nearest_views = std::atoi(e);
   if (const char* e = std::getenv("BP_RANKED")) pose_config.frame_ranked = std::atoi(e);
   if (const char* e = std::getenv("BP_ROUNDS")) pose_config.scene_rounds = std::atoi(e);
   if (const char* e = std::getenv("BP_AMB")) pose_config.ambiguity_fraction = std::atof(e);
@@ -184,9 +187,8 @@ int main(int argc_in, char** argv_in) {
     const std::vector<core::Pose> poses = cell->PartPoses();
 
     auto s0 = Clock::now();
-    const std::vector<core::Segment> segments = by_frame
-                                                     ? core::SegmentFrame(image, seg_config)
-                                                     : core::SegmentCloud(cloud, seg_config);
+    const std::vector<core::Segment> segments =
+        by_frame ? core::SegmentFrame(image, seg_config) : core::SegmentCloud(cloud, seg_config);
     segment_s.push_back(Seconds(s0));
     s0 = Clock::now();
     const auto estimated = estimator.EstimateSegments(image, cloud, segments);
@@ -221,10 +223,11 @@ int main(int argc_in, char** argv_in) {
             "pile %d segment %zu: part %d (%d of %zu points, %.0f %% visible): error norm "
             "%.2f mm, inliers %.2f, violations %.2f, %s%s -> %.1f mm %.1f deg from truth\n",
             p, s, part,
-            static_cast<int>(std::count_if(segments[s].indices.begin(), segments[s].indices.end(),
-                                           [&](int i) { return truth[static_cast<size_t>(i)] == part; })),
-            segments[s].indices.size(), 100 * visible[part],
-            1000 * estimated[s]->error, estimated[s]->inlier_fraction, estimated[s]->violations,
+            static_cast<int>(
+                std::count_if(segments[s].indices.begin(), segments[s].indices.end(),
+                              [&](int i) { return truth[static_cast<size_t>(i)] == part; })),
+            segments[s].indices.size(), 100 * visible[part], 1000 * estimated[s]->error,
+            estimated[s]->inlier_fraction, estimated[s]->violations,
             estimated[s]->accepted ? "accepted" : "rejected",
             estimated[s]->ambiguous ? " (ambiguous)" : "", 1000 * err.translation,
             err.rotation * 180 / M_PI);
@@ -232,9 +235,10 @@ int main(int argc_in, char** argv_in) {
         for (const int i : segments[s].indices) seg_points.push_back(cloud[static_cast<size_t>(i)]);
         const core::PoseEstimate at_truth =
             estimator.Evaluate(seg_points, poses[static_cast<size_t>(part)], &image);
-        std::printf("    explained %d through %d; at the truth: explained %d through %d, error %.2f mm\n",
-                    estimated[s]->explained_pixels, estimated[s]->through_pixels,
-                    at_truth.explained_pixels, at_truth.through_pixels, 1000 * at_truth.error);
+        std::printf(
+            "    explained %d through %d; at the truth: explained %d through %d, error %.2f mm\n",
+            estimated[s]->explained_pixels, estimated[s]->through_pixels, at_truth.explained_pixels,
+            at_truth.through_pixels, 1000 * at_truth.error);
       }
       ambiguous += estimated[s]->ambiguous;
       if (estimated[s]->accepted) {
@@ -253,8 +257,8 @@ int main(int argc_in, char** argv_in) {
       with_segment += segmented.count(static_cast<int>(i)) > 0;
     }
   }
-  std::printf("\n%s, %d piles of 9 (seeds 5000..%d), %d views, 2 threads, %s:\n",
-              part_name.c_str(), piles, 5000 + piles - 1, estimator.num_views(),
+  std::printf("\n%s, %d piles of 9 (seeds 5000..%d), %d views, 2 threads, %s:\n", part_name.c_str(),
+              piles, 5000 + piles - 1, estimator.num_views(),
               by_frame ? "SegmentFrame + frame ranking" : "SegmentCloud + segment ranking");
   std::printf("  parts at least half visible:            %d\n", half_visible);
   std::printf("  of them with an accepted estimate within 5 mm and 5 deg: %d (%.1f %%)\n", found,

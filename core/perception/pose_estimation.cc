@@ -18,7 +18,6 @@
 #include <tbb/parallel_for.h>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
-#include <Eigen/LU>
 
 #include "core/depth_sensor.h"
 #include "core/error.h"
@@ -54,17 +53,22 @@ void PoseEstimationConfig::Validate() const {
   BINPICK_THROW_UNLESS(model_points >= 100,
                        "pose estimation model_points " << model_points << " must be >= 100");
   BINPICK_THROW_UNLESS(max_error > 0, "pose estimation max_error " << max_error << " must be > 0");
-  BINPICK_THROW_UNLESS(explain_tolerance > 0, "pose estimation explain_tolerance "
-                                                  << explain_tolerance << " must be > 0");
-  BINPICK_THROW_UNLESS(frame_ranked >= 1 && frame_refined >= 1 && frame_nearest_views >= 1 && scene_rounds >= 0 &&
-                           flipped >= 0,
-                       "pose estimation frame_ranked " << frame_ranked << ", frame_refined "
-                                                       << frame_refined << " must be >= 1 and "
-                                                       << "scene_rounds " << scene_rounds
-                                                       << ", flipped " << flipped << " >= 0");
-  BINPICK_THROW_UNLESS(frame_max_violations >= 0 && frame_max_violations <= 1,
-                       "pose estimation frame_max_violations " << frame_max_violations
-                                                               << " must be in [0, 1]");
+  BINPICK_THROW_UNLESS(explain_tolerance > 0,
+                       "pose estimation explain_tolerance " << explain_tolerance << " must be > 0");
+  for (const auto& [name, value] : {std::pair<const char*, int>{"frame_ranked", frame_ranked},
+                                    {"frame_refined", frame_refined},
+                                    {"frame_nearest_views", frame_nearest_views}}) {
+    BINPICK_THROW_UNLESS(value >= 1, "pose estimation " << name << " " << value << " must be >= 1");
+  }
+  BINPICK_THROW_UNLESS(scene_rounds >= 0 && flipped >= 0, "pose estimation scene_rounds "
+                                                              << scene_rounds << " and flipped "
+                                                              << flipped << " must be >= 0");
+  BINPICK_THROW_UNLESS(
+      frame_min_inliers >= 0 && frame_min_inliers <= 1,
+      "pose estimation frame_min_inliers " << frame_min_inliers << " must be in [0, 1]");
+  BINPICK_THROW_UNLESS(
+      frame_max_violations >= 0 && frame_max_violations <= 1,
+      "pose estimation frame_max_violations " << frame_max_violations << " must be in [0, 1]");
 }
 
 PoseError ComparePoses(const Pose& X_WO_estimate, const Pose& X_WO_true,
@@ -352,11 +356,13 @@ double Violations(const TriangleMesh& mesh, const PoseEstimationConfig& cfg,
 // `explain_tolerance`), seen through (the camera saw more than see_through behind it: the part
 // cannot be there), or occluded / without a return (neutral).
 struct Explanation {
-  int footprint = 0;                 // pixels the model covers
-  int through = 0;                   // of them, seen through
-  std::vector<int> pixels;           // explained pixels (row-major index into the frame)
-  std::vector<Vector3f> points_W;    // their points
-  double Violations() const { return footprint > 0 ? through / static_cast<double>(footprint) : 1.0; }
+  int footprint = 0;               // pixels the model covers
+  int through = 0;                 // of them, seen through
+  std::vector<int> pixels;         // explained pixels (row-major index into the frame)
+  std::vector<Vector3f> points_W;  // their points
+  double Violations() const {
+    return footprint > 0 ? through / static_cast<double>(footprint) : 1.0;
+  }
   // explained pixels less the seen-through ones, weighted: what a pose is ranked by
   double Score(double through_weight) const {
     return static_cast<double>(pixels.size()) - through_weight * through;
@@ -510,7 +516,8 @@ struct PoseEstimator::Impl {
     samples.clear();
     for (const pcl::PointXYZ& p : *model_xyz) samples.emplace_back(p.x, p.y, p.z);
     grid_lo = bounds.lo.cast<float>() - Vector3f::Constant(kGridMargin);
-    const Vector3f size = (bounds.hi - bounds.lo).cast<float>() + Vector3f::Constant(2 * kGridMargin);
+    const Vector3f size =
+        (bounds.hi - bounds.lo).cast<float>() + Vector3f::Constant(2 * kGridMargin);
     for (int a = 0; a < 3; ++a) grid_n[a] = static_cast<int>(std::ceil(size[a] / kGridCell)) + 1;
     grid.assign(static_cast<size_t>(grid_n.prod()), -1);
     tbb::parallel_for(0, grid_n.z(), [&](int z) {
@@ -631,8 +638,8 @@ PoseEstimator::PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationCon
       v = 1 - v;
     }
     const Vector3d p = a + u * (b - a) + v * (c - a);
-    m.model_xyz->push_back(
-        pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
+    m.model_xyz->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                         static_cast<float>(p.z())));
   }
   m.model_tree.setInputCloud(m.model_xyz);
   m.BuildGrid();
@@ -703,10 +710,10 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     }
     ranked.emplace_back(best, static_cast<int>(v));
   }
-  const size_t k = std::min<size_t>(
-      ranked.size(), static_cast<size_t>(frame != nullptr && cfg.frame_ranking
-                                              ? cfg.frame_nearest_views
-                                              : cfg.nearest_views));
+  const size_t k =
+      std::min<size_t>(ranked.size(), static_cast<size_t>(frame != nullptr && cfg.frame_ranking
+                                                              ? cfg.frame_nearest_views
+                                                              : cfg.nearest_views));
   std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(k), ranked.end());
 
   // hypotheses: each near view at each CRH roll peak, scored by the clipped mean squared
@@ -789,8 +796,8 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     hypotheses.resize(std::min(hypotheses.size(), static_cast<size_t>(cfg.frame_ranked)));
     for (Hypothesis& h : hypotheses) {
       if (!std::isfinite(h.score)) continue;
-      h.score = -Explain(m.mesh, m.bounds, cfg, *frame, X_WC * h.X_CO, 2.0)
-                     .Score(cfg.through_weight);
+      h.score =
+          -Explain(m.mesh, m.bounds, cfg, *frame, X_WC * h.X_CO, 2.0).Score(cfg.through_weight);
     }
     std::stable_sort(hypotheses.begin(), hypotheses.end(),
                      [](const Hypothesis& a, const Hypothesis& b) { return a.score < b.score; });
@@ -802,7 +809,9 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
   best.hypotheses = static_cast<int>(hypotheses.size());
   // the best hypotheses that differ from each other (10° or 5 mm apart) are refined
   std::vector<size_t> chosen;
-  for (size_t h = 0; h < hypotheses.size() && static_cast<int>(chosen.size()) < (by_frame ? cfg.frame_refined : cfg.refined); ++h) {
+  for (size_t h = 0; h < hypotheses.size() &&
+                     static_cast<int>(chosen.size()) < (by_frame ? cfg.frame_refined : cfg.refined);
+       ++h) {
     if (!std::isfinite(hypotheses[h].score)) break;
     bool distinct = true;
     for (const size_t c : chosen) {
@@ -846,8 +855,8 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       const auto [X_OC, view] = starts[by_fit[f].second];
       // the segment's centroid in O stays where it is (its points stay on the face of the part
       // they were fitted to, turned), or the part's centre does (they move to another face)
-      for (const Vector3d& centre :
-           {Vector3d(X_OC * scene.centroid.cast<double>()), Vector3d(0.5 * (m.bounds.lo + m.bounds.hi))}) {
+      for (const Vector3d& centre : {Vector3d(X_OC * scene.centroid.cast<double>()),
+                                     Vector3d(0.5 * (m.bounds.lo + m.bounds.hi))}) {
         for (int axis = 0; axis < 3; ++axis) {
           Pose flip = Pose::Identity();  // in O, about the axis through the centre
           flip.linear() = Eigen::AngleAxisd(M_PI, Vector3d::Unit(axis)).toRotationMatrix();
@@ -952,9 +961,8 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
     if (frame.depth[i] > 0) pixel_of.push_back(static_cast<int>(i));
   }
   BINPICK_THROW_UNLESS(pixel_of.size() == cloud_W.size(),
-                       "EstimateSegments: the cloud has " << cloud_W.size()
-                                                          << " points, the frame " << pixel_of.size()
-                                                          << " returns");
+                       "EstimateSegments: the cloud has " << cloud_W.size() << " points, the frame "
+                                                          << pixel_of.size() << " returns");
   for (size_t s = 0; s < segments.size(); ++s) {
     for (const int i : segments[s].indices) {
       BINPICK_THROW_UNLESS(i >= 0 && static_cast<size_t>(i) < cloud_W.size(),
@@ -975,7 +983,8 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
   if (!m.config.frame_ranking) {
     // every part-sized segment on its own, all in parallel
     tbb::parallel_for(size_t{0}, segments.size(), [&](size_t s) {
-      if (segments[s].part_sized) out[s] = Estimate(points_of({static_cast<int>(s)}), frame.X_WC, &frame);
+      if (segments[s].part_sized)
+        out[s] = Estimate(points_of({static_cast<int>(s)}), frame.X_WC, &frame);
     });
     return out;
   }
@@ -996,7 +1005,8 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
   const int w = frame.camera.width, h = frame.camera.height;
   std::vector<int> label(frame.depth.size(), -1);
   for (size_t s = 0; s < segments.size(); ++s) {
-    for (const int i : segments[s].indices) label[static_cast<size_t>(pixel_of[static_cast<size_t>(i)])] = static_cast<int>(s);
+    for (const int i : segments[s].indices)
+      label[static_cast<size_t>(pixel_of[static_cast<size_t>(i)])] = static_cast<int>(s);
   }
   std::map<std::pair<int, int>, int> touching;  // pairs of segments: pixels within 3 px
   constexpr int kReach = 3;
@@ -1019,12 +1029,14 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
   };
   std::vector<Candidate> candidates;
   for (size_t s = 0; s < segments.size(); ++s) {
-    if (segments[s].part_sized) candidates.push_back({{static_cast<int>(s)}, segments[s].indices.size()});
+    if (segments[s].part_sized)
+      candidates.push_back({{static_cast<int>(s)}, segments[s].indices.size()});
   }
   for (const auto& [pair, contacts] : touching) {
     if (contacts < 5) continue;
     auto [a, b] = pair;
-    if (segments[static_cast<size_t>(b)].indices.size() > segments[static_cast<size_t>(a)].indices.size()) {
+    if (segments[static_cast<size_t>(b)].indices.size() >
+        segments[static_cast<size_t>(a)].indices.size()) {
       std::swap(a, b);
     }
     std::vector<int> indices = segments[static_cast<size_t>(a)].indices;
@@ -1047,7 +1059,8 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
   auto pixels_of = [&](const Candidate& c) {
     std::vector<int> pixels;
     for (const int s : c.segments) {
-      for (const int i : segments[static_cast<size_t>(s)].indices) pixels.push_back(pixel_of[static_cast<size_t>(i)]);
+      for (const int i : segments[static_cast<size_t>(s)].indices)
+        pixels.push_back(pixel_of[static_cast<size_t>(i)]);
     }
     return pixels;
   };
@@ -1076,7 +1089,8 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
     std::vector<std::vector<int>> explained(batch.size());
     tbb::parallel_for(size_t{0}, batch.size(), [&](size_t k) {
       estimates[k] = Estimate(points_of(batch[k]->segments), frame.X_WC, &frame, &explained[k]);
-      if (estimates[k] && batch[k]->segments.size() > 1) estimates[k]->joined = batch[k]->segments[1];
+      if (estimates[k] && batch[k]->segments.size() > 1)
+        estimates[k]->joined = batch[k]->segments[1];
     });
     for (size_t k = 0; k < batch.size(); ++k) {
       std::optional<PoseEstimate>& e = estimates[k];

@@ -63,19 +63,19 @@ struct PoseEstimationConfig {
   /// away, modulo `symmetry`) costs less than this more [m].
   double ambiguity_margin = 0.0004;
   /// Frame ranking (ours, beyond the paper; off by default, `binpick collect --perception frame`
-  /// turns it on, and the pipeline then segments by SegmentFrame): with the depth frame given, hypotheses and refined
-  /// poses are judged by the whole frame instead of the segment alone. A pixel of the model is
-  /// explained when the camera saw its surface within `explain_tolerance`; the best
-  /// `frame_ranked` hypotheses (by the segment's points) are ranked again by explained pixels −
-  /// through_weight × seen-through pixels (with twice the tolerances: they are coarse), the best
-  /// `frame_refined` are refined by ICP on the segment, then aligned again `scene_rounds` times
-  /// to every point of the frame they explain (a part seen in several segments, across a depth
-  /// step, is fitted to all of them), and the best by the same rank wins. It is accepted with at
-  /// most `frame_max_violations` of its pixels seen through, and is ambiguous when another pose,
+  /// turns it on, and the pipeline then segments by SegmentFrame): with the depth frame given,
+  /// hypotheses and refined poses are judged by the whole frame instead of the segment alone. A
+  /// pixel of the model is explained when the camera saw its surface within `explain_tolerance`;
+  /// the best `frame_ranked` hypotheses (by the segment's points) are ranked again by explained
+  /// pixels − through_weight × seen-through pixels (with twice the tolerances: they are coarse),
+  /// the best `frame_refined` are refined by ICP on the segment, then aligned again `scene_rounds`
+  /// times to every point of the frame they explain (a part seen in several segments, across a
+  /// depth step, is fitted to all of them), and the best by the same rank wins. It is accepted with
+  /// at most `frame_max_violations` of its pixels seen through, and is ambiguous when another pose,
   /// distinct modulo the symmetry, ranks within `ambiguity_fraction` of its explained pixels.
   bool frame_ranking = false;
   double explain_tolerance = 0.003;  ///< [m]
-  int frame_nearest_views = 60;  ///< nearest_views, with frame ranking
+  int frame_nearest_views = 60;      ///< nearest_views, with frame ranking
   int frame_ranked = 150;
   int frame_refined = 6;
   int scene_rounds = 2;
@@ -84,8 +84,9 @@ struct PoseEstimationConfig {
   double frame_min_inliers = 0.95;  ///< of the segment's points within 3 mm of the model
   double ambiguity_fraction = 0.03;
   /// With frame ranking, this many of the best refined poses are also tried turned half a turn
-  /// about each of the part's axes (x_O, y_O, z_O through its bounding box's centre): a face
-  /// seen alone fits several faces of the part. Each costs three more refinements.
+  /// about each of the part's axes (x_O, y_O, z_O), once through the segment's centroid and once
+  /// through the part's bounding-box centre: a face seen alone fits several faces of the part,
+  /// either way round. Each costs six more refinements.
   int flipped = 3;
   PartSymmetry symmetry;  ///< of the part: poses equal modulo it are not alternatives
   uint64_t seed = 1;      ///< of the model surface sampling
@@ -171,9 +172,8 @@ class PoseEstimator {
 
  private:
   // Estimate, and the frame pixels the estimate explains (with a frame).
-  std::optional<PoseEstimate> Estimate(std::span<const Eigen::Vector3f> points_W,
-                                       const Pose& X_WC, const DepthImage* frame,
-                                       std::vector<int>* pixels) const;
+  std::optional<PoseEstimate> Estimate(std::span<const Eigen::Vector3f> points_W, const Pose& X_WC,
+                                       const DepthImage* frame, std::vector<int>* pixels) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -7,11 +7,11 @@
 #include <map>
 #include <numeric>
 
-#include <Eigen/Eigenvalues>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/segmentation/extract_clusters.h>
+#include <Eigen/Eigenvalues>
 
 #include "core/error.h"
 
@@ -20,19 +20,20 @@ namespace binpick::core {
 void SegmentationConfig::Validate() const {
   BINPICK_THROW_UNLESS((box_inside.hi.array() > box_inside.lo.array()).all(),
                        "segmentation box_inside is empty");
-  BINPICK_THROW_UNLESS(box_margin >= 0, "segmentation box_margin " << box_margin << " must be >= 0");
+  BINPICK_THROW_UNLESS(box_margin >= 0,
+                       "segmentation box_margin " << box_margin << " must be >= 0");
   BINPICK_THROW_UNLESS(cluster_tolerance > 0,
                        "segmentation cluster_tolerance " << cluster_tolerance << " must be > 0");
-  BINPICK_THROW_UNLESS(min_points >= 1 && max_points >= min_points,
-                       "segmentation point limits [" << min_points << ", " << max_points
-                                                     << "] are empty");
+  BINPICK_THROW_UNLESS(
+      min_points >= 1 && max_points >= min_points,
+      "segmentation point limits [" << min_points << ", " << max_points << "] are empty");
   BINPICK_THROW_UNLESS((part_extents.array() > 0).all() && part_extents.x() >= part_extents.y() &&
                            part_extents.y() >= part_extents.z(),
                        "segmentation part_extents must be positive and sorted largest first, got "
                            << part_extents.transpose());
-  BINPICK_THROW_UNLESS(min_fraction > 0 && max_fraction >= min_fraction,
-                       "segmentation size fractions [" << min_fraction << ", " << max_fraction
-                                                       << "] are empty");
+  BINPICK_THROW_UNLESS(
+      min_fraction > 0 && max_fraction >= min_fraction,
+      "segmentation size fractions [" << min_fraction << ", " << max_fraction << "] are empty");
 }
 
 namespace {
@@ -137,12 +138,12 @@ struct UnionFind {
 
 std::vector<Segment> SegmentFrame(const DepthImage& frame, const SegmentationConfig& config) {
   config.Validate();
-  BINPICK_THROW_UNLESS(config.smooth_angle > 0 && config.smooth_angle < M_PI / 2,
-                       "segmentation smooth_angle " << config.smooth_angle
-                                                    << " must be in (0, pi/2) rad");
-  BINPICK_THROW_UNLESS(config.normal_window >= 1 && config.normal_window <= 5,
-                       "segmentation normal_window " << config.normal_window
-                                                     << " must be in [1, 5] px");
+  BINPICK_THROW_UNLESS(
+      config.smooth_angle > 0 && config.smooth_angle < M_PI / 2,
+      "segmentation smooth_angle " << config.smooth_angle << " must be in (0, pi/2) rad");
+  BINPICK_THROW_UNLESS(
+      config.normal_window >= 1 && config.normal_window <= 5,
+      "segmentation normal_window " << config.normal_window << " must be in [1, 5] px");
   const std::vector<Eigen::Vector3f> cloud_W = DepthImageToCloud(frame);  // validates the frame
   const PinholeCamera& cam = frame.camera;
   const int w = cam.width, h = cam.height;

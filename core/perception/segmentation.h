@@ -6,8 +6,8 @@
 
 #include <functional>
 #include <optional>
-#include <utility>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -22,9 +22,9 @@ struct SegmentationConfig {
   /// The inside of the box in W (its floor's top face at lo.z, its inner walls at lo/hi x, y);
   /// points outside it, or within `box_margin` of its floor or walls, are removed.
   Box box_inside;
-  double box_margin = 0.003;        ///< [m]
-  double cluster_tolerance = 0.003; ///< neighbour distance of Euclidean clustering [m]
-  int min_points = 100;             ///< smaller clusters are noise
+  double box_margin = 0.003;         ///< [m]
+  double cluster_tolerance = 0.003;  ///< neighbour distance of Euclidean clustering [m]
+  int min_points = 100;              ///< smaller clusters are noise
   int max_points = 200000;
   /// The part's bounding-box extents, sorted largest first [m].
   Eigen::Vector3d part_extents = Eigen::Vector3d::Zero();
@@ -41,14 +41,14 @@ struct SegmentationConfig {
   double smooth_angle = 0.45;  ///< [rad]
   /// Neighbours farther than this off each other's tangent plane are apart (a step) [m].
   double plane_tolerance = 0.0025;
-  int normal_window = 2;       ///< [px]
+  int normal_window = 2;  ///< [px]
   /// @throws std::invalid_argument naming the bad field.
   void Validate() const;
 };
 
 /// One cluster of the cloud.
 struct Segment {
-  std::vector<int> indices;  ///< into the input cloud
+  std::vector<int> indices;                            ///< into the input cloud
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< [m, W]
   Eigen::Vector3d extents = Eigen::Vector3d::Zero();   ///< along its principal axes, sorted [m]
   bool part_sized = false;  ///< its bounding box is similar in size to the part's
@@ -75,6 +75,7 @@ std::vector<Segment> SegmentFrame(const DepthImage& frame, const SegmentationCon
 /// The most frequent value of `label_of(i)` over the points `indices` (a segment's ground truth:
 /// the part most of its points belong to); the smallest such value on a tie, nullopt when
 /// `indices` is empty.
-std::optional<int> MajorityLabel(std::span<const int> indices, const std::function<int(int)>& label_of);
+std::optional<int> MajorityLabel(std::span<const int> indices,
+                                 const std::function<int(int)>& label_of);
 
 }  // namespace binpick::core

@@ -129,7 +129,8 @@ TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
   const std::vector<Pose> truths = IsolatedTruths();
   int k = 0, right = 0;
   for (const Pose& truth : truths) {
-    const auto [estimate, within] = EstimateAlone(*frame_estimator_, bracket_->mesh, truth, 100 + k++);
+    const auto [estimate, within] =
+        EstimateAlone(*frame_estimator_, bracket_->mesh, truth, 100 + k++);
     ASSERT_TRUE(estimate) << k;
     if (estimate->accepted) {
       EXPECT_TRUE(within) << "pose " << k;
@@ -271,7 +272,7 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
     score(SegmentFrame(image, seg), *frame_estimator_, frame_tally);
     score(SegmentCloud(cloud, seg), *estimator_, cloud_tally);
   }
-  // measured on these four piles: frame 13 right of 15 accepted, cloud 3 of 5
+  // measured on these four piles: frame 13 right of 15 accepted, cloud 2 of 4
   EXPECT_GE(frame_tally.right, cloud_tally.right + 5);
   EXPECT_LE(frame_tally.accepted - frame_tally.right, frame_tally.accepted / 4);
 }
@@ -303,14 +304,26 @@ TEST(TessellatedSphere, HasTheIcosphereVertexCounts) {
 }
 
 TEST(PoseEstimationConfig, RejectsBadValuesByName) {
+  auto expect_named = [](const PoseEstimationConfig& c, const std::string& name) {
+    try {
+      c.Validate();
+      ADD_FAILURE() << name << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  };
   PoseEstimationConfig c;
   c.max_error = 0;
-  try {
-    c.Validate();
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("max_error"), std::string::npos);
-  }
+  expect_named(c, "max_error");
+  c = PoseEstimationConfig{};
+  c.frame_refined = 0;
+  expect_named(c, "frame_refined");
+  c = PoseEstimationConfig{};
+  c.frame_max_violations = 1.5;
+  expect_named(c, "frame_max_violations");
+  c = PoseEstimationConfig{};
+  c.flipped = -1;
+  expect_named(c, "flipped");
 }
 
 }  // namespace

@@ -44,12 +44,12 @@ std::vector<int> TruthOfEachPoint(const sim::SimulatedCell& cell, const DepthIma
 TEST(Segmentation, SeparatesPartsRemovesTheBoxAndJudgesSize) {
   const sim::BinModel bin;
   std::vector<Eigen::Vector3f> cloud;
-  Grid(cloud, -0.085, 0.085, -0.07, 0.07, 0.0);       // the floor
-  Grid(cloud, -0.06, -0.01, -0.03, 0.0, 0.008);       // a plate 50 × 30 mm
-  Grid(cloud, 0.02, 0.06, 0.01, 0.04, 0.02);          // another 40 × 30 mm
-  Grid(cloud, -0.08, 0.08, 0.045, 0.065, 0.03);       // a long bar 160 × 20 mm: too long
-  Grid(cloud, 0.07, 0.072, -0.06, -0.058, 0.01);      // a speck of 9 points: noise
-  cloud.emplace_back(0.5, 0.5, 0.5);                  // outside the box
+  Grid(cloud, -0.085, 0.085, -0.07, 0.07, 0.0);   // the floor
+  Grid(cloud, -0.06, -0.01, -0.03, 0.0, 0.008);   // a plate 50 × 30 mm
+  Grid(cloud, 0.02, 0.06, 0.01, 0.04, 0.02);      // another 40 × 30 mm
+  Grid(cloud, -0.08, 0.08, 0.045, 0.065, 0.03);   // a long bar 160 × 20 mm: too long
+  Grid(cloud, 0.07, 0.072, -0.06, -0.058, 0.01);  // a speck of 9 points: noise
+  cloud.emplace_back(0.5, 0.5, 0.5);              // outside the box
   const std::vector<Segment> s = SegmentCloud(cloud, BracketConfig(bin));
   ASSERT_EQ(s.size(), 3u);
   // largest first: the bar (161 × 21), the 50 × 30 plate, the 40 × 30 plate
@@ -132,7 +132,8 @@ std::map<int, std::pair<int, int>> SegmentOfEachObject(const DepthFrame& frame,
   }
   std::map<int, std::map<int, int>> votes;
   for (size_t s = 0; s < segments.size(); ++s) {
-    for (const int i : segments[s].indices) ++votes[object[static_cast<size_t>(i)]][static_cast<int>(s)];
+    for (const int i : segments[s].indices)
+      ++votes[object[static_cast<size_t>(i)]][static_cast<int>(s)];
   }
   std::map<int, std::pair<int, int>> out;
   for (const auto& [id, by_segment] : votes) {
@@ -157,7 +158,7 @@ TEST(SegmentFrame, SplitsPartsAtDepthStepsAndNarrowGaps) {
       {&low, At(-0.025, -0.04, 0.004), 0},
       {&high, At(-0.025, -0.01, 0.008), 1},  // touches plate 0 along y = -0.025
       {&block, At(0.03, 0.04, 0.01), 2},
-      {&block, At(0.071, 0.04, 0.01), 3},    // 1 mm from block 2
+      {&block, At(0.071, 0.04, 0.01), 3},  // 1 mm from block 2
   };
   const DepthFrame frame = RenderFromAbove(scene, 11);
   const SegmentationConfig config = FloorConfig();
