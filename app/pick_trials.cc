@@ -72,10 +72,7 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
 
   // ground truth of each segment: the part most of its points belong to (cloud order = the
   // frame's valid pixels in row order)
-  std::vector<int> pixel_of_point;
-  for (size_t i = 0; i < frame.value().depth.size(); ++i) {
-    if (frame.value().depth[i] > 0) pixel_of_point.push_back(static_cast<int>(i));
-  }
+  const std::vector<int> pixel_of_point = core::CloudPixels(frame.value());
   std::vector<int> segment_part(d.segments.size(), -1);
   for (size_t s = 0; s < d.segments.size(); ++s) {
     storage::SegmentRecord g;

@@ -57,10 +57,7 @@ void DumpPile(const std::string& dir, int pile, const core::DepthImage& image,
               const std::vector<std::optional<core::PoseEstimate>>& estimated) {
   const int w = image.camera.width, h = image.camera.height;
   render::Image out = render::Image::Filled(2 * w, h, 0, 0, 0);
-  std::vector<int> pixel_of;  // cloud index -> pixel
-  for (size_t i = 0; i < image.depth.size(); ++i) {
-    if (image.depth[i] > 0) pixel_of.push_back(static_cast<int>(i));
-  }
+  const std::vector<int> pixel_of = core::CloudPixels(image);
   for (size_t i = 0; i < object.size(); ++i) {
     const int x = static_cast<int>(i) % w, y = static_cast<int>(i) / w;
     if (image.depth[i] == 0) continue;

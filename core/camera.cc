@@ -45,4 +45,12 @@ std::vector<Eigen::Vector3f> DepthImageToCloud(const DepthImage& image) {
   return out;
 }
 
+std::vector<int> CloudPixels(const DepthImage& image) {
+  std::vector<int> out;
+  for (size_t i = 0; i < image.depth.size(); ++i) {
+    if (image.depth[i] > 0) out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
+
 }  // namespace binpick::core

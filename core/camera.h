@@ -40,4 +40,7 @@ struct DepthImage {
 /// @throws std::invalid_argument if the image is invalid.
 std::vector<Eigen::Vector3f> DepthImageToCloud(const DepthImage& image);
 
+/// The pixel (row-major index into `image.depth`) of each point of DepthImageToCloud(image).
+std::vector<int> CloudPixels(const DepthImage& image);
+
 }  // namespace binpick::core

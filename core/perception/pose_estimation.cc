@@ -710,10 +710,10 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     }
     ranked.emplace_back(best, static_cast<int>(v));
   }
-  const size_t k =
-      std::min<size_t>(ranked.size(), static_cast<size_t>(frame != nullptr && cfg.frame_ranking
-                                                              ? cfg.frame_nearest_views
-                                                              : cfg.nearest_views));
+  const bool by_frame = frame != nullptr && cfg.frame_ranking;
+  const size_t k = std::min<size_t>(
+      ranked.size(),
+      static_cast<size_t>(by_frame ? cfg.frame_nearest_views : cfg.nearest_views));
   std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(k), ranked.end());
 
   // hypotheses: each near view at each CRH roll peak, scored by the clipped mean squared
@@ -787,7 +787,6 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       }
     }
   }
-  const bool by_frame = frame != nullptr && cfg.frame_ranking;
   std::stable_sort(hypotheses.begin(), hypotheses.end(),
                    [](const Hypothesis& a, const Hypothesis& b) { return a.score < b.score; });
   if (by_frame) {
@@ -955,11 +954,7 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
     std::span<const Segment> segments) const {
   const Impl& m = *impl_;
   std::vector<std::optional<PoseEstimate>> out(segments.size());
-  std::vector<int> pixel_of;  // cloud index -> pixel
-  pixel_of.reserve(cloud_W.size());
-  for (size_t i = 0; i < frame.depth.size(); ++i) {
-    if (frame.depth[i] > 0) pixel_of.push_back(static_cast<int>(i));
-  }
+  const std::vector<int> pixel_of = CloudPixels(frame);  // cloud index -> pixel
   BINPICK_THROW_UNLESS(pixel_of.size() == cloud_W.size(),
                        "EstimateSegments: the cloud has " << cloud_W.size() << " points, the frame "
                                                           << pixel_of.size() << " returns");
