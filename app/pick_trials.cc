@@ -59,7 +59,10 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   r.source = storage::TrialSource::kSimulated;
   r.source_detail = std::string("simulated cell, ") +
                     (mode.training ? "training mode" : "discriminator mode") +
-                    "; poses: CVFH/CRH + ICP estimates, gated (docs/perception.md)";
+                    (pipeline_->config().pose.frame_ranking
+                         ? "; frame perception: SegmentFrame, poses judged by the frame"
+                         : "; cloud perception: SegmentCloud, poses judged by their segment") +
+                    "; CVFH/CRH + ICP estimates, gated (docs/perception.md)";
   r.seed = *pile_seed_;
   r.pile_seed = *pile_seed_;
   r.pile_pick = pile_pick_++;

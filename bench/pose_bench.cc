@@ -1,13 +1,18 @@
 // Pose estimation against the simulated cell's ground truth (figures in docs/performance.md):
 // piles are dropped, captured and segmented; every part-sized segment gets a CVFH/CRH + ICP
 // estimate; each segment is matched to the part most of its points belong to (per-pixel ground
-// truth). Reported: the fraction of the parts at least half visible whose accepted estimate is
-// within 5 mm and 5° (modulo the part's symmetry), the rate of accepted wrong poses, and the
-// time of each stage.
+// truth), and each estimate is right when it is within 5 mm and 5° (modulo the part's symmetry)
+// of that part or of any other (a segment mostly of one part can give its neighbour's pose).
+// Reported: the fraction of the parts at least half visible with a right accepted estimate,
+// the rate of accepted wrong poses, and the time of each stage.
 //   build/bench/binpick_pose_bench [PILES] [PART] [SUBDIVISIONS] [-v [DIR]] [--frame]
 // -v prints every segment's estimate against the truth (and, with DIR, writes a picture of each
 // pile: its pixels by true part, and by segment); --frame segments the depth frame
 // (SegmentFrame) and judges poses by the whole frame (PoseEstimationConfig::frame_ranking).
+// For sweeps, the environment overrides configuration fields: BP_FLIP (flipped), BP_REFINED
+// (refined and frame_refined), BP_NEAREST (nearest views), BP_MAXV (the violation gates),
+// BP_RANKED (frame_ranked), BP_ROUNDS (scene_rounds), BP_AMB (ambiguity_fraction), BP_POLISH
+// (frame_polished); BP_POSES=1 with -v prints each estimate's and its truth's pose matrices.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -16,6 +21,8 @@
 #include <optional>
 #include <string>
 #include <vector>
+
+#include <Eigen/Geometry>
 
 #include "core/camera.h"
 #include "core/part_model.h"
@@ -141,6 +148,7 @@ int main(int argc_in, char** argv_in) {
   if (const char* e = std::getenv("BP_RANKED")) pose_config.frame_ranked = std::atoi(e);
   if (const char* e = std::getenv("BP_ROUNDS")) pose_config.scene_rounds = std::atoi(e);
   if (const char* e = std::getenv("BP_AMB")) pose_config.ambiguity_fraction = std::atof(e);
+  if (const char* e = std::getenv("BP_POLISH")) pose_config.frame_polished = std::atoi(e);
   const bool verbose = argc > 4 && std::string(argv[4]) == "-v";
   const std::string dump = argc > 5 ? argv[5] : "";
   core::PartSymmetry symmetry;
@@ -166,7 +174,7 @@ int main(int argc_in, char** argv_in) {
 
   const double tol_t = 0.005, tol_r = 5 * M_PI / 180;
   int half_visible = 0, found = 0, accepted = 0, accepted_wrong = 0, estimates = 0;
-  int rejected_right = 0, ambiguous = 0, with_segment = 0;
+  int rejected_right = 0, ambiguous = 0, with_segment = 0, right_other = 0;
   std::vector<double> segment_s, estimate_s, per_segment_s, t_err, r_err;
   for (int p = 0; p < piles; ++p) {
     if (auto pile = cell->NewPile(5000 + p); !pile) {
@@ -195,23 +203,43 @@ int main(int argc_in, char** argv_in) {
     std::map<int, bool> right_for_part;  // part → an accepted estimate within tolerance
     std::map<int, bool> segmented;       // part → the majority of a part-sized segment
     for (size_t s = 0; s < segments.size(); ++s) {
-      if (!segments[s].part_sized) continue;
+      if (!segments[s].part_sized) {
+        if (verbose && segments[s].indices.size() >= 200) {
+          const int part = core::MajorityLabel(segments[s].indices, [&](int i) {
+                             return truth[static_cast<size_t>(i)];
+                           }).value_or(-1);
+          std::printf(
+              "pile %d segment %zu (%zu points, majority part %d): not part-sized, "
+              "extents %.1f %.1f %.1f mm\n",
+              p, s, segments[s].indices.size(), part, 1000 * segments[s].extents.x(),
+              1000 * segments[s].extents.y(), 1000 * segments[s].extents.z());
+        }
+        continue;
+      }
       ++sized;
       if (!estimated[s]) continue;
       ++estimates;
       const int part = core::MajorityLabel(segments[s].indices, [&](int i) {
                          return truth[static_cast<size_t>(i)];
                        }).value_or(-1);
-      bool right = false;
       if (part >= 0) segmented[part] = true;
-      if (part >= 0) {
-        const core::PoseError err =
-            core::ComparePoses(estimated[s]->X_WO, poses[static_cast<size_t>(part)], symmetry);
-        right = err.translation <= tol_t && err.rotation <= tol_r;
-        if (estimated[s]->accepted) {
-          t_err.push_back(err.translation);
-          r_err.push_back(err.rotation);
+      // the part the estimate is right for: the segment's majority part, or another (a segment
+      // mostly of one part can give the pose of its neighbour, seen in the rest of the frame)
+      int right_part = -1;
+      for (size_t q = 0; q < poses.size(); ++q) {
+        const core::PoseError err = core::ComparePoses(estimated[s]->X_WO, poses[q], symmetry);
+        if (err.translation <= tol_t && err.rotation <= tol_r &&
+            (right_part < 0 || static_cast<int>(q) == part)) {
+          right_part = static_cast<int>(q);
         }
+      }
+      const bool right = right_part >= 0;
+      if (right && right_part != part) ++right_other;
+      if (right && estimated[s]->accepted) {
+        const core::PoseError err = core::ComparePoses(
+            estimated[s]->X_WO, poses[static_cast<size_t>(right_part)], symmetry);
+        t_err.push_back(err.translation);
+        r_err.push_back(err.rotation);
       }
       if (verbose && part >= 0) {
         const core::PoseError err =
@@ -228,6 +256,17 @@ int main(int argc_in, char** argv_in) {
             estimated[s]->accepted ? "accepted" : "rejected",
             estimated[s]->ambiguous ? " (ambiguous)" : "", 1000 * err.translation,
             err.rotation * 180 / M_PI);
+        const Eigen::AngleAxisd rel(estimated[s]->X_WO.linear().transpose() *
+                                    poses[static_cast<size_t>(part)].linear());
+        std::printf("    relative rotation about (%.2f %.2f %.2f) in O\n", rel.axis().x(),
+                    rel.axis().y(), rel.axis().z());
+        if (std::getenv("BP_POSES")) {
+          const Eigen::Matrix4d a = estimated[s]->X_WO.matrix(),
+                                b = poses[static_cast<size_t>(part)].matrix();
+          for (int r = 0; r < 3; ++r)
+            std::printf("    est %7.3f %7.3f %7.3f %8.4f   true %7.3f %7.3f %7.3f %8.4f\n", a(r, 0),
+                        a(r, 1), a(r, 2), a(r, 3), b(r, 0), b(r, 1), b(r, 2), b(r, 3));
+        }
         std::vector<Eigen::Vector3f> seg_points;
         for (const int i : segments[s].indices) seg_points.push_back(cloud[static_cast<size_t>(i)]);
         const core::PoseEstimate at_truth =
@@ -241,7 +280,7 @@ int main(int argc_in, char** argv_in) {
       if (estimated[s]->accepted) {
         ++accepted;
         if (!right) ++accepted_wrong;
-        if (right && part >= 0) right_for_part[part] = true;
+        if (right) right_for_part[right_part] = true;
       } else if (right) {
         ++rejected_right;
       }
@@ -263,11 +302,13 @@ int main(int argc_in, char** argv_in) {
   std::printf("  of them the majority of a part-sized segment: %d\n", with_segment);
   std::printf("  estimates: %d, accepted (error <= %.3f m): %d\n", estimates, pose_config.max_error,
               accepted);
-  std::printf("  accepted but wrong (> 5 mm or > 5 deg, or not a part): %d (%.1f %% of accepted)\n",
-              accepted_wrong, 100.0 * accepted_wrong / std::max(1, accepted));
+  std::printf(
+      "  accepted but wrong (> 5 mm or > 5 deg from every part): %d (%.1f %% of accepted)\n",
+      accepted_wrong, 100.0 * accepted_wrong / std::max(1, accepted));
   std::printf("  rejected but right: %d (ambiguous: %d of the %d estimates)\n", rejected_right,
               ambiguous, estimates);
-  std::printf("  accepted error vs truth: median %.2f mm, %.2f deg\n", 1000 * Median(t_err),
+  std::printf("  right estimates of a part other than the segment's majority: %d\n", right_other);
+  std::printf("  accepted right, error vs truth: median %.2f mm, %.2f deg\n", 1000 * Median(t_err),
               180 / M_PI * Median(r_err));
   std::printf("  segmentation per pile:      median %.1f ms\n", 1000 * Median(segment_s));
   std::printf("  pose estimation per pile:   median %.1f ms (all part-sized segments)\n",

@@ -60,9 +60,11 @@ void PoseEstimationConfig::Validate() const {
                                     {"frame_nearest_views", frame_nearest_views}}) {
     BINPICK_THROW_UNLESS(value >= 1, "pose estimation " << name << " " << value << " must be >= 1");
   }
-  BINPICK_THROW_UNLESS(scene_rounds >= 0 && flipped >= 0, "pose estimation scene_rounds "
-                                                              << scene_rounds << " and flipped "
-                                                              << flipped << " must be >= 0");
+  for (const auto& [name, value] : {std::pair<const char*, int>{"scene_rounds", scene_rounds},
+                                    {"flipped", flipped},
+                                    {"frame_polished", frame_polished}}) {
+    BINPICK_THROW_UNLESS(value >= 0, "pose estimation " << name << " " << value << " must be >= 0");
+  }
   BINPICK_THROW_UNLESS(
       frame_min_inliers >= 0 && frame_min_inliers <= 1,
       "pose estimation frame_min_inliers " << frame_min_inliers << " must be in [0, 1]");
@@ -360,6 +362,7 @@ struct Explanation {
   int through = 0;                 // of them, seen through
   std::vector<int> pixels;         // explained pixels (row-major index into the frame)
   std::vector<Vector3f> points_W;  // their points
+  double soft = 0;  // the explained pixels weighted by 1 − (depth difference / tolerance)²
   double Violations() const {
     return footprint > 0 ? through / static_cast<double>(footprint) : 1.0;
   }
@@ -367,10 +370,13 @@ struct Explanation {
   double Score(double through_weight) const {
     return static_cast<double>(pixels.size()) - through_weight * through;
   }
+  // the same with the explained pixels weighted by how close they are: smooth in the pose
+  double SoftScore(double through_weight) const { return soft - through_weight * through; }
 };
 
 Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEstimationConfig& cfg,
-                    const DepthImage& image, const Pose& X_WO, double tolerance_scale = 1.0) {
+                    const DepthImage& image, const Pose& X_WO, double tolerance_scale = 1.0,
+                    bool collect = true) {
   Explanation e;
   const PinholeCamera& cam = image.camera;
   const Pose X_CO = image.X_WC.inverse() * X_WO;
@@ -406,7 +412,6 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
     if (a.z() <= 1e-3 || b.z() <= 1e-3 || c.z() <= 1e-3) continue;
     const Vector3d normal = (b - a).cross(c - a);
     if (normal.dot(a) >= 0) continue;  // a back face
-    const double normal_norm = normal.norm();
     double pu[3], pv[3], iz[3];
     const Vector3d* q[3] = {&a, &b, &c};
     for (int i = 0; i < 3; ++i) {
@@ -416,15 +421,38 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
     }
     const double area = (pu[1] - pu[0]) * (pv[2] - pv[0]) - (pu[2] - pu[0]) * (pv[1] - pv[0]);
     if (std::abs(area) < 1e-12) continue;
+    const double inv_area = 1.0 / area;
+    const double cos2_n2 = cos_limit * cos_limit * normal.squaredNorm();
     const int fu0 = std::max(0, static_cast<int>(std::ceil(std::min({pu[0], pu[1], pu[2]}))));
     const int fu1 = std::min(rw - 1, static_cast<int>(std::floor(std::max({pu[0], pu[1], pu[2]}))));
     const int fv0 = std::max(0, static_cast<int>(std::ceil(std::min({pv[0], pv[1], pv[2]}))));
     const int fv1 = std::min(rh - 1, static_cast<int>(std::floor(std::max({pv[0], pv[1], pv[2]}))));
     for (int v = fv0; v <= fv1; ++v) {
-      for (int u = fu0; u <= fu1; ++u) {
+      // the row's span inside the triangle: each weight is linear in u (w = (c + k u) / area),
+      // so its sign bounds u on one side; the exact test below stays for the span's ends
+      const double c0 = pu[1] * (pv[2] - v) - pu[2] * (pv[1] - v), k0 = pv[1] - pv[2];
+      const double c1 = pu[2] * (pv[0] - v) - pu[0] * (pv[2] - v), k1 = pv[2] - pv[0];
+      const double c2 = area - c0 - c1, k2 = -k0 - k1;
+      double lo = fu0, hi = fu1;
+      bool empty = false;
+      for (const auto& [ce, ke] : {std::pair{c0, k0}, std::pair{c1, k1}, std::pair{c2, k2}}) {
+        // (ce + ke u) * inv_area >= 0, with a pixel's slack
+        const double w_at0 = ce * inv_area, slope = ke * inv_area;
+        if (std::abs(slope) < 1e-12) {
+          if (w_at0 < -1e-9) empty = true;
+        } else if (slope > 0) {
+          lo = std::max(lo, -w_at0 / slope - 1);
+        } else {
+          hi = std::min(hi, -w_at0 / slope + 1);
+        }
+      }
+      if (empty || lo > hi) continue;
+      const int su0 = std::max(fu0, static_cast<int>(std::floor(lo)));
+      const int su1 = std::min(fu1, static_cast<int>(std::ceil(hi)));
+      for (int u = su0; u <= su1; ++u) {
         // barycentric weights of the pixel centre
-        const double w0 = ((pu[1] - u) * (pv[2] - v) - (pu[2] - u) * (pv[1] - v)) / area;
-        const double w1 = ((pu[2] - u) * (pv[0] - v) - (pu[0] - u) * (pv[2] - v)) / area;
+        const double w0 = ((pu[1] - u) * (pv[2] - v) - (pu[2] - u) * (pv[1] - v)) * inv_area;
+        const double w1 = ((pu[2] - u) * (pv[0] - v) - (pu[0] - u) * (pv[2] - v)) * inv_area;
         const double w2 = 1 - w0 - w1;
         if (w0 < -1e-9 || w1 < -1e-9 || w2 < -1e-9) continue;
         const auto z = static_cast<float>(1.0 / (w0 * iz[0] + w1 * iz[1] + w2 * iz[2]));
@@ -432,9 +460,8 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
         if (z >= zb) continue;
         const Vector3d dir((u + iu0 - cam.cx) / cam.fx, (v + iv0 - cam.cy) / cam.fy, 1.0);
         // beyond the grazing limit the sensor has no return: the nearer face hides nothing
-        zb = std::abs(normal.dot(dir)) >= cos_limit * normal_norm * dir.norm()
-                 ? z
-                 : -std::numeric_limits<float>::infinity();
+        const double nd = normal.dot(dir);
+        zb = nd * nd >= cos2_n2 * dir.squaredNorm() ? z : -std::numeric_limits<float>::infinity();
       }
     }
   }
@@ -455,6 +482,12 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
       if (dz > tolerance_scale * cfg.see_through) {
         ++e.through;
       } else if (std::abs(dz) <= tolerance_scale * cfg.explain_tolerance) {
+        const double r = dz / (tolerance_scale * cfg.explain_tolerance);
+        e.soft += 1 - r * r;
+        if (!collect) {
+          e.pixels.push_back(pixel);  // counted only: Score needs the number
+          continue;
+        }
         const Vector3f p_C(static_cast<float>((u + iu0 - cam.cx) / cam.fx * z),
                            static_cast<float>((v + iv0 - cam.cy) / cam.fy * z),
                            static_cast<float>(z));
@@ -507,7 +540,186 @@ struct PoseEstimator::Impl {
   // query, which cost 40 % of the estimation's time.) Outside the grid: the KD-tree.
   static constexpr float kGridCell = 0.001f;
   static constexpr float kGridMargin = 0.012f;
-  std::vector<Vector3f> samples;  // model_xyz as Eigen
+  std::vector<Vector3f> samples;         // model_xyz as Eigen
+  std::vector<Vector3f> sample_normals;  // the outward normal of each sample's face, in O
+
+  // A planar face of the model (coplanar triangles of at least kMinFaceArea), in O: its
+  // outward normal, its principal in-plane axes and the extent of its samples along them.
+  struct Face {
+    Vector3d normal, axis1, axis2, centre;  // centre: of the extents' box
+    double extent1 = 0, extent2 = 0;        // [m], extent1 >= extent2
+  };
+  static constexpr double kMinFaceArea = 1e-4;  // [m²]
+  std::vector<Face> faces;
+
+  void FindFaces() {
+    struct Group {
+      Vector3d normal;
+      double offset = 0, area = 0;
+    };
+    std::vector<Group> groups;
+    std::vector<int> group_of(mesh.faces.size(), -1);
+    for (size_t f = 0; f < mesh.faces.size(); ++f) {
+      const Vector3d& a = mesh.vertices[static_cast<size_t>(mesh.faces[f][0])];
+      const Vector3d cr = (mesh.vertices[static_cast<size_t>(mesh.faces[f][1])] - a)
+                              .cross(mesh.vertices[static_cast<size_t>(mesh.faces[f][2])] - a);
+      if (cr.norm() < 1e-12) continue;
+      const Vector3d n = cr.normalized();
+      const double offset = n.dot(a);
+      int g = 0;
+      for (; g < static_cast<int>(groups.size()); ++g) {
+        if (groups[static_cast<size_t>(g)].normal.dot(n) > std::cos(0.02) &&
+            std::abs(groups[static_cast<size_t>(g)].offset - offset) < 2e-4)
+          break;
+      }
+      if (g == static_cast<int>(groups.size())) groups.push_back({n, offset, 0});
+      groups[static_cast<size_t>(g)].area += 0.5 * cr.norm();
+      group_of[f] = g;
+    }
+    for (const Group& g : groups) {
+      if (g.area < kMinFaceArea) continue;
+      // the samples on the face: their principal axes in its plane, and their extents
+      std::vector<Vector3d> on;
+      for (size_t k = 0; k < samples.size(); ++k) {
+        const Vector3d p = samples[k].cast<double>();
+        if (sample_normals[k].cast<double>().dot(g.normal) > std::cos(0.02) &&
+            std::abs(g.normal.dot(p) - g.offset) < 2e-4)
+          on.push_back(p);
+      }
+      if (on.size() < 10) continue;
+      Vector3d mean = Vector3d::Zero();
+      for (const Vector3d& p : on) mean += p;
+      mean /= static_cast<double>(on.size());
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (const Vector3d& p : on) cov += (p - mean) * (p - mean).transpose();
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+      Face face;
+      face.normal = g.normal;
+      face.axis1 = eig.eigenvectors().col(2);
+      face.axis1 = (face.axis1 - face.axis1.dot(g.normal) * g.normal).normalized();
+      face.axis2 = g.normal.cross(face.axis1);
+      double lo1 = 1e9, hi1 = -1e9, lo2 = 1e9, hi2 = -1e9;
+      for (const Vector3d& p : on) {
+        lo1 = std::min(lo1, face.axis1.dot(p)), hi1 = std::max(hi1, face.axis1.dot(p));
+        lo2 = std::min(lo2, face.axis2.dot(p)), hi2 = std::max(hi2, face.axis2.dot(p));
+      }
+      face.extent1 = hi1 - lo1;
+      face.extent2 = hi2 - lo2;
+      face.centre =
+          g.offset * g.normal + 0.5 * (lo1 + hi1) * face.axis1 + 0.5 * (lo2 + hi2) * face.axis2;
+      faces.push_back(face);
+    }
+  }
+
+  // The poses X_CO that lay a model face onto the points (in C, seen by a camera at C's
+  // origin), when they are one plane (RMS off their plane at most kPlanar): the face's normal
+  // onto theirs (turned to the camera), its major axis onto theirs either way, its centre
+  // onto theirs, or slid to either end of the face along each axis the points are shorter on.
+  // Faces the points do not fit on (longer, by more than kFit) give none.
+  static constexpr double kPlanar = 0.0015, kFit = 0.004, kSlide = 0.003;  // [m]
+
+  // X_WO moved by steps of 1, 0.5 and 0.25 mm along O's axes and of those over 30 mm about
+  // them (through the bounding box's centre), each taken while it raises the frame's smooth
+  // score (Explanation::SoftScore): a pattern search, at most kPolishRounds rounds a step.
+  static constexpr int kPolishRounds = 8;
+  Pose Polish(const DepthImage& frame, Pose X_WO) const {
+    auto score = [&](const Pose& X) {
+      return Explain(mesh, bounds, config, frame, X, 1.0, false).SoftScore(config.through_weight);
+    };
+    double best = score(X_WO);
+    const Vector3d c = 0.5 * (bounds.lo + bounds.hi);
+    for (const double step : {0.001, 0.0005, 0.00025}) {
+      const double turn = step / 0.03;
+      for (int round = 0; round < kPolishRounds; ++round) {
+        bool moved = false;
+        int moved_along = -1;
+        for (int d = 0; d < 12; ++d) {
+          if (d % 2 == 1 && moved_along == d - 1) continue;  // the other way went up
+          const int axis = (d / 2) % 3;
+          const double sign = d % 2 == 0 ? 1.0 : -1.0;
+          // turns about a symmetry axis change nothing
+          if (d >= 6 && config.symmetry.axis_O &&
+              std::abs(config.symmetry.axis_O->normalized()[axis]) > 0.999)
+            continue;
+          Pose delta = Pose::Identity();
+          if (d < 6) {
+            delta.translation()[axis] = sign * step;
+          } else {
+            delta.linear() =
+                Eigen::AngleAxisd(sign * turn, Vector3d::Unit(axis)).toRotationMatrix();
+            delta.translation() = c - delta.linear() * c;
+          }
+          const Pose X = X_WO * delta;
+          const double s = score(X);
+          if (s > best) {
+            best = s;
+            X_WO = X;
+            moved = true;
+            moved_along = d;
+          }
+        }
+        if (!moved) break;
+      }
+    }
+    return X_WO;
+  }
+  std::vector<Pose> PlaceFaces(const std::vector<Vector3f>& points_C) const {
+    std::vector<Pose> out;
+    if (points_C.size() < 30 || faces.empty()) return out;
+    Vector3d mean = Vector3d::Zero();
+    for (const Vector3f& p : points_C) mean += p.cast<double>();
+    mean /= static_cast<double>(points_C.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const Vector3f& p : points_C)
+      cov += (p.cast<double>() - mean) * (p.cast<double>() - mean).transpose();
+    cov /= static_cast<double>(points_C.size());
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    if (std::sqrt(std::max(0.0, eig.eigenvalues()[0])) > kPlanar) return out;
+    Vector3d normal = eig.eigenvectors().col(0);
+    if (normal.dot(mean) > 0) normal = -normal;  // towards the camera
+    const Vector3d axis1 = eig.eigenvectors().col(2);
+    const Vector3d axis2 = normal.cross(axis1);
+    double lo1 = 1e9, hi1 = -1e9, lo2 = 1e9, hi2 = -1e9;
+    for (const Vector3f& p : points_C) {
+      const Vector3d q = p.cast<double>();
+      lo1 = std::min(lo1, axis1.dot(q)), hi1 = std::max(hi1, axis1.dot(q));
+      lo2 = std::min(lo2, axis2.dot(q)), hi2 = std::max(hi2, axis2.dot(q));
+    }
+    const double l1 = hi1 - lo1, l2 = hi2 - lo2;
+    const Vector3d centre = mean + (0.5 * (lo1 + hi1) - axis1.dot(mean)) * axis1 +
+                            (0.5 * (lo2 + hi2) - axis2.dot(mean)) * axis2;
+    Eigen::Matrix3d B_seen;
+    B_seen << axis1, axis2, normal;
+    for (const Face& f : faces) {
+      // the segment's major axis along the face's major axis, or (a squarish patch, or a face
+      // seen mostly across) along its minor axis
+      for (int across = 0; across < 2; ++across) {
+        const Vector3d& fa = across ? f.axis2 : f.axis1;
+        const double fl1 = across ? f.extent2 : f.extent1, fl2 = across ? f.extent1 : f.extent2;
+        if (l1 > fl1 + kFit || l2 > fl2 + kFit) continue;
+        const Vector3d fb = f.normal.cross(fa);
+        for (const double sign : {1.0, -1.0}) {
+          Eigen::Matrix3d B_face;
+          B_face << sign * fa, sign * fb, f.normal;
+          const Eigen::Matrix3d R = B_seen * B_face.transpose();
+          std::vector<double> slides1 = {0}, slides2 = {0};
+          if (fl1 - l1 > kSlide) slides1 = {0, 0.5 * (fl1 - l1), -0.5 * (fl1 - l1)};
+          if (fl2 - l2 > kSlide) slides2 = {0, 0.5 * (fl2 - l2), -0.5 * (fl2 - l2)};
+          for (const double s1 : slides1) {
+            for (const double s2 : slides2) {
+              // the face's point that lands on the segment's centre, in O
+              const Vector3d at = f.centre + sign * (s1 * fa + s2 * fb);
+              Pose X_CO = Pose::Identity();
+              X_CO.linear() = R;
+              X_CO.translation() = centre - R * at;
+              out.push_back(X_CO);
+            }
+          }
+        }
+      }
+    }
+    return out;
+  }
   Vector3f grid_lo = Vector3f::Zero();
   Eigen::Vector3i grid_n = Eigen::Vector3i::Zero();
   std::vector<int32_t> grid;  // per cell (x fastest), the sample nearest its centre
@@ -638,11 +850,13 @@ PoseEstimator::PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationCon
       v = 1 - v;
     }
     const Vector3d p = a + u * (b - a) + v * (c - a);
+    m.sample_normals.push_back((b - a).cross(c - a).normalized().cast<float>());
     m.model_xyz->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
                                          static_cast<float>(p.z())));
   }
   m.model_tree.setInputCloud(m.model_xyz);
   m.BuildGrid();
+  m.FindFaces();
 
   // the views: an exact (noise-free, 1 mm quantised) sensor looking at the part's centre
   const Box bounds = mesh_O.Bounds();
@@ -712,8 +926,7 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
   }
   const bool by_frame = frame != nullptr && cfg.frame_ranking;
   const size_t k = std::min<size_t>(
-      ranked.size(),
-      static_cast<size_t>(by_frame ? cfg.frame_nearest_views : cfg.nearest_views));
+      ranked.size(), static_cast<size_t>(by_frame ? cfg.frame_nearest_views : cfg.nearest_views));
   std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(k), ranked.end());
 
   // hypotheses: each near view at each CRH roll peak, scored by the clipped mean squared
@@ -798,6 +1011,15 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       h.score =
           -Explain(m.mesh, m.bounds, cfg, *frame, X_WC * h.X_CO, 2.0).Score(cfg.through_weight);
     }
+    // and, when the segment is one plane, the model's planar faces laid onto it: each face the
+    // segment fits on, both ways round along its major axis, centred on the segment and slid
+    // to either end of the face where the segment is shorter than it (a face seen partly, its
+    // part occluded or cut off by the segmentation)
+    for (const Pose& X_CO : m.PlaceFaces(scene_C)) {
+      const double s =
+          -Explain(m.mesh, m.bounds, cfg, *frame, X_WC * X_CO, 2.0).Score(cfg.through_weight);
+      hypotheses.push_back({s, -1, X_CO});
+    }
     std::stable_sort(hypotheses.begin(), hypotheses.end(),
                      [](const Hypothesis& a, const Hypothesis& b) { return a.score < b.score; });
   }
@@ -865,9 +1087,18 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       }
     }
   }
+  // each start aligned again to the frame, and ranked (by_frame), or judged by its segment
+  struct Judged {
+    double cost;
+    Pose X_OC;
+    int view;
+    Explanation ex;         // by_frame
+    double violations = 0;  // without by_frame
+  };
+  std::vector<Judged> judged;
   for (const auto& [X_OC_start, view] : starts) {
     Pose X_OC = X_OC_start;
-    double violations = 0, explained = 0, cost = 0;
+    double cost = 0, violations = 0;
     Explanation ex;
     if (by_frame) {
       // the scene's view of the pose: refined again on every point of the frame it explains
@@ -881,17 +1112,54 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
         X_OC = align(X_OC, EvenlySpread(explained_C, cfg.icp_points), {0.004});
         ex = Explain(m.mesh, m.bounds, cfg, *frame, X_WC * X_OC.inverse());
       }
-      violations = ex.Violations();
-      explained = ex.footprint > 0 ? ex.pixels.size() / static_cast<double>(ex.footprint) : 0.0;
       cost = -ex.Score(cfg.through_weight);
+    } else {
+      // the segment's fit, and with a frame its visibility (the model's pixels seen through)
+      const double error = m.Fit(scene_C, X_OC.cast<float>()).first;
+      if (frame != nullptr)
+        violations = Violations(m.mesh, cfg, *frame, X_WC * X_OC.inverse(), points_W);
+      cost = error + cfg.visibility_weight * violations;
     }
+    judged.push_back({cost, X_OC, view, std::move(ex), violations});
+  }
+  if (by_frame && cfg.frame_polished > 0) {
+    // the best few, distinct, polished: moved by small steps while that raises the frame's
+    // smooth score (ICP aligns the explained points, not the pixels at the part's edges, which
+    // tell a face from its neighbour)
+    std::vector<size_t> order(judged.size());
+    std::iota(order.begin(), order.end(), size_t{0});
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return judged[a].cost < judged[b].cost; });
+    std::vector<size_t> polished;
+    for (const size_t i : order) {
+      if (static_cast<int>(polished.size()) >= cfg.frame_polished) break;
+      bool distinct = true;
+      for (const size_t j : polished) {
+        const PoseError d =
+            ComparePoses(judged[i].X_OC.inverse(), judged[j].X_OC.inverse(), cfg.symmetry);
+        if (d.rotation < 5 * M_PI / 180 && d.translation < 0.005) distinct = false;
+      }
+      if (!distinct) continue;
+      polished.push_back(i);
+      Judged& j = judged[i];
+      const Pose X_WO = m.Polish(*frame, X_WC * j.X_OC.inverse());
+      j.X_OC = X_WO.inverse() * X_WC;
+      j.ex = Explain(m.mesh, m.bounds, cfg, *frame, X_WO);
+      j.cost = -j.ex.Score(cfg.through_weight);
+    }
+  }
+  for (Judged& j : judged) {
+    const double cost = j.cost;
+    const Pose& X_OC = j.X_OC;
+    const int view = j.view;
+    Explanation& ex = j.ex;
     // the error norm over every point of the segment
     const auto [error, inlier_fraction] = m.Fit(scene_C, X_OC.cast<float>());
     const Pose X_WO = X_WC * X_OC.inverse();
-    if (!by_frame) {
-      // the segment's fit, and with a frame its visibility (the model's pixels seen through)
-      violations = frame != nullptr ? Violations(m.mesh, cfg, *frame, X_WO, points_W) : 0.0;
-      cost = error + cfg.visibility_weight * violations;
+    double violations = j.violations, explained = 0;
+    if (by_frame) {
+      violations = ex.Violations();
+      explained = ex.footprint > 0 ? ex.pixels.size() / static_cast<double>(ex.footprint) : 0.0;
     }
     refined.push_back({cost, X_WO});
     if (cost < best_cost) {

@@ -78,6 +78,10 @@ struct PoseEstimationConfig {
   int frame_nearest_views = 60;      ///< nearest_views, with frame ranking
   int frame_ranked = 150;
   int frame_refined = 6;
+  /// With frame ranking, this many of the best refined poses (distinct) are polished: moved in
+  /// steps down to 0.25 mm and 0.5° while that raises the frame's explained pixels (weighted by
+  /// how close they are) less the seen-through ones.
+  int frame_polished = 6;
   int scene_rounds = 2;
   double through_weight = 3;
   double frame_max_violations = 0.035;

@@ -48,8 +48,44 @@ Segment MakeSegment(const std::vector<Eigen::Vector3f>& cloud_W, std::vector<int
   s.centroid = mean;
   s.extents = e;
   const Eigen::Vector3d& p = config.part_extents;
-  s.part_sized = e.x() >= config.min_fraction * p.x() && e.x() <= config.max_fraction * p.x() &&
-                 e.y() <= config.max_fraction * p.y() && e.z() <= config.max_fraction * p.z();
+  auto fits = [&](const Eigen::Vector3d& ext) {
+    return ext.x() <= config.max_fraction * p.x() && ext.y() <= config.max_fraction * p.y() &&
+           ext.z() <= config.max_fraction * p.z();
+  };
+  s.part_sized = e.x() >= config.min_fraction * p.x() && fits(e);
+  if (!s.part_sized && e.x() >= config.min_fraction * p.x() &&
+      e.x() <= config.max_fraction * p.x()) {
+    // the box along the principal axes is not the only one: a part seen from several sides (an
+    // L-bracket's outline and its edges) has principal axes across its own. Boxes turned in
+    // steps of 15° about the principal axes, until one fits
+    const Eigen::Vector3d c = mean;
+    // (of at most 1,000 of the points, evenly spread: a box is decided by its extremes, and
+    // the 1.25 tolerance is far above what the others would add)
+    std::vector<Eigen::Vector3d> q;
+    const size_t stride = s.indices.size() / 1000 + 1;
+    for (size_t k = 0; k < s.indices.size(); k += stride)
+      q.push_back(cloud_W[static_cast<size_t>(s.indices[k])].cast<double>() - c);
+    constexpr int kSteps = 12;  // 15° over 180°
+    for (int a = 0; a < kSteps && !s.part_sized; ++a) {
+      for (int b = 0; b < kSteps && !s.part_sized; ++b) {
+        for (int g = 0; g < kSteps / 2 && !s.part_sized; ++g) {
+          const Eigen::Matrix3d R =
+              (Eigen::AngleAxisd(a * M_PI / kSteps, Eigen::Vector3d::UnitZ()) *
+               Eigen::AngleAxisd(b * M_PI / kSteps, Eigen::Vector3d::UnitY()) *
+               Eigen::AngleAxisd(g * M_PI / kSteps, Eigen::Vector3d::UnitX()))
+                  .toRotationMatrix();
+          Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+          for (const Eigen::Vector3d& v : q) {
+            const Eigen::Vector3d r = R.transpose() * v;
+            lo = lo.cwiseMin(r), hi = hi.cwiseMax(r);
+          }
+          Eigen::Vector3d ext = hi - lo;
+          std::sort(ext.data(), ext.data() + 3, std::greater<>());
+          s.part_sized = fits(ext);
+        }
+      }
+    }
+  }
   return s;
 }
 
@@ -67,13 +103,34 @@ std::pair<Eigen::Vector3d, Eigen::Vector3d> PrincipalExtents(
     cov += d * d.transpose();
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> pca(cov);
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  // the extent along the least principal axis (the thickness of a face seen), and in the plane
+  // of the other two the rectangle of least area over turns in steps of 3°: the principal axes
+  // of an L-shaped outline run across its legs, and its box along them is too large
+  std::vector<Eigen::Vector2d> plane;
+  plane.reserve(indices.size());
+  double lo0 = 1e300, hi0 = -1e300;
   for (int i : indices) {
     const Eigen::Vector3d q =
         pca.eigenvectors().transpose() * (cloud_W[static_cast<size_t>(i)].cast<double>() - mean);
-    lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
+    lo0 = std::min(lo0, q.x()), hi0 = std::max(hi0, q.x());
+    plane.emplace_back(q.z(), q.y());
   }
-  Eigen::Vector3d e = hi - lo;
+  Eigen::Vector3d e(hi0 - lo0, 0, 0);
+  double least = 1e300;
+  for (int step = 0; step < 30; ++step) {
+    const double a = step * M_PI / 60, c = std::cos(a), sn = std::sin(a);
+    double lo1 = 1e300, hi1 = -1e300, lo2 = 1e300, hi2 = -1e300;
+    for (const Eigen::Vector2d& q : plane) {
+      const double u = c * q.x() + sn * q.y(), v = -sn * q.x() + c * q.y();
+      lo1 = std::min(lo1, u), hi1 = std::max(hi1, u), lo2 = std::min(lo2, v),
+      hi2 = std::max(hi2, v);
+    }
+    if ((hi1 - lo1) * (hi2 - lo2) < least) {
+      least = (hi1 - lo1) * (hi2 - lo2);
+      e.y() = hi1 - lo1;
+      e.z() = hi2 - lo2;
+    }
+  }
   std::sort(e.data(), e.data() + 3, std::greater<>());
   return {e, mean};
 }

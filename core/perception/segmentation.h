@@ -28,7 +28,7 @@ struct SegmentationConfig {
   int max_points = 200000;
   /// The part's bounding-box extents, sorted largest first [m].
   Eigen::Vector3d part_extents = Eigen::Vector3d::Zero();
-  /// A segment is part-sized when its largest extent (principal axes, sorted) lies in
+  /// A segment is part-sized when its largest extent (PrincipalExtents) lies in
   /// [min_fraction, max_fraction] × the part's largest and none of its others exceeds
   /// max_fraction × the part's corresponding extent.
   double min_fraction = 0.35;
@@ -50,12 +50,14 @@ struct SegmentationConfig {
 struct Segment {
   std::vector<int> indices;                            ///< into the input cloud
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< [m, W]
-  Eigen::Vector3d extents = Eigen::Vector3d::Zero();   ///< along its principal axes, sorted [m]
+  Eigen::Vector3d extents = Eigen::Vector3d::Zero();   ///< PrincipalExtents, sorted [m]
   bool part_sized = false;  ///< its bounding box is similar in size to the part's
 };
 
-/// The extents of the points `indices` of `cloud_W` along their principal axes, sorted largest
-/// first [m], and their centroid.
+/// The extents of the points `indices` of `cloud_W`, sorted largest first [m], and their
+/// centroid. The box is aligned with their least principal axis (a face's thickness), and turned
+/// about it (in steps of 3°) to the least area: an L-shaped outline gets its legs' lengths, not
+/// the larger box along its principal axes.
 std::pair<Eigen::Vector3d, Eigen::Vector3d> PrincipalExtents(
     const std::vector<Eigen::Vector3f>& cloud_W, std::span<const int> indices);
 

@@ -107,6 +107,28 @@ TEST_F(PickCliTest, FreshPileStartsANewPileEveryTrial) {
   EXPECT_NE(a->pile_seed, b->pile_seed);
   EXPECT_NE(b->pile_seed, c->pile_seed);
   EXPECT_EQ(*c->pile_pick, 0);
+  EXPECT_NE(a->source_detail.find("cloud perception"), std::string::npos) << a->source_detail;
+}
+
+TEST_F(PickCliTest, EachTrialRecordsWhichPerceptionMadeIt) {
+  ASSERT_EQ(Binpick("collect " + P("fr.db") + " --trials 2 --seed 5 --fresh-pile --perception frame")
+                .code,
+            0);
+  auto store = Open(P("fr.db"));
+  for (int64_t id = 1; id <= 2; ++id) {
+    const auto t = store->LoadTrial(id);
+    ASSERT_TRUE(t);
+    EXPECT_NE(t->source_detail.find("frame perception"), std::string::npos) << t->source_detail;
+    for (const auto& p : t->poses) {
+      ASSERT_TRUE(p.segment);
+      EXPECT_EQ(p.accepted, p.error <= 0.007 && p.accepted);
+    }
+  }
+  // an unknown way is refused by name, and nothing is written
+  const CliRun bad = Binpick("collect " + P("bad.db") + " --trials 1 --perception lidar");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.err.find("lidar"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(P("bad.db")));
 }
 
 TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {

@@ -134,13 +134,18 @@ TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
     ASSERT_TRUE(estimate) << k;
     if (estimate->accepted) {
       EXPECT_TRUE(within) << "pose " << k;
+      // polished against the frame's pixels: well inside the 2 mm and 3° (measured: at most
+      // 0.21 mm and 0.69°)
+      const PoseError e = ComparePoses(estimate->X_WO, truth, PartSymmetry{});
+      EXPECT_LT(e.translation, 0.0005) << k;
+      EXPECT_LT(e.rotation, 1.5 * M_PI / 180) << k;
       // of the model's pixels at the pose (the sensor drops returns at steep faces)
       EXPECT_GT(estimate->explained, 0.7) << k;
       EXPECT_GT(estimate->explained_pixels, 500) << k;
     }
     right += estimate->accepted && within;
   }
-  EXPECT_GE(right, 5);
+  EXPECT_EQ(right, 6);
 }
 
 TEST_F(PoseEstimationTest, AWrongShapeIsNotAccepted) {
@@ -272,8 +277,10 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
     score(SegmentFrame(image, seg), *frame_estimator_, frame_tally);
     score(SegmentCloud(cloud, seg), *estimator_, cloud_tally);
   }
-  // measured on these four piles: frame 13 right of 15 accepted, cloud 2 of 4
-  EXPECT_GE(frame_tally.right, cloud_tally.right + 5);
+  // measured on these four piles: frame 26 right of 28 accepted, cloud 5 of 7 (frame 13 of 15
+  // before its estimates were polished, the model's faces laid onto plane segments and the
+  // part-sized test tried turned boxes)
+  EXPECT_GE(frame_tally.right, cloud_tally.right + 15);
   EXPECT_LE(frame_tally.accepted - frame_tally.right, frame_tally.accepted / 4);
 }
 
@@ -324,6 +331,9 @@ TEST(PoseEstimationConfig, RejectsBadValuesByName) {
   c = PoseEstimationConfig{};
   c.flipped = -1;
   expect_named(c, "flipped");
+  c = PoseEstimationConfig{};
+  c.frame_polished = -1;
+  expect_named(c, "frame_polished");
 }
 
 }  // namespace

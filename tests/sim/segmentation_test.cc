@@ -3,6 +3,7 @@
 #include "core/perception/segmentation.h"
 
 #include <map>
+#include <numeric>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -67,6 +68,30 @@ TEST(Segmentation, SeparatesPartsRemovesTheBoxAndJudgesSize) {
   EXPECT_THROW((void)SegmentCloud(cloud, bad), std::invalid_argument);
 }
 
+TEST(PrincipalExtents, FitTheLeastRectangleToAnLShapedOutline) {
+  // an L-bracket's outline seen from its side: legs of 60 and 40 mm, 8 mm wide, in a plane
+  // turned arbitrarily. Its principal axes run across the legs (the box along them is about
+  // 66 × 52 mm); the extents are those of the least rectangle, 60 × 40, and no thickness
+  std::vector<Eigen::Vector3f> cloud;
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  for (int i = 0; i <= 60; ++i) {
+    for (int j = 0; j <= 40; ++j) {
+      if (i > 8 && j > 8) continue;  // the L: x < 8 mm or y < 8 mm
+      cloud.push_back((R * Eigen::Vector3d(i * 1e-3, j * 1e-3, 0) + Eigen::Vector3d(0.1, 0, 0.05))
+                          .cast<float>());
+    }
+  }
+  std::vector<int> all(cloud.size());
+  std::iota(all.begin(), all.end(), 0);
+  const auto [e, mean] = PrincipalExtents(cloud, all);
+  // (turns in steps of 3°: within 60 mm × sin 1.5°)
+  EXPECT_NEAR(e.x(), 0.060, 0.0016);
+  EXPECT_NEAR(e.y(), 0.040, 0.0016);
+  EXPECT_NEAR(e.z(), 0.0, 1e-6);
+}
+
 TEST(Segmentation, SimulatedPilesGivePureSegments) {
   sim::CellConfig config;
   config.part = MakeBuiltInPart("l_bracket");
@@ -88,7 +113,7 @@ TEST(Segmentation, SimulatedPilesGivePureSegments) {
       pure += best >= 0.9 * s.indices.size();
     }
   }
-  // measured: 34 part-sized segments in these five piles, every one at least 90 % one part
+  // measured: 37 part-sized segments in these five piles, every one at least 90 % one part
   EXPECT_GE(part_sized, 25);
   EXPECT_GE(pure, part_sized * 95 / 100);
 }
@@ -215,6 +240,28 @@ TEST(SegmentFrame, KeepsAnLBracketOnItsSideWhole) {
   }
 }
 
+TEST(SegmentFrame, ABracketSeenFromSeveralSidesIsPartSized) {
+  // brackets tilted every way, alone above the floor: each is one segment, and each is
+  // part-sized, though for some the box along their principal axes is larger than the part's
+  // (the principal axes of an L seen from several sides run across its legs); the test then
+  // tries boxes turned about them
+  const PartModel bracket = MakeBuiltInPart("l_bracket");
+  int principal_too_large = 0;
+  for (int k = 0; k < 8; ++k) {
+    Pose X = At(0.0, 0.0, 0.035, 0.4 * k);
+    X.linear() =
+        X.linear() * Eigen::AngleAxisd(0.5 + 0.3 * k, Eigen::Vector3d(1, 0.5 * k, 0.3).normalized())
+                         .toRotationMatrix();
+    const DepthFrame frame = RenderFromAbove({{&bracket.mesh, X, 0}}, 40 + k);
+    const std::vector<Segment> segments = SegmentFrame(frame.image, FloorConfig());
+    ASSERT_EQ(segments.size(), 1u) << k;
+    EXPECT_TRUE(segments[0].part_sized) << k << ": extents " << segments[0].extents.transpose();
+    const Eigen::Vector3d& e = segments[0].extents;
+    principal_too_large += e.y() > 1.25 * 0.040 || e.z() > 1.25 * 0.030;
+  }
+  EXPECT_GE(principal_too_large, 1);  // measured: 3 of the 8
+}
+
 TEST(SegmentFrame, SimulatedPilesGiveMorePartsTheirOwnSegment) {
   sim::CellConfig config;
   config.part = MakeBuiltInPart("l_bracket");
@@ -247,8 +294,8 @@ TEST(SegmentFrame, SimulatedPilesGiveMorePartsTheirOwnSegment) {
     own_by_frame += own(SegmentFrame(image, BracketConfig(config.bin)), true);
     own_by_cloud += own(SegmentCloud(cloud, BracketConfig(config.bin)), false);
   }
-  // measured: of the half-visible parts in these five piles, 28 have a pure part-sized
-  // segment of their own from the frame, 18 from the cloud; 52 of the frame's 54 part-sized
+  // measured: of the half-visible parts in these five piles, 29 have a pure part-sized
+  // segment of their own from the frame, 21 from the cloud; 53 of the frame's 55 part-sized
   // segments are pure
   EXPECT_GE(own_by_frame, own_by_cloud + 5);
   EXPECT_GE(pure, part_sized * 90 / 100);
