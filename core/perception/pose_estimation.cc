@@ -558,7 +558,6 @@ struct PoseEstimator::Impl {
       double offset = 0, area = 0;
     };
     std::vector<Group> groups;
-    std::vector<int> group_of(mesh.faces.size(), -1);
     for (size_t f = 0; f < mesh.faces.size(); ++f) {
       const Vector3d& a = mesh.vertices[static_cast<size_t>(mesh.faces[f][0])];
       const Vector3d cr = (mesh.vertices[static_cast<size_t>(mesh.faces[f][1])] - a)
@@ -574,7 +573,6 @@ struct PoseEstimator::Impl {
       }
       if (g == static_cast<int>(groups.size())) groups.push_back({n, offset, 0});
       groups[static_cast<size_t>(g)].area += 0.5 * cr.norm();
-      group_of[f] = g;
     }
     for (const Group& g : groups) {
       if (g.area < kMinFaceArea) continue;
@@ -610,13 +608,6 @@ struct PoseEstimator::Impl {
       faces.push_back(face);
     }
   }
-
-  // The poses X_CO that lay a model face onto the points (in C, seen by a camera at C's
-  // origin), when they are one plane (RMS off their plane at most kPlanar): the face's normal
-  // onto theirs (turned to the camera), its major axis onto theirs either way, its centre
-  // onto theirs, or slid to either end of the face along each axis the points are shorter on.
-  // Faces the points do not fit on (longer, by more than kFit) give none.
-  static constexpr double kPlanar = 0.0015, kFit = 0.004, kSlide = 0.003;  // [m]
 
   // X_WO moved by steps of 1, 0.5 and 0.25 mm along O's axes and of those over 30 mm about
   // them (through the bounding box's centre), each taken while it raises the frame's smooth
@@ -663,6 +654,14 @@ struct PoseEstimator::Impl {
     }
     return X_WO;
   }
+
+  // The poses X_CO that lay a model face onto the points (in C, seen by a camera at C's
+  // origin), when they are one plane (RMS off their plane at most kPlanar): the face's normal
+  // onto theirs (turned to the camera), its major axis onto theirs either way, its centre
+  // onto theirs, or slid to either end of the face along each axis the points are shorter on.
+  // Faces the points do not fit on (longer, by more than kFit) give none.
+  static constexpr double kPlanar = 0.0015, kFit = 0.004, kSlide = 0.003;  // [m]
+
   std::vector<Pose> PlaceFaces(const std::vector<Vector3f>& points_C) const {
     std::vector<Pose> out;
     if (points_C.size() < 30 || faces.empty()) return out;

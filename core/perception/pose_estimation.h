@@ -133,7 +133,7 @@ struct PoseEstimate {
   int joined = -1;
   /// error <= max_error, violations <= max_violations, not ambiguous and not claimed.
   bool accepted = false;
-  int view = -1;       ///< the database view that gave the coarse pose
+  int view = -1;       ///< the database view that gave the coarse pose (-1: a model face laid on)
   int hypotheses = 0;  ///< view × roll hypotheses scored
 };
 
