@@ -56,8 +56,9 @@ Segment MakeSegment(const std::vector<Eigen::Vector3f>& cloud_W, std::vector<int
   if (!s.part_sized && e.x() >= config.min_fraction * p.x() &&
       e.x() <= config.max_fraction * p.x()) {
     // the box along the principal axes is not the only one: a part seen from several sides (an
-    // L-bracket's outline and its edges) has principal axes across its own. Boxes turned in
-    // steps of 15° about the principal axes, until one fits
+    // L-bracket's outline and its edges) has principal axes across its own. Boxes in other
+    // orientations, a grid of Euler angles in W in steps of 15° (z and y over 180°, x over 90°),
+    // until one fits
     const Eigen::Vector3d c = mean;
     // (of at most 1,000 of the points, evenly spread: a box is decided by its extremes, and
     // the 1.25 tolerance is far above what the others would add)
