@@ -23,6 +23,9 @@ core::PipelineConfig SimPipelineConfig(const sim::SimulatedCell& cell,
   Eigen::Vector3d e = c.part.mesh.Bounds().Size();
   std::sort(e.data(), e.data() + 3, std::greater<>());
   p.segmentation.part_extents = e;
+  // the bin's inside up to its walls' top: no part can be through its floor or walls
+  p.pose.container_W = p.segmentation.box_inside;
+  p.pose.container_W->hi.z() = c.bin.wall_height;
   p.pose.symmetry.axis_O = c.part.symmetry_axis;
   p.pose.frame_ranking = frame_perception;
   return p;

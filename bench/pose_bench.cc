@@ -12,7 +12,10 @@
 // For sweeps, the environment overrides configuration fields: BP_FLIP (flipped), BP_REFINED
 // (refined and frame_refined), BP_NEAREST (nearest views), BP_MAXV (the violation gates),
 // BP_RANKED (frame_ranked), BP_ROUNDS (scene_rounds), BP_AMB (ambiguity_fraction), BP_POLISH
-// (frame_polished); BP_POSES=1 with -v prints each estimate's and its truth's pose matrices.
+// (frame_polished), BP_MIN_INLIERS (frame_min_inliers), BP_CONTAINER_MARGIN (container_margin),
+// BP_NO_CONTAINER=1 (no container_W), BP_MAX_FRACTION (the segmentation's max_fraction),
+// BP_FIRST_SEED (the first pile's seed, 5000); BP_POSES=1 with -v prints each estimate's and its
+// truth's pose matrices.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -149,12 +152,23 @@ int main(int argc_in, char** argv_in) {
   if (const char* e = std::getenv("BP_ROUNDS")) pose_config.scene_rounds = std::atoi(e);
   if (const char* e = std::getenv("BP_AMB")) pose_config.ambiguity_fraction = std::atof(e);
   if (const char* e = std::getenv("BP_POLISH")) pose_config.frame_polished = std::atoi(e);
+  if (const char* e = std::getenv("BP_MIN_INLIERS")) pose_config.frame_min_inliers = std::atof(e);
+  const int first_seed =
+      std::getenv("BP_FIRST_SEED") ? std::atoi(std::getenv("BP_FIRST_SEED")) : 5000;
   const bool verbose = argc > 4 && std::string(argv[4]) == "-v";
   const std::string dump = argc > 5 ? argv[5] : "";
   core::PartSymmetry symmetry;
   symmetry.axis_O = config.part.symmetry_axis;
   pose_config.symmetry = symmetry;
 
+  const core::Box box_inside{{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
+                             {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
+  if (!std::getenv("BP_NO_CONTAINER")) {
+    pose_config.container_W = box_inside;
+    pose_config.container_W->hi.z() = config.bin.wall_height;
+  }
+  if (const char* e = std::getenv("BP_CONTAINER_MARGIN"))
+    pose_config.container_margin = std::atof(e);
   auto t0 = Clock::now();
   const core::PoseEstimator estimator(config.part.mesh, pose_config);
   std::printf("view database: %d views in %.3f s\n", estimator.num_views(), Seconds(t0));
@@ -166,18 +180,18 @@ int main(int argc_in, char** argv_in) {
   auto cell = std::move(made).value();
 
   core::SegmentationConfig seg_config;
-  seg_config.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
-                           {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
+  seg_config.box_inside = box_inside;
   Eigen::Vector3d e = config.part.mesh.Bounds().Size();
   std::sort(e.data(), e.data() + 3, std::greater<>());
   seg_config.part_extents = e;
+  if (const char* v = std::getenv("BP_MAX_FRACTION")) seg_config.max_fraction = std::atof(v);
 
   const double tol_t = 0.005, tol_r = 5 * M_PI / 180;
   int half_visible = 0, found = 0, accepted = 0, accepted_wrong = 0, estimates = 0;
   int rejected_right = 0, ambiguous = 0, with_segment = 0, right_other = 0;
   std::vector<double> segment_s, estimate_s, per_segment_s, t_err, r_err;
   for (int p = 0; p < piles; ++p) {
-    if (auto pile = cell->NewPile(5000 + p); !pile) {
+    if (auto pile = cell->NewPile(first_seed + p); !pile) {
       std::fprintf(stderr, "pile %d: %s\n", p, pile.error().c_str());
       return 1;
     }
@@ -256,6 +270,10 @@ int main(int argc_in, char** argv_in) {
             estimated[s]->accepted ? "accepted" : "rejected",
             estimated[s]->ambiguous ? " (ambiguous)" : "", 1000 * err.translation,
             err.rotation * 180 / M_PI);
+        std::vector<Eigen::Vector3f> seg_points;
+        for (const int i : segments[s].indices) seg_points.push_back(cloud[static_cast<size_t>(i)]);
+        const core::PoseEstimate at_truth =
+            estimator.Evaluate(seg_points, poses[static_cast<size_t>(part)], &image);
         const Eigen::AngleAxisd rel(estimated[s]->X_WO.linear().transpose() *
                                     poses[static_cast<size_t>(part)].linear());
         std::printf("    relative rotation about (%.2f %.2f %.2f) in O\n", rel.axis().x(),
@@ -267,10 +285,10 @@ int main(int argc_in, char** argv_in) {
             std::printf("    est %7.3f %7.3f %7.3f %8.4f   true %7.3f %7.3f %7.3f %8.4f\n", a(r, 0),
                         a(r, 1), a(r, 2), a(r, 3), b(r, 0), b(r, 1), b(r, 2), b(r, 3));
         }
-        std::vector<Eigen::Vector3f> seg_points;
-        for (const int i : segments[s].indices) seg_points.push_back(cloud[static_cast<size_t>(i)]);
-        const core::PoseEstimate at_truth =
-            estimator.Evaluate(seg_points, poses[static_cast<size_t>(part)], &image);
+        // how far the part's vertices reach outside the box's inside (below the floor, beyond a
+        // wall), at the estimate and at the truth: a part cannot be there
+        std::printf("    outside the box by %.1f mm; at the truth %.1f mm\n",
+                    1000 * estimated[s]->outside, 1000 * at_truth.outside);
         std::printf(
             "    explained %d through %d; at the truth: explained %d through %d, error %.2f mm\n",
             estimated[s]->explained_pixels, estimated[s]->through_pixels, at_truth.explained_pixels,
@@ -293,8 +311,8 @@ int main(int argc_in, char** argv_in) {
       with_segment += segmented.count(static_cast<int>(i)) > 0;
     }
   }
-  std::printf("\n%s, %d piles of 9 (seeds 5000..%d), %d views, 2 threads, %s:\n", part_name.c_str(),
-              piles, 5000 + piles - 1, estimator.num_views(),
+  std::printf("\n%s, %d piles of 9 (seeds %d..%d), %d views, 2 threads, %s:\n", part_name.c_str(),
+              piles, first_seed, first_seed + piles - 1, estimator.num_views(),
               by_frame ? "SegmentFrame + frame ranking" : "SegmentCloud + segment ranking");
   std::printf("  parts at least half visible:            %d\n", half_visible);
   std::printf("  of them with an accepted estimate within 5 mm and 5 deg: %d (%.1f %%)\n", found,

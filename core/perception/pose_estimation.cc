@@ -65,6 +65,12 @@ void PoseEstimationConfig::Validate() const {
                                     {"frame_polished", frame_polished}}) {
     BINPICK_THROW_UNLESS(value >= 0, "pose estimation " << name << " " << value << " must be >= 0");
   }
+  if (container_W) {
+    BINPICK_THROW_UNLESS((container_W->hi.array() > container_W->lo.array()).all(),
+                         "pose estimation container_W is empty");
+  }
+  BINPICK_THROW_UNLESS(container_margin >= 0,
+                       "pose estimation container_margin " << container_margin << " must be >= 0");
   BINPICK_THROW_UNLESS(
       frame_min_inliers >= 0 && frame_min_inliers <= 1,
       "pose estimation frame_min_inliers " << frame_min_inliers << " must be in [0, 1]");
@@ -519,6 +525,22 @@ struct PoseEstimator::Impl {
   CloudXyz::Ptr model_xyz{new CloudXyz};  // samples of the model surface in O (ICP's target)
   pcl::KdTreeFLANN<pcl::PointXYZ> model_tree;
 
+  // how far the model's vertices at X_WO reach outside the container [m]; 0 without one
+  double Outside(const Pose& X_WO) const {
+    if (!config.container_W) return 0;
+    const Box& c = *config.container_W;
+    double worst = 0;
+    for (const Vector3d& v : mesh.vertices) {
+      const Vector3d w = X_WO * v;
+      worst = std::max(worst, c.lo.z() - w.z());  // through the floor
+      if (w.z() < c.hi.z()) {                     // through a wall (above them, anywhere)
+        worst = std::max(
+            {worst, c.lo.x() - w.x(), w.x() - c.hi.x(), c.lo.y() - w.y(), w.y() - c.hi.y()});
+      }
+    }
+    return worst;
+  }
+
   // the RMS distance of the points (moved by X_OP into O) to the model surface [m], and the
   // fraction of them within 3 mm of it
   std::pair<double, double> Fit(std::span<const Vector3f> points,
@@ -719,6 +741,103 @@ struct PoseEstimator::Impl {
     }
     return out;
   }
+  // The cylindrical bands of a part of revolution (PoseEstimationConfig::symmetry): its
+  // triangles whose vertices all lie at one radius from the axis (within 0.1 mm), spanning
+  // [z_lo, z_hi] along it from symmetry.point_O. One band per radius (the built-in shaft has
+  // two: the shaft and the flange's rim).
+  struct Band {
+    double radius = 0, z_lo = 0, z_hi = 0;  // [m]
+  };
+  std::vector<Band> bands;
+
+  void FindBands() {
+    if (!config.symmetry.axis_O) return;
+    const Vector3d a = config.symmetry.axis_O->normalized();
+    const Vector3d& p0 = config.symmetry.point_O;
+    for (const Eigen::Vector3i& f : mesh.faces) {
+      double r_lo = 1e9, r_hi = 0, z_lo = 1e9, z_hi = -1e9;
+      for (int k = 0; k < 3; ++k) {
+        const Vector3d d = mesh.vertices[static_cast<size_t>(f[k])] - p0;
+        const double z = d.dot(a), r = (d - z * a).norm();
+        r_lo = std::min(r_lo, r), r_hi = std::max(r_hi, r);
+        z_lo = std::min(z_lo, z), z_hi = std::max(z_hi, z);
+      }
+      if (r_hi - r_lo > 1e-4 || z_hi - z_lo < 1e-4 || r_lo < 1e-3) continue;
+      const double r = 0.5 * (r_lo + r_hi);
+      auto band = std::find_if(bands.begin(), bands.end(),
+                               [&](const Band& b) { return std::abs(b.radius - r) < 1e-4; });
+      if (band == bands.end()) {
+        bands.push_back({r, z_lo, z_hi});
+      } else {
+        band->z_lo = std::min(band->z_lo, z_lo), band->z_hi = std::max(band->z_hi, z_hi);
+      }
+    }
+    std::erase_if(bands, [](const Band& b) {
+      return 2 * M_PI * b.radius * (b.z_hi - b.z_lo) < kMinFaceArea;
+    });
+  }
+
+  // The poses X_CO that lay a band of the part onto the points (in C, with their normals
+  // towards the camera at C's origin), when they are a piece of a cylinder: the normals all
+  // lie across one axis (their scatter's least eigenvalue at most kAcross) and spread around it
+  // (the middle one at least kSpread; a plane's do not, and PlaceFaces takes those). For each
+  // band whose radius fits (each point moved by the radius against its normal lands within
+  // kBandFit RMS of one line), the part's axis along that line either way, slid so that the
+  // points' span lies within the band: at either end and in the middle. The roll about the
+  // axis does not matter.
+  static constexpr double kAcross = 0.02, kSpread = 0.03, kBandFit = 0.002;  // kBandFit [m]
+
+  std::vector<Pose> PlaceBands(const std::vector<Vector3f>& points_C,
+                               const pcl::PointCloud<pcl::Normal>& normals_C) const {
+    std::vector<Pose> out;
+    if (bands.empty() || points_C.size() < 30 || normals_C.size() != points_C.size()) return out;
+    const auto normal = [&](size_t i) {
+      const pcl::Normal& n = normals_C[i];
+      return Vector3d(n.normal_x, n.normal_y, n.normal_z).normalized();
+    };
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (size_t i = 0; i < points_C.size(); ++i) scatter += normal(i) * normal(i).transpose();
+    scatter /= static_cast<double>(points_C.size());
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+    if (eig.eigenvalues()[0] > kAcross || eig.eigenvalues()[1] < kSpread) return out;
+    const Vector3d axis = eig.eigenvectors().col(0);
+    const Vector3d a_O = config.symmetry.axis_O->normalized();
+    for (const Band& band : bands) {
+      // the points moved onto the axis; their mean, and their scatter across the axis
+      std::vector<Vector3d> on_axis(points_C.size());
+      Vector3d c = Vector3d::Zero();
+      for (size_t i = 0; i < points_C.size(); ++i) {
+        on_axis[i] = points_C[i].cast<double>() - band.radius * normal(i);
+        c += on_axis[i];
+      }
+      c /= static_cast<double>(points_C.size());
+      double off = 0, t_lo = 1e9, t_hi = -1e9;
+      for (size_t i = 0; i < points_C.size(); ++i) {
+        const Vector3d d = on_axis[i] - c;
+        off += (d - d.dot(axis) * axis).squaredNorm();
+        const double t = (points_C[i].cast<double>() - c).dot(axis);
+        t_lo = std::min(t_lo, t), t_hi = std::max(t_hi, t);
+      }
+      if (std::sqrt(off / static_cast<double>(points_C.size())) > kBandFit) continue;
+      for (const double sign : {1.0, -1.0}) {
+        // the point of O's axis at z (from point_O) lands at c + axis (tau + sign z); the points'
+        // span [t_lo, t_hi] lies within the band for tau in [lo, hi]
+        const double lo = sign > 0 ? t_hi - band.z_hi : band.z_lo + t_hi;
+        const double hi = sign > 0 ? t_lo - band.z_lo : band.z_hi + t_lo;
+        if (hi < lo - kFit) continue;  // longer than the band
+        std::vector<double> taus = {0.5 * (lo + hi)};
+        if (hi - lo > 2 * kSlide) taus = {lo, 0.5 * (lo + hi), hi};
+        Pose X_CO = Pose::Identity();
+        X_CO.linear() = Eigen::Quaterniond::FromTwoVectors(a_O, sign * axis).toRotationMatrix();
+        for (const double tau : taus) {
+          X_CO.translation() = c + tau * axis - X_CO.linear() * config.symmetry.point_O;
+          out.push_back(X_CO);
+        }
+      }
+    }
+    return out;
+  }
+
   Vector3f grid_lo = Vector3f::Zero();
   Eigen::Vector3i grid_n = Eigen::Vector3i::Zero();
   std::vector<int32_t> grid;  // per cell (x fastest), the sample nearest its centre
@@ -856,6 +975,7 @@ PoseEstimator::PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationCon
   m.model_tree.setInputCloud(m.model_xyz);
   m.BuildGrid();
   m.FindFaces();
+  m.FindBands();
 
   // the views: an exact (noise-free, 1 mm quantised) sensor looking at the part's centre
   const Box bounds = mesh_O.Bounds();
@@ -1014,7 +1134,9 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     // segment fits on, both ways round along its major axis, centred on the segment and slid
     // to either end of the face where the segment is shorter than it (a face seen partly, its
     // part occluded or cut off by the segmentation)
-    for (const Pose& X_CO : m.PlaceFaces(scene_C)) {
+    std::vector<Pose> placed = m.PlaceFaces(scene_C);
+    for (const Pose& X_CO : m.PlaceBands(scene_C, *scene.normals)) placed.push_back(X_CO);
+    for (const Pose& X_CO : placed) {
       const double s =
           -Explain(m.mesh, m.bounds, cfg, *frame, X_WC * X_CO, 2.0).Score(cfg.through_weight);
       hypotheses.push_back({s, -1, X_CO});
@@ -1093,6 +1215,7 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     int view;
     Explanation ex;         // by_frame
     double violations = 0;  // without by_frame
+    double outside = 0;     // Impl::Outside
   };
   std::vector<Judged> judged;
   for (const auto& [X_OC_start, view] : starts) {
@@ -1119,8 +1242,18 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
         violations = Violations(m.mesh, cfg, *frame, X_WC * X_OC.inverse(), points_W);
       cost = error + cfg.visibility_weight * violations;
     }
-    judged.push_back({cost, X_OC, view, std::move(ex), violations});
+    judged.push_back(
+        {cost, X_OC, view, std::move(ex), violations, m.Outside(X_WC * X_OC.inverse())});
   }
+  // impossible poses (outside the container) are not chosen while a possible one exists
+  const auto some_possible = [&] {
+    return std::any_of(judged.begin(), judged.end(),
+                       [&](const Judged& j) { return j.outside <= cfg.container_margin; });
+  };
+  bool any_possible = some_possible();
+  const auto excluded = [&](const Judged& j) {
+    return any_possible && j.outside > cfg.container_margin;
+  };
   if (by_frame && cfg.frame_polished > 0) {
     // the best few, distinct, polished: moved by small steps while that raises the frame's
     // smooth score (ICP aligns the explained points, not the pixels at the part's edges, which
@@ -1132,6 +1265,7 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     std::vector<size_t> polished;
     for (const size_t i : order) {
       if (static_cast<int>(polished.size()) >= cfg.frame_polished) break;
+      if (excluded(judged[i])) continue;
       bool distinct = true;
       for (const size_t j : polished) {
         const PoseError d =
@@ -1145,9 +1279,12 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       j.X_OC = X_WO.inverse() * X_WC;
       j.ex = Explain(m.mesh, m.bounds, cfg, *frame, X_WO);
       j.cost = -j.ex.Score(cfg.through_weight);
+      j.outside = m.Outside(X_WO);
     }
   }
+  any_possible = some_possible();  // polishing may have moved a pose out
   for (Judged& j : judged) {
+    if (excluded(j)) continue;
     const double cost = j.cost;
     const Pose& X_OC = j.X_OC;
     const int view = j.view;
@@ -1171,6 +1308,7 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       best.inlier_fraction = inlier_fraction;
       best.view = view;
       best.X_WO = X_WO;
+      best.outside = j.outside;
       best_explained = std::move(ex);
     }
   }
@@ -1185,7 +1323,7 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       best.ambiguous = true;
     }
   }
-  best.accepted = best.error <= cfg.max_error &&
+  best.accepted = best.error <= cfg.max_error && best.outside <= cfg.container_margin &&
                   best.violations <= (by_frame ? cfg.frame_max_violations : cfg.max_violations) &&
                   (!by_frame || best.inlier_fraction >= cfg.frame_min_inliers) && !best.ambiguous;
   if (pixels != nullptr) *pixels = std::move(best_explained.pixels);
@@ -1212,7 +1350,9 @@ PoseEstimate PoseEstimator::Evaluate(std::span<const Vector3f> points_W, const P
     e.explained_pixels = static_cast<int>(ex.pixels.size());
     e.through_pixels = ex.through;
   }
-  e.accepted = e.error <= m.config.max_error && e.violations <= max_violations;
+  e.outside = m.Outside(X_WO);
+  e.accepted = e.error <= m.config.max_error && e.violations <= max_violations &&
+               e.outside <= m.config.container_margin;
   return e;
 }
 

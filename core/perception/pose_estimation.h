@@ -73,6 +73,9 @@ struct PoseEstimationConfig {
   /// depth step, is fitted to all of them), and the best by the same rank wins. It is accepted with
   /// at most `frame_max_violations` of its pixels seen through, and is ambiguous when another pose,
   /// distinct modulo the symmetry, ranks within `ambiguity_fraction` of its explained pixels.
+  /// Ranked with the hypotheses are the model's planar faces laid onto a segment that is one
+  /// plane and, for a part of revolution (`symmetry`), its cylindrical bands laid onto a segment
+  /// that is a piece of a cylinder of their radius, slid along it.
   bool frame_ranking = false;
   double explain_tolerance = 0.003;  ///< [m]
   int frame_nearest_views = 60;      ///< nearest_views, with frame ranking
@@ -85,15 +88,23 @@ struct PoseEstimationConfig {
   int scene_rounds = 2;
   double through_weight = 3;
   double frame_max_violations = 0.035;
-  double frame_min_inliers = 0.95;  ///< of the segment's points within 3 mm of the model
+  double frame_min_inliers = 0.90;  ///< of the segment's points within 3 mm of the model
   double ambiguity_fraction = 0.03;
   /// With frame ranking, this many of the best refined poses are also tried turned half a turn
   /// about each of the part's axes (x_O, y_O, z_O), once through the segment's centroid and once
   /// through the part's bounding-box centre: a face seen alone fits several faces of the part,
   /// either way round. Each costs six more refinements.
   int flipped = 3;
-  PartSymmetry symmetry;  ///< of the part: poses equal modulo it are not alternatives
-  uint64_t seed = 1;      ///< of the model surface sampling
+  /// The inside of the container in W: the box's floor at lo.z, its inner walls at lo/hi x, y,
+  /// their top at hi.z (above it a part may overhang the rim). With it, a refined pose that puts
+  /// any of the model's vertices more than `container_margin` through the floor or a wall is
+  /// impossible: it is not chosen while a possible pose exists, and never accepted. A part's
+  /// half turn often fits the visible surface as well as the truth does, with its hidden leg
+  /// through the floor.
+  std::optional<Box> container_W;
+  double container_margin = 0.002;  ///< [m]
+  PartSymmetry symmetry;            ///< of the part: poses equal modulo it are not alternatives
+  uint64_t seed = 1;                ///< of the model surface sampling
   /// @throws std::invalid_argument naming the bad field.
   void Validate() const;
 };
@@ -123,6 +134,9 @@ struct PoseEstimate {
   double explained = 0;
   int explained_pixels = 0;  ///< the pixels explained (0 without a frame)
   int through_pixels = 0;    ///< the model's pixels the camera saw through (0 without a frame)
+  /// How far the model's vertices reach outside PoseEstimationConfig::container_W at X_WO [m]
+  /// (0 inside, or without a container).
+  double outside = 0;
   /// Another pose explains the points about as well (PoseEstimationConfig::ambiguity_margin).
   bool ambiguous = false;
   /// EstimateSegments: most of the pixels it explains belong to a part already estimated from
@@ -131,7 +145,8 @@ struct PoseEstimate {
   /// EstimateSegments with frame ranking: the estimate used this other segment's points as well
   /// (the two touch and together are part-sized: one part cut in two); -1 when not.
   int joined = -1;
-  /// error <= max_error, violations <= max_violations, not ambiguous and not claimed.
+  /// error <= max_error, violations <= max_violations, outside <= container_margin, not
+  /// ambiguous and not claimed.
   bool accepted = false;
   int view = -1;       ///< the database view that gave the coarse pose (-1: a model face laid on)
   int hypotheses = 0;  ///< view × roll hypotheses scored

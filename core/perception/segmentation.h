@@ -32,7 +32,7 @@ struct SegmentationConfig {
   /// [min_fraction, max_fraction] × the part's largest and none of its others exceeds
   /// max_fraction × the part's corresponding extent.
   double min_fraction = 0.35;
-  double max_fraction = 1.25;
+  double max_fraction = 1.35;
   /// Of SegmentFrame (an organised depth frame): two neighbouring pixels belong together when
   /// their points are within `cluster_tolerance` and their normals either differ by at most
   /// `smooth_angle` or meet convexly (a ridge; parts are split where surfaces meet in a valley,

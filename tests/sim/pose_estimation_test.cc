@@ -148,6 +148,46 @@ TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
   EXPECT_EQ(right, 6);
 }
 
+// The bin of the simulated cell: 170 × 140 mm inside, walls 80 mm high, floor at z = 0.
+Box BinInside() { return {{-0.085, -0.07, 0}, {0.085, 0.07, 0.08}}; }
+
+TEST_F(PoseEstimationTest, APoseThroughTheFloorOrAWallIsImpossible) {
+  PoseEstimationConfig config;
+  config.container_W = BinInside();
+  const PoseEstimator in_bin(bracket_->mesh, config);
+  // lying flat on the floor: its base's underside at z = 0 (the bounding box is 40 mm high)
+  const Pose on_floor = PoseOf(0, 0, 0.3, {0.01, -0.02, 0.02});
+  // the same 10 mm lower, seen as such (the rendering has no floor): it fits the points as
+  // well, and only the container says it cannot be there
+  Pose sunk = on_floor;
+  sunk.translation().z() -= 0.010;
+  // over the +x wall's top, 30 mm above it: a part may overhang the rim
+  const Pose over_rim = PoseOf(0, 0, 0, {0.085, 0, 0.08 + 0.02 + 0.03});
+  // against the +x wall, 5 mm through it (the base is 60 mm long along x)
+  const Pose through_wall = PoseOf(0, 0, 0, {0.085 - 0.030 + 0.005, 0, 0.02});
+  struct Case {
+    Pose X_WO;
+    double outside;  // expected [m]
+  };
+  for (const Case& c :
+       {Case{on_floor, 0}, Case{sunk, 0.010}, Case{over_rim, 0}, Case{through_wall, 0.005}}) {
+    const DepthImage frame = Render(bracket_->mesh, c.X_WO, 11);
+    const auto points = DepthImageToCloud(frame);
+    const PoseEstimate e = in_bin.Evaluate(points, c.X_WO, &frame);
+    EXPECT_NEAR(e.outside, c.outside, 1e-9) << c.X_WO.translation().transpose();
+    EXPECT_LT(e.error, 0.0012);  // the points fit either way
+    EXPECT_EQ(e.accepted, c.outside == 0) << c.X_WO.translation().transpose();
+    // without a container nothing is outside
+    EXPECT_EQ(estimator_->Evaluate(points, c.X_WO, &frame).outside, 0);
+  }
+  // the estimate of the sunk part is not accepted: every pose that fits it is through the floor
+  const DepthImage frame = Render(bracket_->mesh, sunk, 12);
+  const auto estimate = in_bin.Estimate(DepthImageToCloud(frame), frame.X_WC, &frame);
+  ASSERT_TRUE(estimate);
+  EXPECT_GT(estimate->outside, config.container_margin);
+  EXPECT_FALSE(estimate->accepted);
+}
+
 TEST_F(PoseEstimationTest, AWrongShapeIsNotAccepted) {
   // a 60 mm cube is no L-bracket: no pose of the bracket explains what the camera saw
   const TriangleMesh cube = MakeBoxMesh({0.06, 0.06, 0.06});
@@ -247,9 +287,12 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
   seg.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
                     {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
   seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  PoseEstimationConfig in_bin_config = frame_estimator_->config();
+  in_bin_config.container_W = BinInside();
+  const PoseEstimator in_bin(bracket_->mesh, in_bin_config);
   struct Tally {
     int right = 0, accepted = 0;
-  } frame_tally, cloud_tally;
+  } frame_tally, cloud_tally, in_bin_tally;
   for (uint64_t seed = 5000; seed < 5004; ++seed) {
     ASSERT_TRUE(cell->NewPile(seed).ok());
     const DepthImage image = cell->Capture().value();
@@ -265,6 +308,7 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
       for (size_t s = 0; s < segments.size(); ++s) {
         if (!estimates[s] || !estimates[s]->accepted) continue;
         ++tally.accepted;
+        EXPECT_LE(estimates[s]->outside, estimator.config().container_margin);
         const int part = MajorityLabel(segments[s].indices, [&](int i) {
                            return truth[static_cast<size_t>(i)];
                          }).value_or(-1);
@@ -275,13 +319,67 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
       }
     };
     score(SegmentFrame(image, seg), *frame_estimator_, frame_tally);
+    score(SegmentFrame(image, seg), in_bin, in_bin_tally);
     score(SegmentCloud(cloud, seg), *estimator_, cloud_tally);
   }
-  // measured on these four piles: frame 26 right of 28 accepted, cloud 5 of 7 (frame 13 of 15
+  // measured on these four piles: frame 27 right of 29 accepted, cloud 5 of 7 (frame 13 of 15
   // before its estimates were polished, the model's faces laid onto plane segments and the
   // part-sized test tried turned boxes)
   EXPECT_GE(frame_tally.right, cloud_tally.right + 15);
   EXPECT_LE(frame_tally.accepted - frame_tally.right, frame_tally.accepted / 4);
+  // the bin's floor and walls rule out the half turns that put a hidden leg through them
+  // (measured: 27 right of 27 accepted)
+  EXPECT_GE(in_bin_tally.right, frame_tally.right);
+  EXPECT_LT(in_bin_tally.accepted - in_bin_tally.right, frame_tally.accepted - frame_tally.right);
+}
+
+// Frame perception on piles of flanged shafts, the bin given: a half-visible shaft is often seen
+// only in pieces (its side, its end, the flange's rim), and its cylindrical bands are laid onto
+// the pieces that are cylinders. Every half-visible shaft counts, found when an accepted
+// estimate is within 5 mm and 5° of its axis.
+TEST(PoseEstimationShafts, FramePerceptionFindsNineInTenHalfVisibleShaftsInPiles) {
+  sim::CellConfig config;
+  config.part = MakeBuiltInPart("flanged_shaft");
+  auto cell = std::move(sim::SimulatedCell::Create(config)).value();
+  PoseEstimationConfig pose;
+  pose.frame_ranking = true;
+  pose.symmetry.axis_O = config.part.symmetry_axis;
+  pose.container_W = BinInside();
+  const PoseEstimator estimator(config.part.mesh, pose);
+  SegmentationConfig seg;
+  seg.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
+                    {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
+  seg.part_extents = Eigen::Vector3d(0.070, 0.040, 0.040);
+  int half_visible = 0, found = 0, accepted = 0, wrong = 0;
+  for (uint64_t seed = 5000; seed < 5003; ++seed) {
+    ASSERT_TRUE(cell->NewPile(seed).ok());
+    const DepthImage image = cell->Capture().value();
+    const auto cloud = DepthImageToCloud(image);
+    const std::vector<Pose> poses = cell->PartPoses();
+    const std::vector<double> visible = cell->VisibleFractions();
+    const std::vector<Segment> segments = SegmentFrame(image, seg);
+    const auto estimates = estimator.EstimateSegments(image, cloud, segments);
+    std::vector<bool> right_for(poses.size(), false);
+    for (const auto& e : estimates) {
+      if (!e || !e->accepted) continue;
+      ++accepted;
+      bool right = false;
+      for (size_t q = 0; q < poses.size(); ++q) {
+        const PoseError d = ComparePoses(e->X_WO, poses[q], pose.symmetry);
+        if (d.translation <= 0.005 && d.rotation <= 5 * M_PI / 180) right = right_for[q] = true;
+      }
+      wrong += !right;
+    }
+    for (size_t q = 0; q < poses.size(); ++q) {
+      if (visible[q] < 0.5) continue;
+      ++half_visible;
+      found += right_for[q];
+    }
+  }
+  // measured on these three piles: 21 of 23, none of 25 accepted wrong (without the bands: 18
+  // of 23, and this fails)
+  EXPECT_GE(10 * found, 9 * half_visible) << found << " of " << half_visible;
+  EXPECT_EQ(wrong, 0) << " of " << accepted;
 }
 
 TEST(ComparePoses, SymmetricPartsCompareTheirAxes) {
@@ -334,6 +432,12 @@ TEST(PoseEstimationConfig, RejectsBadValuesByName) {
   c = PoseEstimationConfig{};
   c.frame_polished = -1;
   expect_named(c, "frame_polished");
+  c = PoseEstimationConfig{};
+  c.container_W = Box{{0, 0, 0}, {0.1, 0.1, 0}};
+  expect_named(c, "container_W");
+  c = PoseEstimationConfig{};
+  c.container_margin = -0.001;
+  expect_named(c, "container_margin");
 }
 
 }  // namespace

@@ -257,9 +257,10 @@ TEST(SegmentFrame, ABracketSeenFromSeveralSidesIsPartSized) {
     ASSERT_EQ(segments.size(), 1u) << k;
     EXPECT_TRUE(segments[0].part_sized) << k << ": extents " << segments[0].extents.transpose();
     const Eigen::Vector3d& e = segments[0].extents;
-    principal_too_large += e.y() > 1.25 * 0.040 || e.z() > 1.25 * 0.030;
+    const double f = FloorConfig().max_fraction;
+    principal_too_large += e.y() > f * 0.040 || e.z() > f * 0.030;
   }
-  EXPECT_GE(principal_too_large, 1);  // measured: 3 of the 8
+  EXPECT_GE(principal_too_large, 1);  // measured: 2 of the 8 (3 with max_fraction 1.25)
 }
 
 TEST(SegmentFrame, SimulatedPilesGiveMorePartsTheirOwnSegment) {
