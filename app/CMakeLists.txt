@@ -19,10 +19,10 @@ add_library(binpick_app_lib STATIC
   common.cc
   gui_view.cc
   learning.cc
+  pick_run.cc
   pick_trials.cc
   render_util.cc
   report.cc
-  sim_trials.cc
   sim_util.cc
   workbench.cc
 )

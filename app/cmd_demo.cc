@@ -8,8 +8,8 @@
 
 #include "app/commands.h"
 #include "app/learning.h"
+#include "app/pick_run.h"
 #include "app/progress.h"
-#include "app/sim_trials.h"
 #include "app/sim_util.h"
 #include "app/store_util.h"
 #include "core/evaluation.h"
@@ -24,71 +24,63 @@ namespace fs = std::filesystem;
 struct DemoOptions {
   std::string out = "out/demo";
   std::string part = "l_bracket";
+  std::string perception = "cloud";
   int trials = 200;
   int test_trials = 50;
   uint64_t seed = 1;
   int cv = 5;
 };
 
-// runs `n` trials from seeds derived from `seed`; executed trials go to `store` when given and
-// into `table` always
-void RunTrials(SimTrialRunner& runner, int n, uint64_t seed, const std::string& what,
-               storage::Store* store, storage::FeatureTable& table, int* not_executed) {
-  Progress progress(what, n);
-  int successes = 0, executed = 0;
-  for (int i = 0; i < n; ++i) {
-    SimTrial t = runner.Run(core::SplitMix64(seed + static_cast<uint64_t>(i)));
-    if (t.executed) {
-      ++executed;
-      successes += t.outcome.success;
-      table.rows.push_back(*t.record.features);
-      table.labels.push_back(t.outcome.success ? 1 : -1);
-      if (store != nullptr) table.trial_ids.push_back(store->AddTrial(t.record));
-    } else {
-      ++*not_executed;
-    }
-    std::ostringstream tally;
-    tally << successes << " of " << executed << " picks succeeded";
-    progress.Step(i + 1, tally.str());
-  }
+// A new store at `path` (an old one, and its WAL files, removed first).
+std::unique_ptr<storage::Store> CreateStore(const fs::path& path) {
+  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(path.string() + suffix);
+  auto opened = storage::Store::Open(path, storage::Store::Mode::kCreate);
+  if (!opened) throw std::runtime_error(opened.error());
+  return std::move(opened).value();
+}
+
+// `n` executed training-mode picks on fresh piles into `store`, every trial recorded (those
+// that found nothing to pick too); the executed ones' features and outcomes into `table`.
+Tally RunPicks(Rig& rig, storage::Store& store, uint64_t seed, int n, const std::string& what,
+               storage::FeatureTable& table) {
+  AddToStore(rig, store);
+  PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, seed);
+  PickMode mode;
+  mode.fresh_pile = true;
+  return RunTrials(store, runner, mode, n, true, what, [&](const PickTrial& trial, int64_t id) {
+    if (!trial.executed || !trial.record.features) return;
+    table.rows.push_back(*trial.record.features);
+    table.labels.push_back(trial.success ? 1 : -1);
+    table.trial_ids.push_back(id);
+  });
 }
 
 void RunDemo(const DemoOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   const fs::path dir = o.out;
+  Rig rig = MakeRig(o.part, o.perception);  // bad input fails here, before any file is written
   fs::create_directories(dir);
   std::cout << "binpick demo: training-mode picks on the simulated MuJoCo cell (" << o.part
-            << ", 9 parts a pile, a fresh pile per trial)\n"
-            << "  outcomes come from the physics, reachability from the arm's inverse kinematics "
-               "and a gripper-bin\n"
-            << "  collision check; one stand-in until the pipeline's perception exists: the poses "
-               "are the simulator's\n"
-            << "  ground truth of the parts at least half visible (docs/robot-cell.md)\n";
-  const fs::path store_path = dir / "store.db";
-  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(store_path.string() + suffix);
-  auto opened = storage::Store::Open(store_path, storage::Store::Mode::kCreate);
-  if (!opened) throw std::runtime_error(opened.error());
-  const std::unique_ptr<storage::Store> store = std::move(opened).value();
-
-  const sim::CellConfig config = DefaultCellConfig(o.part, 9);
-  const storage::GraspDatabaseFile db = LoadGraspDatabase(o.part);
-  auto mesh_bytes = storage::ReadBinaryFile(PartFile(o.part).parent_path() / (o.part + ".stl"));
-  if (!mesh_bytes) throw std::runtime_error(mesh_bytes.error());
-  SimTrialSetup setup;
-  setup.part_id = store->AddPart(config.part.name, "stl", mesh_bytes.value());
-  setup.gripper_id = store->AddGripper(config.gripper);
-  store->SetGraspDatabase(*setup.part_id, db.grasps);
-  setup.grasps = db.grasps;
-  auto cell = MakeCell(config);
-  setup.cell = cell.get();
-  SimTrialRunner runner(setup);
+            << ", 9 parts a pile, a fresh pile per trial) through the live pipeline\n"
+            << "  (" << o.perception
+            << " perception: segmentation, CVFH/CRH + ICP pose estimation, candidates, the arm's "
+               "IK, features,\n"
+            << "  choice by stability index); outcomes come from the physics (docs/robot-cell.md, "
+               "docs/perception.md)\n";
+  const fs::path store_path = dir / "store.db", held_out_path = dir / "held-out.db";
+  const std::unique_ptr<storage::Store> store = CreateStore(store_path);
+  const std::unique_ptr<storage::Store> held_out = CreateStore(held_out_path);
 
   storage::FeatureTable train, test;
   train.layout = test.layout = core::FeatureLayout::Of(core::FeatureConfig{});
-  int skipped = 0, test_skipped = 0;
-  RunTrials(runner, o.trials, o.seed, "training picks", store.get(), train, &skipped);
-  RunTrials(runner, o.test_trials, core::SplitMix64(o.seed) ^ 0x7e57ull, "held-out picks", nullptr,
-            test, &test_skipped);
+  const Tally train_tally = RunPicks(rig, *store, o.seed, o.trials, "training picks", train);
+  PrintTally(train_tally, "training picks into " + store_path.string());
+  Tally test_tally;
+  if (o.test_trials > 0) {
+    test_tally = RunPicks(rig, *held_out, core::SplitMix64(o.seed) ^ 0x7e57ull, o.test_trials,
+                          "held-out picks", test);
+    PrintTally(test_tally, "held-out picks into " + held_out_path.string());
+  }
   auto count = [](const storage::FeatureTable& t) {
     int pos = 0;
     for (int y : t.labels) pos += y > 0;
@@ -96,11 +88,11 @@ void RunDemo(const DemoOptions& o) {
   };
   const auto [tp, tn] = count(train);
   const auto [sp, sn] = count(test);
-  std::cout << "training set: " << train.rows.size() << " trials in " << store_path.string() << " ("
-            << tp << " success, " << tn << " failure; " << skipped
-            << " piles had no reachable candidate)\n"
-            << "held-out set: " << test.rows.size() << " trials (" << sp << " success, " << sn
-            << " failure), not in the store\n"
+  std::cout << "training set: " << train.rows.size() << " picks in " << store_path.string() << " ("
+            << tp << " success, " << tn << " failure; " << train_tally.nothing
+            << " trials found nothing to pick)\n"
+            << "held-out set: " << test.rows.size() << " picks in " << held_out_path.string()
+            << " (" << sp << " success, " << sn << " failure)\n"
             << "picking success rate in training mode (stability index only): "
             << Percent(train.rows.empty() ? std::nullopt
                                           : std::optional<double>(double(tp) / train.rows.size()))
@@ -141,8 +133,9 @@ void RunDemo(const DemoOptions& o) {
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::cout << "\nwrote " << dir.string() << "/{store.db,train.csv,test.csv,svm.bpm,rf.bpm} in "
-            << std::fixed << std::setprecision(1) << seconds << " s\n"
+  std::cout << "\nwrote " << dir.string()
+            << "/{store.db,held-out.db,train.csv,test.csv,svm.bpm,rf.bpm} in " << std::fixed
+            << std::setprecision(1) << seconds << " s\n"
             << "try: binpick trials " << store_path.string() << " --label failure\n"
             << "     binpick show " << store_path.string() << " 1\n"
             << "     binpick models " << store_path.string() << "\n";
@@ -159,10 +152,16 @@ void RegisterDemoCommand(CLI::App& app) {
   demo->add_option("--out", d->out, "Output folder")->capture_default_str();
   demo->add_option("--part-type", d->part, "Part of the piles (assets/parts)")
       ->capture_default_str();
-  demo->add_option("--trials", d->trials, "Training picks (each on a fresh pile)")
+  demo->add_option("--trials", d->trials,
+                   "Training picks executed (each on a fresh pile; trials that find nothing to "
+                   "pick are recorded too)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  demo->add_option("--test-trials", d->test_trials, "Held-out picks")
+  demo->add_option("--perception", d->perception,
+                   "cloud (the paper's way) or frame (docs/perception.md)")
+      ->check(CLI::IsMember({"cloud", "frame"}))
+      ->capture_default_str();
+  demo->add_option("--test-trials", d->test_trials, "Held-out picks executed (into held-out.db)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   demo->add_option("--seed", d->seed, "Seed")->capture_default_str();

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # README command 1: install what is missing, build, and run the main job.
-# The main job: `binpick demo` (training-mode picks on the simulated MuJoCo cell written as trials
-# into out/demo/store.db, both discriminators trained into that store, their metrics printed;
-# 6 to 7 minutes on 2 cores), then `binpick report` writes the headless snapshot report of that
+# The main job: `binpick demo` (training-mode picks through the live pipeline on the simulated
+# MuJoCo cell, every trial written into out/demo/store.db, both discriminators trained into that
+# store, their metrics printed; about 10 minutes on 2 cores), then `binpick report` writes the headless snapshot report of that
 # store to out/demo/report/index.html (about 20 s); where there is a display the workbench GUI
 # then opens on the store.
 set -euo pipefail

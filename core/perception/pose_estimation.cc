@@ -69,6 +69,8 @@ void PoseEstimationConfig::Validate() const {
     BINPICK_THROW_UNLESS((container_W->hi.array() > container_W->lo.array()).all(),
                          "pose estimation container_W is empty");
   }
+  BINPICK_THROW_UNLESS(pair_fraction > 0,
+                       "pose estimation pair_fraction " << pair_fraction << " must be > 0");
   BINPICK_THROW_UNLESS(container_margin >= 0,
                        "pose estimation container_margin " << container_margin << " must be >= 0");
   BINPICK_THROW_UNLESS(
@@ -1392,7 +1394,7 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
   }
 
   // Frame ranking. The candidates: each part-sized segment, and each pair of segments that
-  // touch in the image and together are no larger than the part (SegmentFrame cuts a part at a
+  // touch in the image and together are about the part's size (SegmentFrame cuts a part at a
   // depth step or a concave edge: its base and the top of its upright, say). Largest first, in
   // batches of kBatch estimated in parallel. After each batch, the pixels its accepted
   // estimates explain are claimed: a later candidate mostly claimed is not estimated (a piece
@@ -1404,6 +1406,12 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
   const double kClaimed = 0.5;
   Eigen::Vector3d part = m.bounds.Size();
   std::sort(part.data(), part.data() + 3, std::greater<>());
+  // a pair is a candidate when its box, along its principal axes or turned, is at most
+  // pair_fraction × the part's (a bracket seen from several sides is a 3-D L)
+  SegmentationConfig pair_sized;
+  pair_sized.part_extents = part;
+  pair_sized.min_fraction = 0;
+  pair_sized.max_fraction = m.config.pair_fraction;
   const int w = frame.camera.width, h = frame.camera.height;
   std::vector<int> label(frame.depth.size(), -1);
   for (size_t s = 0; s < segments.size(); ++s) {
@@ -1444,8 +1452,7 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
     std::vector<int> indices = segments[static_cast<size_t>(a)].indices;
     indices.insert(indices.end(), segments[static_cast<size_t>(b)].indices.begin(),
                    segments[static_cast<size_t>(b)].indices.end());
-    const Eigen::Vector3d e = PrincipalExtents(cloud_W, indices).first;
-    if ((e.array() > 1.15 * part.array()).any()) continue;
+    if (!SegmentOf(cloud_W, indices, pair_sized).part_sized) continue;
     candidates.push_back({{a, b}, indices.size()});
   }
   std::stable_sort(candidates.begin(), candidates.end(),

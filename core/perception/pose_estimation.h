@@ -90,6 +90,10 @@ struct PoseEstimationConfig {
   double frame_max_violations = 0.035;
   double frame_min_inliers = 0.90;  ///< of the segment's points within 3 mm of the model
   double ambiguity_fraction = 0.03;
+  /// EstimateSegments with frame ranking: two touching segments are also estimated together
+  /// when their box (along their principal axes, or turned as SegmentOf does) is at most this
+  /// times the part's, extent by extent.
+  double pair_fraction = 1.35;
   /// With frame ranking, this many of the best refined poses are also tried turned half a turn
   /// about each of the part's axes (x_O, y_O, z_O), once through the segment's centroid and once
   /// through the part's bounding-box centre: a face seen alone fits several faces of the part,

@@ -36,11 +36,8 @@ void SegmentationConfig::Validate() const {
       "segmentation size fractions [" << min_fraction << ", " << max_fraction << "] are empty");
 }
 
-namespace {
-
-// A segment of the points `indices` of cloud_W: centroid, principal extents, part-sized test.
-Segment MakeSegment(const std::vector<Eigen::Vector3f>& cloud_W, std::vector<int> indices,
-                    const SegmentationConfig& config) {
+Segment SegmentOf(const std::vector<Eigen::Vector3f>& cloud_W, std::vector<int> indices,
+                  const SegmentationConfig& config) {
   Segment s;
   s.indices = std::move(indices);
   std::sort(s.indices.begin(), s.indices.end());
@@ -89,8 +86,6 @@ Segment MakeSegment(const std::vector<Eigen::Vector3f>& cloud_W, std::vector<int
   }
   return s;
 }
-
-}  // namespace
 
 std::pair<Eigen::Vector3d, Eigen::Vector3d> PrincipalExtents(
     const std::vector<Eigen::Vector3f>& cloud_W, std::span<const int> indices) {
@@ -166,7 +161,7 @@ std::vector<Segment> SegmentCloud(const std::vector<Eigen::Vector3f>& cloud_W,
   for (const pcl::PointIndices& c : clusters) {
     std::vector<int> indices;
     for (int k : c.indices) indices.push_back(original[k]);
-    out.push_back(MakeSegment(cloud_W, std::move(indices), config));
+    out.push_back(SegmentOf(cloud_W, std::move(indices), config));
   }
   std::stable_sort(out.begin(), out.end(), [](const Segment& a, const Segment& b) {
     return a.indices.size() > b.indices.size();
@@ -333,7 +328,7 @@ std::vector<Segment> SegmentFrame(const DepthImage& frame, const SegmentationCon
   for (auto& [root, indices] : regions) {
     const int size = static_cast<int>(indices.size());
     if (size < config.min_points || size > config.max_points) continue;
-    out.push_back(MakeSegment(cloud_W, std::move(indices), config));
+    out.push_back(SegmentOf(cloud_W, std::move(indices), config));
   }
   std::stable_sort(out.begin(), out.end(), [](const Segment& a, const Segment& b) {
     return a.indices.size() > b.indices.size();

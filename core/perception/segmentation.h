@@ -61,6 +61,13 @@ struct Segment {
 std::pair<Eigen::Vector3d, Eigen::Vector3d> PrincipalExtents(
     const std::vector<Eigen::Vector3f>& cloud_W, std::span<const int> indices);
 
+/// The segment of the points `indices` of `cloud_W`: sorted indices, centroid, extents
+/// (PrincipalExtents) and the part-sized test of `config` (only part_extents, min_fraction and
+/// max_fraction are used). When the box along the least principal axis does not fit but the
+/// largest extent does, boxes in other orientations (Euler angles in W in steps of 15°) are tried.
+Segment SegmentOf(const std::vector<Eigen::Vector3f>& cloud_W, std::vector<int> indices,
+                  const SegmentationConfig& config);
+
 /// The segments of `cloud_W`, largest first. Deterministic.
 /// @throws std::invalid_argument for an invalid config.
 std::vector<Segment> SegmentCloud(const std::vector<Eigen::Vector3f>& cloud_W,

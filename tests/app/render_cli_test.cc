@@ -7,6 +7,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "render/image.h"
 #include "tests/app/cli_runner.h"
@@ -54,10 +55,11 @@ int DistinctColours(const binpick::render::Image& im) {
 
 TEST_F(RenderCliTest, SnapshotWritesThePictureOfATrialWithNoDisplay) {
   ASSERT_EQ(std::getenv("DISPLAY"), nullptr);
-  const CliRun r = Binpick("snapshot " + Store() + " 1 --out " + P("g.png") +
-                           " --view grasp --size 320x240");
+  const CliRun r =
+      Binpick("snapshot " + Store() + " 1 --out " + P("g.png") + " --view grasp --size 320x240");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("wrote " + P("g.png") + " (320x240, trial 1, grasp view)"), std::string::npos)
+  EXPECT_NE(r.out.find("wrote " + P("g.png") + " (320x240, trial 1, grasp view)"),
+            std::string::npos)
       << r.out;
   const auto g = binpick::render::ReadPng(P("g.png"));
   ASSERT_TRUE(g) << g.error();
@@ -72,7 +74,10 @@ TEST_F(RenderCliTest, SnapshotWritesThePictureOfATrialWithNoDisplay) {
   ASSERT_TRUE(t);
   EXPECT_NE(t.value().rgba, g.value().rgba);
   // the same command twice gives the same pixels
-  ASSERT_EQ(Binpick("snapshot " + Store() + " 1 --out " + P("g2.png") + " --view grasp --size 320x240").code, 0);
+  ASSERT_EQ(
+      Binpick("snapshot " + Store() + " 1 --out " + P("g2.png") + " --view grasp --size 320x240")
+          .code,
+      0);
   EXPECT_EQ(binpick::render::ReadPng(P("g2.png")).value().rgba, g.value().rgba);
 }
 
@@ -96,15 +101,23 @@ TEST_F(RenderCliTest, SnapshotRejectsBadInputWithAClearMessage) {
 }
 
 TEST_F(RenderCliTest, ReportIsAFolderABrowserReadsWithEveryImageItNames) {
-  const CliRun r = Binpick("report " + Store() + " --out " + P("rep") + " --gallery 6 --size 240x180");
+  const CliRun r =
+      Binpick("report " + Store() + " --out " + P("rep") + " --gallery 6 --size 240x180");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("12 trial(s), 6 in the gallery"), std::string::npos) << r.out;
+  // every trial of the store (12 picks, and the trials that found nothing to pick)
+  const CliRun listed = Binpick("trials " + Store() + " --json");
+  ASSERT_EQ(listed.code, 0) << listed.err;
+  const size_t trials = nlohmann::json::parse(listed.out).size();
+  EXPECT_GE(trials, 12u);
+  EXPECT_NE(r.out.find(std::to_string(trials) + " trial(s), 6 in the gallery"), std::string::npos)
+      << r.out;
   const std::string html = Slurp(P("rep") + "/index.html");
   ASSERT_FALSE(html.empty());
   // every referenced file exists, and nothing points outside the folder or to the network
   const std::regex ref(R"((src|href)=\"([^\"]+)\")");
   int images = 0;
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), ref); it != std::sregex_iterator(); ++it) {
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), ref); it != std::sregex_iterator();
+       ++it) {
     const std::string target = (*it)[2];
     EXPECT_EQ(target.find("://"), std::string::npos) << target;
     EXPECT_NE(target.front(), '/') << target;
@@ -122,7 +135,8 @@ TEST_F(RenderCliTest, ReportIsAFolderABrowserReadsWithEveryImageItNames) {
   const std::vector<std::string> rank = {"false positive", "false negative", "true positive",
                                          "true negative", "unlabelled or without features"};
   int last = 0, cards = 0;
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), card); it != std::sregex_iterator(); ++it) {
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), card); it != std::sregex_iterator();
+       ++it) {
     const std::string name = (*it)[1];
     int k = 0;
     while (k < 5 && name.rfind(rank[static_cast<size_t>(k)], 0) != 0) ++k;
@@ -135,7 +149,8 @@ TEST_F(RenderCliTest, ReportIsAFolderABrowserReadsWithEveryImageItNames) {
 }
 
 TEST_F(RenderCliTest, ReportFiltersAndRejectsAnUnknownModel) {
-  ASSERT_EQ(Binpick("report " + Store() + " --out " + P("s") + " --label success --gallery 0").code, 0);
+  ASSERT_EQ(Binpick("report " + Store() + " --out " + P("s") + " --label success --gallery 0").code,
+            0);
   const std::string html = Slurp(P("s") + "/index.html");
   EXPECT_EQ(html.find("<td>failure</td>"), std::string::npos);  // only successes are counted
   EXPECT_NE(html.find("<td>success</td>"), std::string::npos);

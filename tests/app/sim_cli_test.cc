@@ -117,33 +117,48 @@ TEST_F(SimCliTest, SimGraspReportsTheSameOutcomeEveryRun) {
 TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
   const CliRun r = Binpick("demo --out " + P("demo") + " --trials 14 --test-trials 3 --cv 3");
   ASSERT_EQ(r.code, 0) << r.err;
-  // it says what is simulated and what is a stand-in
+  // it says what is simulated and that the live pipeline chose the grasps
   EXPECT_NE(r.out.find("simulated MuJoCo cell"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("stand-in"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("through the live pipeline"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("[svm] model 1"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("[rf] model 2"), std::string::npos) << r.out;
-  const std::string store = P("demo/store.db");
-  const CliRun check = Binpick("check " + store);
-  EXPECT_EQ(check.code, 0) << check.out << check.err;
-  const CliRun trials = Binpick("trials " + store + " --json");
-  ASSERT_EQ(trials.code, 0) << trials.err;
-  const nlohmann::json list = nlohmann::json::parse(trials.out);
-  ASSERT_EQ(list.size(), 14u);
-  for (const auto& t : list) {
-    EXPECT_EQ(t["source"], "simulated");
-    // the label is the physics' outcome, as ingested
-    EXPECT_EQ(t["label"], t["outcome"]);
+  for (const char* store_name : {"demo/store.db", "demo/held-out.db"}) {
+    const std::string store = P(store_name);
+    const CliRun check = Binpick("check " + store);
+    EXPECT_EQ(check.code, 0) << check.out << check.err;
+    const CliRun trials = Binpick("trials " + store + " --json");
+    ASSERT_EQ(trials.code, 0) << trials.err;
+    const nlohmann::json list = nlohmann::json::parse(trials.out);
+    // every trial is recorded, those that found nothing to pick too; 14 (or 3) were picks
+    int executed = 0;
+    for (const auto& t : list) {
+      EXPECT_EQ(t["source"], "simulated");
+      if (t["outcome"] == "success" || t["outcome"] == "failure") {
+        ++executed;
+        EXPECT_EQ(t["label"], t["outcome"]);  // the label is the physics' outcome, as ingested
+      } else {
+        EXPECT_EQ(t["label"], "unlabelled") << t.dump();
+      }
+    }
+    EXPECT_EQ(executed, std::string(store_name) == "demo/store.db" ? 14 : 3) << store_name;
+    EXPECT_GE(static_cast<int>(list.size()), executed);
   }
-  const CliRun show = Binpick("show " + store + " 1");
+  // an executed trial: its estimated poses, and the 170 grasps of the database on each accepted
+  // one
+  const std::string store = P("demo/store.db");
+  const CliRun executed = Binpick("trials " + store + " --json --outcome success");
+  ASSERT_EQ(executed.code, 0) << executed.err;
+  const nlohmann::json first = nlohmann::json::parse(executed.out).at(0);
+  const CliRun show = Binpick("show " + store + " " + std::to_string(first["id"].get<int>()));
   EXPECT_EQ(show.code, 0);
-  // every visible part's pose times the 170 grasps of its database
   std::smatch m;
   ASSERT_TRUE(std::regex_search(
       show.out, m, std::regex(R"((\d+) part pose\(s\) \((\d+) accepted\), (\d+) candidate)")))
       << show.out;
-  EXPECT_GE(std::stoi(m[1]), 1);
-  EXPECT_EQ(std::stoi(m[2]), std::stoi(m[1]));  // the stand-in's poses are all accepted
-  EXPECT_EQ(std::stoi(m[3]), 170 * std::stoi(m[1]));
+  EXPECT_GE(std::stoi(m[2]), 1);
+  EXPECT_LE(std::stoi(m[2]), std::stoi(m[1]));
+  EXPECT_EQ(std::stoi(m[3]), 170 * std::stoi(m[2]));
+  EXPECT_NE(show.out.find("cloud perception"), std::string::npos) << show.out;
 }
 
 TEST_F(SimCliTest, BadArgumentsAreNamed) {
@@ -157,6 +172,12 @@ TEST_F(SimCliTest, BadArgumentsAreNamed) {
   EXPECT_EQ(t.code, 1);
   EXPECT_NE(t.err.find("teapot"), std::string::npos) << t.err;
   EXPECT_EQ(Binpick("sim-scene --seed 1").code, 2);  // --out missing
+  // the demo reads its part before it writes anything
+  const CliRun d = Binpick("demo --part-type teapot --out " + P("d"));
+  EXPECT_EQ(d.code, 1);
+  EXPECT_NE(d.err.find("teapot"), std::string::npos) << d.err;
+  EXPECT_FALSE(std::filesystem::exists(P("d")));
+  EXPECT_EQ(Binpick("demo --perception lidar --out " + P("d")).code, 2);
 }
 
 }  // namespace

@@ -438,6 +438,9 @@ TEST(PoseEstimationConfig, RejectsBadValuesByName) {
   c = PoseEstimationConfig{};
   c.container_margin = -0.001;
   expect_named(c, "container_margin");
+  c = PoseEstimationConfig{};
+  c.pair_fraction = 0;
+  expect_named(c, "pair_fraction");
 }
 
 }  // namespace
