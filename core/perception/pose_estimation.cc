@@ -1407,7 +1407,8 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
   Eigen::Vector3d part = m.bounds.Size();
   std::sort(part.data(), part.data() + 3, std::greater<>());
   // a pair is a candidate when its box, along its principal axes or turned, is at most
-  // pair_fraction × the part's (a bracket seen from several sides is a 3-D L)
+  // pair_fraction × the part's (a bracket seen from several sides is a 3-D L; its box along its
+  // principal axes can be larger than the part's)
   SegmentationConfig pair_sized;
   pair_sized.part_extents = part;
   pair_sized.min_fraction = 0;

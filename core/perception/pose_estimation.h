@@ -92,8 +92,9 @@ struct PoseEstimationConfig {
   double ambiguity_fraction = 0.03;
   /// EstimateSegments with frame ranking: two touching segments are also estimated together
   /// when their box (along their principal axes, or turned as SegmentOf does) is at most this
-  /// times the part's, extent by extent.
-  double pair_fraction = 1.35;
+  /// times the part's, extent by extent. (1.35 found 2 more brackets on one set of ten piles of
+  /// the bench and none on two others, for 1.5 s a pile instead of 1.05 s: docs/performance.md.)
+  double pair_fraction = 1.15;
   /// With frame ranking, this many of the best refined poses are also tried turned half a turn
   /// about each of the part's axes (x_O, y_O, z_O), once through the segment's centroid and once
   /// through the part's bounding-box centre: a face seen alone fits several faces of the part,
