@@ -31,14 +31,6 @@ struct DemoOptions {
   int cv = 5;
 };
 
-// A new store at `path` (an old one, and its WAL files, removed first).
-std::unique_ptr<storage::Store> CreateStore(const fs::path& path) {
-  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(path.string() + suffix);
-  auto opened = storage::Store::Open(path, storage::Store::Mode::kCreate);
-  if (!opened) throw std::runtime_error(opened.error());
-  return std::move(opened).value();
-}
-
 // `n` executed training-mode picks on fresh piles into `store`, every trial recorded (those
 // that found nothing to pick too); the executed ones' features and outcomes into `table`.
 Tally RunPicks(Rig& rig, storage::Store& store, uint64_t seed, int n, const std::string& what,
@@ -68,18 +60,33 @@ void RunDemo(const DemoOptions& o) {
             << "  choice by stability index); outcomes come from the physics (docs/robot-cell.md, "
                "docs/perception.md)\n";
   const fs::path store_path = dir / "store.db", held_out_path = dir / "held-out.db";
-  const std::unique_ptr<storage::Store> store = CreateStore(store_path);
-  const std::unique_ptr<storage::Store> held_out = CreateStore(held_out_path);
+  const std::unique_ptr<storage::Store> store = OpenOrCreateStore(store_path.string(), true);
+  // what an earlier run wrote here would not belong to this run's store
+  for (const char* old : {"held-out.db", "held-out.db-wal", "held-out.db-shm", "train.csv",
+                          "test.csv", "svm.bpm", "rf.bpm"}) {
+    fs::remove(dir / old);
+  }
 
+  // Ctrl-C ends the picks after the current trial, and the demo with them
+  auto stopped = [&](const Tally& t, const fs::path& into) {
+    if (t.interrupted) {
+      std::cout << "demo interrupted: the trials so far are in " << into.string()
+                << "; no model was trained\n";
+    }
+    return t.interrupted;
+  };
   storage::FeatureTable train, test;
   train.layout = test.layout = core::FeatureLayout::Of(core::FeatureConfig{});
   const Tally train_tally = RunPicks(rig, *store, o.seed, o.trials, "training picks", train);
   PrintTally(train_tally, "training picks into " + store_path.string());
-  Tally test_tally;
+  if (stopped(train_tally, store_path)) return;
   if (o.test_trials > 0) {
-    test_tally = RunPicks(rig, *held_out, core::SplitMix64(o.seed) ^ 0x7e57ull, o.test_trials,
-                          "held-out picks", test);
+    const std::unique_ptr<storage::Store> held_out =
+        OpenOrCreateStore(held_out_path.string(), true);
+    const Tally test_tally = RunPicks(rig, *held_out, core::SplitMix64(o.seed) ^ 0x7e57ull,
+                                      o.test_trials, "held-out picks", test);
     PrintTally(test_tally, "held-out picks into " + held_out_path.string());
+    if (stopped(test_tally, held_out_path)) return;
   }
   auto count = [](const storage::FeatureTable& t) {
     int pos = 0;
@@ -90,10 +97,12 @@ void RunDemo(const DemoOptions& o) {
   const auto [sp, sn] = count(test);
   std::cout << "training set: " << train.rows.size() << " picks in " << store_path.string() << " ("
             << tp << " success, " << tn << " failure; " << train_tally.nothing
-            << " trials found nothing to pick)\n"
-            << "held-out set: " << test.rows.size() << " picks in " << held_out_path.string()
-            << " (" << sp << " success, " << sn << " failure)\n"
-            << "picking success rate in training mode (stability index only): "
+            << " trials found nothing to pick)\n";
+  if (o.test_trials > 0) {
+    std::cout << "held-out set: " << test.rows.size() << " picks in " << held_out_path.string()
+              << " (" << sp << " success, " << sn << " failure)\n";
+  }
+  std::cout << "picking success rate in training mode (stability index only): "
             << Percent(train.rows.empty() ? std::nullopt
                                           : std::optional<double>(double(tp) / train.rows.size()))
             << "\n";
@@ -134,8 +143,9 @@ void RunDemo(const DemoOptions& o) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::cout << "\nwrote " << dir.string()
-            << "/{store.db,held-out.db,train.csv,test.csv,svm.bpm,rf.bpm} in " << std::fixed
-            << std::setprecision(1) << seconds << " s\n"
+            << (o.test_trials > 0 ? "/{store.db,held-out.db,train.csv,test.csv,svm.bpm,rf.bpm} in "
+                                  : "/{store.db,train.csv,test.csv,svm.bpm,rf.bpm} in ")
+            << std::fixed << std::setprecision(1) << seconds << " s\n"
             << "try: binpick trials " << store_path.string() << " --label failure\n"
             << "     binpick show " << store_path.string() << " 1\n"
             << "     binpick models " << store_path.string() << "\n";

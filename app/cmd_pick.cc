@@ -24,15 +24,9 @@ struct RunOptions {
   std::string perception = "cloud";
 };
 
-std::unique_ptr<storage::Store> OpenOrCreate(const std::string& path) {
-  auto opened = storage::Store::Open(path, storage::Store::Mode::kCreate);
-  if (!opened) throw std::runtime_error(opened.error());
-  return std::move(opened).value();
-}
-
 void RunCollect(const RunOptions& o) {
   Rig rig = MakeRig(o.part, o.perception);
-  auto store = OpenOrCreate(o.store);
+  auto store = OpenOrCreateStore(o.store);
   AddToStore(rig, *store);
   PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
   PickMode mode;
@@ -69,18 +63,29 @@ struct ExperimentOptions {
 
 void RunExperiment(const ExperimentOptions& o) {
   Rig rig = MakeRig(o.part, o.perception);
-  auto store = OpenOrCreate(o.store);
+  auto store = OpenOrCreateStore(o.store);
   AddToStore(rig, *store);
   PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
   std::cout << "binpick experiment: paper VI on the simulated cell (" << o.part << ", seed "
             << o.seed << "); counts are executed picks\n";
+  // Ctrl-C ends the phase after its current trial, and the experiment with it
+  auto stopped = [&](const Tally& t, const std::string& phase) {
+    if (t.interrupted) {
+      std::cout << "experiment interrupted during the " << phase << "; its trials so far are in "
+                << o.store << ", no later phase was run\n";
+    }
+    return t.interrupted;
+  };
   PickMode training;
   const Tally baseline = RunTrials(*store, runner, training, o.baseline, true, "baseline");
   PrintTally(baseline, "baseline without discriminator");
+  if (stopped(baseline, "baseline")) return;
   const Tally svm_set = RunTrials(*store, runner, training, o.svm_train, true, "SVM training set");
   PrintTally(svm_set, "SVM training set (training mode)");
+  if (stopped(svm_set, "SVM training set")) return;
   const Tally rf_set = RunTrials(*store, runner, training, o.rf_train, true, "RF training set");
   PrintTally(rf_set, "RF training set (training mode)");
+  if (stopped(rf_set, "RF training set")) return;
   TrainingParams params;
   params.seed = o.seed;
   const char* names[2] = {"I (linear SVM)", "II (random forest)"};
@@ -99,6 +104,7 @@ void RunExperiment(const ExperimentOptions& o) {
     const Tally test = RunTrials(*store, runner, mode, o.test, true,
                                  std::string(core::ModelKindName(kind)) + " test picks");
     PrintTally(test, "test picks with the " + std::string(core::ModelKindName(kind)));
+    if (stopped(test, std::string(core::ModelKindName(kind)) + " test picks")) return;
     std::cout << "Table " << names[table++] << ": picking experiment, success/failure identified "
               << "by the model\n"
               << FormatConfusion(test.confusion, "  ");
@@ -137,7 +143,7 @@ void AddRunOptions(CLI::App* c, RunOptions& o) {
 void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
   try {
     Rig rig = MakeRig(request.part, "cloud");
-    auto store = OpenOrCreate(request.store);
+    auto store = OpenOrCreateStore(request.store);
     std::unique_ptr<core::Discriminator> model;
     if (request.model) model = LoadStoredModel(*store, *request.model);
     AddToStore(rig, *store);

@@ -2,6 +2,7 @@
 // the trial store from the command line.
 #include <unistd.h>
 #include <cstdlib>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -24,6 +25,15 @@ using storage::Store;
 
 std::unique_ptr<Store> OpenStore(const std::string& path) {
   auto store = Store::Open(path, Store::Mode::kOpenExisting);
+  if (!store) throw std::runtime_error(store.error());
+  return std::move(store).value();
+}
+
+std::unique_ptr<Store> OpenOrCreateStore(const std::string& path, bool replace) {
+  if (replace) {
+    for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path + suffix);
+  }
+  auto store = Store::Open(path, Store::Mode::kCreate);
   if (!store) throw std::runtime_error(store.error());
   return std::move(store).value();
 }

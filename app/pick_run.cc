@@ -118,7 +118,8 @@ Tally RunTrials(storage::Store& store, PickTrialRunner& runner, const PickMode& 
     progress.Step(count_executed ? t.executed : t.trials, tally.str());
   }
   t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (interrupt.interrupted()) {
+  t.interrupted = interrupt.interrupted();
+  if (t.interrupted) {
     std::cerr << "\ninterrupted: " << t.trials << " trials written, nothing lost\n";
   }
   return t;

@@ -46,6 +46,7 @@ struct Tally {
   std::map<std::string, std::vector<double>> timings;  ///< per stage, per trial [s]
   std::vector<double> candidates, accepted_poses;      ///< per trial
   double seconds = 0;                                  ///< wall time of the run
+  bool interrupted = false;  ///< Ctrl-C ended the run; a caller with more runs to make stops
 };
 
 /// Writes the trial with its chooser's verdict (the model's prediction of the executed grasp);
@@ -55,6 +56,7 @@ int64_t StoreTrial(storage::Store& store, const PickTrial& trial);
 /// Runs trials into `store` until `n` picks were executed (`count_executed`) or `n` trials
 /// were made, Ctrl-C (after the current trial, nothing lost), or 20 n + 20 trials (a pile the
 /// pipeline cannot read ends the run). `on_trial`, when given, sees each trial and its id.
+/// After Ctrl-C the tally says `interrupted`, and a command of several runs makes no more.
 /// Shows a progress bar named `what` on a terminal.
 Tally RunTrials(storage::Store& store, PickTrialRunner& runner, const PickMode& mode, int n,
                 bool count_executed, const std::string& what,

@@ -15,6 +15,9 @@ namespace binpick::app {
 
 /// Opens an existing store. @throws std::runtime_error with the store's reason.
 std::unique_ptr<storage::Store> OpenStore(const std::string& path);
+/// Opens the store at `path`, creating it when missing; with `replace`, an old store there (and
+/// its WAL files) is removed first. @throws std::runtime_error with the store's reason.
+std::unique_ptr<storage::Store> OpenOrCreateStore(const std::string& path, bool replace = false);
 /// The name recorded with a label change: `by` when set, else $USER, else "unknown".
 std::string WhoIs(const std::string& by);
 /// A trial filter from the command line's --label, --outcome, --predicted, --source and
@@ -43,8 +46,9 @@ struct PreparedTraining {
 };
 /// Reads the training set of `kind`: every labelled trial with features (or those of
 /// `only_trials`). @throws std::invalid_argument for an unusable set (e.g. a single class).
-PreparedTraining PrepareTraining(const storage::Store& store, core::ModelKind kind,
-                                 const std::optional<std::vector<int64_t>>& only_trials = std::nullopt);
+PreparedTraining PrepareTraining(
+    const storage::Store& store, core::ModelKind kind,
+    const std::optional<std::vector<int64_t>>& only_trials = std::nullopt);
 /// Stores a model trained on `prepared` with its provenance and its predictions for every
 /// trial with features.
 StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepared,

@@ -6,8 +6,10 @@
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -111,9 +113,10 @@ TEST_F(PickCliTest, FreshPileStartsANewPileEveryTrial) {
 }
 
 TEST_F(PickCliTest, EachTrialRecordsWhichPerceptionMadeIt) {
-  ASSERT_EQ(Binpick("collect " + P("fr.db") + " --trials 2 --seed 5 --fresh-pile --perception frame")
-                .code,
-            0);
+  ASSERT_EQ(
+      Binpick("collect " + P("fr.db") + " --trials 2 --seed 5 --fresh-pile --perception frame")
+          .code,
+      0);
   auto store = Open(P("fr.db"));
   for (int64_t id = 1; id <= 2; ++id) {
     const auto t = store->LoadTrial(id);
@@ -162,8 +165,8 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
   ASSERT_EQ(pick.code, 0) << pick.err;
   EXPECT_NE(pick.out.find("pick with model " + id), std::string::npos) << pick.out;
   // learning curves from the same store: one row per size that fits, three models
-  const CliRun curve = Binpick("learning-curve " + P("e.db") + " --sizes 5,10,1000 --repeats 2 --plot " +
-                              P("curves.png"));
+  const CliRun curve = Binpick("learning-curve " + P("e.db") +
+                               " --sizes 5,10,1000 --repeats 2 --plot " + P("curves.png"));
   ASSERT_EQ(curve.code, 0) << curve.err;
   // the chart, drawn with no display
   ASSERT_TRUE(fs::exists(P("curves.png")));
@@ -178,17 +181,20 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
   EXPECT_NE(bad.err.find("99"), std::string::npos) << bad.err;
 }
 
-TEST_F(PickCliTest, CtrlCEndsAfterTheCurrentTrialWithNothingLost) {
-  const std::string store = P("c.db");
+// Runs binpick with `args`, sends SIGINT once `store` holds a trial, and returns the exit code
+// (-1 when it did not exit normally).
+int RunAndInterrupt(const std::vector<std::string>& args, const std::string& store) {
   const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
+  if (pid < 0) return -1;
   if (pid == 0) {
-    ::execl(BINPICK_EXE, BINPICK_EXE, "collect", store.c_str(), "--trials", "100", "--seed", "4",
-            static_cast<char*>(nullptr));
+    std::vector<char*> argv{const_cast<char*>(BINPICK_EXE)};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(BINPICK_EXE, argv.data());
     ::_exit(127);
   }
   // wait for the first trial to land, then interrupt
-  for (int i = 0; i < 600; ++i) {
+  for (int i = 0; i < 1200; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     auto s = Store::Open(store, Store::Mode::kOpenExisting);
     if (s && s.value()->TrialCount() >= 1) break;
@@ -196,12 +202,46 @@ TEST_F(PickCliTest, CtrlCEndsAfterTheCurrentTrialWithNothingLost) {
   ::kill(pid, SIGINT);
   int status = 0;
   ::waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST_F(PickCliTest, CtrlCEndsAfterTheCurrentTrialWithNothingLost) {
+  const std::string store = P("c.db");
+  EXPECT_EQ(RunAndInterrupt({"collect", store, "--trials", "100", "--seed", "4"}, store), 0);
   auto s = Open(store);
   EXPECT_GE(s->TrialCount(), 1);
   EXPECT_LT(s->TrialCount(), 100);
   EXPECT_TRUE(s->CheckIntegrity()) << s->CheckIntegrity().error();
+}
+
+TEST_F(PickCliTest, CtrlCEndsTheExperimentAndTheDemoNotJustTheirCurrentPhase) {
+  // interrupted in the baseline, the experiment collects no training set and trains no model
+  const std::string store = P("x.db");
+  EXPECT_EQ(RunAndInterrupt({"experiment", store, "--seed", "2"}, store), 0);
+  {
+    auto s = Open(store);
+    EXPECT_GE(s->TrialCount(), 1);
+    EXPECT_LT(s->TrialCount(), 20);
+    EXPECT_TRUE(s->ListModels().empty());
+    EXPECT_TRUE(s->CheckIntegrity()) << s->CheckIntegrity().error();
+  }
+  // the demo interrupted in its training picks makes no held-out picks and trains nothing;
+  // what an earlier run left in the folder is gone rather than passed off as this run's
+  fs::create_directories(P("demo"));
+  for (const char* old : {"held-out.db", "rf.bpm", "train.csv"}) {
+    std::ofstream(P(std::string("demo/") + old)) << "an earlier run's";
+  }
+  const std::string demo = P("demo/store.db");
+  EXPECT_EQ(
+      RunAndInterrupt({"demo", "--out", P("demo"), "--trials", "100", "--test-trials", "5"}, demo),
+      0);
+  auto s = Open(demo);
+  EXPECT_GE(s->TrialCount(), 1);
+  EXPECT_TRUE(s->ListModels().empty());
+  EXPECT_TRUE(s->CheckIntegrity()) << s->CheckIntegrity().error();
+  for (const char* gone : {"held-out.db", "rf.bpm", "svm.bpm", "train.csv"}) {
+    EXPECT_FALSE(fs::exists(P(std::string("demo/") + gone))) << gone;
+  }
 }
 
 TEST_F(PickCliTest, BadArgumentsAreClearErrors) {

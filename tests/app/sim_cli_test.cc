@@ -180,4 +180,12 @@ TEST_F(SimCliTest, BadArgumentsAreNamed) {
   EXPECT_EQ(Binpick("demo --perception lidar --out " + P("d")).code, 2);
 }
 
+TEST_F(SimCliTest, DemoWithoutHeldOutPicksWritesNoHeldOutStore) {
+  const CliRun r = Binpick("demo --out " + P("n") + " --trials 2 --test-trials 0 --cv 0");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(P("n/store.db")));
+  EXPECT_FALSE(std::filesystem::exists(P("n/held-out.db")));
+  EXPECT_EQ(r.out.find("held-out.db"), std::string::npos) << r.out;
+}
+
 }  // namespace
