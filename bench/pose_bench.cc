@@ -9,13 +9,13 @@
 // -v prints every segment's estimate against the truth (and, with DIR, writes a picture of each
 // pile: its pixels by true part, and by segment); --frame segments the depth frame
 // (SegmentFrame) and judges poses by the whole frame (PoseEstimationConfig::frame_ranking).
-// For sweeps, the environment overrides configuration fields: BP_FLIP (flipped), BP_REFINED
-// (refined and frame_refined), BP_NEAREST (nearest views), BP_MAXV (the violation gates),
-// BP_RANKED (frame_ranked), BP_ROUNDS (scene_rounds), BP_AMB (ambiguity_fraction), BP_POLISH
-// (frame_polished), BP_MIN_INLIERS (frame_min_inliers), BP_CONTAINER_MARGIN (container_margin),
-// BP_NO_CONTAINER=1 (no container_W), BP_MAX_FRACTION (the segmentation's max_fraction),
-// BP_FIRST_SEED (the first pile's seed, 5000); BP_POSES=1 with -v prints each estimate's and its
-// truth's pose matrices.
+// For sweeps, the environment overrides configuration fields: BP_FLIP (flipped), BP_TURNS
+// (frame_winner_turns), BP_PAIR (pair_fraction), BP_REFINED (refined and frame_refined), BP_NEAREST
+// (nearest views), BP_MAXV (the violation gates), BP_RANKED (frame_ranked), BP_ROUNDS
+// (scene_rounds), BP_AMB (ambiguity_fraction), BP_POLISH (frame_polished), BP_MIN_INLIERS
+// (frame_min_inliers), BP_CONTAINER_MARGIN (container_margin), BP_NO_CONTAINER=1 (no container_W),
+// BP_MAX_FRACTION (the segmentation's max_fraction), BP_FIRST_SEED (the first pile's seed, 5000);
+// BP_POSES=1 with -v prints each estimate's and its truth's pose matrices.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -142,6 +142,8 @@ int main(int argc_in, char** argv_in) {
   if (argc > 3) pose_config.sphere_subdivisions = std::atoi(argv[3]);
   pose_config.frame_ranking = by_frame;
   if (const char* e = std::getenv("BP_FLIP")) pose_config.flipped = std::atoi(e);
+  if (const char* e = std::getenv("BP_TURNS")) pose_config.frame_winner_turns = std::atoi(e);
+  if (const char* e = std::getenv("BP_PAIR")) pose_config.pair_fraction = std::atof(e);
   if (const char* e = std::getenv("BP_MAXV"))
     pose_config.max_violations = pose_config.frame_max_violations = std::atof(e);
   if (const char* e = std::getenv("BP_REFINED"))

@@ -62,6 +62,7 @@ void PoseEstimationConfig::Validate() const {
   }
   for (const auto& [name, value] : {std::pair<const char*, int>{"scene_rounds", scene_rounds},
                                     {"flipped", flipped},
+                                    {"frame_winner_turns", frame_winner_turns},
                                     {"frame_polished", frame_polished}}) {
     BINPICK_THROW_UNLESS(value >= 0, "pose estimation " << name << " " << value << " must be >= 0");
   }
@@ -407,7 +408,9 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
   // (closed mesh, outward normals), pixel centres at integer coordinates as RenderDepth has
   // them, without the faces the sensor sees beyond its grazing limit
   const int rw = iu1 - iu0 + 1, rh = iv1 - iv0 + 1;
-  std::vector<float> zbuf(static_cast<size_t>(rw * rh), std::numeric_limits<float>::infinity());
+  // per pixel the inverse depth of the nearest front face so far (0: none), negative where that
+  // face is beyond the sensor's grazing limit (it returns nothing and hides what is behind it)
+  std::vector<float> ibuf(static_cast<size_t>(rw * rh), 0.0f);
   const DepthSensorModel sensor;
   const double cos_limit = std::cos(sensor.grazing_limit);
   std::vector<Vector3d> v_C;
@@ -435,41 +438,53 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
     const int fu1 = std::min(rw - 1, static_cast<int>(std::floor(std::max({pu[0], pu[1], pu[2]}))));
     const int fv0 = std::max(0, static_cast<int>(std::ceil(std::min({pv[0], pv[1], pv[2]}))));
     const int fv1 = std::min(rh - 1, static_cast<int>(std::floor(std::max({pv[0], pv[1], pv[2]}))));
+    // Each weight is linear in u and v (w_e = (c_e(v) + k_e u) / area, c_e(v) = c_e0 + dc_e v),
+    // so its sign bounds a row's u on one side, at an intercept linear in v; the exact test
+    // below stays for the span's ends
+    const double k[3] = {pv[1] - pv[2], pv[2] - pv[0], pv[0] - pv[1]};
+    const double c0[3] = {pu[1] * pv[2] - pu[2] * pv[1], pu[2] * pv[0] - pu[0] * pv[2],
+                          area - (pu[1] * pv[2] - pu[2] * pv[1]) - (pu[2] * pv[0] - pu[0] * pv[2])};
+    const double dc[3] = {pu[2] - pu[1], pu[0] - pu[2], pu[1] - pu[0]};
+    // per edge: 0 none (constant sign), 1 a lower bound, 2 an upper bound on u; intercept a + b v
+    int kind[3];
+    double u_at0[3], u_per_v[3];
+    for (int edge = 0; edge < 3; ++edge) {
+      const double slope = k[edge] * inv_area;
+      kind[edge] = std::abs(slope) < 1e-12 ? 0 : slope > 0 ? 1 : 2;
+      u_at0[edge] = kind[edge] == 0 ? 0 : -c0[edge] / k[edge];
+      u_per_v[edge] = kind[edge] == 0 ? 0 : -dc[edge] / k[edge];
+    }
     for (int v = fv0; v <= fv1; ++v) {
-      // the row's span inside the triangle: each weight is linear in u (w = (c + k u) / area),
-      // so its sign bounds u on one side; the exact test below stays for the span's ends
-      const double c0 = pu[1] * (pv[2] - v) - pu[2] * (pv[1] - v), k0 = pv[1] - pv[2];
-      const double c1 = pu[2] * (pv[0] - v) - pu[0] * (pv[2] - v), k1 = pv[2] - pv[0];
-      const double c2 = area - c0 - c1, k2 = -k0 - k1;
       double lo = fu0, hi = fu1;
       bool empty = false;
-      for (const auto& [ce, ke] : {std::pair{c0, k0}, std::pair{c1, k1}, std::pair{c2, k2}}) {
-        // (ce + ke u) * inv_area >= 0, with a pixel's slack
-        const double w_at0 = ce * inv_area, slope = ke * inv_area;
-        if (std::abs(slope) < 1e-12) {
-          if (w_at0 < -1e-9) empty = true;
-        } else if (slope > 0) {
-          lo = std::max(lo, -w_at0 / slope - 1);
+      for (int edge = 0; edge < 3; ++edge) {
+        // (c_e + k_e u) / area >= 0, with a pixel's slack
+        if (kind[edge] == 0) {
+          if ((c0[edge] + dc[edge] * v) * inv_area < -1e-9) empty = true;
+        } else if (kind[edge] == 1) {
+          lo = std::max(lo, u_at0[edge] + u_per_v[edge] * v - 1);
         } else {
-          hi = std::min(hi, -w_at0 / slope + 1);
+          hi = std::min(hi, u_at0[edge] + u_per_v[edge] * v + 1);
         }
       }
+      const double c0v = c0[0] + dc[0] * v, c1v = c0[1] + dc[1] * v, k0 = k[0], k1 = k[1];
       if (empty || lo > hi) continue;
       const int su0 = std::max(fu0, static_cast<int>(std::floor(lo)));
       const int su1 = std::min(fu1, static_cast<int>(std::ceil(hi)));
-      for (int u = su0; u <= su1; ++u) {
-        // barycentric weights of the pixel centre
-        const double w0 = ((pu[1] - u) * (pv[2] - v) - (pu[2] - u) * (pv[1] - v)) * inv_area;
-        const double w1 = ((pu[2] - u) * (pv[0] - v) - (pu[0] - u) * (pv[2] - v)) * inv_area;
+      // the barycentric weights of the pixel centres, and the inverse depth, are linear along
+      // the row
+      const double dw0 = k0 * inv_area, dw1 = k1 * inv_area;
+      double w0 = (c0v + k0 * su0) * inv_area, w1 = (c1v + k1 * su0) * inv_area;
+      for (int u = su0; u <= su1; ++u, w0 += dw0, w1 += dw1) {
         const double w2 = 1 - w0 - w1;
         if (w0 < -1e-9 || w1 < -1e-9 || w2 < -1e-9) continue;
-        const auto z = static_cast<float>(1.0 / (w0 * iz[0] + w1 * iz[1] + w2 * iz[2]));
-        float& zb = zbuf[static_cast<size_t>(v * rw + u)];
-        if (z >= zb) continue;
+        const auto inverse =
+            static_cast<float>(iz[2] + w0 * (iz[0] - iz[2]) + w1 * (iz[1] - iz[2]));
+        float& ib = ibuf[static_cast<size_t>(v * rw + u)];
+        if (inverse <= std::abs(ib)) continue;  // behind the nearest face so far
         const Vector3d dir((u + iu0 - cam.cx) / cam.fx, (v + iv0 - cam.cy) / cam.fy, 1.0);
-        // beyond the grazing limit the sensor has no return: the nearer face hides nothing
         const double nd = normal.dot(dir);
-        zb = nd * nd >= cos2_n2 * dir.squaredNorm() ? z : -std::numeric_limits<float>::infinity();
+        ib = nd * nd >= cos2_n2 * dir.squaredNorm() ? inverse : -inverse;
       }
     }
   }
@@ -477,8 +492,9 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
   const Vector3f t = image.X_WC.translation().cast<float>();
   for (int v = 0; v < rh; ++v) {
     for (int u = 0; u < rw; ++u) {
-      const float zb = zbuf[static_cast<size_t>(v * rw + u)];
-      if (!std::isfinite(zb)) continue;
+      const float ib = ibuf[static_cast<size_t>(v * rw + u)];
+      if (ib <= 0) continue;  // no face, or the nearest beyond the grazing limit
+      const double zb = 1.0 / ib;
       // quantised as the sensor's depth
       const double zm = std::round(zb / image.depth_unit) * image.depth_unit;
       ++e.footprint;
@@ -526,6 +542,35 @@ struct PoseEstimator::Impl {
   std::vector<View> views;
   CloudXyz::Ptr model_xyz{new CloudXyz};  // samples of the model surface in O (ICP's target)
   pcl::KdTreeFLANN<pcl::PointXYZ> model_tree;
+
+  // The point midway through the part under p_O: from the model sample nearest p_O, along its
+  // inward normal to where that ray leaves the part. A half turn through it about an axis
+  // across that normal maps the plate under p_O onto itself, its near face onto its far face.
+  std::optional<Vector3d> MidPointUnder(const Vector3f& p_O) const {
+    const auto [k, d2] = Nearest(p_O);
+    if (k < 0) return std::nullopt;
+    const Vector3d n = sample_normals[static_cast<size_t>(k)].cast<double>();
+    const Vector3d from = samples[static_cast<size_t>(k)].cast<double>() - 1e-5 * n;
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const Eigen::Vector3i& f : mesh.faces) {  // Möller–Trumbore, the ray along −n
+      const Vector3d& a = mesh.vertices[static_cast<size_t>(f[0])];
+      const Vector3d e1 = mesh.vertices[static_cast<size_t>(f[1])] - a;
+      const Vector3d e2 = mesh.vertices[static_cast<size_t>(f[2])] - a;
+      const Vector3d p = (-n).cross(e2);
+      const double det = e1.dot(p);
+      if (std::abs(det) < 1e-15) continue;
+      const Vector3d s = from - a;
+      const double u = s.dot(p) / det;
+      if (u < 0 || u > 1) continue;
+      const Vector3d q = s.cross(e1);
+      const double v = (-n).dot(q) / det;
+      if (v < 0 || u + v > 1) continue;
+      const double t = e2.dot(q) / det;
+      if (t > 1e-6) nearest = std::min(nearest, t);
+    }
+    if (!std::isfinite(nearest)) return std::nullopt;
+    return from - 0.5 * nearest * n;
+  }
 
   // how far the model's vertices at X_WO reach outside the container [m]; 0 without one
   double Outside(const Pose& X_WO) const {
@@ -865,13 +910,17 @@ struct PoseEstimator::Impl {
     });
   }
 
-  // the nearest model sample to p_O and its squared distance
-  std::pair<int, float> Nearest(const Vector3f& p_O) const {
+  // the nearest model sample to p_O and its squared distance. Without `far`, a point off the
+  // grid (at least kGridMargin − kGridCell = 11 mm from every sample) gets none: {−1, ∞}, for
+  // callers that ignore or clip distances under that (a KD-tree query costs as much as a
+  // thousand lookups)
+  std::pair<int, float> Nearest(const Vector3f& p_O, bool far = true) const {
     const Vector3f g = (p_O - grid_lo) / kGridCell;
     const int x = static_cast<int>(std::floor(g.x())), y = static_cast<int>(std::floor(g.y())),
               z = static_cast<int>(std::floor(g.z()));
     if (x < 1 || y < 1 || z < 1 || x >= grid_n.x() - 1 || y >= grid_n.y() - 1 ||
         z >= grid_n.z() - 1 || !p_O.allFinite()) {
+      if (!far) return {-1, std::numeric_limits<float>::infinity()};
       const pcl::PointXYZ q(p_O.x(), p_O.y(), p_O.z());
       pcl::Indices idx(1);
       std::vector<float> d2(1);
@@ -903,6 +952,7 @@ struct PoseEstimator::Impl {
   // `iterations` steps with correspondences within `distance` [m]; stops when a step moves
   // less than 1 µm and 1 µrad, or has fewer than 6 correspondences.
   Pose Icp(Pose X_OC, std::span<const Vector3f> points_C, double distance, int iterations) const {
+    BINPICK_DEMAND(distance <= kGridMargin - kGridCell);  // correspondences on the grid
     Eigen::Matrix3Xf from(3, static_cast<Eigen::Index>(points_C.size()));
     Eigen::Matrix3Xf to(3, static_cast<Eigen::Index>(points_C.size()));
     const auto max_d2 = static_cast<float>(distance * distance);
@@ -911,7 +961,7 @@ struct PoseEstimator::Impl {
       Eigen::Index n = 0;
       for (const Vector3f& p_C : points_C) {
         const Vector3f p = X * p_C;
-        const auto [k, d2] = Nearest(p);
+        const auto [k, d2] = Nearest(p, false);  // distance <= 10 mm: on the grid
         if (k < 0 || d2 > max_d2) continue;
         from.col(n) = p;
         to.col(n) = samples[static_cast<size_t>(k)];
@@ -1068,7 +1118,8 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     if (!X_CO.matrix().allFinite()) return std::numeric_limits<double>::infinity();
     const Eigen::Isometry3f X_OC = X_CO.inverse().cast<float>();
     double s = 0;
-    for (const Vector3f& p : score_C) s += std::min(m.NearestSq(X_OC * p), clip2);
+    // (clipped at 10 mm: a point off the model's grid needs no exact distance)
+    for (const Vector3f& p : score_C) s += std::min(m.Nearest(X_OC * p, false).second, clip2);
     return s / static_cast<double>(score_C.size());
   };
   const double scene_axis = PrincipalAngle(*scene.points, Pose::Identity(), scene.centroid);
@@ -1219,8 +1270,7 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     double violations = 0;  // without by_frame
     double outside = 0;     // Impl::Outside
   };
-  std::vector<Judged> judged;
-  for (const auto& [X_OC_start, view] : starts) {
+  auto judge = [&](const Pose& X_OC_start, int view) {
     Pose X_OC = X_OC_start;
     double cost = 0, violations = 0;
     Explanation ex;
@@ -1244,9 +1294,10 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
         violations = Violations(m.mesh, cfg, *frame, X_WC * X_OC.inverse(), points_W);
       cost = error + cfg.visibility_weight * violations;
     }
-    judged.push_back(
-        {cost, X_OC, view, std::move(ex), violations, m.Outside(X_WC * X_OC.inverse())});
-  }
+    return Judged{cost, X_OC, view, std::move(ex), violations, m.Outside(X_WC * X_OC.inverse())};
+  };
+  std::vector<Judged> judged;
+  for (const auto& [X_OC_start, view] : starts) judged.push_back(judge(X_OC_start, view));
   // impossible poses (outside the container) are not chosen while a possible one exists
   const auto some_possible = [&] {
     return std::any_of(judged.begin(), judged.end(),
@@ -1255,6 +1306,13 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
   bool any_possible = some_possible();
   const auto excluded = [&](const Judged& j) {
     return any_possible && j.outside > cfg.container_margin;
+  };
+  const auto polish = [&](Judged& j) {
+    const Pose X_WO = m.Polish(*frame, X_WC * j.X_OC.inverse());
+    j.X_OC = X_WO.inverse() * X_WC;
+    j.ex = Explain(m.mesh, m.bounds, cfg, *frame, X_WO);
+    j.cost = -j.ex.Score(cfg.through_weight);
+    j.outside = m.Outside(X_WO);
   };
   if (by_frame && cfg.frame_polished > 0) {
     // the best few, distinct, polished: moved by small steps while that raises the frame's
@@ -1276,15 +1334,53 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       }
       if (!distinct) continue;
       polished.push_back(i);
-      Judged& j = judged[i];
-      const Pose X_WO = m.Polish(*frame, X_WC * j.X_OC.inverse());
-      j.X_OC = X_WO.inverse() * X_WC;
-      j.ex = Explain(m.mesh, m.bounds, cfg, *frame, X_WO);
-      j.cost = -j.ex.Score(cfg.through_weight);
-      j.outside = m.Outside(X_WO);
+      polish(judged[i]);
     }
   }
   any_possible = some_possible();  // polishing may have moved a pose out
+  if (by_frame) {
+    // the winner turned half a turn about each of the part's axes through the point midway
+    // through the part under the segment's centroid, each aligned to the segment and judged
+    // by the frame. A face seen alone fits the far face of the plate it belongs to, turned, as
+    // well as it fits the near one; the frame beyond the segment (the rest of the part, seen
+    // across a depth step, or seen through) tells them apart. The starts' turns are about the
+    // segment's centroid (on the face itself) and the part's centre, not through the plate.
+    // A turn that explains the frame better is polished and is the winner of the next round.
+    for (int round = 0; round < cfg.frame_winner_turns; ++round) {
+      size_t best_i = judged.size();
+      for (size_t i = 0; i < judged.size(); ++i) {
+        if (!excluded(judged[i]) &&
+            (best_i == judged.size() || judged[i].cost < judged[best_i].cost))
+          best_i = i;
+      }
+      if (best_i == judged.size()) break;
+      const Pose X_OC = judged[best_i].X_OC;
+      const int view = judged[best_i].view;
+      const double to_beat = judged[best_i].cost;
+      const std::optional<Vector3d> centre = m.MidPointUnder(X_OC.cast<float>() * scene.centroid);
+      if (!centre) break;
+      const size_t first = judged.size();
+      for (int axis = 0; axis < 3; ++axis) {
+        // a turn about a symmetry axis changes nothing
+        if (cfg.symmetry.axis_O && std::abs(cfg.symmetry.axis_O->normalized()[axis]) > 0.999)
+          continue;
+        Pose flip = Pose::Identity();  // in O, about the axis through the centre
+        flip.linear() = Eigen::AngleAxisd(M_PI, Vector3d::Unit(axis)).toRotationMatrix();
+        flip.translation() = *centre - flip.linear() * *centre;
+        judged.push_back(judge(align(flip * X_OC, icp_C, {0.01, 0.004}), view));
+      }
+      any_possible = some_possible();
+      size_t turned = judged.size();
+      for (size_t i = first; i < judged.size(); ++i) {
+        if (!excluded(judged[i]) &&
+            (turned == judged.size() || judged[i].cost < judged[turned].cost))
+          turned = i;
+      }
+      if (turned == judged.size() || judged[turned].cost >= to_beat) break;
+      polish(judged[turned]);
+      any_possible = some_possible();
+    }
+  }
   for (Judged& j : judged) {
     if (excluded(j)) continue;
     const double cost = j.cost;

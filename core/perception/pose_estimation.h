@@ -100,6 +100,13 @@ struct PoseEstimationConfig {
   /// through the part's bounding-box centre: a face seen alone fits several faces of the part,
   /// either way round. Each costs six more refinements.
   int flipped = 3;
+  /// With frame ranking, rounds of turning the winner (the best refined pose after polishing)
+  /// half a turn about each of the part's axes (x_O, y_O, z_O) through the point midway through
+  /// the part under the segment's centroid, each refined and judged by the frame: a face seen
+  /// alone fits its plate turned over as well. A turn that explains the frame better is
+  /// polished and becomes the winner of the next round. Each round costs three refinements;
+  /// 0: none. (On the bench's thirty bracket piles, one round found 2 more brackets.)
+  int frame_winner_turns = 1;
   /// The inside of the container in W: the box's floor at lo.z, its inner walls at lo/hi x, y,
   /// their top at hi.z (above it a part may overhang the rim). With it, a refined pose that puts
   /// any of the model's vertices more than `container_margin` through the floor or a wall is

@@ -333,6 +333,60 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
   EXPECT_LT(in_bin_tally.accepted - in_bin_tally.right, frame_tally.accepted - frame_tally.right);
 }
 
+// A bracket of the bench's pile 7006 lies with its base towards the camera; its segment is
+// mostly that base's top face. The best of the starts lays the base's bottom face there, the
+// part turned over about its length, and that explains the segment as well. Only the winner's
+// half turn through the middle of the base (frame_winner_turns) reaches the truth, whose
+// upright the frame sees beyond the segment. (Measured: 0.2 mm and 0.2° off with the turns;
+// 32 mm and 179.6° off, and accepted, without them.)
+TEST_F(PoseEstimationTest, TheWinnerTurnedOverThroughItsPlateFindsABracketSeenByItsBase) {
+  sim::CellConfig config;
+  config.part = *bracket_;
+  auto cell = std::move(sim::SimulatedCell::Create(config)).value();
+  ASSERT_TRUE(cell->NewPile(7006).ok());
+  const DepthImage image = cell->Capture().value();
+  const auto cloud = DepthImageToCloud(image);
+  std::vector<int> truth;
+  for (size_t i = 0; i < image.depth.size(); ++i) {
+    if (image.depth[i] > 0) truth.push_back(cell->last_frame().object[i]);
+  }
+  SegmentationConfig seg;
+  seg.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
+                    {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
+  seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  const std::vector<Segment> segments = SegmentFrame(image, seg);
+  // the largest part-sized segment of part 6
+  int of_part = -1;
+  for (size_t s = 0; s < segments.size() && of_part < 0; ++s) {
+    const int part = MajorityLabel(segments[s].indices, [&](int i) {
+                       return truth[static_cast<size_t>(i)];
+                     }).value_or(-1);
+    if (part == 6 && segments[s].part_sized) of_part = static_cast<int>(s);
+  }
+  ASSERT_GE(of_part, 0);
+  const Pose X_WO = cell->PartPoses()[6];
+  auto estimate_with = [&](int turns) {
+    PoseEstimationConfig c = frame_estimator_->config();
+    c.container_W = BinInside();
+    c.frame_winner_turns = turns;
+    const PoseEstimator estimator(bracket_->mesh, c);
+    const auto estimates = estimator.EstimateSegments(image, cloud, segments);
+    return estimates[static_cast<size_t>(of_part)];
+  };
+  const auto with_turns = estimate_with(1);
+  ASSERT_TRUE(with_turns);
+  const PoseError e = ComparePoses(with_turns->X_WO, X_WO, PartSymmetry{});
+  EXPECT_TRUE(with_turns->accepted);
+  EXPECT_LT(e.translation, 0.002);
+  EXPECT_LT(e.rotation, 2 * M_PI / 180);
+  const auto without = estimate_with(0);
+  ASSERT_TRUE(without);
+  const PoseError w = ComparePoses(without->X_WO, X_WO, PartSymmetry{});
+  EXPECT_GT(w.rotation, M_PI / 2) << "the starts found it: this test no longer shows the turns";
+  // the frame tells them apart: the truth explains the upright's pixels too
+  EXPECT_GT(with_turns->explained_pixels, without->explained_pixels + 500);
+}
+
 // Frame perception on piles of flanged shafts, the bin given: a half-visible shaft is often seen
 // only in pieces (its side, its end, the flange's rim), and its cylindrical bands are laid onto
 // the pieces that are cylinders. Every half-visible shaft counts, found when an accepted
@@ -432,6 +486,9 @@ TEST(PoseEstimationConfig, RejectsBadValuesByName) {
   c = PoseEstimationConfig{};
   c.frame_polished = -1;
   expect_named(c, "frame_polished");
+  c = PoseEstimationConfig{};
+  c.frame_winner_turns = -1;
+  expect_named(c, "frame_winner_turns");
   c = PoseEstimationConfig{};
   c.container_W = Box{{0, 0, 0}, {0.1, 0.1, 0}};
   expect_named(c, "container_W");
