@@ -10,7 +10,6 @@
 
 #include "app/commands.h"
 #include "app/progress.h"
-#include "app/store_util.h"
 #include "storage/file_io.h"
 
 namespace binpick::app {

@@ -222,6 +222,15 @@ Pose AlignDirections(const Eigen::Vector3f& from, const Eigen::Vector3f& to) {
 }
 
 // A rotation by `phi` about the ray through `centroid`, then nothing else: the centroid stays.
+// The rigid motion that turns by `angle` [rad] about the axis along `direction` through
+// `centre` (both in the frame the motion acts in).
+Pose TurnAbout(const Vector3d& direction, double angle, const Vector3d& centre) {
+  Pose T = Pose::Identity();
+  T.linear() = Eigen::AngleAxisd(angle, direction).toRotationMatrix();
+  T.translation() = centre - T.linear() * centre;
+  return T;
+}
+
 Pose RollAbout(const Eigen::Vector3f& centroid, double phi) {
   const Vector3d c = centroid.cast<double>();
   Pose R = Pose::Identity();
@@ -543,6 +552,11 @@ struct PoseEstimator::Impl {
   CloudXyz::Ptr model_xyz{new CloudXyz};  // samples of the model surface in O (ICP's target)
   pcl::KdTreeFLANN<pcl::PointXYZ> model_tree;
 
+  // whether O's `axis` (0, 1, 2: x, y, z) is the part's symmetry axis
+  bool OnSymmetryAxis(int axis) const {
+    return config.symmetry.axis_O && std::abs(config.symmetry.axis_O->normalized()[axis]) > 0.999;
+  }
+
   // The point midway through the part under p_O: from the model sample nearest p_O, along its
   // inward normal to where that ray leaves the part. A half turn through it about an axis
   // across that normal maps the plate under p_O onto itself, its near face onto its far face.
@@ -697,17 +711,12 @@ struct PoseEstimator::Impl {
           if (d % 2 == 1 && moved_along == d - 1) continue;  // the other way went up
           const int axis = (d / 2) % 3;
           const double sign = d % 2 == 0 ? 1.0 : -1.0;
-          // turns about a symmetry axis change nothing
-          if (d >= 6 && config.symmetry.axis_O &&
-              std::abs(config.symmetry.axis_O->normalized()[axis]) > 0.999)
-            continue;
+          if (d >= 6 && OnSymmetryAxis(axis)) continue;  // such turns change nothing
           Pose delta = Pose::Identity();
           if (d < 6) {
             delta.translation()[axis] = sign * step;
           } else {
-            delta.linear() =
-                Eigen::AngleAxisd(sign * turn, Vector3d::Unit(axis)).toRotationMatrix();
-            delta.translation() = c - delta.linear() * c;
+            delta = TurnAbout(Vector3d::Unit(axis), sign * turn, c);
           }
           const Pose X = X_WO * delta;
           const double s = score(X);
@@ -1163,9 +1172,7 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
     const size_t n = hypotheses.size();
     for (int axis = 0; axis < 3; ++axis) {
-      Pose turn = Pose::Identity();
-      turn.linear() = Eigen::AngleAxisd(M_PI, eig.eigenvectors().col(axis)).toRotationMatrix();
-      turn.translation() = c - turn.linear() * c;
+      const Pose turn = TurnAbout(eig.eigenvectors().col(axis), M_PI, c);
       for (size_t h = 0; h < n; ++h) {
         const Pose X_CO = turn * hypotheses[h].X_CO;
         hypotheses.push_back({score(X_CO), hypotheses[h].view, X_CO});
@@ -1253,9 +1260,7 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       for (const Vector3d& centre : {Vector3d(X_OC * scene.centroid.cast<double>()),
                                      Vector3d(0.5 * (m.bounds.lo + m.bounds.hi))}) {
         for (int axis = 0; axis < 3; ++axis) {
-          Pose flip = Pose::Identity();  // in O, about the axis through the centre
-          flip.linear() = Eigen::AngleAxisd(M_PI, Vector3d::Unit(axis)).toRotationMatrix();
-          flip.translation() = centre - flip.linear() * centre;
+          const Pose flip = TurnAbout(Vector3d::Unit(axis), M_PI, centre);  // in O
           starts.emplace_back(align(flip * X_OC, icp_C, {0.01, 0.004}), view);
         }
       }
@@ -1346,13 +1351,19 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     // across a depth step, or seen through) tells them apart. The starts' turns are about the
     // segment's centroid (on the face itself) and the part's centre, not through the plate.
     // A turn that explains the frame better is polished and is the winner of the next round.
-    for (int round = 0; round < cfg.frame_winner_turns; ++round) {
+    // the first judged pose from `first` on with the least cost that is not excluded (or none:
+    // judged.size())
+    const auto best_from = [&](size_t first) {
       size_t best_i = judged.size();
-      for (size_t i = 0; i < judged.size(); ++i) {
+      for (size_t i = first; i < judged.size(); ++i) {
         if (!excluded(judged[i]) &&
             (best_i == judged.size() || judged[i].cost < judged[best_i].cost))
           best_i = i;
       }
+      return best_i;
+    };
+    for (int round = 0; round < cfg.frame_winner_turns; ++round) {
+      const size_t best_i = best_from(0);
       if (best_i == judged.size()) break;
       const Pose X_OC = judged[best_i].X_OC;
       const int view = judged[best_i].view;
@@ -1361,21 +1372,12 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       if (!centre) break;
       const size_t first = judged.size();
       for (int axis = 0; axis < 3; ++axis) {
-        // a turn about a symmetry axis changes nothing
-        if (cfg.symmetry.axis_O && std::abs(cfg.symmetry.axis_O->normalized()[axis]) > 0.999)
-          continue;
-        Pose flip = Pose::Identity();  // in O, about the axis through the centre
-        flip.linear() = Eigen::AngleAxisd(M_PI, Vector3d::Unit(axis)).toRotationMatrix();
-        flip.translation() = *centre - flip.linear() * *centre;
+        if (m.OnSymmetryAxis(axis)) continue;  // such a turn changes nothing
+        const Pose flip = TurnAbout(Vector3d::Unit(axis), M_PI, *centre);  // in O
         judged.push_back(judge(align(flip * X_OC, icp_C, {0.01, 0.004}), view));
       }
       any_possible = some_possible();
-      size_t turned = judged.size();
-      for (size_t i = first; i < judged.size(); ++i) {
-        if (!excluded(judged[i]) &&
-            (turned == judged.size() || judged[i].cost < judged[turned].cost))
-          turned = i;
-      }
+      const size_t turned = best_from(first);
       if (turned == judged.size() || judged[turned].cost >= to_beat) break;
       polish(judged[turned]);
       any_possible = some_possible();
