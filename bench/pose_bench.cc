@@ -10,11 +10,12 @@
 // pile: its pixels by true part, and by segment); --frame segments the depth frame
 // (SegmentFrame) and judges poses by the whole frame (PoseEstimationConfig::frame_ranking).
 // For sweeps, the environment overrides configuration fields: BP_FLIP (flipped), BP_TURNS
-// (frame_winner_turns), BP_PAIR (pair_fraction), BP_REFINED (refined and frame_refined), BP_NEAREST
-// (nearest views), BP_MAXV (the violation gates), BP_RANKED (frame_ranked), BP_ROUNDS
-// (scene_rounds), BP_AMB (ambiguity_fraction), BP_POLISH (frame_polished), BP_MIN_INLIERS
-// (frame_min_inliers), BP_CONTAINER_MARGIN (container_margin), BP_NO_CONTAINER=1 (no container_W),
-// BP_MAX_FRACTION (the segmentation's max_fraction), BP_FIRST_SEED (the first pile's seed, 5000);
+// (frame_winner_turns), BP_PLANES (frame_planes), BP_PAIR (pair_fraction), BP_REFINED (refined
+// and frame_refined), BP_NEAREST (nearest views), BP_MAXV (the violation gates), BP_RANKED
+// (frame_ranked), BP_ROUNDS (scene_rounds), BP_AMB (ambiguity_fraction), BP_POLISH
+// (frame_polished), BP_ICPIT (icp_iterations), BP_MIN_INLIERS (frame_min_inliers),
+// BP_CONTAINER_MARGIN (container_margin), BP_NO_CONTAINER=1 (no container_W), BP_MAX_FRACTION
+// (the segmentation's max_fraction), BP_FIRST_SEED (the first pile's seed, 5000);
 // BP_POSES=1 with -v prints each estimate's and its truth's pose matrices.
 #include <algorithm>
 #include <chrono>
@@ -143,6 +144,7 @@ int main(int argc_in, char** argv_in) {
   pose_config.frame_ranking = by_frame;
   if (const char* e = std::getenv("BP_FLIP")) pose_config.flipped = std::atoi(e);
   if (const char* e = std::getenv("BP_TURNS")) pose_config.frame_winner_turns = std::atoi(e);
+  if (const char* e = std::getenv("BP_PLANES")) pose_config.frame_planes = std::atoi(e);
   if (const char* e = std::getenv("BP_PAIR")) pose_config.pair_fraction = std::atof(e);
   if (const char* e = std::getenv("BP_MAXV"))
     pose_config.max_violations = pose_config.frame_max_violations = std::atof(e);
@@ -154,6 +156,7 @@ int main(int argc_in, char** argv_in) {
   if (const char* e = std::getenv("BP_ROUNDS")) pose_config.scene_rounds = std::atoi(e);
   if (const char* e = std::getenv("BP_AMB")) pose_config.ambiguity_fraction = std::atof(e);
   if (const char* e = std::getenv("BP_POLISH")) pose_config.frame_polished = std::atoi(e);
+  if (const char* e = std::getenv("BP_ICPIT")) pose_config.icp_iterations = std::atoi(e);
   if (const char* e = std::getenv("BP_MIN_INLIERS")) pose_config.frame_min_inliers = std::atof(e);
   const int first_seed =
       std::getenv("BP_FIRST_SEED") ? std::atoi(std::getenv("BP_FIRST_SEED")) : 5000;

@@ -39,7 +39,7 @@ target_link_libraries(storage_tests PRIVATE SQLite::SQLite3)
 binpick_add_test(sim_tests sim/pose_estimation_test.cc sim/segmentation_test.cc
                  sim/simulated_cell_test.cc)
 find_package(mujoco REQUIRED)
-target_link_libraries(sim_tests PRIVATE binpick_sim binpick_perception mujoco::mujoco)
+target_link_libraries(sim_tests PRIVATE binpick_sim binpick_perception mujoco::mujoco TBB::tbb)
 binpick_add_test(render_tests render/render_test.cc)
 target_link_libraries(render_tests PRIVATE binpick_render)
 binpick_add_test(gui_tests gui/workbench_test.cc)

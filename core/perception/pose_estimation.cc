@@ -1,8 +1,10 @@
 #include "core/perception/pose_estimation.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <map>
+#include <mutex>
 #include <numeric>
 #include <tuple>
 #include <utility>
@@ -16,6 +18,7 @@
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
@@ -63,6 +66,7 @@ void PoseEstimationConfig::Validate() const {
   for (const auto& [name, value] : {std::pair<const char*, int>{"scene_rounds", scene_rounds},
                                     {"flipped", flipped},
                                     {"frame_winner_turns", frame_winner_turns},
+                                    {"frame_planes", frame_planes},
                                     {"frame_polished", frame_polished}}) {
     BINPICK_THROW_UNLESS(value >= 0, "pose estimation " << name << " " << value << " must be >= 0");
   }
@@ -419,30 +423,46 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
   const int rw = iu1 - iu0 + 1, rh = iv1 - iv0 + 1;
   // per pixel the inverse depth of the nearest front face so far (0: none), negative where that
   // face is beyond the sensor's grazing limit (it returns nothing and hides what is behind it)
-  std::vector<float> ibuf(static_cast<size_t>(rw * rh), 0.0f);
+  thread_local std::vector<float> ibuf;
+  ibuf.assign(static_cast<size_t>(rw * rh), 0.0f);
   const DepthSensorModel sensor;
   const double cos_limit = std::cos(sensor.grazing_limit);
-  std::vector<Vector3d> v_C;
-  v_C.reserve(mesh.vertices.size());
-  for (const Vector3d& v : mesh.vertices) v_C.push_back(X_CO * v);
+  // the vertices in C, and projected: pixel coordinates in the region, inverse depth
+  struct Projected {
+    Vector3d p_C;
+    double u, v, iz;
+  };
+  thread_local std::vector<Projected> vertex;
+  vertex.resize(mesh.vertices.size());
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    Projected& q = vertex[i];
+    q.p_C = X_CO * mesh.vertices[i];
+    q.iz = q.p_C.z() > 1e-3 ? 1.0 / q.p_C.z() : 0.0;  // 0: at or behind the camera
+    q.u = cam.fx * q.p_C.x() * q.iz + cam.cx - iu0;
+    q.v = cam.fy * q.p_C.y() * q.iz + cam.cy - iv0;
+  }
+  // whether the sensor sees a face of `normal` along the ray `dir` (within its grazing limit)
+  auto within_limit = [&](const Vector3d& normal, const Vector3d& dir) {
+    const double nd = normal.dot(dir);
+    return nd * nd >= cos_limit * cos_limit * normal.squaredNorm() * dir.squaredNorm();
+  };
   for (const Eigen::Vector3i& f : mesh.faces) {
-    const Vector3d& a = v_C[static_cast<size_t>(f[0])];
-    const Vector3d& b = v_C[static_cast<size_t>(f[1])];
-    const Vector3d& c = v_C[static_cast<size_t>(f[2])];
-    if (a.z() <= 1e-3 || b.z() <= 1e-3 || c.z() <= 1e-3) continue;
-    const Vector3d normal = (b - a).cross(c - a);
-    if (normal.dot(a) >= 0) continue;  // a back face
+    const Projected* q[3] = {&vertex[static_cast<size_t>(f[0])], &vertex[static_cast<size_t>(f[1])],
+                             &vertex[static_cast<size_t>(f[2])]};
+    if (q[0]->iz == 0 || q[1]->iz == 0 || q[2]->iz == 0) continue;
     double pu[3], pv[3], iz[3];
-    const Vector3d* q[3] = {&a, &b, &c};
-    for (int i = 0; i < 3; ++i) {
-      pu[i] = cam.fx * q[i]->x() / q[i]->z() + cam.cx - iu0;
-      pv[i] = cam.fy * q[i]->y() / q[i]->z() + cam.cy - iv0;
-      iz[i] = 1.0 / q[i]->z();
-    }
+    for (int i = 0; i < 3; ++i) pu[i] = q[i]->u, pv[i] = q[i]->v, iz[i] = q[i]->iz;
+    // The projected area's sign is the sign of normal · a over the three depths (the triple
+    // product of the vertices): positive for a back face
     const double area = (pu[1] - pu[0]) * (pv[2] - pv[0]) - (pu[2] - pu[0]) * (pv[1] - pv[0]);
-    if (std::abs(area) < 1e-12) continue;
+    if (area >= -1e-12) continue;  // a back face, or edge on
     const double inv_area = 1.0 / area;
-    const double cos2_n2 = cos_limit * cos_limit * normal.squaredNorm();
+    const Vector3d& a = q[0]->p_C;
+    const Vector3d normal = (q[1]->p_C - a).cross(q[2]->p_C - a);
+    // The rays the sensor sees the face along form a convex cone: when the rays to all three
+    // vertices are in it, so is every ray through the face
+    const bool all_within = within_limit(normal, a) && within_limit(normal, q[1]->p_C) &&
+                            within_limit(normal, q[2]->p_C);
     const int fu0 = std::max(0, static_cast<int>(std::ceil(std::min({pu[0], pu[1], pu[2]}))));
     const int fu1 = std::min(rw - 1, static_cast<int>(std::floor(std::max({pu[0], pu[1], pu[2]}))));
     const int fv0 = std::max(0, static_cast<int>(std::ceil(std::min({pv[0], pv[1], pv[2]}))));
@@ -456,30 +476,31 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
     const double dc[3] = {pu[2] - pu[1], pu[0] - pu[2], pu[1] - pu[0]};
     // per edge: 0 none (constant sign), 1 a lower bound, 2 an upper bound on u; intercept a + b v
     int kind[3];
-    double u_at0[3], u_per_v[3];
+    double u_at0[3], u_per_v[3], slack[3];
     for (int edge = 0; edge < 3; ++edge) {
       const double slope = k[edge] * inv_area;
       kind[edge] = std::abs(slope) < 1e-12 ? 0 : slope > 0 ? 1 : 2;
       u_at0[edge] = kind[edge] == 0 ? 0 : -c0[edge] / k[edge];
       u_per_v[edge] = kind[edge] == 0 ? 0 : -dc[edge] / k[edge];
+      slack[edge] = kind[edge] == 0 ? 0 : 1e-9 / std::abs(slope) + 1e-6;
     }
     for (int v = fv0; v <= fv1; ++v) {
       double lo = fu0, hi = fu1;
       bool empty = false;
       for (int edge = 0; edge < 3; ++edge) {
-        // (c_e + k_e u) / area >= 0, with a pixel's slack
+        // (c_e + k_e u) / area >= -1e-9, as the test below, and a margin for rounding
         if (kind[edge] == 0) {
           if ((c0[edge] + dc[edge] * v) * inv_area < -1e-9) empty = true;
         } else if (kind[edge] == 1) {
-          lo = std::max(lo, u_at0[edge] + u_per_v[edge] * v - 1);
+          lo = std::max(lo, u_at0[edge] + u_per_v[edge] * v - slack[edge]);
         } else {
-          hi = std::min(hi, u_at0[edge] + u_per_v[edge] * v + 1);
+          hi = std::min(hi, u_at0[edge] + u_per_v[edge] * v + slack[edge]);
         }
       }
       const double c0v = c0[0] + dc[0] * v, c1v = c0[1] + dc[1] * v, k0 = k[0], k1 = k[1];
       if (empty || lo > hi) continue;
-      const int su0 = std::max(fu0, static_cast<int>(std::floor(lo)));
-      const int su1 = std::min(fu1, static_cast<int>(std::ceil(hi)));
+      const int su0 = std::max(fu0, static_cast<int>(std::ceil(lo)));
+      const int su1 = std::min(fu1, static_cast<int>(std::floor(hi)));
       // the barycentric weights of the pixel centres, and the inverse depth, are linear along
       // the row
       const double dw0 = k0 * inv_area, dw1 = k1 * inv_area;
@@ -491,9 +512,10 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
             static_cast<float>(iz[2] + w0 * (iz[0] - iz[2]) + w1 * (iz[1] - iz[2]));
         float& ib = ibuf[static_cast<size_t>(v * rw + u)];
         if (inverse <= std::abs(ib)) continue;  // behind the nearest face so far
-        const Vector3d dir((u + iu0 - cam.cx) / cam.fx, (v + iv0 - cam.cy) / cam.fy, 1.0);
-        const double nd = normal.dot(dir);
-        ib = nd * nd >= cos2_n2 * dir.squaredNorm() ? inverse : -inverse;
+        ib = all_within || within_limit(normal, Vector3d((u + iu0 - cam.cx) / cam.fx,
+                                                         (v + iv0 - cam.cy) / cam.fy, 1.0))
+                 ? inverse
+                 : -inverse;
       }
     }
   }
@@ -505,7 +527,7 @@ Explanation Explain(const TriangleMesh& mesh, const Box& bounds_O, const PoseEst
       if (ib <= 0) continue;  // no face, or the nearest beyond the grazing limit
       const double zb = 1.0 / ib;
       // quantised as the sensor's depth
-      const double zm = std::round(zb / image.depth_unit) * image.depth_unit;
+      const double zm = std::floor(zb / image.depth_unit + 0.5) * image.depth_unit;
       ++e.footprint;
       const int pixel = (v + iv0) * cam.width + u + iu0;
       const uint16_t zo = image.depth[static_cast<size_t>(pixel)];
@@ -619,7 +641,8 @@ struct PoseEstimator::Impl {
 
   // The nearest model sample by lookup: a grid over the model's bounding box and kGridMargin
   // around it, each cell holding the sample nearest its centre; a query takes the nearest of
-  // the samples of its cell and the 26 around it. (PCL's KD-tree opens an OpenMP region per
+  // the samples of its cell and the 26 around it, kept per cell without repeats (4.4 for the
+  // L-bracket, 4.8 for the shaft, on average). (PCL's KD-tree opens an OpenMP region per
   // query, which cost 40 % of the estimation's time.) Outside the grid: the KD-tree.
   static constexpr float kGridCell = 0.001f;
   static constexpr float kGridMargin = 0.012f;
@@ -739,6 +762,67 @@ struct PoseEstimator::Impl {
   // onto theirs, or slid to either end of the face along each axis the points are shorter on.
   // Faces the points do not fit on (longer, by more than kFit) give none.
   static constexpr double kPlanar = 0.0015, kFit = 0.004, kSlide = 0.003;  // [m]
+
+  // The planes of points_C when they are not one: up to `planes` sets of points, largest
+  // first, each within kPlanar of one plane and with normals within kPlaneTurn of its normal
+  // (a bracket seen from its side shows its base and its upright), of at least kPlanePoints
+  // points and at most 90 % of them (else PlaceFaces takes the whole). The plane's normal is the
+  // direction of the 162-direction sphere with the most normals within kPlaneTurn, refined as
+  // their mean; its offset is their median.
+  static constexpr int kPlanePoints = 30;
+  static constexpr double kPlaneTurn = 12 * M_PI / 180;
+  std::vector<std::vector<Vector3f>> Planes(const std::vector<Vector3f>& points_C,
+                                            const pcl::PointCloud<pcl::Normal>& normals,
+                                            int planes) const {
+    std::vector<std::vector<Vector3f>> out;
+    if (points_C.size() != normals.size() || faces.empty()) return out;
+    const double cos_turn = std::cos(kPlaneTurn);
+    std::vector<uint8_t> taken(points_C.size(), 0);
+    static const std::vector<Vector3d> directions = TessellatedSphere(2);
+    for (int plane = 0; plane < planes; ++plane) {
+      auto normal_of = [&](size_t i) {
+        return Vector3d(normals[i].normal_x, normals[i].normal_y, normals[i].normal_z);
+      };
+      size_t best_count = 0;
+      Vector3d best_direction = Vector3d::Zero();
+      for (const Vector3d& d : directions) {
+        size_t count = 0;
+        for (size_t i = 0; i < points_C.size(); ++i)
+          count += !taken[i] && normal_of(i).allFinite() && normal_of(i).dot(d) >= cos_turn;
+        if (count > best_count) best_count = count, best_direction = d;
+      }
+      if (best_count < static_cast<size_t>(kPlanePoints)) break;
+      Vector3d n = Vector3d::Zero();
+      std::vector<double> offsets;
+      std::vector<size_t> along;  // the points with normals near n
+      for (size_t i = 0; i < points_C.size(); ++i) {
+        if (!taken[i] && normal_of(i).allFinite() && normal_of(i).dot(best_direction) >= cos_turn)
+          n += normal_of(i);
+      }
+      n.normalize();
+      for (size_t i = 0; i < points_C.size(); ++i) {
+        if (!taken[i] && normal_of(i).allFinite() && normal_of(i).dot(n) >= cos_turn) {
+          along.push_back(i);
+          offsets.push_back(n.dot(points_C[i].cast<double>()));
+        }
+      }
+      if (offsets.size() < static_cast<size_t>(kPlanePoints)) break;
+      std::nth_element(offsets.begin(),
+                       offsets.begin() + static_cast<std::ptrdiff_t>(offsets.size() / 2),
+                       offsets.end());
+      const double offset = offsets[offsets.size() / 2];
+      std::vector<Vector3f> in;
+      for (const size_t i : along) {
+        if (std::abs(n.dot(points_C[i].cast<double>()) - offset) > kPlanar) continue;
+        in.push_back(points_C[i]);
+        taken[i] = 1;
+      }
+      if (in.size() < static_cast<size_t>(kPlanePoints)) break;
+      if (in.size() > 0.9 * static_cast<double>(points_C.size())) break;
+      out.push_back(std::move(in));
+    }
+    return out;
+  }
 
   std::vector<Pose> PlaceFaces(const std::vector<Vector3f>& points_C) const {
     std::vector<Pose> out;
@@ -897,6 +981,10 @@ struct PoseEstimator::Impl {
   Vector3f grid_lo = Vector3f::Zero();
   Eigen::Vector3i grid_n = Eigen::Vector3i::Zero();
   std::vector<int32_t> grid;  // per cell (x fastest), the sample nearest its centre
+  // per inner cell, its candidates near[near_begin .. near_begin + near_count)
+  std::vector<uint32_t> near_begin;
+  std::vector<uint8_t> near_count;
+  std::vector<int32_t> near;
 
   void BuildGrid() {
     samples.clear();
@@ -917,6 +1005,33 @@ struct PoseEstimator::Impl {
         }
       }
     });
+    // per inner cell, the distinct samples of its cell and the 26 around it, in the order a
+    // query met them when it looked at all 27
+    near_begin.assign(grid.size(), 0);
+    near_count.assign(grid.size(), 0);
+    near.clear();
+    for (int z = 1; z < grid_n.z() - 1; ++z) {
+      for (int y = 1; y < grid_n.y() - 1; ++y) {
+        for (int x = 1; x < grid_n.x() - 1; ++x) {
+          const size_t cell = static_cast<size_t>((z * grid_n.y() + y) * grid_n.x() + x);
+          const size_t first = near.size();
+          near_begin[cell] = static_cast<uint32_t>(first);
+          for (int dz = -1; dz <= 1; ++dz) {
+            for (int dy = -1; dy <= 1; ++dy) {
+              for (int dx = -1; dx <= 1; ++dx) {
+                const int32_t k = grid[static_cast<size_t>(
+                    ((z + dz) * grid_n.y() + y + dy) * grid_n.x() + x + dx)];
+                if (std::find(near.begin() + static_cast<std::ptrdiff_t>(first), near.end(), k) ==
+                    near.end()) {
+                  near.push_back(k);
+                }
+              }
+            }
+          }
+          near_count[cell] = static_cast<uint8_t>(near.size() - first);
+        }
+      }
+    }
   }
 
   // the nearest model sample to p_O and its squared distance. Without `far`, a point off the
@@ -940,16 +1055,11 @@ struct PoseEstimator::Impl {
     }
     int best = -1;
     float best_d2 = std::numeric_limits<float>::infinity();
-    for (int dz = -1; dz <= 1; ++dz) {
-      for (int dy = -1; dy <= 1; ++dy) {
-        const size_t row = static_cast<size_t>(((z + dz) * grid_n.y() + y + dy) * grid_n.x());
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int k = grid[row + static_cast<size_t>(x + dx)];
-          if (k == best) continue;
-          const float d2 = (samples[static_cast<size_t>(k)] - p_O).squaredNorm();
-          if (d2 < best_d2) best_d2 = d2, best = k;
-        }
-      }
+    const size_t cell = static_cast<size_t>((z * grid_n.y() + y) * grid_n.x() + x);
+    const int32_t* k = near.data() + near_begin[cell];
+    for (const int32_t* end = k + near_count[cell]; k != end; ++k) {
+      const float d2 = (samples[static_cast<size_t>(*k)] - p_O).squaredNorm();
+      if (d2 < best_d2) best_d2 = d2, best = *k;
     }
     return {best, best_d2};
   }
@@ -1195,6 +1305,10 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     // to either end of the face where the segment is shorter than it (a face seen partly, its
     // part occluded or cut off by the segmentation)
     std::vector<Pose> placed = m.PlaceFaces(scene_C);
+    // and onto the segment's planes, when it is not one
+    for (const std::vector<Vector3f>& plane : m.Planes(scene_C, *scene.normals, cfg.frame_planes)) {
+      for (const Pose& X_CO : m.PlaceFaces(plane)) placed.push_back(X_CO);
+    }
     for (const Pose& X_CO : m.PlaceBands(scene_C, *scene.normals)) placed.push_back(X_CO);
     for (const Pose& X_CO : placed) {
       const double s =
@@ -1257,9 +1371,14 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       const auto [X_OC, view] = starts[by_fit[f].second];
       // the segment's centroid in O stays where it is (its points stay on the face of the part
       // they were fitted to, turned), or the part's centre does (they move to another face)
-      for (const Vector3d& centre : {Vector3d(X_OC * scene.centroid.cast<double>()),
-                                     Vector3d(0.5 * (m.bounds.lo + m.bounds.hi))}) {
+      const Vector3d part_centre = 0.5 * (m.bounds.lo + m.bounds.hi);
+      for (const Vector3d& centre : {Vector3d(X_OC * scene.centroid.cast<double>()), part_centre}) {
         for (int axis = 0; axis < 3; ++axis) {
+          // a part of revolution turned about its own axis is the same pose
+          if (centre == part_centre && m.OnSymmetryAxis(axis) &&
+              (part_centre - cfg.symmetry.point_O).cross(Vector3d::Unit(axis)).norm() < 1e-6) {
+            continue;
+          }
           const Pose flip = TurnAbout(Vector3d::Unit(axis), M_PI, centre);  // in O
           starts.emplace_back(align(flip * X_OC, icp_C, {0.01, 0.004}), view);
         }
@@ -1275,6 +1394,7 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
     double violations = 0;  // without by_frame
     double outside = 0;     // Impl::Outside
   };
+  constexpr double kSettled = 0.0001;  // [m], and that over 30 mm [rad]
   auto judge = [&](const Pose& X_OC_start, int view) {
     Pose X_OC = X_OC_start;
     double cost = 0, violations = 0;
@@ -1288,8 +1408,16 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
         std::vector<Vector3f> explained_C;
         explained_C.reserve(ex.points_W.size());
         for (const Vector3f& p : ex.points_W) explained_C.push_back(X_CWf * p);
+        const Pose before = X_OC;
         X_OC = align(X_OC, EvenlySpread(explained_C, cfg.icp_points), {0.004});
         ex = Explain(m.mesh, m.bounds, cfg, *frame, X_WC * X_OC.inverse());
+        // a round that moved the pose by less than kSettled explains the same pixels: another
+        // would align it to the same points again
+        const Pose moved = before.inverse() * X_OC;
+        if (moved.translation().norm() < kSettled &&
+            Eigen::AngleAxisd(moved.linear()).angle() < kSettled / 0.03) {
+          break;
+        }
       }
       cost = -ex.Score(cfg.through_weight);
     } else {
@@ -1493,14 +1621,12 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
 
   // Frame ranking. The candidates: each part-sized segment, and each pair of segments that
   // touch in the image and together are about the part's size (SegmentFrame cuts a part at a
-  // depth step or a concave edge: its base and the top of its upright, say). Largest first, in
-  // batches of kBatch estimated in parallel. After each batch, the pixels its accepted
-  // estimates explain are claimed: a later candidate mostly claimed is not estimated (a piece
-  // of a part found), and a later estimate mostly on claimed pixels is not accepted (the same
-  // part again, or a pose in conflict with it). A fixed batch keeps the result independent of
-  // the number of threads. A pair's estimate is recorded under its larger segment (`joined`
-  // names the other).
-  constexpr size_t kBatch = 2;
+  // depth step or a concave edge: its base and the top of its upright, say). Largest first, as if
+  // one after another (below: in parallel, committed in order). The pixels an accepted estimate
+  // explains are claimed: a later candidate mostly claimed is not estimated (a piece of a part
+  // found), and a later estimate mostly on claimed pixels is not accepted (the same part again,
+  // or a pose in conflict with it). A pair's estimate is recorded under its larger segment
+  // (`joined` names the other).
   const double kClaimed = 0.5;
   Eigen::Vector3d part = m.bounds.Size();
   std::sort(part.data(), part.data() + 3, std::greater<>());
@@ -1573,53 +1699,64 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
     return pixels;
   };
   std::vector<uint8_t> done(segments.size(), 0);  // has an accepted estimate recorded
-  for (size_t next = 0; next < candidates.size();) {
-    std::vector<const Candidate*> batch;
-    // a batch holds candidates without a segment in common (a pair and its pieces wait: if the
-    // pair is accepted, its pieces are claimed)
-    auto shares = [&](const Candidate& c) {
-      for (const Candidate* b : batch) {
-        for (const int x : b->segments) {
-          if (std::find(c.segments.begin(), c.segments.end(), x) != c.segments.end()) return true;
-        }
-      }
-      return false;
-    };
-    size_t scan = next;
-    while (scan < candidates.size() && batch.size() < kBatch) {
-      const Candidate& c = candidates[scan++];
-      if (shares(c)) break;  // keep the order: it goes in a later batch
-      ++next;
-      if (done[static_cast<size_t>(c.segments[0])]) continue;
-      if (claimed_fraction(pixels_of(c)) < kClaimed) batch.push_back(&c);
+  // Estimated in parallel, committed in order: candidate i is judged against the claims of
+  // candidates 0..i-1 only, whatever the number of threads. Each thread takes the next
+  // candidate and estimates it at once, unless the claims committed so far already rule it out
+  // (claims only grow, so they still will at its turn). Whoever finishes the first candidate not
+  // yet committed commits it and every finished one after it. A candidate estimated early and
+  // then ruled out at its turn (a piece of a pair accepted meanwhile) is dropped; its time is the
+  // price of never waiting for a slower estimate.
+  auto skipped = [&](const Candidate& c) {
+    return done[static_cast<size_t>(c.segments[0])] || claimed_fraction(pixels_of(c)) >= kClaimed;
+  };
+  struct Result {
+    bool finished = false, estimated = false;
+    std::optional<PoseEstimate> estimate;
+    std::vector<int> explained;
+  };
+  std::vector<Result> results(candidates.size());
+  std::mutex mutex;  // guards results' flags, claimed, done, out and committed
+  size_t committed = 0;
+  auto commit = [&](const Candidate& c, Result& r) {
+    if (!r.estimated || !r.estimate || skipped(c)) return;
+    std::optional<PoseEstimate>& e = r.estimate;
+    const size_t s = static_cast<size_t>(c.segments[0]);
+    if (e->accepted && claimed_fraction(r.explained) >= kClaimed) {
+      e->accepted = false;
+      e->claimed = true;
     }
-    std::vector<std::optional<PoseEstimate>> estimates(batch.size());
-    std::vector<std::vector<int>> explained(batch.size());
-    tbb::parallel_for(size_t{0}, batch.size(), [&](size_t k) {
-      estimates[k] = Estimate(points_of(batch[k]->segments), frame.X_WC, &frame, &explained[k]);
-      if (estimates[k] && batch[k]->segments.size() > 1)
-        estimates[k]->joined = batch[k]->segments[1];
-    });
-    for (size_t k = 0; k < batch.size(); ++k) {
-      std::optional<PoseEstimate>& e = estimates[k];
-      if (!e) continue;
-      const size_t s = static_cast<size_t>(batch[k]->segments[0]);
-      if (e->accepted && claimed_fraction(explained[k]) >= kClaimed) {
-        e->accepted = false;
-        e->claimed = true;
+    if (e->accepted) {
+      for (const int p : r.explained) claimed[static_cast<size_t>(p)] = 1;
+      out[s] = std::move(e);
+      for (const int other : c.segments) done[static_cast<size_t>(other)] = 1;
+    } else if (!out[s] || c.segments.size() == 1) {
+      // a segment's own estimate, rejected, is kept over a rejected pair's
+      out[s] = std::move(e);
+    }
+  };
+  std::atomic<size_t> next{0};
+  const int threads = std::max(1, tbb::this_task_arena::max_concurrency());
+  tbb::parallel_for(0, threads, [&](int) {
+    for (size_t i = next++; i < candidates.size(); i = next++) {
+      const Candidate& c = candidates[i];
+      Result& r = results[i];
+      {
+        const std::lock_guard<std::mutex> lock(mutex);
+        r.estimated = !skipped(c);
       }
-      if (done[s]) continue;  // an accepted estimate is recorded for this segment already
-      if (e->accepted) {
-        for (const int p : explained[k]) claimed[static_cast<size_t>(p)] = 1;
-        out[s] = std::move(e);
-        done[s] = 1;
-        for (const int other : batch[k]->segments) done[static_cast<size_t>(other)] = 1;
-      } else if (!out[s] || batch[k]->segments.size() == 1) {
-        // a segment's own estimate, rejected, is kept over a rejected pair's
-        out[s] = std::move(e);
+      if (r.estimated) {
+        r.estimate = Estimate(points_of(c.segments), frame.X_WC, &frame, &r.explained);
+        if (r.estimate && c.segments.size() > 1) r.estimate->joined = c.segments[1];
+      }
+      const std::lock_guard<std::mutex> lock(mutex);
+      r.finished = true;
+      for (; committed < candidates.size() && results[committed].finished; ++committed) {
+        commit(candidates[committed], results[committed]);
+        results[committed] = Result{true, false, std::nullopt, {}};  // free it
       }
     }
-  }
+  });
+  BINPICK_DEMAND(committed == candidates.size());
   return out;
 }
 

@@ -74,17 +74,21 @@ struct PoseEstimationConfig {
   /// at most `frame_max_violations` of its pixels seen through, and is ambiguous when another pose,
   /// distinct modulo the symmetry, ranks within `ambiguity_fraction` of its explained pixels.
   /// Ranked with the hypotheses are the model's planar faces laid onto a segment that is one
-  /// plane and, for a part of revolution (`symmetry`), its cylindrical bands laid onto a segment
-  /// that is a piece of a cylinder of their radius, slid along it.
+  /// plane (or onto its planes, `frame_planes`) and, for a part of revolution (`symmetry`), its
+  /// cylindrical bands laid onto a segment that is a piece of a cylinder of their radius, slid
+  /// along it.
   bool frame_ranking = false;
   double explain_tolerance = 0.003;  ///< [m]
   int frame_nearest_views = 60;      ///< nearest_views, with frame ranking
   int frame_ranked = 150;
-  int frame_refined = 6;
+  /// (8 since the segment's planes are laid on: 6 found 183 of the bench's 205 brackets, 8
+  /// found 185, 10 found 187 for a third more time; docs/performance.md)
+  int frame_refined = 8;
   /// With frame ranking, this many of the best refined poses (distinct) are polished: moved in
   /// steps down to 0.25 mm and 0.5° while that raises the frame's explained pixels (weighted by
-  /// how close they are) less the seen-through ones.
-  int frame_polished = 6;
+  /// how close they are) less the seen-through ones. (4 since the segment's planes are laid on:
+  /// on the bench's forty bracket piles and thirty shaft piles, 6 found no part more than 4.)
+  int frame_polished = 4;
   int scene_rounds = 2;
   double through_weight = 3;
   double frame_max_violations = 0.035;
@@ -107,6 +111,13 @@ struct PoseEstimationConfig {
   /// polished and becomes the winner of the next round. Each round costs three refinements;
   /// 0: none. (On the bench's thirty bracket piles, one round found 2 more brackets.)
   int frame_winner_turns = 1;
+  /// With frame ranking, when a segment is not one plane, the model's planar faces are also laid
+  /// onto up to this many of its planes (largest first: points within 1.5 mm of a plane, their
+  /// normals within 12° of its normal, at least 30 of them and at most 90 % of the segment), as
+  /// onto a segment that is one plane. A bracket seen from its side shows its base and its
+  /// upright in one segment, and CVFH often misses it. 0: none. (On the bench's thirty bracket
+  /// piles, 2 planes found 4 more brackets: docs/performance.md.)
+  int frame_planes = 2;
   /// The inside of the container in W: the box's floor at lo.z, its inner walls at lo/hi x, y,
   /// their top at hi.z (above it a part may overhang the rim). With it, a refined pose that puts
   /// any of the model's vertices more than `container_margin` through the floor or a wall is

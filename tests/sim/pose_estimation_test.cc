@@ -3,10 +3,12 @@
 // axis. The scenes are rendered by the sensor model with a fixed seed.
 #include "core/perception/pose_estimation.h"
 
+#include <functional>
 #include <optional>
 #include <utility>
 
 #include <gtest/gtest.h>
+#include <tbb/task_arena.h>
 
 #include <Eigen/Geometry>
 
@@ -135,10 +137,11 @@ TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
     if (estimate->accepted) {
       EXPECT_TRUE(within) << "pose " << k;
       // polished against the frame's pixels: well inside the 2 mm and 3° (measured: at most
-      // 0.21 mm and 0.69°)
+      // 0.45 mm and 1.7°, the flat bracket, since the segment's planes are laid on; without
+      // them at most 0.21 mm and 0.69°, and that bracket 0.16 mm and 0.58°)
       const PoseError e = ComparePoses(estimate->X_WO, truth, PartSymmetry{});
       EXPECT_LT(e.translation, 0.0005) << k;
-      EXPECT_LT(e.rotation, 1.5 * M_PI / 180) << k;
+      EXPECT_LT(e.rotation, 2 * M_PI / 180) << k;
       // of the model's pixels at the pose (the sensor drops returns at steep faces)
       EXPECT_GT(estimate->explained, 0.7) << k;
       EXPECT_GT(estimate->explained_pixels, 500) << k;
@@ -264,16 +267,24 @@ TEST_F(PoseEstimationTest, APartCutInTwoSegmentsIsEstimatedOnceFromBoth) {
   const auto segments = SegmentFrame(frame.image, seg);
   ASSERT_EQ(segments.size(), 2u);  // the base, then the upright's top
   ASSERT_TRUE(segments[0].part_sized);
-  const auto estimates = frame_estimator_->EstimateSegments(frame.image, cloud, segments);
-  ASSERT_TRUE(estimates[0]);
-  EXPECT_TRUE(estimates[0]->accepted);
-  EXPECT_EQ(estimates[0]->joined, 1);
-  const PoseError e = ComparePoses(estimates[0]->X_WO, truth, PartSymmetry{});
-  EXPECT_LT(e.translation, 0.002);
-  EXPECT_LT(e.rotation, 2 * M_PI / 180);
-  EXPECT_GT(estimates[0]->explained, 0.9);  // of the model's pixels at the pose
-  // the upright's top alone is not estimated again (its pixels are claimed), or not accepted
-  EXPECT_TRUE(!estimates[1] || !estimates[1]->accepted);
+  // On two threads the base alone is estimated while the pair is (as a rule: a thread takes it
+  // when the other takes the pair) and dropped when the pair is accepted; on one it is never
+  // estimated. The result is the same.
+  for (const int threads : {1, 2}) {
+    SCOPED_TRACE(threads);
+    std::vector<std::optional<PoseEstimate>> estimates;
+    tbb::task_arena(threads).execute(
+        [&] { estimates = frame_estimator_->EstimateSegments(frame.image, cloud, segments); });
+    ASSERT_TRUE(estimates[0]);
+    EXPECT_TRUE(estimates[0]->accepted);
+    EXPECT_EQ(estimates[0]->joined, 1);
+    const PoseError e = ComparePoses(estimates[0]->X_WO, truth, PartSymmetry{});
+    EXPECT_LT(e.translation, 0.002);
+    EXPECT_LT(e.rotation, 2 * M_PI / 180);
+    EXPECT_GT(estimates[0]->explained, 0.9);  // of the model's pixels at the pose
+    // the upright's top alone is not estimated again (its pixels are claimed), or not accepted
+    EXPECT_TRUE(!estimates[1] || !estimates[1]->accepted);
+  }
 }
 
 // Simulated piles estimated both ways against the simulator's ground truth: frame perception
@@ -339,11 +350,16 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
 // half turn through the middle of the base (frame_winner_turns) reaches the truth, whose
 // upright the frame sees beyond the segment. (Measured: 0.2 mm and 0.2° off with the turns;
 // 32 mm and 179.6° off, and accepted, without them.)
-TEST_F(PoseEstimationTest, TheWinnerTurnedOverThroughItsPlateFindsABracketSeenByItsBase) {
+// Pile `seed` of brackets in the simulated cell, its largest part-sized frame segment of part
+// `part` estimated by frame perception (the bin given) with `change` applied to the
+// configuration: the estimate, and the part's true pose.
+std::pair<std::optional<PoseEstimate>, Pose> EstimatePartOfPile(
+    const PartModel& bracket, const PoseEstimationConfig& frame_config, uint64_t seed, int part,
+    const std::function<void(PoseEstimationConfig&)>& change) {
   sim::CellConfig config;
-  config.part = *bracket_;
+  config.part = bracket;
   auto cell = std::move(sim::SimulatedCell::Create(config)).value();
-  ASSERT_TRUE(cell->NewPile(7006).ok());
+  EXPECT_TRUE(cell->NewPile(seed).ok());
   const DepthImage image = cell->Capture().value();
   const auto cloud = DepthImageToCloud(image);
   std::vector<int> truth;
@@ -355,36 +371,117 @@ TEST_F(PoseEstimationTest, TheWinnerTurnedOverThroughItsPlateFindsABracketSeenBy
                     {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
   seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
   const std::vector<Segment> segments = SegmentFrame(image, seg);
-  // the largest part-sized segment of part 6
   int of_part = -1;
   for (size_t s = 0; s < segments.size() && of_part < 0; ++s) {
-    const int part = MajorityLabel(segments[s].indices, [&](int i) {
-                       return truth[static_cast<size_t>(i)];
-                     }).value_or(-1);
-    if (part == 6 && segments[s].part_sized) of_part = static_cast<int>(s);
+    const int majority = MajorityLabel(segments[s].indices, [&](int i) {
+                           return truth[static_cast<size_t>(i)];
+                         }).value_or(-1);
+    if (majority == part && segments[s].part_sized) of_part = static_cast<int>(s);
   }
-  ASSERT_GE(of_part, 0);
-  const Pose X_WO = cell->PartPoses()[6];
+  EXPECT_GE(of_part, 0) << "no part-sized segment of part " << part;
+  if (of_part < 0) return {std::nullopt, Pose::Identity()};
+  PoseEstimationConfig c = frame_config;
+  c.container_W = BinInside();
+  change(c);
+  const PoseEstimator estimator(bracket.mesh, c);
+  return {estimator.EstimateSegments(image, cloud, segments)[static_cast<size_t>(of_part)],
+          cell->PartPoses()[static_cast<size_t>(part)]};
+}
+
+// Pile 7006, part 6, fully visible, seen by its base: without the segment's planes (which find
+// it too), the winner's turns do.
+TEST_F(PoseEstimationTest, TheWinnerTurnedOverThroughItsPlateFindsABracketSeenByItsBase) {
   auto estimate_with = [&](int turns) {
-    PoseEstimationConfig c = frame_estimator_->config();
-    c.container_W = BinInside();
-    c.frame_winner_turns = turns;
-    const PoseEstimator estimator(bracket_->mesh, c);
-    const auto estimates = estimator.EstimateSegments(image, cloud, segments);
-    return estimates[static_cast<size_t>(of_part)];
+    return EstimatePartOfPile(*bracket_, frame_estimator_->config(), 7006, 6,
+                              [&](PoseEstimationConfig& c) {
+                                c.frame_winner_turns = turns;
+                                c.frame_planes = 0;
+                              });
   };
-  const auto with_turns = estimate_with(1);
+  const auto [with_turns, X_WO] = estimate_with(1);
   ASSERT_TRUE(with_turns);
   const PoseError e = ComparePoses(with_turns->X_WO, X_WO, PartSymmetry{});
   EXPECT_TRUE(with_turns->accepted);
   EXPECT_LT(e.translation, 0.002);
   EXPECT_LT(e.rotation, 2 * M_PI / 180);
-  const auto without = estimate_with(0);
+  const auto without = estimate_with(0).first;
   ASSERT_TRUE(without);
   const PoseError w = ComparePoses(without->X_WO, X_WO, PartSymmetry{});
   EXPECT_GT(w.rotation, M_PI / 2) << "the starts found it: this test no longer shows the turns";
   // the frame tells them apart: the truth explains the upright's pixels too
   EXPECT_GT(with_turns->explained_pixels, without->explained_pixels + 500);
+}
+
+// A bracket seen from its side, its base and upright in one segment of 1,165 points (pile 7004,
+// part 0, 58 % visible): the model's faces laid onto the segment's planes find it; without them
+// the best pose is a half turn (measured: 17 mm and 179° off, rejected).
+TEST_F(PoseEstimationTest, FacesLaidOntoTheSegmentsPlanesFindABracketSeenFromItsSide) {
+  auto estimate_with = [&](int planes) {
+    return EstimatePartOfPile(*bracket_, frame_estimator_->config(), 7004, 0,
+                              [&](PoseEstimationConfig& c) { c.frame_planes = planes; });
+  };
+  const auto [with_planes, X_WO] = estimate_with(2);
+  ASSERT_TRUE(with_planes);
+  EXPECT_TRUE(with_planes->accepted);
+  const PoseError e = ComparePoses(with_planes->X_WO, X_WO, PartSymmetry{});
+  EXPECT_LT(e.translation, 0.002);
+  EXPECT_LT(e.rotation, 2 * M_PI / 180);
+  const auto without = estimate_with(0).first;
+  ASSERT_TRUE(without);
+  const PoseError w = ComparePoses(without->X_WO, X_WO, PartSymmetry{});
+  EXPECT_FALSE(without->accepted && w.translation <= 0.005 && w.rotation <= 5 * M_PI / 180)
+      << "found without the planes: this test no longer shows them";
+  EXPECT_GT(with_planes->explained_pixels, without->explained_pixels + 300);
+}
+
+// Frame perception's candidates are estimated in parallel and committed in order: a pile's
+// estimates on one thread and on two are the same, claims and joined pairs included. Pile 7006
+// has both: pieces of parts already found, and parts cut in two.
+TEST_F(PoseEstimationTest, FramePerceptionGivesTheSameEstimatesOnOneThreadAsOnTwo) {
+  sim::CellConfig config;
+  config.part = *bracket_;
+  auto cell = std::move(sim::SimulatedCell::Create(config)).value();
+  ASSERT_TRUE(cell->NewPile(7006).ok());
+  const DepthImage image = cell->Capture().value();
+  const auto cloud = DepthImageToCloud(image);
+  SegmentationConfig seg;
+  seg.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
+                    {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
+  seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  const std::vector<Segment> segments = SegmentFrame(image, seg);
+  PoseEstimationConfig c = frame_estimator_->config();
+  c.container_W = BinInside();
+  const PoseEstimator estimator(bracket_->mesh, c);
+  auto estimate_on = [&](int threads) {
+    std::vector<std::optional<PoseEstimate>> estimates;
+    tbb::task_arena(threads).execute(
+        [&] { estimates = estimator.EstimateSegments(image, cloud, segments); });
+    return estimates;
+  };
+  const auto one = estimate_on(1);
+  const auto two = estimate_on(2);
+  ASSERT_EQ(one.size(), segments.size());
+  ASSERT_EQ(two.size(), segments.size());
+  int accepted = 0, joined = 0, part_sized_without = 0;
+  for (size_t s = 0; s < segments.size(); ++s) {
+    ASSERT_EQ(one[s].has_value(), two[s].has_value()) << "segment " << s;
+    if (!one[s]) {
+      part_sized_without += segments[s].part_sized;
+      continue;
+    }
+    EXPECT_TRUE(one[s]->X_WO.isApprox(two[s]->X_WO, 1e-12)) << "segment " << s;
+    EXPECT_EQ(one[s]->accepted, two[s]->accepted) << "segment " << s;
+    EXPECT_EQ(one[s]->claimed, two[s]->claimed) << "segment " << s;
+    EXPECT_EQ(one[s]->joined, two[s]->joined) << "segment " << s;
+    EXPECT_EQ(one[s]->explained_pixels, two[s]->explained_pixels) << "segment " << s;
+    accepted += one[s]->accepted;
+    joined += one[s]->joined >= 0;
+  }
+  // what makes the order matter is there: several parts found, a pair joined, and part-sized
+  // segments left unestimated because their pixels were claimed (measured: 7, 2 and 3)
+  EXPECT_GE(accepted, 5);
+  EXPECT_GE(joined, 1);
+  EXPECT_GE(part_sized_without, 1);
 }
 
 // Frame perception on piles of flanged shafts, the bin given: a half-visible shaft is often seen
@@ -489,6 +586,9 @@ TEST(PoseEstimationConfig, RejectsBadValuesByName) {
   c = PoseEstimationConfig{};
   c.frame_winner_turns = -1;
   expect_named(c, "frame_winner_turns");
+  c = PoseEstimationConfig{};
+  c.frame_planes = -1;
+  expect_named(c, "frame_planes");
   c = PoseEstimationConfig{};
   c.container_W = Box{{0, 0, 0}, {0.1, 0.1, 0}};
   expect_named(c, "container_W");
