@@ -17,6 +17,7 @@
 #include "core/part_model.h"
 #include "core/perception/segmentation.h"
 #include "core/sim/simulated_cell.h"
+#include "tests/sim/piles.h"
 
 namespace binpick::core {
 namespace {
@@ -151,6 +152,12 @@ TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
   EXPECT_EQ(right, 6);
 }
 
+using testing::BinSegmentation;
+using testing::TruthOfEachPoint;
+
+// the L-bracket's bounding box [m], largest extent first
+const Eigen::Vector3d kBracketExtents(0.060, 0.040, 0.030);
+
 // The bin of the simulated cell: 170 × 140 mm inside, walls 80 mm high, floor at z = 0.
 Box BinInside() { return {{-0.085, -0.07, 0}, {0.085, 0.07, 0.08}}; }
 
@@ -218,7 +225,7 @@ TEST_F(PoseEstimationTest, SegmentsAreEstimatedInParallelLikeOneByOne) {
   SegmentationConfig seg;
   seg.box_inside = {{-0.2, -0.2, -0.05}, {0.2, 0.2, 0.3}};
   seg.box_margin = 0;
-  seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  seg.part_extents = kBracketExtents;
   const auto segments = SegmentCloud(cloud, seg);
   ASSERT_GE(segments.size(), 2u);
   const auto estimates = estimator_->EstimateSegments(frame.image, cloud, segments);
@@ -263,7 +270,7 @@ TEST_F(PoseEstimationTest, APartCutInTwoSegmentsIsEstimatedOnceFromBoth) {
   const auto cloud = DepthImageToCloud(frame.image);
   SegmentationConfig seg;
   seg.box_inside = {{-0.14, -0.14, 0.0}, {0.14, 0.14, 1}};
-  seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  seg.part_extents = kBracketExtents;
   const auto segments = SegmentFrame(frame.image, seg);
   ASSERT_EQ(segments.size(), 2u);  // the base, then the upright's top
   ASSERT_TRUE(segments[0].part_sized);
@@ -294,10 +301,7 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
   sim::CellConfig config;
   config.part = *bracket_;
   auto cell = std::move(sim::SimulatedCell::Create(config)).value();
-  SegmentationConfig seg;
-  seg.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
-                    {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
-  seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  const SegmentationConfig seg = BinSegmentation(config.bin, kBracketExtents);
   PoseEstimationConfig in_bin_config = frame_estimator_->config();
   in_bin_config.container_W = BinInside();
   const PoseEstimator in_bin(bracket_->mesh, in_bin_config);
@@ -308,10 +312,7 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
     ASSERT_TRUE(cell->NewPile(seed).ok());
     const DepthImage image = cell->Capture().value();
     const auto cloud = DepthImageToCloud(image);
-    std::vector<int> truth;
-    for (size_t i = 0; i < image.depth.size(); ++i) {
-      if (image.depth[i] > 0) truth.push_back(cell->last_frame().object[i]);
-    }
+    const std::vector<int> truth = TruthOfEachPoint(*cell, image);
     const std::vector<Pose> poses = cell->PartPoses();
     auto score = [&](const std::vector<Segment>& segments, const PoseEstimator& estimator,
                      Tally& tally) {
@@ -344,12 +345,6 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
   EXPECT_LT(in_bin_tally.accepted - in_bin_tally.right, frame_tally.accepted - frame_tally.right);
 }
 
-// A bracket of the bench's pile 7006 lies with its base towards the camera; its segment is
-// mostly that base's top face. The best of the starts lays the base's bottom face there, the
-// part turned over about its length, and that explains the segment as well. Only the winner's
-// half turn through the middle of the base (frame_winner_turns) reaches the truth, whose
-// upright the frame sees beyond the segment. (Measured: 0.2 mm and 0.2° off with the turns;
-// 32 mm and 179.6° off, and accepted, without them.)
 // Pile `seed` of brackets in the simulated cell, its largest part-sized frame segment of part
 // `part` estimated by frame perception (the bin given) with `change` applied to the
 // configuration: the estimate, and the part's true pose.
@@ -362,14 +357,8 @@ std::pair<std::optional<PoseEstimate>, Pose> EstimatePartOfPile(
   EXPECT_TRUE(cell->NewPile(seed).ok());
   const DepthImage image = cell->Capture().value();
   const auto cloud = DepthImageToCloud(image);
-  std::vector<int> truth;
-  for (size_t i = 0; i < image.depth.size(); ++i) {
-    if (image.depth[i] > 0) truth.push_back(cell->last_frame().object[i]);
-  }
-  SegmentationConfig seg;
-  seg.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
-                    {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
-  seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  const std::vector<int> truth = TruthOfEachPoint(*cell, image);
+  const SegmentationConfig seg = BinSegmentation(config.bin, kBracketExtents);
   const std::vector<Segment> segments = SegmentFrame(image, seg);
   int of_part = -1;
   for (size_t s = 0; s < segments.size() && of_part < 0; ++s) {
@@ -388,8 +377,13 @@ std::pair<std::optional<PoseEstimate>, Pose> EstimatePartOfPile(
           cell->PartPoses()[static_cast<size_t>(part)]};
 }
 
-// Pile 7006, part 6, fully visible, seen by its base: without the segment's planes (which find
-// it too), the winner's turns do.
+// A bracket of the bench's pile 7006 lies with its base towards the camera; its segment is
+// mostly that base's top face. The best of the starts lays the base's bottom face there, the
+// part turned over about its length, and that explains the segment as well. Only the winner's
+// half turn through the middle of the base (frame_winner_turns) reaches the truth, whose
+// upright the frame sees beyond the segment. The segment's planes find it too, so both runs
+// go without them. (Measured before the planes: 0.2 mm and 0.2° off with the turns; 32 mm and
+// 179.6° off, and accepted, without them.)
 TEST_F(PoseEstimationTest, TheWinnerTurnedOverThroughItsPlateFindsABracketSeenByItsBase) {
   auto estimate_with = [&](int turns) {
     return EstimatePartOfPile(*bracket_, frame_estimator_->config(), 7006, 6,
@@ -445,10 +439,7 @@ TEST_F(PoseEstimationTest, FramePerceptionGivesTheSameEstimatesOnOneThreadAsOnTw
   ASSERT_TRUE(cell->NewPile(7006).ok());
   const DepthImage image = cell->Capture().value();
   const auto cloud = DepthImageToCloud(image);
-  SegmentationConfig seg;
-  seg.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
-                    {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
-  seg.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
+  const SegmentationConfig seg = BinSegmentation(config.bin, kBracketExtents);
   const std::vector<Segment> segments = SegmentFrame(image, seg);
   PoseEstimationConfig c = frame_estimator_->config();
   c.container_W = BinInside();
@@ -498,10 +489,7 @@ TEST(PoseEstimationShafts, FramePerceptionFindsNineInTenHalfVisibleShaftsInPiles
   pose.symmetry.axis_O = config.part.symmetry_axis;
   pose.container_W = BinInside();
   const PoseEstimator estimator(config.part.mesh, pose);
-  SegmentationConfig seg;
-  seg.box_inside = {{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},
-                    {config.bin.inner_x / 2, config.bin.inner_y / 2, 1}};
-  seg.part_extents = Eigen::Vector3d(0.070, 0.040, 0.040);
+  const SegmentationConfig seg = BinSegmentation(config.bin, Eigen::Vector3d(0.070, 0.040, 0.040));
   int half_visible = 0, found = 0, accepted = 0, wrong = 0;
   for (uint64_t seed = 5000; seed < 5003; ++seed) {
     ASSERT_TRUE(cell->NewPile(seed).ok());

@@ -14,6 +14,7 @@
 #include "core/part_model.h"
 #include "core/random.h"
 #include "core/sim/simulated_cell.h"
+#include "tests/sim/piles.h"
 
 namespace binpick::core {
 namespace {
@@ -27,20 +28,10 @@ void Grid(std::vector<Eigen::Vector3f>& cloud, double x0, double x1, double y0, 
 }
 
 SegmentationConfig BracketConfig(const sim::BinModel& bin) {
-  SegmentationConfig c;
-  c.box_inside = {{-bin.inner_x / 2, -bin.inner_y / 2, 0}, {bin.inner_x / 2, bin.inner_y / 2, 1}};
-  c.part_extents = Eigen::Vector3d(0.060, 0.040, 0.030);
-  return c;
+  return testing::BinSegmentation(bin, Eigen::Vector3d(0.060, 0.040, 0.030));
 }
 
-// The cloud holds the pixels with a return in row order: their ground-truth part ids.
-std::vector<int> TruthOfEachPoint(const sim::SimulatedCell& cell, const DepthImage& image) {
-  std::vector<int> truth;
-  for (size_t i = 0; i < image.depth.size(); ++i) {
-    if (image.depth[i] > 0) truth.push_back(cell.last_frame().object[i]);
-  }
-  return truth;
-}
+using testing::TruthOfEachPoint;
 
 TEST(Segmentation, SeparatesPartsRemovesTheBoxAndJudgesSize) {
   const sim::BinModel bin;

@@ -1,0 +1,34 @@
+// Helpers for the tests that segment and estimate simulated piles.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/depth_sensor.h"
+#include "core/perception/segmentation.h"
+#include "core/sim/simulated_cell.h"
+
+namespace binpick::core::testing {
+
+/// Segmentation of the simulated cell's bin: its inside, from the floor to 1 m up, for a part of
+/// the given bounding-box extents [m], largest first.
+inline SegmentationConfig BinSegmentation(const sim::BinModel& bin,
+                                          const Eigen::Vector3d& part_extents) {
+  SegmentationConfig c;
+  c.box_inside = {{-bin.inner_x / 2, -bin.inner_y / 2, 0}, {bin.inner_x / 2, bin.inner_y / 2, 1}};
+  c.part_extents = part_extents;
+  return c;
+}
+
+/// The ground-truth part id of each point of DepthImageToCloud(image): the cloud holds the
+/// pixels with a return, in row order.
+inline std::vector<int> TruthOfEachPoint(const sim::SimulatedCell& cell, const DepthImage& image) {
+  std::vector<int> truth;
+  for (size_t i = 0; i < image.depth.size(); ++i) {
+    if (image.depth[i] > 0) truth.push_back(cell.last_frame().object[i]);
+  }
+  return truth;
+}
+
+}  // namespace binpick::core::testing
