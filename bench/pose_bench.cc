@@ -313,6 +313,10 @@ int main(int argc_in, char** argv_in) {
       if (visible[i] < 0.5) continue;
       ++half_visible;
       found += right_for_part.count(static_cast<int>(i)) > 0;
+      if (verbose && right_for_part.count(static_cast<int>(i)) == 0) {
+        std::printf("pile %d part %zu (%.0f %% visible): missed%s\n", p, i, 100 * visible[i],
+                    segmented.count(static_cast<int>(i)) ? "" : " (no part-sized segment of it)");
+      }
       with_segment += segmented.count(static_cast<int>(i)) > 0;
     }
   }

@@ -758,10 +758,12 @@ struct PoseEstimator::Impl {
 
   // The poses X_CO that lay a model face onto the points (in C, seen by a camera at C's
   // origin), when they are one plane (RMS off their plane at most kPlanar): the face's normal
-  // onto theirs (turned to the camera), its major axis onto theirs either way, its centre
-  // onto theirs, or slid to either end of the face along each axis the points are shorter on.
+  // onto theirs (turned to the camera), its major axis onto that of their least box either
+  // way, its centre onto the box's, or slid to either end of the face along each axis the
+  // points are shorter on.
   // Faces the points do not fit on (longer, by more than kFit) give none.
   static constexpr double kPlanar = 0.0015, kFit = 0.004, kSlide = 0.003;  // [m]
+  static constexpr double kBoxStep = 2 * M_PI / 180;                       // [rad]
 
   // The planes of points_C when they are not one: up to `planes` sets of points, largest
   // first, each within kPlanar of one plane and with normals within kPlaneTurn of its normal
@@ -838,19 +840,37 @@ struct PoseEstimator::Impl {
     if (std::sqrt(std::max(0.0, eig.eigenvalues()[0])) > kPlanar) return out;
     Vector3d normal = eig.eigenvectors().col(0);
     if (normal.dot(mean) > 0) normal = -normal;  // towards the camera
-    const Vector3d axis1 = eig.eigenvectors().col(2);
-    const Vector3d axis2 = normal.cross(axis1);
-    double lo1 = 1e9, hi1 = -1e9, lo2 = 1e9, hi2 = -1e9;
-    for (const Vector3f& p : points_C) {
-      const Vector3d q = p.cast<double>();
-      lo1 = std::min(lo1, axis1.dot(q)), hi1 = std::max(hi1, axis1.dot(q));
-      lo2 = std::min(lo2, axis2.dot(q)), hi2 = std::max(hi2, axis2.dot(q));
+    const Vector3d major = eig.eigenvectors().col(2);
+    // the points' box along `axis1` (in the plane): extents, and the centre in C
+    const auto box_along = [&](const Vector3d& axis1) {
+      const Vector3d axis2 = normal.cross(axis1);
+      double lo1 = 1e9, hi1 = -1e9, lo2 = 1e9, hi2 = -1e9;
+      for (const Vector3f& p : points_C) {
+        const Vector3d q = p.cast<double>();
+        lo1 = std::min(lo1, axis1.dot(q)), hi1 = std::max(hi1, axis1.dot(q));
+        lo2 = std::min(lo2, axis2.dot(q)), hi2 = std::max(hi2, axis2.dot(q));
+      }
+      const Vector3d centre = mean + (0.5 * (lo1 + hi1) - axis1.dot(mean)) * axis1 +
+                              (0.5 * (lo2 + hi2) - axis2.dot(mean)) * axis2;
+      return std::tuple{hi1 - lo1, hi2 - lo2, centre};
+    };
+    // the in-plane axes: those of the points' least box (turned from the principal ones in steps
+    // of kBoxStep; its larger extent first). A face partly hidden is a rectangle with a piece
+    // cut off: its principal axes turn, its least box stays along its edges (on the bench's
+    // fifty bracket piles, 2 more found and 5 fewer accepted wrong; docs/performance.md)
+    Vector3d axis1 = major;
+    {
+      const Vector3d minor = normal.cross(major);
+      double least = std::numeric_limits<double>::infinity();
+      for (double angle = 0; angle < M_PI / 2; angle += kBoxStep) {
+        const Vector3d a = std::cos(angle) * major + std::sin(angle) * minor;
+        const auto [l1, l2, centre] = box_along(a);
+        if (l1 * l2 < least) least = l1 * l2, axis1 = l1 >= l2 ? a : normal.cross(a);
+      }
     }
-    const double l1 = hi1 - lo1, l2 = hi2 - lo2;
-    const Vector3d centre = mean + (0.5 * (lo1 + hi1) - axis1.dot(mean)) * axis1 +
-                            (0.5 * (lo2 + hi2) - axis2.dot(mean)) * axis2;
+    const auto [l1, l2, centre] = box_along(axis1);
     Eigen::Matrix3d B_seen;
-    B_seen << axis1, axis2, normal;
+    B_seen << axis1, normal.cross(axis1), normal;
     for (const Face& f : faces) {
       // the segment's major axis along the face's major axis, or (a squarish patch, or a face
       // seen mostly across) along its minor axis
@@ -1715,9 +1735,30 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
     std::vector<int> explained;
   };
   std::vector<Result> results(candidates.size());
-  std::mutex mutex;  // guards results' flags, claimed, done, out and committed
+  std::mutex mutex;  // guards results' flags, claimed, done, out, deferred and committed
   size_t committed = 0;
-  auto commit = [&](const Candidate& c, Result& r) {
+  // Rejected by the inlier gate alone: judged again once every candidate is committed, with the
+  // points on pixels that accepted neighbours explain counted as explained (a neighbour's sliver
+  // in the segment).
+  struct Deferred {
+    size_t candidate;
+    PoseEstimate estimate;
+    std::vector<int> explained;
+  };
+  std::vector<Deferred> deferred;
+  const auto passes_but_inliers = [&](const PoseEstimate& e) {
+    return !e.ambiguous && !e.claimed && e.error <= m.config.max_error &&
+           e.outside <= m.config.container_margin &&
+           e.violations <= m.config.frame_max_violations &&
+           e.inlier_fraction < m.config.frame_min_inliers;
+  };
+  auto accept = [&](const Candidate& c, std::optional<PoseEstimate>& e,
+                    const std::vector<int>& explained) {
+    for (const int p : explained) claimed[static_cast<size_t>(p)] = 1;
+    out[static_cast<size_t>(c.segments[0])] = std::move(e);
+    for (const int other : c.segments) done[static_cast<size_t>(other)] = 1;
+  };
+  auto commit = [&](size_t i, const Candidate& c, Result& r) {
     if (!r.estimated || !r.estimate || skipped(c)) return;
     std::optional<PoseEstimate>& e = r.estimate;
     const size_t s = static_cast<size_t>(c.segments[0]);
@@ -1726,11 +1767,10 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
       e->claimed = true;
     }
     if (e->accepted) {
-      for (const int p : r.explained) claimed[static_cast<size_t>(p)] = 1;
-      out[s] = std::move(e);
-      for (const int other : c.segments) done[static_cast<size_t>(other)] = 1;
+      accept(c, e, r.explained);
     } else if (!out[s] || c.segments.size() == 1) {
       // a segment's own estimate, rejected, is kept over a rejected pair's
+      if (passes_but_inliers(*e)) deferred.push_back({i, *e, std::move(r.explained)});
       out[s] = std::move(e);
     }
   };
@@ -1751,12 +1791,43 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
       const std::lock_guard<std::mutex> lock(mutex);
       r.finished = true;
       for (; committed < candidates.size() && results[committed].finished; ++committed) {
-        commit(candidates[committed], results[committed]);
+        commit(committed, candidates[committed], results[committed]);
         results[committed] = Result{true, false, std::nullopt, {}};  // free it
       }
     }
   });
   BINPICK_DEMAND(committed == candidates.size());
+  // the deferred, in order, until none more is accepted
+  for (bool more = true; more;) {
+    more = false;
+    for (Deferred& d : deferred) {
+      const Candidate& c = candidates[d.candidate];
+      // (a pair of which one segment now has an estimate of its own is not one part)
+      if (d.estimate.accepted || skipped(c) || claimed_fraction(d.explained) >= kClaimed ||
+          std::any_of(c.segments.begin(), c.segments.end(),
+                      [&](int seg) { return done[static_cast<size_t>(seg)] != 0; })) {
+        continue;
+      }
+      const std::vector<Vector3f> points = points_of(c.segments);
+      const std::vector<int> pixels = pixels_of(c);
+      const Eigen::Isometry3f X_OW = d.estimate.X_WO.inverse().cast<float>();
+      size_t neighbours = 0, own = 0;
+      for (size_t k = 0; k < points.size(); ++k) {
+        if (m.NearestSq(X_OW * points[k]) <= 0.003f * 0.003f) {
+          ++own;
+        } else {
+          neighbours += claimed[static_cast<size_t>(pixels[k])];
+        }
+      }
+      const double n = static_cast<double>(std::max<size_t>(1, points.size()));
+      if ((own + neighbours) / n < m.config.frame_min_inliers) continue;
+      d.estimate.accepted = true;
+      d.estimate.neighbour_fraction = neighbours / n;
+      std::optional<PoseEstimate> e = d.estimate;
+      accept(c, e, d.explained);
+      more = true;
+    }
+  }
   return out;
 }
 

@@ -92,7 +92,10 @@ struct PoseEstimationConfig {
   int scene_rounds = 2;
   double through_weight = 3;
   double frame_max_violations = 0.035;
-  double frame_min_inliers = 0.90;  ///< of the segment's points within 3 mm of the model
+  /// Of the segment's points within 3 mm of the model. EstimateSegments judges an estimate that
+  /// fails this gate alone again once every candidate is committed, with the points on pixels
+  /// that accepted estimates explain counted too (PoseEstimate::neighbour_fraction).
+  double frame_min_inliers = 0.90;
   double ambiguity_fraction = 0.03;
   /// EstimateSegments with frame ranking: two touching segments are also estimated together
   /// when their box (along their principal axes, or turned as SegmentOf does) is at most this
@@ -165,6 +168,11 @@ struct PoseEstimate {
   /// EstimateSegments: most of the pixels it explains belong to a part already estimated from
   /// a larger segment (the same part again, or a pose in conflict with it).
   bool claimed = false;
+  /// EstimateSegments with frame ranking: the fraction of the segment's points that are not
+  /// within 3 mm of the model at X_WO but on pixels that other accepted estimates explain (a
+  /// neighbour's sliver in the segment). They count with inlier_fraction against
+  /// PoseEstimationConfig::frame_min_inliers, once every other candidate is judged.
+  double neighbour_fraction = 0;
   /// EstimateSegments with frame ranking: the estimate used this other segment's points as well
   /// (the two touch and together are part-sized: one part cut in two); -1 when not.
   int joined = -1;
@@ -201,7 +209,7 @@ class PoseEstimator {
                         const DepthImage* frame = nullptr) const;
 
   /// Estimate for the part-sized segments of `cloud_W` (DepthImageToCloud of `frame`), largest
-  /// first, two at a time in parallel (TBB). The pixels an accepted estimate explains are
+  /// first, in parallel (TBB) and committed in order. The pixels an accepted estimate explains are
   /// claimed: a later segment mostly claimed is not estimated (a piece of a part already
   /// found), and a later estimate mostly on claimed pixels is not accepted (`claimed`).
   /// Entries of other segments, and of segments without a descriptor, are nullopt.

@@ -429,6 +429,40 @@ TEST_F(PoseEstimationTest, FacesLaidOntoTheSegmentsPlanesFindABracketSeenFromIts
   EXPECT_GT(with_planes->explained_pixels, without->explained_pixels + 300);
 }
 
+// A bracket of pile 8003 (part 8, 89 % visible) whose segment carries a neighbour's sliver: 259
+// of its 1,201 points. At its pose, 15 % of the segment's points are off the model, fewer than
+// the 90 % the inlier gate asks for. They lie on pixels that an accepted neighbour explains, so
+// once every other candidate is judged they count as explained and the pose is accepted.
+// (Measured before that second judgement: 0.2 mm and 0.1° off, rejected.)
+TEST_F(PoseEstimationTest, ANeighboursSliverInTheSegmentCountsAgainstTheInlierGateNoMore) {
+  const auto [estimate, X_WO] =
+      EstimatePartOfPile(*bracket_, frame_estimator_->config(), 8003, 8, [](auto&) {});
+  ASSERT_TRUE(estimate);
+  EXPECT_TRUE(estimate->accepted);
+  const PoseError e = ComparePoses(estimate->X_WO, X_WO, PartSymmetry{});
+  EXPECT_LT(e.translation, 0.002);
+  EXPECT_LT(e.rotation, 2 * M_PI / 180);
+  EXPECT_LT(estimate->inlier_fraction, frame_estimator_->config().frame_min_inliers)
+      << "the pose passes the gate alone: this test no longer shows the neighbour's points";
+  EXPECT_GT(estimate->neighbour_fraction, 0.1);
+  EXPECT_LT(estimate->neighbour_fraction, 0.25);
+}
+
+// A bracket of pile 9004 (part 0, 73 % visible) shows the bottom of its base and the outside of
+// its upright, one plane each. A quarter of it is hidden, so the base's visible face is a
+// rectangle with a piece cut off, and its principal axes are not along its edges: of the model's
+// faces laid along them, the nearest the truth was 19.6° off. Laid along the least box of the
+// plane's points, one starts at the truth. (Measured before: 27.7 mm and 151° off, rejected.)
+TEST_F(PoseEstimationTest, AFaceLaidAlongTheLeastBoxOfAPartlyHiddenPlaneFindsTheBracket) {
+  const auto [estimate, X_WO] =
+      EstimatePartOfPile(*bracket_, frame_estimator_->config(), 9004, 0, [](auto&) {});
+  ASSERT_TRUE(estimate);
+  EXPECT_TRUE(estimate->accepted);
+  const PoseError e = ComparePoses(estimate->X_WO, X_WO, PartSymmetry{});
+  EXPECT_LT(e.translation, 0.002);
+  EXPECT_LT(e.rotation, 2 * M_PI / 180);
+}
+
 // Frame perception's candidates are estimated in parallel and committed in order: a pile's
 // estimates on one thread and on two are the same, claims and joined pairs included. Pile 7006
 // has both: pieces of parts already found, and parts cut in two.
