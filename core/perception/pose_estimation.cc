@@ -1087,6 +1087,14 @@ struct PoseEstimator::Impl {
   // squared distance of p_O to the nearest model sample
   float NearestSq(const Vector3f& p_O) const { return Nearest(p_O).second; }
 
+  // The gates an estimate is accepted by, but for frame ranking's inlier gate: the error norm,
+  // the bin, the pixels seen through (frame ranking's limit, or the segment's), not ambiguous.
+  bool PassesAllButInliers(const PoseEstimate& e, bool by_frame) const {
+    return e.error <= config.max_error && e.outside <= config.container_margin &&
+           e.violations <= (by_frame ? config.frame_max_violations : config.max_violations) &&
+           !e.ambiguous;
+  }
+
   // Point-to-point ICP of points_C (in C) onto the model samples from X_OC, at most
   // `iterations` steps with correspondences within `distance` [m]; stops when a step moves
   // less than 1 µm and 1 µrad, or has fewer than 6 correspondences.
@@ -1571,9 +1579,8 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
       best.ambiguous = true;
     }
   }
-  best.accepted = best.error <= cfg.max_error && best.outside <= cfg.container_margin &&
-                  best.violations <= (by_frame ? cfg.frame_max_violations : cfg.max_violations) &&
-                  (!by_frame || best.inlier_fraction >= cfg.frame_min_inliers) && !best.ambiguous;
+  best.accepted = m.PassesAllButInliers(best, by_frame) &&
+                  (!by_frame || best.inlier_fraction >= cfg.frame_min_inliers);
   if (pixels != nullptr) *pixels = std::move(best_explained.pixels);
   return best;
 }
@@ -1585,12 +1592,10 @@ PoseEstimate PoseEstimator::Evaluate(std::span<const Vector3f> points_W, const P
   e.X_WO = X_WO;
   if (points_W.empty()) return e;
   std::tie(e.error, e.inlier_fraction) = m.Fit(points_W, X_WO.inverse().cast<float>());
-  double max_violations = m.config.max_violations;
   if (frame != nullptr) {
     const Explanation ex = Explain(m.mesh, m.bounds, m.config, *frame, X_WO);
     if (m.config.frame_ranking) {
       e.violations = ex.Violations();
-      max_violations = m.config.frame_max_violations;
     } else {
       e.violations = Violations(m.mesh, m.config, *frame, X_WO, points_W);
     }
@@ -1599,8 +1604,7 @@ PoseEstimate PoseEstimator::Evaluate(std::span<const Vector3f> points_W, const P
     e.through_pixels = ex.through;
   }
   e.outside = m.Outside(X_WO);
-  e.accepted = e.error <= m.config.max_error && e.violations <= max_violations &&
-               e.outside <= m.config.container_margin;
+  e.accepted = m.PassesAllButInliers(e, m.config.frame_ranking);  // (no violations without a frame)
   return e;
 }
 
@@ -1747,9 +1751,7 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
   };
   std::vector<Deferred> deferred;
   const auto passes_but_inliers = [&](const PoseEstimate& e) {
-    return !e.ambiguous && !e.claimed && e.error <= m.config.max_error &&
-           e.outside <= m.config.container_margin &&
-           e.violations <= m.config.frame_max_violations &&
+    return !e.claimed && m.PassesAllButInliers(e, true) &&
            e.inlier_fraction < m.config.frame_min_inliers;
   };
   auto accept = [&](const Candidate& c, std::optional<PoseEstimate>& e,

@@ -429,6 +429,14 @@ TEST_F(PoseEstimationTest, FacesLaidOntoTheSegmentsPlanesFindABracketSeenFromIts
   EXPECT_GT(with_planes->explained_pixels, without->explained_pixels + 300);
 }
 
+// `estimate` is accepted, within 2 mm and 2° of the truth X_WO.
+void ExpectAcceptedWithin2mmAnd2Degrees(const PoseEstimate& estimate, const Pose& X_WO) {
+  EXPECT_TRUE(estimate.accepted);
+  const PoseError e = ComparePoses(estimate.X_WO, X_WO, PartSymmetry{});
+  EXPECT_LT(e.translation, 0.002);
+  EXPECT_LT(e.rotation, 2 * M_PI / 180);
+}
+
 // A bracket of pile 8003 (part 8, 89 % visible) whose segment carries a neighbour's sliver: 259
 // of its 1,201 points. At its pose, 15 % of the segment's points are off the model, fewer than
 // the 90 % the inlier gate asks for. They lie on pixels that an accepted neighbour explains, so
@@ -438,10 +446,7 @@ TEST_F(PoseEstimationTest, ANeighboursSliverInTheSegmentCountsAgainstTheInlierGa
   const auto [estimate, X_WO] =
       EstimatePartOfPile(*bracket_, frame_estimator_->config(), 8003, 8, [](auto&) {});
   ASSERT_TRUE(estimate);
-  EXPECT_TRUE(estimate->accepted);
-  const PoseError e = ComparePoses(estimate->X_WO, X_WO, PartSymmetry{});
-  EXPECT_LT(e.translation, 0.002);
-  EXPECT_LT(e.rotation, 2 * M_PI / 180);
+  ExpectAcceptedWithin2mmAnd2Degrees(*estimate, X_WO);
   EXPECT_LT(estimate->inlier_fraction, frame_estimator_->config().frame_min_inliers)
       << "the pose passes the gate alone: this test no longer shows the neighbour's points";
   EXPECT_GT(estimate->neighbour_fraction, 0.1);
@@ -457,10 +462,7 @@ TEST_F(PoseEstimationTest, AFaceLaidAlongTheLeastBoxOfAPartlyHiddenPlaneFindsThe
   const auto [estimate, X_WO] =
       EstimatePartOfPile(*bracket_, frame_estimator_->config(), 9004, 0, [](auto&) {});
   ASSERT_TRUE(estimate);
-  EXPECT_TRUE(estimate->accepted);
-  const PoseError e = ComparePoses(estimate->X_WO, X_WO, PartSymmetry{});
-  EXPECT_LT(e.translation, 0.002);
-  EXPECT_LT(e.rotation, 2 * M_PI / 180);
+  ExpectAcceptedWithin2mmAnd2Degrees(*estimate, X_WO);
 }
 
 // Frame perception's candidates are estimated in parallel and committed in order: a pile's
