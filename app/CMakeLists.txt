@@ -8,6 +8,7 @@ find_package(OpenGL REQUIRED COMPONENTS OpenGL)
 add_library(binpick_app_lib STATIC
   cmd_curve.cc
   cmd_demo.cc
+  cmd_failures.cc
   cmd_features.cc
   cmd_gui.cc
   cmd_learn.cc
@@ -17,11 +18,16 @@ add_library(binpick_app_lib STATIC
   cmd_store.cc
   cmd_synth.cc
   common.cc
+  failure_analysis.cc
+  gui_failures.cc
+  gui_script.cc
   gui_view.cc
   learning.cc
   pick_run.cc
   pick_trials.cc
   render_util.cc
+  replay.cc
+  replay_frames.cc
   report.cc
   sim_util.cc
   workbench.cc

@@ -60,6 +60,7 @@ struct ReportArgs {
   std::string label, outcome, predicted, source;
   int gallery = 60;
   std::string size = "480x360";
+  bool no_replays = false;
 };
 
 void RunReport(const ReportArgs& a) {
@@ -69,6 +70,7 @@ void RunReport(const ReportArgs& a) {
   if (a.model > 0) o.model_id = a.model;
   o.filter = MakeFilter(a.label, a.outcome, a.predicted, a.source, a.model);
   o.gallery = a.gallery;
+  o.replays = !a.no_replays;
   std::tie(o.snapshot_width, o.snapshot_height) = ParseSize(a.size, 16, 16);
   Progress progress("report gallery", a.gallery);
   const ReportResult r = WriteReport(*store, o, [&](int done, int total) {
@@ -76,7 +78,8 @@ void RunReport(const ReportArgs& a) {
     progress.Step(done);
   });
   std::cout << "wrote " << r.index.string() << ": " << r.trials << " trial(s), " << r.gallery
-            << " in the gallery, " << r.images << " image(s)\n";
+            << " in the gallery (" << r.replays << " failed pick(s) replayed), " << r.images
+            << " image(s)\n";
 }
 
 }  // namespace
@@ -113,6 +116,8 @@ void RegisterRenderCommands(CLI::App& app) {
   rep->add_option("--gallery", r->gallery, "Trials in the gallery")->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   rep->add_option("--size", r->size, "Gallery snapshot size WxH")->capture_default_str();
+  rep->add_flag("--no-replays", r->no_replays,
+                "Do not replay the gallery's failed simulated picks into strips of frames");
   rep->callback([r] { RunReport(*r); });
 }
 

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "app/failure_analysis.h"
 #include "app/store_util.h"
 #include "core/target_surface.h"
 #include "storage/cloud_io.h"
@@ -131,6 +132,44 @@ void RunInit(const std::string& path) {
   std::cout << "created store " << path << " (schema version " << storage::kSchemaVersion << ")\n";
 }
 
+// the meta file's "result" (with "target_push", "lost_phase", "lost_slip" when it has them)
+// and the first cause named from it and the contacts; the pose error is unknown
+storage::PickRecord PickFromMeta(const nlohmann::json& j, const storage::TrialRecord& t,
+                                 const std::string& meta) {
+  storage::PickRecord p;
+  const std::string result = j["result"].get<std::string>();
+  p.result = core::ParsePickResult(result);
+  if (!p.result) {
+    throw std::invalid_argument(meta + ": result '" + result +
+                                "' must be success, missed, dropped, still-in-box or wrong-part");
+  }
+  if ((*p.result == core::PickResult::kSuccess) != (t.outcome == storage::Outcome::kSuccess)) {
+    throw std::invalid_argument(meta + ": result " + result + " contradicts the outcome " +
+                                std::string(storage::OutcomeName(t.outcome)));
+  }
+  if (j.contains("target_push")) p.target_push = j["target_push"].get<double>();
+  if (j.contains("lost_slip")) p.lost_slip = j["lost_slip"].get<double>();
+  if (j.contains("lost_phase")) {
+    p.lost_phase = core::ParsePickPhase(j["lost_phase"].get<std::string>());
+    if (!p.lost_phase)
+      throw std::invalid_argument(meta + ": lost_phase must be approach, closing, lift or transfer");
+  }
+  core::PickFacts facts;
+  facts.result = p.result;
+  facts.target_push = p.target_push;
+  facts.lost_phase = p.lost_phase;
+  facts.lost_slip = p.lost_slip;
+  for (const storage::ContactRecord& c : t.contacts) {
+    const auto phase = core::ParsePickPhase(c.phase);
+    if (!phase) continue;  // the store names the bad phase when the trial is written
+    facts.contacts.push_back({c.finger, c.part_index, *phase, c.time, c.peak_force, c.part_moved});
+  }
+  const core::FirstCause cause = core::NameFirstCause(facts);
+  p.cause = cause.cause;
+  p.cause_text = cause.text;
+  return p;
+}
+
 // --- import --------------------------------------------------------------------------------
 
 struct ImportOptions {
@@ -243,10 +282,17 @@ void RunImport(const ImportOptions& o) {
     }
     if (j.contains("contacts")) {
       for (const auto& c : j["contacts"]) {
-        t.contacts.push_back({c.value("finger", 1), c.value("part_index", 0),
-                              c.value("phase", std::string("approach")), c.value("time", 0.0)});
+        storage::ContactRecord r;
+        r.finger = c.value("finger", 1);
+        r.part_index = c.value("part_index", 0);
+        r.phase = c.value("phase", std::string("approach"));
+        r.time = c.value("time", 0.0);
+        if (c.contains("peak_force")) r.peak_force = c["peak_force"].get<double>();
+        if (c.contains("part_moved")) r.part_moved = c["part_moved"].get<double>();
+        t.contacts.push_back(std::move(r));
       }
     }
+    if (j.contains("result")) t.pick = PickFromMeta(j, t, o.meta);
   }
   if (t.executed_grasp) {
     const core::FeatureExtractor extractor(gripper, core::FeatureConfig{});
@@ -320,16 +366,34 @@ struct TrialsOptions {
   std::string outcome;
   std::string predicted;
   std::string source;
+  std::string result;
+  std::string cause;
   int64_t model = 0;
   bool json = false;
 };
 
 void RunTrials(const TrialsOptions& o) {
+  storage::TrialFilter filter = MakeFilter(o.label, o.outcome, o.predicted, o.source, o.model);
+  if (!o.result.empty()) {
+    filter.result = core::ParsePickResult(o.result);
+    if (!filter.result) {
+      throw std::invalid_argument(
+          "--result must be success, missed, dropped, still-in-box or wrong-part, got " + o.result);
+    }
+  }
+  if (!o.cause.empty()) {
+    filter.cause = core::ParsePickCause(o.cause);
+    if (!filter.cause) {
+      std::string names;
+      for (core::PickCause c : core::AllPickCauses())
+        names += (names.empty() ? "" : ", ") + std::string(core::PickCauseName(c));
+      throw std::invalid_argument("--cause must be one of " + names + "; got " + o.cause);
+    }
+  }
   auto store = OpenStore(o.store);
   if (o.model > 0 && !store->LoadModel(o.model))
     throw std::runtime_error("no model with id " + std::to_string(o.model));
-  const auto rows =
-      store->ListTrials(MakeFilter(o.label, o.outcome, o.predicted, o.source, o.model));
+  const auto rows = store->ListTrials(filter);
   if (o.json) {
     nlohmann::ordered_json j = nlohmann::json::array();
     for (const auto& r : rows) {
@@ -337,6 +401,8 @@ void RunTrials(const TrialsOptions& o) {
                                   {"source", storage::SourceName(r.source)},
                                   {"outcome", storage::OutcomeName(r.outcome)},
                                   {"label", storage::LabelName(r.label)}};
+      e["result"] = r.result ? nlohmann::json(core::PickResultName(*r.result)) : nlohmann::json(nullptr);
+      e["cause"] = core::PickCauseName(r.cause);
       if (r.prediction) {
         e["predicted"] = r.prediction->success ? "success" : "failure";
         e["score"] = r.prediction->score;
@@ -349,12 +415,15 @@ void RunTrials(const TrialsOptions& o) {
     return;
   }
   std::cout << std::left << std::setw(8) << "id" << std::setw(11) << "source" << std::setw(9)
-            << "outcome" << std::setw(12) << "label"
+            << "outcome" << std::setw(12) << "label" << std::setw(14) << "result" << std::setw(23)
+            << "cause"
             << "predicted\n";
   for (const auto& r : rows) {
     std::cout << std::setw(8) << r.id << std::setw(11) << storage::SourceName(r.source)
               << std::setw(9) << storage::OutcomeName(r.outcome) << std::setw(12)
-              << storage::LabelName(r.label);
+              << storage::LabelName(r.label) << std::setw(14)
+              << (r.result ? core::PickResultName(*r.result) : "-") << std::setw(23)
+              << (r.result ? core::PickCauseName(r.cause) : "-");
     if (r.prediction) {
       std::cout << (r.prediction->success ? "success" : "failure") << " (" << std::setprecision(3)
                 << r.prediction->score << ")";
@@ -411,9 +480,13 @@ void RunShow(const std::string& path, int64_t id, bool json) {
   j["candidate_fates"] = fates;
   j["contacts"] = nlohmann::json::array();
   for (const auto& c : t->contacts) {
-    j["contacts"].push_back(
-        {{"finger", c.finger}, {"part_index", c.part_index}, {"phase", c.phase}, {"time", c.time}});
+    nlohmann::ordered_json e = {
+        {"finger", c.finger}, {"part_index", c.part_index}, {"phase", c.phase}, {"time", c.time}};
+    e["peak_force"] = c.peak_force ? nlohmann::json(*c.peak_force) : nlohmann::json(nullptr);
+    e["part_moved"] = c.part_moved ? nlohmann::json(*c.part_moved) : nlohmann::json(nullptr);
+    j["contacts"].push_back(e);
   }
+  j["pick"] = PickJson(t->pick);
   j["predictions"] = nlohmann::json::array();
   for (const auto& p : t->predictions) {
     j["predictions"].push_back(
@@ -430,6 +503,12 @@ void RunShow(const std::string& path, int64_t id, bool json) {
   std::cout << "\n  outcome " << storage::OutcomeName(t->outcome) << ", label "
             << storage::LabelName(t->label) << " (version " << t->label_version << ", "
             << history.size() - 1 << " change(s))\n";
+  if (t->status == storage::TrialStatus::kExecuted) {
+    std::cout << "  result "
+              << (t->pick.result ? core::PickResultName(*t->pick.result) : "unknown")
+              << "; first cause: " << t->pick.cause_text << " ("
+              << core::PickCauseName(t->pick.cause) << ")\n";
+  }
   if (t->mode) {
     std::cout << "  " << storage::TrialModeName(*t->mode) << " mode";
     if (t->model_id) std::cout << " (model " << *t->model_id << ")";
@@ -455,6 +534,14 @@ void RunShow(const std::string& path, int64_t id, bool json) {
             << t->candidates.size() << " candidate(s)";
   for (const auto& [fate, n] : fates) std::cout << ", " << n << " " << fate;
   std::cout << ", " << t->contacts.size() << " contact(s)\n";
+  for (const auto& c : t->contacts) {
+    std::cout << "    " << (c.finger == 0 ? "palm" : "finger " + core::FingerName(c.finger))
+              << " on " << (c.part_index >= 0 ? "part " + std::to_string(c.part_index) : "an unestimated part")
+              << " during " << c.phase << " at " << c.time << " s";
+    if (c.peak_force) std::cout << ", peak " << *c.peak_force << " N";
+    if (c.part_moved) std::cout << ", moved it " << *c.part_moved * 1000 << " mm";
+    std::cout << "\n";
+  }
   for (const auto& p : t->predictions) {
     std::cout << "  model " << p.model_id << " predicts "
               << (p.prediction.success ? "success" : "failure") << " (score " << p.prediction.score
@@ -613,6 +700,11 @@ trials->add_option("--predicted", tr->predicted,
                    "success or failure, by --model (default: the newest model)");
 trials->add_option("--model", tr->model, "Model whose predictions to show and filter by");
 trials->add_option("--source", tr->source, "simulated, real, imported or synthetic");
+trials->add_option("--result", tr->result,
+                   "Executed picks that ended so: success, missed, dropped, still-in-box, "
+                   "wrong-part");
+trials->add_option("--cause", tr->cause,
+                   "Executed picks of this first cause (binpick failures lists them)");
 trials->add_flag("--json", tr->json, "Print JSON");
 trials->callback([tr] { RunTrials(*tr); });
 

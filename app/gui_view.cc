@@ -8,18 +8,15 @@
 #include <sstream>
 
 #include "app/commands.h"
+#include "app/gui_internal.h"
 #include "core/linear_svm.h"
 #include "render/headless_ui.h"
 
 namespace binpick::app {
-namespace {
+namespace internal {
 
-const char* kLabelNames[] = {"any", "success", "failure", "unlabelled"};
-const char* kOutcomeNames[] = {"any", "success", "failure", "unknown"};
-const char* kPredictedNames[] = {"any", "success", "failure"};
-const char* kSourceNames[] = {"any", "simulated", "real", "imported", "synthetic"};
 // the 3D view's layer checkboxes, by the name the view and scripts use
-const std::pair<const char*, bool render::TrialSceneOptions::*> kLayerToggles[] = {
+const LayerToggle kLayerToggles[8] = {
     {"volume-points", &render::TrialSceneOptions::volume_points},
     {"other-points", &render::TrialSceneOptions::other_points},
     {"bin", &render::TrialSceneOptions::bin},
@@ -28,9 +25,6 @@ const std::pair<const char*, bool render::TrialSceneOptions::*> kLayerToggles[] 
     {"gripper", &render::TrialSceneOptions::gripper},
     {"volumes", &render::TrialSceneOptions::swept_volumes},
     {"candidates", &render::TrialSceneOptions::candidates}};
-const char* kOrderNames[] = {"oldest first (id)", "newest first (id)", "review queue",
-                             "newest first (date)", "most uncertain first"};
-
 // The whole text as a number, or empty (std::stod alone reads "12abc" as 12).
 std::optional<double> Number(const std::string& text) {
   size_t used = 0;
@@ -51,6 +45,30 @@ std::optional<int64_t> WholeNumber(const std::string& text) {
   return std::nullopt;
 }
 
+void SetStatus(ViewState& v, const core::Result<storage::LabelChange>& r, const std::string& what) {
+  if (r) {
+    v.status = what + ": trial " + std::to_string(r.value().trial_id) + " is now " +
+               std::string(storage::LabelName(r.value().new_label)) + " (version " +
+               std::to_string(r.value().version) + ", saved)";
+  } else {
+    v.status = what + ": " + r.error();
+  }
+}
+
+}  // namespace internal
+
+namespace {
+
+using internal::kLayerToggles;
+using internal::SetStatus;
+
+const char* kLabelNames[] = {"any", "success", "failure", "unlabelled"};
+const char* kOutcomeNames[] = {"any", "success", "failure", "unknown"};
+const char* kPredictedNames[] = {"any", "success", "failure"};
+const char* kSourceNames[] = {"any", "simulated", "real", "imported", "synthetic"};
+const char* kOrderNames[] = {"oldest first (id)", "newest first (id)", "review queue",
+                             "newest first (date)", "most uncertain first"};
+
 std::string Pct(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.3f", v);
@@ -69,16 +87,6 @@ ImVec4 LabelColor(storage::Label l) {
 std::string PredictionText(const std::optional<core::Prediction>& p) {
   if (!p) return "-";
   return std::string(p->success ? "S " : "F ") + Pct(p->score);
-}
-
-void SetStatus(ViewState& v, const core::Result<storage::LabelChange>& r, const std::string& what) {
-  if (r) {
-    v.status = what + ": trial " + std::to_string(r.value().trial_id) + " is now " +
-               std::string(storage::LabelName(r.value().new_label)) + " (version " +
-               std::to_string(r.value().version) + ", saved)";
-  } else {
-    v.status = what + ": " + r.error();
-  }
 }
 
 void EnsureScene(Workbench& wb, ViewState& v, TrialAssetCache& assets, double aspect) {
@@ -127,6 +135,27 @@ void Browser(Workbench& wb, ViewState& v) {
   changed |= ImGui::Combo("predicted", &predicted, kPredictedNames, 3);
   ImGui::SameLine();
   changed |= ImGui::Combo("source", &source, kSourceNames, 5);
+  {
+    // the executed picks' result and first cause
+    std::string current = f.result ? std::string(core::PickResultName(*f.result)) : "any";
+    if (ImGui::BeginCombo("result", current.c_str())) {
+      if (ImGui::Selectable("any", !f.result)) f.result.reset(), changed = true;
+      for (const auto r : {core::PickResult::kSuccess, core::PickResult::kMissed,
+                           core::PickResult::kDropped, core::PickResult::kStillInBox,
+                           core::PickResult::kWrongPart})
+        if (ImGui::Selectable(core::PickResultName(r).data(), f.result == r)) f.result = r, changed = true;
+      ImGui::EndCombo();
+    }
+    ImGui::SameLine();
+    current = f.cause ? std::string(core::PickCauseName(*f.cause)) : "any";
+    if (ImGui::BeginCombo("cause", current.c_str())) {
+      if (ImGui::Selectable("any", !f.cause)) f.cause.reset(), changed = true;
+      for (const auto c : core::AllPickCauses())
+        if (ImGui::Selectable(core::PickCauseName(c).data(), f.cause == c)) f.cause = c, changed = true;
+      ImGui::EndCombo();
+    }
+    if (ImGui::IsItemHovered()) ImGui::SetTooltip("the first cause of an executed pick (docs/failures.md)");
+  }
   // the model that chose the grasp, and the parts when the store holds trials of more than one
   {
     auto model_name = [](const storage::ModelRecord& m) {
@@ -213,11 +242,18 @@ void Browser(Workbench& wb, ViewState& v) {
     }
   }
   ImGui::Text("%zu of %zu trials", wb.visible().size(), wb.rows().size());
+  if (f.trials) {
+    // a cell clicked in the failure breakdown or a confusion matrix
+    ImGui::SameLine();
+    if (ImGui::SmallButton("show all")) wb.SetFilter({});
+    ImGui::TextDisabled("only %s", wb.filter().trials_what.c_str());
+  }
   const ImGuiTableFlags flags = ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY |
                                 ImGuiTableFlags_BordersInnerV | ImGuiTableFlags_SizingStretchProp;
-  if (ImGui::BeginTable("trials", 6, flags)) {
+  if (ImGui::BeginTable("trials", 7, flags)) {
     ImGui::TableSetupScrollFreeze(0, 1);
     ImGui::TableSetupColumn("id");
+    ImGui::TableSetupColumn("result");
     ImGui::TableSetupColumn("outcome");
     ImGui::TableSetupColumn("label");
     ImGui::TableSetupColumn("SVM");
@@ -251,6 +287,10 @@ void Browser(Workbench& wb, ViewState& v) {
           ImGui::SetTooltip("trial %s, %s, %s", id, r.created_at.c_str(), by.c_str());
         }
         if (k == selected_pos) ImGui::SetScrollHereY(0.5f);
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(r.result ? core::PickResultName(*r.result).data() : "-");
+        if (r.result && ImGui::IsItemHovered())
+          ImGui::SetTooltip("first cause: %s", core::PickCauseName(r.cause).data());
         ImGui::TableNextColumn();
         ImGui::TextUnformatted(storage::OutcomeName(r.outcome).data());
         ImGui::TableNextColumn();
@@ -398,6 +438,14 @@ void TrialPanel(Workbench& wb, ViewState& v) {
   ImGui::TextColored(LabelColor(t->label), "%s", storage::LabelName(t->label).data());
   ImGui::SameLine();
   ImGui::TextDisabled("(version %d)", t->label_version);
+  if (t->status == storage::TrialStatus::kExecuted) {
+    // what the cell saw, and the first cause in words (wrapped: it can be long)
+    ImGui::Text("result %s:", t->pick.result ? core::PickResultName(*t->pick.result).data() : "unknown");
+    ImGui::SameLine();
+    ImGui::PushTextWrapPos(0);
+    ImGui::TextUnformatted(t->pick.cause_text.c_str());
+    ImGui::PopTextWrapPos();
+  }
   // relabel
   if (ImGui::Button("S success")) SetStatus(v, wb.Relabel(storage::Label::kSuccess, v.reason), "relabel");
   ImGui::SameLine();
@@ -826,6 +874,8 @@ void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer, Tria
   ImGui::SameLine();
   if (ImGui::SmallButton(v.run.running() ? "Run (running)" : "Run")) v.run.open = !v.run.open;
   ImGui::SameLine();
+  if (ImGui::SmallButton("Failures")) v.failures.open = !v.failures.open;
+  ImGui::SameLine();
   ImGui::TextUnformatted(v.status.empty() ? "H: keys" : v.status.c_str());
   ImGui::SameLine(W - 330);
   ImGui::TextDisabled("%s  |  undo %s  redo %s", wb.store().path().filename().c_str(),
@@ -835,168 +885,8 @@ void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer, Tria
   if (const auto error = PollRun(wb, v.run, false)) v.status = "the run stopped: " + *error;
   RetrainPanel(wb, v);
   RunPanel(wb, v);
+  internal::FailuresWindow(wb, v);
   Help(v);
-}
-
-core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::string& line) {
-  using R = core::Result<core::Unit>;
-  std::istringstream in(line);
-  std::string cmd;
-  if (!(in >> cmd) || cmd[0] == '#') return R::Ok({});
-  auto bad = [&](const std::string& why) { return R::Error("script line '" + line + "': " + why); };
-  auto from_change = [&](const core::Result<storage::LabelChange>& r) {
-    SetStatus(v, r, cmd);
-    return r ? R::Ok({}) : bad(r.error());
-  };
-  if (cmd == "select") {
-    int64_t id = 0;
-    if (!(in >> id)) return bad("select needs a trial id");
-    return wb.Select(id) ? R::Ok({}) : bad("no trial " + std::to_string(id));
-  }
-  if (cmd == "next") return wb.Next() ? R::Ok({}) : bad("no next trial");
-  if (cmd == "prev") return wb.Previous() ? R::Ok({}) : bad("no previous trial");
-  if (cmd == "label") {
-    std::string name, reason, word;
-    in >> name;
-    while (in >> word) reason += (reason.empty() ? "" : " ") + word;
-    const auto l = storage::ParseLabel(name);
-    if (!l) return bad("label must be success, failure or unlabelled");
-    return from_change(wb.Relabel(*l, reason));
-  }
-  if (cmd == "undo") return from_change(wb.Undo());
-  if (cmd == "redo") return from_change(wb.Redo());
-  if (cmd == "filter") {
-    RowFilter f;
-    std::string kv;
-    while (in >> kv) {
-      const auto eq = kv.find('=');
-      if (eq == std::string::npos) return bad("filter takes key=value pairs");
-      const std::string k = kv.substr(0, eq), val = kv.substr(eq + 1);
-      if (k == "label") {
-        f.label = storage::ParseLabel(val);
-        if (!f.label) return bad("bad label " + val);
-      } else if (k == "outcome") {
-        f.outcome = storage::ParseOutcome(val);
-        if (!f.outcome) return bad("bad outcome " + val);
-      } else if (k == "predicted") {
-        if (val != "success" && val != "failure") return bad("predicted must be success or failure");
-        f.predicted_success = val == "success";
-      } else if (k == "source") {
-        f.source = storage::ParseSource(val);
-        if (!f.source) return bad("bad source " + val);
-      } else if (k == "part") {
-        f.part_id = WholeNumber(val);
-        if (!f.part_id) return bad("part must be a part id, got " + val);
-      } else if (k == "model") {
-        f.chosen_by = val == "none" ? std::optional<int64_t>(0) : WholeNumber(val);
-        if (!f.chosen_by || (val != "none" && *f.chosen_by < 1))
-          return bad("model must be a model id or none, got " + val);
-      } else if (k == "from" || k == "to") {
-        if (!IsDay(val)) return bad(k + " must be a day YYYY-MM-DD, got " + val);
-        (k == "from" ? f.from_date : f.to_date) = val;
-      } else if (k == "uncertainty" || k == "priority") {
-        const std::optional<double> x = Number(val);
-        if (!x) return bad(k + " must be a number, got " + val);
-        (k == "uncertainty" ? f.min_uncertainty : f.min_priority) = *x;
-      } else {
-        return bad("unknown filter key " + k);
-      }
-    }
-    if (!f.from_date.empty() && !f.to_date.empty() && f.from_date > f.to_date)
-      return bad("from " + f.from_date + " is after to " + f.to_date);
-    wb.SetFilter(f);
-    // the browser's day fields show the script's filter
-    std::snprintf(v.from_day.data(), v.from_day.size(), "%s", f.from_date.c_str());
-    std::snprintf(v.to_day.data(), v.to_day.size(), "%s", f.to_date.c_str());
-    return R::Ok({});
-  }
-  if (cmd == "order") {
-    std::string o;
-    in >> o;
-    if (o == "id") wb.SetOrder(RowOrder::kId);
-    else if (o == "newest") wb.SetOrder(RowOrder::kIdDescending);
-    else if (o == "review") wb.SetOrder(RowOrder::kReview);
-    else if (o == "date") wb.SetOrder(RowOrder::kDate);
-    else if (o == "uncertainty") wb.SetOrder(RowOrder::kUncertainty);
-    else return bad("order must be id, newest, review, date or uncertainty");
-    return R::Ok({});
-  }
-  if (cmd == "view") {
-    std::string name;
-    in >> name;
-    const auto p = render::ParseViewPreset(name);
-    if (!p) return bad("view must be top, front or grasp");
-    v.preset = *p;
-    v.camera_fitted = false;
-    return R::Ok({});
-  }
-  if (cmd == "layer" || cmd == "panel") {
-    std::string name, state;
-    in >> name >> state;
-    if (state != "on" && state != "off") return bad("say on or off");
-    const bool on = state == "on";
-    if (cmd == "panel" && name == "help") v.show_help = on;
-    else if (cmd == "panel" && name == "candidates") v.show_candidates = on;
-    else if (cmd == "panel" && name == "history") v.show_history = on;
-    else if (cmd == "panel" && name == "retrain") v.retrain.open = on;
-    else if (cmd == "panel" && name == "run") v.run.open = on;
-    else if (cmd == "layer" && std::any_of(std::begin(kLayerToggles), std::end(kLayerToggles),
-                                           [&](const auto& t) { return name == t.first; })) {
-      for (const auto& [toggle, member] : kLayerToggles)
-        if (name == toggle) v.layers.*member = on;
-    } else if (cmd == "layer" && name == "segments")
-      v.layers.coloring = on ? render::CloudColoring::kSegment : render::CloudColoring::kClass;
-    else return bad("unknown " + cmd + " " + name);
-    return R::Ok({});
-  }
-  if (cmd == "retrain") {
-    std::string kind;
-    in >> kind;
-    const auto k = core::ParseModelKind(kind);
-    if (!k) return bad("retrain svm or rf");
-    v.retrain.kind = *k;
-    int folds = 0;
-    if (in >> folds) v.retrain.folds = folds;
-    const auto r = StartRetrain(wb, v.retrain);
-    return r ? R::Ok({}) : bad(r.error());
-  }
-  if (cmd == "keep") {
-    PollRetrain(v.retrain, true);
-    const auto r = KeepRetrained(wb, v.retrain);
-    if (!r) return bad(r.error());
-    v.status = "stored model " + std::to_string(r.value());
-    return R::Ok({});
-  }
-  if (cmd == "discard") {
-    PollRetrain(v.retrain, true);
-    if (!v.retrain.result) return bad("no trained model to discard");
-    DiscardRetrained(v.retrain);
-    return R::Ok({});
-  }
-  if (cmd == "run") {
-    std::string what;
-    int trials = 0;
-    uint64_t seed = 1;
-    if (!(in >> what >> trials >> seed) || (what != "collect" && what != "pick") || trials < 1)
-      return bad("run collect|pick TRIALS SEED");
-    v.run.discriminator = what == "pick";
-    v.run.request.trials = trials;
-    v.run.request.seed = seed;
-    const auto r = StartRun(wb, v.run);
-    return r ? R::Ok({}) : bad(r.error());
-  }
-  if (cmd == "cancel") {
-    if (!v.run.running()) return bad("no run is going on");
-    v.run.progress->cancel = true;
-    return R::Ok({});
-  }
-  if (cmd == "wait") {
-    PollRetrain(v.retrain, true);
-    if (v.run.thread.joinable()) v.run.thread.join();
-    if (const auto error = PollRun(wb, v.run, true)) return bad("the run stopped: " + *error);
-    return R::Ok({});
-  }
-  return bad("unknown action " + cmd);
 }
 
 }  // namespace binpick::app

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "app/cell_run.h"
+#include "app/failure_analysis.h"
 #include "app/learning.h"
 #include "app/render_util.h"
 #include "app/store_util.h"
@@ -75,10 +76,29 @@ core::Result<core::Unit> StartRun(Workbench& wb, RunJob& job);
 /// `force`), and joins a finished run. Returns the run's error, if it ended with one.
 std::optional<std::string> PollRun(Workbench& wb, RunJob& job, bool force);
 
+/// The "Why picks failed" panel: the store's failure breakdown and the predicting model's
+/// confusion matrix over executed picks; clicking a cell filters the browser to its trials.
+struct FailuresView {
+  bool open = false;
+  std::optional<FailureBreakdown> breakdown;  ///< computed when opened, and after reloads
+  size_t computed_for = 0;  ///< the browser's row count it was computed for
+};
+/// The breakdown of the workbench's store, computed again when the trial list changed.
+const FailureBreakdown& EnsureBreakdown(Workbench& wb, FailuresView& view);
+/// Filters the browser to the trials of the breakdown's cell `index` (in the breakdown's
+/// order, largest first); an error value for an index out of range.
+core::Result<core::Unit> ShowBreakdownCell(Workbench& wb, FailuresView& view, size_t index);
+/// Filters the browser to the executed picks that succeeded (or failed) and that the
+/// breakdown's model predicted to succeed (or fail): a cell of its confusion matrix. An error
+/// value when no model predicted.
+core::Result<core::Unit> ShowConfusionCell(Workbench& wb, FailuresView& view, bool succeeded,
+                                           bool predicted_success);
+
 /// What the window shows besides the workbench's state: camera, layers, open panels.
 struct ViewState {
   RetrainJob retrain;
   RunJob run;
+  FailuresView failures;
   render::TrialSceneOptions layers;
   render::ViewPreset preset = render::ViewPreset::kFront;
   render::OrbitCamera camera;
@@ -138,9 +158,12 @@ bool FocusGrasp(ViewState& view, double aspect);
 /// Runs one line of a headless script (docs/gui.md): select N, next, prev, label
 /// success|failure|unlabelled [reason...], undo, redo, filter [label=L] [outcome=O]
 /// [predicted=P] [source=S] [part=ID] [model=ID|none] [from=YYYY-MM-DD] [to=YYYY-MM-DD]
-/// [priority=X] [uncertainty=X], order id|newest|review|date|uncertainty, view top|front|grasp,
-/// layer NAME on|off, panel help|candidates|history|retrain|run on|off, retrain svm|rf [folds],
-/// keep, discard, run collect|pick TRIALS SEED, cancel, wait (for training and runs to end). Blank lines and # comments do nothing.
+/// [priority=X] [uncertainty=X] [result=R] [cause=C], order id|newest|review|date|uncertainty, view top|front|grasp,
+/// layer NAME on|off, panel help|candidates|history|retrain|run|failures on|off,
+/// breakdown N (show the trials of the breakdown's cell N, from 0), confusion
+/// success|failure success|failure (the trials of a confusion cell: outcome, prediction),
+/// retrain svm|rf [folds], keep, discard, run collect|pick TRIALS SEED, cancel, wait (for
+/// training and runs to end). Blank lines and # comments do nothing.
 /// An error value names the bad line; the state is unchanged then.
 core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& view, const std::string& line);
 

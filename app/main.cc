@@ -17,6 +17,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterLearnCommands(app);
   binpick::app::RegisterSynthCommands(app);
   binpick::app::RegisterStoreCommands(app);
+  binpick::app::RegisterFailureCommands(app);
   binpick::app::RegisterSimCommands(app);
   binpick::app::RegisterDemoCommand(app);
   binpick::app::RegisterPickCommands(app);

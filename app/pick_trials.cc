@@ -38,6 +38,50 @@ PickTrialRunner::PickTrialRunner(sim::SimulatedCell* cell, const core::PickingPi
   if (cell_ == nullptr || pipeline_ == nullptr) {
     throw std::invalid_argument("PickTrialRunner: no cell or no pipeline");
   }
+  cell_digest_ = CellDigest(cell_->config());
+}
+
+std::string CellDigest(const sim::CellConfig& config) {
+  return storage::Sha256Hex(sim::CellDescription(config));
+}
+
+storage::PickRecord PickRecordOf(const core::PickOutcome& outcome, const storage::TrialRecord& r,
+                                 const std::vector<int>& part_of_pose, int target,
+                                 const core::PartSymmetry& symmetry) {
+  auto pose_of = [&](int part) {
+    for (size_t o = 0; o < part_of_pose.size(); ++o) {
+      if (part >= 0 && part_of_pose[o] == part) return static_cast<int>(o);
+    }
+    return -1;
+  };
+  storage::PickRecord p;
+  p.result = outcome.result;
+  p.target_push = outcome.target_push;
+  p.slip = outcome.slip;
+  p.slip_angle = outcome.slip_angle;
+  p.lost_phase = outcome.lost_phase;
+  p.lost_slip = outcome.lost_slip;
+  if (outcome.held_part >= 0) p.held_part = pose_of(outcome.held_part);
+  p.target_part = target;
+  core::PickFacts facts;
+  facts.result = outcome.result;
+  if (r.chosen_candidate) {
+    const storage::PartPoseRecord& pose =
+        r.poses.at(static_cast<size_t>(r.candidates.at(static_cast<size_t>(*r.chosen_candidate)).object));
+    if (pose.X_WO_true) facts.pose_error = core::ComparePoses(pose.X_WO, *pose.X_WO_true, symmetry);
+  }
+  for (core::FingerContact c : outcome.contacts) {
+    c.part = pose_of(c.part);
+    facts.contacts.push_back(c);
+  }
+  facts.target_push = outcome.target_push;
+  facts.lost_phase = outcome.lost_phase;
+  facts.lost_slip = outcome.lost_slip;
+  facts.held_part = p.held_part.value_or(-1);
+  const core::FirstCause cause = core::NameFirstCause(facts);
+  p.cause = cause.cause;
+  p.cause_text = cause.text;
+  return p;
 }
 
 PickTrial PickTrialRunner::Next(const PickMode& mode) {
@@ -134,6 +178,9 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   r.outcome = trial.success ? storage::Outcome::kSuccess : storage::Outcome::kFailure;
   r.label = storage::LabelOf(r.outcome);
   r.contacts = ContactRecords(outcome.value().contacts, pose_part);
+  r.pick = PickRecordOf(outcome.value(), r, pose_part, pose_part[static_cast<size_t>(pick.object)],
+                        pipeline_->config().pose.symmetry);
+  r.pick.cell_digest = cell_digest_;
   return trial;
 }
 
@@ -175,7 +222,15 @@ std::vector<storage::ContactRecord> ContactRecords(const std::vector<core::Finge
     for (size_t o = 0; o < part_of_pose.size(); ++o) {
       if (part_of_pose[o] == c.part) object = static_cast<int>(o);
     }
-    out.push_back({c.finger, object, std::string(core::PickPhaseName(c.phase)), c.time});
+    storage::ContactRecord r;
+    r.finger = c.finger;
+    r.part_index = object;
+    r.phase = std::string(core::PickPhaseName(c.phase));
+    r.time = c.time;
+    r.peak_force = c.peak_force;
+    r.part_moved = c.part_moved;
+    if (c.part >= 0) r.cell_part = c.part;
+    out.push_back(std::move(r));
   }
   return out;
 }

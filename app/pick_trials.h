@@ -8,6 +8,8 @@
 
 #include <cstdint>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "core/discriminator.h"
 #include "core/pipeline/picking_pipeline.h"
@@ -51,7 +53,20 @@ class PickTrialRunner {
   int piles_ = 0;
   std::optional<uint64_t> pile_seed_;
   int pile_pick_ = 0;
+  std::string cell_digest_;
 };
+
+/// The SHA-256 of the cell's description (sim::CellDescription), stored with each trial.
+std::string CellDigest(const sim::CellConfig& config);
+
+/// What the cell measured of an executed pick as a store record, with the first cause named
+/// by core::NameFirstCause from the trial's poses (the chosen target's error against the
+/// truth, modulo the part's `symmetry`) and contacts. `part_of_pose` is the cell's part index
+/// of each of the trial's poses; `target` the cell's index of the part the pick meant to take.
+/// The digest is left empty.
+storage::PickRecord PickRecordOf(const core::PickOutcome& outcome, const storage::TrialRecord& r,
+                                 const std::vector<int>& part_of_pose, int target,
+                                 const core::PartSymmetry& symmetry);
 
 /// Selection's verdict on every candidate as store records (fate, subset, features,
 /// prediction by `model_id`, IK joints when `joints` is not empty).

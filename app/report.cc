@@ -7,12 +7,16 @@
 #include <ctime>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "app/failure_analysis.h"
+#include "app/replay.h"
+#include "app/replay_frames.h"
 #include "app/render_util.h"
 #include "app/store_util.h"
 #include "core/linear_svm.h"
@@ -108,6 +112,65 @@ img { display: block; margin: 4px 0; }
 code { color: #9ecbff; }
 .muted { color: #9aa0a6; }
 )";
+
+// "Why picks failed": failures by first cause (pose right or off), and every cell of the
+// breakdown with its trials, each linked to its card when the gallery shows it
+void FailureSection(std::ostringstream& h, const FailureBreakdown& b, render::HeadlessUi& ui,
+                    ImageWriter& images, const std::set<int64_t>& in_gallery) {
+  h << "<h2 id=\"failures\">Why picks failed</h2>\n";
+  if (b.executed == 0) {
+    h << "<p>No executed pick in the store.</p>\n";
+    return;
+  }
+  h << "<p>" << b.executed << " executed pick(s), " << b.failures
+    << " failure(s). Each failure's first cause is named by the rule of docs/failures.md from "
+       "what the cell measured; <code>binpick failures STORE</code> prints the same, "
+       "<code>binpick show STORE N</code> one trial's cause in words.</p>\n";
+  if (b.failures > 0) {
+    const render::BarChart chart = FailuresByCauseChart(b);
+    const int height = 70 + 30 * static_cast<int>(chart.labels.size());
+    h << "<img src=\"" << images.Write("failures_by_cause", ChartImage(ui, chart, 620, height))
+      << "\" alt=\"failures by first cause\">\n";
+  }
+  h << "<table><tr><th>result</th><th>first cause</th><th>pose</th><th>predicted";
+  if (b.model) h << " (model " << *b.model << ")";
+  h << "</th><th>picks</th><th>trials</th></tr>\n";
+  for (const BreakdownCell& c : b.cells) {
+    h << "<tr><td>" << (c.result ? core::PickResultName(*c.result) : "unknown") << "</td><td>"
+      << core::PickCauseName(c.cause) << "</td><td>" << PoseClassName(c.pose) << "</td><td>"
+      << PredictionName(c.predicted_success) << "</td><td>" << c.trials.size() << "</td><td>";
+    for (size_t k = 0; k < c.trials.size(); ++k) {
+      const int64_t id = c.trials[k];
+      if (k > 0) h << " ";
+      if (in_gallery.count(id) > 0) {
+        h << "<a href=\"#trial-" << id << "\">" << id << "</a>";
+      } else {
+        h << id;
+      }
+    }
+    h << "</td></tr>\n";
+  }
+  h << "</table>\n";
+}
+
+// The failed pick replayed, its key moments side by side (the first touch, each phase's end),
+// as an <img>; a note instead when it cannot be replayed (an older store, a changed cell)
+std::string ReplayStrip(const storage::Store& store, render::HeadlessUi& ui, ImageWriter& images,
+                        int64_t id, int frame_height, int* replayed) {
+  auto setup = PrepareReplay(store, id);
+  if (!setup) return "<p class=\"muted\">not replayed: " + Html(setup.error()) + "</p>";
+  ReplaySetup s = std::move(setup).value();
+  const RecordedReplay recorded = RecordReplay(s, 40);
+  std::vector<render::Image> frames;
+  const int frame_width = frame_height * 4 / 3;
+  for (size_t k : KeyFrames(recorded))
+    frames.push_back(DrawReplayFrame(ui, s, recorded, k, frame_width, frame_height));
+  ++*replayed;
+  const std::string note = recorded.comparison.reproduced() ? "" : " (NOT reproduced)";
+  return "<div><img src=\"" + images.Write("trial_" + std::to_string(id) + "_replay", SideBySide(frames)) +
+         "\" alt=\"trial " + std::to_string(id) + " replayed\"><span class=\"muted\">the pick replayed" +
+         note + ": the first touch of a neighbour and the end of each phase</span></div>";
+}
 
 }  // namespace
 
@@ -294,14 +357,31 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
     }
     order.emplace_back(c, r.id);
   }
+  // false positives, false negatives, the other failed picks, then the rest
+  auto rank = [&](const std::pair<Category, int64_t>& e) {
+    if (e.first == Category::kFalsePositive || e.first == Category::kFalseNegative)
+      return static_cast<int>(e.first);
+    const storage::TrialRecord& t = light.at(e.second);
+    const bool failed = t.status == storage::TrialStatus::kExecuted &&
+                        t.outcome == storage::Outcome::kFailure;
+    return failed ? 2 : 3 + static_cast<int>(e.first);
+  };
   std::stable_sort(order.begin(), order.end(),
-                   [](const auto& a, const auto& b) { return a.first < b.first; });
+                   [&](const auto& a, const auto& b) { return rank(a) < rank(b); });
   if (static_cast<int>(order.size()) > o.gallery) order.resize(static_cast<size_t>(o.gallery));
   result.gallery = static_cast<int>(order.size());
+  std::set<int64_t> in_gallery;
+  for (const auto& e : order) in_gallery.insert(e.second);
+  std::vector<int64_t> covered;  // the report's trials, in id order as listed
+  for (const auto& r : rows) covered.push_back(r.id);
+  FailureSection(h,
+                 BreakDownPicks(store, gallery_model ? std::optional(gallery_model->id) : std::nullopt,
+                                &covered),
+                 *ui, images, in_gallery);
   h << "<h2>Gallery</h2>\n<p>" << order.size() << " of " << rows.size() << " trial(s)";
   if (gallery_model)
     h << ", ordered by model " << gallery_model->id << " (" << core::ModelKindName(gallery_model->kind)
-      << "): false positives, then false negatives, then the rest";
+      << "): false positives, then false negatives, then the other failed picks, then the rest";
   h << ". Left: the pile from the front; middle: the grasp close up (orange: points in the swept "
        "volume; green: the target's own points, removed); right: the 5 &times; 5 histogram.</p>\n"
        "<div class=\"cards\">\n";
@@ -320,8 +400,8 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
                       : category == Category::kTruePositive  ? "tp"
                       : category == Category::kTrueNegative  ? "tn"
                                                              : "other";
-    h << "<div class=\"card " << css << "\"><h3>trial " << id << ": " << CategoryName(category)
-      << "</h3><div class=\"row\">";
+    h << "<div class=\"card " << css << "\" id=\"trial-" << id << "\"><h3>trial " << id << ": "
+      << CategoryName(category) << "</h3><div class=\"row\">";
     PreparedTrial prepared = PrepareTrial(store, assets, id, front.scene);
     h << "<img src=\"" << images.Write("trial_" + tag + "_front", DrawTrial(*ui, prepared, front))
       << "\" width=\"" << o.snapshot_width << "\" alt=\"trial " << id << " from the front\">";
@@ -333,6 +413,10 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
       h << "<img src=\"" << images.Write("trial_" + tag + "_grasp", DrawTrial(*ui, prepared, grasp))
         << "\" width=\"" << o.snapshot_width << "\" alt=\"trial " << id << " grasp\">";
     }
+    if (o.replays && t.source == storage::TrialSource::kSimulated &&
+        t.status == storage::TrialStatus::kExecuted && t.outcome == storage::Outcome::kFailure) {
+      h << ReplayStrip(store, *ui, images, id, o.snapshot_height * 2 / 3, &result.replays);
+    }
     if (t.features && static_cast<int>(t.features->histogram.size()) == fc.histogram_size())
       h << "<img src=\""
         << images.Write("trial_" + tag + "_hist",
@@ -342,6 +426,10 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
     h << "</div><table><tr><td>outcome</td><td>" << storage::OutcomeName(t.outcome)
       << "</td><td>label</td><td>" << storage::LabelName(t.label) << "</td><td>status</td><td>"
       << storage::TrialStatusName(t.status) << "</td></tr>";
+    if (t.status == storage::TrialStatus::kExecuted)
+      h << "<tr><td>result</td><td>"
+        << (t.pick.result ? core::PickResultName(*t.pick.result) : "unknown")
+        << "</td><td>first cause</td><td colspan=\"3\">" << Html(t.pick.cause_text) << "</td></tr>";
     if (t.features)
       h << "<tr><td>n</td><td>" << t.features->n << "</td><td>sum h</td><td>"
         << Fixed(t.features->sum_h, 4) << " m</td><td>sum d</td><td>" << Fixed(t.features->sum_d, 4)

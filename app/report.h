@@ -18,6 +18,8 @@ struct ReportOptions {
   storage::TrialFilter filter;      ///< which trials the report covers
   int gallery = 60;                 ///< trials in the gallery, false positives and negatives first
   int snapshot_width = 480, snapshot_height = 360;
+  /// Each failed simulated pick in the gallery replayed, its key moments drawn as a strip.
+  bool replays = true;
 };
 
 struct ReportResult {
@@ -25,6 +27,7 @@ struct ReportResult {
   int trials = 0;               ///< covered by the filter
   int gallery = 0;              ///< trials shown in the gallery
   int images = 0;               ///< PNG files written
+  int replays = 0;              ///< failed picks replayed into strips
 };
 
 /// Writes the report. `progress(done, total)` is called after each gallery trial.

@@ -58,6 +58,8 @@ void Workbench::Reload() {
     r.label = s.label;
     r.has_features = s.has_features;
     r.chosen_by = s.chosen_by;
+    r.result = s.result;
+    r.cause = s.cause;
     rows_.push_back(std::move(r));
   }
   auto predictions = [&](std::optional<int64_t> model, auto member) {
@@ -95,6 +97,9 @@ void Workbench::SetFilter(const RowFilter& filter) {
                                         << filter.to_date);
   BINPICK_THROW_UNLESS(!filter.chosen_by || *filter.chosen_by >= 0,
                        "a model id must be >= 0, got " << *filter.chosen_by);
+  BINPICK_THROW_UNLESS(
+      !filter.trials || std::is_sorted(filter.trials->begin(), filter.trials->end()),
+      "the filter's trials must be in increasing id order");
   filter_ = filter;
   Refilter();
 }
@@ -113,6 +118,11 @@ void Workbench::Refilter() {
     if (filter_.source && r.source != *filter_.source) continue;
     if (filter_.part_id && r.part_id != filter_.part_id) continue;
     if (filter_.chosen_by && r.chosen_by.value_or(0) != *filter_.chosen_by) continue;
+    if (filter_.result && r.result != filter_.result) continue;
+    if (filter_.cause && (!r.result || r.cause != *filter_.cause)) continue;
+    if (filter_.trials &&
+        !std::binary_search(filter_.trials->begin(), filter_.trials->end(), r.id))
+      continue;
     // the day is the time's first ten characters, and days compare as text
     const std::string_view day = std::string_view(r.created_at).substr(0, 10);
     if (!filter_.from_date.empty() && day < filter_.from_date) continue;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/result.h"
+#include "core/pick_analysis.h"
 #include "storage/store.h"
 
 namespace binpick::app {
@@ -25,6 +26,8 @@ struct TrialRow {
   storage::Outcome outcome = storage::Outcome::kUnknown;
   storage::Label label = storage::Label::kUnlabelled;
   bool has_features = false;
+  std::optional<core::PickResult> result;  ///< of an executed pick, when known
+  core::PickCause cause = core::PickCause::kUnknown;  ///< its first cause (docs/failures.md)
   std::optional<core::Prediction> svm;  ///< by the newest SVM model
   std::optional<core::Prediction> rf;   ///< by the newest random forest
   /// How much a relabel would matter, for the review queue: the forest's uncertainty
@@ -48,6 +51,12 @@ struct RowFilter {
   double min_priority = 0;  ///< keep rows whose review priority is at least this
   /// > 0: keep rows at least this uncertain (Uncertainty; rows without predictions go).
   double min_uncertainty = 0;
+  std::optional<core::PickResult> result;  ///< executed picks that ended so
+  std::optional<core::PickCause> cause;    ///< executed picks of this first cause
+  /// Only these trials (increasing ids): a cell of the failure breakdown or of a confusion
+  /// matrix clicked; `trials_what` says which, for the browser's line.
+  std::optional<std::vector<int64_t>> trials;
+  std::string trials_what;
 };
 
 /// Whether `text` is a day YYYY-MM-DD (month 01–12, day 01–31).

@@ -23,6 +23,8 @@ add_library(binpick_core
   part_model.cc
   random.cc
   random_forest.cc
+  pick_analysis.cc
+  pose_error.cc
   robot_cell.cc
   swept_volume.cc
   synthetic_scenes.cc

@@ -34,4 +34,20 @@ std::string_view PickResultName(PickResult r) {
   return "?";
 }
 
+std::optional<PickResult> ParsePickResult(std::string_view s) {
+  for (PickResult r : {PickResult::kSuccess, PickResult::kMissed, PickResult::kDropped,
+                       PickResult::kStillInBox, PickResult::kWrongPart}) {
+    if (PickResultName(r) == s) return r;
+  }
+  return std::nullopt;
+}
+
+std::optional<PickPhase> ParsePickPhase(std::string_view s) {
+  for (PickPhase p :
+       {PickPhase::kApproach, PickPhase::kClosing, PickPhase::kLift, PickPhase::kTransfer}) {
+    if (PickPhaseName(p) == s) return p;
+  }
+  return std::nullopt;
+}
+
 }  // namespace binpick::core

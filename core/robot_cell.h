@@ -27,6 +27,12 @@ struct FingerContact {
                    ///< a real cell reports −1 when it cannot tell)
   PickPhase phase = PickPhase::kApproach;
   double time = 0;  ///< since the approach started [s]
+  /// The largest normal force between this finger (or the palm) and the part over the phase
+  /// [N]; empty when the cell cannot measure it.
+  std::optional<double> peak_force;
+  /// How far the touched part's centre of mass moved from the first touch to the end of the
+  /// phase [m]; empty when the cell cannot tell.
+  std::optional<double> part_moved;
 };
 
 /// Why a pick ended as it did.
@@ -37,7 +43,9 @@ enum class PickResult {
   kStillInBox,  ///< held at the end but not out of the box
   kWrongPart,   ///< something other than the target ended in the hand
 };
-std::string_view PickResultName(PickResult r);
+std::string_view PickResultName(PickResult r);  ///< "success", "missed", "dropped", …
+std::optional<PickResult> ParsePickResult(std::string_view s);
+std::optional<PickPhase> ParsePickPhase(std::string_view s);
 
 /// What the cell reports of one executed grasp.
 struct PickOutcome {
@@ -53,6 +61,17 @@ struct PickOutcome {
   /// The target's rotation relative to the palm over the same span [rad].
   std::optional<double> slip_angle;
   double duration = 0;  ///< of the whole pick, cell time [s]
+  /// How far the target's centre of mass moved during the approach, before the fingers
+  /// closed [m] (simulation only).
+  std::optional<double> target_push;
+  /// The phase at whose end the target was first found no longer held, for a target held
+  /// after closing and lost later (a dropped pick).
+  std::optional<PickPhase> lost_phase;
+  /// The target's displacement relative to the palm from the end of closing to the last
+  /// phase end at which it was still held [m]: the slip before it was lost (with lost_phase).
+  std::optional<double> lost_slip;
+  /// The part in the hand at the end when it is not the target (the cell's index), −1 none.
+  int held_part = -1;
 };
 
 /// What the cell is asked to execute: the grasp and which part the pipeline means to pick.

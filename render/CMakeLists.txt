@@ -12,6 +12,7 @@ add_library(binpick_render
   gl_context.cc
   headless_ui.cc
   image.cc
+  pick_scene.cc
   renderer.cc
   scene.cc
   trial_scene.cc

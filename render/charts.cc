@@ -338,4 +338,48 @@ void Draw(ImDrawList* dl, const Rect& r, const LineChart& c) {
   }
 }
 
+void Draw(ImDrawList* dl, const Rect& r, const BarChart& c) {
+  for (const BarSeries& s : c.series) {
+    BINPICK_THROW_UNLESS(s.values.size() == c.labels.size(),
+                         "bar series '" << s.name << "' has " << s.values.size()
+                                        << " values for " << c.labels.size() << " labels");
+  }
+  const float fh = ImGui::GetFontSize();
+  dl->AddRectFilled(ImVec2(r.x, r.y), ImVec2(r.x + r.w, r.y + r.h), kPanel);
+  Text(dl, r.x + 8, r.y + 4, kText, c.title);
+  float legend_y = r.y + 1.4f * fh + 6;
+  if (c.series.size() > 1) {
+    float x = r.x + 8;
+    for (const BarSeries& s : c.series) {
+      dl->AddRectFilled(ImVec2(x, legend_y + 3), ImVec2(x + 10, legend_y + fh - 3), Col(s.color));
+      Text(dl, x + 14, legend_y, kDim, s.name);
+      x += 14 + TextSize(s.name).x + 16;
+    }
+    legend_y += fh + 4;
+  }
+  std::vector<double> totals(c.labels.size(), 0.0);
+  for (const BarSeries& s : c.series)
+    for (size_t i = 0; i < totals.size(); ++i) totals[i] += std::max(0.0, s.values[i]);
+  const double most = totals.empty() ? 1 : std::max(1e-12, *std::max_element(totals.begin(), totals.end()));
+  float label_w = 0;
+  for (const std::string& l : c.labels) label_w = std::max(label_w, TextSize(l).x);
+  const float x0 = r.x + label_w + 16, x1 = r.x + r.w - 8 - TextSize("0000").x;
+  const float top = legend_y + 4, bottom = r.y + r.h - 8;
+  const float row = c.labels.empty() ? 0 : std::min(2.0f * fh, (bottom - top) / c.labels.size());
+  for (size_t i = 0; i < c.labels.size(); ++i) {
+    const float y = top + row * i;
+    Text(dl, x0 - 8 - TextSize(c.labels[i]).x, y + (row - fh) / 2, kText, c.labels[i]);
+    double at = 0;
+    for (const BarSeries& s : c.series) {
+      const double v = std::max(0.0, s.values[i]);
+      const float a = x0 + static_cast<float>(at / most) * (x1 - x0);
+      const float b = x0 + static_cast<float>((at + v) / most) * (x1 - x0);
+      if (b > a) dl->AddRectFilled(ImVec2(a, y + 0.15f * row), ImVec2(b, y + 0.85f * row), Col(s.color));
+      at += v;
+    }
+    const float end = x0 + static_cast<float>(at / most) * (x1 - x0);
+    Text(dl, end + 4, y + (row - fh) / 2, kDim, Fmt(totals[i], 0));
+  }
+}
+
 }  // namespace binpick::render

@@ -76,12 +76,27 @@ struct LineChart {
   std::optional<std::pair<double, double>> y_range;  ///< default: fitted to the data
 };
 
+/// One series of a bar chart: a value for each of the chart's labels.
+struct BarSeries {
+  std::string name;
+  std::vector<double> values;
+  Rgba color;
+};
+/// Horizontal bars, one row a label, the series stacked along each bar, each row's total at
+/// its end, and a legend when there are several series.
+struct BarChart {
+  std::string title;
+  std::vector<std::string> labels;
+  std::vector<BarSeries> series;
+};
+
 /// Draw one chart filling `r` of `dl` (ImGui::GetWindowDrawList() or a background list).
 void Draw(ImDrawList* dl, const Rect& r, const HeatMapChart& chart);
 void Draw(ImDrawList* dl, const Rect& r, const FeaturePlaneChart& chart);
 void Draw(ImDrawList* dl, const Rect& r, const ConfusionChart& chart);
 void Draw(ImDrawList* dl, const Rect& r, const ValueHistogramChart& chart);
 void Draw(ImDrawList* dl, const Rect& r, const LineChart& chart);
+void Draw(ImDrawList* dl, const Rect& r, const BarChart& chart);
 
 /// Tick values from lo to hi at a step of 1, 2 or 5 × 10^k, about `target` of them.
 std::vector<double> NiceTicks(double lo, double hi, int target = 5);

@@ -74,4 +74,10 @@ std::vector<Eigen::Vector3f> BoxEdges(const core::Box& box_F, const core::Pose& 
   return ends;
 }
 
+std::shared_ptr<const core::TriangleMesh> BoxMesh(const core::Box& b) {
+  auto m = std::make_shared<core::TriangleMesh>(core::MakeBoxMesh(b.hi - b.lo));
+  for (auto& v : m->vertices) v += (b.lo + b.hi) / 2;
+  return m;
+}
+
 }  // namespace binpick::render

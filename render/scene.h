@@ -71,6 +71,9 @@ struct Scene {
   core::Box Bounds() const;
 };
 
+/// A box's closed triangle mesh, in the box's own frame (for MeshItem::mesh).
+std::shared_ptr<const core::TriangleMesh> BoxMesh(const core::Box& box);
+
 /// A revision number no other scene of this process has.
 uint64_t NewSceneRevision();
 

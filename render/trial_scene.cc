@@ -7,6 +7,7 @@
 
 #include "core/cloud_index.h"
 #include "core/error.h"
+#include "core/grasp_planner.h"
 #include "core/swept_volume.h"
 #include "core/target_surface.h"
 
@@ -28,26 +29,6 @@ const Rgba kApproachSweep{0.25f, 0.75f, 0.95f, 0.16f};
 const Rgba kClosingSweep{1.00f, 0.50f, 0.15f, 0.24f};
 
 Rgba Shade(const Rgba& c, float k) { return {c.r * k, c.g * k, c.b * k, c.a}; }
-
-std::shared_ptr<const core::TriangleMesh> BoxMesh(const core::Box& b) {
-  auto m = std::make_shared<core::TriangleMesh>(core::MakeBoxMesh(b.hi - b.lo));
-  for (auto& v : m->vertices) v += (b.lo + b.hi) / 2;
-  return m;
-}
-
-// The gripper's palm and fingers in G with the fingers `opening` apart.
-std::vector<core::Box> GripperBoxes(const core::GripperModel& g, double opening) {
-  std::vector<core::Box> boxes;
-  const double half_span = g.preshape_opening / 2 + g.finger_thickness;
-  boxes.push_back({{-g.palm_width / 2, -half_span, g.finger_base_z - g.palm_depth},
-                   {g.palm_width / 2, half_span, g.finger_base_z}});
-  for (const double s : {1.0, -1.0}) {
-    const double in = opening / 2, out = opening / 2 + g.finger_thickness;
-    boxes.push_back({{-g.finger_width / 2, s > 0 ? in : -out, g.finger_base_z},
-                     {g.finger_width / 2, s > 0 ? out : -in, g.tip_z()}});
-  }
-  return boxes;
-}
 
 void Grow(std::optional<core::Box>& b, const core::Box& box_F, const core::Pose& X_WF) {
   for (int i = 0; i < 8; ++i) {
@@ -283,12 +264,12 @@ TrialScene BuildTrialScene(const storage::TrialRecord& trial,
       }
     }
     if (o.gripper) {
-      for (const core::Box& b : GripperBoxes(g, grasp.grasp_opening))
+      for (const core::Box& b : core::GripperBoxes(g, grasp.grasp_opening))
         s.meshes.push_back({"gripper", BoxMesh(b), grasp.X_WG, kGripper, false});
-      for (const core::Box& b : GripperBoxes(g, grasp.preshape_opening))
+      for (const core::Box& b : core::GripperBoxes(g, grasp.preshape_opening))
         s.meshes.push_back({"gripper at approach", BoxMesh(b), X_WA, kGhost, false});
     }
-    for (const core::Box& b : GripperBoxes(g, grasp.preshape_opening)) Grow(out.grasp_region, b, grasp.X_WG);
+    for (const core::Box& b : core::GripperBoxes(g, grasp.preshape_opening)) Grow(out.grasp_region, b, grasp.X_WG);
     if (o.grasp_axes) {
       core::Pose X_WT = grasp.X_WG;
       X_WT.translation() = grasp.X_WG * Eigen::Vector3d(0, 0, g.tip_z());

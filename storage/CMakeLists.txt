@@ -20,6 +20,7 @@ add_library(binpick_storage
   mesh_io.cc
   sqlite.cc
   store.cc
+  store_trials.cc
 )
 target_include_directories(binpick_storage PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(binpick_storage SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${BINPICK_OPENCV_INCLUDE})

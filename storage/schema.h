@@ -242,6 +242,48 @@ ALTER TABLE contacts_v2 RENAME TO contacts;
 DROP INDEX trials_listing;
 CREATE INDEX trials_listing ON trials(id, label, outcome, source, part_id, n, created_at, model_id);
 )sql",
+    // 3 -> 4: why each pick ended as it did: the cell's result kind, the target's push, slip
+    // and loss, the part held instead, the first cause named from them (docs/failures.md), and
+    // for replay the target's cell index, the cell's digest and the exact grasp; each contact's peak force and
+    // how far it moved the touched part. Trials of older schemas keep what they had: a success
+    // is a success, a failure's result and cause are unknown.
+    R"sql(
+ALTER TABLE trials ADD COLUMN result TEXT
+  CHECK (result IN ('success', 'missed', 'dropped', 'still-in-box', 'wrong-part', 'unknown'));
+ALTER TABLE trials ADD COLUMN cause TEXT
+  CHECK (cause IN ('none', 'pose-off', 'pushed-on-approach', 'target-pushed',
+                   'neighbour-on-approach', 'neighbour-on-closing', 'slipped', 'no-hold',
+                   'other-part', 'still-in-box', 'unknown'));
+ALTER TABLE trials ADD COLUMN cause_text TEXT;
+ALTER TABLE trials ADD COLUMN target_push REAL;
+ALTER TABLE trials ADD COLUMN slip REAL;
+ALTER TABLE trials ADD COLUMN slip_angle REAL;
+ALTER TABLE trials ADD COLUMN lost_phase TEXT
+  CHECK (lost_phase IN ('approach', 'closing', 'lift', 'transfer'));
+ALTER TABLE trials ADD COLUMN lost_slip REAL;
+ALTER TABLE trials ADD COLUMN held_part INTEGER;
+ALTER TABLE trials ADD COLUMN target_part INTEGER;
+ALTER TABLE trials ADD COLUMN cell_digest TEXT;
+-- the executed grasp bit for bit (rotation matrix, translation, openings: 14 doubles), for
+-- replay; the quaternion columns round it
+ALTER TABLE trials ADD COLUMN grasp_exact BLOB;
+UPDATE trials SET
+  result = CASE outcome WHEN 'success' THEN 'success' ELSE 'unknown' END,
+  cause = CASE outcome WHEN 'success' THEN 'none' ELSE 'unknown' END,
+  cause_text = CASE outcome WHEN 'success' THEN 'success'
+               ELSE 'recorded before the store kept causes' END
+  WHERE status = 'executed';
+-- the listing's covering index holds the result and cause too, for the filters by them
+DROP INDEX trials_listing;
+CREATE INDEX trials_listing
+  ON trials(id, label, outcome, source, part_id, n, created_at, model_id, result, cause);
+-- replay finds the earlier picks of a trial's pile
+CREATE INDEX trials_by_pile ON trials(pile_seed);
+
+ALTER TABLE contacts ADD COLUMN peak_force REAL;
+ALTER TABLE contacts ADD COLUMN part_moved REAL;
+ALTER TABLE contacts ADD COLUMN cell_part INTEGER;
+)sql",
 };
 
 }  // namespace binpick::storage::internal

@@ -18,12 +18,13 @@
 #include "core/discriminator.h"
 #include "core/features.h"
 #include "core/grasp_selection.h"
+#include "core/pick_analysis.h"
 #include "core/result.h"
 
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -93,9 +94,29 @@ struct CandidateRecord {
 /// A finger touching a part other than the target.
 struct ContactRecord {
   int finger = 1;      ///< +1 or −1 (core::Finger), 0 for the palm
-  int part_index = 0;  ///< index into the trial's poses
+  int part_index = 0;  ///< index into the trial's poses, −1 for a part without one
   std::string phase;   ///< "approach", "closing", "lift" or "transfer"
   double time = 0;     ///< since the approach started [s]
+  std::optional<double> peak_force;  ///< largest normal force over the phase [N]
+  std::optional<double> part_moved;  ///< the touched part's move, first touch to phase end [m]
+  std::optional<int> cell_part;      ///< the cell's index of the touched part (simulation)
+};
+
+/// What the cell measured of an executed pick beyond its success, and the first cause named
+/// from it (core::NameFirstCause; docs/failures.md). Real and imported trials carry what their
+/// cell or meta file gives; the rest stays empty and the cause is unknown.
+struct PickRecord {
+  std::optional<core::PickResult> result;  ///< empty: the cell did not say
+  core::PickCause cause = core::PickCause::kUnknown;
+  std::string cause_text;              ///< the cause in words, for a person
+  std::optional<double> target_push;   ///< the target's move during the approach [m]
+  std::optional<double> slip;          ///< the target's slip in the hand, closing to end [m]
+  std::optional<double> slip_angle;    ///< … and its turn [rad]
+  std::optional<core::PickPhase> lost_phase;  ///< when a dropped target was found lost
+  std::optional<double> lost_slip;     ///< its slip before that [m]
+  std::optional<int> held_part;        ///< pose index of the part held instead of the target
+  std::optional<int> target_part;      ///< the cell's index of the target (simulation, replay)
+  std::string cell_digest;  ///< SHA-256 of the cell's description (simulation, replay)
 };
 
 /// A stored prediction of a trial's executed grasp by a model.
@@ -119,10 +140,12 @@ struct TrialRecord {
   std::vector<PartPoseRecord> poses;
   std::vector<CandidateRecord> candidates;
   std::optional<int> chosen_candidate;
+  /// Stored exactly (schema 4): a loaded grasp is the executed one bit for bit.
   std::optional<core::Grasp> executed_grasp;
   std::optional<core::SweptVolumeFeatures> features;  ///< of the executed grasp
   Outcome outcome = Outcome::kUnknown;
   std::vector<ContactRecord> contacts;
+  PickRecord pick;                   ///< of an executed grasp
   Label label = Label::kUnlabelled;  ///< at ingest; later changes go through Relabel
   int label_version = 0;             ///< set by the store
   std::optional<TrialMode> mode;     ///< of the picking pipeline's trials
@@ -147,6 +170,23 @@ struct TrialSummary {
   /// The model whose prediction chose the grasp (discriminator-mode trials); empty otherwise.
   std::optional<int64_t> chosen_by;
   std::optional<core::Prediction> prediction;  ///< by the filter's model (or the newest)
+  std::optional<core::PickResult> result;      ///< of an executed pick, when known
+  core::PickCause cause = core::PickCause::kUnknown;  ///< kUnknown also when not executed
+};
+
+/// An executed pick as failure breakdowns read it: one query, no sensor data.
+struct PickSummary {
+  int64_t id = 0;
+  TrialSource source = TrialSource::kImported;
+  std::string source_detail;
+  std::optional<int64_t> part_id;
+  Outcome outcome = Outcome::kUnknown;
+  std::optional<TrialMode> mode;
+  std::optional<core::PickResult> result;
+  core::PickCause cause = core::PickCause::kUnknown;
+  std::string cause_text;
+  std::optional<core::Pose> X_WO;       ///< the chosen target's estimated pose [W]
+  std::optional<core::Pose> X_WO_true;  ///< and its truth, where known [W]
 };
 
 /// Filters of ListTrials; empty fields do not filter.
@@ -156,6 +196,8 @@ struct TrialFilter {
   std::optional<TrialSource> source;
   std::optional<bool> predicted_success;  ///< needs a model: `model_id` or the newest one
   std::optional<int64_t> model_id;        ///< whose predictions to report (default newest)
+  std::optional<core::PickResult> result;  ///< executed picks of this result kind
+  std::optional<core::PickCause> cause;    ///< executed picks of this first cause
   bool with_predictions = true;  ///< false: leave TrialSummary::prediction empty (faster)
 };
 
@@ -197,6 +239,8 @@ struct TrainingItem {
 /// The SHA-256 (hex) of a training set: of the lines "trial_id label_version label\n" in
 /// trial order. Equal sets give equal digests; any relabel changes it.
 std::string TrainingSetDigest(std::vector<TrainingItem> items);
+/// The SHA-256 of `bytes` in hex (64 characters).
+std::string Sha256Hex(std::string_view bytes);
 
 /// An open trial store. Open reports a file it cannot use (missing, not SQLite, another
 /// program's database, a newer schema) as a value; operations on an open store report expected
@@ -221,6 +265,8 @@ class Store {
   int64_t AddPart(const std::string& name, const std::string& mesh_format,
                   std::span<const uint8_t> mesh, const std::string& units = "m");
   std::optional<int64_t> FindPart(const std::string& name) const;
+  /// The part's name; nullopt for an unknown id.
+  std::optional<std::string> PartName(int64_t part_id) const;
   /// The part's mesh bytes and format; nullopt for an unknown id.
   std::optional<std::pair<std::string, std::vector<uint8_t>>> PartMesh(int64_t part_id) const;
   int64_t AddGripper(const core::GripperModel& gripper);
@@ -247,6 +293,10 @@ class Store {
   ///   there is no model.
   std::vector<TrialSummary> ListTrials(const TrialFilter& filter = {}) const;
   int64_t TrialCount() const;
+  /// The ids of the trials picked from the simulated pile of `pile_seed`, in id order.
+  std::vector<int64_t> PileTrials(uint64_t pile_seed) const;
+  /// Every executed trial, in id order, with its result, cause and the chosen target's pose.
+  std::vector<PickSummary> ListPicks() const;
   /// SQLite's integrity check plus binpick's own: every trial has as many poses, candidates and
   /// contacts as it declares. An error lists the problems.
   core::Result<core::Unit> CheckIntegrity() const;

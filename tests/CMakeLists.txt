@@ -25,6 +25,7 @@ binpick_add_test(core_tests
   core/random_forest_test.cc
   core/linear_svm_test.cc
   core/part_model_test.cc
+  core/pick_analysis_test.cc
   core/swept_volume_test.cc
   core/synthetic_scenes_test.cc
   core/target_surface_test.cc
@@ -32,6 +33,7 @@ binpick_add_test(core_tests
 binpick_add_test(storage_tests
   storage/cloud_io_test.cc
   storage/formats_test.cc
+  storage/pick_record_test.cc
   storage/store_test.cc
 )
 find_package(SQLite3 REQUIRED)
@@ -46,7 +48,7 @@ binpick_add_test(gui_tests gui/workbench_test.cc)
 target_link_libraries(gui_tests PRIVATE binpick_app_lib nlohmann_json::nlohmann_json)
 target_compile_definitions(gui_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(gui_tests binpick)
-binpick_add_test(app_tests app/cli_test.cc app/pick_cli_test.cc app/sim_cli_test.cc
+binpick_add_test(app_tests app/cli_test.cc app/failures_cli_test.cc app/pick_cli_test.cc app/sim_cli_test.cc
                  app/store_cli_test.cc app/render_cli_test.cc)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")

@@ -86,24 +86,6 @@ void PoseEstimationConfig::Validate() const {
       "pose estimation frame_max_violations " << frame_max_violations << " must be in [0, 1]");
 }
 
-PoseError ComparePoses(const Pose& X_WO_estimate, const Pose& X_WO_true,
-                       const PartSymmetry& symmetry) {
-  PoseError e;
-  if (symmetry.axis_O) {
-    const Vector3d a = symmetry.axis_O->normalized();
-    const Vector3d p_est = X_WO_estimate * symmetry.point_O;
-    const Vector3d p_true = X_WO_true * symmetry.point_O;
-    e.translation = (p_est - p_true).norm();
-    const double c = (X_WO_estimate.linear() * a).dot(X_WO_true.linear() * a);
-    e.rotation = std::acos(std::clamp(c, -1.0, 1.0));
-  } else {
-    e.translation = (X_WO_estimate.translation() - X_WO_true.translation()).norm();
-    const Eigen::AngleAxisd d(X_WO_estimate.linear().transpose() * X_WO_true.linear());
-    e.rotation = std::abs(d.angle());
-  }
-  return e;
-}
-
 std::vector<Vector3d> TessellatedSphere(int subdivisions) {
   BINPICK_THROW_UNLESS(subdivisions >= 0 && subdivisions <= 6,
                        "TessellatedSphere subdivisions " << subdivisions << " must be in [0, 6]");

@@ -21,15 +21,9 @@
 #include "core/camera.h"
 #include "core/geometry.h"
 #include "core/perception/segmentation.h"
+#include "core/pose_error.h"
 
 namespace binpick::core {
-
-/// A part's rotational symmetry, for comparing poses. A part is either without symmetry, or
-/// has a continuous symmetry about an axis through a point (a part of revolution).
-struct PartSymmetry {
-  std::optional<Eigen::Vector3d> axis_O;  ///< unit axis in O
-  Eigen::Vector3d point_O = Eigen::Vector3d::Zero();
-};
 
 /// Parameters of the view database and of matching. The defaults are the ones measured in
 /// docs/performance.md.
@@ -135,15 +129,6 @@ struct PoseEstimationConfig {
   void Validate() const;
 };
 
-/// The difference between an estimate and the truth, modulo the part's symmetry.
-struct PoseError {
-  double translation = 0;  ///< distance of the part-frame origins [m] (of the axis points,
-                           ///< for a symmetric part)
-  double rotation = 0;     ///< angle of the relative rotation [rad] (of the axes, for a
-                           ///< symmetric part)
-};
-PoseError ComparePoses(const Pose& X_WO_estimate, const Pose& X_WO_true,
-                       const PartSymmetry& symmetry);
 
 /// One segment's estimate.
 struct PoseEstimate {

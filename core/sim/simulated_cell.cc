@@ -9,7 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <numbers>
-#include <set>
+#include <map>
 #include <sstream>
 #include <tuple>
 
@@ -569,10 +569,29 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
   mj_forward(im.m, im.d);
 
   core::PickOutcome out;
-  std::set<std::tuple<int, int, int>> seen;  // (finger, part, phase)
+  // (finger, part, phase) -> index into out.contacts; the touched part's centre at first touch
+  std::map<std::tuple<int, int, int>, size_t> seen;
+  std::vector<Vector3d> touched_at;
   double t = 0;
   int steps = 0;
   const int target = request.target;
+  auto centre = [&](int part) {
+    const mjtNum* c = im.d->xipos + 3 * static_cast<ptrdiff_t>(im.part_body[part]);
+    return Vector3d(c[0], c[1], c[2]);
+  };
+  size_t observed_contacts = 0;
+  auto observe = [&](core::PickPhase phase) {
+    PickFrame f;
+    f.time = t;
+    f.phase = phase;
+    f.X_WP = im.BodyPose(im.palm_body);
+    f.opening = im.d->qpos[im.finger_qpos[0]] + im.d->qpos[im.finger_qpos[1]];
+    f.X_WO = PartPoses();
+    f.new_contacts.assign(out.contacts.begin() + static_cast<ptrdiff_t>(observed_contacts),
+                          out.contacts.end());
+    observed_contacts = out.contacts.size();
+    observer_(f);
+  };
   auto step = [&](core::PickPhase phase) {
     mj_step(im.m, im.d);
     ++steps;
@@ -583,10 +602,25 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
         const int finger = im.geom_finger[a];
         const int part = im.geom_part[b];
         if (finger == Impl::kNotGripper || part < 0 || part == target) continue;
-        if (seen.emplace(finger, part, static_cast<int>(phase)).second) {
-          out.contacts.push_back({finger, part, phase, t});
+        mjtNum force[6];
+        mj_contactForce(im.m, im.d, c, force);  // force[0]: normal, in the contact frame
+        const auto [it, fresh] =
+            seen.emplace(std::tuple{finger, part, static_cast<int>(phase)}, out.contacts.size());
+        if (fresh) {
+          out.contacts.push_back({finger, part, phase, t, 0.0, 0.0});
+          touched_at.push_back(centre(part));
         }
+        double& peak = *out.contacts[it->second].peak_force;
+        peak = std::max(peak, std::abs(force[0]));
       }
+    }
+    if (observer_ && steps % observe_every_ == 0) observe(phase);
+  };
+  // at a phase's end: how far each part touched in it moved since its first touch
+  auto end_phase = [&](core::PickPhase phase) {
+    for (size_t k = 0; k < out.contacts.size(); ++k) {
+      if (out.contacts[k].phase != phase) continue;
+      out.contacts[k].part_moved = (centre(out.contacts[k].part) - touched_at[k]).norm();
     }
   };
   auto run = [&](core::PickPhase phase, double duration, auto&& set_targets) {
@@ -597,17 +631,33 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
     }
   };
   // approach: from the approach pose to the grasp pose along the approach direction
+  const Vector3d target_start = target >= 0 ? centre(target) : Vector3d::Zero();
   run(core::PickPhase::kApproach, g.approach_distance / mo.approach_speed, [&](double s) {
     im.SetMocap(X_WG * Eigen::Translation3d(0, 0, -g.approach_distance * (1 - s)));
   });
+  end_phase(core::PickPhase::kApproach);
+  if (target >= 0) out.target_push = (centre(target) - target_start).norm();
   // closing: drive past closed so that each finger presses with its force limit
   for (int k = 0; k < 2; ++k) im.d->ctrl[im.actuator[k]] = -kOverdrive;
   run(core::PickPhase::kClosing, mo.close_time, [](double) {});
+  end_phase(core::PickPhase::kClosing);
   const bool held_after_close = target >= 0 && im.Held(target);
   const int palm_body = im.palm_body;
   const Pose X_PT_closed =
       target >= 0 ? im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target])
                   : Pose::Identity();
+  // while the target is held: its slip so far; the first phase end that finds it lost
+  std::optional<double> slip_while_held = held_after_close ? std::optional(0.0) : std::nullopt;
+  auto check_hold = [&](core::PickPhase phase) {
+    if (!held_after_close || out.lost_phase) return;
+    if (im.Held(target)) {
+      const Pose X_PT = im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target]);
+      slip_while_held = (X_PT.translation() - X_PT_closed.translation()).norm();
+    } else {
+      out.lost_phase = phase;
+      out.lost_slip = slip_while_held;
+    }
+  };
   // lift straight up, then carry along +x out of the bin
   Pose X_W_lift = X_WG;
   run(core::PickPhase::kLift, mo.lift_time, [&](double s) {
@@ -615,16 +665,27 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
     X_W_lift.translation().z() += mo.lift_height * s;
     im.SetMocap(X_W_lift);
   });
+  end_phase(core::PickPhase::kLift);
+  check_hold(core::PickPhase::kLift);
   run(core::PickPhase::kTransfer, mo.transfer_time, [&](double s) {
     Pose X = X_W_lift;
     X.translation().x() += mo.transfer_distance * s;
     im.SetMocap(X);
   });
+  check_hold(core::PickPhase::kTransfer);
   run(core::PickPhase::kTransfer, mo.hold_time, [](double) {});
+  end_phase(core::PickPhase::kTransfer);
+  check_hold(core::PickPhase::kTransfer);
 
+  if (observer_) observe(core::PickPhase::kTransfer);
   const bool held = target >= 0 && im.Held(target);
   bool other_held = false;
-  for (int i = 0; i < config_.num_parts; ++i) other_held |= i != target && im.Held(i);
+  for (int i = 0; i < config_.num_parts; ++i) {
+    if (i != target && im.Held(i)) {
+      if (!other_held) out.held_part = i;
+      other_held = true;
+    }
+  }
   bool outside = false;
   if (target >= 0) {
     const mjtNum* c = im.d->xipos + 3 * static_cast<ptrdiff_t>(im.part_body[target]);
@@ -643,6 +704,10 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
     out.result = core::PickResult::kMissed;
   }
   out.success = out.result == core::PickResult::kSuccess;
+  if (out.result != core::PickResult::kDropped) {
+    out.lost_phase.reset();  // lost for a moment at a phase end, held again at the end
+    out.lost_slip.reset();
+  }
   if (held_after_close && held) {
     const Pose X_PT = im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target]);
     out.slip_G = X_PT.translation() - X_PT_closed.translation();
@@ -675,12 +740,33 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
   return R::Ok(std::move(out));
 }
 
+void SimulatedCell::SetFrameObserver(std::function<void(const PickFrame&)> observer,
+                                     int every_steps) {
+  BINPICK_THROW_UNLESS(every_steps >= 1,
+                       "SetFrameObserver: every_steps " << every_steps << " must be >= 1");
+  observer_ = std::move(observer);
+  observe_every_ = every_steps;
+}
+
 void SimulatedCell::RecordPeaks() {
   const mjData* d = impl_->d;
   timings_.peak_contacts = std::max(timings_.peak_contacts, d->maxuse_con);
   timings_.peak_constraints = std::max(timings_.peak_constraints, d->maxuse_efc);
   timings_.peak_stack_bytes =
       std::max(timings_.peak_stack_bytes, static_cast<double>(d->maxuse_stack) * sizeof(mjtNum));
+}
+
+std::string CellDescription(const CellConfig& config) {
+  std::vector<Pose> aside;
+  for (int i = 0; i < config.num_parts; ++i) aside.push_back(SetAsidePose(i));
+  std::string text = CellMjcf(config, aside, "");
+  const PickMotion& m = config.motion;
+  text += "\n<!-- motion " + Num(m.approach_speed) + " " + Num(m.close_time) + " " +
+          Num(m.lift_height) + " " + Num(m.lift_time) + " " + Num(m.transfer_distance) + " " +
+          Num(m.transfer_time) + " " + Num(m.hold_time) + "; approach " +
+          Num(config.gripper.approach_distance) + "; settle " + Num(config.settle_time_limit) +
+          " " + Num(config.settle_speed) + " " + Num(config.settle_angular_speed) + " -->\n";
+  return text;
 }
 
 std::string SimulatedCell::SceneMjcf(const std::string& mesh_file) const {

@@ -6,6 +6,7 @@
 /// the bin floor's top face, metres. docs/robot-cell.md describes the physics and its settings.
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -95,6 +96,18 @@ struct CellTimings {
   double peak_stack_bytes = 0;  ///< most of MuJoCo's stack used so far [bytes]
 };
 
+/// The cell's state at one step of a pick, for replays that draw it.
+struct PickFrame {
+  double time = 0;  ///< since the approach started [s]
+  core::PickPhase phase = core::PickPhase::kApproach;
+  core::Pose X_WP = core::Pose::Identity();  ///< the palm body [W]
+  double opening = 0;                        ///< the fingers' inner-face distance [m]
+  std::vector<core::Pose> X_WO;              ///< every part, set-aside ones included [W]
+  /// Contacts with neighbours first seen since the previous frame (FingerContact::part is the
+  /// cell's index; force and move are filled in at the phase's end, not here).
+  std::vector<core::FingerContact> new_contacts;
+};
+
 /// The simulated cell. Deterministic: the same config and seeds give the same piles, frames
 /// and outcomes, bit for bit, on the same machine and build.
 class SimulatedCell final : public core::RobotCell {
@@ -129,6 +142,11 @@ class SimulatedCell final : public core::RobotCell {
   /// Returns the pile to its state right after NewPile or SetPile.
   void RestorePile();
 
+  /// Calls `observer` with the cell's state every `every_steps` steps of each Execute (and
+  /// after its last step); an empty observer stops it. Observing does not change the physics.
+  /// @throws std::invalid_argument for every_steps < 1.
+  void SetFrameObserver(std::function<void(const PickFrame&)> observer, int every_steps);
+
   const CellConfig& config() const { return config_; }
   /// The seed of the current pile.
   uint64_t pile_seed() const { return pile_seed_; }
@@ -160,11 +178,19 @@ class SimulatedCell final : public core::RobotCell {
   int captures_ = 0;
   core::DepthFrame last_frame_;
   CellTimings timings_;
+  std::function<void(const PickFrame&)> observer_;
+  int observe_every_ = 1;
 };
 
 /// The MJCF text of a cell with the parts at X_WO (the cell's own model, and what SceneMjcf
 /// writes). Exposed for tests.
 std::string CellMjcf(const CellConfig& config, const std::vector<core::Pose>& X_WO,
                      const std::string& mesh_file);
+
+/// The text that fixes how the cell executes a pick: its MJCF with every part set aside (the
+/// gripper, the part's mesh and mass, the bin, the physics), the pick's motion and the settling
+/// thresholds. Its digest is stored with each simulated trial, so that a replay can tell that
+/// the cell changed since.
+std::string CellDescription(const CellConfig& config);
 
 }  // namespace binpick::sim

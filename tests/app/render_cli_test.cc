@@ -115,22 +115,32 @@ TEST_F(RenderCliTest, ReportIsAFolderABrowserReadsWithEveryImageItNames) {
   ASSERT_FALSE(html.empty());
   // every referenced file exists, and nothing points outside the folder or to the network
   const std::regex ref(R"((src|href)=\"([^\"]+)\")");
-  int images = 0;
+  int images = 0, links = 0;
   for (auto it = std::sregex_iterator(html.begin(), html.end(), ref); it != std::sregex_iterator();
        ++it) {
     const std::string target = (*it)[2];
     EXPECT_EQ(target.find("://"), std::string::npos) << target;
     EXPECT_NE(target.front(), '/') << target;
+    if (target.front() == '#') {
+      // a link within the page (the failure table to the gallery): its card is there
+      EXPECT_NE(html.find("id=\"" + target.substr(1) + "\""), std::string::npos) << target;
+      ++links;
+      continue;
+    }
     EXPECT_TRUE(fs::exists(P("rep") + "/" + target)) << target;
     images += (*it)[1] == "src";
   }
+  EXPECT_GT(links, 0) << "the failure table links no trial to the gallery";
+  EXPECT_NE(html.find("Why picks failed"), std::string::npos);
+  EXPECT_NE(html.find("img/failures_by_cause.png"), std::string::npos);
   EXPECT_GE(images, 6 * 2 + 2);  // per trial a pile and a histogram at least, plus the charts
   // both models with their digests and confusion matrices; the SVM's plane
   EXPECT_NE(html.find("Model 1: svm"), std::string::npos);
   EXPECT_NE(html.find("Model 2: rf"), std::string::npos);
   EXPECT_NE(html.find("img/model_1_plane.png"), std::string::npos);
   EXPECT_NE(html.find("training-set digest"), std::string::npos);
-  // the gallery leads with the newest model's errors: categories never go back
+  // the gallery leads with the newest model's errors, then the other failed picks, then the
+  // rest by category: the rank never goes back
   const std::regex card(R"(<h3>trial \d+: ([a-z ]+))");
   const std::vector<std::string> rank = {"false positive", "false negative", "true positive",
                                          "true negative", "unlabelled or without features"};
@@ -141,8 +151,13 @@ TEST_F(RenderCliTest, ReportIsAFolderABrowserReadsWithEveryImageItNames) {
     int k = 0;
     while (k < 5 && name.rfind(rank[static_cast<size_t>(k)], 0) != 0) ++k;
     ASSERT_LT(k, 5) << name;
-    EXPECT_GE(k, last) << name;
-    last = k;
+    // the card's own table says whether the pick failed
+    const size_t at = static_cast<size_t>(it->position());
+    const size_t end = html.find("</div>\n", html.find("</table>", at));
+    const bool failed = html.substr(at, end - at).find("<td>outcome</td><td>failure</td>") != std::string::npos;
+    const int at_rank = k < 2 ? k : failed ? 2 : k + 1;
+    EXPECT_GE(at_rank, last) << name;
+    last = at_rank;
     ++cards;
   }
   EXPECT_EQ(cards, 6);
@@ -152,8 +167,13 @@ TEST_F(RenderCliTest, ReportFiltersAndRejectsAnUnknownModel) {
   ASSERT_EQ(Binpick("report " + Store() + " --out " + P("s") + " --label success --gallery 0").code,
             0);
   const std::string html = Slurp(P("s") + "/index.html");
-  EXPECT_EQ(html.find("<td>failure</td>"), std::string::npos);  // only successes are counted
-  EXPECT_NE(html.find("<td>success</td>"), std::string::npos);
+  // the store's counts hold only successes, and so does the failure section
+  const size_t from = html.find("<h2>Store</h2>"), to = html.find("<h2>", from + 1);
+  ASSERT_NE(from, std::string::npos);
+  const std::string counts = html.substr(from, to - from);
+  EXPECT_EQ(counts.find("<td>failure</td>"), std::string::npos);
+  EXPECT_NE(counts.find("<td>success</td>"), std::string::npos);
+  EXPECT_NE(html.find("0 failure(s)"), std::string::npos);
   const CliRun bad = Binpick("report " + Store() + " --out " + P("b") + " --model 99");
   EXPECT_EQ(bad.code, 1);
   EXPECT_NE(bad.err.find("no model 99"), std::string::npos) << bad.err;

@@ -59,6 +59,19 @@ std::vector<storage::TrialRecord> AnalyticTrials() {
     t.poses.push_back({});
     t.chosen_candidate = 0;
     t.executed_grasp = c.grasp_W;
+    if (!success) {
+      // the failures' results and first causes: dropped (slipped) for ids 4 and 8, missed
+      // for ids 2, 6 and 10 (no hold; a neighbour while closing for 6), wrong part for 12
+      const int id = k + 1;
+      t.pick.result = id == 12     ? core::PickResult::kWrongPart
+                      : id % 4 == 0 ? core::PickResult::kDropped
+                                    : core::PickResult::kMissed;
+      t.pick.cause = id == 12     ? core::PickCause::kOtherPart
+                     : id % 4 == 0 ? core::PickCause::kSlipped
+                     : id == 6   ? core::PickCause::kNeighbourOnClosing
+                                 : core::PickCause::kNoHold;
+      t.pick.cause_text = std::string(core::PickCauseName(t.pick.cause));
+    }
     for (int i = -12; i <= 12; ++i)
       for (int j = -12; j <= 12; ++j) t.cloud.emplace_back(0.01f * i, 0.01f * j, 0.f);
     for (int i = 0; i < 6; ++i)
@@ -353,6 +366,67 @@ TEST_F(WorkbenchTest, ScriptLinesDriveTheSameActionsAndNameBadLines) {
   EXPECT_EQ(wb_->visible().size(), 5u);  // the bad filter left the filter as it was
 }
 
+// Clicking a cell of the failure breakdown, or of the model's confusion matrix, filters the
+// browser to exactly that cell's trials (the headless script's breakdown and confusion lines)
+TEST_F(WorkbenchTest, ACellOfTheFailureBreakdownOrConfusionMatrixFiltersTheBrowser) {
+  app::ViewState view;
+  auto run = [&](const std::string& line) {
+    const auto r = app::RunScriptLine(*wb_, view, line);
+    EXPECT_TRUE(r) << r.error();
+  };
+  auto visible_ids = [&] {
+    std::vector<int64_t> ids;
+    for (size_t i : wb_->visible()) ids.push_back(wb_->rows()[i].id);
+    return ids;
+  };
+  run("panel failures on");
+  EXPECT_TRUE(view.failures.open);
+  const app::FailureBreakdown& b = app::EnsureBreakdown(*wb_, view.failures);
+  EXPECT_EQ(b.executed, 12);
+  EXPECT_EQ(b.failures, 6);
+  // the largest cell first: the six successes; then the failures' cells
+  ASSERT_GE(b.cells.size(), 5u);
+  EXPECT_EQ(b.cells[0].result, core::PickResult::kSuccess);
+  // every cell shows exactly its trials; the dropped picks are ids 4 and 8
+  std::vector<int64_t> dropped;
+  for (size_t k = 0; k < b.cells.size(); ++k) {
+    run("breakdown " + std::to_string(k));
+    EXPECT_EQ(visible_ids(), b.cells[k].trials) << "cell " << k;
+    ASSERT_TRUE(wb_->filter().trials);
+    if (b.cells[k].result == core::PickResult::kDropped) {
+      EXPECT_NE(wb_->filter().trials_what.find("dropped / slipped"), std::string::npos)
+          << wb_->filter().trials_what;
+      dropped.insert(dropped.end(), b.cells[k].trials.begin(), b.cells[k].trials.end());
+    }
+  }
+  std::sort(dropped.begin(), dropped.end());
+  EXPECT_EQ(dropped, (std::vector<int64_t>{4, 8}));
+  // a confusion cell: failures the model predicted to succeed (its false positives)
+  run("confusion failure success");
+  std::vector<int64_t> expected;
+  for (const app::PickRow& r : b.picks)
+    if (!r.success && r.predicted_success == true) expected.push_back(r.trial);
+  EXPECT_EQ(visible_ids(), expected);
+  run("confusion success success");
+  expected.clear();
+  for (const app::PickRow& r : b.picks)
+    if (r.success && r.predicted_success == true) expected.push_back(r.trial);
+  EXPECT_EQ(visible_ids(), expected);
+  EXPECT_FALSE(expected.empty());
+  // the browser's own filters by result and cause
+  run("filter result=missed");
+  EXPECT_EQ(visible_ids(), (std::vector<int64_t>{2, 6, 10}));
+  run("filter cause=neighbour-on-closing");
+  EXPECT_EQ(visible_ids(), (std::vector<int64_t>{6}));
+  run("filter");
+  EXPECT_EQ(wb_->visible().size(), 12u);
+  // bad lines name themselves and change nothing
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "breakdown 99"));
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "confusion maybe success"));
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "filter result=exploded"));
+  EXPECT_EQ(wb_->visible().size(), 12u);
+}
+
 TEST_F(WorkbenchTest, RetrainOnAWorkerThreadThenKeepOrDiscard) {
   app::ViewState view;
   const size_t models = wb_->store().ListModels().size();
@@ -453,6 +527,10 @@ TEST_F(WorkbenchTest, TheHeadlessWindowMatchesItsGoldenImages) {
   ExpectGoldenWindow(*wb_, {"order review", "next", "view top", "layer segments on",
                             "panel history off", "panel help on"},
                      "gui_review_help");
+  // the failure breakdown beside the browser filtered to its dropped picks
+  ExpectGoldenWindow(*wb_, {"panel failures on", "filter result=dropped", "select 4",
+                            "panel history off"},
+                     "gui_failures");
 }
 
 // The 3D view is drawn again only when something changed; while the camera moves it is drawn

@@ -17,6 +17,7 @@
 #include "render/charts.h"
 #include "render/headless_ui.h"
 #include "render/image.h"
+#include "render/pick_scene.h"
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "render/trial_scene.h"
@@ -127,6 +128,29 @@ TEST(SceneTest, BoundsAxesAndEdges) {
 TEST(SceneTest, FeatureEdgesOfABoxAreItsTwelveEdges) {
   const auto mesh = binpick::core::MakeBoxMesh({1, 2, 3});
   EXPECT_EQ(FeatureEdges(mesh).size(), 12u);  // the faces' diagonals are left out
+}
+
+TEST(SceneTest, APickMomentShowsTheBinThePartsInItAndTheGripper) {
+  binpick::render::TrialAssets assets;
+  assets.part_mesh = std::make_shared<const binpick::core::TriangleMesh>(
+      binpick::core::MakeBoxMesh(Eigen::Vector3d(0.03, 0.02, 0.01)));
+  assets.bin = {{{-0.1, -0.1, -0.01}, {0.1, 0.1, 0}}};
+  binpick::render::PickMoment m;
+  m.X_WO.assign(3, binpick::core::Pose::Identity());
+  m.X_WO[1].translation() = Eigen::Vector3d(0.02, 0, 0.01);
+  m.shown = {true, true, false};  // part 2 set aside
+  m.touched = {false, true, false};
+  m.target = 0;
+  m.opening = 0.03;
+  const binpick::render::Scene s = binpick::render::PickMomentScene(assets, m);
+  ASSERT_EQ(s.boxes.size(), 1u);
+  std::vector<std::string> names;
+  for (const auto& mesh : s.meshes) names.push_back(mesh.name);
+  // the two parts in the bin, then the palm and both fingers
+  EXPECT_EQ(names, (std::vector<std::string>{"target", "touched", "gripper", "gripper", "gripper"}));
+  EXPECT_EQ(s.meshes[1].X_WM.matrix(), m.X_WO[1].matrix());
+  m.touched.pop_back();
+  EXPECT_THROW((void)binpick::render::PickMomentScene(assets, m), std::invalid_argument);
 }
 
 TEST(ChartsTest, NiceTicksAndViridis) {

@@ -176,6 +176,94 @@ TEST(SimulatedCell, FingerLandingOnABlockedNeighbourFails) {
   EXPECT_TRUE(clean.value().success) << core::PickResultName(clean.value().result);
 }
 
+TEST(SimulatedCell, ABlockedFingerReportsItsForceTheNeighboursMoveAndTheTargetsPush) {
+  auto cell = Make(BracketCell(2));
+  ASSERT_TRUE(cell->SetPile({FlatBracket(0.01, -0.02), FlatBracket(0.01, 0.012)}, 7, true).ok());
+  const auto out = cell->Execute(AcrossPlate(cell->gripper(), 0.02, -0.02, 0));
+  ASSERT_TRUE(out.ok()) << out.error();
+  const core::PickOutcome& o = out.value();
+  ASSERT_TRUE(o.target_push);
+  const core::FingerContact* landed = nullptr;
+  for (const core::FingerContact& c : o.contacts) {
+    ASSERT_TRUE(c.peak_force && c.part_moved);  // the simulated cell measures both, always
+    EXPECT_GE(*c.peak_force, 0);
+    if (c.finger == 1 && c.part == 1 && c.phase == core::PickPhase::kApproach) landed = &c;
+  }
+  ASSERT_NE(landed, nullptr);
+  // the finger came down on the neighbour's plate and pressed on it (the finger's own weight
+  // is a few newtons; the weld drives it on)
+  EXPECT_GT(*landed->peak_force, 5.0);
+  EXPECT_EQ(o.held_part, -1);
+  if (o.result == core::PickResult::kDropped) {
+    EXPECT_TRUE(o.lost_phase);
+  } else {
+    EXPECT_FALSE(o.lost_phase);
+  }
+}
+
+TEST(SimulatedCell, ACleanGraspNeitherPushesNorLosesItsTarget) {
+  auto cell = Make(BracketCell(1));
+  ASSERT_TRUE(cell->SetPile({FlatBracket(0.01, 0.0)}, 7, true).ok());
+  const auto out = cell->Execute(AcrossPlate(cell->gripper(), 0.02, 0.0, 0));
+  ASSERT_TRUE(out.ok()) << out.error();
+  ASSERT_TRUE(out.value().success);
+  ASSERT_TRUE(out.value().target_push);
+  EXPECT_LT(*out.value().target_push, 0.001);
+  EXPECT_FALSE(out.value().lost_phase);
+  EXPECT_FALSE(out.value().lost_slip);
+}
+
+TEST(SimulatedCell, WatchingAPickFrameByFrameDoesNotChangeIt) {
+  auto cell = Make(BracketCell(2));
+  ASSERT_TRUE(cell->SetPile({FlatBracket(0.01, -0.02), FlatBracket(0.01, 0.012)}, 7, true).ok());
+  const core::PickRequest r = AcrossPlate(cell->gripper(), 0.02, -0.02, 0);
+  const auto unwatched = cell->Execute(r);
+  ASSERT_TRUE(unwatched.ok());
+  cell->RestorePile();
+  std::vector<PickFrame> frames;
+  cell->SetFrameObserver([&](const PickFrame& f) { frames.push_back(f); }, 50);
+  const auto watched = cell->Execute(r);
+  cell->SetFrameObserver({}, 1);
+  ASSERT_TRUE(watched.ok());
+  EXPECT_EQ(watched.value().result, unwatched.value().result);
+  ASSERT_EQ(watched.value().contacts.size(), unwatched.value().contacts.size());
+  for (size_t k = 0; k < watched.value().contacts.size(); ++k) {
+    EXPECT_EQ(watched.value().contacts[k].time, unwatched.value().contacts[k].time);
+    EXPECT_EQ(watched.value().contacts[k].peak_force, unwatched.value().contacts[k].peak_force);
+  }
+  // a frame every 50 steps of the pick and one at its end; times increase; every contact shows
+  // up once as new
+  const double dt = cell->config().physics.timestep;
+  ASSERT_GT(frames.size(), 10u);
+  EXPECT_NEAR(frames.front().time, 50 * dt, 1e-9);
+  EXPECT_NEAR(frames.back().time, watched.value().duration, 1e-9);
+  size_t new_contacts = 0;
+  for (size_t k = 0; k < frames.size(); ++k) {
+    if (k > 0) {
+      EXPECT_GE(frames[k].time, frames[k - 1].time);
+    }
+    EXPECT_EQ(frames[k].X_WO.size(), 2u);
+    new_contacts += frames[k].new_contacts.size();
+  }
+  EXPECT_EQ(new_contacts, watched.value().contacts.size());
+  EXPECT_EQ(frames.front().phase, core::PickPhase::kApproach);
+  EXPECT_THROW(cell->SetFrameObserver({}, 0), std::invalid_argument);
+}
+
+TEST(SimulatedCell, TheCellsDescriptionChangesWithWhatExecutesAPick) {
+  const CellConfig a = BracketCell(2);
+  CellConfig b = a;
+  EXPECT_EQ(CellDescription(a), CellDescription(b));
+  b.physics.finger_force_limit *= 1.5;
+  EXPECT_NE(CellDescription(a), CellDescription(b));
+  b = a;
+  b.motion.lift_height += 0.01;
+  EXPECT_NE(CellDescription(a), CellDescription(b));
+  b = a;
+  b.gripper.approach_distance += 0.001;
+  EXPECT_NE(CellDescription(a), CellDescription(b));
+}
+
 TEST(SimulatedCell, RestorePileUndoesAPick) {
   auto cell = Make(BracketCell(1));
   ASSERT_TRUE(cell->SetPile({FlatBracket(0.0, 0.0)}, 3, true).ok());

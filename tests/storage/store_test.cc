@@ -121,7 +121,7 @@ TrialRecord FullTrial(core::Rng& rng) {
   t.features = t.candidates[0].features;
   t.outcome = Outcome::kFailure;
   t.label = Label::kFailure;
-  t.contacts = {{1, 1, "approach", 0.25}, {-1, 1, "closing", 0.6}, {0, 0, "lift", 0.9}};
+  t.contacts = {{1, 1, "approach", 0.25, {}, {}, {}}, {-1, 1, "closing", 0.6, {}, {}, {}}, {0, 0, "lift", 0.9, {}, {}, {}}};
   return t;
 }
 
@@ -583,7 +583,7 @@ TEST_F(StoreTest, MigratesAVersionTwoStoreToAListingWithTimesAndModels) {
   EXPECT_NE(plan.find("COVERING INDEX trials_listing"), std::string::npos) << plan;
   sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, nullptr);
   sqlite3_step(s);
-  EXPECT_EQ(sqlite3_column_int(s, 0), 3);
+  EXPECT_EQ(sqlite3_column_int(s, 0), kSchemaVersion);
   sqlite3_finalize(s);
   sqlite3_close(db);
 }

@@ -1,0 +1,28 @@
+#pragma once
+/// @file
+/// What the workbench window's translation units share (gui_view.cc, gui_script.cc,
+/// gui_failures.cc). Internal to the app.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+
+#include "app/gui_view.h"
+
+namespace binpick::app::internal {
+
+/// A 3D-view layer checkbox, by the name the view and scripts use.
+using LayerToggle = std::pair<const char*, bool render::TrialSceneOptions::*>;
+extern const LayerToggle kLayerToggles[8];
+
+/// The whole text as a number, or empty (std::stod alone reads "12abc" as 12).
+std::optional<double> Number(const std::string& text);
+std::optional<int64_t> WholeNumber(const std::string& text);
+
+/// The status line after a label change (or its error).
+void SetStatus(ViewState& v, const core::Result<storage::LabelChange>& r, const std::string& what);
+
+/// The "Why picks failed" window, when open.
+void FailuresWindow(Workbench& wb, ViewState& v);
+
+}  // namespace binpick::app::internal

@@ -1,0 +1,269 @@
+// Why picks failed, from the command line: each executed pick's result and first cause in
+// `show`, `trials` and `failures`; `replay` reproducing stored picks in a new process; the
+// refusals of replay and repeatability; a meta file's result at import.
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "render/image.h"
+#include "storage/store.h"
+#include "tests/app/cli_runner.h"
+#include "tests/test_dir.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using binpick::storage::Store;
+using binpick::testing::Binpick;
+using binpick::testing::CliRun;
+
+nlohmann::json Json(const std::string& args) {
+  const CliRun r = Binpick(args);
+  EXPECT_EQ(r.code, 0) << args << ": " << r.err;
+  return nlohmann::json::parse(r.out);
+}
+
+// one store per suite: collected once (brackets and shafts, piles picked until empty, cloud and
+// frame perception), read by every test
+class FailuresCliTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fs::temp_directory_path() /
+                        ("binpick_failures_cli_" + std::to_string(::getpid())));
+    fs::remove_all(*dir_);
+    fs::create_directories(*dir_);
+    store_ = new std::string((*dir_ / "s.db").string());
+    for (const std::string args : {"--trials 8 --seed 11", "--trials 4 --seed 3 --part-type flanged_shaft",
+                                   "--trials 3 --seed 21 --perception frame --fresh-pile"}) {
+      const CliRun r = Binpick("collect " + *store_ + " " + args);
+      ASSERT_EQ(r.code, 0) << r.err;
+    }
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+    delete store_;
+  }
+  static fs::path* dir_;
+  static std::string* store_;
+};
+fs::path* FailuresCliTest::dir_ = nullptr;
+std::string* FailuresCliTest::store_ = nullptr;
+
+void CheckFilters(const std::string* store_) {
+  const nlohmann::json all = Json("trials --json " + *store_);
+  const nlohmann::json successes = Json("trials --json --result success " + *store_);
+  int expected = 0;
+  for (const auto& t : all) expected += t["result"] == "success";
+  EXPECT_EQ(static_cast<int>(successes.size()), expected);
+  for (const auto& t : successes) EXPECT_EQ(t["cause"], "none");
+  const CliRun bad = Binpick("trials --result pushed " + *store_);
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("--result must be"), std::string::npos) << bad.err;
+  const CliRun bad_cause = Binpick("trials --cause nope " + *store_);
+  EXPECT_EQ(bad_cause.code, 1);
+  EXPECT_NE(bad_cause.err.find("pose-off"), std::string::npos) << bad_cause.err;
+}
+
+void CheckRefusals(const std::string* store_, const fs::path* dir_) {
+  const auto size = fs::file_size(*store_);
+  CliRun r = Binpick("replay " + *store_ + " 9999");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("no trial 9999"), std::string::npos) << r.err;
+  const nlohmann::json trials = Json("trials --json " + *store_);
+  for (const auto& t : trials) {
+    if (!t["result"].is_null()) continue;
+    r = Binpick("replay " + *store_ + " " + std::to_string(t["id"].get<int>()));
+    EXPECT_EQ(r.code, 1);
+    EXPECT_NE(r.err.find("was not executed"), std::string::npos) << r.err;
+    break;
+  }
+  // a trial recorded on a cell that differs now: its digest no longer matches
+  const fs::path changed = *dir_ / "changed.db";
+  fs::copy_file(*store_, changed, fs::copy_options::overwrite_existing);
+  {
+    auto s = Store::Open(changed, Store::Mode::kOpenExisting);
+    ASSERT_TRUE(s);
+  }
+  ASSERT_EQ(std::system(("sqlite3 " + changed.string() +
+                         " \"UPDATE trials SET cell_digest = 'feed' || substr(cell_digest, 5)\"")
+                            .c_str()),
+            0);
+  r = Binpick("replay " + changed.string() + " 1");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("recorded on another cell"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  // a store written before schema 4
+  const fs::path old = *dir_ / "old.db";
+  fs::copy_file(fs::path(BINPICK_TEST_DATA_DIR) / "store-v3.db", old,
+                fs::copy_options::overwrite_existing);
+  r = Binpick("replay " + old.string() + " 1");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("older than schema 4"), std::string::npos) << r.err;
+  r = Binpick("repeatability " + old.string() + " --pose-noise 0.5,0.5");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("no simulated pick that can be replayed"), std::string::npos) << r.err;
+  r = Binpick("repeatability " + *store_ + " --pose-noise 0.5");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("--pose-noise must be MM,DEG"), std::string::npos) << r.err;
+  EXPECT_EQ(fs::file_size(*store_), size);
+}
+
+TEST_F(FailuresCliTest, EveryExecutedPickHasAResultAndAFirstCauseAndTheBreakdownCountsThem) {
+  const nlohmann::json trials = Json("trials --json " + *store_);
+  int executed = 0, failures = 0;
+  for (const auto& t : trials) {
+    if (t["result"].is_null()) {
+      EXPECT_EQ(t["outcome"], "unknown");  // not executed
+      continue;
+    }
+    ++executed;
+    EXPECT_EQ(t["result"] == "success", t["outcome"] == "success") << t.dump();
+    EXPECT_EQ(t["cause"] == "none", t["outcome"] == "success") << t.dump();
+    EXPECT_NE(t["cause"], "unknown") << "a simulated pick always has a cause: " << t.dump();
+    failures += t["outcome"] == "failure";
+    const nlohmann::json shown = Json("show --json " + *store_ + " " + std::to_string(t["id"].get<int>()));
+    EXPECT_EQ(shown["pick"]["result"], t["result"]);
+    EXPECT_FALSE(shown["pick"]["cause_text"].get<std::string>().empty());
+    EXPECT_EQ(shown["pick"]["cell_digest"].get<std::string>().size(), 64u);
+    for (const auto& c : shown["contacts"]) EXPECT_TRUE(c["peak_force"].is_number()) << c.dump();
+  }
+  ASSERT_GT(executed, 5);
+  const nlohmann::json b = Json("failures --json " + *store_);
+  EXPECT_EQ(b["executed"], executed);
+  EXPECT_EQ(b["failures"], failures);
+  int in_cells = 0, failed_in_cells = 0;
+  for (const auto& c : b["cells"]) {
+    in_cells += c["count"].get<int>();
+    EXPECT_EQ(c["count"].get<size_t>(), c["trials"].size());
+    if (c["result"] != "success") failed_in_cells += c["count"].get<int>();
+    EXPECT_TRUE(c["pose"] == "right" || c["pose"] == "off") << c.dump();  // simulated: truth known
+  }
+  EXPECT_EQ(in_cells, executed);
+  EXPECT_EQ(failed_in_cells, failures);
+  int by_cause = 0;
+  for (const auto& [cause, n] : b["failures_by_cause"].items()) by_cause += n.get<int>();
+  EXPECT_EQ(by_cause, failures);
+  // the text form says the same
+  const CliRun text = Binpick("failures " + *store_);
+  ASSERT_EQ(text.code, 0) << text.err;
+  EXPECT_NE(text.out.find(std::to_string(executed) + " executed pick(s), " +
+                          std::to_string(failures) + " failure(s)"),
+            std::string::npos)
+      << text.out;
+  CheckFilters(store_);
+}
+
+TEST_F(FailuresCliTest, ReplayReproducesStoredPicksOfBothPartsAndBothPerceptions) {
+  // the first executed pick of each run, a later pick of a pile, and every failure
+  const nlohmann::json trials = Json("trials --json " + *store_);
+  int replayed = 0, later_picks = 0, failures = 0;
+  for (const auto& t : trials) {
+    if (t["result"].is_null()) continue;
+    const nlohmann::json r =
+        Json("replay --json " + *store_ + " " + std::to_string(t["id"].get<int>()));
+    EXPECT_TRUE(r["reproduced"].get<bool>()) << r.dump();
+    EXPECT_EQ(r["result"], t["result"]);
+    ++replayed;
+    later_picks += !r["earlier_picks"].empty();
+    failures += t["result"] != "success";
+  }
+  EXPECT_GT(replayed, 5);
+  EXPECT_GT(later_picks, 0) << "no pick after the first of a pile was replayed";
+  EXPECT_GT(failures, 0);
+  // the first failure drawn frame by frame with no display: a frame every 40 ms of the pick,
+  // and the strip of its key moments
+  for (const auto& t : trials) {
+    if (t["result"].is_null() || t["result"] == "success") continue;
+    const fs::path frames = *dir_ / "frames";
+    const nlohmann::json r = Json("replay --json " + *store_ + " " +
+                                  std::to_string(t["id"].get<int>()) + " --frames " +
+                                  frames.string() + " --size 320x240");
+    EXPECT_TRUE(r["reproduced"].get<bool>());
+    const int n = r["frames"].get<int>();
+    EXPECT_GT(n, 40);  // a pick lasts about 2.5 s
+    int pngs = 0;
+    for (const auto& e : fs::directory_iterator(frames)) pngs += e.path().extension() == ".png";
+    EXPECT_EQ(pngs, n + 1);  // and strip.png
+    const auto strip = binpick::render::ReadPng(frames / "strip.png");
+    ASSERT_TRUE(strip) << strip.error();
+    EXPECT_EQ(strip.value().height, 240 * 3 / 5);
+    EXPECT_GE(strip.value().width, 3 * 320 * 3 / 5);  // at least three moments side by side
+    break;
+  }
+  CheckRefusals(store_, dir_);
+}
+
+TEST_F(FailuresCliTest, RepeatabilityGivesEachPicksSuccessFractionAndTheCeiling) {
+  const nlohmann::json j =
+      Json("repeatability --json " + *store_ + " --trials 3 --repeats 2 --seed 4 --workers 2");
+  ASSERT_EQ(j["picks"].size(), 3u);
+  double mean = 0, ceiling = 0;
+  for (const auto& p : j["picks"]) {
+    const double v = p["p"].get<double>();
+    EXPECT_TRUE(v == 0 || v == 0.5 || v == 1) << v;  // two repeats
+    mean += v / 3;
+    ceiling += std::max(v, 1 - v) / 3;
+  }
+  EXPECT_NEAR(j["mean_p"].get<double>(), mean, 1e-12);
+  EXPECT_NEAR(j["ceiling"].get<double>(), ceiling, 1e-12);
+  EXPECT_GT(j["pose_noise"]["mm"].get<double>(), 0);  // the store's median right-pose error
+  // the same seed gives the same fractions, on one worker as on two
+  const nlohmann::json again =
+      Json("repeatability --json " + *store_ + " --trials 3 --repeats 2 --seed 4 --workers 1");
+  EXPECT_EQ(again["picks"], j["picks"]);
+}
+
+TEST(FailuresCli, AnImportedTrialCarriesItsMetaFilesResultAndCause) {
+  const binpick::testing::TestDir test_dir("binpick_failures_import_");
+  const fs::path& dir = test_dir.path();
+  const std::string store = (dir / "i.db").string();
+  ASSERT_EQ(Binpick("init " + store).code, 0);
+  ASSERT_EQ(Binpick("synth --trials 1 --seed 4 --out " + (dir / "d.csv").string() +
+                    " --scene-dir " + (dir / "scene").string())
+                .code,
+            0);
+  const std::string cloud = (dir / "scene" / "cloud.pcd").string();
+  auto write_meta = [&](const nlohmann::json& meta) {
+    const std::string path = (dir / "meta.json").string();
+    std::ofstream(path) << meta.dump();
+    return path;
+  };
+  std::string meta = write_meta({{"outcome", "failure"},
+                                 {"result", "missed"},
+                                 {"contacts",
+                                  {{{"finger", -1},
+                                    {"part_index", 0},
+                                    {"phase", "closing"},
+                                    {"time", 0.6},
+                                    {"peak_force", 9.0}}}}});
+  CliRun r = Binpick("import " + store + " --cloud " + cloud + " --meta " + meta);
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json shown = Json("show --json " + store + " 1");
+  EXPECT_EQ(shown["pick"]["result"], "missed");
+  EXPECT_EQ(shown["pick"]["cause"], "neighbour-on-closing");
+  EXPECT_EQ(shown["pick"]["cause_text"], "finger -y closed on part 0 (9.0 N) and the target was not held");
+  // without a result, nothing is made up
+  meta = write_meta({{"outcome", "failure"}});
+  ASSERT_EQ(Binpick("import " + store + " --cloud " + cloud + " --meta " + meta).code, 0);
+  shown = Json("show --json " + store + " 2");
+  EXPECT_EQ(shown["pick"]["result"], "unknown");
+  EXPECT_EQ(shown["pick"]["cause"], "unknown");
+  // a result that contradicts the outcome, or no result at all: refused, nothing written
+  meta = write_meta({{"outcome", "failure"}, {"result", "success"}});
+  r = Binpick("import " + store + " --cloud " + cloud + " --meta " + meta);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("contradicts the outcome"), std::string::npos) << r.err;
+  meta = write_meta({{"outcome", "failure"}, {"result", "exploded"}});
+  r = Binpick("import " + store + " --cloud " + cloud + " --meta " + meta);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(Json("trials --json " + store).size(), 2u);
+  r = Binpick("replay " + store + " 1");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("is imported, not simulated"), std::string::npos) << r.err;
+}
+
+}  // namespace
