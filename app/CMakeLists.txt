@@ -20,6 +20,7 @@ add_library(binpick_app_lib STATIC
   common.cc
   failure_analysis.cc
   gui_failures.cc
+  gui_replay.cc
   gui_script.cc
   gui_view.cc
   learning.cc

@@ -20,9 +20,12 @@ std::string CellName(const BreakdownCell& c) {
   return s;
 }
 
-// filters the browser to `trials` (any order), every other filter cleared
+// filters the browser to `trials` (any order), every other filter cleared, and selects the
+// first of them unless the selection is one
 void ShowTrials(Workbench& wb, std::vector<int64_t> trials, const std::string& what) {
   std::sort(trials.begin(), trials.end());
+  const bool keep = wb.selected() && std::binary_search(trials.begin(), trials.end(), *wb.selected());
+  if (!keep && !trials.empty()) wb.Select(trials.front());
   RowFilter f;
   f.trials = std::move(trials);
   f.trials_what = what;

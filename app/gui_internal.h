@@ -25,4 +25,9 @@ void SetStatus(ViewState& v, const core::Result<storage::LabelChange>& r, const 
 /// The "Why picks failed" window, when open.
 void FailuresWindow(Workbench& wb, ViewState& v);
 
+/// The Replay window, while a replay is made or shown.
+void ReplayWindow(Workbench& wb, ViewState& v);
+/// The scene of the replay's shown frame, rebuilt when the frame changed; null without one.
+const render::Scene* ReplayScene(ReplayView& view);
+
 }  // namespace binpick::app::internal

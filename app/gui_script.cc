@@ -131,6 +131,27 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
     else return bad("unknown " + cmd + " " + name);
     return R::Ok({});
   }
+  if (cmd == "replay") {
+    std::string what;
+    in >> what;
+    if (what == "off") {
+      CloseReplayView(v.replay);
+      v.camera_fitted = false;
+      return R::Ok({});
+    }
+    if (!what.empty()) return bad("replay, or replay off");
+    if (const auto r = StartReplayView(wb, v.replay); !r) return bad(r.error());
+    if (!PollReplayView(v.replay, true)) return bad("the replay failed: " + v.replay.message);
+    v.replay.playing = false;  // a script shows the frames it names
+    return R::Ok({});
+  }
+  if (cmd == "frame") {
+    std::string n;
+    in >> n;
+    const auto index = WholeNumber(n);
+    if (!index) return bad("frame takes a frame number");
+    return ShowReplayFrame(v.replay, static_cast<int>(*index)) ? R::Ok({}) : bad("no replay is shown");
+  }
   if (cmd == "breakdown") {
     std::string n;
     in >> n;

@@ -341,8 +341,17 @@ void View3D(ViewState& v, render::Renderer& renderer) {
     return;
   }
   if (!v.camera_fitted) ResetCamera(v, static_cast<double>(w) / h);
+  // a replay, while one is shown, takes the view's place (its camera framing the pick once)
+  const render::Scene* replay = internal::ReplayScene(v.replay);
+  if (replay && !v.replay.camera_fitted) {
+    const render::TrialAssets assets = ReplayAssets(*v.replay.setup);
+    v.camera = render::PickCamera(assets, v.replay.setup->config.motion.lift_height,
+                                  v.replay.setup->config.motion.transfer_distance,
+                                  static_cast<double>(w) / h);
+    v.replay.camera_fitted = true;
+  }
   auto& last = v.drawn;
-  const render::Scene& scene = v.prepared->scene.scene;
+  const render::Scene& scene = replay ? *replay : v.prepared->scene.scene;
   const bool new_picture = scene.revision == 0 || last.revision != scene.revision ||
                            last.width != w || last.height != h || last.texture == 0;
   const bool moved = last.camera != v.camera;
@@ -398,7 +407,7 @@ void View3D(ViewState& v, render::Renderer& renderer) {
   // legend in the corner
   ImDrawList* dl = ImGui::GetWindowDrawList();
   float y = origin.y + 6;
-  for (const auto& e : render::TrialLegend(v.layers)) {
+  for (const auto& e : replay ? render::PickLegend() : render::TrialLegend(v.layers)) {
     dl->AddRectFilled(ImVec2(origin.x + 6, y + 3), ImVec2(origin.x + 16, y + 13),
                       ImGui::ColorConvertFloat4ToU32(ImVec4(e.color.r, e.color.g, e.color.b, 1)));
     dl->AddText(ImVec2(origin.x + 22, y), IM_COL32(230, 230, 230, 220), e.name.c_str());
@@ -445,6 +454,9 @@ void TrialPanel(Workbench& wb, ViewState& v) {
     ImGui::PushTextWrapPos(0);
     ImGui::TextUnformatted(t->pick.cause_text.c_str());
     ImGui::PopTextWrapPos();
+    if (t->source == storage::TrialSource::kSimulated && ImGui::SmallButton("replay the pick")) {
+      if (const auto r = StartReplayView(wb, v.replay); !r) v.status = "replay: " + r.error();
+    }
   }
   // relabel
   if (ImGui::Button("S success")) SetStatus(v, wb.Relabel(storage::Label::kSuccess, v.reason), "relabel");
@@ -886,6 +898,12 @@ void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer, Tria
   RetrainPanel(wb, v);
   RunPanel(wb, v);
   internal::FailuresWindow(wb, v);
+  // another trial selected: its own view again, not the old replay
+  if ((v.replay.ready() || !v.replay.message.empty()) && wb.selected() != v.replay.trial) {
+    CloseReplayView(v.replay);
+    v.camera_fitted = false;
+  }
+  internal::ReplayWindow(wb, v);
   Help(v);
 }
 

@@ -16,6 +16,7 @@
 
 #include "app/cell_run.h"
 #include "app/failure_analysis.h"
+#include "app/replay_frames.h"
 #include "app/learning.h"
 #include "app/render_util.h"
 #include "app/store_util.h"
@@ -94,11 +95,44 @@ core::Result<core::Unit> ShowBreakdownCell(Workbench& wb, FailuresView& view, si
 core::Result<core::Unit> ShowConfusionCell(Workbench& wb, FailuresView& view, bool succeeded,
                                            bool predicted_success);
 
+/// The Replay panel: the selected simulated pick executed again on a worker thread, then
+/// animated in the 3D view (gripper, fingers, parts, the parts touched so far) on a timeline a
+/// person scrubs, the contacts' first touches marked on it.
+struct ReplayView {
+  int64_t trial = 0;                     ///< the trial replayed (0: none)
+  std::optional<ReplaySetup> setup;      ///< its cell, once the worker is done
+  struct Done {
+    ReplaySetup setup;
+    RecordedReplay recorded;
+  };
+  std::future<Done> future;  ///< valid while the worker runs
+  std::optional<RecordedReplay> recorded;
+  int frame = 0;                         ///< shown
+  bool playing = false;
+  double played = 0;                     ///< seconds of cell time played since the last frame
+  std::string message;                   ///< why the last replay could not be made
+  render::Scene scene;                   ///< of the shown frame
+  int scene_frame = -1;                  ///< the frame `scene` shows
+  bool camera_fitted = false;            ///< the 3D view's camera was set to frame the pick
+  bool running() const { return future.valid(); }
+  bool ready() const { return recorded.has_value() && !recorded->frames.empty(); }
+};
+/// Replays the selected trial (LoadReplay here, the cell's work on a worker thread); an error
+/// value for a trial that cannot be replayed (ReplayTrial's reasons) or while one runs.
+core::Result<core::Unit> StartReplayView(Workbench& wb, ReplayView& view);
+/// Takes a finished replay (waits when `block`); true when one is ready.
+bool PollReplayView(ReplayView& view, bool block);
+/// Shows frame `index` (clamped to the replay's frames); false when no replay is ready.
+bool ShowReplayFrame(ReplayView& view, int index);
+/// Ends the replay: the 3D view shows the trial again.
+void CloseReplayView(ReplayView& view);
+
 /// What the window shows besides the workbench's state: camera, layers, open panels.
 struct ViewState {
   RetrainJob retrain;
   RunJob run;
   FailuresView failures;
+  ReplayView replay;
   render::TrialSceneOptions layers;
   render::ViewPreset preset = render::ViewPreset::kFront;
   render::OrbitCamera camera;
@@ -160,6 +194,7 @@ bool FocusGrasp(ViewState& view, double aspect);
 /// [predicted=P] [source=S] [part=ID] [model=ID|none] [from=YYYY-MM-DD] [to=YYYY-MM-DD]
 /// [priority=X] [uncertainty=X] [result=R] [cause=C], order id|newest|review|date|uncertainty, view top|front|grasp,
 /// layer NAME on|off, panel help|candidates|history|retrain|run|failures on|off,
+/// replay (the selected trial, waiting for it), frame N, replay off,
 /// breakdown N (show the trials of the breakdown's cell N, from 0), confusion
 /// success|failure success|failure (the trials of a confusion cell: outcome, prediction),
 /// retrain svm|rf [folds], keep, discard, run collect|pick TRIALS SEED, cancel, wait (for

@@ -8,18 +8,9 @@
 #include <set>
 #include <sstream>
 
-#include "render/pick_scene.h"
 
 namespace binpick::app {
 namespace {
-
-render::TrialAssets AssetsOf(const ReplaySetup& setup) {
-  render::TrialAssets a;
-  a.part_mesh = std::make_shared<const core::TriangleMesh>(setup.config.part.mesh);
-  a.gripper = setup.config.gripper;
-  a.bin = setup.config.bin.Pieces();
-  return a;
-}
 
 // the trial's pose index of each of the cell's parts that a stored contact names
 std::map<int, int> PoseOfPart(const storage::TrialRecord& t) {
@@ -33,6 +24,14 @@ std::map<int, int> PoseOfPart(const storage::TrialRecord& t) {
 std::string Who(int finger) { return finger == 0 ? "palm" : "finger " + core::FingerName(finger); }
 
 }  // namespace
+
+render::TrialAssets ReplayAssets(const ReplaySetup& setup) {
+  render::TrialAssets a;
+  a.part_mesh = std::make_shared<const core::TriangleMesh>(setup.config.part.mesh);
+  a.gripper = setup.config.gripper;
+  a.bin = setup.config.bin.Pieces();
+  return a;
+}
 
 RecordedReplay RecordReplay(ReplaySetup& setup, int every_steps) {
   RecordedReplay r;
@@ -57,12 +56,11 @@ std::vector<size_t> KeyFrames(const RecordedReplay& replay) {
   return {keys.begin(), keys.end()};
 }
 
-render::Image DrawReplayFrame(render::HeadlessUi& ui, const ReplaySetup& setup,
-                              const RecordedReplay& replay, size_t index, int width, int height) {
+std::pair<render::PickMoment, std::string> MomentAt(const ReplaySetup& setup,
+                                                    const RecordedReplay& replay, size_t index) {
   BINPICK_THROW_UNLESS(index < replay.frames.size(),
                        "frame " << index << " of a replay of " << replay.frames.size());
   const sim::PickFrame& f = replay.frames[index];
-  const render::TrialAssets assets = AssetsOf(setup);
   render::PickMoment m;
   m.X_WO = f.X_WO;
   m.target = setup.trial.pick.target_part.value_or(-1);
@@ -70,6 +68,8 @@ render::Image DrawReplayFrame(render::HeadlessUi& ui, const ReplaySetup& setup,
   m.shown.assign(f.X_WO.size(), false);
   const core::Box reach{{-1, -1, -0.5}, {1, 1, 1.5}};  // parts set aside lie beyond it
   for (size_t i = 0; i < f.X_WO.size(); ++i) m.shown[i] = reach.Contains(f.X_WO[i].translation());
+  m.X_WG = f.X_WP;
+  m.opening = f.opening;
   const std::map<int, int> pose_of = PoseOfPart(setup.trial);
   std::ostringstream caption;
   char line[160];
@@ -97,14 +97,18 @@ render::Image DrawReplayFrame(render::HeadlessUi& ui, const ReplaySetup& setup,
   if (index + 1 == replay.frames.size()) {
     caption << "\nresult " << core::PickResultName(replay.comparison.outcome.result);
   }
-  m.X_WG = f.X_WP;
-  m.opening = f.opening;
+  return {m, caption.str()};
+}
+
+render::Image DrawReplayFrame(render::HeadlessUi& ui, const ReplaySetup& setup,
+                              const RecordedReplay& replay, size_t index, int width, int height) {
+  const auto [m, text] = MomentAt(setup, replay, index);
+  const render::TrialAssets assets = ReplayAssets(setup);
   const render::Scene scene = render::PickMomentScene(assets, m);
   const render::OrbitCamera camera =
       render::PickCamera(assets, setup.config.motion.lift_height, setup.config.motion.transfer_distance,
                          static_cast<double>(width) / height);
   const unsigned texture = ui.renderer().Draw(scene, camera, width, height);
-  const std::string text = caption.str();
   const float w = static_cast<float>(width), h = static_cast<float>(height);
   return ui.Frame(width, height, [&] {
     ImDrawList* dl = ImGui::GetBackgroundDrawList();

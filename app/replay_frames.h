@@ -9,6 +9,7 @@
 #include "app/replay.h"
 #include "render/headless_ui.h"
 #include "render/image.h"
+#include "render/pick_scene.h"
 
 namespace binpick::app {
 
@@ -20,6 +21,14 @@ struct RecordedReplay {
 /// Replays the prepared pick and keeps a frame every `every_steps` steps.
 /// @throws std::runtime_error when the cell fails.
 RecordedReplay RecordReplay(ReplaySetup& setup, int every_steps);
+
+/// Frame `index` of the replay as a scene's moment (the parts touched up to it marked) and its
+/// caption (time, phase, contacts so far and those begun in it, the result at the end).
+/// @throws std::invalid_argument for an index out of range.
+std::pair<render::PickMoment, std::string> MomentAt(const ReplaySetup& setup,
+                                                    const RecordedReplay& replay, size_t index);
+/// The assets a pick moment is drawn with: the cell's part mesh, gripper and bin.
+render::TrialAssets ReplayAssets(const ReplaySetup& setup);
 
 /// Frame `index` of the replay drawn at width × height, with its caption.
 render::Image DrawReplayFrame(render::HeadlessUi& ui, const ReplaySetup& setup,

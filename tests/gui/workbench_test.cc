@@ -12,6 +12,7 @@
 #include <imgui.h>
 #include <nlohmann/json.hpp>
 
+#include "app/gui_internal.h"
 #include "app/gui_view.h"
 #include "app/store_util.h"
 #include "app/workbench.h"
@@ -425,6 +426,60 @@ TEST_F(WorkbenchTest, ACellOfTheFailureBreakdownOrConfusionMatrixFiltersTheBrows
   EXPECT_FALSE(app::RunScriptLine(*wb_, view, "confusion maybe success"));
   EXPECT_FALSE(app::RunScriptLine(*wb_, view, "filter result=exploded"));
   EXPECT_EQ(wb_->visible().size(), 12u);
+}
+
+// The Replay panel: a simulated pick executed again on a worker thread, then shown frame by
+// frame in the 3D view; a trial that cannot be replayed says why
+TEST(WorkbenchReplayTest, ASimulatedPickIsReplayedAndShownFrameByFrame) {
+  binpick::testing::TestDir dir("binpick_workbench_replay_");
+  const std::string store = (dir.path() / "s.db").string();
+  ASSERT_EQ(std::system((std::string(BINPICK_EXE) + " collect " + store +
+                         " --trials 2 --seed 11 --fresh-pile > /dev/null 2>&1")
+                            .c_str()),
+            0);
+  auto opened = Workbench::Open(store, "tester");
+  ASSERT_TRUE(opened) << opened.error();
+  Workbench& wb = *opened.value();
+  app::ViewState view;
+  auto run = [&](const std::string& line) {
+    const auto r = app::RunScriptLine(wb, view, line);
+    EXPECT_TRUE(r) << r.error();
+  };
+  int64_t executed = 0;
+  for (const TrialRow& r : wb.rows())
+    if (r.result && executed == 0) executed = r.id;
+  ASSERT_GT(executed, 0);
+  run("select " + std::to_string(executed));
+  run("replay");
+  ASSERT_TRUE(view.replay.ready()) << view.replay.message;
+  EXPECT_TRUE(view.replay.recorded->comparison.reproduced());
+  const auto& frames = view.replay.recorded->frames;
+  EXPECT_GT(frames.size(), 100u);  // a frame every 20 ms of a 2.5 s pick
+  run("frame 30");
+  EXPECT_EQ(view.replay.frame, 30);
+  run("frame 100000");  // clamped to the last
+  EXPECT_EQ(view.replay.frame, static_cast<int>(frames.size()) - 1);
+  // the frame's scene: the bin, the parts in it with the target, the gripper
+  const render::Scene* scene = app::internal::ReplayScene(view.replay);
+  ASSERT_NE(scene, nullptr);
+  int targets = 0, grippers = 0;
+  for (const auto& m : scene->meshes) {
+    targets += m.name == "target";
+    grippers += m.name == "gripper";
+  }
+  EXPECT_EQ(grippers, 3);
+  EXPECT_LE(targets, 1);  // a target carried out of the view is not drawn
+  run("replay off");
+  EXPECT_FALSE(view.replay.ready());
+  EXPECT_FALSE(app::RunScriptLine(wb, view, "frame 3"));  // nothing shown
+  // a trial that found nothing to pick cannot be replayed: the line says why
+  for (const TrialRow& r : wb.rows()) {
+    if (r.result) continue;
+    run("select " + std::to_string(r.id));
+    const auto bad = app::RunScriptLine(wb, view, "replay");
+    ASSERT_FALSE(bad);
+    EXPECT_NE(bad.error().find("was not executed"), std::string::npos) << bad.error();
+  }
 }
 
 TEST_F(WorkbenchTest, RetrainOnAWorkerThreadThenKeepOrDiscard) {
