@@ -190,9 +190,13 @@ double RepeatPick(ReplaySetup& setup, const RepeatSettings& s) {
                  poses[i];
     }
     if (auto p = cell.SetPile(poses, *t.pile_seed, true); !p) throw std::runtime_error(p.error());
-    if (!cell.PartsInBin()[static_cast<size_t>(target)]) continue;  // settled out: a failure
     core::PickRequest request = RequestOf(t);
-    const Eigen::Vector3d centre = cell.PartPoses()[static_cast<size_t>(target)].translation();
+    // about the target's centre; a pick that meant no known part turns about its grasp
+    Eigen::Vector3d centre = request.grasp.X_WG.translation();
+    if (target >= 0) {
+      if (!cell.PartsInBin()[static_cast<size_t>(target)]) continue;  // settled out: a failure
+      centre = cell.PartPoses()[static_cast<size_t>(target)].translation();
+    }
     request.grasp.X_WG = Perturbation(rng, s.pose_noise_m, s.pose_noise_rad, centre) * request.grasp.X_WG;
     auto done = cell.Execute(request);
     if (!done) throw std::runtime_error(done.error());
