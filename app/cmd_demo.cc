@@ -29,17 +29,17 @@ struct DemoOptions {
   int test_trials = 50;
   uint64_t seed = 1;
   int cv = 5;
+  int workers = DefaultWorkers();
 };
 
 // `n` executed training-mode picks on fresh piles into `store`, every trial recorded (those
 // that found nothing to pick too); the executed ones' features and outcomes into `table`.
-Tally RunPicks(Rig& rig, storage::Store& store, uint64_t seed, int n, const std::string& what,
-               storage::FeatureTable& table) {
-  AddToStore(rig, store);
-  PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, seed);
+Tally RunPicks(PickCrew& crew, storage::Store& store, uint64_t seed, int n,
+               const std::string& what, storage::FeatureTable& table) {
+  crew.Begin(store, seed);
   PickMode mode;
   mode.fresh_pile = true;
-  return RunTrials(store, runner, mode, n, true, what, [&](const PickTrial& trial, int64_t id) {
+  return crew.Run(mode, n, true, what, [&](const PickTrial& trial, int64_t id) {
     if (!trial.executed || !trial.record.features) return;
     table.rows.push_back(*trial.record.features);
     table.labels.push_back(trial.success ? 1 : -1);
@@ -50,7 +50,8 @@ Tally RunPicks(Rig& rig, storage::Store& store, uint64_t seed, int n, const std:
 void RunDemo(const DemoOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   const fs::path dir = o.out;
-  Rig rig = MakeRig(o.part, o.perception);  // bad input fails here, before any file is written
+  PickCrew crew(o.part, o.perception, o.workers);  // bad input fails here, before any file
+                                                   // is written
   fs::create_directories(dir);
   std::cout << "binpick demo: training-mode picks on the simulated MuJoCo cell (" << o.part
             << ", 9 parts a pile, a fresh pile per trial) through the live pipeline\n"
@@ -77,13 +78,13 @@ void RunDemo(const DemoOptions& o) {
   };
   storage::FeatureTable train, test;
   train.layout = test.layout = core::FeatureLayout::Of(core::FeatureConfig{});
-  const Tally train_tally = RunPicks(rig, *store, o.seed, o.trials, "training picks", train);
+  const Tally train_tally = RunPicks(crew, *store, o.seed, o.trials, "training picks", train);
   PrintTally(train_tally, "training picks into " + store_path.string());
   if (stopped(train_tally, store_path)) return;
   if (o.test_trials > 0) {
     const std::unique_ptr<storage::Store> held_out =
         OpenOrCreateStore(held_out_path.string(), true);
-    const Tally test_tally = RunPicks(rig, *held_out, core::SplitMix64(o.seed) ^ 0x7e57ull,
+    const Tally test_tally = RunPicks(crew, *held_out, core::SplitMix64(o.seed) ^ 0x7e57ull,
                                       o.test_trials, "held-out picks", test);
     PrintTally(test_tally, "held-out picks into " + held_out_path.string());
     if (stopped(test_tally, held_out_path)) return;
@@ -175,6 +176,9 @@ void RegisterDemoCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   demo->add_option("--seed", d->seed, "Seed")->capture_default_str();
+  AddWorkersOption(demo, d->workers,
+                   "Picks made in parallel, each on its own simulated cell; the stores and models "
+                   "depend on --seed only, not on this");
   demo->add_option("--cv", d->cv, "Cross-validation folds")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

@@ -103,7 +103,7 @@ struct RepeatArgs {
   int repeats = 10;
   std::string pose_noise;
   uint64_t seed = 1;
-  int workers = 0;
+  int workers = DefaultWorkers();
   bool json = false;
 };
 
@@ -155,8 +155,7 @@ void RunRepeatability(const RepeatArgs& a) {
     throw std::runtime_error(a.store + " has no simulated pick that can be replayed (executed on "
                                        "the simulated cell and recorded with schema 4 or later)");
   }
-  const int workers =
-      a.workers > 0 ? a.workers : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int workers = a.workers;
   std::vector<double> p(setups.size(), 0.0);
   std::atomic<size_t> next{0};
   std::atomic<int> done{0};
@@ -269,8 +268,7 @@ void RegisterFailureCommands(CLI::App& app) {
                   "MM,DEG: sigma of the grasp's shift and turn about the target (default: the "
                   "median error of the store's right target poses)");
   rep->add_option("--seed", pa->seed, "Seed of the perturbations")->capture_default_str();
-  rep->add_option("--workers", pa->workers, "Threads (default: the machine's cores)")
-      ->check(CLI::PositiveNumber);
+  AddWorkersOption(rep, pa->workers, "Repeats run in parallel, each on its own cell");
   rep->add_flag("--json", pa->json, "Print JSON (\"ceiling\")");
   rep->callback([pa] { RunRepeatability(*pa); });
 }

@@ -22,32 +22,31 @@ struct RunOptions {
   int64_t model = 0;
   bool stop_on_predicted_failure = false;
   std::string perception = "cloud";
+  int workers = DefaultWorkers();
 };
 
 void RunCollect(const RunOptions& o) {
-  Rig rig = MakeRig(o.part, o.perception);
+  PickCrew crew(o.part, o.perception, o.workers);
   auto store = OpenOrCreateStore(o.store);
-  AddToStore(rig, *store);
-  PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
+  crew.Begin(*store, o.seed);
   PickMode mode;
   mode.fresh_pile = o.fresh_pile;
-  const Tally t = RunTrials(*store, runner, mode, o.trials, false, "collect");
+  const Tally t = crew.Run(mode, o.trials, false, "collect");
   PrintTally(t, "collect (training mode) into " + o.store);
 }
 
 void RunPick(const RunOptions& o) {
   auto store = OpenStore(o.store);
   const std::unique_ptr<core::Discriminator> model = LoadStoredModel(*store, o.model);
-  Rig rig = MakeRig(o.part, o.perception);
-  AddToStore(rig, *store);
-  PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
+  PickCrew crew(o.part, o.perception, o.workers);
+  crew.Begin(*store, o.seed);
   PickMode mode;
   mode.training = false;
   mode.discriminator = model.get();
   mode.model_id = o.model;
   mode.stop_on_predicted_failure = o.stop_on_predicted_failure;
   mode.fresh_pile = o.fresh_pile;
-  const Tally t = RunTrials(*store, runner, mode, o.trials, false, "pick");
+  const Tally t = crew.Run(mode, o.trials, false, "pick");
   PrintTally(t, "pick with model " + std::to_string(o.model) + " into " + o.store);
   std::cout << "  predictions of the executed grasps against their outcomes:\n"
             << FormatConfusion(t.confusion, "    ");
@@ -59,13 +58,13 @@ struct ExperimentOptions {
   uint64_t seed = 1;
   int baseline = 20, svm_train = 50, rf_train = 98, test = 50;
   std::string perception = "cloud";
+  int workers = DefaultWorkers();
 };
 
 void RunExperiment(const ExperimentOptions& o) {
-  Rig rig = MakeRig(o.part, o.perception);
+  PickCrew crew(o.part, o.perception, o.workers);
   auto store = OpenOrCreateStore(o.store);
-  AddToStore(rig, *store);
-  PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id, o.seed);
+  crew.Begin(*store, o.seed);
   std::cout << "binpick experiment: paper VI on the simulated cell (" << o.part << ", seed "
             << o.seed << "); counts are executed picks\n";
   // Ctrl-C ends the phase after its current trial, and the experiment with it
@@ -77,13 +76,13 @@ void RunExperiment(const ExperimentOptions& o) {
     return t.interrupted;
   };
   PickMode training;
-  const Tally baseline = RunTrials(*store, runner, training, o.baseline, true, "baseline");
+  const Tally baseline = crew.Run(training, o.baseline, true, "baseline");
   PrintTally(baseline, "baseline without discriminator");
   if (stopped(baseline, "baseline")) return;
-  const Tally svm_set = RunTrials(*store, runner, training, o.svm_train, true, "SVM training set");
+  const Tally svm_set = crew.Run(training, o.svm_train, true, "SVM training set");
   PrintTally(svm_set, "SVM training set (training mode)");
   if (stopped(svm_set, "SVM training set")) return;
-  const Tally rf_set = RunTrials(*store, runner, training, o.rf_train, true, "RF training set");
+  const Tally rf_set = crew.Run(training, o.rf_train, true, "RF training set");
   PrintTally(rf_set, "RF training set (training mode)");
   if (stopped(rf_set, "RF training set")) return;
   TrainingParams params;
@@ -101,7 +100,7 @@ void RunExperiment(const ExperimentOptions& o) {
     mode.training = false;
     mode.discriminator = trained.trained.model.get();
     mode.model_id = trained.model_id;
-    const Tally test = RunTrials(*store, runner, mode, o.test, true,
+    const Tally test = crew.Run(mode, o.test, true,
                                  std::string(core::ModelKindName(kind)) + " test picks");
     PrintTally(test, "test picks with the " + std::string(core::ModelKindName(kind)));
     if (stopped(test, std::string(core::ModelKindName(kind)) + " test picks")) return;
@@ -115,6 +114,10 @@ void RunExperiment(const ExperimentOptions& o) {
                            : std::nullopt)
             << " (" << baseline.successes << " of " << baseline.executed << ")\n";
 }
+
+constexpr const char* kWorkersHelp =
+    "Piles picked in parallel, each on its own simulated cell; what is stored depends on --seed "
+    "only, not on this";
 
 void AddPerceptionOption(CLI::App* c, std::string& perception) {
   c->add_option("--perception", perception,
@@ -134,6 +137,7 @@ void AddRunOptions(CLI::App* c, RunOptions& o) {
   c->add_option("--seed", o.seed, "Seed of the piles")->capture_default_str();
   c->add_option("--part-type", o.part, "Part of the piles (assets/parts)")->capture_default_str();
   AddPerceptionOption(c, o.perception);
+  AddWorkersOption(c, o.workers, kWorkersHelp);
   c->add_flag("--fresh-pile", o.fresh_pile,
               "A new pile for every trial (default: pick each pile until the bin is empty)");
 }
@@ -203,6 +207,7 @@ void RegisterPickCommands(CLI::App& app) {
   experiment->add_option("--seed", e->seed, "Seed")->capture_default_str();
   experiment->add_option("--part-type", e->part, "Part of the piles")->capture_default_str();
   AddPerceptionOption(experiment, e->perception);
+  AddWorkersOption(experiment, e->workers, kWorkersHelp);
   experiment->add_option("--baseline", e->baseline, "Baseline picks")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

@@ -36,6 +36,11 @@ core::GripperModel LoadGripper(const std::string& path);
 /// A --size value "WxH" in pixels, each side within [min_w, 8192] × [min_h, 8192].
 /// @throws std::invalid_argument naming the value otherwise.
 std::pair<int, int> ParseSize(const std::string& text, int min_w, int min_h);
+/// The machine's cores (at least 1): the default number of workers.
+int DefaultWorkers();
+/// Adds `--workers N` (at least 1; default: the machine's cores) to a command that runs trials
+/// or repeats in parallel.
+void AddWorkersOption(CLI::App* c, int& workers, const std::string& help);
 /// "66.0 %" for 0.66, "n/a" when empty.
 std::string Percent(std::optional<double> rate);
 /// The paper-form confusion matrix and its rates as text lines, each prefixed by `indent`.

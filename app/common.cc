@@ -1,7 +1,9 @@
+#include <algorithm>
 #include <cstdlib>
 #include <iomanip>
 #include <regex>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -25,6 +27,14 @@ core::GripperModel LoadGripper(const std::string& path) {
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(file.string() + ": " + e.what());
   }
+}
+
+int DefaultWorkers() { return std::max(1, static_cast<int>(std::thread::hardware_concurrency())); }
+
+void AddWorkersOption(CLI::App* c, int& workers, const std::string& help) {
+  c->add_option("--workers", workers, help + " (default: the machine's cores, here " +
+                                          std::to_string(workers) + ")")
+      ->check(CLI::PositiveNumber);
 }
 
 std::string Percent(std::optional<double> v) {

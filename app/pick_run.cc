@@ -3,10 +3,17 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <exception>
 #include <csignal>
 #include <iomanip>
 #include <iostream>
+#include <map>
+#include <mutex>
+#include <optional>
 #include <sstream>
+#include <stdexcept>
+#include <thread>
 
 #include "app/commands.h"
 #include "app/progress.h"
@@ -80,42 +87,171 @@ int64_t StoreTrial(storage::Store& store, const PickTrial& trial) {
   return id;
 }
 
-// Runs until `executed` picks were executed (or `trials` trials, whichever `count_executed`
-// says), Ctrl-C, or done.
-Tally RunTrials(storage::Store& store, PickTrialRunner& runner, const PickMode& mode, int n,
-                bool count_executed, const std::string& what,
-                const std::function<void(const PickTrial&, int64_t)>& on_trial) {
+namespace {
+
+// Adds one written trial to the tally.
+void Count(Tally& t, const PickTrial& trial, int64_t id) {
+  ++t.trials;
+  for (const auto& [stage, s] : trial.record.timings) t.timings[stage].push_back(s);
+  t.candidates.push_back(static_cast<double>(trial.record.candidates.size()));
+  t.accepted_poses.push_back(static_cast<double>(
+      std::count_if(trial.record.poses.begin(), trial.record.poses.end(),
+                    [](const storage::PartPoseRecord& p) { return p.accepted; })));
+  if (trial.record.status == storage::TrialStatus::kNothingToPick) ++t.nothing;
+  if (trial.record.status == storage::TrialStatus::kSkipped) ++t.skipped;
+  if (!trial.executed) return;
+  ++t.executed;
+  t.successes += trial.success;
+  t.executed_ids.push_back(id);
+  if (!trial.record.predictions.empty()) {
+    t.confusion.Add(trial.success ? 1 : -1,
+                    trial.record.predictions.front().prediction.success ? 1 : -1);
+  }
+}
+
+// The piles in flight between the workers and the writer, by pile index.
+struct PileQueue {
+  struct Pile {
+    std::vector<PickTrial> trials;
+    bool done = false;
+  };
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::map<int, Pile> piles;
+  int next_to_start = 0;  // the next pile a worker takes
+  int writing = 0;        // the pile the writer stores from
+  int lookahead = 1;      // piles a worker may start beyond the one being written
+  bool stop = false;
+  std::exception_ptr error;
+};
+
+// A worker: takes the next pile, hands its trials over one by one, until told to stop.
+void PickPiles(PileQueue& q, PickTrialRunner& runner, const PickMode& mode) {
+  for (;;) {
+    int k = 0;
+    {
+      std::unique_lock lock(q.mutex);
+      q.changed.wait(lock, [&] { return q.stop || q.next_to_start < q.writing + q.lookahead; });
+      if (q.stop) return;
+      k = q.next_to_start++;
+      q.piles[k];
+    }
+    try {
+      runner.PickPile(k, mode, [&](PickTrial trial) {
+        std::lock_guard lock(q.mutex);
+        if (q.stop) return false;
+        q.piles[k].trials.push_back(std::move(trial));
+        q.changed.notify_all();
+        return true;
+      });
+    } catch (...) {
+      std::lock_guard lock(q.mutex);
+      if (!q.error) q.error = std::current_exception();
+      q.stop = true;
+      q.changed.notify_all();
+      return;
+    }
+    std::lock_guard lock(q.mutex);
+    q.piles[k].done = true;
+    q.changed.notify_all();
+  }
+}
+
+}  // namespace
+
+PickCrew::PickCrew(const std::string& part, const std::string& perception, int workers) {
+  if (workers < 1) {
+    throw std::invalid_argument("--workers " + std::to_string(workers) + ": must be at least 1");
+  }
+  rigs_.resize(static_cast<size_t>(workers));
+  rigs_[0] = std::make_unique<Rig>(MakeRig(part, perception));  // bad input fails here, once
+  std::vector<std::thread> builders;
+  std::vector<std::exception_ptr> errors(rigs_.size());
+  for (size_t w = 1; w < rigs_.size(); ++w) {
+    builders.emplace_back([&, w] {
+      try {
+        rigs_[w] = std::make_unique<Rig>(MakeRig(part, perception));
+      } catch (...) {
+        errors[w] = std::current_exception();
+      }
+    });
+  }
+  for (std::thread& b : builders) b.join();
+  for (const std::exception_ptr& e : errors) {
+    if (e) std::rethrow_exception(e);
+  }
+}
+
+PickCrew::~PickCrew() = default;
+
+void PickCrew::Begin(storage::Store& store, uint64_t seed) {
+  AddToStore(rig(), store);
+  runners_.clear();
+  for (const std::unique_ptr<Rig>& r : rigs_) {
+    r->part_id = rig().part_id;
+    r->gripper_id = rig().gripper_id;
+    runners_.push_back(std::make_unique<PickTrialRunner>(r->cell.get(), r->pipeline.get(),
+                                                         r->part_id, r->gripper_id, seed));
+  }
+  store_ = &store;
+  next_pile_ = 0;
+}
+
+Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const std::string& what,
+                    const std::function<void(const PickTrial&, int64_t)>& on_trial) {
+  if (store_ == nullptr) throw std::logic_error("PickCrew::Run before Begin");
   Tally t;
   Progress progress(what, n);
   InterruptAfterTrial interrupt;
   const auto start = std::chrono::steady_clock::now();
-  while ((count_executed ? t.executed : t.trials) < n && !interrupt.interrupted()) {
-    // a bound on trials that execute nothing, so a pile the pipeline cannot read ends the run
-    if (t.trials >= 20 * n + 20) break;
-    PickTrial trial = runner.Next(mode);
-    const int64_t id = StoreTrial(store, trial);
-    if (on_trial) on_trial(trial, id);
-    ++t.trials;
-    for (const auto& [stage, s] : trial.record.timings) t.timings[stage].push_back(s);
-    t.candidates.push_back(static_cast<double>(trial.record.candidates.size()));
-    t.accepted_poses.push_back(static_cast<double>(
-        std::count_if(trial.record.poses.begin(), trial.record.poses.end(),
-                      [](const storage::PartPoseRecord& p) { return p.accepted; })));
-    if (trial.record.status == storage::TrialStatus::kNothingToPick) ++t.nothing;
-    if (trial.record.status == storage::TrialStatus::kSkipped) ++t.skipped;
-    if (trial.executed) {
-      ++t.executed;
-      t.successes += trial.success;
-      t.executed_ids.push_back(id);
-      if (!trial.record.predictions.empty()) {
-        t.confusion.Add(trial.success ? 1 : -1,
-                        trial.record.predictions.front().prediction.success ? 1 : -1);
+  PileQueue q;
+  q.next_to_start = q.writing = next_pile_;
+  q.lookahead = 4 * workers();  // a worker rarely waits for a long pile to be written
+  std::vector<std::thread> pool;
+  for (const std::unique_ptr<PickTrialRunner>& r : runners_) {
+    pool.emplace_back(PickPiles, std::ref(q), std::ref(*r), std::cref(mode));
+  }
+  size_t taken = 0;  // trials of pile q.writing already written
+  std::optional<int> last_pile;
+  // a bound on trials that execute nothing, so a pile the pipeline cannot read ends the run
+  while ((count_executed ? t.executed : t.trials) < n && t.trials < 20 * n + 20 &&
+         !interrupt.interrupted()) {
+    PickTrial trial;
+    {
+      std::unique_lock lock(q.mutex);
+      auto ready = [&] {
+        const auto it = q.piles.find(q.writing);
+        return q.error || (it != q.piles.end() && (it->second.trials.size() > taken ||
+                                                    it->second.done));
+      };
+      // wake now and then to see Ctrl-C
+      if (!q.changed.wait_for(lock, std::chrono::milliseconds(100), ready)) continue;
+      if (q.error) break;
+      PileQueue::Pile& pile = q.piles[q.writing];
+      if (pile.trials.size() == taken) {  // done: on to the next pile
+        q.piles.erase(q.writing++);
+        taken = 0;
+        q.changed.notify_all();
+        continue;
       }
+      trial = std::move(pile.trials[taken++]);
     }
+    const int64_t id = StoreTrial(*store_, trial);
+    last_pile = q.writing;
+    if (on_trial) on_trial(trial, id);
+    Count(t, trial, id);
     std::ostringstream tally;
     tally << t.successes << " of " << t.executed << " picks succeeded";
     progress.Step(count_executed ? t.executed : t.trials, tally.str());
   }
+  {
+    std::lock_guard lock(q.mutex);
+    q.stop = true;
+    q.changed.notify_all();
+  }
+  for (std::thread& w : pool) w.join();
+  if (q.error) std::rethrow_exception(q.error);
+  if (last_pile) next_pile_ = *last_pile + 1;
   t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   t.interrupted = interrupt.interrupted();
   if (t.interrupted) {

@@ -53,14 +53,41 @@ struct Tally {
 /// returns its id. The one write of collect, pick, experiment, demo and the GUI's Run panel.
 int64_t StoreTrial(storage::Store& store, const PickTrial& trial);
 
-/// Runs trials into `store` until `n` picks were executed (`count_executed`) or `n` trials
-/// were made, Ctrl-C (after the current trial, nothing lost), or 20 n + 20 trials (a pile the
-/// pipeline cannot read ends the run). `on_trial`, when given, sees each trial and its id.
-/// After Ctrl-C the tally says `interrupted`, and a command of several runs makes no more.
-/// Shows a progress bar named `what` on a terminal.
-Tally RunTrials(storage::Store& store, PickTrialRunner& runner, const PickMode& mode, int n,
-                bool count_executed, const std::string& what,
-                const std::function<void(const PickTrial&, int64_t)>& on_trial = {});
+/// The workers of a run and where its pile sequence stands. Piles are the unit of work: pile
+/// k of seed S is dropped from SplitMix64(S + k) and picked by one worker, on its own rig; the
+/// calling thread is the one writer and stores trials in pile order. What a run stores
+/// therefore depends on the seed only, never on the number of workers.
+class PickCrew {
+ public:
+  /// `workers` rigs as MakeRig builds them (in parallel).
+  /// @throws std::invalid_argument if workers < 1; std::runtime_error as MakeRig.
+  PickCrew(const std::string& part, const std::string& perception, int workers);
+  ~PickCrew();
+  PickCrew(const PickCrew&) = delete;
+  PickCrew& operator=(const PickCrew&) = delete;
+
+  int workers() const { return static_cast<int>(rigs_.size()); }
+  /// The first worker's rig (with the store's part and gripper ids after Begin).
+  Rig& rig() { return *rigs_.front(); }
+  /// Adds the part and gripper rows to `store` (AddToStore) and starts the pile sequence of
+  /// `seed` at its first pile.
+  void Begin(storage::Store& store, uint64_t seed);
+  /// Runs trials into the store given to Begin until `n` picks were executed
+  /// (`count_executed`) or `n` trials were made, Ctrl-C (the trials written so far are
+  /// complete, nothing lost), or 20 n + 20 trials (a pile the pipeline cannot read ends the
+  /// run). Each call starts on the pile after the last one it wrote a trial of; trials of a
+  /// pile after the n-th pick are not written. `on_trial`, when given, sees each trial and its
+  /// id on the calling thread. After Ctrl-C the tally says `interrupted`. Shows a progress bar
+  /// named `what` on a terminal. @throws std::logic_error before Begin; what a worker threw.
+  Tally Run(const PickMode& mode, int n, bool count_executed, const std::string& what,
+            const std::function<void(const PickTrial&, int64_t)>& on_trial = {});
+
+ private:
+  std::vector<std::unique_ptr<Rig>> rigs_;
+  std::vector<std::unique_ptr<PickTrialRunner>> runners_;
+  storage::Store* store_ = nullptr;
+  int next_pile_ = 0;
+};
 
 /// One line of counts and rate, one of median sizes and stage times.
 void PrintTally(const Tally& t, const std::string& what);

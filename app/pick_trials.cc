@@ -184,6 +184,22 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   return trial;
 }
 
+void PickTrialRunner::PickPile(int index, const PickMode& mode,
+                               const std::function<bool(PickTrial)>& sink) {
+  BINPICK_DEMAND(index >= 0);
+  piles_ = index;
+  pile_seed_.reset();
+  const int limit = kPicksPerPartLimit * cell_->config().num_parts;
+  for (int made = 1;; ++made) {
+    PickTrial trial = Next(mode);
+    // Next drops the pile (nothing to pick, skipped) by forgetting its seed
+    const bool ended = mode.fresh_pile || !pile_seed_ || made >= limit;
+    if (!sink(std::move(trial)) || ended) return;
+    const auto in_bin = cell_->PartsInBin();
+    if (std::none_of(in_bin.begin(), in_bin.end(), [](bool b) { return b; })) return;
+  }
+}
+
 std::vector<storage::CandidateRecord> CandidateRecords(
     const std::vector<core::GraspCandidate>& candidates,
     const std::vector<core::CandidateEvaluation>& evaluations,

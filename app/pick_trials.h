@@ -7,6 +7,7 @@
 /// pick) but never seen by the pipeline.
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -44,6 +45,16 @@ class PickTrialRunner {
   /// when there is none, the bin is empty, the last trial found nothing to pick or skipped, or
   /// `mode.fresh_pile`. @throws std::runtime_error when the cell fails.
   PickTrial Next(const PickMode& mode);
+  /// Picks pile `index` of the runner's sequence (dropped from SplitMix64(seed + index)) from
+  /// its drop: trials until the bin is empty, the pipeline finds nothing to pick or skips,
+  /// kMaxPicksPerPile trials were made, or after one trial with `mode.fresh_pile`. Each trial
+  /// goes to `sink` as it is made; a false return ends the pile there. What the pile's trials
+  /// are depends on the seed, the index and the mode only. @throws like Next.
+  void PickPile(int index, const PickMode& mode, const std::function<bool(PickTrial)>& sink);
+
+  /// Trials of one pile at most: 4 per part a pile holds, so a pile whose parts the pipeline
+  /// keeps failing to lift cannot hold a run forever.
+  static constexpr int kPicksPerPartLimit = 4;
 
  private:
   sim::SimulatedCell* cell_;

@@ -107,7 +107,10 @@ Pose ArmKinematics::Forward(std::span<const double> q) const {
                                                                      << " joints");
   KDL::JntArray a(static_cast<unsigned>(q.size()));
   for (size_t i = 0; i < q.size(); ++i) a(static_cast<unsigned>(i)) = q[i];
-  KDL::ChainFkSolverPos_recursive fk(impl_->chain);
+  // a copy per call: KDL's joints cache their last pose in mutable members, so solvers sharing
+  // one chain across threads race (and make IK's answers depend on the threads' timing)
+  const KDL::Chain chain = impl_->chain;
+  KDL::ChainFkSolverPos_recursive fk(chain);
   KDL::Frame f;
   fk.JntToCart(a, f);
   return model_.X_WB * FromKdl(f);
@@ -123,7 +126,8 @@ std::optional<std::vector<double>> ArmKinematics::Solve(const Pose& X_WG,
   // weights: metres and radians alike (0.1 rad ~ 10 cm would favour position)
   Eigen::Matrix<double, 6, 1> weights;
   weights << 1, 1, 1, 0.1, 0.1, 0.1;
-  KDL::ChainIkSolverPos_LMA ik(impl_->chain, weights, 1e-10, 300);
+  const KDL::Chain chain = impl_->chain;  // per call, as in Forward
+  KDL::ChainIkSolverPos_LMA ik(chain, weights, 1e-10, 300);
   std::vector<std::vector<double>> seeds;
   if (!seed.empty()) seeds.emplace_back(seed.begin(), seed.end());
   seeds.push_back(model_.rest);

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -251,6 +252,55 @@ TEST_F(PickCliTest, BadArgumentsAreClearErrors) {
   EXPECT_EQ(part.code, 1);
   EXPECT_NE(part.err.find("gear"), std::string::npos) << part.err;
   EXPECT_FALSE(fs::exists(P("z.db")));  // nothing written for bad input
+  for (const char* cmd : {"collect", "pick", "experiment", "demo"}) {
+    const std::string target = std::string(cmd) == "demo" ? " --out " + P("zd") : " " + P("z.db");
+    const CliRun w = Binpick(std::string(cmd) + target + " --workers 0");
+    EXPECT_EQ(w.code, 2) << cmd;
+    EXPECT_NE(w.err.find("--workers"), std::string::npos) << cmd << ": " << w.err;
+  }
+  EXPECT_FALSE(fs::exists(P("z.db")));
+  EXPECT_FALSE(fs::exists(P("zd")));
+}
+
+// Piles are the unit of parallel work and the writer stores them in order: the same seed gives
+// the same trials, field for field, whatever the number of workers; a run that ends mid-pile
+// drops the trials its workers made beyond it.
+TEST_F(PickCliTest, TheSameTrialsWithOneAndTwoWorkers) {
+  std::vector<std::unique_ptr<Store>> stores;
+  for (const char* w : {"1", "2"}) {
+    const std::string path = P(std::string("w") + w + ".db");
+    const CliRun r = Binpick("collect " + path + " --trials 9 --seed 11 --workers " + w);
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.out.find("9 trials"), std::string::npos) << r.out;
+    stores.push_back(Open(path));
+  }
+  ASSERT_EQ(stores[0]->TrialCount(), 9);
+  ASSERT_EQ(stores[1]->TrialCount(), 9);
+  int executed = 0;
+  std::set<int64_t> piles;
+  for (int64_t id = 1; id <= 9; ++id) {
+    const auto a = stores[0]->LoadTrial(id), b = stores[1]->LoadTrial(id);
+    ASSERT_TRUE(a && b) << id;
+    piles.insert(*a->pile_seed);
+    EXPECT_EQ(a->pile_seed, b->pile_seed) << id;
+    EXPECT_EQ(a->pile_pick, b->pile_pick) << id;
+    EXPECT_EQ(a->status, b->status) << id;
+    EXPECT_EQ(a->outcome, b->outcome) << id;
+    EXPECT_EQ(a->chosen_candidate, b->chosen_candidate) << id;
+    EXPECT_EQ(a->candidates.size(), b->candidates.size()) << id;
+    EXPECT_EQ(a->poses.size(), b->poses.size()) << id;
+    EXPECT_EQ(a->contacts.size(), b->contacts.size()) << id;
+    EXPECT_EQ(a->pick.result, b->pick.result) << id;
+    EXPECT_EQ(a->pick.cause, b->pick.cause) << id;
+    EXPECT_EQ(a->pick.target_push, b->pick.target_push) << id;  // bit for bit
+    ASSERT_EQ(a->executed_grasp.has_value(), b->executed_grasp.has_value()) << id;
+    if (a->executed_grasp) {
+      EXPECT_TRUE(a->executed_grasp->X_WG.isApprox(b->executed_grasp->X_WG, 0)) << id;
+    }
+    executed += a->status == binpick::storage::TrialStatus::kExecuted;
+  }
+  EXPECT_GE(executed, 3);
+  EXPECT_GE(piles.size(), 2u);  // more than one pile, so both workers had work
 }
 
 }  // namespace

@@ -2,6 +2,9 @@
 // configurations.
 #include "core/arm_kinematics.h"
 
+#include <thread>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "core/random.h"
@@ -61,6 +64,40 @@ TEST(ArmKinematics, SolveReachesPosesOfRandomConfigurations) {
   // without a seed, the rest pose and its variants find most of them (a 6-DOF arm has up to
   // eight solutions; some lie outside what those seeds reach: 174 of these 200 are found)
   EXPECT_GE(solved, kTrials * 8 / 10) << solved;
+}
+
+// KDL's joints cache their last pose in mutable members: solvers sharing one chain across
+// threads race. Solve from four threads at once must answer exactly as it does alone.
+TEST(ArmKinematics, SolveFromSeveralThreadsAnswersAsAlone) {
+  const ArmModel model = ArmModel::HiroNxLeftArm();
+  const ArmKinematics arm(model);
+  Rng rng(23);
+  std::vector<Pose> targets;
+  for (int t = 0; t < 64; ++t) {
+    std::vector<double> q;
+    for (const ArmJoint& j : model.joints) q.push_back(UniformReal(rng, j.lower, j.upper));
+    targets.push_back(arm.Forward(q));
+  }
+  std::vector<std::optional<std::vector<double>>> alone;
+  for (const Pose& X : targets) alone.push_back(arm.Solve(X));
+  constexpr int kThreads = 4;
+  std::vector<std::vector<std::optional<std::vector<double>>>> together(kThreads);
+  std::vector<std::thread> pool;
+  for (int k = 0; k < kThreads; ++k) {
+    pool.emplace_back([&, k] {
+      for (int round = 0; round < 3; ++round) {
+        together[k].clear();
+        for (const Pose& X : targets) together[k].push_back(arm.Solve(X));
+      }
+    });
+  }
+  for (std::thread& t : pool) t.join();
+  for (int k = 0; k < kThreads; ++k) {
+    ASSERT_EQ(together[k].size(), alone.size());
+    for (size_t i = 0; i < alone.size(); ++i) {
+      EXPECT_EQ(together[k][i], alone[i]) << "thread " << k << ", target " << i;
+    }
+  }
 }
 
 TEST(ArmKinematics, TopDownOverTheBinIsReachableAndFarAwayIsNot) {
