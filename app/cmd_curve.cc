@@ -123,7 +123,7 @@ void RunCurve(const CurveOptions& o) {
             << test.size() << " held out (" << test_pos << " success), training sets drawn from "
             << pool.size() << "; mean of " << o.repeats << " draws (seed " << o.seed << ")\n"
             << "precision = success among the held-out picks predicted to succeed; accuracy over "
-               "all held-out picks\n\n";
+               "all held-out picks;\n[lo–hi] = Wilson 95 % interval of one draw's counts\n\n";
   std::cout << "| training trials |";
   for (const Column& c : columns) std::cout << " " << c.name << " precision | accuracy |";
   std::cout << "\n| --- |";
@@ -143,8 +143,10 @@ void RunCurve(const CurveOptions& o) {
     if (static_cast<size_t>(size) > pool.size()) break;
     std::cout << "| " << size << " |";
     for (const Column& c : columns) {
-      double precision = 0, accuracy = 0;
-      int n_precision = 0, n = 0;
+      // counts summed over the repeats; each repeat predicts the same held-out picks, so the
+      // intervals are those of one repeat's counts (the means), not of their sum
+      long tp = 0, predicted = 0, correct = 0, judged = 0;
+      int n = 0;
       const core::Dataset test_set = dataset(test, c);
       for (int r = 0; r < o.repeats; ++r) {
         std::vector<size_t> draw = pool;
@@ -158,35 +160,29 @@ void RunCurve(const CurveOptions& o) {
         params.seed = draw_rng();
         const TrainedModel m = TrainAndValidate(train, params, 0);
         const core::ConfusionMatrix cm = core::Evaluate(*m.model, test_set);
-        accuracy += cm.Accuracy().value_or(0);
+        tp += cm.succeeded_identified_success;
+        predicted += cm.succeeded_identified_success + cm.failed_identified_success;
+        correct += cm.succeeded_identified_success + cm.failed_identified_failure;
+        judged += cm.total();
         ++n;
-        if (const auto p = cm.PrecisionOfPredictedSuccess()) {
-          precision += *p;
-          ++n_precision;
-        }
       }
+      auto mean_rate = [&](long k, long total) {
+        const int mk = static_cast<int>(std::lround(double(k) / n));
+        const int mt = static_cast<int>(std::lround(double(total) / n));
+        return RateText(std::min(mk, mt), mt);
+      };
       std::ostringstream cell;
-      cell << std::fixed << std::setprecision(1);
       const size_t k = static_cast<size_t>(&c - columns.data());
-      if (n_precision > 0) {
+      if (n > 0 && predicted > 0) {
         series[2 * k].x.push_back(size);
-        series[2 * k].y.push_back(100 * precision / n_precision);
+        series[2 * k].y.push_back(100.0 * tp / predicted);
       }
       if (n > 0) {
         series[2 * k + 1].x.push_back(size);
-        series[2 * k + 1].y.push_back(100 * accuracy / n);
+        series[2 * k + 1].y.push_back(100.0 * correct / judged);
       }
-      if (n_precision > 0) {
-        cell << 100 * precision / n_precision << " %";
-      } else {
-        cell << "n/a";
-      }
-      cell << " | ";
-      if (n > 0) {
-        cell << 100 * accuracy / n << " %";
-      } else {
-        cell << "n/a";
-      }
+      cell << (n > 0 && predicted > 0 ? mean_rate(tp, predicted) : "n/a") << " | "
+           << (n > 0 ? mean_rate(correct, judged) : "n/a");
       std::cout << " " << cell.str() << " |";
     }
     std::cout << "\n" << std::flush;

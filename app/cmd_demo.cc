@@ -104,9 +104,7 @@ void RunDemo(const DemoOptions& o) {
               << " (" << sp << " success, " << sn << " failure)\n";
   }
   std::cout << "picking success rate in training mode (stability index only): "
-            << Percent(train.rows.empty() ? std::nullopt
-                                          : std::optional<double>(double(tp) / train.rows.size()))
-            << "\n";
+            << RateText(tp, static_cast<int>(train.rows.size())) << "\n";
   auto write = [](const fs::path& p, const std::string& text) {
     if (auto r = storage::WriteTextFileAtomic(p, text); !r) throw std::runtime_error(r.error());
   };

@@ -1,4 +1,5 @@
 // binpick train / evaluate: the discriminators on a store's labelled trials or on a feature CSV.
+#include <cmath>
 #include <iostream>
 #include <memory>
 #include <set>
@@ -52,7 +53,22 @@ struct TrainOptions {
   std::string out;
   int cv = 5;
   TrainingParams params;
+  std::optional<double> target_precision;
 };
+
+// The decision threshold and what it does in cross-validation, as a line.
+std::string OperatingPointLine(const TrainedModel& t) {
+  std::ostringstream s;
+  s << "decision threshold " << t.model->threshold();
+  if (t.cv) {
+    const core::ConfusionMatrix& cm = t.cv->pooled;
+    const int tp = cm.succeeded_identified_success, fp = cm.failed_identified_success;
+    s << ": cross-validated precision " << RateText(tp, tp + fp)
+      << " picks predicted to succeed; lets through " << RateText(tp + fp, cm.total());
+  }
+  if (t.target_precision) s << " (set for precision " << *t.target_precision << ")";
+  return s.str();
+}
 
 std::string ParamsJson(core::ModelKind kind, const TrainingParams& p) {
   nlohmann::ordered_json j;
@@ -74,12 +90,17 @@ std::string ParamsJson(core::ModelKind kind, const TrainingParams& p) {
 
 void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
   auto store = OpenStore(o.store);
-  const StoredTraining t = TrainIntoStore(*store, kind, o.params, o.cv);
+  const PreparedTraining prepared = PrepareTraining(*store, kind);
+  TrainedModel trained = TrainAndValidate(prepared.data, o.params, o.cv);
+  // a target no threshold reaches fails here, before anything is written
+  if (o.target_precision) SetOperatingPoint(trained, prepared.data, *o.target_precision);
+  const StoredTraining t = KeepTraining(*store, prepared, o.params, std::move(trained));
   const auto [pos, neg] = t.data_counts;
   std::cout << "trained " << core::ModelKindName(kind) << " model " << t.model_id << " on "
             << pos + neg << " labelled trials (" << pos << " success, " << neg << " failure) of "
             << o.store << "\n";
   std::cout << "  " << DescribeModel(*t.trained.model) << "\n";
+  std::cout << "  " << OperatingPointLine(t.trained) << "\n";
   std::cout << "  training set digest " << t.digest << "\n";
   if (t.trained.cv) {
     std::cout << "  " << t.trained.cv->folds << "-fold cross-validation (seed " << o.params.seed
@@ -92,13 +113,15 @@ void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
 void RunTrainCsv(const TrainOptions& o, core::ModelKind kind) {
   const storage::FeatureTable table = LoadTable(o.data);
   const core::Dataset data = core::MakeDataset(kind, table.layout, table.rows, table.labels);
-  const TrainedModel trained = TrainAndValidate(data, o.params, o.cv);
+  TrainedModel trained = TrainAndValidate(data, o.params, o.cv);
+  if (o.target_precision) SetOperatingPoint(trained, data, *o.target_precision);
   auto written = storage::WriteFileAtomic(o.out, trained.model->Serialize());
   if (!written) throw std::runtime_error(written.error());
   const auto [pos, neg] = data.ClassCounts();
   std::cout << "trained " << core::ModelKindName(kind) << " on " << data.size() << " samples ("
             << pos << " success, " << neg << " failure) from " << o.data << "\n";
   std::cout << "  " << DescribeModel(*trained.model) << "\n";
+  std::cout << "  " << OperatingPointLine(trained) << "\n";
   std::cout << "  training set:\n" << FormatConfusion(trained.training, "    ");
   if (trained.cv) {
     std::cout << "  " << trained.cv->folds << "-fold cross-validation (seed " << o.params.seed
@@ -137,13 +160,17 @@ void PrintEvaluation(const EvaluateOptions& o, const std::string& model_name,
                      const core::Dataset& data) {
   const core::ConfusionMatrix cm = core::Evaluate(model, data);
   std::optional<core::CrossValidationResult> cv;
-  if (o.cv > 0) cv = core::CrossValidate(data, o.cv, o.seed, TrainerLike(model));
+  if (o.cv > 0) {
+    cv = core::CrossValidate(data, o.cv, o.seed, TrainerLike(model));
+    cv->pooled = core::ConfusionAt(*cv, data.y, model.threshold());  // at the model's threshold
+  }
   if (o.json) {
     nlohmann::ordered_json j;
     j["model"] = model_name;
     j["kind"] = core::ModelKindName(model.kind());
     j["data"] = data_name;
     j["samples"] = data.size();
+    j["threshold"] = model.threshold();
     j["confusion"] = nlohmann::json::parse(ConfusionJson(cm));
     if (cv) {
       j["cross_validation"] = {{"folds", cv->folds},
@@ -155,7 +182,9 @@ void PrintEvaluation(const EvaluateOptions& o, const std::string& model_name,
   }
   std::cout << core::ModelKindName(model.kind()) << " model " << model_name << " on " << data_name
             << " (" << data.size() << " samples)\n";
-  std::cout << "  " << DescribeModel(model) << "\n" << FormatConfusion(cm, "  ");
+  std::cout << "  " << DescribeModel(model) << ", decision threshold " << model.threshold()
+            << "\n"
+            << FormatConfusion(cm, "  ");
   if (cv) {
     std::cout << "  " << cv->folds
               << "-fold cross-validation with the model's hyper-parameters (seed " << o.seed
@@ -253,7 +282,10 @@ StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepa
     cv["folds"] = out.trained.cv->folds;
     cv["seed"] = params.seed;
     cv["confusion"] = nlohmann::json::parse(ConfusionJson(out.trained.cv->pooled));
+    cv["pr_curve"] = nlohmann::json::parse(CurveJson(out.trained.curve));
   }
+  cv["threshold"] = out.trained.model->threshold();
+  if (out.trained.target_precision) cv["target_precision"] = *out.trained.target_precision;
   cv["training_confusion"] = nlohmann::json::parse(ConfusionJson(out.trained.training));
   storage::ModelRecord record;
   record.kind = prepared.kind;
@@ -318,6 +350,13 @@ void RegisterLearnCommands(CLI::App& app) {
       ->add_option("--min-samples-split", t->params.forest.min_samples_split,
                    "RF: smallest node that may split")
       ->capture_default_str();
+  train
+      ->add_option("--target-precision", t->target_precision,
+                   "Set the decision threshold to the one that lets the most picks through while "
+                   "reaching this precision (success among picks predicted to succeed) in "
+                   "cross-validation, among thresholds that let at least 20 picks through; in "
+                   "(0, 1]")
+      ->check(CLI::Range(std::nextafter(0.0, 1.0), 1.0));
   train->callback([t] { RunTrain(*t); });
 
   auto e = std::make_shared<EvaluateOptions>();

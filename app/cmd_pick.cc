@@ -1,6 +1,8 @@
 // binpick collect / pick / experiment: the live picking pipeline on the simulated cell, every
 // trial into a store (paper III and VI).
 #include <iostream>
+#include <limits>
+#include <sstream>
 #include <memory>
 
 #include "app/cell_run.h"
@@ -47,7 +49,10 @@ void RunPick(const RunOptions& o) {
   mode.stop_on_predicted_failure = o.stop_on_predicted_failure;
   mode.fresh_pile = o.fresh_pile;
   const Tally t = crew.Run(mode, o.trials, false, "pick");
-  PrintTally(t, "pick with model " + std::to_string(o.model) + " into " + o.store);
+  std::ostringstream what;
+  what << "pick with model " << o.model << " (" << core::ModelKindName(model->kind())
+       << ", decision threshold " << model->threshold() << ") into " << o.store;
+  PrintTally(t, what.str());
   std::cout << "  predictions of the executed grasps against their outcomes:\n"
             << FormatConfusion(t.confusion, "    ");
 }
@@ -57,16 +62,26 @@ struct ExperimentOptions {
   std::string part = "l_bracket";
   uint64_t seed = 1;
   int baseline = 20, svm_train = 50, rf_train = 98, test = 50;
+  int scale = 1;
   std::string perception = "cloud";
   int workers = DefaultWorkers();
 };
 
-void RunExperiment(const ExperimentOptions& o) {
+void RunExperiment(ExperimentOptions o) {
+  for (int* phase : {&o.baseline, &o.svm_train, &o.rf_train, &o.test}) {
+    if (*phase > std::numeric_limits<int>::max() / o.scale) {
+      throw std::invalid_argument("--scale " + std::to_string(o.scale) + " makes a phase of " +
+                                  std::to_string(*phase) + " picks too large");
+    }
+    *phase *= o.scale;
+  }
   PickCrew crew(o.part, o.perception, o.workers);
   auto store = OpenOrCreateStore(o.store);
   crew.Begin(*store, o.seed);
   std::cout << "binpick experiment: paper VI on the simulated cell (" << o.part << ", seed "
-            << o.seed << "); counts are executed picks\n";
+            << o.seed << "); counts are executed picks";
+  if (o.scale > 1) std::cout << ", every phase " << o.scale << " times the paper's size";
+  std::cout << "\n";
   // Ctrl-C ends the phase after its current trial, and the experiment with it
   auto stopped = [&](const Tally& t, const std::string& phase) {
     if (t.interrupted) {
@@ -89,6 +104,7 @@ void RunExperiment(const ExperimentOptions& o) {
   params.seed = o.seed;
   const char* names[2] = {"I (linear SVM)", "II (random forest)"};
   int table = 0;
+  std::vector<std::pair<std::string, Tally>> tests;
   for (const auto& [kind, set] : {std::pair{core::ModelKind::kLinearSvm, &svm_set},
                                   std::pair{core::ModelKind::kRandomForest, &rf_set}}) {
     const StoredTraining trained = TrainIntoStore(*store, kind, params, 5, set->executed_ids);
@@ -107,12 +123,17 @@ void RunExperiment(const ExperimentOptions& o) {
     std::cout << "Table " << names[table++] << ": picking experiment, success/failure identified "
               << "by the model\n"
               << FormatConfusion(test.confusion, "  ");
+    tests.emplace_back(std::string(core::ModelKindName(kind)), test);
   }
-  std::cout << "\nbaseline success rate without discriminator: "
-            << Percent(baseline.executed > 0
-                           ? std::optional<double>(double(baseline.successes) / baseline.executed)
-                           : std::nullopt)
-            << " (" << baseline.successes << " of " << baseline.executed << ")\n";
+  std::cout << "\npicking success (Wilson 95 % intervals; the difference by the two-proportion "
+               "z-test):\n  baseline without discriminator: "
+            << RateText(baseline.successes, baseline.executed) << "\n";
+  for (const auto& [name, test] : tests) {
+    std::cout << "  with the " << name << ": " << RateText(test.successes, test.executed) << ", "
+              << DifferenceText(test.successes, test.executed, baseline.successes,
+                                baseline.executed)
+              << " against the baseline\n";
+  }
 }
 
 constexpr const char* kWorkersHelp =
@@ -218,6 +239,10 @@ void RegisterPickCommands(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   experiment->add_option("--test", e->test, "Test picks per model")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  experiment->add_option("--scale", e->scale,
+                         "Multiply every phase's size (baseline, both training sets, test picks)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   experiment->callback([e] { RunExperiment(*e); });

@@ -609,9 +609,20 @@ void RunHistory(const std::string& path, int64_t id, bool json) {
 
 // --- models ----------------------------------------------------------------------------------
 
+// The share of cross-validated picks predicted to succeed at the model's threshold.
+std::string LetThrough(const nlohmann::json& cv) {
+  if (!cv.contains("confusion")) return "n/a";
+  const auto& c = cv["confusion"];
+  const int predicted = c["succeeded_identified_success"].get<int>() +
+                        c["failed_identified_success"].get<int>();
+  const int total = predicted + c["succeeded_identified_failure"].get<int>() +
+                    c["failed_identified_failure"].get<int>();
+  return Percent(total > 0 ? std::optional<double>(double(predicted) / total) : std::nullopt);
+}
+
 void RunModels(const std::string& path, bool json) {
   auto store = OpenStore(path);
-  const auto models = store->ListModels();
+  const auto models = store->ListModels(true);
   if (json) {
     nlohmann::ordered_json j = nlohmann::json::array();
     for (const auto& m : models) {
@@ -620,6 +631,7 @@ void RunModels(const std::string& path, bool json) {
                    {"created_at", m.created_at},
                    {"training_size", m.training_size},
                    {"training_digest", m.training_digest},
+                   {"threshold", core::DeserializeModel(m.bytes)->threshold()},
                    {"params", nlohmann::json::parse(m.params_json)},
                    {"cross_validation", nlohmann::json::parse(m.cv_json)}});
     }
@@ -628,8 +640,8 @@ void RunModels(const std::string& path, bool json) {
   }
   std::cout << std::left << std::setw(5) << "id" << std::setw(6) << "kind" << std::setw(26)
             << "created" << std::setw(9) << "trials" << std::setw(18) << "digest" << std::setw(12)
-            << "cv acc."
-            << "cv stop-on-failure\n";
+            << "threshold" << std::setw(12) << "cv acc." << std::setw(20) << "cv stop-on-failure"
+            << "cv let through\n";
   for (const auto& m : models) {
     const auto cv = nlohmann::json::parse(m.cv_json);
     auto rate = [&cv](const char* key) -> std::optional<double> {
@@ -638,8 +650,10 @@ void RunModels(const std::string& path, bool json) {
     };
     std::cout << std::setw(5) << m.id << std::setw(6) << core::ModelKindName(m.kind)
               << std::setw(26) << m.created_at << std::setw(9) << m.training_size << std::setw(18)
-              << m.training_digest.substr(0, 16) << std::setw(12) << Percent(rate("accuracy"))
-              << Percent(rate("precision_of_predicted_success")) << "\n";
+              << m.training_digest.substr(0, 16) << std::setw(12)
+              << core::DeserializeModel(m.bytes)->threshold() << std::setw(12)
+              << Percent(rate("accuracy")) << std::setw(20)
+              << Percent(rate("precision_of_predicted_success")) << LetThrough(cv) << "\n";
   }
 }
 

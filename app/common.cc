@@ -44,20 +44,37 @@ std::string Percent(std::optional<double> v) {
   return s.str();
 }
 
+std::string RateText(int k, int n) {
+  std::ostringstream s;
+  if (n == 0) return "n/a of 0";
+  const core::RateInterval ci = core::WilsonInterval(k, n);
+  s << std::fixed << std::setprecision(1) << 100.0 * k / n << " % [" << 100 * ci.lo << "–"
+    << 100 * ci.hi << "] of " << n;
+  return s.str();
+}
+
+std::string DifferenceText(int k1, int n1, int k2, int n2) {
+  const core::ProportionComparison c = core::CompareProportions(k1, n1, k2, n2);
+  std::ostringstream s;
+  s << std::showpos << std::fixed << std::setprecision(1) << 100 * c.difference
+    << std::noshowpos << " points, p = " << std::setprecision(c.p_value < 0.001 ? 4 : 3)
+    << c.p_value;
+  return s.str();
+}
+
 std::string FormatConfusion(const core::ConfusionMatrix& cm, const std::string& in) {
+  const int tp = cm.succeeded_identified_success, fn = cm.succeeded_identified_failure,
+            fp = cm.failed_identified_success, tn = cm.failed_identified_failure;
+  const int n = cm.total();
   std::ostringstream s;
   s << in << "                    identified as success   identified as failure\n";
-  s << in << "picking succeeded   " << std::setw(21) << cm.succeeded_identified_success << "   "
-    << std::setw(21) << cm.succeeded_identified_failure << "\n";
-  s << in << "picking failed      " << std::setw(21) << cm.failed_identified_success << "   "
-    << std::setw(21) << cm.failed_identified_failure << "\n";
-  s << in << "success rate when stopping on predicted failure: "
-    << Percent(cm.PrecisionOfPredictedSuccess()) << "\n";
-  s << in << "rate of predicting successful cases: " << Percent(cm.RateOfPredictingSuccess())
-    << "\n";
-  s << in << "accuracy: " << Percent(cm.Accuracy())
-    << "   picking success rate: " << Percent(cm.SuccessRate()) << "   trials: " << cm.total()
-    << "\n";
+  s << in << "picking succeeded   " << std::setw(21) << tp << "   " << std::setw(21) << fn << "\n";
+  s << in << "picking failed      " << std::setw(21) << fp << "   " << std::setw(21) << tn << "\n";
+  s << in << "success rate when stopping on predicted failure: " << RateText(tp, tp + fp) << "\n";
+  s << in << "rate of predicting successful cases: " << RateText(tp, n) << "\n";
+  s << in << "accuracy: " << RateText(tp + tn, n) << "   picking success rate: "
+    << RateText(tp + fn, n) << "\n";
+  s << in << "(rates with their Wilson 95 % intervals)\n";
   return s.str();
 }
 
@@ -98,6 +115,15 @@ std::string ConfusionJson(const core::ConfusionMatrix& cm) {
   j["rate_of_predicting_success"] = opt(cm.RateOfPredictingSuccess());
   j["accuracy"] = opt(cm.Accuracy());
   j["success_rate"] = opt(cm.SuccessRate());
+  auto ci = [](int k, int n) {
+    const core::RateInterval i = core::WilsonInterval(k, n);
+    return nlohmann::json::array({i.lo, i.hi});
+  };
+  const int tp = cm.succeeded_identified_success, n = cm.total();
+  j["precision_ci95"] = ci(tp, tp + cm.failed_identified_success);
+  j["rate_of_predicting_success_ci95"] = ci(tp, n);
+  j["accuracy_ci95"] = ci(tp + cm.failed_identified_failure, n);
+  j["success_rate_ci95"] = ci(tp + cm.succeeded_identified_failure, n);
   return j.dump();
 }
 

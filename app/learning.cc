@@ -1,7 +1,11 @@
 #include "app/learning.h"
 
 #include <algorithm>
+#include <iomanip>
 #include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
 
 namespace binpick::app {
 
@@ -52,8 +56,89 @@ TrainedModel TrainAndValidate(const core::Dataset& data, const TrainingParams& p
     out.cv = core::CrossValidate(data, folds, params.seed, trainer, [&](int done) {
       if (progress) progress(1 + done, total);
     });
+    out.curve = core::PrecisionRecallCurve(*out.cv, data.y);
   }
   return out;
+}
+
+void SetOperatingPoint(TrainedModel& trained, const core::Dataset& data, double target) {
+  if (!(target > 0 && target <= 1)) {
+    throw std::invalid_argument("--target-precision " + std::to_string(target) +
+                                ": must be in (0, 1]");
+  }
+  if (!trained.cv) {
+    throw std::invalid_argument(
+        "--target-precision needs cross-validation (--cv 2 or more) to choose a threshold on");
+  }
+  const std::optional<core::OperatingPoint> point =
+      core::PointForPrecision(trained.curve, target, kMinOperatingPointSupport);
+  if (!point) {
+    double best = 0;
+    int at = 0;
+    for (const core::OperatingPoint& p : trained.curve) {
+      if (p.predicted_success < kMinOperatingPointSupport) continue;
+      if (p.precision().value_or(0) > best) best = *p.precision(), at = p.predicted_success;
+    }
+    std::ostringstream s;
+    s << "no decision threshold reaches precision " << target << " in " << trained.cv->folds
+      << "-fold cross-validation with at least " << kMinOperatingPointSupport
+      << " picks predicted to succeed";
+    if (at > 0) {
+      s << ": the highest is " << std::fixed << std::setprecision(1) << 100 * best << " % (" << at
+        << " of " << data.size() << " picks predicted to succeed)";
+    }
+    throw std::runtime_error(s.str());
+  }
+  trained.model = trained.model->WithThreshold(point->threshold);
+  trained.training = core::Evaluate(*trained.model, data);
+  trained.cv->pooled = core::ConfusionAt(*trained.cv, data.y, point->threshold);
+  trained.target_precision = target;
+}
+
+std::string CurveJson(const std::vector<core::OperatingPoint>& curve) {
+  nlohmann::ordered_json j;
+  j["threshold"] = nlohmann::json::array();
+  j["lowest_score"] = nlohmann::json::array();
+  j["predicted"] = nlohmann::json::array();
+  j["true_positives"] = nlohmann::json::array();
+  for (const core::OperatingPoint& p : curve) {
+    j["threshold"].push_back(p.threshold);
+    j["lowest_score"].push_back(p.lowest_score);
+    j["predicted"].push_back(p.predicted_success);
+    j["true_positives"].push_back(p.true_positives);
+  }
+  j["total"] = curve.empty() ? 0 : curve.front().total;
+  j["positives"] = curve.empty() ? 0 : curve.front().positives;
+  return j.dump();
+}
+
+std::vector<core::OperatingPoint> StoredCurve(const std::string& cv_json) {
+  const auto cv = nlohmann::json::parse(cv_json.empty() ? "{}" : cv_json);
+  std::vector<core::OperatingPoint> curve;
+  if (!cv.contains("pr_curve")) return curve;
+  const auto& c = cv["pr_curve"];
+  for (size_t k = 0; k < c["threshold"].size(); ++k) {
+    core::OperatingPoint p;
+    p.threshold = c["threshold"][k].get<double>();
+    p.lowest_score = c["lowest_score"][k].get<double>();
+    p.predicted_success = c["predicted"][k].get<int>();
+    p.true_positives = c["true_positives"][k].get<int>();
+    p.total = c["total"].get<int>();
+    p.positives = c["positives"].get<int>();
+    curve.push_back(p);
+  }
+  return curve;
+}
+
+std::optional<core::OperatingPoint> PointAt(const std::vector<core::OperatingPoint>& curve,
+                                            double threshold) {
+  // scores fall along the curve: the last point whose lowest score reaches the threshold
+  std::optional<core::OperatingPoint> at;
+  for (const core::OperatingPoint& p : curve) {
+    if (p.lowest_score < threshold) break;
+    at = p;
+  }
+  return at;
 }
 
 std::string DescribeModel(const core::Discriminator& model) {

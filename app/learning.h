@@ -6,6 +6,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/evaluation.h"
 #include "core/linear_svm.h"
@@ -20,11 +21,14 @@ struct TrainingParams {
   uint64_t seed = 1;
 };
 
-/// A model with its training-set and cross-validation confusion matrices.
+/// A model with its training-set and cross-validation confusion matrices (both at the
+/// model's decision threshold) and its cross-validated precision–recall curve.
 struct TrainedModel {
   std::unique_ptr<core::Discriminator> model;
   core::ConfusionMatrix training;
   std::optional<core::CrossValidationResult> cv;
+  std::vector<core::OperatingPoint> curve;  ///< of the out-of-fold scores; empty without cv
+  std::optional<double> target_precision;   ///< what the threshold was set for, if it was
 };
 
 /// A trainer for `kind` with `params` (the forest's seed is params.seed).
@@ -38,6 +42,26 @@ int ModelsToTrain(const core::Dataset& data, int cv_folds);
 /// thread with (models trained, ModelsToTrain) after each model.
 TrainedModel TrainAndValidate(const core::Dataset& data, const TrainingParams& params,
                               int cv_folds, const std::function<void(int, int)>& progress = {});
+/// Picks predicted to succeed a cross-validated operating point must rest on to set a threshold
+/// by: 20 of 20 succeeding is a Wilson 95 % interval of [83.9, 100] %; fewer say too little.
+inline constexpr int kMinOperatingPointSupport = 20;
+/// Sets the model's decision threshold to the cross-validated operating point with precision
+/// >= `target` that lets the most picks through (core::PointForPrecision, with at least
+/// kMinOperatingPointSupport picks predicted to succeed), and both confusion matrices to that
+/// threshold's. `data` is the set the model was trained on.
+/// @throws std::invalid_argument without cross-validation or for a target outside (0, 1];
+///   std::runtime_error, naming the highest precision reached, when no threshold reaches it.
+void SetOperatingPoint(TrainedModel& trained, const core::Dataset& data, double target);
+/// The curve as JSON: {"threshold": [...], "lowest_score": [...], "predicted": [...],
+/// "true_positives": [...], "total": n, "positives": p}.
+std::string CurveJson(const std::vector<core::OperatingPoint>& curve);
+/// The curve a stored model's cv_json holds ("pr_curve"); empty when it has none.
+/// @throws nlohmann::json::exception for text that is not JSON.
+std::vector<core::OperatingPoint> StoredCurve(const std::string& cv_json);
+/// The operating point `threshold` makes on `curve`: the point that lets through exactly the
+/// scores at or above it; nullopt when it lets none through.
+std::optional<core::OperatingPoint> PointAt(const std::vector<core::OperatingPoint>& curve,
+                                            double threshold);
 /// One line: kind and hyper-parameters (and the SVM's boundary).
 std::string DescribeModel(const core::Discriminator& model);
 

@@ -262,10 +262,7 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const std:
 
 void PrintTally(const Tally& t, const std::string& what) {
   std::cout << what << ": " << t.trials << " trials, " << t.executed << " picks executed, "
-            << t.successes << " succeeded ("
-            << Percent(t.executed > 0 ? std::optional<double>(double(t.successes) / t.executed)
-                                      : std::nullopt)
-            << "), " << t.nothing << " found nothing to pick, " << t.skipped << " skipped; "
+            << t.successes << " succeeded (" << RateText(t.successes, t.executed) << "), " << t.nothing << " found nothing to pick, " << t.skipped << " skipped; "
             << std::fixed << std::setprecision(1) << t.seconds << " s (" << std::setprecision(0)
             << (t.seconds > 0 ? 3600 * t.trials / t.seconds : 0) << " trials/hour)\n";
   std::cout << "  median per trial: " << Median(t.accepted_poses) << " accepted poses, "

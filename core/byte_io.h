@@ -49,8 +49,10 @@ class ByteReader {
   std::size_t offset_ = 0;
 };
 
-/// Wraps a payload in the model envelope (magic, version, kind, length, CRC-32).
-std::vector<uint8_t> WrapModel(ModelKind kind, const std::vector<uint8_t>& payload);
+/// Wraps a payload in the model envelope (magic, version, kind, decision threshold, length,
+/// CRC-32).
+std::vector<uint8_t> WrapModel(ModelKind kind, double threshold,
+                               const std::vector<uint8_t>& payload);
 
 void PutLayout(ByteWriter& w, const FeatureLayout& layout);
 FeatureLayout GetLayout(ByteReader& r);

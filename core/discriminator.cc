@@ -15,8 +15,9 @@ namespace binpick::core {
 
 namespace {
 constexpr char kMagic[8] = {'B', 'P', 'M', 'O', 'D', 'E', 'L', '\0'};
-constexpr uint32_t kFormatVersion = 1;
-constexpr std::size_t kHeaderBytes = 8 + 4 + 4 + 8;
+// version 1 had no threshold (each kind's default); version 2 stores it after the kind
+constexpr uint32_t kFormatVersion = 2;
+std::size_t HeaderBytes(uint32_t version) { return 8 + 4 + 4 + (version >= 2 ? 8 : 0) + 8; }
 
 uint32_t Crc32(std::span<const uint8_t> bytes) {
   return static_cast<uint32_t>(
@@ -120,6 +121,15 @@ Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
   return d;
 }
 
+double DefaultThreshold(ModelKind kind) { return kind == ModelKind::kRandomForest ? 0.5 : 0.0; }
+
+std::unique_ptr<Discriminator> Discriminator::WithThreshold(double t) const {
+  BINPICK_THROW_UNLESS(std::isfinite(t), "decision threshold " << t << " is not finite");
+  std::unique_ptr<Discriminator> copy = DeserializeModel(Serialize());
+  copy->threshold_ = t;
+  return copy;
+}
+
 Prediction Discriminator::Predict(const SweptVolumeFeatures& f) const {
   if (kind() == ModelKind::kRandomForest) {
     BINPICK_THROW_UNLESS(static_cast<int>(f.histogram.size()) == input_dim(),
@@ -131,11 +141,13 @@ Prediction Discriminator::Predict(const SweptVolumeFeatures& f) const {
 
 namespace internal {
 
-std::vector<uint8_t> WrapModel(ModelKind kind, const std::vector<uint8_t>& payload) {
+std::vector<uint8_t> WrapModel(ModelKind kind, double threshold,
+                               const std::vector<uint8_t>& payload) {
   ByteWriter w;
   w.PutBytes({reinterpret_cast<const uint8_t*>(kMagic), sizeof(kMagic)});
   w.Put<uint32_t>(kFormatVersion);
   w.Put<uint32_t>(static_cast<uint32_t>(kind));
+  w.Put<double>(threshold);
   w.Put<uint64_t>(payload.size());
   w.PutBytes(payload);
   w.Put<uint32_t>(Crc32(w.bytes()));
@@ -170,32 +182,45 @@ std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes) 
   }
   internal::ByteReader r(bytes.subspan(sizeof(kMagic)));
   const uint32_t version = r.Get<uint32_t>("format version");
-  if (version != kFormatVersion) {
+  if (version != 1 && version != kFormatVersion) {
     throw ModelFormatError("model format version " + std::to_string(version) +
-                           " is not supported (this binpick reads version " +
+                           " is not supported (this binpick reads versions 1 and " +
                            std::to_string(kFormatVersion) + ")");
   }
   const uint32_t kind = r.Get<uint32_t>("model kind");
+  // version 1 had none: each kind's default
+  const double threshold = version >= 2 ? r.Get<double>("decision threshold")
+                                        : DefaultThreshold(static_cast<ModelKind>(kind));
   const uint64_t length = r.Get<uint64_t>("payload length");
-  if (bytes.size() < kHeaderBytes + 4 || length != bytes.size() - kHeaderBytes - 4) {
+  const std::size_t header = HeaderBytes(version);
+  if (bytes.size() < header + 4 || length != bytes.size() - header - 4) {
     throw ModelFormatError(
         "model is truncated or has trailing bytes: header says " + std::to_string(length) +
         " payload bytes, file holds " +
-        std::to_string(bytes.size() < kHeaderBytes + 4 ? 0 : bytes.size() - kHeaderBytes - 4));
+        std::to_string(bytes.size() < header + 4 ? 0 : bytes.size() - header - 4));
   }
   uint32_t stored_crc = 0;
   std::memcpy(&stored_crc, bytes.data() + bytes.size() - 4, 4);
   if (Crc32(bytes.first(bytes.size() - 4)) != stored_crc) {
     throw ModelFormatError("model checksum mismatch: the bytes are corrupted");
   }
-  const auto payload = bytes.subspan(kHeaderBytes, length);
+  if (!std::isfinite(threshold)) {
+    throw ModelFormatError("model's decision threshold is not finite");
+  }
+  const auto payload = bytes.subspan(header, length);
+  std::unique_ptr<Discriminator> model;
   switch (static_cast<ModelKind>(kind)) {
     case ModelKind::kLinearSvm:
-      return LinearSvm::FromPayload(payload);
+      model = LinearSvm::FromPayload(payload);
+      break;
     case ModelKind::kRandomForest:
-      return RandomForest::FromPayload(payload);
+      model = RandomForest::FromPayload(payload);
+      break;
+    default:
+      throw ModelFormatError("unknown model kind " + std::to_string(kind));
   }
-  throw ModelFormatError("unknown model kind " + std::to_string(kind));
+  model->threshold_ = threshold;
+  return model;
 }
 
 }  // namespace binpick::core

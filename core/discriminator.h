@@ -78,11 +78,15 @@ Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
 
 /// A discriminator's verdict on one grasp.
 struct Prediction {
-  bool success = false;  ///< predicted to succeed
-  /// SVM: the signed decision value (> 0 predicts success); RF: the mean over trees of the
-  /// leaf success fraction, in [0, 1] (>= 0.5 predicts success).
+  bool success = false;  ///< predicted to succeed: score >= the model's decision threshold
+  /// SVM: the signed decision value; RF: the mean over trees of the leaf success fraction, in
+  /// [0, 1]. Higher is likelier to succeed.
   double score = 0;
 };
+
+/// The decision threshold of a model of `kind` not set otherwise: 0 for the SVM (its
+/// hyperplane), 0.5 for the forest (its majority vote).
+double DefaultThreshold(ModelKind kind);
 
 /// A trained, constant discriminator.
 class Discriminator {
@@ -101,6 +105,21 @@ class Discriminator {
   /// Predicts from swept-volume features. @throws std::invalid_argument if the histogram's
   ///   size does not match the model's layout.
   Prediction Predict(const SweptVolumeFeatures& f) const;
+
+  /// The decision threshold on the score: success is predicted iff score >= threshold.
+  double threshold() const { return threshold_; }
+  /// This model with decision threshold `t` (an operating point; see
+  /// core::PrecisionRecallCurve). @throws std::invalid_argument for a non-finite t.
+  std::unique_ptr<Discriminator> WithThreshold(double t) const;
+
+ protected:
+  explicit Discriminator(double threshold) : threshold_(threshold) {}
+  /// The verdict of `score` at this model's threshold.
+  Prediction Verdict(double score) const { return {score >= threshold_, score}; }
+
+ private:
+  friend std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes);
+  double threshold_;
 };
 
 /// A model's bytes could not be read: truncated, corrupted, of another version, or not a model.

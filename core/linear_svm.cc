@@ -35,7 +35,8 @@ void SvmParams::Validate() const {
 
 LinearSvm::LinearSvm(FeatureLayout layout, SvmParams params, Eigen::VectorXd mean,
                      Eigen::VectorXd scale, Eigen::VectorXd w, double b)
-    : layout_(layout),
+    : Discriminator(DefaultThreshold(ModelKind::kLinearSvm)),
+      layout_(layout),
       params_(params),
       mean_(std::move(mean)),
       scale_(std::move(scale)),
@@ -54,7 +55,7 @@ Prediction LinearSvm::PredictVector(const Eigen::VectorXd& x) const {
                        "SVM expects " << w_.size() << " features, got " << x.size());
   BINPICK_THROW_UNLESS(x.allFinite(), "SVM input has a non-finite value: " << x.transpose());
   const double score = w_.dot(((x - mean_).array() / scale_.array()).matrix()) + b_;
-  return {score > 0, score};
+  return Verdict(score);
 }
 
 std::pair<Eigen::VectorXd, double> LinearSvm::RawHyperplane() const {
@@ -74,7 +75,7 @@ std::vector<uint8_t> LinearSvm::Serialize() const {
     for (Eigen::Index i = 0; i < v->size(); ++i) w.Put((*v)[i]);
   }
   w.Put(b_);
-  return internal::WrapModel(ModelKind::kLinearSvm, w.bytes());
+  return internal::WrapModel(ModelKind::kLinearSvm, threshold(), w.bytes());
 }
 
 std::unique_ptr<LinearSvm> LinearSvm::FromPayload(std::span<const uint8_t> payload) {

@@ -25,7 +25,11 @@ void ForestParams::Validate() const {
 
 RandomForest::RandomForest(FeatureLayout layout, ForestParams params, int input_dim,
                            std::vector<std::vector<TreeNode>> trees)
-    : layout_(layout), params_(params), input_dim_(input_dim), trees_(std::move(trees)) {
+    : Discriminator(DefaultThreshold(ModelKind::kRandomForest)),
+      layout_(layout),
+      params_(params),
+      input_dim_(input_dim),
+      trees_(std::move(trees)) {
   BINPICK_THROW_UNLESS(input_dim_ > 0, "forest input dimension must be > 0, got " << input_dim_);
   BINPICK_THROW_UNLESS(!trees_.empty(), "forest has no trees");
   // every child index must point forward inside its tree, so prediction always ends at a leaf
@@ -92,7 +96,7 @@ Prediction RandomForest::PredictVector(const Eigen::VectorXd& x) const {
     for (std::size_t k = 0; k < lanes; ++k) sum += leaf_value_[at[k]];
   }
   const double p = sum / static_cast<double>(trees);
-  return {p >= 0.5, p};
+  return Verdict(p);
 }
 
 std::vector<uint8_t> RandomForest::Serialize() const {
@@ -117,7 +121,7 @@ std::vector<uint8_t> RandomForest::Serialize() const {
       w.Put(n.count);
     }
   }
-  return internal::WrapModel(ModelKind::kRandomForest, w.bytes());
+  return internal::WrapModel(ModelKind::kRandomForest, threshold(), w.bytes());
 }
 
 std::unique_ptr<RandomForest> RandomForest::FromPayload(std::span<const uint8_t> payload) {

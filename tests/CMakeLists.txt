@@ -30,6 +30,8 @@ binpick_add_test(core_tests
   core/synthetic_scenes_test.cc
   core/target_surface_test.cc
 )
+find_package(ZLIB REQUIRED)
+target_link_libraries(core_tests PRIVATE ZLIB::ZLIB)
 binpick_add_test(storage_tests
   storage/cloud_io_test.cc
   storage/formats_test.cc

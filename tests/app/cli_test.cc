@@ -5,11 +5,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <span>
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+
+#include "core/discriminator.h"
 #include "tests/app/cli_runner.h"
 #include "tests/test_dir.h"
 
@@ -54,6 +57,64 @@ TEST_F(CliTest, FailuresExitOneWithOneLine) {
   const CliRun e = Binpick("evaluate --model " + P("bad.bpm") + " --data " + P("d.csv"));
   EXPECT_EQ(e.code, 1);
   EXPECT_NE(e.err.find("bad magic"), std::string::npos);
+}
+
+// --target-precision sets the threshold to the cross-validated operating point; a target no
+// threshold reaches, one outside (0, 1] or one without cross-validation writes nothing.
+TEST_F(CliTest, TrainSetsTheOperatingPointForATargetPrecision) {
+  ASSERT_EQ(Binpick("synth --trials 300 --seed 5 --out " + P("d.csv")).code, 0);
+  for (const char* kind : {"svm", "rf"}) {
+    const std::string model = P(std::string(kind) + "-op.bpm");
+    const CliRun t = Binpick(std::string("train --kind ") + kind + " --data " + P("d.csv") +
+                             " --out " + model + " --trees 40 --cv 5 --target-precision 0.8");
+    ASSERT_EQ(t.code, 0) << t.err;
+    EXPECT_NE(t.out.find("(set for precision 0.8)"), std::string::npos) << t.out;
+    // the cross-validated precision printed at the threshold reaches the target
+    const size_t at = t.out.find("cross-validated precision ");
+    ASSERT_NE(at, std::string::npos) << t.out;
+    EXPECT_GE(std::stod(t.out.substr(at + 26)), 80.0) << t.out;
+    std::ifstream in(model, std::ios::binary);
+    const std::string bytes(std::istreambuf_iterator<char>(in), {});
+    const auto m = binpick::core::DeserializeModel(
+        std::span(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()));
+    EXPECT_NE(m->threshold(), binpick::core::DefaultThreshold(m->kind())) << kind;
+    // evaluate uses the stored threshold: fewer predicted successes than at the default
+    const CliRun e = Binpick("evaluate --json --model " + model + " --data " + P("d.csv"));
+    ASSERT_EQ(e.code, 0) << e.err;
+    const auto j = nlohmann::json::parse(e.out);
+    EXPECT_EQ(j["threshold"].get<double>(), m->threshold());
+  }
+  // every row alike but the label: every threshold lets half the failures through
+  std::ofstream flat(P("flat.csv"));
+  flat << "# binpick-features v1 bins_y=5 bins_z=5 bin_width_y=0.01 bin_width_z=0.01\n"
+       << "n,sum_h,sum_d";
+  for (int h = 0; h < 5; ++h) {
+    for (int d = 0; d < 5; ++d) flat << ",hist_h" << h << "_d" << d;
+  }
+  flat << ",label\n";
+  for (int i = 0; i < 60; ++i) {
+    flat << "4,0.1,0.05,4";
+    for (int b = 1; b < 25; ++b) flat << ",0";
+    flat << (i % 2 ? ",success\n" : ",failure\n");
+  }
+  flat.close();
+  const CliRun none = Binpick("train --kind svm --data " + P("flat.csv") + " --out " +
+                              P("none.bpm") + " --target-precision 0.9");
+  EXPECT_EQ(none.code, 1);
+  EXPECT_NE(none.err.find("no decision threshold reaches precision 0.9"), std::string::npos)
+      << none.err;
+  EXPECT_FALSE(std::filesystem::exists(P("none.bpm")));
+  const CliRun no_cv = Binpick("train --kind svm --data " + P("d.csv") + " --out " +
+                               P("none.bpm") + " --cv 0 --target-precision 0.9");
+  EXPECT_EQ(no_cv.code, 1);
+  EXPECT_NE(no_cv.err.find("needs cross-validation"), std::string::npos) << no_cv.err;
+  for (const char* bad : {"0", "1.5", "-0.2", "x"}) {
+    const CliRun b = Binpick("train --kind svm --data " + P("d.csv") + " --out " + P("none.bpm") +
+                             " --target-precision " + bad);
+    EXPECT_EQ(b.code, 2) << bad;
+    EXPECT_NE(b.err.find("--target-precision"), std::string::npos) << bad << ": " << b.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(P("none.bpm")));
 }
 
 TEST_F(CliTest, SynthTrainEvaluateFeatures) {

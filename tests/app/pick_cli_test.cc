@@ -136,12 +136,25 @@ TEST_F(PickCliTest, EachTrialRecordsWhichPerceptionMadeIt) {
 }
 
 TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
+  // --scale 2 doubles every phase: 2 baseline picks, 8 and 8 training picks, 2 test picks each
   const CliRun r = Binpick("experiment " + P("e.db") +
-                           " --seed 2 --baseline 2 --svm-train 8 --rf-train 8 --test 2");
+                           " --seed 2 --baseline 1 --svm-train 4 --rf-train 4 --test 1 --scale 2");
   ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_NE(r.out.find("every phase 2 times"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("Table I (linear SVM)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("Table II (random forest)"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("baseline success rate without discriminator"), std::string::npos);
+  EXPECT_NE(r.out.find(", 2 picks executed"), std::string::npos) << r.out;
+  // every rate with its interval; each model's test picks against the baseline by the z-test
+  EXPECT_NE(r.out.find("  baseline without discriminator: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("] of 2\n"), std::string::npos) << r.out;
+  for (const char* kind : {"svm", "rf"}) {
+    const size_t at = r.out.find(std::string("  with the ") + kind + ": ");
+    ASSERT_NE(at, std::string::npos) << r.out;
+    const std::string line = r.out.substr(at, r.out.find('\n', at) - at);
+    EXPECT_NE(line.find(" points, p = "), std::string::npos) << line;
+    EXPECT_NE(line.find("against the baseline"), std::string::npos) << line;
+  }
+  EXPECT_NE(r.out.find("success rate when stopping on predicted failure: "), std::string::npos);
   auto store = Open(P("e.db"));
   const auto models = store->ListModels();
   ASSERT_EQ(models.size(), 2u);

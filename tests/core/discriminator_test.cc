@@ -1,6 +1,10 @@
 #include "core/discriminator.h"
 
+#include <algorithm>
+#include <cstring>
+
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include "core/linear_svm.h"
 #include "core/random.h"
@@ -85,8 +89,58 @@ TEST_F(ModelFormatTest, CorruptedByteIsDetected) {
 
 TEST_F(ModelFormatTest, OtherVersionIsRefusedByName) {
   std::vector<uint8_t> bytes = svm_->Serialize();
-  bytes[8] = 2;  // the version field follows the 8-byte magic
-  EXPECT_NE(ErrorOf(bytes).find("version 2 is not supported"), std::string::npos);
+  bytes[8] = 3;  // the version field follows the 8-byte magic
+  EXPECT_NE(ErrorOf(bytes).find("version 3 is not supported"), std::string::npos);
+}
+
+// The decision threshold travels with the model: a model at another threshold predicts success
+// exactly where its score reaches it, and keeps it through its bytes.
+TEST_F(ModelFormatTest, ThresholdDecidesAndRoundTrips) {
+  EXPECT_EQ(svm_->threshold(), 0.0);
+  EXPECT_EQ(forest_->threshold(), 0.5);
+  for (const Discriminator* model : {static_cast<const Discriminator*>(forest_.get()),
+                                     static_cast<const Discriminator*>(svm_.get())}) {
+    std::vector<double> scores;
+    for (const SweptVolumeFeatures& f : features_) scores.push_back(model->Predict(f).score);
+    std::sort(scores.begin(), scores.end());
+    const double t = scores[scores.size() / 2];  // the median score: some above, some below
+    const std::unique_ptr<Discriminator> strict = model->WithThreshold(t);
+    EXPECT_EQ(strict->threshold(), t);
+    EXPECT_EQ(model->threshold(), DefaultThreshold(model->kind()));  // the original unchanged
+    const auto loaded = DeserializeModel(strict->Serialize());
+    EXPECT_EQ(loaded->threshold(), t);
+    int above = 0;
+    for (const SweptVolumeFeatures& f : features_) {
+      const Prediction p = loaded->Predict(f);
+      EXPECT_EQ(p.score, model->Predict(f).score);  // the score does not depend on it
+      EXPECT_EQ(p.success, p.score >= t);
+      above += p.success;
+    }
+    EXPECT_GE(above, 1);
+    EXPECT_LT(above, static_cast<int>(features_.size()));
+  }
+  EXPECT_THROW(svm_->WithThreshold(std::nan("")), std::invalid_argument);
+}
+
+// Version 1 (no threshold field) still reads, with each kind's default threshold.
+TEST_F(ModelFormatTest, VersionOneReadsWithTheDefaultThreshold) {
+  const std::unique_ptr<Discriminator> svm = svm_->WithThreshold(1.5);
+  for (const Discriminator* model :
+       {static_cast<const Discriminator*>(forest_.get()), static_cast<const Discriminator*>(svm.get())}) {
+    std::vector<uint8_t> v2 = model->Serialize();
+    // v1: magic, version 1, kind, length, payload, CRC: drop v2's 8 threshold bytes at 16
+    std::vector<uint8_t> v1(v2.begin(), v2.begin() + 16);
+    v1.insert(v1.end(), v2.begin() + 24, v2.end() - 4);
+    v1[8] = 1;
+    const uint32_t crc = static_cast<uint32_t>(
+        crc32(crc32(0L, Z_NULL, 0), v1.data(), static_cast<uInt>(v1.size())));
+    v1.resize(v1.size() + 4);
+    std::memcpy(v1.data() + v1.size() - 4, &crc, 4);
+    const auto loaded = DeserializeModel(v1);
+    EXPECT_EQ(loaded->kind(), model->kind());
+    EXPECT_EQ(loaded->threshold(), DefaultThreshold(model->kind()));
+    EXPECT_EQ(loaded->Predict(features_[3]).score, model->Predict(features_[3]).score);
+  }
 }
 
 TEST_F(ModelFormatTest, NotAModelIsRefused) {

@@ -65,6 +65,88 @@ Trainer SvmTrainer() {
   };
 }
 
+// Textbook values: 7 of 10 gives [0.3968, 0.8922]; n successes in n trials has the closed
+// lower bound n / (n + z²) (the paper's 33 of 33: 0.8957); 0 of n starts at 0.
+TEST(WilsonInterval, MatchesClosedFormsAndTextbookValues) {
+  const RateInterval a = WilsonInterval(7, 10);
+  EXPECT_NEAR(a.lo, 0.396778, 1e-6);
+  EXPECT_NEAR(a.hi, 0.892209, 1e-6);
+  const RateInterval all = WilsonInterval(33, 33);
+  EXPECT_NEAR(all.lo, 33 / (33 + kZ95 * kZ95), 1e-12);
+  EXPECT_EQ(all.hi, 1.0);
+  const RateInterval none = WilsonInterval(0, 20);
+  EXPECT_EQ(none.lo, 0.0);
+  EXPECT_NEAR(none.hi, 0.161125, 1e-6);
+  const RateInterval empty = WilsonInterval(0, 0);
+  EXPECT_EQ(empty.lo, 0.0);
+  EXPECT_EQ(empty.hi, 1.0);
+  // wider at 99 % than at 95 %, narrower with more trials at the same rate
+  EXPECT_LT(WilsonInterval(7, 10, 2.5758).lo, a.lo);
+  EXPECT_GT(WilsonInterval(70, 100).lo, a.lo);
+  EXPECT_THROW(WilsonInterval(11, 10), std::invalid_argument);
+  EXPECT_THROW(WilsonInterval(-1, 10), std::invalid_argument);
+  EXPECT_THROW(WilsonInterval(1, 10, 0), std::invalid_argument);
+}
+
+// 45 of 100 against 30 of 100: pooled 0.375, z = 0.15 / 0.06847 = 2.1909, p = 0.02846.
+TEST(CompareProportions, PooledZTestMatchesAWorkedExample) {
+  const ProportionComparison c = CompareProportions(45, 100, 30, 100);
+  EXPECT_NEAR(c.difference, 0.15, 1e-12);
+  EXPECT_NEAR(c.z, 2.190890, 1e-6);
+  EXPECT_NEAR(c.p_value, 0.028460, 1e-6);
+  const ProportionComparison swapped = CompareProportions(30, 100, 45, 100);
+  EXPECT_NEAR(swapped.z, -c.z, 1e-12);
+  EXPECT_NEAR(swapped.p_value, c.p_value, 1e-12);
+  // nothing to compare: no trials, or every trial alike
+  EXPECT_EQ(CompareProportions(3, 10, 0, 0).p_value, 1.0);
+  EXPECT_EQ(CompareProportions(10, 10, 20, 20).p_value, 1.0);
+  EXPECT_THROW(CompareProportions(5, 4, 1, 2), std::invalid_argument);
+}
+
+// Five scores worked by hand; the tie at 0.8 moves as one.
+TEST(PrecisionRecallCurve, OnePointPerDistinctScoreWithMidpointThresholds) {
+  const std::vector<double> scores = {0.5, 0.9, 0.8, 0.1, 0.8};
+  const std::vector<int> labels = {1, 1, 1, -1, -1};
+  const std::vector<OperatingPoint> curve = PrecisionRecallCurve(scores, labels);
+  ASSERT_EQ(curve.size(), 4u);
+  const double thresholds[] = {0.85, 0.65, 0.3, 0.1};
+  const int predicted[] = {1, 3, 4, 5}, tp[] = {1, 2, 3, 3};
+  for (size_t k = 0; k < 4; ++k) {
+    EXPECT_NEAR(curve[k].threshold, thresholds[k], 1e-12) << k;
+    EXPECT_EQ(curve[k].predicted_success, predicted[k]) << k;
+    EXPECT_EQ(curve[k].true_positives, tp[k]) << k;
+    EXPECT_EQ(curve[k].total, 5);
+    EXPECT_EQ(curve[k].positives, 3);
+    // the threshold does what the point says on the same scores
+    int at_or_above = 0;
+    for (double s : scores) at_or_above += s >= curve[k].threshold;
+    EXPECT_EQ(at_or_above, predicted[k]) << k;
+  }
+  EXPECT_EQ(curve[1].lowest_score, 0.8);
+  EXPECT_EQ(curve[3].lowest_score, 0.1);
+  EXPECT_NEAR(*curve[1].precision(), 2.0 / 3, 1e-12);
+  EXPECT_NEAR(curve[2].rate(), 0.8, 1e-12);
+  EXPECT_NEAR(curve[2].recall(), 1.0, 1e-12);
+  // the most picks at a precision: 0.75 lets 4 through, 0.9 and 1 only the best one
+  EXPECT_EQ(PointForPrecision(curve, 0.75)->predicted_success, 4);
+  EXPECT_EQ(PointForPrecision(curve, 0.6)->predicted_success, 5);
+  EXPECT_EQ(PointForPrecision(curve, 0.9)->predicted_success, 1);
+  EXPECT_EQ(PointForPrecision(curve, 1.0)->predicted_success, 1);
+  // a point resting on too few samples does not count
+  EXPECT_FALSE(PointForPrecision(curve, 1.0, 2));
+  EXPECT_EQ(PointForPrecision(curve, 0.6, 2)->predicted_success, 5);
+  EXPECT_THROW(PointForPrecision(curve, 0), std::invalid_argument);
+  EXPECT_THROW(PointForPrecision(curve, 1.01), std::invalid_argument);
+  // no point reaches a precision when the best score failed
+  const std::vector<OperatingPoint> worst = PrecisionRecallCurve(std::vector<double>{1, 0},
+                                                                 std::vector<int>{-1, 1});
+  EXPECT_FALSE(PointForPrecision(worst, 0.6));
+  EXPECT_THROW(PrecisionRecallCurve(std::vector<double>{1}, std::vector<int>{0}),
+               std::invalid_argument);
+  EXPECT_THROW(PrecisionRecallCurve(std::vector<double>{1, 2}, std::vector<int>{1}),
+               std::invalid_argument);
+}
+
 TEST(CrossValidate, FoldsAreStratifiedAndCoverEverySample) {
   const Dataset d = Noisy(90, 1);
   const CrossValidationResult cv = CrossValidate(d, 5, 7, SvmTrainer());

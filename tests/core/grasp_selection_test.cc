@@ -13,12 +13,13 @@ namespace {
 // predicts success iff fewer than 5 points are in the volume
 class CountDiscriminator final : public Discriminator {
  public:
+  CountDiscriminator() : Discriminator(0.5) {}
   ModelKind kind() const override { return ModelKind::kRandomForest; }
   const FeatureLayout& layout() const override { return layout_; }
   int input_dim() const override { return 25; }
   Prediction PredictVector(const Eigen::VectorXd& x) const override {
     const double n = x.sum();
-    return {n < 5, n < 5 ? 1.0 : 0.0};
+    return Verdict(n < 5 ? 1.0 : 0.0);
   }
   std::vector<uint8_t> Serialize() const override { return {}; }
 
