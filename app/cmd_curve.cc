@@ -123,7 +123,7 @@ void RunCurve(const CurveOptions& o) {
             << test.size() << " held out (" << test_pos << " success), training sets drawn from "
             << pool.size() << "; mean of " << o.repeats << " draws (seed " << o.seed << ")\n"
             << "precision = success among the held-out picks predicted to succeed; accuracy over "
-               "all held-out picks;\n[lo–hi] = Wilson 95 % interval of one draw's counts\n\n";
+               "all held-out picks;\n[lo, hi] = Wilson 95 % interval of one draw's counts\n\n";
   std::cout << "| training trials |";
   for (const Column& c : columns) std::cout << " " << c.name << " precision | accuracy |";
   std::cout << "\n| --- |";

@@ -43,7 +43,7 @@ int DefaultWorkers();
 void AddWorkersOption(CLI::App* c, int& workers, const std::string& help);
 /// "66.0 %" for 0.66, "n/a" when empty.
 std::string Percent(std::optional<double> rate);
-/// "58.3 % [32.0–80.7] of 12": the rate of `k` in `n` with its Wilson 95 % interval (in
+/// "58.3 % [32.0, 80.7] of 12": the rate of `k` in `n` with its Wilson 95 % interval (in
 /// points); "n/a of 0" when n is 0.
 std::string RateText(int k, int n);
 /// "+7.0 points, p = 0.56": `k1` of `n1` against `k2` of `n2` by the pooled two-proportion

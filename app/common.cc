@@ -48,7 +48,7 @@ std::string RateText(int k, int n) {
   std::ostringstream s;
   if (n == 0) return "n/a of 0";
   const core::RateInterval ci = core::WilsonInterval(k, n);
-  s << std::fixed << std::setprecision(1) << 100.0 * k / n << " % [" << 100 * ci.lo << "–"
+  s << std::fixed << std::setprecision(1) << 100.0 * k / n << " % [" << 100 * ci.lo << ", "
     << 100 * ci.hi << "] of " << n;
   return s.str();
 }

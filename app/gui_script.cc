@@ -180,6 +180,13 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
     const auto r = StartRetrain(wb, v.retrain);
     return r ? R::Ok({}) : bad(r.error());
   }
+  if (cmd == "operating-point") {
+    double target = 0;
+    PollRetrain(v.retrain, true);
+    if (!(in >> target)) return bad("operating-point PRECISION (in (0, 1])");
+    const auto r = ChooseOperatingPoint(v.retrain, target);
+    return r ? R::Ok({}) : bad(r.error());
+  }
   if (cmd == "keep") {
     PollRetrain(v.retrain, true);
     const auto r = KeepRetrained(wb, v.retrain);

@@ -559,6 +559,36 @@ void TrialPanel(Workbench& wb, ViewState& v) {
 }
 
 
+// The waiting model's cross-validated precision against the share let through, and a slider
+// along it: the operator sees precision and rate change before keeping the model.
+void OperatingPointControls(RetrainJob& job, float w, float h) {
+  const TrainedModel& t = *job.result;
+  const int last = static_cast<int>(t.curve.size()) - 1;
+  const std::optional<core::OperatingPoint> at =
+      job.point >= 0 ? std::optional(t.curve[static_cast<size_t>(std::min(job.point, last))])
+                     : PointAt(t.curve, t.model->threshold());
+  ImVec2 p = ImGui::GetCursorScreenPos();
+  render::Draw(ImGui::GetWindowDrawList(), {p.x, p.y, w, h}, PrecisionRateChart("new model: cross-validated precision by threshold", t.curve, at));
+  ImGui::Dummy(ImVec2(w, h));
+  ImGui::SameLine();
+  ImGui::BeginGroup();
+  ImGui::TextUnformatted("operating point (cross-validated)");
+  int point = at ? static_cast<int>(std::find(t.curve.begin(), t.curve.end(), *at) - t.curve.begin()) : last;
+  ImGui::PushItemWidth(w - 20);
+  char label[64];
+  std::snprintf(label, sizeof label, "threshold %.4g", t.curve[static_cast<size_t>(point)].threshold);
+  if (ImGui::SliderInt("##point", &point, 0, last, label)) job.point = point;
+  ImGui::PopItemWidth();
+  if (at) {
+    ImGui::Text("precision %s", RateText(at->true_positives, at->predicted_success).c_str());
+    ImGui::Text("lets through %s", RateText(at->predicted_success, at->total).c_str());
+  }
+  ImGui::TextUnformatted(job.point >= 0 ? "Keep stores the model at this threshold"
+                                        : "the learner's default threshold");
+  if (job.point >= 0 && ImGui::SmallButton("Default threshold")) job.point = -1;
+  ImGui::EndGroup();
+}
+
 void RetrainPanel(Workbench& wb, ViewState& v) {
   RetrainJob& job = v.retrain;
   if (!job.open) return;
@@ -613,9 +643,14 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
   if (job.result) {
     const float w = 390, h = 230;
     ImVec2 p = ImGui::GetCursorScreenPos();
-    core::ConfusionMatrix fresh = job.result->cv ? job.result->cv->pooled : job.result->training;
+    const TrainedModel& t = *job.result;
+    const bool has_point = job.point >= 0 && job.point < static_cast<int>(t.curve.size());
+    core::ConfusionMatrix fresh = t.cv ? t.cv->pooled : t.training;
+    if (has_point) {
+      fresh = core::ConfusionAt(*t.cv, job.prepared->data.y, t.curve[static_cast<size_t>(job.point)].threshold);
+    }
     render::Draw(ImGui::GetWindowDrawList(), {p.x, p.y, w, h},
-                 render::ConfusionChart{job.result->cv ? "new model, cross-validated" : "new model, on its training set", fresh});
+                 render::ConfusionChart{t.cv ? "new model, cross-validated" : "new model, on its training set", fresh});
     const auto current = job.kind == core::ModelKind::kLinearSvm ? wb.newest_svm() : wb.newest_rf();
     if (current) {
       if (const auto m = wb.store().LoadModel(*current)) {
@@ -625,6 +660,7 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
       }
     }
     ImGui::Dummy(ImVec2(2 * w + 10, h));
+    if (!t.curve.empty()) OperatingPointControls(job, w, h);
     if (ImGui::Button("Keep")) {
       const auto r = KeepRetrained(wb, job);
       v.status = r ? "stored model " + std::to_string(r.value()) : r.error();
@@ -762,6 +798,11 @@ bool PollRetrain(RetrainJob& job, bool block) {
 core::Result<int64_t> KeepRetrained(Workbench& wb, RetrainJob& job) {
   using R = core::Result<int64_t>;
   if (!job.result || !job.prepared) return R::Error("no trained model to keep");
+  if (job.point >= 0 && job.point < static_cast<int>(job.result->curve.size())) {
+    ApplyOperatingPoint(*job.result, job.prepared->data,
+                        job.result->curve[static_cast<size_t>(job.point)]);
+  }
+  job.point = -1;
   const StoredTraining stored = KeepTraining(wb.store(), *job.prepared, job.params, std::move(*job.result));
   job.result.reset();
   job.prepared.reset();
@@ -770,7 +811,25 @@ core::Result<int64_t> KeepRetrained(Workbench& wb, RetrainJob& job) {
   return R::Ok(stored.model_id);
 }
 
+core::Result<core::Unit> ChooseOperatingPoint(RetrainJob& job, double target) {
+  using R = core::Result<core::Unit>;
+  if (!job.result) return R::Error("no trained model waiting for keep or discard");
+  if (!(target > 0 && target <= 1)) return R::Error("target precision must be in (0, 1]");
+  if (job.result->curve.empty()) return R::Error("the model was not cross-validated");
+  const auto point =
+      core::PointForPrecision(job.result->curve, target, kMinOperatingPointSupport);
+  if (!point) {
+    return R::Error("no threshold reaches precision " + std::to_string(target) +
+                    " in cross-validation with at least " +
+                    std::to_string(kMinOperatingPointSupport) + " picks predicted to succeed");
+  }
+  job.point = static_cast<int>(std::find(job.result->curve.begin(), job.result->curve.end(), *point) -
+                               job.result->curve.begin());
+  return R::Ok({});
+}
+
 void DiscardRetrained(RetrainJob& job) {
+  job.point = -1;
   job.result.reset();
   job.prepared.reset();
   job.message = "discarded";

@@ -43,6 +43,9 @@ struct RetrainJob {
   std::shared_ptr<Progress> progress;
   std::chrono::steady_clock::time_point started;
   std::optional<TrainedModel> result;  ///< trained, waiting for keep or discard
+  /// The operating point chosen on result->curve (an index), kept with the model; −1: the
+  /// learner's default threshold.
+  int point = -1;
   std::string message;
   bool running() const { return future.valid(); }
 };
@@ -51,7 +54,12 @@ struct RetrainJob {
 core::Result<core::Unit> StartRetrain(Workbench& wb, RetrainJob& job);
 /// Moves a finished training into job.result; true when there is one (waits when `block`).
 bool PollRetrain(RetrainJob& job, bool block);
-/// Stores the trained model (and its predictions) and reloads the workbench; returns its id.
+/// Chooses the operating point of the waiting model that lets the most picks through at
+/// cross-validated precision >= `target` (at least kMinOperatingPointSupport picks predicted
+/// to succeed); an error value when there is no waiting model or no point reaches it.
+core::Result<core::Unit> ChooseOperatingPoint(RetrainJob& job, double target);
+/// Stores the trained model (at the chosen operating point, with its predictions) and reloads
+/// the workbench; returns its id.
 core::Result<int64_t> KeepRetrained(Workbench& wb, RetrainJob& job);
 void DiscardRetrained(RetrainJob& job);
 

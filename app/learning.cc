@@ -89,10 +89,17 @@ void SetOperatingPoint(TrainedModel& trained, const core::Dataset& data, double 
     }
     throw std::runtime_error(s.str());
   }
-  trained.model = trained.model->WithThreshold(point->threshold);
-  trained.training = core::Evaluate(*trained.model, data);
-  trained.cv->pooled = core::ConfusionAt(*trained.cv, data.y, point->threshold);
+  ApplyOperatingPoint(trained, data, *point);
   trained.target_precision = target;
+}
+
+void ApplyOperatingPoint(TrainedModel& trained, const core::Dataset& data,
+                         const core::OperatingPoint& point) {
+  if (!trained.cv) throw std::invalid_argument("an operating point needs cross-validation");
+  trained.model = trained.model->WithThreshold(point.threshold);
+  trained.training = core::Evaluate(*trained.model, data);
+  trained.cv->pooled = core::ConfusionAt(*trained.cv, data.y, point.threshold);
+  trained.target_precision.reset();
 }
 
 std::string CurveJson(const std::vector<core::OperatingPoint>& curve) {

@@ -52,6 +52,11 @@ inline constexpr int kMinOperatingPointSupport = 20;
 /// @throws std::invalid_argument without cross-validation or for a target outside (0, 1];
 ///   std::runtime_error, naming the highest precision reached, when no threshold reaches it.
 void SetOperatingPoint(TrainedModel& trained, const core::Dataset& data, double target);
+/// Sets the model's decision threshold to `point`'s (a point of trained.curve) and both
+/// confusion matrices to that threshold's; clears target_precision. `data` is the set the
+/// model was trained on. @throws std::invalid_argument without cross-validation.
+void ApplyOperatingPoint(TrainedModel& trained, const core::Dataset& data,
+                         const core::OperatingPoint& point);
 /// The curve as JSON: {"threshold": [...], "lowest_score": [...], "predicted": [...],
 /// "true_positives": [...], "total": n, "positives": p}.
 std::string CurveJson(const std::vector<core::OperatingPoint>& curve);

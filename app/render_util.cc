@@ -3,6 +3,7 @@
 #include <imgui.h>
 
 #include <cstdio>
+#include <iomanip>
 #include <sstream>
 #include <stdexcept>
 
@@ -133,6 +134,31 @@ render::Image DrawTrial(render::HeadlessUi& ui, const PreparedTrial& prepared,
       y += fh;
     }
   }, 1);
+}
+
+render::LineChart PrecisionRateChart(const std::string& title,
+                                     const std::vector<core::OperatingPoint>& curve,
+                                     const std::optional<core::OperatingPoint>& at) {
+  render::LineChart chart;
+  chart.title = title;
+  chart.x_label = "picks let through [%]";
+  chart.y_label = "precision [%]";
+  chart.y_range = std::pair{0.0, 100.0};
+  render::LineSeries line{"precision", {}, {}, {0.95f, 0.75f, 0.25f, 1}};
+  for (const core::OperatingPoint& p : curve) {
+    if (!p.precision()) continue;
+    line.x.push_back(100 * p.rate());
+    line.y.push_back(100 * *p.precision());
+  }
+  chart.series.push_back(std::move(line));
+  if (at && at->precision()) {
+    std::ostringstream name;
+    name << std::fixed << std::setprecision(1) << "threshold: " << 100 * *at->precision()
+         << " % at " << 100 * at->rate() << " %";
+    chart.series.push_back({name.str(), {100 * at->rate()}, {100 * *at->precision()},
+                            {0.35f, 0.85f, 0.45f, 1}});
+  }
+  return chart;
 }
 
 }  // namespace binpick::app

@@ -6,6 +6,8 @@
 #include <optional>
 #include <string>
 
+#include "core/evaluation.h"
+#include "render/charts.h"
 #include "render/headless_ui.h"
 #include "render/trial_scene.h"
 #include "storage/store.h"
@@ -53,6 +55,12 @@ render::Image DrawTrial(render::HeadlessUi& ui, const PreparedTrial& prepared,
 render::Image TrialSnapshot(render::HeadlessUi& ui, storage::Store& store,
                             TrialAssetCache& assets, int64_t trial_id,
                             const SnapshotOptions& options);
+
+/// A model's cross-validated precision (y, %) against the share of picks it lets through
+/// (x, %), one point a threshold, with its operating point `at` marked (report and GUI).
+render::LineChart PrecisionRateChart(const std::string& title,
+                                     const std::vector<core::OperatingPoint>& curve,
+                                     const std::optional<core::OperatingPoint>& at);
 
 /// Creates the headless UI. @throws std::runtime_error with EGL's reason.
 std::unique_ptr<render::HeadlessUi> MakeHeadlessUi();

@@ -285,11 +285,11 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
     vh.title = "model " + std::to_string(m.id) + ": predicted value by label";
     if (m.kind == core::ModelKind::kRandomForest) {
       vh.x_label = "predicted success probability";
-      vh.lo = 0, vh.hi = 1, vh.threshold = 0.5;
+      vh.lo = 0, vh.hi = 1;
     } else {
       vh.x_label = "SVM decision value";
-      vh.threshold = 0;
     }
+    vh.threshold = model->threshold();
     for (const auto& l : labelled) {
       if (model->layout().bins_y * model->layout().bins_z !=
           static_cast<int>(l.features.histogram.size()))
@@ -303,7 +303,7 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
       double lo = -1, hi = 1;
       for (const auto* v : {&vh.success_values, &vh.failure_values})
         for (double x : *v) lo = std::min(lo, x), hi = std::max(hi, x);
-      const double span = std::max(std::abs(lo), std::abs(hi));
+      const double span = std::max({std::abs(lo), std::abs(hi), std::abs(vh.threshold)});
       vh.lo = -span, vh.hi = span;
     }
     const auto cv = nlohmann::json::parse(m.cv_json.empty() ? "{}" : m.cv_json);
@@ -316,7 +316,16 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
     if (cv.contains("folds"))
       h << "<tr><td>cross-validation</td><td>" << cv["folds"].get<int>() << " folds, seed "
         << cv.value("seed", 0) << "</td></tr>";
-    h << "</table>\n<div class=\"row\">";
+    const std::vector<core::OperatingPoint> curve = StoredCurve(m.cv_json);
+    const std::optional<core::OperatingPoint> op = PointAt(curve, model->threshold());
+    h << "<tr><td>decision threshold</td><td>" << model->threshold();
+    if (cv.contains("target_precision"))
+      h << " (set for precision " << cv["target_precision"].get<double>() << ")";
+    if (op) {
+      h << "; cross-validated precision " << Html(RateText(op->true_positives, op->predicted_success))
+        << ", lets through " << Html(RateText(op->predicted_success, op->total));
+    }
+    h << "</td></tr></table>\n<div class=\"row\">";
     if (const auto pooled = CrossValidatedConfusion(m.cv_json)) {
       render::ConfusionChart c{"model " + std::to_string(m.id) + ": cross-validated (at training)",
                                *pooled};
@@ -330,12 +339,20 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
       << "\" alt=\"confusion matrix on the current labels\">";
     h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_values", ChartImage(*ui, vh, 420, 260))
       << "\" alt=\"histogram of predicted values\">";
+    if (!curve.empty()) {
+      h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_pr",
+                                        ChartImage(*ui, PrecisionRateChart("model " + std::to_string(m.id) +
+                                                                          ": cross-validated precision by threshold",
+                                                                      curve, op),
+                                                   420, 260))
+        << "\" alt=\"cross-validated precision against the share of picks let through\">";
+    }
     if (const auto* svm = dynamic_cast<const core::LinearSvm*>(model.get())) {
       const auto [a, c] = svm->RawHyperplane();
       render::FeaturePlaneChart plane;
       plane.title = "model " + std::to_string(m.id) + ": the (sum h, sum d) plane";
       for (const auto& l : labelled) plane.points.push_back({l.features.sum_h, l.features.sum_d, l.label});
-      plane.line = std::array<double, 3>{a[0], a[1], c};
+      plane.line = std::array<double, 3>{a[0], a[1], c - model->threshold()};
       h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_plane", ChartImage(*ui, plane, 520, 400))
         << "\" alt=\"SVM feature plane\">";
     }

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/gui_internal.h"
+#include "app/commands.h"
 #include "app/gui_view.h"
 #include "app/store_util.h"
 #include "app/workbench.h"
@@ -525,6 +526,43 @@ TEST_F(WorkbenchTest, RetrainOnAWorkerThreadThenKeepOrDiscard) {
   ASSERT_FALSE(one);
   EXPECT_NE(one.error().find("cannot train"), std::string::npos) << one.error();
   EXPECT_FALSE(view.retrain.running());
+}
+
+// The retrain panel's operating point: chosen on the waiting model's cross-validated curve,
+// kept with the model; the confusion matrix kept is that threshold's.
+TEST_F(WorkbenchTest, RetrainKeepsTheOperatingPointTheOperatorChose) {
+  for (int copy = 0; copy < 4; ++copy) wb_->store().AddTrials(AnalyticTrials());  // 60 in all
+  wb_->Reload();
+  app::ViewState view;
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "operating-point 0.9"));  // nothing waiting
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "retrain svm 5"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "wait"));
+  ASSERT_TRUE(view.retrain.result);
+  ASSERT_FALSE(view.retrain.result->curve.empty());
+  EXPECT_EQ(view.retrain.point, -1);  // the learner's default until the operator moves it
+  const auto bad = app::RunScriptLine(*wb_, view, "operating-point 1.5");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().find("(0, 1]"), std::string::npos) << bad.error();
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "operating-point 0.9"));
+  ASSERT_GE(view.retrain.point, 0);
+  const core::OperatingPoint chosen =
+      view.retrain.result->curve[static_cast<size_t>(view.retrain.point)];
+  EXPECT_GE(*chosen.precision(), 0.9);
+  EXPECT_GE(chosen.predicted_success, app::kMinOperatingPointSupport);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "keep"));
+  const auto kept = wb_->store().LoadModel(*wb_->newest_svm());
+  ASSERT_TRUE(kept);
+  const auto model = core::DeserializeModel(kept->bytes);
+  EXPECT_EQ(model->threshold(), chosen.threshold);
+  const auto cv = nlohmann::json::parse(kept->cv_json);
+  EXPECT_EQ(cv["threshold"].get<double>(), chosen.threshold);
+  const auto pooled = app::CrossValidatedConfusion(kept->cv_json);
+  ASSERT_TRUE(pooled);
+  EXPECT_EQ(pooled->succeeded_identified_success, chosen.true_positives);
+  EXPECT_EQ(pooled->succeeded_identified_success + pooled->failed_identified_success,
+            chosen.predicted_success);
+  // the stored curve holds the point the operator chose, at the model's threshold
+  EXPECT_EQ(app::PointAt(app::StoredCurve(kept->cv_json), model->threshold()), chosen);
 }
 
 TEST_F(WorkbenchTest, RunTheSimulatedCellFromTheGuiAndCancelIt) {
