@@ -107,7 +107,8 @@ void RunCurve(const CurveOptions& o) {
   const core::FeatureLayout fine_layout = core::FeatureLayout::Of(fine_config);
   const std::vector<Column> columns = {{"SVM (sum h, sum d)", core::ModelKind::kLinearSvm, false},
                                        {"RF 5x5 (25-D)", core::ModelKind::kRandomForest, false},
-                                       {"RF 10x10 (100-D)", core::ModelKind::kRandomForest, true}};
+                                       {"RF 10x10 (100-D)", core::ModelKind::kRandomForest, true},
+                                       {"GBT 5x5 (25-D)", core::ModelKind::kBoostedTrees, false}};
   auto dataset = [&](const std::vector<size_t>& idx, const Column& c) {
     std::vector<core::SweptVolumeFeatures> f;
     std::vector<int> y;

@@ -78,6 +78,13 @@ std::string ParamsJson(core::ModelKind kind, const TrainingParams& p) {
     j["weight_success"] = p.svm.weight_success;
     j["weight_failure"] = p.svm.weight_failure;
     j["tolerance"] = p.svm.tolerance;
+  } else if (kind == core::ModelKind::kBoostedTrees) {
+    j["rounds"] = p.boost.rounds;
+    j["max_depth"] = p.boost.max_depth;
+    j["learning_rate"] = p.boost.learning_rate;
+    j["subsample"] = p.boost.subsample;
+    j["min_child_weight"] = p.boost.min_child_weight;
+    j["l2"] = p.boost.l2;
   } else {
     j["trees"] = p.forest.num_trees;
     j["max_depth"] = p.forest.max_depth;
@@ -319,9 +326,12 @@ void RegisterLearnCommands(CLI::App& app) {
                                        "Train a linear SVM or random forest on a STORE's labelled "
                                        "trials (kept with provenance) or a CSV");
   train->add_option("store", t->store, "Store file (omit to train on --data CSV)");
-  train->add_option("--kind", t->kind, "svm (on sum h, sum d) or rf (on the histogram)")
+  train
+      ->add_option("--kind", t->kind,
+                   "svm (on sum h, sum d), rf (the paper's forest on the histogram) or gbt "
+                   "(gradient-boosted trees on the histogram, by XGBoost)")
       ->required()
-      ->check(CLI::IsMember({"svm", "rf"}));
+      ->check(CLI::IsMember({"svm", "rf", "gbt"}));
   train->add_option("--data", t->data, "Feature CSV (docs/formats.md), without a STORE");
   train->add_option("--out", t->out, "Model file to write, without a STORE");
   train->add_option("--seed", t->params.seed, "Seed of the forest and of cross-validation")
@@ -357,6 +367,15 @@ void RegisterLearnCommands(CLI::App& app) {
                    "cross-validation, among thresholds that let at least 20 picks through; in "
                    "(0, 1]")
       ->check(CLI::Range(std::nextafter(0.0, 1.0), 1.0));
+  train->add_option("--rounds", t->params.boost.rounds, "GBT: boosting rounds (trees)")
+      ->capture_default_str();
+  train->add_option("--gbt-depth", t->params.boost.max_depth, "GBT: maximum tree depth")
+      ->capture_default_str();
+  train->add_option("--learning-rate", t->params.boost.learning_rate, "GBT: shrinkage (eta)")
+      ->capture_default_str();
+  train->add_option("--gbt-subsample", t->params.boost.subsample,
+                    "GBT: fraction of the samples per round")
+      ->capture_default_str();
   train->callback([t] { RunTrain(*t); });
 
   auto e = std::make_shared<EvaluateOptions>();

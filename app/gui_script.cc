@@ -173,7 +173,7 @@ core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::s
     std::string kind;
     in >> kind;
     const auto k = core::ParseModelKind(kind);
-    if (!k) return bad("retrain svm or rf");
+    if (!k) return bad("retrain svm, rf or gbt");
     v.retrain.kind = *k;
     int folds = 0;
     if (in >> folds) v.retrain.folds = folds;

@@ -597,12 +597,14 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
   ImGui::SetNextWindowBgAlpha(1.0f);
   ImGui::Begin("Retrain", &job.open, ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_AlwaysAutoResize);
   const bool busy = job.running() || job.result;
-  int kind = job.kind == core::ModelKind::kLinearSvm ? 0 : 1;
+  int kind = static_cast<int>(job.kind) - 1;  // the kinds are numbered 1, 2, 3
   if (busy) ImGui::BeginDisabled();
   ImGui::RadioButton("linear SVM on (sum h, sum d)", &kind, 0);
   ImGui::SameLine();
   ImGui::RadioButton("random forest on the histogram", &kind, 1);
-  job.kind = kind == 0 ? core::ModelKind::kLinearSvm : core::ModelKind::kRandomForest;
+  ImGui::SameLine();
+  ImGui::RadioButton("boosted trees on the histogram", &kind, 2);
+  job.kind = static_cast<core::ModelKind>(kind + 1);
   ImGui::PushItemWidth(120);
   if (kind == 0) {
     ImGui::InputDouble("C", &job.params.svm.c, 0, 0, "%.3g");
@@ -610,6 +612,12 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
     ImGui::InputDouble("weight success", &job.params.svm.weight_success, 0, 0, "%.3g");
     ImGui::SameLine();
     ImGui::InputDouble("weight failure", &job.params.svm.weight_failure, 0, 0, "%.3g");
+  } else if (kind == 2) {
+    ImGui::InputInt("rounds", &job.params.boost.rounds);
+    ImGui::SameLine();
+    ImGui::InputInt("depth", &job.params.boost.max_depth);
+    ImGui::SameLine();
+    ImGui::InputDouble("learning rate", &job.params.boost.learning_rate, 0, 0, "%.3g");
   } else {
     ImGui::InputInt("trees", &job.params.forest.num_trees);
     ImGui::SameLine();
@@ -651,7 +659,7 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
     }
     render::Draw(ImGui::GetWindowDrawList(), {p.x, p.y, w, h},
                  render::ConfusionChart{t.cv ? "new model, cross-validated" : "new model, on its training set", fresh});
-    const auto current = job.kind == core::ModelKind::kLinearSvm ? wb.newest_svm() : wb.newest_rf();
+    const auto current = wb.newest(job.kind);
     if (current) {
       if (const auto m = wb.store().LoadModel(*current)) {
         if (const auto old = CrossValidatedConfusion(m->cv_json))

@@ -15,6 +15,13 @@ core::Trainer MakeTrainer(core::ModelKind kind, const TrainingParams& params) {
       return core::TrainLinearSvm(d, p);
     };
   }
+  if (kind == core::ModelKind::kBoostedTrees) {
+    core::BoostParams bp = params.boost;
+    bp.seed = params.seed;
+    return [bp](const core::Dataset& d) -> std::unique_ptr<core::Discriminator> {
+      return core::TrainBoostedTrees(d, bp);
+    };
+  }
   core::ForestParams fp = params.forest;
   fp.seed = params.seed;
   return [fp](const core::Dataset& d) -> std::unique_ptr<core::Discriminator> {
@@ -28,6 +35,10 @@ core::Trainer TrainerLike(const core::Discriminator& model) {
   if (const auto* rf = dynamic_cast<const core::RandomForest*>(&model)) {
     p.forest = rf->params();
     p.seed = rf->params().seed;
+  }
+  if (const auto* gbt = dynamic_cast<const core::BoostedTrees*>(&model)) {
+    p.boost = gbt->params();
+    p.seed = gbt->params().seed;
   }
   return MakeTrainer(model.kind(), p);
 }
@@ -158,6 +169,11 @@ std::string DescribeModel(const core::Discriminator& model) {
     s << "random forest, " << rf->params().num_trees
       << " trees, depth <= " << rf->params().max_depth << ", " << 100 * rf->params().subsample
       << " % subsets, seed " << rf->params().seed;
+  } else if (const auto* gbt = dynamic_cast<const core::BoostedTrees*>(&model)) {
+    const core::BoostParams& p = gbt->params();
+    s << "gradient-boosted trees (XGBoost), " << gbt->trees().size() << " rounds, depth <= "
+      << p.max_depth << ", learning rate " << p.learning_rate << ", " << 100 * p.subsample
+      << " % subsets, seed " << p.seed;
   }
   return s.str();
 }

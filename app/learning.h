@@ -8,17 +8,19 @@
 #include <string>
 #include <vector>
 
+#include "core/boosted_trees.h"
 #include "core/evaluation.h"
 #include "core/linear_svm.h"
 #include "core/random_forest.h"
 
 namespace binpick::app {
 
-/// Hyper-parameters of both learners and the seed.
+/// Hyper-parameters of every learner and the seed.
 struct TrainingParams {
   core::SvmParams svm;
   core::ForestParams forest;
-  uint64_t seed = 1;
+  core::BoostParams boost;
+  uint64_t seed = 1;  ///< the forest's and the boosted trees' seed, and cross-validation's
 };
 
 /// A model with its training-set and cross-validation confusion matrices (both at the
@@ -31,7 +33,8 @@ struct TrainedModel {
   std::optional<double> target_precision;   ///< what the threshold was set for, if it was
 };
 
-/// A trainer for `kind` with `params` (the forest's seed is params.seed).
+/// A trainer for `kind` with `params` (the forest's and the boosted trees' seed is
+/// params.seed).
 core::Trainer MakeTrainer(core::ModelKind kind, const TrainingParams& params);
 /// A trainer with the same kind and hyper-parameters as `model`.
 core::Trainer TrainerLike(const core::Discriminator& model);

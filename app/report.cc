@@ -283,7 +283,7 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
     core::ConfusionMatrix now_cm;
     render::ValueHistogramChart vh;
     vh.title = "model " + std::to_string(m.id) + ": predicted value by label";
-    if (m.kind == core::ModelKind::kRandomForest) {
+    if (m.kind != core::ModelKind::kLinearSvm) {
       vh.x_label = "predicted success probability";
       vh.lo = 0, vh.hi = 1;
     } else {

@@ -39,10 +39,12 @@ Workbench::Workbench(std::unique_ptr<storage::Store> store, std::string user)
 void Workbench::Reload() {
   newest_svm_.reset();
   newest_rf_.reset();
+  newest_gbt_.reset();
   models_ = store_->ListModels();
   for (const auto& m : models_) {
     if (m.kind == core::ModelKind::kLinearSvm) newest_svm_ = m.id;
     if (m.kind == core::ModelKind::kRandomForest) newest_rf_ = m.id;
+    if (m.kind == core::ModelKind::kBoostedTrees) newest_gbt_ = m.id;
   }
   rows_.clear();
   // the listing without predictions, then each newest model's

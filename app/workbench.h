@@ -84,6 +84,13 @@ class Workbench {
   const std::vector<storage::ModelRecord>& models() const { return models_; }
   std::optional<int64_t> newest_svm() const { return newest_svm_; }
   std::optional<int64_t> newest_rf() const { return newest_rf_; }
+  std::optional<int64_t> newest_gbt() const { return newest_gbt_; }
+  /// The newest model of `kind`.
+  std::optional<int64_t> newest(core::ModelKind kind) const {
+    return kind == core::ModelKind::kLinearSvm      ? newest_svm_
+           : kind == core::ModelKind::kRandomForest ? newest_rf_
+                                                    : newest_gbt_;
+  }
 
   /// @throws std::invalid_argument for a from_date or to_date that is not YYYY-MM-DD, or
   ///   from_date after to_date; the filter is unchanged then.
@@ -134,7 +141,7 @@ class Workbench {
   std::optional<int64_t> selected_;
   std::optional<storage::TrialRecord> selected_trial_;
   std::vector<storage::ModelRecord> models_;
-  std::optional<int64_t> newest_svm_, newest_rf_;
+  std::optional<int64_t> newest_svm_, newest_rf_, newest_gbt_;
   std::vector<int64_t> undo_;  // trials whose newest session change can be undone, newest last
   std::vector<int64_t> redo_;
 };

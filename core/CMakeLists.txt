@@ -5,9 +5,14 @@ find_library(BINPICK_LIBLINEAR linear REQUIRED)
 find_path(BINPICK_LIBLINEAR_INCLUDE linear.h REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(orocos_kdl REQUIRED)
+# Debian's xgboost-config.cmake checks for /usr/bin/xgboost, which libxgboost-dev does not ship:
+# find the library and header as for liblinear
+find_library(BINPICK_XGBOOST xgboost REQUIRED)
+find_path(BINPICK_XGBOOST_INCLUDE xgboost/c_api.h REQUIRED)
 
 add_library(binpick_core
   arm_kinematics.cc
+  boosted_trees.cc
   camera.cc
   cloud_index.cc
   depth_sensor.cc
@@ -31,10 +36,10 @@ add_library(binpick_core
   target_surface.cc
 )
 target_include_directories(binpick_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_include_directories(binpick_core SYSTEM PRIVATE ${BINPICK_LIBLINEAR_INCLUDE} ${orocos_kdl_INCLUDE_DIRS})
+target_include_directories(binpick_core SYSTEM PRIVATE ${BINPICK_LIBLINEAR_INCLUDE} ${BINPICK_XGBOOST_INCLUDE} ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(binpick_core
   PUBLIC Eigen3::Eigen
-  PRIVATE ${BINPICK_LIBLINEAR} TBB::tbb ${orocos_kdl_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json
+  PRIVATE ${BINPICK_LIBLINEAR} ${BINPICK_XGBOOST} TBB::tbb ${orocos_kdl_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json
           VTK::CommonCore VTK::CommonDataModel)
 binpick_set_warnings(binpick_core)
 add_subdirectory(sim)

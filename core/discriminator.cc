@@ -6,6 +6,7 @@
 
 #include <zlib.h>
 
+#include "core/boosted_trees.h"
 #include "core/byte_io.h"
 #include "core/error.h"
 #include "core/linear_svm.h"
@@ -31,6 +32,8 @@ std::string_view ModelKindName(ModelKind kind) {
       return "svm";
     case ModelKind::kRandomForest:
       return "rf";
+    case ModelKind::kBoostedTrees:
+      return "gbt";
   }
   return "unknown";
 }
@@ -38,6 +41,7 @@ std::string_view ModelKindName(ModelKind kind) {
 std::optional<ModelKind> ParseModelKind(std::string_view name) {
   if (name == "svm") return ModelKind::kLinearSvm;
   if (name == "rf") return ModelKind::kRandomForest;
+  if (name == "gbt") return ModelKind::kBoostedTrees;
   return std::nullopt;
 }
 
@@ -121,7 +125,7 @@ Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
   return d;
 }
 
-double DefaultThreshold(ModelKind kind) { return kind == ModelKind::kRandomForest ? 0.5 : 0.0; }
+double DefaultThreshold(ModelKind kind) { return kind == ModelKind::kLinearSvm ? 0.0 : 0.5; }
 
 std::unique_ptr<Discriminator> Discriminator::WithThreshold(double t) const {
   BINPICK_THROW_UNLESS(std::isfinite(t), "decision threshold " << t << " is not finite");
@@ -131,7 +135,7 @@ std::unique_ptr<Discriminator> Discriminator::WithThreshold(double t) const {
 }
 
 Prediction Discriminator::Predict(const SweptVolumeFeatures& f) const {
-  if (kind() == ModelKind::kRandomForest) {
+  if (kind() != ModelKind::kLinearSvm) {
     BINPICK_THROW_UNLESS(static_cast<int>(f.histogram.size()) == input_dim(),
                          "features have " << f.histogram.size() << " histogram bins; the model "
                                           << "was trained on " << input_dim());
@@ -215,6 +219,9 @@ std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes) 
       break;
     case ModelKind::kRandomForest:
       model = RandomForest::FromPayload(payload);
+      break;
+    case ModelKind::kBoostedTrees:
+      model = BoostedTrees::FromPayload(payload);
       break;
     default:
       throw ModelFormatError("unknown model kind " + std::to_string(kind));

@@ -21,15 +21,16 @@ namespace binpick::core {
 enum class ModelKind : uint32_t {
   kLinearSvm = 1,     ///< linear SVM on f_s = (Σh, Σd)
   kRandomForest = 2,  ///< random forest on the b_y·b_z histogram f_r
+  kBoostedTrees = 3,  ///< gradient-boosted trees on the histogram f_r (beyond the paper)
 };
 
-/// "svm" or "rf".
+/// "svm", "rf" or "gbt".
 std::string_view ModelKindName(ModelKind kind);
-/// The kind named "svm" or "rf"; nullopt for anything else.
+/// The kind named "svm", "rf" or "gbt"; nullopt for anything else.
 std::optional<ModelKind> ParseModelKind(std::string_view name);
 
 /// The input vector of `kind` for `f`: (Σh, Σd) [m] for the SVM, the histogram counts for the
-/// random forest.
+/// tree learners.
 Eigen::VectorXd FeatureVector(ModelKind kind, const SweptVolumeFeatures& f);
 
 /// The histogram layout a model was trained on: a model refuses features of another layout.
@@ -80,12 +81,12 @@ Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
 struct Prediction {
   bool success = false;  ///< predicted to succeed: score >= the model's decision threshold
   /// SVM: the signed decision value; RF: the mean over trees of the leaf success fraction, in
-  /// [0, 1]. Higher is likelier to succeed.
+  /// [0, 1]; GBT: the predicted success probability. Higher is likelier to succeed.
   double score = 0;
 };
 
 /// The decision threshold of a model of `kind` not set otherwise: 0 for the SVM (its
-/// hyperplane), 0.5 for the forest (its majority vote).
+/// hyperplane), 0.5 for the forest (its majority vote) and the boosted trees (even odds).
 double DefaultThreshold(ModelKind kind);
 
 /// A trained, constant discriminator.

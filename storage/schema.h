@@ -284,6 +284,28 @@ ALTER TABLE contacts ADD COLUMN peak_force REAL;
 ALTER TABLE contacts ADD COLUMN part_moved REAL;
 ALTER TABLE contacts ADD COLUMN cell_part INTEGER;
 )sql",
+    // 4 -> 5: gradient-boosted trees ('gbt') are a model kind; SQLite cannot change a CHECK
+    // constraint, so the models table is rebuilt (the store turns foreign keys off while it
+    // migrates, so dropping the old table cascades nothing)
+    R"sql(
+CREATE TABLE models_v5 (
+  id              INTEGER PRIMARY KEY,
+  kind            TEXT NOT NULL CHECK (kind IN ('svm', 'rf', 'gbt')),
+  created_at      TEXT NOT NULL,
+  params_json     TEXT NOT NULL,
+  training_digest TEXT NOT NULL,
+  training_size   INTEGER NOT NULL,
+  cv_json         TEXT NOT NULL,
+  bytes           BLOB NOT NULL,
+  notes           TEXT NOT NULL DEFAULT ''
+);
+INSERT INTO models_v5 (id, kind, created_at, params_json, training_digest, training_size,
+                       cv_json, bytes, notes)
+  SELECT id, kind, created_at, params_json, training_digest, training_size, cv_json, bytes,
+         notes FROM models;
+DROP TABLE models;
+ALTER TABLE models_v5 RENAME TO models;
+)sql",
 };
 
 }  // namespace binpick::storage::internal

@@ -295,7 +295,10 @@ Result<std::unique_ptr<Store>> Store::Open(const std::filesystem::path& path, Mo
     // reads through a memory map and a 64 MB page cache: listing 100,000 trials stays fast
     Exec(db.get(), "PRAGMA mmap_size = 268435456");
     Exec(db.get(), "PRAGMA cache_size = -65536");
-    // forward migrations, each in its own transaction
+    // forward migrations, each in its own transaction; foreign keys off meanwhile, so a
+    // migration that rebuilds a parent table (DROP, then RENAME of the new one) cascades
+    // nothing, and checked once they have run
+    if (version < kSchemaVersion) Exec(db.get(), "PRAGMA foreign_keys = OFF");
     for (int v = version; v < kSchemaVersion; ++v) {
       Transaction tx(db.get());
       Exec(db.get(), internal::kMigrations[v]);
@@ -317,6 +320,14 @@ Result<std::unique_ptr<Store>> Store::Open(const std::filesystem::path& path, Mo
       }
       Exec(db.get(), ("PRAGMA user_version = " + std::to_string(v + 1)).c_str());
       tx.Commit();
+    }
+    if (version < kSchemaVersion) {
+      Statement check(db.get(), "PRAGMA foreign_key_check");
+      if (check.Step()) {
+        return R::Error(name + ": a migration left a row of " + check.Text(0) +
+                        " without its parent in " + check.Text(2));
+      }
+      Exec(db.get(), "PRAGMA foreign_keys = ON");
     }
     Statement info(db.get(), "SELECT key, value FROM store_info");
     while (info.Step()) {

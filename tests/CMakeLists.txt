@@ -14,6 +14,7 @@ endfunction()
 
 binpick_add_test(core_tests
   core/arm_kinematics_test.cc
+  core/boosted_trees_test.cc
   core/cloud_index_test.cc
   core/depth_sensor_test.cc
   core/discriminator_test.cc
@@ -31,7 +32,8 @@ binpick_add_test(core_tests
   core/target_surface_test.cc
 )
 find_package(ZLIB REQUIRED)
-target_link_libraries(core_tests PRIVATE ZLIB::ZLIB)
+find_library(BINPICK_XGBOOST_LIB xgboost REQUIRED)
+target_link_libraries(core_tests PRIVATE ZLIB::ZLIB ${BINPICK_XGBOOST_LIB})
 binpick_add_test(storage_tests
   storage/cloud_io_test.cc
   storage/formats_test.cc

@@ -63,10 +63,10 @@ TEST_F(CliTest, FailuresExitOneWithOneLine) {
 // threshold reaches, one outside (0, 1] or one without cross-validation writes nothing.
 TEST_F(CliTest, TrainSetsTheOperatingPointForATargetPrecision) {
   ASSERT_EQ(Binpick("synth --trials 300 --seed 5 --out " + P("d.csv")).code, 0);
-  for (const char* kind : {"svm", "rf"}) {
+  for (const char* kind : {"svm", "rf", "gbt"}) {
     const std::string model = P(std::string(kind) + "-op.bpm");
     const CliRun t = Binpick(std::string("train --kind ") + kind + " --data " + P("d.csv") +
-                             " --out " + model + " --trees 40 --cv 5 --target-precision 0.8");
+                             " --out " + model + " --trees 40 --rounds 40 --cv 5 --target-precision 0.8");
     ASSERT_EQ(t.code, 0) << t.err;
     EXPECT_NE(t.out.find("(set for precision 0.8)"), std::string::npos) << t.out;
     // the cross-validated precision printed at the threshold reaches the target

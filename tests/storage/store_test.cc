@@ -537,6 +537,46 @@ TEST_F(StoreTest, MigratesAVersionOneStoreWithItsTrials) {
   EXPECT_EQ(store.LoadTrial(id)->segments.size(), 2u);
 }
 
+// Schema 5 rebuilds the models table to admit 'gbt': the models' training sets, predictions
+// and the trials they chose must come through (a rebuilt parent cascades nothing).
+TEST_F(StoreTest, MigratesAVersionFourStoreToBoostedTreesWithNothingLost) {
+  OldStoreFile file(path_, 4);
+  file.Exec(
+      "INSERT INTO models (id, kind, created_at, params_json, training_digest, training_size, "
+      "cv_json, bytes) VALUES (3, 'rf', '2026-03-01T00:00:00.000Z', '{}', 'x', 1, '{}', x'00')");
+  file.Exec(
+      "INSERT INTO trials (id, created_at, source, outcome, label, pose_count, candidate_count, "
+      "contact_count, mode, model_id) VALUES (1, '2026-03-02T10:00:00.000Z', 'simulated', "
+      "'success', 'success', 0, 0, 0, 'discriminator', 3)");
+  file.Exec(
+      "INSERT INTO label_changes (trial_id, version, new_label, changed_by, changed_at) VALUES "
+      "(1, 0, 'success', 'ingest', '2026-03-02T10:00:00.000Z')");
+  file.Exec("INSERT INTO model_training_set (model_id, trial_id, label_version, label) VALUES "
+            "(3, 1, 0, 'success')");
+  file.Exec("INSERT INTO predictions (model_id, trial_id, success, score, created_at) VALUES "
+            "(3, 1, 1, 0.75, '2026-03-02T10:00:00.000Z')");
+  file.Close();
+  auto r = Store::Open(path_, Store::Mode::kOpenExisting);
+  ASSERT_TRUE(r) << r.error();
+  Store& store = *r.value();
+  EXPECT_TRUE(store.CheckIntegrity()) << store.CheckIntegrity().error();
+  ASSERT_EQ(store.ListModels().size(), 1u);
+  EXPECT_EQ(store.TrainingSet(3).size(), 1u);
+  EXPECT_EQ(store.LoadTrial(1, false)->model_id, 3);
+  const auto predictions = store.Predictions(3);
+  ASSERT_EQ(predictions.size(), 1u);
+  EXPECT_EQ(predictions.begin()->second.score, 0.75);
+  // the migrated store keeps a gbt model, and foreign keys hold again
+  ModelRecord gbt;
+  gbt.kind = core::ModelKind::kBoostedTrees;
+  gbt.params_json = "{}";
+  gbt.cv_json = "{}";
+  gbt.bytes = {1, 2, 3};
+  const int64_t id = store.AddModel(gbt, {{1, 0, Label::kSuccess}});
+  EXPECT_EQ(store.LoadModel(id)->kind, core::ModelKind::kBoostedTrees);
+  EXPECT_THROW(store.AddModel(gbt, {{99, 0, Label::kSuccess}}), std::exception);  // no trial 99
+}
+
 TEST_F(StoreTest, MigratesAVersionTwoStoreToAListingWithTimesAndModels) {
   // a store as binpick wrote it at schema 2: a model and a trial it chose, a training trial
   OldStoreFile file(path_, 2);
