@@ -211,8 +211,9 @@ void RegisterCurveCommand(CLI::App& app) {
   auto o = std::make_shared<CurveOptions>();
   CLI::App* c = app.add_subcommand(
       "learning-curve",
-      "Precision and accuracy of the SVM, the 5 x 5 and a 10 x 10 random forest against the "
-      "number of training picks, on a held-out part of a store's labelled picks");
+      "Precision and accuracy of the SVM, the 5 x 5 and a 10 x 10 random forest and 5 x 5 "
+      "boosted trees against the number of training picks, on a held-out part of a store's "
+      "labelled picks");
   c->add_option("store", o->store, "Store file")->required();
   c->add_option("--part-type", o->part, "The trials' part (for the finer histogram's target)")
       ->capture_default_str();

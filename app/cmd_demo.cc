@@ -95,6 +95,7 @@ void RunDemo(const DemoOptions& o) {
     return std::pair{pos, static_cast<int>(t.labels.size()) - pos};
   };
   const auto [tp, tn] = count(train);
+  const int tp_train = tp;  // training-mode successes: the baseline
   const auto [sp, sn] = count(test);
   std::cout << "training set: " << train.rows.size() << " picks in " << store_path.string() << " ("
             << tp << " success, " << tn << " failure; " << train_tally.nothing
@@ -132,8 +133,16 @@ void RunDemo(const DemoOptions& o) {
     }
     if (!test.rows.empty()) {
       const core::Dataset test_set = core::MakeDataset(kind, test.layout, test.rows, test.labels);
-      std::cout << "  held-out picks:\n"
-                << FormatConfusion(core::Evaluate(*stored.trained.model, test_set), "    ");
+      const core::ConfusionMatrix cm = core::Evaluate(*stored.trained.model, test_set);
+      std::cout << "  held-out picks:\n" << FormatConfusion(cm, "    ");
+      // what stopping on predicted failure would have done to picking, against training mode
+      const int hits = cm.succeeded_identified_success, let = hits + cm.failed_identified_success;
+      std::cout << "  picking success if stopping on predicted failure: " << RateText(hits, let)
+                << " held-out picks let through, against "
+                << RateText(tp_train, static_cast<int>(train.rows.size()))
+                << " in training mode: " << DifferenceText(hits, let, tp_train,
+                                                             static_cast<int>(train.rows.size()))
+                << "\n";
     }
     std::cout << "  stored as model " << stored.model_id << " (training set "
               << stored.digest.substr(0, 16) << "...), also written to " << model_path.string()

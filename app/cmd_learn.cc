@@ -1,4 +1,5 @@
 // binpick train / evaluate: the discriminators on a store's labelled trials or on a feature CSV.
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -95,9 +96,24 @@ std::string ParamsJson(core::ModelKind kind, const TrainingParams& p) {
   return j.dump();
 }
 
+// train refuses folds it cannot make, as evaluate --cv does, instead of fewer or none.
+void CheckFolds(const core::Dataset& data, int folds) {
+  if (folds == 0) return;
+  const auto [pos, neg] = data.ClassCounts();
+  if (folds < 2 || folds > std::min(pos, neg)) {
+    throw std::invalid_argument("--cv " + std::to_string(folds) +
+                                ": cross-validation needs 2 or more folds and at most as many as "
+                                "the smaller class (" +
+                                std::to_string(pos) + " successes, " + std::to_string(neg) +
+                                " failures); --cv 0 trains without it");
+  }
+}
+
 void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
   auto store = OpenStore(o.store);
   const PreparedTraining prepared = PrepareTraining(*store, kind);
+  prepared.data.ValidateForTraining();
+  CheckFolds(prepared.data, o.cv);
   TrainedModel trained = TrainAndValidate(prepared.data, o.params, o.cv);
   // a target no threshold reaches fails here, before anything is written
   if (o.target_precision) SetOperatingPoint(trained, prepared.data, *o.target_precision);
@@ -120,6 +136,8 @@ void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
 void RunTrainCsv(const TrainOptions& o, core::ModelKind kind) {
   const storage::FeatureTable table = LoadTable(o.data);
   const core::Dataset data = core::MakeDataset(kind, table.layout, table.rows, table.labels);
+  data.ValidateForTraining();
+  CheckFolds(data, o.cv);
   TrainedModel trained = TrainAndValidate(data, o.params, o.cv);
   if (o.target_precision) SetOperatingPoint(trained, data, *o.target_precision);
   auto written = storage::WriteFileAtomic(o.out, trained.model->Serialize());
@@ -323,8 +341,8 @@ StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
 void RegisterLearnCommands(CLI::App& app) {
   auto t = std::make_shared<TrainOptions>();
   CLI::App* train = app.add_subcommand("train",
-                                       "Train a linear SVM or random forest on a STORE's labelled "
-                                       "trials (kept with provenance) or a CSV");
+                                       "Train a linear SVM, random forest or boosted trees on a "
+                                       "STORE's labelled trials (kept with provenance) or a CSV");
   train->add_option("store", t->store, "Store file (omit to train on --data CSV)");
   train
       ->add_option("--kind", t->kind,

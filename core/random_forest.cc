@@ -344,6 +344,9 @@ std::unique_ptr<RandomForest> TrainRandomForest(const Dataset& data, const Fores
   params.Validate();
   const int m = data.size();
   const int dim = static_cast<int>(data.x.cols());
+  BINPICK_THROW_UNLESS(params.features_per_split <= dim,
+                       "--features-per-split " << params.features_per_split << " is more than the "
+                                               << dim << " features");
 
   // sort sample indices by each feature once; trees filter these lists
   std::vector<std::vector<int>> presorted(dim, std::vector<int>(m));

@@ -249,12 +249,25 @@ FeatureTable ParseFeatureCsv(std::string_view text) {
     BINPICK_THROW_UNLESS(cells.size() == header.size(),
                          "line " << line_no << " has " << cells.size() << " cells; the header has "
                                  << header.size());
+    // counts are whole and not negative, sums of distances not negative
+    auto count = [&](int col) {
+      const double v = ParseNumber(cells[col], line_no, header[col]);
+      BINPICK_THROW_UNLESS(v >= 0 && v == std::floor(v) && v <= 1e9,
+                           "line " << line_no << ": " << header[col] << " is " << cells[col]
+                                   << "; a count is a whole number >= 0");
+      return static_cast<int>(v);
+    };
+    auto sum = [&](int col) {
+      const double v = ParseNumber(cells[col], line_no, header[col]);
+      BINPICK_THROW_UNLESS(v >= 0, "line " << line_no << ": " << header[col] << " is "
+                                           << cells[col] << "; a sum of distances is >= 0");
+      return v;
+    };
     core::SweptVolumeFeatures f;
-    f.n = static_cast<int>(ParseNumber(cells[n_col], line_no, "n"));
-    f.sum_h = ParseNumber(cells[h_col], line_no, "sum_h");
-    f.sum_d = ParseNumber(cells[d_col], line_no, "sum_d");
-    for (int col : hist_cols)
-      f.histogram.push_back(static_cast<int>(ParseNumber(cells[col], line_no, header[col])));
+    f.n = count(n_col);
+    f.sum_h = sum(h_col);
+    f.sum_d = sum(d_col);
+    for (int col : hist_cols) f.histogram.push_back(count(col));
     const std::string_view label = cells[label_col];
     int y = 0;
     if (label == "success" || label == "1" || label == "+1") y = 1;

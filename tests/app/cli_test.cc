@@ -7,6 +7,7 @@
 #include <fstream>
 #include <span>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -115,6 +116,44 @@ TEST_F(CliTest, TrainSetsTheOperatingPointForATargetPrecision) {
     EXPECT_NE(b.err.find("--target-precision"), std::string::npos) << bad << ": " << b.err;
   }
   EXPECT_FALSE(std::filesystem::exists(P("none.bpm")));
+}
+
+// What train cannot do is one line and exit 1, nothing written: more folds than the smaller
+// class, counts that are negative or fractional, negative sums, more features per split than
+// there are features.
+TEST_F(CliTest, TrainRefusesWhatItCannotDoInOneLine) {
+  ASSERT_EQ(Binpick("synth --trials 12 --seed 2 --out " + P("few.csv")).code, 0);
+  const CliRun folds = Binpick("train --kind svm --data " + P("few.csv") + " --out " +
+                               P("x.bpm") + " --cv 11");
+  EXPECT_EQ(folds.code, 1);
+  EXPECT_NE(folds.err.find("--cv 11"), std::string::npos) << folds.err;
+  EXPECT_EQ(Binpick("train --kind svm --data " + P("few.csv") + " --out " + P("x.bpm") + " --cv 1").code, 1);
+  std::vector<std::string> lines;  // the layout comment, the header, then the rows
+  {
+    std::ifstream in(P("few.csv"));
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+  }
+  ASSERT_GE(lines.size(), 3u);
+  const std::string row = lines[2];
+  auto with = [&](const std::string& name, const std::string& first_row) {
+    std::ofstream out(P(name));
+    for (size_t i = 0; i < lines.size(); ++i) out << (i == 2 ? first_row : lines[i]) << "\n";
+  };
+  const std::string tail = row.substr(row.find(','));  // the row after its n
+  with("negative.csv", "-3" + tail);
+  with("fraction.csv", "2.5" + tail);
+  const size_t h = row.find(',') + 1, d = row.find(',', h);
+  with("sum.csv", row.substr(0, h) + "-0.1" + row.substr(d));
+  for (const char* bad : {"negative.csv", "fraction.csv", "sum.csv"}) {
+    const CliRun r = Binpick(std::string("train --kind rf --data ") + P(bad) + " --out " + P("x.bpm"));
+    EXPECT_EQ(r.code, 1) << bad;
+    EXPECT_NE(r.err.find("line 3"), std::string::npos) << bad << ": " << r.err;
+  }
+  const CliRun split = Binpick("train --kind rf --data " + P("few.csv") + " --out " + P("x.bpm") +
+                               " --cv 0 --features-per-split 26");
+  EXPECT_EQ(split.code, 1);
+  EXPECT_NE(split.err.find("--features-per-split 26"), std::string::npos) << split.err;
+  EXPECT_FALSE(std::filesystem::exists(P("x.bpm")));
 }
 
 TEST_F(CliTest, SynthTrainEvaluateFeatures) {

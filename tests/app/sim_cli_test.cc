@@ -122,6 +122,18 @@ TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
   EXPECT_NE(r.out.find("through the live pipeline"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("[svm] model 1"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("[rf] model 2"), std::string::npos) << r.out;
+  // each model's held-out picks against training mode, with intervals and the z-test
+  size_t summaries = 0;
+  for (size_t at = r.out.find("picking success if stopping on predicted failure: ");
+       at != std::string::npos;
+       at = r.out.find("picking success if stopping on predicted failure: ", at + 1)) {
+    const std::string line = r.out.substr(at, r.out.find('\n', at) - at);
+    EXPECT_NE(line.find(" in training mode: "), std::string::npos) << line;
+    EXPECT_NE(line.find(" points, p = "), std::string::npos) << line;
+    EXPECT_NE(line.find("] of 14 in training mode"), std::string::npos) << line;
+    ++summaries;
+  }
+  EXPECT_EQ(summaries, 2u) << r.out;
   for (const char* store_name : {"demo/store.db", "demo/held-out.db"}) {
     const std::string store = P(store_name);
     const CliRun check = Binpick("check " + store);
