@@ -408,8 +408,8 @@ TEST_F(PoseEstimationTest, TheWinnerTurnedOverThroughItsPlateFindsABracketSeenBy
 
 // A bracket seen from its side, its base and upright in one segment of 1,165 points (pile 7004,
 // part 0, 58 % visible): the model's faces laid onto the segment's planes find it; without them
-// the best pose is a half turn (on the bench before this stop, with 6 refined and 6 polished
-// poses: 17 mm and 179° off, rejected).
+// the best pose is a half turn (on the bench with 6 refined and 6 polished poses: 17 mm and
+// 179° off, rejected).
 TEST_F(PoseEstimationTest, FacesLaidOntoTheSegmentsPlanesFindABracketSeenFromItsSide) {
   auto estimate_with = [&](int planes) {
     return EstimatePartOfPile(*bracket_, frame_estimator_->config(), 7004, 0,
