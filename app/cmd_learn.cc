@@ -55,6 +55,7 @@ struct TrainOptions {
   int cv = 5;
   TrainingParams params;
   std::optional<double> target_precision;
+  bool only_training_mode = false;
 };
 
 // The decision threshold and what it does in cross-validation, as a line.
@@ -111,7 +112,14 @@ void CheckFolds(const core::Dataset& data, int folds) {
 
 void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
   auto store = OpenStore(o.store);
-  const PreparedTraining prepared = PrepareTraining(*store, kind);
+  std::optional<std::vector<int64_t>> only;
+  if (o.only_training_mode) {  // the trials no model chose
+    only.emplace();
+    for (const auto& row : store->ListTrials({})) {
+      if (!row.chosen_by) only->push_back(row.id);
+    }
+  }
+  const PreparedTraining prepared = PrepareTraining(*store, kind, only);
   prepared.data.ValidateForTraining();
   CheckFolds(prepared.data, o.cv);
   TrainedModel trained = TrainAndValidate(prepared.data, o.params, o.cv);
@@ -385,6 +393,9 @@ void RegisterLearnCommands(CLI::App& app) {
                    "cross-validation, among thresholds that let at least 20 picks through; in "
                    "(0, 1]")
       ->check(CLI::Range(std::nextafter(0.0, 1.0), 1.0));
+  train->add_flag("--only-training-mode", t->only_training_mode,
+                  "STORE: train only on trials no model chose (training mode, imported, real); "
+                  "the picks a model chose are a sample biased by its own predictions");
   train->add_option("--rounds", t->params.boost.rounds, "GBT: boosting rounds (trees)")
       ->capture_default_str();
   train->add_option("--gbt-depth", t->params.boost.max_depth, "GBT: maximum tree depth")

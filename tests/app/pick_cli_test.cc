@@ -173,6 +173,10 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
     }
   }
   EXPECT_GE(with_model, 4);
+  // training only on the picks no model chose leaves out the test picks
+  const CliRun own = Binpick("train " + P("e.db") + " --kind svm --cv 0 --only-training-mode");
+  ASSERT_EQ(own.code, 0) << own.err;
+  EXPECT_NE(own.out.find("on 18 labelled trials"), std::string::npos) << own.out;
   const std::string id = std::to_string(models[0].id);
   const CliRun pick = Binpick("pick " + P("e.db") + " --model " + id +
                               " --trials 2 --seed 9 --stop-on-predicted-failure");
