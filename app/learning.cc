@@ -163,8 +163,9 @@ std::string DescribeModel(const core::Discriminator& model) {
   std::ostringstream s;
   if (const auto* svm = dynamic_cast<const core::LinearSvm*>(&model)) {
     const auto [a, c] = svm->RawHyperplane();
+    // the decision boundary at the model's threshold t: a · x + c = t
     s << "linear SVM, C = " << svm->params().c << "; boundary " << a[0] << " * sum_h + " << a[1]
-      << " * sum_d + " << c << " = 0 (success above 0)";
+      << " * sum_d + " << c - svm->threshold() << " = 0 (success at or above 0)";
   } else if (const auto* rf = dynamic_cast<const core::RandomForest*>(&model)) {
     s << "random forest, " << rf->params().num_trees
       << " trees, depth <= " << rf->params().max_depth << ", " << 100 * rf->params().subsample
