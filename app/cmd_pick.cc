@@ -25,10 +25,11 @@ struct RunOptions {
   bool stop_on_predicted_failure = false;
   std::string perception = "cloud";
   int workers = DefaultWorkers();
+  ArmLimits arm;
 };
 
 void RunCollect(const RunOptions& o) {
-  PickCrew crew(o.part, o.perception, o.workers);
+  PickCrew crew(o.part, o.perception, o.workers, o.arm);
   auto store = OpenOrCreateStore(o.store);
   crew.Begin(*store, o.seed);
   PickMode mode;
@@ -40,7 +41,7 @@ void RunCollect(const RunOptions& o) {
 void RunPick(const RunOptions& o) {
   auto store = OpenStore(o.store);
   const std::unique_ptr<core::Discriminator> model = LoadStoredModel(*store, o.model);
-  PickCrew crew(o.part, o.perception, o.workers);
+  PickCrew crew(o.part, o.perception, o.workers, o.arm);
   crew.Begin(*store, o.seed);
   PickMode mode;
   mode.training = false;
@@ -65,6 +66,7 @@ struct ExperimentOptions {
   int scale = 1;
   std::string perception = "cloud";
   int workers = DefaultWorkers();
+  ArmLimits arm;
 };
 
 void RunExperiment(ExperimentOptions o) {
@@ -75,7 +77,7 @@ void RunExperiment(ExperimentOptions o) {
     }
     *phase *= o.scale;
   }
-  PickCrew crew(o.part, o.perception, o.workers);
+  PickCrew crew(o.part, o.perception, o.workers, o.arm);
   auto store = OpenOrCreateStore(o.store);
   crew.Begin(*store, o.seed);
   std::cout << "binpick experiment: paper VI on the simulated cell (" << o.part << ", seed "
@@ -150,6 +152,21 @@ void AddPerceptionOption(CLI::App* c, std::string& perception) {
       ->capture_default_str();
 }
 
+void AddArmOptions(CLI::App* c, ArmLimits& arm) {
+  c->add_option("--arm-force-limit", arm.force_limit,
+                "The simulated arm pushes the hand with at most this many newtons on the "
+                "approach: where it meets more, the hand stalls and closes short of the grasp; "
+                "0: no limit (docs/robot-cell.md)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  c->add_option("--collision-stop", arm.collision_stop,
+                "The simulated arm stops and abandons the pick (result blocked) when the "
+                "external force on the hand exceeds this many newtons; 0: no stop "
+                "(docs/robot-cell.md)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+}
+
 void AddRunOptions(CLI::App* c, RunOptions& o) {
   c->add_option("store", o.store, "Store file")->required();
   c->add_option("--trials", o.trials, "Trials (each recorded, executed or not)")
@@ -158,6 +175,7 @@ void AddRunOptions(CLI::App* c, RunOptions& o) {
   c->add_option("--seed", o.seed, "Seed of the piles")->capture_default_str();
   c->add_option("--part-type", o.part, "Part of the piles (assets/parts)")->capture_default_str();
   AddPerceptionOption(c, o.perception);
+  AddArmOptions(c, o.arm);
   AddWorkersOption(c, o.workers, kWorkersHelp);
   c->add_flag("--fresh-pile", o.fresh_pile,
               "A new pile for every trial (default: pick each pile until the bin is empty)");
@@ -228,6 +246,7 @@ void RegisterPickCommands(CLI::App& app) {
   experiment->add_option("--seed", e->seed, "Seed")->capture_default_str();
   experiment->add_option("--part-type", e->part, "Part of the piles")->capture_default_str();
   AddPerceptionOption(experiment, e->perception);
+  AddArmOptions(experiment, e->arm);
   AddWorkersOption(experiment, e->workers, kWorkersHelp);
   experiment->add_option("--baseline", e->baseline, "Baseline picks")
       ->capture_default_str()

@@ -132,7 +132,8 @@ void RunInit(const std::string& path) {
   std::cout << "created store " << path << " (schema version " << storage::kSchemaVersion << ")\n";
 }
 
-// the meta file's "result" (with "target_push", "lost_phase", "lost_slip" when it has them)
+// the meta file's "result" (with "target_push", "lost_phase", "lost_slip", "hand_force" and
+// "stop_phase" when it has them)
 // and the first cause named from it and the contacts; the pose error is unknown
 storage::PickRecord PickFromMeta(const nlohmann::json& j, const storage::TrialRecord& t,
                                  const std::string& meta) {
@@ -141,7 +142,7 @@ storage::PickRecord PickFromMeta(const nlohmann::json& j, const storage::TrialRe
   p.result = core::ParsePickResult(result);
   if (!p.result) {
     throw std::invalid_argument(meta + ": result '" + result +
-                                "' must be success, missed, dropped, still-in-box or wrong-part");
+                                "' must be success, missed, dropped, still-in-box, wrong-part or blocked");
   }
   if ((*p.result == core::PickResult::kSuccess) != (t.outcome == storage::Outcome::kSuccess)) {
     throw std::invalid_argument(meta + ": result " + result + " contradicts the outcome " +
@@ -154,11 +155,22 @@ storage::PickRecord PickFromMeta(const nlohmann::json& j, const storage::TrialRe
     if (!p.lost_phase)
       throw std::invalid_argument(meta + ": lost_phase must be approach, closing, lift or transfer");
   }
+  if (j.contains("hand_force")) p.hand_force = j["hand_force"].get<double>();
+  if (j.contains("stop_phase")) {
+    p.stop_phase = core::ParsePickPhase(j["stop_phase"].get<std::string>());
+    if (!p.stop_phase)
+      throw std::invalid_argument(meta + ": stop_phase must be approach, closing, lift or transfer");
+  }
+  if (p.stop_phase.has_value() != (*p.result == core::PickResult::kBlocked)) {
+    throw std::invalid_argument(meta + ": stop_phase is given exactly when the result is blocked");
+  }
   core::PickFacts facts;
   facts.result = p.result;
   facts.target_push = p.target_push;
   facts.lost_phase = p.lost_phase;
   facts.lost_slip = p.lost_slip;
+  facts.stop_phase = p.stop_phase;
+  facts.peak_hand_force = p.hand_force;
   for (const storage::ContactRecord& c : t.contacts) {
     const auto phase = core::ParsePickPhase(c.phase);
     if (!phase) continue;  // the store names the bad phase when the trial is written
@@ -378,7 +390,7 @@ void RunTrials(const TrialsOptions& o) {
     filter.result = core::ParsePickResult(o.result);
     if (!filter.result) {
       throw std::invalid_argument(
-          "--result must be success, missed, dropped, still-in-box or wrong-part, got " + o.result);
+          "--result must be success, missed, dropped, still-in-box, wrong-part or blocked, got " + o.result);
     }
   }
   if (!o.cause.empty()) {
@@ -508,6 +520,10 @@ void RunShow(const std::string& path, int64_t id, bool json) {
               << (t->pick.result ? core::PickResultName(*t->pick.result) : "unknown")
               << "; first cause: " << t->pick.cause_text << " ("
               << core::PickCauseName(t->pick.cause) << ")\n";
+    const std::string arm = ArmText(t->pick.hand_force, t->pick.approach_shortfall,
+                                    t->pick.stop_phase ? std::optional(core::PickPhaseName(*t->pick.stop_phase))
+                                                       : std::nullopt);
+    if (!arm.empty()) std::cout << "  the arm: " << arm << "\n";
   }
   if (t->mode) {
     std::cout << "  " << storage::TrialModeName(*t->mode) << " mode";
@@ -716,7 +732,7 @@ trials->add_option("--model", tr->model, "Model whose predictions to show and fi
 trials->add_option("--source", tr->source, "simulated, real, imported or synthetic");
 trials->add_option("--result", tr->result,
                    "Executed picks that ended so: success, missed, dropped, still-in-box, "
-                   "wrong-part");
+                   "wrong-part, blocked");
 trials->add_option("--cause", tr->cause,
                    "Executed picks of this first cause (binpick failures lists them)");
 trials->add_flag("--json", tr->json, "Print JSON");

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 
 #include <CLI/CLI.hpp>
@@ -41,6 +42,11 @@ int DefaultWorkers();
 /// Adds `--workers N` (at least 1; default: the machine's cores) to a command that runs trials
 /// or repeats in parallel.
 void AddWorkersOption(CLI::App* c, int& workers, const std::string& help);
+/// What the arm felt in a pick, for a person: "the hand met at most 23.4 N, stalled 7.1 mm
+/// short of the grasp; the collision stop tripped during approach". Empty when the cell
+/// measured none of it. `hand_force` [N], `shortfall` [m].
+std::string ArmText(std::optional<double> hand_force, std::optional<double> shortfall,
+                    std::optional<std::string_view> stop_phase);
 /// "66.0 %" for 0.66, "n/a" when empty.
 std::string Percent(std::optional<double> rate);
 /// "58.3 % [32.0, 80.7] of 12": the rate of `k` in `n` with its Wilson 95 % interval (in

@@ -1,9 +1,11 @@
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <iomanip>
 #include <regex>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -42,6 +44,24 @@ std::string Percent(std::optional<double> v) {
   std::ostringstream s;
   s << std::fixed << std::setprecision(1) << 100.0 * *v << " %";
   return s.str();
+}
+
+std::string ArmText(std::optional<double> hand_force, std::optional<double> shortfall,
+                    std::optional<std::string_view> stop_phase) {
+  std::vector<std::string> parts;
+  char buf[96];
+  if (hand_force) {
+    std::snprintf(buf, sizeof buf, "the hand met at most %.1f N", *hand_force);
+    parts.push_back(buf);
+  }
+  if (shortfall && *shortfall > 0) {
+    std::snprintf(buf, sizeof buf, "stalled %.1f mm short of the grasp", *shortfall * 1000);
+    parts.push_back(buf);
+  }
+  if (stop_phase) parts.push_back("the collision stop tripped during " + std::string(*stop_phase));
+  std::string text;
+  for (size_t k = 0; k < parts.size(); ++k) text += (k == 0 ? "" : "; ") + parts[k];
+  return text;
 }
 
 std::string RateText(int k, int n) {

@@ -196,6 +196,10 @@ nlohmann::ordered_json PickJson(const storage::PickRecord& p) {
   j["lost_phase"] =
       p.lost_phase ? nlohmann::json(core::PickPhaseName(*p.lost_phase)) : nlohmann::json(nullptr);
   j["lost_slip"] = opt(p.lost_slip);
+  j["hand_force"] = opt(p.hand_force);
+  j["approach_shortfall"] = opt(p.approach_shortfall);
+  j["stop_phase"] =
+      p.stop_phase ? nlohmann::json(core::PickPhaseName(*p.stop_phase)) : nlohmann::json(nullptr);
   j["held_part"] = opt(p.held_part);
   j["target_part"] = opt(p.target_part);
   j["cell_digest"] = p.cell_digest.empty() ? nlohmann::json(nullptr) : nlohmann::json(p.cell_digest);

@@ -140,9 +140,7 @@ void Browser(Workbench& wb, ViewState& v) {
     std::string current = f.result ? std::string(core::PickResultName(*f.result)) : "any";
     if (ImGui::BeginCombo("result", current.c_str())) {
       if (ImGui::Selectable("any", !f.result)) f.result.reset(), changed = true;
-      for (const auto r : {core::PickResult::kSuccess, core::PickResult::kMissed,
-                           core::PickResult::kDropped, core::PickResult::kStillInBox,
-                           core::PickResult::kWrongPart})
+      for (const auto r : core::AllPickResults())
         if (ImGui::Selectable(core::PickResultName(r).data(), f.result == r)) f.result = r, changed = true;
       ImGui::EndCombo();
     }
@@ -453,6 +451,10 @@ void TrialPanel(Workbench& wb, ViewState& v) {
     ImGui::SameLine();
     ImGui::PushTextWrapPos(0);
     ImGui::TextUnformatted(t->pick.cause_text.c_str());
+    const std::string arm = ArmText(t->pick.hand_force, t->pick.approach_shortfall,
+                                    t->pick.stop_phase ? std::optional(core::PickPhaseName(*t->pick.stop_phase))
+                                                       : std::nullopt);
+    if (!arm.empty()) ImGui::TextDisabled("%s", arm.c_str());
     ImGui::PopTextWrapPos();
     if (t->source == storage::TrialSource::kSimulated && ImGui::SmallButton("replay the pick")) {
       if (const auto r = StartReplayView(wb, v.replay); !r) v.status = "replay: " + r.error();

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <exception>
 #include <csignal>
@@ -53,9 +54,18 @@ double Median(std::vector<double> v) {
 
 // Reads the part and its grasp database and builds the cell and the pipeline: everything that
 // can fail on bad input, before any store is touched.
-Rig MakeRig(const std::string& part, const std::string& perception) {
+Rig MakeRig(const std::string& part, const std::string& perception, const ArmLimits& arm) {
+  for (auto [v, name] : {std::pair{arm.force_limit, "--arm-force-limit"},
+                         {arm.collision_stop, "--collision-stop"}}) {
+    if (!(v >= 0) || !std::isfinite(v)) {
+      throw std::invalid_argument(std::string(name) + " " + std::to_string(v) +
+                                  ": must be a force >= 0 N (0: none)");
+    }
+  }
   Rig rig;
   rig.config = DefaultCellConfig(part, 9);
+  rig.config.physics.arm_force_limit = arm.force_limit;
+  rig.config.physics.stop_force = arm.collision_stop;
   rig.db = LoadGraspDatabase(part);
   auto mesh =
       storage::ReadBinaryFile(PartFile(part).parent_path() / (rig.config.part.name + ".stl"));
@@ -159,18 +169,19 @@ void PickPiles(PileQueue& q, PickTrialRunner& runner, const PickMode& mode) {
 
 }  // namespace
 
-PickCrew::PickCrew(const std::string& part, const std::string& perception, int workers) {
+PickCrew::PickCrew(const std::string& part, const std::string& perception, int workers,
+                   const ArmLimits& arm) {
   if (workers < 1) {
     throw std::invalid_argument("--workers " + std::to_string(workers) + ": must be at least 1");
   }
   rigs_.resize(static_cast<size_t>(workers));
-  rigs_[0] = std::make_unique<Rig>(MakeRig(part, perception));  // bad input fails here, once
+  rigs_[0] = std::make_unique<Rig>(MakeRig(part, perception, arm));  // bad input fails here, once
   std::vector<std::thread> builders;
   std::vector<std::exception_ptr> errors(rigs_.size());
   for (size_t w = 1; w < rigs_.size(); ++w) {
     builders.emplace_back([&, w] {
       try {
-        rigs_[w] = std::make_unique<Rig>(MakeRig(part, perception));
+        rigs_[w] = std::make_unique<Rig>(MakeRig(part, perception, arm));
       } catch (...) {
         errors[w] = std::current_exception();
       }

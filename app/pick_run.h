@@ -30,10 +30,18 @@ struct Rig {
   int64_t gripper_id = 0;
 };
 
+/// The simulated arm's force limits [N] (sim::PhysicsSettings; 0: none).
+struct ArmLimits {
+  double force_limit = sim::PhysicsSettings{}.arm_force_limit;  ///< the hand stalls beyond it
+  double collision_stop = sim::PhysicsSettings{}.stop_force;    ///< the pick is abandoned
+};
+
 /// Reads the part and its grasp database and builds the cell and the pipeline (`perception`:
-/// "cloud" or "frame"): everything that can fail on bad input, before any store is touched.
-/// @throws std::runtime_error naming what could not be read.
-Rig MakeRig(const std::string& part, const std::string& perception);
+/// "cloud" or "frame"; the arm's limits `arm`): everything that can fail on bad input, before
+/// any store is touched.
+/// @throws std::runtime_error naming what could not be read; std::invalid_argument for a
+///   negative or non-finite limit.
+Rig MakeRig(const std::string& part, const std::string& perception, const ArmLimits& arm = {});
 
 /// Sets the rig's part row (added once per store, with its grasp database) and gripper row.
 void AddToStore(Rig& rig, storage::Store& store);
@@ -60,8 +68,9 @@ int64_t StoreTrial(storage::Store& store, const PickTrial& trial);
 class PickCrew {
  public:
   /// `workers` rigs as MakeRig builds them (in parallel).
-  /// @throws std::invalid_argument if workers < 1; std::runtime_error as MakeRig.
-  PickCrew(const std::string& part, const std::string& perception, int workers);
+  /// @throws std::invalid_argument if workers < 1; as MakeRig.
+  PickCrew(const std::string& part, const std::string& perception, int workers,
+           const ArmLimits& arm = {});
   ~PickCrew();
   PickCrew(const PickCrew&) = delete;
   PickCrew& operator=(const PickCrew&) = delete;

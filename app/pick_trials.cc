@@ -61,6 +61,9 @@ storage::PickRecord PickRecordOf(const core::PickOutcome& outcome, const storage
   p.slip_angle = outcome.slip_angle;
   p.lost_phase = outcome.lost_phase;
   p.lost_slip = outcome.lost_slip;
+  p.hand_force = outcome.peak_hand_force;
+  p.stop_phase = outcome.stop_phase;
+  p.approach_shortfall = outcome.approach_shortfall;
   if (outcome.held_part >= 0) p.held_part = pose_of(outcome.held_part);
   p.target_part = target;
   core::PickFacts facts;
@@ -77,6 +80,8 @@ storage::PickRecord PickRecordOf(const core::PickOutcome& outcome, const storage
   facts.target_push = outcome.target_push;
   facts.lost_phase = outcome.lost_phase;
   facts.lost_slip = outcome.lost_slip;
+  facts.stop_phase = outcome.stop_phase;
+  facts.peak_hand_force = outcome.peak_hand_force;
   facts.held_part = p.held_part.value_or(-1);
   const core::FirstCause cause = core::NameFirstCause(facts);
   p.cause = cause.cause;

@@ -74,12 +74,21 @@ core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_
   if (!part || !gripper) return R::Error(Trial(trial_id) + " names a part or gripper the store lacks");
   sim::CellConfig config = DefaultCellConfig(*part, 9);
   config.gripper = *gripper;
+  // the cell with the arm's default limits, or with the unlimited arm (`--arm-force-limit 0
+  // --collision-stop 0`), whichever the trial was recorded on
+  sim::CellConfig unlimited = config;
+  unlimited.physics.arm_force_limit = 0;
+  unlimited.physics.stop_force = 0;
   if (CellDigest(config) != t.pick.cell_digest) {
-    return R::Error(Trial(trial_id) + " was recorded on another cell: the description of '" +
-                    *part + "' with its stored gripper has digest " +
-                    CellDigest(config).substr(0, 12) + ", the trial's is " +
-                    t.pick.cell_digest.substr(0, 12) +
-                    " (the part's assets or the cell's settings changed since)");
+    if (CellDigest(unlimited) != t.pick.cell_digest) {
+      return R::Error(Trial(trial_id) + " was recorded on another cell: the description of '" +
+                      *part + "' with its stored gripper has digest " +
+                      CellDigest(config).substr(0, 12) + " (" +
+                      CellDigest(unlimited).substr(0, 12) + " with the arm unlimited), the "
+                      "trial's is " + t.pick.cell_digest.substr(0, 12) +
+                      " (the part's assets or the cell's settings changed since)");
+    }
+    config = unlimited;
   }
   // the pile's earlier picks, from pick 0 up to this one's, each before the next
   std::vector<storage::TrialRecord> earlier;
@@ -153,6 +162,8 @@ ReplayComparison ReplayPick(ReplaySetup& setup,
   compare_opt("slip [m]", t.pick.slip, o.slip);
   compare_opt("target push [m]", t.pick.target_push, o.target_push);
   compare_opt("lost slip [m]", t.pick.lost_slip, o.lost_slip);
+  compare_opt("hand force [N]", t.pick.hand_force, o.peak_hand_force);
+  compare_opt("approach shortfall [m]", t.pick.approach_shortfall, o.approach_shortfall);
   if (t.contacts.size() != o.contacts.size()) {
     differ("contacts", t.contacts.size(), o.contacts.size());
     return cmp;

@@ -10,6 +10,7 @@ namespace {
 constexpr std::pair<PickCause, std::string_view> kCauseNames[] = {
     {PickCause::kNone, "none"},
     {PickCause::kPoseOff, "pose-off"},
+    {PickCause::kBlocked, "blocked"},
     {PickCause::kPushedOnApproach, "pushed-on-approach"},
     {PickCause::kTargetPushed, "target-pushed"},
     {PickCause::kNeighbourOnApproach, "neighbour-on-approach"},
@@ -87,6 +88,24 @@ FirstCause NameFirstCause(const PickFacts& f, const CauseThresholds& th) {
     return {PickCause::kPoseOff, "pose " + Mm(f.pose_error->translation) + " / " +
                                      Deg(f.pose_error->rotation) + " off"};
   }
+  if (*f.result == PickResult::kBlocked) {
+    std::string what = "the arm stopped";
+    if (f.peak_hand_force) what += " on " + Newtons(*f.peak_hand_force);
+    if (f.stop_phase) {
+      what += " during " + std::string(PickPhaseName(*f.stop_phase));
+      // the contact that pressed hardest in that phase, as the likeliest obstacle
+      const FingerContact* hardest = nullptr;
+      for (const FingerContact& c : f.contacts) {
+        if (c.phase != *f.stop_phase || !c.peak_force) continue;
+        if (hardest == nullptr || *c.peak_force > *hardest->peak_force) hardest = &c;
+      }
+      if (hardest != nullptr) {
+        what += ", " + Who(hardest->finger) + " pressing on " + PartName(hardest->part) + " (" +
+                Newtons(*hardest->peak_force) + ")";
+      }
+    }
+    return {PickCause::kBlocked, what};
+  }
   const bool pushed = f.target_push && *f.target_push >= th.target_push;
   if (pushed) {
     const FingerContact* c = First(f.contacts, PickPhase::kApproach, [](auto&) { return true; });
@@ -136,6 +155,7 @@ FirstCause NameFirstCause(const PickFacts& f, const CauseThresholds& th) {
       return {PickCause::kNoHold, "the fingers closed without holding the target"};
     }
     case PickResult::kSuccess:
+    case PickResult::kBlocked:
       break;
   }
   BINPICK_DEMAND(false);

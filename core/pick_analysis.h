@@ -19,6 +19,7 @@ namespace binpick::core {
 enum class PickCause {
   kNone,                 ///< the pick succeeded
   kPoseOff,              ///< the target's pose estimate was more than 5 mm or 5° off
+  kBlocked,              ///< the arm's collision stop tripped (the result is blocked)
   kPushedOnApproach,     ///< a finger or the palm touched a neighbour during the approach and
                          ///< the target moved before the fingers closed
   kTargetPushed,         ///< the target moved during the approach with no neighbour touched
@@ -30,7 +31,7 @@ enum class PickCause {
   kStillInBox,           ///< held at the end but not out of the box
   kUnknown,              ///< the cell reported too little to tell
 };
-/// "none", "pose-off", "pushed-on-approach", "target-pushed", "neighbour-on-approach",
+/// "none", "pose-off", "blocked", "pushed-on-approach", "target-pushed", "neighbour-on-approach",
 /// "neighbour-on-closing", "slipped", "no-hold", "other-part", "still-in-box", "unknown".
 std::string_view PickCauseName(PickCause c);
 std::optional<PickCause> ParsePickCause(std::string_view s);
@@ -56,6 +57,8 @@ struct PickFacts {
   std::optional<PickPhase> lost_phase;
   std::optional<double> lost_slip;  ///< [m]
   int held_part = -1;  ///< the part in the hand instead of the target, as contacts name parts
+  std::optional<PickPhase> stop_phase;   ///< where the arm's collision stop tripped
+  std::optional<double> peak_hand_force;  ///< the largest external force on the hand [N]
 };
 
 /// A first cause and its sentence ("finger +y landed on part 4 during approach and the target
@@ -66,7 +69,7 @@ struct FirstCause {
 };
 
 /// The first cause of the pick by the rule of docs/failures.md: the first of these that holds,
-/// in order: success; the pose off; a neighbour touched on approach with the target moved; the
+/// in order: success; the pose off; the arm's collision stop; a neighbour touched on approach with the target moved; the
 /// target moved on approach; a neighbour pressed or moved on approach; then by the result:
 /// dropped → slipped, wrong part → other part, still in box, missed → a neighbour touched while
 /// closing, else no hold. Without a result, unknown.

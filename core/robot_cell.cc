@@ -30,13 +30,19 @@ std::string_view PickResultName(PickResult r) {
       return "still-in-box";
     case PickResult::kWrongPart:
       return "wrong-part";
+    case PickResult::kBlocked:
+      return "blocked";
   }
   return "?";
 }
 
+std::vector<PickResult> AllPickResults() {
+  return {PickResult::kSuccess,    PickResult::kMissed,    PickResult::kDropped,
+          PickResult::kStillInBox, PickResult::kWrongPart, PickResult::kBlocked};
+}
+
 std::optional<PickResult> ParsePickResult(std::string_view s) {
-  for (PickResult r : {PickResult::kSuccess, PickResult::kMissed, PickResult::kDropped,
-                       PickResult::kStillInBox, PickResult::kWrongPart}) {
+  for (PickResult r : AllPickResults()) {
     if (PickResultName(r) == s) return r;
   }
   return std::nullopt;

@@ -42,9 +42,13 @@ enum class PickResult {
   kDropped,     ///< the target was held after closing but not at the end
   kStillInBox,  ///< held at the end but not out of the box
   kWrongPart,   ///< something other than the target ended in the hand
+  kBlocked,     ///< the arm's collision stop tripped: the hand met more force than the arm
+                ///< may push or pull with, and the pick was abandoned where it stood
 };
 std::string_view PickResultName(PickResult r);  ///< "success", "missed", "dropped", …
 std::optional<PickResult> ParsePickResult(std::string_view s);
+/// Every result kind, success first.
+std::vector<PickResult> AllPickResults();
 std::optional<PickPhase> ParsePickPhase(std::string_view s);
 
 /// What the cell reports of one executed grasp.
@@ -72,6 +76,18 @@ struct PickOutcome {
   std::optional<double> lost_slip;
   /// The part in the hand at the end when it is not the target (the cell's index), −1 none.
   int held_part = -1;
+  /// The largest external force on the hand over the pick [N]: the vector sum of every
+  /// contact force on the palm and the fingers (what a wrist force sensor or the arm's
+  /// joint-torque estimate measures), averaged over the cell's collision-stop filter time.
+  /// Empty when the cell cannot measure it.
+  std::optional<double> peak_hand_force;
+  /// How far short of the grasp pose the hand stopped at the end of the approach, along the
+  /// approach direction [m]: 0 when it got there; more when it stalled on something it could
+  /// not push aside (the arm's force limit). Empty when the cell cannot tell.
+  std::optional<double> approach_shortfall;
+  /// The phase in which the arm's collision stop tripped; set exactly when the result is
+  /// blocked.
+  std::optional<PickPhase> stop_phase;
 };
 
 /// What the cell is asked to execute: the grasp and which part the pipeline means to pick.

@@ -306,6 +306,34 @@ INSERT INTO models_v5 (id, kind, created_at, params_json, training_digest, train
 DROP TABLE models;
 ALTER TABLE models_v5 RENAME TO models;
 )sql",
+    // 5 -> 6: the arm's force limit and collision stop: 'blocked' is a result and a first
+    // cause, and each pick keeps the largest external force on the hand, how far short of the
+    // grasp the hand stalled and the phase the stop tripped in. The
+    // result and cause columns are dropped and added again with the wider CHECKs (SQLite
+    // cannot change a CHECK), their values kept through a temporary table.
+    R"sql(
+CREATE TEMP TABLE pick_kinds AS SELECT id, result, cause FROM trials;
+DROP INDEX trials_listing;
+ALTER TABLE trials DROP COLUMN result;
+ALTER TABLE trials DROP COLUMN cause;
+ALTER TABLE trials ADD COLUMN result TEXT
+  CHECK (result IN ('success', 'missed', 'dropped', 'still-in-box', 'wrong-part', 'blocked',
+                    'unknown'));
+ALTER TABLE trials ADD COLUMN cause TEXT
+  CHECK (cause IN ('none', 'pose-off', 'blocked', 'pushed-on-approach', 'target-pushed',
+                   'neighbour-on-approach', 'neighbour-on-closing', 'slipped', 'no-hold',
+                   'other-part', 'still-in-box', 'unknown'));
+UPDATE trials SET
+  result = (SELECT k.result FROM pick_kinds k WHERE k.id = trials.id),
+  cause = (SELECT k.cause FROM pick_kinds k WHERE k.id = trials.id);
+DROP TABLE pick_kinds;
+CREATE INDEX trials_listing
+  ON trials(id, label, outcome, source, part_id, n, created_at, model_id, result, cause);
+ALTER TABLE trials ADD COLUMN hand_force REAL;
+ALTER TABLE trials ADD COLUMN approach_shortfall REAL;
+ALTER TABLE trials ADD COLUMN stop_phase TEXT
+  CHECK (stop_phase IN ('approach', 'closing', 'lift', 'transfer'));
+)sql",
 };
 
 }  // namespace binpick::storage::internal

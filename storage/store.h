@@ -24,7 +24,7 @@
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 5;
+inline constexpr int kSchemaVersion = 6;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -114,6 +114,11 @@ struct PickRecord {
   std::optional<double> slip_angle;    ///< … and its turn [rad]
   std::optional<core::PickPhase> lost_phase;  ///< when a dropped target was found lost
   std::optional<double> lost_slip;     ///< its slip before that [m]
+  /// The largest external force on the hand over the pick [N] (core::PickOutcome).
+  std::optional<double> hand_force;
+  std::optional<core::PickPhase> stop_phase;  ///< where the arm's collision stop tripped
+  /// How far short of the grasp the hand stalled on the approach [m] (core::PickOutcome).
+  std::optional<double> approach_shortfall;
   std::optional<int> held_part;        ///< pose index of the part held instead of the target
   std::optional<int> target_part;      ///< the cell's index of the target (simulation, replay)
   std::string cell_digest;  ///< SHA-256 of the cell's description (simulation, replay)

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include <nlohmann/json.hpp>
@@ -89,6 +90,12 @@ void Store::Impl::CheckTrial(const TrialRecord& t) const {
                                         (t.outcome == Outcome::kSuccess),
                        "pick result " << core::PickResultName(*p.result)
                                       << " contradicts the outcome " << OutcomeName(t.outcome));
+  BINPICK_THROW_UNLESS(!p.stop_phase || p.result == core::PickResult::kBlocked,
+                       "a collision stop in the "
+                           << (p.stop_phase ? core::PickPhaseName(*p.stop_phase) : "")
+                           << " phase for a pick whose result is not blocked");
+  BINPICK_THROW_UNLESS(!p.hand_force || (std::isfinite(*p.hand_force) && *p.hand_force >= 0),
+                       "hand force " << *p.hand_force << " N must be finite and >= 0");
 }
 
 int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
@@ -284,7 +291,8 @@ void Store::Impl::WritePick(int64_t id, const TrialRecord& t) {
   auto s = Prepare(
       "UPDATE trials SET result = ?, cause = ?, cause_text = ?, target_push = ?, slip = ?, "
       "slip_angle = ?, lost_phase = ?, lost_slip = ?, held_part = ?, target_part = ?, "
-      "cell_digest = ?, grasp_exact = ? WHERE id = ?");
+      "cell_digest = ?, grasp_exact = ?, hand_force = ?, stop_phase = ?, approach_shortfall = ? "
+      "WHERE id = ?");
   s.Bind(1, p.result ? core::PickResultName(*p.result) : std::string_view("unknown"))
       .Bind(2, core::PickCauseName(p.cause))
       .Bind(3, p.cause_text)
@@ -316,14 +324,23 @@ void Store::Impl::WritePick(int64_t id, const TrialRecord& t) {
   } else {
     s.BindNull(12);
   }
-  s.Bind(13, id);
+  s.Bind(13, p.hand_force);
+  if (p.stop_phase) {
+    s.Bind(14, core::PickPhaseName(*p.stop_phase));
+  } else {
+    s.BindNull(14);
+  }
+  s.Bind(15, p.approach_shortfall);
+  s.Bind(16, id);
   s.Run();
 }
 
 void Store::Impl::ReadPick(int64_t id, TrialRecord& t) const {
   auto s = Prepare(
       "SELECT result, cause, cause_text, target_push, slip, slip_angle, lost_phase, lost_slip, "
-      "held_part, target_part, cell_digest, grasp_exact FROM trials WHERE id = ?");
+      "held_part, target_part, cell_digest, grasp_exact, hand_force, stop_phase, "
+      "approach_shortfall FROM trials "
+      "WHERE id = ?");
   s.Bind(1, id);
   if (!s.Step()) return;
   PickRecord& p = t.pick;
@@ -338,6 +355,9 @@ void Store::Impl::ReadPick(int64_t id, TrialRecord& t) const {
   if (!s.IsNull(8)) p.held_part = static_cast<int>(s.Int(8));
   if (!s.IsNull(9)) p.target_part = static_cast<int>(s.Int(9));
   if (!s.IsNull(10)) p.cell_digest = s.Text(10);
+  p.hand_force = s.OptDouble(12);
+  if (!s.IsNull(13)) p.stop_phase = core::ParsePickPhase(s.TextView(13));
+  p.approach_shortfall = s.OptDouble(14);
   if (!s.IsNull(11) && t.executed_grasp) {
     const std::vector<uint8_t> bytes = s.Blob(11);
     double v[14];

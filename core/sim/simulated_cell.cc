@@ -132,6 +132,15 @@ void CellConfig::Validate() const {
   BINPICK_THROW_UNLESS(
       physics.finger_kp > 0 && physics.finger_force_limit > 0 && physics.weld_time_constant > 0,
       "cell finger gain, force limit and weld time constant must be > 0");
+  BINPICK_THROW_UNLESS(std::isfinite(physics.arm_force_limit) && physics.arm_force_limit >= 0,
+                       "cell arm force limit " << physics.arm_force_limit
+                                               << " N must be >= 0 (0: no limit)");
+  BINPICK_THROW_UNLESS(std::isfinite(physics.stop_force) && physics.stop_force >= 0,
+                       "cell collision stop force " << physics.stop_force
+                                                    << " N must be >= 0 (0: no stop)");
+  BINPICK_THROW_UNLESS(
+      physics.stop_filter_time >= physics.timestep && physics.stop_filter_time <= 1,
+      "cell collision stop filter time " << physics.stop_filter_time << " s must be in [timestep, 1]");
   BINPICK_THROW_UNLESS(motion.approach_speed > 0 && motion.close_time > 0 && motion.lift_time > 0 &&
                            motion.transfer_time > 0 && motion.hold_time >= 0 &&
                            motion.lift_height >= 0,
@@ -592,28 +601,50 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
     observed_contacts = out.contacts.size();
     observer_(f);
   };
+  // the arm's collision stop: the external force on the hand (every contact force on the palm
+  // and the fingers, summed as vectors in W), averaged over the last `window` steps
+  const PhysicsSettings& ph = config_.physics;
+  const int window = std::max(1, static_cast<int>(std::lround(ph.stop_filter_time / dt)));
+  std::vector<Vector3d> recent(static_cast<size_t>(window), Vector3d::Zero());
+  Vector3d recent_sum = Vector3d::Zero();
+  double peak_hand_force = 0;
+  double hand_force_now = 0;
+  std::optional<core::PickPhase> stopped;
   auto step = [&](core::PickPhase phase) {
     mj_step(im.m, im.d);
-    ++steps;
-    t += dt;
+    Vector3d hand_W = Vector3d::Zero();
     for (int c = 0; c < im.d->ncon; ++c) {
       const mjContact& con = im.d->contact[c];
-      for (auto [a, b] : {std::pair{con.geom1, con.geom2}, {con.geom2, con.geom1}}) {
-        const int finger = im.geom_finger[a];
-        const int part = im.geom_part[b];
-        if (finger == Impl::kNotGripper || part < 0 || part == target) continue;
-        mjtNum force[6];
-        mj_contactForce(im.m, im.d, c, force);  // force[0]: normal, in the contact frame
-        const auto [it, fresh] =
-            seen.emplace(std::tuple{finger, part, static_cast<int>(phase)}, out.contacts.size());
-        if (fresh) {
-          out.contacts.push_back({finger, part, phase, t, 0.0, 0.0});
-          touched_at.push_back(centre(part));
-        }
-        double& peak = *out.contacts[it->second].peak_force;
-        peak = std::max(peak, std::abs(force[0]));
+      const bool on1 = im.geom_finger[con.geom1] != Impl::kNotGripper;
+      const bool on2 = im.geom_finger[con.geom2] != Impl::kNotGripper;
+      if (on1 == on2) continue;  // neither geom is the hand's, or both are (internal)
+      mjtNum f[6];
+      mj_contactForce(im.m, im.d, c, f);  // in the contact frame: normal, then two tangents
+      const Vector3d f_W = f[0] * Vector3d(con.frame[0], con.frame[1], con.frame[2]) +
+                           f[1] * Vector3d(con.frame[3], con.frame[4], con.frame[5]) +
+                           f[2] * Vector3d(con.frame[6], con.frame[7], con.frame[8]);
+      hand_W += on2 ? f_W : Vector3d(-f_W);  // along the frame on geom2, against it on geom1
+      const int finger = im.geom_finger[on1 ? con.geom1 : con.geom2];
+      const int part = im.geom_part[on1 ? con.geom2 : con.geom1];
+      if (part < 0 || part == target) continue;
+      const auto [it, fresh] =
+          seen.emplace(std::tuple{finger, part, static_cast<int>(phase)}, out.contacts.size());
+      if (fresh) {
+        out.contacts.push_back({finger, part, phase, t + dt, 0.0, 0.0});
+        touched_at.push_back(centre(part));
       }
+      double& peak = *out.contacts[it->second].peak_force;
+      peak = std::max(peak, std::abs(f[0]));
     }
+    const size_t slot = static_cast<size_t>(steps % window);
+    recent_sum += hand_W - recent[slot];
+    recent[slot] = hand_W;
+    const double hand_force = recent_sum.norm() / window;
+    peak_hand_force = std::max(peak_hand_force, hand_force);
+    hand_force_now = hand_force;
+    if (ph.stop_force > 0 && hand_force > ph.stop_force && !stopped) stopped = phase;
+    ++steps;
+    t += dt;
     if (observer_ && steps % observe_every_ == 0) observe(phase);
   };
   // at a phase's end: how far each part touched in it moved since its first touch
@@ -623,31 +654,26 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
       out.contacts[k].part_moved = (centre(out.contacts[k].part) - touched_at[k]).norm();
     }
   };
+  // one phase of the motion; false when the collision stop tripped in it: the arm then halts
+  // where the palm is and stays there for 0.1 s while the pile comes to rest against it
   auto run = [&](core::PickPhase phase, double duration, auto&& set_targets) {
     const int n = std::max(1, static_cast<int>(std::lround(duration / dt)));
-    for (int k = 1; k <= n; ++k) {
+    for (int k = 1; k <= n && !stopped; ++k) {
       set_targets(Smooth(static_cast<double>(k) / n));
       step(phase);
     }
+    if (stopped) {
+      im.SetMocap(im.BodyPose(im.palm_body));
+      for (int k = 0; k < static_cast<int>(0.1 / dt); ++k) step(phase);
+    }
+    end_phase(phase);
+    return !stopped;
   };
-  // approach: from the approach pose to the grasp pose along the approach direction
-  const Vector3d target_start = target >= 0 ? centre(target) : Vector3d::Zero();
-  run(core::PickPhase::kApproach, g.approach_distance / mo.approach_speed, [&](double s) {
-    im.SetMocap(X_WG * Eigen::Translation3d(0, 0, -g.approach_distance * (1 - s)));
-  });
-  end_phase(core::PickPhase::kApproach);
-  if (target >= 0) out.target_push = (centre(target) - target_start).norm();
-  // closing: drive past closed so that each finger presses with its force limit
-  for (int k = 0; k < 2; ++k) im.d->ctrl[im.actuator[k]] = -kOverdrive;
-  run(core::PickPhase::kClosing, mo.close_time, [](double) {});
-  end_phase(core::PickPhase::kClosing);
-  const bool held_after_close = target >= 0 && im.Held(target);
   const int palm_body = im.palm_body;
-  const Pose X_PT_closed =
-      target >= 0 ? im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target])
-                  : Pose::Identity();
+  bool held_after_close = false;
+  Pose X_PT_closed = Pose::Identity();
   // while the target is held: its slip so far; the first phase end that finds it lost
-  std::optional<double> slip_while_held = held_after_close ? std::optional(0.0) : std::nullopt;
+  std::optional<double> slip_while_held;
   auto check_hold = [&](core::PickPhase phase) {
     if (!held_after_close || out.lost_phase) return;
     if (im.Held(target)) {
@@ -658,24 +684,57 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
       out.lost_slip = slip_while_held;
     }
   };
-  // lift straight up, then carry along +x out of the bin
-  Pose X_W_lift = X_WG;
-  run(core::PickPhase::kLift, mo.lift_time, [&](double s) {
-    X_W_lift = X_WG;
-    X_W_lift.translation().z() += mo.lift_height * s;
-    im.SetMocap(X_W_lift);
-  });
-  end_phase(core::PickPhase::kLift);
-  check_hold(core::PickPhase::kLift);
-  run(core::PickPhase::kTransfer, mo.transfer_time, [&](double s) {
-    Pose X = X_W_lift;
-    X.translation().x() += mo.transfer_distance * s;
-    im.SetMocap(X);
-  });
-  check_hold(core::PickPhase::kTransfer);
-  run(core::PickPhase::kTransfer, mo.hold_time, [](double) {});
-  end_phase(core::PickPhase::kTransfer);
-  check_hold(core::PickPhase::kTransfer);
+  // approach, close, lift, carry out of the bin; false when the collision stop ended it
+  const Vector3d target_start = target >= 0 ? centre(target) : Vector3d::Zero();
+  const bool completed = [&] {
+    // approach: from the approach pose to the grasp pose along the approach direction
+    // the arm's joint-torque limit: the path advances only while the hand meets less force
+    // than the arm can push with; where it cannot, the hand stalls and the approach ends short
+    double progress = 0, last_s = 0;
+    const bool approached =
+        run(core::PickPhase::kApproach, g.approach_distance / mo.approach_speed, [&](double s) {
+          if (ph.arm_force_limit == 0 || hand_force_now < ph.arm_force_limit) {
+            progress = std::min(1.0, progress + (s - last_s));
+          }
+          last_s = s;
+          im.SetMocap(X_WG * Eigen::Translation3d(0, 0, -g.approach_distance * (1 - progress)));
+        });
+    out.approach_shortfall = g.approach_distance * (1 - progress);
+    // where the arm's path ended: the grasp, or short of it where the hand stalled
+    const Pose X_W_reached = X_WG * Eigen::Translation3d(0, 0, -*out.approach_shortfall);
+    if (target >= 0) out.target_push = (centre(target) - target_start).norm();
+    if (!approached) return false;
+    // closing: drive past closed so that each finger presses with its force limit
+    for (int k = 0; k < 2; ++k) im.d->ctrl[im.actuator[k]] = -kOverdrive;
+    if (!run(core::PickPhase::kClosing, mo.close_time, [](double) {})) return false;
+    held_after_close = target >= 0 && im.Held(target);
+    if (held_after_close) {
+      X_PT_closed = im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target]);
+      slip_while_held = 0.0;
+    }
+    // lift straight up, then carry along +x out of the bin
+    Pose X_W_lift = X_W_reached;
+    if (!run(core::PickPhase::kLift, mo.lift_time, [&](double s) {
+          X_W_lift = X_W_reached;
+          X_W_lift.translation().z() += mo.lift_height * s;
+          im.SetMocap(X_W_lift);
+        })) {
+      return false;
+    }
+    check_hold(core::PickPhase::kLift);
+    if (!run(core::PickPhase::kTransfer, mo.transfer_time, [&](double s) {
+          Pose X = X_W_lift;
+          X.translation().x() += mo.transfer_distance * s;
+          im.SetMocap(X);
+        })) {
+      return false;
+    }
+    check_hold(core::PickPhase::kTransfer);
+    if (!run(core::PickPhase::kTransfer, mo.hold_time, [](double) {})) return false;
+    check_hold(core::PickPhase::kTransfer);
+    return true;
+  }();
+  out.peak_hand_force = peak_hand_force;
 
   if (observer_) observe(core::PickPhase::kTransfer);
   const bool held = target >= 0 && im.Held(target);
@@ -692,7 +751,10 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
     const Eigen::Vector2d half = config_.bin.OuterHalfSize();
     outside = (std::abs(c[0]) > half.x() || std::abs(c[1]) > half.y()) && c[2] > 0;
   }
-  if (held && outside) {
+  if (!completed) {
+    out.result = core::PickResult::kBlocked;
+    out.stop_phase = stopped;
+  } else if (held && outside) {
     out.result = core::PickResult::kSuccess;
   } else if (held) {
     out.result = core::PickResult::kStillInBox;
@@ -708,7 +770,7 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
     out.lost_phase.reset();  // lost for a moment at a phase end, held again at the end
     out.lost_slip.reset();
   }
-  if (held_after_close && held) {
+  if (completed && held_after_close && held) {
     const Pose X_PT = im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target]);
     out.slip_G = X_PT.translation() - X_PT_closed.translation();
     out.slip = out.slip_G->norm();
@@ -765,7 +827,9 @@ std::string CellDescription(const CellConfig& config) {
           Num(m.lift_height) + " " + Num(m.lift_time) + " " + Num(m.transfer_distance) + " " +
           Num(m.transfer_time) + " " + Num(m.hold_time) + "; approach " +
           Num(config.gripper.approach_distance) + "; settle " + Num(config.settle_time_limit) +
-          " " + Num(config.settle_speed) + " " + Num(config.settle_angular_speed) + " -->\n";
+          " " + Num(config.settle_speed) + " " + Num(config.settle_angular_speed) + "; arm force limit " +
+          Num(config.physics.arm_force_limit) + "; collision stop " +
+          Num(config.physics.stop_force) + " " + Num(config.physics.stop_filter_time) + " -->\n";
   return text;
 }
 

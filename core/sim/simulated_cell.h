@@ -49,6 +49,16 @@ struct PhysicsSettings {
   double finger_kp = 300;            ///< finger position servo gain [N/m]
   double finger_force_limit = 15;    ///< per finger [N]
   double weld_time_constant = 0.01;  ///< palm–mocap weld solref [s]
+  /// The arm's joint-torque limit as a force at the hand [N]: the approach advances only while
+  /// the external force on the hand (averaged as for the stop) is below it, so a hand that
+  /// lands on something it cannot push aside stalls there and closes short of the grasp; 0: no
+  /// limit, the palm follows its path whatever it meets. docs/robot-cell.md says why 15 N.
+  double arm_force_limit = 15;
+  /// The arm's collision stop: the pick is abandoned where it stands (result blocked) when the
+  /// external force on the hand, averaged over stop_filter_time, exceeds this [N]; 0: no stop,
+  /// docs/robot-cell.md says why 50 N.
+  double stop_force = 50;
+  double stop_filter_time = 0.01;  ///< the stop's moving-average window [s]
 };
 
 /// The motion of one pick (speeds and durations in cell time).

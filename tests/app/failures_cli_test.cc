@@ -114,7 +114,7 @@ void CheckRefusals(const std::string* store_, const fs::path* dir_) {
 
 TEST_F(FailuresCliTest, EveryExecutedPickHasAResultAndAFirstCauseAndTheBreakdownCountsThem) {
   const nlohmann::json trials = Json("trials --json " + *store_);
-  int executed = 0, failures = 0;
+  int executed = 0, failures = 0, first_executed = 0;
   for (const auto& t : trials) {
     if (t["result"].is_null()) {
       EXPECT_EQ(t["outcome"], "unknown");  // not executed
@@ -130,7 +130,14 @@ TEST_F(FailuresCliTest, EveryExecutedPickHasAResultAndAFirstCauseAndTheBreakdown
     EXPECT_FALSE(shown["pick"]["cause_text"].get<std::string>().empty());
     EXPECT_EQ(shown["pick"]["cell_digest"].get<std::string>().size(), 64u);
     for (const auto& c : shown["contacts"]) EXPECT_TRUE(c["peak_force"].is_number()) << c.dump();
+    // what the arm felt: always measured in simulation; a stop exactly when blocked
+    EXPECT_GE(shown["pick"]["hand_force"].get<double>(), 0) << shown["pick"].dump();
+    EXPECT_GE(shown["pick"]["approach_shortfall"].get<double>(), 0) << shown["pick"].dump();
+    EXPECT_EQ(shown["pick"]["stop_phase"].is_string(), t["result"] == "blocked") << shown["pick"].dump();
+    if (first_executed == 0) first_executed = t["id"].get<int>();
   }
+  const CliRun shown = Binpick("show " + *store_ + " " + std::to_string(first_executed));
+  EXPECT_NE(shown.out.find("the arm: the hand met at most "), std::string::npos) << shown.out;
   ASSERT_GT(executed, 5);
   const nlohmann::json b = Json("failures --json " + *store_);
   EXPECT_EQ(b["executed"], executed);
@@ -174,10 +181,10 @@ TEST_F(FailuresCliTest, ReplayReproducesStoredPicksOfBothPartsAndBothPerceptions
   EXPECT_GT(replayed, 5);
   EXPECT_GT(later_picks, 0) << "no pick after the first of a pile was replayed";
   EXPECT_GT(failures, 0);
-  // the first failure drawn frame by frame with no display: a frame every 40 ms of the pick,
-  // and the strip of its key moments
+  // the first failure that ran its whole motion (not blocked), drawn frame by frame with no
+  // display: a frame every 40 ms of the pick, and the strip of its key moments
   for (const auto& t : trials) {
-    if (t["result"].is_null() || t["result"] == "success") continue;
+    if (t["result"].is_null() || t["result"] == "success" || t["result"] == "blocked") continue;
     const fs::path frames = *dir_ / "frames";
     const nlohmann::json r = Json("replay --json " + *store_ + " " +
                                   std::to_string(t["id"].get<int>()) + " --frames " +
@@ -195,6 +202,25 @@ TEST_F(FailuresCliTest, ReplayReproducesStoredPicksOfBothPartsAndBothPerceptions
     break;
   }
   CheckRefusals(store_, dir_);
+}
+
+// Trials recorded with the arm unlimited (as stores made before the arm had limits) replay on
+// the unlimited arm, not on today's default.
+TEST(FailuresCli, ReplayRecognisesTrialsOfTheUnlimitedArm) {
+  const binpick::testing::TestDir dir("binpick_");
+  const std::string store = (dir.path() / "u.db").string();
+  CliRun r = Binpick("collect " + store +
+                     " --trials 3 --seed 11 --fresh-pile --arm-force-limit 0 --collision-stop 0");
+  ASSERT_EQ(r.code, 0) << r.err;
+  int replayed = 0;
+  for (const auto& t : Json("trials --json " + store)) {
+    if (t["result"].is_null()) continue;
+    const nlohmann::json back = Json("replay --json " + store + " " + std::to_string(t["id"].get<int>()));
+    EXPECT_TRUE(back["reproduced"].get<bool>()) << back.dump();
+    EXPECT_EQ(back["result"], t["result"]);
+    ++replayed;
+  }
+  EXPECT_GT(replayed, 0);
 }
 
 TEST_F(FailuresCliTest, RepeatabilityGivesEachPicksSuccessFractionAndTheCeiling) {

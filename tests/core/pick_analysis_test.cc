@@ -50,6 +50,24 @@ TEST(PickAnalysis, APoseOffComesFirstAndSaysByHowMuch) {
   EXPECT_NE(NameFirstCause(f).cause, PickCause::kPoseOff);
 }
 
+TEST(PickAnalysis, ACollisionStopComesAfterThePoseAndNamesTheHardestContactOfItsPhase) {
+  PickFacts f = Failed(PickResult::kBlocked);
+  f.stop_phase = PickPhase::kApproach;
+  f.peak_hand_force = 52.4;
+  f.target_push = 0.006;  // also pushed: the stop comes first
+  f.contacts = {Contact(-1, 2, PickPhase::kApproach, 0.10, 8.0, 0),
+                Contact(1, 4, PickPhase::kApproach, 0.20, 47.5, 0.001),
+                Contact(1, 5, PickPhase::kClosing, 0.05, 90, 0)};
+  const auto c = NameFirstCause(f);
+  EXPECT_EQ(c.cause, PickCause::kBlocked);
+  EXPECT_EQ(c.text, "the arm stopped on 52.4 N during approach, finger +y pressing on part 4 (47.5 N)");
+  f.pose_error = PoseError{0.009, 0};  // a wrong pose comes before the stop
+  EXPECT_EQ(NameFirstCause(f).cause, PickCause::kPoseOff);
+  // a cell that reports neither force nor phase still says the arm stopped
+  PickFacts bare = Failed(PickResult::kBlocked);
+  EXPECT_EQ(NameFirstCause(bare).text, "the arm stopped");
+}
+
 TEST(PickAnalysis, ANeighbourTouchedOnApproachWithTheTargetMovedNamesTheFirstTouch) {
   PickFacts f = Failed(PickResult::kDropped);
   f.target_push = 0.006;
@@ -108,10 +126,11 @@ TEST(PickAnalysis, CauseNamesRoundTrip) {
     EXPECT_EQ(binpick::core::ParsePickCause(binpick::core::PickCauseName(c)), c);
   }
   EXPECT_FALSE(binpick::core::ParsePickCause("pushed"));
-  for (PickResult r : {PickResult::kSuccess, PickResult::kMissed, PickResult::kDropped,
-                       PickResult::kStillInBox, PickResult::kWrongPart}) {
+  for (PickResult r : binpick::core::AllPickResults()) {
     EXPECT_EQ(binpick::core::ParsePickResult(binpick::core::PickResultName(r)), r);
   }
+  EXPECT_EQ(binpick::core::AllPickResults().size(), 6u);
+  EXPECT_EQ(binpick::core::PickResultName(PickResult::kBlocked), "blocked");
 }
 
 TEST(PickAnalysis, PoseErrorOfATurnAndShiftAndModuloASymmetryAxis) {

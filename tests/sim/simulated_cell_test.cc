@@ -3,6 +3,7 @@
 
 #include <mujoco/mujoco.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -135,11 +136,18 @@ TEST(SimulatedCell, CleanGraspsOfAStandingShaftHoldItsLineContacts) {
   const core::Box floor = config.bin.Pieces()[0];
   const core::TriangleMesh floor_mesh = core::Transformed(
       core::MakeBoxMesh(floor.Size()), Pose(Eigen::Translation3d((floor.lo + floor.hi) / 2)));
-  int tried = 0, held = 0;
+  const core::TriangleMesh bin_mesh = config.bin.Mesh();
+  int tried = 0, held = 0, near_wall = 0;
   for (size_t i = 0; i < db.size(); ++i) {
     const Pose X_WG = rest * db[i].record.X_OG;
     if (X_WG.linear().col(2).z() > -0.7) continue;  // within 45° of straight down
     if (core::GripperCollidesWithMesh(config.gripper, X_WG, db[i].width, floor_mesh)) continue;
+    // the hand must also stay clear of the walls on its approach, as the pipeline's box check
+    // demands (a wall met on the way is a collision the cell's collision stop ends)
+    if (core::GripperCollidesWithMesh(config.gripper, X_WG, db[i].width, bin_mesh)) {
+      ++near_wall;
+      continue;
+    }
     cell->RestorePile();
     const auto out = cell->Execute({{X_WG, config.gripper.preshape_opening, db[i].width}, 0});
     ASSERT_TRUE(out.ok()) << out.error();
@@ -151,6 +159,7 @@ TEST(SimulatedCell, CleanGraspsOfAStandingShaftHoldItsLineContacts) {
   }
   EXPECT_GE(tried, 20);
   EXPECT_GE(held, tried - 1);
+  EXPECT_LE(near_wall, 3);
 }
 
 TEST(SimulatedCell, FingerLandingOnABlockedNeighbourFails) {
@@ -199,6 +208,76 @@ TEST(SimulatedCell, ABlockedFingerReportsItsForceTheNeighboursMoveAndTheTargetsP
   } else {
     EXPECT_FALSE(o.lost_phase);
   }
+}
+
+// The arm's limits on a finger landing on a neighbour's plate (8 mm thick, on the floor; the
+// fingertips are meant to stop 1 mm above the floor). Without them the palm follows its path
+// through whatever it meets; with the force limit the hand stalls on the plate, about 7 mm
+// short of the grasp; with only a collision stop the pick is abandoned on the approach.
+TEST(SimulatedCell, TheArmsForceLimitStallsTheHandOnABlockedNeighbour) {
+  const std::vector<Pose> pile = {FlatBracket(0.01, -0.02), FlatBracket(0.01, 0.012)};
+  auto pick = [&](double force_limit, double stop_force) {
+    CellConfig config = BracketCell(2);
+    config.physics.arm_force_limit = force_limit;
+    config.physics.stop_force = stop_force;
+    auto cell = Make(config);
+    EXPECT_TRUE(cell->SetPile(pile, 7, true).ok());
+    auto out = cell->Execute(AcrossPlate(cell->gripper(), 0.02, -0.02, 0));
+    EXPECT_TRUE(out.ok()) << out.error();
+    return std::move(out).value();
+  };
+  const core::PickOutcome free_arm = pick(0, 0);
+  ASSERT_TRUE(free_arm.approach_shortfall && free_arm.peak_hand_force);
+  EXPECT_EQ(*free_arm.approach_shortfall, 0.0);  // it got to the grasp, through the neighbour
+  EXPECT_FALSE(free_arm.stop_phase);
+  EXPECT_NE(free_arm.result, core::PickResult::kBlocked);
+
+  const core::PickOutcome limited = pick(15, 0);
+  ASSERT_TRUE(limited.approach_shortfall && limited.peak_hand_force);
+  EXPECT_GT(*limited.approach_shortfall, 0.004);
+  EXPECT_LT(*limited.approach_shortfall, 0.012);
+  EXPECT_GT(*limited.peak_hand_force, 15.0);  // it stalled because it met the limit
+  EXPECT_LT(*limited.peak_hand_force, *free_arm.peak_hand_force);
+  EXPECT_FALSE(limited.stop_phase);
+
+  const core::PickOutcome stopped = pick(0, 20);
+  EXPECT_EQ(stopped.result, core::PickResult::kBlocked);
+  EXPECT_FALSE(stopped.success);
+  ASSERT_TRUE(stopped.stop_phase);
+  EXPECT_EQ(*stopped.stop_phase, core::PickPhase::kApproach);
+  ASSERT_TRUE(stopped.peak_hand_force);
+  EXPECT_GT(*stopped.peak_hand_force, 20.0);
+  EXPECT_FALSE(stopped.slip);  // an abandoned pick judges no hold
+}
+
+// A grasp with nothing in the way meets only the target's weight and its own squeeze, which
+// cancels but for the moment one finger reaches the part before the other (at most one
+// finger's force): the approach never stalls and the stop never trips.
+TEST(SimulatedCell, AGraspWithNothingInTheWayStaysFarBelowTheArmsLimits) {
+  const CellConfig config = BracketCell(1);
+  auto cell = Make(config);
+  ASSERT_TRUE(cell->SetPile({FlatBracket(0.01, 0.0)}, 7, true).ok());
+  const auto out = cell->Execute(AcrossPlate(cell->gripper(), 0.02, 0.0, 0));
+  ASSERT_TRUE(out.ok()) << out.error();
+  const core::PickOutcome& o = out.value();
+  EXPECT_TRUE(o.success);
+  ASSERT_TRUE(o.peak_hand_force && o.approach_shortfall);
+  EXPECT_LT(*o.peak_hand_force,
+            config.physics.finger_force_limit + config.part.Mass() * 9.81);
+  EXPECT_GT(*o.peak_hand_force, 0.5 * config.part.Mass() * 9.81);  // it carried the part
+  EXPECT_EQ(*o.approach_shortfall, 0.0);
+}
+
+TEST(SimulatedCell, NegativeArmLimitsAreRefused) {
+  CellConfig config = BracketCell(1);
+  config.physics.arm_force_limit = -1;
+  EXPECT_THROW((void)SimulatedCell::Create(config), std::invalid_argument);
+  config.physics.arm_force_limit = 15;
+  config.physics.stop_force = std::nan("");
+  EXPECT_THROW((void)SimulatedCell::Create(config), std::invalid_argument);
+  config.physics.stop_force = 50;
+  config.physics.stop_filter_time = 0;
+  EXPECT_THROW((void)SimulatedCell::Create(config), std::invalid_argument);
 }
 
 TEST(SimulatedCell, ACleanGraspNeitherPushesNorLosesItsTarget) {

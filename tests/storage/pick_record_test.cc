@@ -110,6 +110,38 @@ TEST_F(PickRecordTest, APickRecordAndItsContactsComeBackAsWritten) {
       << "the fixture's turn should not survive a quaternion round trip exactly";
 }
 
+TEST_F(PickRecordTest, TheArmsForceAndStopComeBackAndAStopNeedsABlockedResult) {
+  auto store = Open(dir_ / "s.db", Store::Mode::kCreate);
+  TrialRecord t = ExecutedTrial(false);
+  t.pick.result = core::PickResult::kBlocked;
+  t.pick.cause = core::PickCause::kBlocked;
+  t.pick.cause_text = "the arm stopped on 52.4 N during approach";
+  t.pick.lost_phase.reset();
+  t.pick.lost_slip.reset();
+  t.pick.hand_force = 52.4;
+  t.pick.stop_phase = core::PickPhase::kApproach;
+  t.pick.approach_shortfall = 0.0071;
+  const int64_t id = store->AddTrial(t);
+  const auto back = store->LoadTrial(id, false);
+  ASSERT_TRUE(back);
+  EXPECT_EQ(back->pick.result, core::PickResult::kBlocked);
+  EXPECT_EQ(back->pick.cause, core::PickCause::kBlocked);
+  EXPECT_EQ(back->pick.hand_force, 52.4);
+  EXPECT_EQ(back->pick.stop_phase, core::PickPhase::kApproach);
+  EXPECT_EQ(back->pick.approach_shortfall, 0.0071);
+  TrialFilter f;
+  f.result = core::PickResult::kBlocked;
+  EXPECT_EQ(store->ListTrials(f).size(), 1u);
+  // a stop on a pick that is not blocked, or a negative force, is refused and nothing written
+  TrialRecord bad = ExecutedTrial(false);
+  bad.pick.stop_phase = core::PickPhase::kLift;
+  EXPECT_THROW((void)store->AddTrial(bad), std::invalid_argument);
+  bad = ExecutedTrial(false);
+  bad.pick.hand_force = -1;
+  EXPECT_THROW((void)store->AddTrial(bad), std::invalid_argument);
+  EXPECT_EQ(store->ListTrials({}).size(), 1u);
+}
+
 TEST_F(PickRecordTest, ListingsFilterByResultAndCauseAndPicksCarryTheTargetsPose) {
   auto store = Open(dir_ / "s.db", Store::Mode::kCreate);
   const int64_t failed = store->AddTrial(ExecutedTrial(false));

@@ -577,6 +577,39 @@ TEST_F(StoreTest, MigratesAVersionFourStoreToBoostedTreesWithNothingLost) {
   EXPECT_THROW(store.AddModel(gbt, {{99, 0, Label::kSuccess}}), std::exception);  // no trial 99
 }
 
+// Schema 6 drops and adds the result and cause columns to widen their CHECKs for 'blocked':
+// every trial's result and cause must come through, and the listing's filters still work.
+TEST_F(StoreTest, MigratesAVersionFiveStoreToBlockedPicksWithResultsAndCausesKept) {
+  OldStoreFile file(path_, 5);
+  file.Exec(
+      "INSERT INTO trials (id, created_at, source, outcome, label, pose_count, candidate_count, "
+      "contact_count, result, cause, cause_text) VALUES "
+      "(1, '2026-03-02T10:00:00.000Z', 'simulated', 'success', 'success', 0, 0, 0, 'success', "
+      "'none', 'success'), "
+      "(2, '2026-03-02T10:01:00.000Z', 'simulated', 'failure', 'failure', 0, 0, 0, "
+      "'wrong-part', 'other-part', 'part 3 ended in the hand instead of the target')");
+  file.Exec(
+      "INSERT INTO label_changes (trial_id, version, new_label, changed_by, changed_at) VALUES "
+      "(1, 0, 'success', 'ingest', '2026-03-02T10:00:00.000Z'), (2, 0, 'failure', 'ingest', "
+      "'2026-03-02T10:01:00.000Z')");
+  file.Close();
+  auto r = Store::Open(path_, Store::Mode::kOpenExisting);
+  ASSERT_TRUE(r) << r.error();
+  Store& store = *r.value();
+  EXPECT_TRUE(store.CheckIntegrity()) << store.CheckIntegrity().error();
+  EXPECT_EQ(store.LoadTrial(1, false)->pick.result, core::PickResult::kSuccess);
+  const auto two = store.LoadTrial(2, false);
+  EXPECT_EQ(two->pick.result, core::PickResult::kWrongPart);
+  EXPECT_EQ(two->pick.cause, core::PickCause::kOtherPart);
+  EXPECT_EQ(two->pick.cause_text, "part 3 ended in the hand instead of the target");
+  EXPECT_FALSE(two->pick.hand_force);
+  EXPECT_FALSE(two->pick.stop_phase);
+  TrialFilter f;
+  f.cause = core::PickCause::kOtherPart;
+  ASSERT_EQ(store.ListTrials(f).size(), 1u);
+  EXPECT_EQ(store.ListTrials(f)[0].id, 2);
+}
+
 TEST_F(StoreTest, MigratesAVersionTwoStoreToAListingWithTimesAndModels) {
   // a store as binpick wrote it at schema 2: a model and a trial it chose, a training trial
   OldStoreFile file(path_, 2);
