@@ -35,11 +35,14 @@ struct CurveOptions {
   int repeats = 5;
   uint64_t seed = 1;
   std::string plot;
+  bool beyond_paper = false;
 };
 
 struct Item {
   core::SweptVolumeFeatures coarse;  // the store's 5 × 5 features
   core::SweptVolumeFeatures fine;    // recomputed, 10 × 10 bins of 5 mm
+  // with --beyond-paper: each extra feature set, as a histogram of its counts
+  std::vector<core::SweptVolumeFeatures> extra;
   int label = 0;
 };
 
@@ -47,28 +50,30 @@ struct Column {
   std::string name;
   core::ModelKind kind;
   bool fine;
+  int extra = -1;  // index into Item::extra, -1 for the store's or the fine features
 };
 
-void RunCurve(const CurveOptions& o) {
-  auto store = OpenStore(o.store);
+// Every labelled executed pick of the store with its stored, finer and (with --beyond-paper)
+// extra features; throws when fewer than 20 or when the recomputed features contradict the
+// stored ones (another part or gripper).
+std::vector<Item> LoadItems(const storage::Store& store, const CurveOptions& o,
+                            const core::FeatureConfig& fine_config) {
   const core::PartModel part = LoadPart(o.part);
   const core::TargetSurface surface(part.mesh);
-  core::FeatureConfig fine_config;
-  fine_config.bins_y = fine_config.bins_z = 10;
-  fine_config.bin_width_y = fine_config.bin_width_z = 0.005;
   const core::GripperModel gripper = LoadGripper("");
   const core::FeatureExtractor fine_extractor(gripper, fine_config);
+  const core::FeatureExtractor paper_extractor(gripper, store.layout().Config());
 
   std::vector<Item> items;
-  const auto rows = store->ListTrials({});
+  const auto rows = store.ListTrials({});
   Progress progress("features", static_cast<int>(rows.size()));
   int done = 0;
   for (const auto& row : rows) {
     progress.Step(++done);
     if (row.label == storage::Label::kUnlabelled || !row.has_features) continue;
-    const auto t = store->LoadTrial(row.id, false);
+    const auto t = store.LoadTrial(row.id, false);
     if (!t->executed_grasp || !t->chosen_candidate) continue;
-    auto cloud = store->LoadCloud(row.id);
+    auto cloud = store.LoadCloud(row.id);
     if (!cloud) throw std::runtime_error(cloud.error());
     const core::CloudIndex index(cloud.value());
     const auto& pose = t->poses.at(
@@ -77,6 +82,14 @@ void RunCurve(const CurveOptions& o) {
     Item it;
     it.coarse = *t->features;
     it.fine = fine_extractor.Compute(index, *t->executed_grasp, &target);
+    if (o.beyond_paper) {
+      for (const core::ExtraFeatures set : core::AllExtraFeatures()) {
+        core::SweptVolumeFeatures e;
+        e.histogram = core::ComputeExtraFeatures(set, paper_extractor, cloud.value(), index,
+                                                 *t->executed_grasp, &target);
+        it.extra.push_back(std::move(e));
+      }
+    }
     it.label = t->label == storage::Label::kSuccess ? 1 : -1;
     // the finer histogram bins the same points: anything else means another part or gripper
     // (up to a point at the target's 3 mm margin may flip, and the sums agree to 2e-4 relative,
@@ -94,6 +107,15 @@ void RunCurve(const CurveOptions& o) {
     throw std::invalid_argument("learning-curve needs at least 20 labelled picks, " + o.store +
                                 " has " + std::to_string(items.size()));
   }
+  return items;
+}
+
+void RunCurve(const CurveOptions& o) {
+  auto store = OpenStore(o.store);
+  core::FeatureConfig fine_config;
+  fine_config.bins_y = fine_config.bins_z = 10;
+  fine_config.bin_width_y = fine_config.bin_width_z = 0.005;
+  const std::vector<Item> items = LoadItems(*store, o, fine_config);
   core::Rng rng(o.seed);
   std::vector<size_t> order(items.size());
   std::iota(order.begin(), order.end(), 0);
@@ -105,16 +127,34 @@ void RunCurve(const CurveOptions& o) {
 
   const core::FeatureLayout coarse_layout = store->layout();
   const core::FeatureLayout fine_layout = core::FeatureLayout::Of(fine_config);
-  const std::vector<Column> columns = {{"SVM (sum h, sum d)", core::ModelKind::kLinearSvm, false},
-                                       {"RF 5x5 (25-D)", core::ModelKind::kRandomForest, false},
-                                       {"RF 10x10 (100-D)", core::ModelKind::kRandomForest, true},
-                                       {"GBT 5x5 (25-D)", core::ModelKind::kBoostedTrees, false}};
+  std::vector<Column> columns = {{"SVM (sum h, sum d)", core::ModelKind::kLinearSvm, false},
+                                 {"RF 5x5 (25-D)", core::ModelKind::kRandomForest, false},
+                                 {"RF 10x10 (100-D)", core::ModelKind::kRandomForest, true},
+                                 {"GBT 5x5 (25-D)", core::ModelKind::kBoostedTrees, false}};
+  if (o.beyond_paper) {
+    const std::vector<core::ExtraFeatures> sets = core::AllExtraFeatures();
+    for (size_t k = 0; k < sets.size(); ++k) {
+      const int dim = core::ExtraFeaturesSize(sets[k], coarse_layout.Config());
+      columns.push_back({"RF " + std::string(core::ExtraFeaturesName(sets[k])) + " (" +
+                             std::to_string(dim) + "-D)",
+                         core::ModelKind::kRandomForest, false, static_cast<int>(k)});
+    }
+  }
   auto dataset = [&](const std::vector<size_t>& idx, const Column& c) {
     std::vector<core::SweptVolumeFeatures> f;
     std::vector<int> y;
     for (const size_t i : idx) {
-      f.push_back(c.fine ? items[i].fine : items[i].coarse);
+      f.push_back(c.extra >= 0 ? items[i].extra[static_cast<size_t>(c.extra)]
+                  : c.fine     ? items[i].fine
+                               : items[i].coarse);
       y.push_back(items[i].label);
+    }
+    if (c.extra >= 0) {
+      // an extra set's counts as a one-row histogram of its length
+      core::FeatureLayout flat;
+      flat.bins_y = static_cast<int>(f.front().histogram.size());
+      flat.bins_z = 1;
+      return core::MakeDataset(c.kind, flat, f, y);
     }
     return core::MakeDataset(c.kind, c.fine ? fine_layout : coarse_layout, f, y);
   };
@@ -133,7 +173,11 @@ void RunCurve(const CurveOptions& o) {
   TrainingParams params;
   // the chart's series: precision and accuracy of each column, in percent
   std::vector<render::LineSeries> series;
-  const render::Rgba colours[] = {{0.95f, 0.75f, 0.25f, 1}, {0.35f, 0.75f, 0.95f, 1}, {0.75f, 0.45f, 0.95f, 1}};
+  const render::Rgba colours[] = {{0.95f, 0.75f, 0.25f, 1}, {0.35f, 0.75f, 0.95f, 1},
+                                  {0.75f, 0.45f, 0.95f, 1}, {0.45f, 0.90f, 0.45f, 1},
+                                  {0.95f, 0.45f, 0.45f, 1}, {0.95f, 0.95f, 0.95f, 1},
+                                  {0.45f, 0.55f, 0.95f, 1}, {0.95f, 0.60f, 0.85f, 1}};
+  static_assert(std::size(colours) >= 8, "a colour per column");
   for (size_t k = 0; k < columns.size(); ++k) {
     series.push_back({columns[k].name + " precision", {}, {}, colours[k]});
     render::Rgba faint = colours[k];
@@ -228,6 +272,10 @@ void RegisterCurveCommand(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   c->add_option("--seed", o->seed, "Seed")->capture_default_str();
   c->add_option("--plot", o->plot, "Also draw the curves into this PNG (no display needed)");
+  c->add_flag("--beyond-paper", o->beyond_paper,
+              "Also compare random forests on the feature sets beyond the paper's, recomputed "
+              "from each trial's cloud: fitted-bins, per-finger, along-width, below-tips "
+              "(docs/learning.md)");
   c->callback([o] { RunCurve(*o); });
 }
 

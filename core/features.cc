@@ -116,4 +116,115 @@ SweptVolumeFeatures FeatureExtractor::Compute(const CloudIndex& cloud, const Gra
   return f;
 }
 
+std::string_view ExtraFeaturesName(ExtraFeatures f) {
+  switch (f) {
+    case ExtraFeatures::kFittedBins:
+      return "fitted-bins";
+    case ExtraFeatures::kPerFinger:
+      return "per-finger";
+    case ExtraFeatures::kAlongWidth:
+      return "along-width";
+    case ExtraFeatures::kBelowTips:
+      return "below-tips";
+  }
+  BINPICK_DEMAND(false);
+  return {};
+}
+
+std::vector<ExtraFeatures> AllExtraFeatures() {
+  return {ExtraFeatures::kFittedBins, ExtraFeatures::kPerFinger, ExtraFeatures::kAlongWidth,
+          ExtraFeatures::kBelowTips};
+}
+
+namespace {
+constexpr int kWidthBins = 5;
+constexpr double kBeyondTip = 0.010;  // [m]
+}  // namespace
+
+int ExtraFeaturesSize(ExtraFeatures set, const FeatureConfig& config) {
+  const int hist = config.histogram_size();
+  switch (set) {
+    case ExtraFeatures::kFittedBins:
+      return hist;
+    case ExtraFeatures::kPerFinger:
+      return 2 * hist;
+    case ExtraFeatures::kAlongWidth:
+      return hist + kWidthBins;
+    case ExtraFeatures::kBelowTips:
+      return hist + 2;
+  }
+  BINPICK_DEMAND(false);
+  return 0;
+}
+
+std::vector<int> ComputeExtraFeatures(ExtraFeatures set, const FeatureExtractor& paper,
+                                      std::span<const Eigen::Vector3f> points_W,
+                                      const CloudIndex& cloud, const Grasp& grasp,
+                                      const TargetInstance* target) {
+  const GripperModel& g = paper.gripper();
+  const FeatureConfig& config = paper.config();
+  std::vector<ClassifiedPoint> points;
+  const SweptVolumeFeatures f = paper.Compute(cloud, grasp, target, &points);
+  std::vector<int> out;
+  switch (set) {
+    case ExtraFeatures::kFittedBins: {
+      FeatureConfig fitted = config;
+      fitted.bin_width_y = (0.5 * grasp.preshape_opening + g.finger_thickness) / 2 / config.bins_y;
+      fitted.bin_width_z = (g.finger_length + g.approach_distance) / config.bins_z;
+      return FeaturesFromPoints(points, fitted).histogram;
+    }
+    case ExtraFeatures::kPerFinger: {
+      for (const Finger finger : {Finger::kPlusY, Finger::kMinusY}) {
+        std::vector<ClassifiedPoint> mine;
+        for (const ClassifiedPoint& p : points) {
+          if (p.volume.finger == finger) mine.push_back(p);
+        }
+        const std::vector<int> h = FeaturesFromPoints(mine, config).histogram;
+        out.insert(out.end(), h.begin(), h.end());
+      }
+      return out;
+    }
+    case ExtraFeatures::kAlongWidth: {
+      out = f.histogram;
+      out.resize(out.size() + kWidthBins, 0);
+      const Pose X_GW = grasp.X_WG.inverse();
+      const double half = 0.5 * g.finger_width + g.margin;
+      for (const ClassifiedPoint& p : points) {
+        if (p.is_target) continue;
+        const double x = (X_GW * points_W[p.index].cast<double>()).x();
+        const int bin = std::clamp(static_cast<int>(std::floor((x + half) / (2 * half) * kWidthBins)),
+                                   0, kWidthBins - 1);
+        ++out[f.histogram.size() + static_cast<size_t>(bin)];
+      }
+      return out;
+    }
+    case ExtraFeatures::kBelowTips: {
+      out = f.histogram;
+      const SweptVolume volume(g, grasp.preshape_opening, grasp.grasp_opening);
+      const Pose X_GW = grasp.X_WG.inverse();
+      Pose X_OW = Pose::Identity();
+      if (target != nullptr) X_OW = target->X_WO.inverse();
+      for (const Finger finger : {Finger::kPlusY, Finger::kMinusY}) {
+        Box beyond = volume.closing_box(finger);
+        beyond.lo.z() = volume.bottom_z();
+        beyond.hi.z() = volume.bottom_z() + kBeyondTip;
+        int count = 0;
+        cloud.ForEachNearOrientedBox(grasp.X_WG, beyond, [&](uint32_t, const Eigen::Vector3f& p_W) {
+          const Eigen::Vector3d p = p_W.cast<double>();
+          if (!beyond.Contains(X_GW * p)) return;
+          if (target != nullptr &&
+              target->surface->IsWithin(X_OW * p, config.target_distance)) {
+            return;
+          }
+          ++count;
+        });
+        out.push_back(count);
+      }
+      return out;
+    }
+  }
+  BINPICK_DEMAND(false);
+  return out;
+}
+
 }  // namespace binpick::core

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include "core/cloud_index.h"
@@ -73,5 +74,38 @@ class FeatureExtractor {
   GripperModel gripper_;
   FeatureConfig config_;
 };
+
+/// Feature sets beyond the paper's, compared with it on the same held-out picks by `binpick
+/// learning-curve` (docs/learning.md#features-beyond-the-paper). Each is a vector of point
+/// counts of the cloud's non-target points; the paper's features stay the ones models train on.
+enum class ExtraFeatures {
+  /// The b_y × b_z histogram of (d, h) with bins spanning the gripper's own volume: d over
+  /// [0, (o_p/2 + t)/2] (the widest closing sweep's half width) and h over [0, l + a] (finger
+  /// length plus approach distance), instead of the paper's 10 mm bins.
+  kFittedBins,
+  /// One paper histogram per finger, +y then −y (2 b_y b_z).
+  kPerFinger,
+  /// The paper's histogram, then the volume's points in 5 equal bins of x across the finger's
+  /// width (b_y b_z + 5).
+  kAlongWidth,
+  /// The paper's histogram, then per finger (+y, −y) the points within 10 mm beyond its tip
+  /// at the grasp, over the closing sweep's x–y extent: what the tip will land on
+  /// (b_y b_z + 2).
+  kBelowTips,
+};
+/// "fitted-bins", "per-finger", "along-width", "below-tips".
+std::string_view ExtraFeaturesName(ExtraFeatures f);
+/// Every extra feature set, in the enum's order.
+std::vector<ExtraFeatures> AllExtraFeatures();
+/// The length of the set's vector for the paper's layout of `config`.
+int ExtraFeaturesSize(ExtraFeatures set, const FeatureConfig& config);
+
+/// The extra features `set` of `grasp` on the cloud `points_W` (indexed by `cloud`), with the
+/// target's points removed as FeatureExtractor::Compute removes them.
+/// @throws std::invalid_argument as FeatureExtractor::Compute.
+std::vector<int> ComputeExtraFeatures(ExtraFeatures set, const FeatureExtractor& paper,
+                                      std::span<const Eigen::Vector3f> points_W,
+                                      const CloudIndex& cloud, const Grasp& grasp,
+                                      const TargetInstance* target);
 
 }  // namespace binpick::core

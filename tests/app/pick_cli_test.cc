@@ -193,6 +193,22 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
   EXPECT_NE(curve.out.find("| 10 |"), std::string::npos) << curve.out;
   EXPECT_EQ(curve.out.find("| 1000 |"), std::string::npos) << curve.out;  // more than the pool
   EXPECT_NE(curve.out.find("RF 10x10 (100-D)"), std::string::npos);
+  // the feature sets beyond the paper, on the same held-out picks
+  const CliRun beyond =
+      Binpick("learning-curve " + P("e.db") + " --sizes 5,10 --repeats 2 --beyond-paper");
+  ASSERT_EQ(beyond.code, 0) << beyond.err;
+  for (const char* column : {"RF fitted-bins (25-D)", "RF per-finger (50-D)",
+                             "RF along-width (30-D)", "RF below-tips (27-D)"}) {
+    EXPECT_NE(beyond.out.find(column), std::string::npos) << column << "\n" << beyond.out;
+  }
+  EXPECT_EQ(curve.out.find("fitted-bins"), std::string::npos);  // not without the flag
+  // the rows' first columns agree with the run without the flag: same draws, same picks
+  const auto row = [](const std::string& out, const std::string& head) {
+    const size_t at = out.find(head);
+    return at == std::string::npos ? std::string() : out.substr(at, out.find('\n', at) - at);
+  };
+  EXPECT_EQ(row(beyond.out, "| 5 |").substr(0, row(curve.out, "| 5 |").size()),
+            row(curve.out, "| 5 |"));
   EXPECT_EQ(Binpick("learning-curve " + P("e.db") + " --part-type flanged_shaft").code, 1);
   const CliRun bad = Binpick("pick " + P("e.db") + " --model 99 --trials 1");
   EXPECT_EQ(bad.code, 1);

@@ -188,6 +188,58 @@ TEST(FeatureExtractor, RemovesTargetPointsWithinThreshold) {
   for (const ClassifiedPoint& p : found) EXPECT_EQ(p.is_target, p.index < 2) << "point " << p.index;
 }
 
+// The feature sets beyond the paper on the hand-made cloud (RoundGripper: fingers 20 mm wide,
+// 10 mm thick, 40 mm long from z 0.10 to their tips at z 0.14; preshape 60 mm, grasp 30 mm),
+// with points beyond the tips added.
+TEST(ExtraFeatures, HandMadeCloudGivesHandComputedExtraFeatures) {
+  const FeatureExtractor extractor(RoundGripper(), FeatureConfig{});
+  std::vector<Eigen::Vector3d> p_G;
+  for (const auto& hp : kHandPoints) p_G.push_back(hp.p_G);
+  p_G.push_back({0.0, 0.02, 0.145});    // 5 mm beyond the +y tip
+  p_G.push_back({0.0, -0.03, 0.146});   // 6 mm beyond the -y tip (past the 2 mm margin)
+  p_G.push_back({0.0, 0.02, 0.155});    // 15 mm beyond: too far
+  p_G.push_back({0.0, 0.0, 0.145});     // between the fingers' tips
+  const auto cloud = ToWorld(Pose::Identity(), p_G);
+  const CloudIndex index(cloud);
+  const Grasp grasp = GraspAt(Pose::Identity());
+  const std::vector<int> paper = extractor.Compute(index, grasp).histogram;
+  auto extra = [&](ExtraFeatures set) {
+    const std::vector<int> v = ComputeExtraFeatures(set, extractor, cloud, index, grasp, nullptr);
+    EXPECT_EQ(static_cast<int>(v.size()), ExtraFeaturesSize(set, extractor.config()));
+    return v;
+  };
+  // per finger: the five +y points, then the one -y point (d 12 mm, h 30 mm: slot 3·5 + 1)
+  const std::vector<int> per_finger = extra(ExtraFeatures::kPerFinger);
+  std::vector<int> plus(per_finger.begin(), per_finger.begin() + 25);
+  std::vector<int> minus(per_finger.begin() + 25, per_finger.end());
+  std::vector<int> minus_expected(25, 0);
+  minus_expected[16] = 1;
+  EXPECT_EQ(minus, minus_expected);
+  for (size_t k = 0; k < 25; ++k) EXPECT_EQ(plus[k] + minus[k], paper[k]) << k;
+  // along the width: x in [-12, 12] mm (margin included) in 4.8 mm bins; x = 0 is bin 2,
+  // x = 5 mm bin 3
+  const std::vector<int> width = extra(ExtraFeatures::kAlongWidth);
+  EXPECT_EQ(std::vector<int>(width.begin(), width.begin() + 25), paper);
+  EXPECT_EQ(std::vector<int>(width.begin() + 25, width.end()), (std::vector<int>{0, 0, 5, 1, 0}));
+  // beyond the tips: one point per finger within 10 mm
+  const std::vector<int> below = extra(ExtraFeatures::kBelowTips);
+  EXPECT_EQ(std::vector<int>(below.begin(), below.begin() + 25), paper);
+  EXPECT_EQ(below[25], 1);
+  EXPECT_EQ(below[26], 1);
+  // fitted bins: d in 4 mm bins ((30 + 10) / 2 / 5), h in 18 mm bins ((40 + 50) / 5)
+  const std::vector<int> fitted = extra(ExtraFeatures::kFittedBins);
+  EXPECT_EQ(fitted[0 * 5 + 1], 1);  // d 6 mm, h 5 mm
+  EXPECT_EQ(fitted[1 * 5 + 0], 1);  // d 0, h 20 mm
+  EXPECT_EQ(fitted[1 * 5 + 1], 1);  // d 5 mm, h 35 mm
+  EXPECT_EQ(fitted[4 * 5 + 1], 1);  // d 5 mm, h 80 mm: inside the last bin, not past it
+  int total = 0;
+  for (const int c : fitted) total += c;
+  EXPECT_EQ(total, 6);
+  for (const ExtraFeatures set : AllExtraFeatures()) {
+    EXPECT_FALSE(ExtraFeaturesName(set).empty());
+  }
+}
+
 TEST(FeatureConfig, RejectsBadValues) {
   FeatureConfig c;
   c.bins_y = 0;
