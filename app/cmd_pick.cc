@@ -1,5 +1,6 @@
 // binpick collect / pick / experiment: the live picking pipeline on the simulated cell, every
 // trial into a store (paper III and VI).
+#include <cmath>
 #include <iostream>
 #include <limits>
 #include <sstream>
@@ -152,18 +153,31 @@ void AddPerceptionOption(CLI::App* c, std::string& perception) {
       ->capture_default_str();
 }
 
+// a force in newtons, >= 0 (0: none), named in the error otherwise
+const CLI::Validator kForce(
+    [](const std::string& text) -> std::string {
+      try {
+        size_t used = 0;
+        const double v = std::stod(text, &used);
+        if (used == text.size() && std::isfinite(v) && v >= 0) return "";
+      } catch (const std::exception&) {
+      }
+      return "must be a force >= 0 N (0: none), got " + text;
+    },
+    "NEWTONS");
+
 void AddArmOptions(CLI::App* c, ArmLimits& arm) {
   c->add_option("--arm-force-limit", arm.force_limit,
                 "The simulated arm pushes the hand with at most this many newtons on the "
                 "approach: where it meets more, the hand stalls and closes short of the grasp; "
                 "0: no limit (docs/robot-cell.md)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(kForce)
       ->capture_default_str();
   c->add_option("--collision-stop", arm.collision_stop,
                 "The simulated arm stops and abandons the pick (result blocked) when the "
                 "external force on the hand exceeds this many newtons; 0: no stop "
                 "(docs/robot-cell.md)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(kForce)
       ->capture_default_str();
 }
 

@@ -291,6 +291,15 @@ TEST_F(PickCliTest, BadArgumentsAreClearErrors) {
     EXPECT_EQ(w.code, 2) << cmd;
     EXPECT_NE(w.err.find("--workers"), std::string::npos) << cmd << ": " << w.err;
   }
+  for (const char* cmd : {"collect", "pick", "experiment"}) {
+    for (const char* option : {"--arm-force-limit", "--collision-stop"}) {
+      const CliRun f = Binpick(std::string(cmd) + " " + P("z.db") + " " + option + " -1");
+      EXPECT_EQ(f.code, 2) << cmd << " " << option;
+      EXPECT_NE(f.err.find(std::string(option) + ": must be a force >= 0 N (0: none), got -1"),
+                std::string::npos)
+          << f.err;
+    }
+  }
   EXPECT_FALSE(fs::exists(P("z.db")));
   EXPECT_FALSE(fs::exists(P("zd")));
 }
