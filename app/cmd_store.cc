@@ -141,8 +141,7 @@ storage::PickRecord PickFromMeta(const nlohmann::json& j, const storage::TrialRe
   const std::string result = j["result"].get<std::string>();
   p.result = core::ParsePickResult(result);
   if (!p.result) {
-    throw std::invalid_argument(meta + ": result '" + result +
-                                "' must be success, missed, dropped, still-in-box, wrong-part or blocked");
+    throw std::invalid_argument(meta + ": result '" + result + "' must be " + PickResultList());
   }
   if ((*p.result == core::PickResult::kSuccess) != (t.outcome == storage::Outcome::kSuccess)) {
     throw std::invalid_argument(meta + ": result " + result + " contradicts the outcome " +
@@ -390,7 +389,7 @@ void RunTrials(const TrialsOptions& o) {
     filter.result = core::ParsePickResult(o.result);
     if (!filter.result) {
       throw std::invalid_argument(
-          "--result must be success, missed, dropped, still-in-box, wrong-part or blocked, got " + o.result);
+          "--result must be " + PickResultList() + ", got " + o.result);
     }
   }
   if (!o.cause.empty()) {
@@ -520,9 +519,7 @@ void RunShow(const std::string& path, int64_t id, bool json) {
               << (t->pick.result ? core::PickResultName(*t->pick.result) : "unknown")
               << "; first cause: " << t->pick.cause_text << " ("
               << core::PickCauseName(t->pick.cause) << ")\n";
-    const std::string arm = ArmText(t->pick.hand_force, t->pick.approach_shortfall,
-                                    t->pick.stop_phase ? std::optional(core::PickPhaseName(*t->pick.stop_phase))
-                                                       : std::nullopt);
+    const std::string arm = ArmText(t->pick.hand_force, t->pick.approach_shortfall, t->pick.stop_phase);
     if (!arm.empty()) std::cout << "  the arm: " << arm << "\n";
   }
   if (t->mode) {

@@ -14,6 +14,7 @@
 #include "core/discriminator.h"
 #include "core/evaluation.h"
 #include "core/gripper_model.h"
+#include "core/robot_cell.h"
 
 namespace binpick::app {
 
@@ -46,7 +47,9 @@ void AddWorkersOption(CLI::App* c, int& workers, const std::string& help);
 /// short of the grasp; the collision stop tripped during approach". Empty when the cell
 /// measured none of it. `hand_force` [N], `shortfall` [m].
 std::string ArmText(std::optional<double> hand_force, std::optional<double> shortfall,
-                    std::optional<std::string_view> stop_phase);
+                    std::optional<core::PickPhase> stop_phase);
+/// Every pick result's name, "success, missed, …, wrong-part or blocked", for error messages.
+std::string PickResultList();
 /// "66.0 %" for 0.66, "n/a" when empty.
 std::string Percent(std::optional<double> rate);
 /// "58.3 % [32.0, 80.7] of 12": the rate of `k` in `n` with its Wilson 95 % interval (in

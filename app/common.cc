@@ -47,7 +47,7 @@ std::string Percent(std::optional<double> v) {
 }
 
 std::string ArmText(std::optional<double> hand_force, std::optional<double> shortfall,
-                    std::optional<std::string_view> stop_phase) {
+                    std::optional<core::PickPhase> stop_phase) {
   std::vector<std::string> parts;
   char buf[96];
   if (hand_force) {
@@ -58,9 +58,22 @@ std::string ArmText(std::optional<double> hand_force, std::optional<double> shor
     std::snprintf(buf, sizeof buf, "stalled %.1f mm short of the grasp", *shortfall * 1000);
     parts.push_back(buf);
   }
-  if (stop_phase) parts.push_back("the collision stop tripped during " + std::string(*stop_phase));
+  if (stop_phase) {
+    parts.push_back("the collision stop tripped during " +
+                    std::string(core::PickPhaseName(*stop_phase)));
+  }
   std::string text;
   for (size_t k = 0; k < parts.size(); ++k) text += (k == 0 ? "" : "; ") + parts[k];
+  return text;
+}
+
+std::string PickResultList() {
+  const std::vector<core::PickResult> all = core::AllPickResults();
+  std::string text;
+  for (size_t k = 0; k < all.size(); ++k) {
+    text += (k == 0 ? "" : k + 1 == all.size() ? " or " : ", ");
+    text += core::PickResultName(all[k]);
+  }
   return text;
 }
 

@@ -451,9 +451,7 @@ void TrialPanel(Workbench& wb, ViewState& v) {
     ImGui::SameLine();
     ImGui::PushTextWrapPos(0);
     ImGui::TextUnformatted(t->pick.cause_text.c_str());
-    const std::string arm = ArmText(t->pick.hand_force, t->pick.approach_shortfall,
-                                    t->pick.stop_phase ? std::optional(core::PickPhaseName(*t->pick.stop_phase))
-                                                       : std::nullopt);
+    const std::string arm = ArmText(t->pick.hand_force, t->pick.approach_shortfall, t->pick.stop_phase);
     if (!arm.empty()) ImGui::TextDisabled("%s", arm.c_str());
     ImGui::PopTextWrapPos();
     if (t->source == storage::TrialSource::kSimulated && ImGui::SmallButton("replay the pick")) {
