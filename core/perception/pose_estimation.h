@@ -5,7 +5,8 @@
 /// the part model rendered over a tessellated sphere, the roll about the viewing direction by
 /// CRH (Camera Roll Histogram) alignment, then ICP (point to point) against the model's surface.
 /// Each estimate carries the error norm that gates it (the paper's threshold: 0.007 m). All of
-/// it on PCL 1.13, inside the .cc; this header is PCL-free.
+/// it on PCL 1.13, inside the .cc files (their stages: core/perception/pose_internal.h); this
+/// header is PCL-free.
 ///
 /// Frames: W world, C camera (z along the optical axis, x right, y down), O the part's frame.
 /// Units: metres, radians.
@@ -75,13 +76,13 @@ struct PoseEstimationConfig {
   double explain_tolerance = 0.003;  ///< [m]
   int frame_nearest_views = 60;      ///< nearest_views, with frame ranking
   int frame_ranked = 150;
-  /// (8 since the segment's planes are laid on: 6 found 183 of the bench's 205 brackets, 8
-  /// found 185, 10 found 187 for a third more time; docs/performance.md)
+  /// (With the segment's planes laid on, on the bench's 205 brackets: 6 found 183, 8 found
+  /// 185, 10 found 187 for a third more time; docs/performance.md.)
   int frame_refined = 8;
   /// With frame ranking, this many of the best refined poses (distinct) are polished: moved in
   /// steps down to 0.25 mm and 0.5° while that raises the frame's explained pixels (weighted by
-  /// how close they are) less the seen-through ones. (4 since the segment's planes are laid on:
-  /// on the bench's forty bracket piles and thirty shaft piles, 6 found no part more than 4.)
+  /// how close they are) less the seen-through ones. (With the segment's planes laid on, on the
+  /// bench's forty bracket piles and thirty shaft piles, 6 found no part more than 4.)
   int frame_polished = 4;
   int scene_rounds = 2;
   double through_weight = 3;
