@@ -7,12 +7,13 @@
 #include <CLI/CLI.hpp>
 
 #include "app/commands.h"
+#include "core/version.h"
 
 int main(int argc, char** argv) try {
   CLI::App app{"binpick: learning-based randomized bin-picking workbench (Harada et al.)",
                "binpick"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "binpick 0.1.0");
+  app.set_version_flag("--version", binpick::core::VersionString());
   binpick::app::RegisterFeaturesCommand(app);
   binpick::app::RegisterLearnCommands(app);
   binpick::app::RegisterSynthCommands(app);

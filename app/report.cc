@@ -20,6 +20,7 @@
 #include "app/render_util.h"
 #include "app/store_util.h"
 #include "core/linear_svm.h"
+#include "core/version.h"
 #include "render/charts.h"
 #include "storage/file_io.h"
 
@@ -229,7 +230,7 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
   h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>binpick report: "
     << Html(store.path().filename().string()) << "</title>\n<style>" << kStyle
     << "</style></head><body>\n<h1>binpick report: <code>" << Html(store.path().string())
-    << "</code></h1>\n<p class=\"muted\">written " << stamp << " by binpick 0.1.0; "
+    << "</code></h1>\n<p class=\"muted\">written " << stamp << " by " << core::VersionString() << "; "
     << result.trials << " trial(s) covered";
   if (!first_date.empty()) h << ", recorded " << Html(first_date) << " to " << Html(last_date);
   h << ".</p>\n";

@@ -34,7 +34,11 @@ add_library(binpick_core
   swept_volume.cc
   synthetic_scenes.cc
   target_surface.cc
+  version.cc
 )
+# the version of project(), in one file only: a new version recompiles nothing else
+set_source_files_properties(version.cc PROPERTIES COMPILE_DEFINITIONS
+  BINPICK_VERSION="${PROJECT_VERSION}")
 target_include_directories(binpick_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(binpick_core SYSTEM PRIVATE ${BINPICK_LIBLINEAR_INCLUDE} ${BINPICK_XGBOOST_INCLUDE} ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(binpick_core

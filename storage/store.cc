@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/version.h"
 #include "storage/codecs.h"
 #include "storage/schema.h"
 #include "storage/sqlite.h"
@@ -307,7 +308,7 @@ Result<std::unique_ptr<Store>> Store::Open(const std::filesystem::path& path, Mo
         const core::FeatureConfig defaults;
         for (const auto& [k, val] : std::vector<std::pair<std::string, std::string>>{
                  {"created_at", NowUtc()},
-                 {"created_by", "binpick 0.1.0"},
+                 {"created_by", core::VersionString()},
                  {"bins_y", std::to_string(defaults.bins_y)},
                  {"bins_z", std::to_string(defaults.bins_z)},
                  {"bin_width_y", std::to_string(defaults.bin_width_y)},

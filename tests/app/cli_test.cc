@@ -38,6 +38,13 @@ TEST_F(CliTest, HelpOnEverySubcommandExitsZero) {
   }
 }
 
+// The version comes from project(VERSION) in CMakeLists.txt, in one place.
+TEST_F(CliTest, VersionIsTheProjectsVersion) {
+  const CliRun r = Binpick("--version");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_EQ(r.out, std::string("binpick ") + BINPICK_PROJECT_VERSION + "\n");
+}
+
 TEST_F(CliTest, UsageErrorsExitTwo) {
   EXPECT_EQ(Binpick("").code, 2);
   EXPECT_EQ(Binpick("frobnicate").code, 2);
