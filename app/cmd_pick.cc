@@ -24,6 +24,7 @@ struct RunOptions {
   bool fresh_pile = false;
   int64_t model = 0;
   bool stop_on_predicted_failure = false;
+  std::string choose_by = "index";
   std::string perception = "cloud";
   int workers = DefaultWorkers();
   ArmLimits arm;
@@ -49,11 +50,13 @@ void RunPick(const RunOptions& o) {
   mode.discriminator = model.get();
   mode.model_id = o.model;
   mode.stop_on_predicted_failure = o.stop_on_predicted_failure;
+  mode.rule = core::ParseChoiceRule(o.choose_by);
   mode.fresh_pile = o.fresh_pile;
   const Tally t = crew.Run(mode, o.trials, false, "pick");
   std::ostringstream what;
   what << "pick with model " << o.model << " (" << core::ModelKindName(model->kind())
-       << ", decision threshold " << model->threshold() << ") into " << o.store;
+       << ", decision threshold " << model->threshold() << ", choosing by " << o.choose_by
+       << ") into " << o.store;
   PrintTally(t, what.str());
   std::cout << "  predictions of the executed grasps against their outcomes:\n"
             << FormatConfusion(t.confusion, "    ");
@@ -249,6 +252,12 @@ void RegisterPickCommands(CLI::App& app) {
   pick->add_flag("--stop-on-predicted-failure", p->stop_on_predicted_failure,
                  "Record a trial whose best candidate is predicted to fail as skipped instead of "
                  "executing it");
+  pick->add_option("--choose-by", p->choose_by,
+                   "Among the candidates predicted to succeed: index, the paper's (the first "
+                   "subset by stability with any, then the highest I = -(sum h + sum d)); score, "
+                   "the highest prediction score over every subset (docs/learning.md)")
+      ->check(CLI::IsMember({"index", "score"}))
+      ->capture_default_str();
   pick->callback([p] { RunPick(*p); });
 
   auto e = std::make_shared<ExperimentOptions>();

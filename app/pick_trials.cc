@@ -104,13 +104,17 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   const std::vector<int32_t>& ids = cell_->last_frame().object;
 
   const core::Decision d =
-      pipeline_->Decide(frame.value(), mode.training, mode.training ? nullptr : mode.discriminator);
+      pipeline_->Decide(frame.value(), mode.training, mode.training ? nullptr : mode.discriminator,
+                        mode.rule);
 
   PickTrial trial;
   storage::TrialRecord& r = trial.record;
   r.source = storage::TrialSource::kSimulated;
   r.source_detail = std::string("simulated cell, ") +
-                    (mode.training ? "training mode" : "discriminator mode") +
+                    (mode.training ? std::string("training mode")
+                     : mode.rule == core::ChoiceRule::kScore
+                         ? std::string("discriminator mode, choosing by score")
+                         : std::string("discriminator mode")) +
                     (pipeline_->config().pose.frame_ranking
                          ? "; frame perception: SegmentFrame, poses judged by the frame"
                          : "; cloud perception: SegmentCloud, poses judged by their segment") +

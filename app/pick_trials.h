@@ -25,6 +25,7 @@ struct PickMode {
   const core::Discriminator* discriminator = nullptr;  ///< discriminator mode; not owned
   std::optional<int64_t> model_id;                     ///< the discriminator's id in the store
   bool stop_on_predicted_failure = false;              ///< record as skipped instead of executing
+  core::ChoiceRule rule = core::ChoiceRule::kIndex;    ///< discriminator mode: how it chooses
   bool fresh_pile = false;                             ///< a new pile for every trial
 };
 

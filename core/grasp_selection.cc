@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 
 #include "core/error.h"
 
@@ -98,6 +100,23 @@ std::string_view CandidateFateName(CandidateFate fate) {
   return "unknown";
 }
 
+std::string_view ChoiceRuleName(ChoiceRule rule) {
+  switch (rule) {
+    case ChoiceRule::kIndex:
+      return "index";
+    case ChoiceRule::kScore:
+      return "score";
+  }
+  return "unknown";
+}
+
+ChoiceRule ParseChoiceRule(std::string_view name) {
+  for (const ChoiceRule r : {ChoiceRule::kIndex, ChoiceRule::kScore}) {
+    if (name == ChoiceRuleName(r)) return r;
+  }
+  throw std::invalid_argument("choice rule '" + std::string(name) + "' is not one of index, score");
+}
+
 SelectionResult SelectGrasp(
     std::span<const GraspCandidate> candidates, const SelectionConfig& config,
     const std::function<Reachability(const GraspCandidate&)>& is_reachable,
@@ -142,10 +161,23 @@ SelectionResult SelectGrasp(
     }
     e.fate = CandidateFate::kLowerIndex;
   };
-  for (int k = 0; k < result.split.num_subsets() && !result.chosen; ++k) {
+  // the more eligible of two: higher I; ties to the more stable grasp, then the earlier candidate
+  const auto better_by_index = [&](int a, int b) {
+    const double ia = result.candidates[a].index;
+    const double ib = result.candidates[b].index;
+    if (ia != ib) return ia > ib;
+    if (candidates[a].stability != candidates[b].stability) {
+      return candidates[a].stability > candidates[b].stability;
+    }
+    return a < b;
+  };
+  const bool by_score = use_discriminator && config.rule == ChoiceRule::kScore;
+  // subsets evaluated together: one at a time in order (the paper), or all at once (by score)
+  const int groups = by_score ? 1 : result.split.num_subsets();
+  for (int k = 0; k < groups && !result.chosen; ++k) {
     std::vector<std::size_t> members;
     for (std::size_t i = 0; i < candidates.size(); ++i) {
-      if (result.candidates[i].subset == k) members.push_back(i);
+      if (by_score || result.candidates[i].subset == k) members.push_back(i);
     }
     if (config.parallel) {
       tbb::parallel_for(std::size_t{0}, members.size(),
@@ -160,15 +192,13 @@ SelectionResult SelectGrasp(
       }
     }
     if (eligible.empty()) continue;
-    // highest index; ties to the more stable grasp, then the earlier candidate
     const int best = *std::min_element(eligible.begin(), eligible.end(), [&](int a, int b) {
-      const double ia = result.candidates[a].index;
-      const double ib = result.candidates[b].index;
-      if (ia != ib) return ia > ib;
-      if (candidates[a].stability != candidates[b].stability) {
-        return candidates[a].stability > candidates[b].stability;
+      if (by_score) {
+        const double sa = result.candidates[a].prediction->score;
+        const double sb = result.candidates[b].prediction->score;
+        if (sa != sb) return sa > sb;
       }
-      return a < b;
+      return better_by_index(a, b);
     });
     result.candidates[best].fate = CandidateFate::kChosen;
     result.chosen = best;

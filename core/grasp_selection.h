@@ -58,7 +58,8 @@ enum class CandidateFate {
   kUnreachable,       ///< IK found no arm configuration at the grasp or its approach
   kCollidesWithBox,   ///< the fingers or the palm hit the box
   kPredictedFailure,  ///< the discriminator predicted failure
-  kLowerIndex,        ///< eligible, but another in its subset had a higher index
+  kLowerIndex,        ///< eligible, but another in its subset had a higher index (or, by
+                      ///< ChoiceRule::kScore, another anywhere a higher score)
   kLaterSubset,       ///< not evaluated: an earlier subset produced the choice
 };
 
@@ -82,6 +83,23 @@ enum class Reachability {
   kCollidesWithBox,  ///< the fingers or the palm hit the box
 };
 
+/// How discriminator mode chooses among the candidates predicted to succeed.
+enum class ChoiceRule {
+  /// The paper's (V): subset by subset in order of stability, the first subset with any
+  /// predicted to succeed; among them the highest I.
+  kIndex,
+  /// Ours: every subset evaluated; among all predicted to succeed, the highest prediction score
+  /// (Prediction::score: the one the discriminator is surest of); ties to the higher I. Which
+  /// trials find a candidate predicted to succeed is the same as with kIndex.
+  kScore,
+};
+
+/// "index" or "score".
+std::string_view ChoiceRuleName(ChoiceRule rule);
+
+/// The rule named `name` (ChoiceRuleName). @throws std::invalid_argument naming it otherwise.
+ChoiceRule ParseChoiceRule(std::string_view name);
+
 /// Parameters of selection.
 struct SelectionConfig {
   int num_subsets = 3;  ///< f (paper VI)
@@ -92,6 +110,8 @@ struct SelectionConfig {
   /// Evaluate a subset's candidates (reachability, features, prediction) in parallel (TBB).
   /// The callbacks must then be safe to call from several threads. The result is the same.
   bool parallel = false;
+  /// With a discriminator, outside training mode: how the predicted successes are chosen among.
+  ChoiceRule rule = ChoiceRule::kIndex;
 };
 
 /// The choice and every candidate's fate.
@@ -104,7 +124,9 @@ struct SelectionResult {
 /// Selects a grasp. `is_reachable` and `compute_features` are called only for candidates of
 /// the subsets evaluated (reachable ones only, for features). `discriminator` may be null: in
 /// training mode it is ignored; otherwise null means every reachable candidate is eligible.
-/// Ties in I go to the higher stability index, then to the lower candidate index.
+/// Ties in I go to the higher stability index, then to the lower candidate index. With
+/// config.rule kScore and a discriminator, every subset is evaluated and the highest score
+/// among the predicted successes chooses (ties: as above).
 /// @throws std::invalid_argument for a bad config (f < 1, negative or non-finite α, β).
 SelectionResult SelectGrasp(
     std::span<const GraspCandidate> candidates, const SelectionConfig& config,

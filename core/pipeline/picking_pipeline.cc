@@ -62,7 +62,7 @@ std::pair<Reachability, std::vector<double>> PickingPipeline::Reach(const Grasp&
 }
 
 Decision PickingPipeline::Decide(const DepthImage& frame, bool training_mode,
-                                 const Discriminator* discriminator) const {
+                                 const Discriminator* discriminator, ChoiceRule rule) const {
   const PipelineConfig& c = impl_->config;
   Decision d;
   const auto start = Clock::now();
@@ -102,6 +102,7 @@ Decision PickingPipeline::Decide(const DepthImage& frame, bool training_mode,
   SelectionConfig selection = c.selection;
   selection.training_mode = training_mode;
   selection.parallel = true;
+  selection.rule = rule;
   const GraspCandidate* first = d.candidates.data();
   d.selection = SelectGrasp(
       d.candidates, selection,

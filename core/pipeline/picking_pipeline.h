@@ -75,9 +75,10 @@ class PickingPipeline {
 
   /// Decides a grasp on `frame`. Training mode (paper IV-B): α = β = 0, no discriminator, choice
   /// by stability index. Otherwise `discriminator` (may be null: every reachable candidate is
-  /// eligible) predicts each reachable candidate and I = −(αΣh + βΣd) chooses.
-  Decision Decide(const DepthImage& frame, bool training_mode,
-                  const Discriminator* discriminator) const;
+  /// eligible) predicts each reachable candidate and `rule` chooses among the predicted
+  /// successes (the paper's: I = −(αΣh + βΣd) in the first subset with any).
+  Decision Decide(const DepthImage& frame, bool training_mode, const Discriminator* discriminator,
+                  ChoiceRule rule = ChoiceRule::kIndex) const;
 
   /// Whether the gripper at `grasp_W` misses the bin and the arm reaches it and its approach
   /// pose; the joints at the grasp when it does.

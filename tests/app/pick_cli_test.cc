@@ -182,6 +182,23 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
                               " --trials 2 --seed 9 --stop-on-predicted-failure");
   ASSERT_EQ(pick.code, 0) << pick.err;
   EXPECT_NE(pick.out.find("pick with model " + id), std::string::npos) << pick.out;
+  EXPECT_NE(pick.out.find("choosing by index"), std::string::npos) << pick.out;
+  // by score: the tally and each trial say so
+  const CliRun by_score =
+      Binpick("pick " + P("e.db") + " --model " + id + " --trials 2 --seed 9 --choose-by score");
+  ASSERT_EQ(by_score.code, 0) << by_score.err;
+  EXPECT_NE(by_score.out.find("choosing by score"), std::string::npos) << by_score.out;
+  int by_score_trials = 0;
+  for (const auto& row : store->ListTrials({})) {
+    const auto t = store->LoadTrial(row.id, false);
+    by_score_trials += t->source_detail.find("discriminator mode, choosing by score") !=
+                       std::string::npos;
+  }
+  EXPECT_EQ(by_score_trials, 2);
+  const CliRun bad_rule =
+      Binpick("pick " + P("e.db") + " --model " + id + " --trials 1 --choose-by best");
+  EXPECT_EQ(bad_rule.code, 2);
+  EXPECT_NE(bad_rule.err.find("--choose-by"), std::string::npos) << bad_rule.err;
   // learning curves from the same store: one row per size that fits, three models
   const CliRun curve = Binpick("learning-curve " + P("e.db") +
                                " --sizes 5,10,1000 --repeats 2 --plot " + P("curves.png"));

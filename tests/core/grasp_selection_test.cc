@@ -27,6 +27,23 @@ class CountDiscriminator final : public Discriminator {
   FeatureLayout layout_;
 };
 
+// scores 10 − n − 10 Σh, predicts success from 5.5 up
+class ScoreDiscriminator final : public Discriminator {
+ public:
+  ScoreDiscriminator() : Discriminator(5.5) {}
+  ModelKind kind() const override { return ModelKind::kRandomForest; }  // x: the histogram
+  const FeatureLayout& layout() const override { return layout_; }
+  int input_dim() const override { return 25; }
+  Prediction PredictVector(const Eigen::VectorXd& x) const override {
+    return Verdict(10 - x.sum() - 10 * sum_h_of_n_.at(static_cast<int>(x.sum())));
+  }
+  std::vector<uint8_t> Serialize() const override { return {}; }
+  std::map<int, double> sum_h_of_n_;  // the fixture's Σh by n (its n are distinct)
+
+ private:
+  FeatureLayout layout_;
+};
+
 SweptVolumeFeatures Features(int n, double sum_h, double sum_d) {
   SweptVolumeFeatures f;
   f.n = n;
@@ -182,6 +199,57 @@ TEST_F(SelectGraspTest, ParallelEvaluationGivesTheSameResult) {
       EXPECT_EQ(a.candidates[i].fate, b.candidates[i].fate) << i;
       EXPECT_EQ(a.candidates[i].index, b.candidates[i].index) << i;
     }
+  }
+}
+
+// By score: every subset is evaluated, and the surest prediction wins wherever it is.
+TEST_F(SelectGraspTest, ChoosingByScoreTakesTheSurestPredictionOfEverySubset) {
+  // n and Σh per grasp: distinct n, so the stub reads Σh back from n
+  features_ = {{0, Features(9, 0.5, 0.1)}, {1, Features(2, 0.3, 0.1)}, {2, Features(7, 0.1, 0.0)},
+               {3, Features(1, 0.2, 0.2)}, {4, Features(3, 0.0, 0.0)}, {5, Features(4, 0.1, 0.1)},
+               {6, Features(0, 0.05, 0.0)}, {7, Features(5, 0.0, 0.0)}, {8, Features(6, 0.0, 0.0)}};
+  ScoreDiscriminator scorer;
+  for (const auto& [grasp, f] : features_) scorer.sum_h_of_n_[f.n] = f.sum_h;
+  // scores: 0: -4, 1: 5, 2: 2, 3: 7, 4: 7, 5: 5, 6: 9.5, 7: 5, 8: 4; successes from 5.5: 3, 4, 6
+  SelectionConfig by_index;
+  const SelectionResult paper = SelectGrasp(candidates_, by_index, Reachable({}), FeaturesOf(),
+                                            &scorer);
+  ASSERT_TRUE(paper.chosen);
+  EXPECT_EQ(*paper.chosen, 4);  // subset 1 is the first with a success; 4 has I = 0
+  EXPECT_EQ(feature_calls_, 6);
+  SelectionConfig by_score;
+  by_score.rule = ChoiceRule::kScore;
+  feature_calls_ = 0;
+  const SelectionResult r = SelectGrasp(candidates_, by_score, Reachable({}), FeaturesOf(), &scorer);
+  ASSERT_TRUE(r.chosen);
+  EXPECT_EQ(*r.chosen, 6);  // subset 2, score 9.5
+  EXPECT_EQ(feature_calls_, 9);
+  EXPECT_EQ(r.candidates[3].fate, CandidateFate::kLowerIndex);
+  EXPECT_EQ(r.candidates[4].fate, CandidateFate::kLowerIndex);
+  EXPECT_EQ(r.candidates[1].fate, CandidateFate::kPredictedFailure);
+  for (const auto& c : r.candidates) EXPECT_NE(c.fate, CandidateFate::kLaterSubset);
+  // equal scores (3 and 4: 7) go to the higher I: without 6, grasp 4 (I = 0) beats 3 (-0.4)
+  const SelectionResult tie = SelectGrasp(candidates_, by_score, Reachable({6}), FeaturesOf(),
+                                          &scorer);
+  ASSERT_TRUE(tie.chosen);
+  EXPECT_EQ(*tie.chosen, 4);
+  // training mode has no scores: the most stable, as ever
+  by_score.training_mode = true;
+  const SelectionResult training =
+      SelectGrasp(candidates_, by_score, Reachable({}), FeaturesOf(), &scorer);
+  ASSERT_TRUE(training.chosen);
+  EXPECT_EQ(*training.chosen, 0);
+}
+
+TEST(ChoiceRule, NamesParseBackAndOthersAreRefused) {
+  for (const ChoiceRule r : {ChoiceRule::kIndex, ChoiceRule::kScore}) {
+    EXPECT_EQ(ParseChoiceRule(ChoiceRuleName(r)), r);
+  }
+  try {
+    ParseChoiceRule("best");
+    FAIL() << "accepted 'best'";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'best'"), std::string::npos) << e.what();
   }
 }
 
