@@ -824,8 +824,9 @@ core::Result<core::Unit> ChooseOperatingPoint(RetrainJob& job, double target) {
   if (!job.result) return R::Error("no trained model waiting for keep or discard");
   if (!(target > 0 && target <= 1)) return R::Error("target precision must be in (0, 1]");
   if (job.result->curve.empty()) return R::Error("the model was not cross-validated");
-  const auto point =
-      core::PointForPrecision(job.result->curve, target, kMinOperatingPointSupport);
+  if (!job.prepared) return R::Error("the waiting model's training set is not at hand");
+  const auto point = core::PointForPrecision(ReachableCurve(*job.result, job.prepared->data), target,
+                                             kMinOperatingPointSupport);
   if (!point) {
     return R::Error("no threshold reaches precision " + std::to_string(target) +
                     " in cross-validation with at least " +

@@ -72,6 +72,23 @@ TrainedModel TrainAndValidate(const core::Dataset& data, const TrainingParams& p
   return out;
 }
 
+std::vector<core::OperatingPoint> ReachableCurve(const TrainedModel& trained,
+                                                 const core::Dataset& data) {
+  std::vector<double> scores(static_cast<size_t>(data.size()));
+  for (int i = 0; i < data.size(); ++i) {
+    scores[static_cast<size_t>(i)] = trained.model->PredictVector(data.x.row(i).transpose()).score;
+  }
+  std::sort(scores.begin(), scores.end(), std::greater<>());
+  // the threshold the final model lets exactly kMinOperatingPointSupport training picks through
+  if (scores.size() < static_cast<size_t>(kMinOperatingPointSupport)) return {};
+  const double lowest = scores[static_cast<size_t>(kMinOperatingPointSupport) - 1];
+  std::vector<core::OperatingPoint> out;
+  for (const core::OperatingPoint& p : trained.curve) {
+    if (p.threshold <= lowest) out.push_back(p);
+  }
+  return out;
+}
+
 void SetOperatingPoint(TrainedModel& trained, const core::Dataset& data, double target) {
   if (!(target > 0 && target <= 1)) {
     throw std::invalid_argument("--target-precision " + std::to_string(target) +
@@ -81,12 +98,13 @@ void SetOperatingPoint(TrainedModel& trained, const core::Dataset& data, double 
     throw std::invalid_argument(
         "--target-precision needs cross-validation (--cv 2 or more) to choose a threshold on");
   }
+  const std::vector<core::OperatingPoint> reachable = ReachableCurve(trained, data);
   const std::optional<core::OperatingPoint> point =
-      core::PointForPrecision(trained.curve, target, kMinOperatingPointSupport);
+      core::PointForPrecision(reachable, target, kMinOperatingPointSupport);
   if (!point) {
     double best = 0;
     int at = 0;
-    for (const core::OperatingPoint& p : trained.curve) {
+    for (const core::OperatingPoint& p : reachable) {
       if (p.predicted_success < kMinOperatingPointSupport) continue;
       if (p.precision().value_or(0) > best) best = *p.precision(), at = p.predicted_success;
     }
@@ -94,6 +112,11 @@ void SetOperatingPoint(TrainedModel& trained, const core::Dataset& data, double 
     s << "no decision threshold reaches precision " << target << " in " << trained.cv->folds
       << "-fold cross-validation with at least " << kMinOperatingPointSupport
       << " picks predicted to succeed";
+    if (core::PointForPrecision(trained.curve, target, kMinOperatingPointSupport)) {
+      s << " by both the folds' models and the model trained on all " << data.size()
+        << " picks (the folds' reach it, where the final model lets fewer than "
+        << kMinOperatingPointSupport << " of its training picks through)";
+    }
     if (at > 0) {
       s << ": the highest is " << std::fixed << std::setprecision(1) << 100 * best << " % (" << at
         << " of " << data.size() << " picks predicted to succeed)";

@@ -48,10 +48,16 @@ TrainedModel TrainAndValidate(const core::Dataset& data, const TrainingParams& p
 /// Picks predicted to succeed a cross-validated operating point must rest on to set a threshold
 /// by: 20 of 20 succeeding is a Wilson 95 % interval of [83.9, 100] %; fewer say too little.
 inline constexpr int kMinOperatingPointSupport = 20;
+/// The points of trained.curve whose threshold the final model (trained on all of `data`) also
+/// reaches on at least kMinOperatingPointSupport of its own training picks. The folds' models
+/// score differently from the final one: a threshold only they reach would make a model that
+/// never predicts success (a linear SVM's highest score is its score for an empty swept volume).
+std::vector<core::OperatingPoint> ReachableCurve(const TrainedModel& trained,
+                                                 const core::Dataset& data);
 /// Sets the model's decision threshold to the cross-validated operating point with precision
 /// >= `target` that lets the most picks through (core::PointForPrecision, with at least
-/// kMinOperatingPointSupport picks predicted to succeed), and both confusion matrices to that
-/// threshold's. `data` is the set the model was trained on.
+/// kMinOperatingPointSupport picks predicted to succeed, on ReachableCurve), and both confusion
+/// matrices to that threshold's. `data` is the set the model was trained on.
 /// @throws std::invalid_argument without cross-validation or for a target outside (0, 1];
 ///   std::runtime_error, naming the highest precision reached, when no threshold reaches it.
 void SetOperatingPoint(TrainedModel& trained, const core::Dataset& data, double target);
