@@ -18,6 +18,7 @@
 #include "app/sim_util.h"
 #include "app/store_util.h"
 #include "core/cloud_index.h"
+#include "core/error.h"
 #include "core/evaluation.h"
 #include "core/features.h"
 #include "core/random.h"
@@ -176,8 +177,9 @@ void RunCurve(const CurveOptions& o) {
   const render::Rgba colours[] = {{0.95f, 0.75f, 0.25f, 1}, {0.35f, 0.75f, 0.95f, 1},
                                   {0.75f, 0.45f, 0.95f, 1}, {0.45f, 0.90f, 0.45f, 1},
                                   {0.95f, 0.45f, 0.45f, 1}, {0.95f, 0.95f, 0.95f, 1},
-                                  {0.45f, 0.55f, 0.95f, 1}, {0.95f, 0.60f, 0.85f, 1}};
-  static_assert(std::size(colours) >= 8, "a colour per column");
+                                  {0.45f, 0.55f, 0.95f, 1}, {0.95f, 0.60f, 0.85f, 1},
+                                  {0.60f, 0.95f, 0.85f, 1}};
+  BINPICK_DEMAND(columns.size() <= std::size(colours));  // a colour per column
   for (size_t k = 0; k < columns.size(); ++k) {
     series.push_back({columns[k].name + " precision", {}, {}, colours[k]});
     render::Rgba faint = colours[k];

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/grasp_planner.h"
 
 namespace binpick::core {
 
@@ -126,6 +127,8 @@ std::string_view ExtraFeaturesName(ExtraFeatures f) {
       return "along-width";
     case ExtraFeatures::kBelowTips:
       return "below-tips";
+    case ExtraFeatures::kPalm:
+      return "palm";
   }
   BINPICK_DEMAND(false);
   return {};
@@ -133,12 +136,28 @@ std::string_view ExtraFeaturesName(ExtraFeatures f) {
 
 std::vector<ExtraFeatures> AllExtraFeatures() {
   return {ExtraFeatures::kFittedBins, ExtraFeatures::kPerFinger, ExtraFeatures::kAlongWidth,
-          ExtraFeatures::kBelowTips};
+          ExtraFeatures::kBelowTips, ExtraFeatures::kPalm};
 }
 
 namespace {
 constexpr int kWidthBins = 5;
 constexpr double kBeyondTip = 0.010;  // [m]
+
+// The cloud's points inside `box_G` (in the grasp frame of `grasp`), but for the target's.
+int CountInBox(const CloudIndex& cloud, const Grasp& grasp, const Box& box_G,
+               const TargetInstance* target, double target_distance) {
+  const Pose X_GW = grasp.X_WG.inverse();
+  Pose X_OW = Pose::Identity();
+  if (target != nullptr) X_OW = target->X_WO.inverse();
+  int count = 0;
+  cloud.ForEachNearOrientedBox(grasp.X_WG, box_G, [&](uint32_t, const Eigen::Vector3f& p_W) {
+    const Eigen::Vector3d p = p_W.cast<double>();
+    if (!box_G.Contains(X_GW * p)) return;
+    if (target != nullptr && target->surface->IsWithin(X_OW * p, target_distance)) return;
+    ++count;
+  });
+  return count;
+}
 }  // namespace
 
 int ExtraFeaturesSize(ExtraFeatures set, const FeatureConfig& config) {
@@ -152,6 +171,8 @@ int ExtraFeaturesSize(ExtraFeatures set, const FeatureConfig& config) {
       return hist + kWidthBins;
     case ExtraFeatures::kBelowTips:
       return hist + 2;
+    case ExtraFeatures::kPalm:
+      return hist + 1;
   }
   BINPICK_DEMAND(false);
   return 0;
@@ -201,25 +222,23 @@ std::vector<int> ComputeExtraFeatures(ExtraFeatures set, const FeatureExtractor&
     case ExtraFeatures::kBelowTips: {
       out = f.histogram;
       const SweptVolume volume(g, grasp.preshape_opening, grasp.grasp_opening);
-      const Pose X_GW = grasp.X_WG.inverse();
-      Pose X_OW = Pose::Identity();
-      if (target != nullptr) X_OW = target->X_WO.inverse();
       for (const Finger finger : {Finger::kPlusY, Finger::kMinusY}) {
         Box beyond = volume.closing_box(finger);
         beyond.lo.z() = volume.bottom_z();
         beyond.hi.z() = volume.bottom_z() + kBeyondTip;
-        int count = 0;
-        cloud.ForEachNearOrientedBox(grasp.X_WG, beyond, [&](uint32_t, const Eigen::Vector3f& p_W) {
-          const Eigen::Vector3d p = p_W.cast<double>();
-          if (!beyond.Contains(X_GW * p)) return;
-          if (target != nullptr &&
-              target->surface->IsWithin(X_OW * p, config.target_distance)) {
-            return;
-          }
-          ++count;
-        });
-        out.push_back(count);
+        out.push_back(CountInBox(cloud, grasp, beyond, target, config.target_distance));
       }
+      return out;
+    }
+    case ExtraFeatures::kPalm: {
+      out = f.histogram;
+      // the palm at the preshape opening, swept from the approach pose (approach_distance
+      // back along z_G) to the grasp, inflated by the margin
+      Box sweep = GripperBoxes(g, grasp.preshape_opening)[2];
+      sweep.lo.z() -= g.approach_distance;
+      sweep.lo -= Eigen::Vector3d::Constant(g.margin);
+      sweep.hi += Eigen::Vector3d::Constant(g.margin);
+      out.push_back(CountInBox(cloud, grasp, sweep, target, config.target_distance));
       return out;
     }
   }

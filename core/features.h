@@ -92,8 +92,12 @@ enum class ExtraFeatures {
   /// at the grasp, over the closing sweep's x–y extent: what the tip will land on
   /// (b_y b_z + 2).
   kBelowTips,
+  /// The paper's histogram, then the points in the palm's sweep on the approach (the palm's
+  /// box, inflated by the margin, from the approach pose to the grasp): what the palm will
+  /// land on, which the fingers' volume does not see (b_y b_z + 1).
+  kPalm,
 };
-/// "fitted-bins", "per-finger", "along-width", "below-tips".
+/// "fitted-bins", "per-finger", "along-width", "below-tips", "palm".
 std::string_view ExtraFeaturesName(ExtraFeatures f);
 /// Every extra feature set, in the enum's order.
 std::vector<ExtraFeatures> AllExtraFeatures();

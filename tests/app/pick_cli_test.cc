@@ -215,7 +215,7 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
       Binpick("learning-curve " + P("e.db") + " --sizes 5,10 --repeats 2 --beyond-paper");
   ASSERT_EQ(beyond.code, 0) << beyond.err;
   for (const char* column : {"RF fitted-bins (25-D)", "RF per-finger (50-D)",
-                             "RF along-width (30-D)", "RF below-tips (27-D)"}) {
+                             "RF along-width (30-D)", "RF below-tips (27-D)", "RF palm (26-D)"}) {
     EXPECT_NE(beyond.out.find(column), std::string::npos) << column << "\n" << beyond.out;
   }
   EXPECT_EQ(curve.out.find("fitted-bins"), std::string::npos);  // not without the flag

@@ -199,6 +199,9 @@ TEST(ExtraFeatures, HandMadeCloudGivesHandComputedExtraFeatures) {
   p_G.push_back({0.0, -0.03, 0.146});   // 6 mm beyond the -y tip (past the 2 mm margin)
   p_G.push_back({0.0, 0.02, 0.155});    // 15 mm beyond: too far
   p_G.push_back({0.0, 0.0, 0.145});     // between the fingers' tips
+  p_G.push_back({0.0, 0.0, 0.07});      // in the palm's approach sweep, between the fingers
+  p_G.push_back({0.0, 0.0, 0.02});      // below it (it starts at 0.08 - 0.05 - 0.002)
+  p_G.push_back({0.03, 0.0, 0.07});     // beside it (the palm is 30 mm wide)
   const auto cloud = ToWorld(Pose::Identity(), p_G);
   const CloudIndex index(cloud);
   const Grasp grasp = GraspAt(Pose::Identity());
@@ -226,6 +229,11 @@ TEST(ExtraFeatures, HandMadeCloudGivesHandComputedExtraFeatures) {
   EXPECT_EQ(std::vector<int>(below.begin(), below.begin() + 25), paper);
   EXPECT_EQ(below[25], 1);
   EXPECT_EQ(below[26], 1);
+  // the palm's sweep (x ±17 mm, y ±42 mm, z 28..102 mm with the margin): the point added at
+  // z 70 mm and the hand point at (5, 35, 60) mm, which is in the +y finger's approach too
+  const std::vector<int> palm = extra(ExtraFeatures::kPalm);
+  EXPECT_EQ(std::vector<int>(palm.begin(), palm.begin() + 25), paper);
+  EXPECT_EQ(palm[25], 2);
   // fitted bins: d in 4 mm bins ((30 + 10) / 2 / 5), h in 18 mm bins ((40 + 50) / 5)
   const std::vector<int> fitted = extra(ExtraFeatures::kFittedBins);
   EXPECT_EQ(fitted[0 * 5 + 1], 1);  // d 6 mm, h 5 mm
