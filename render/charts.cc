@@ -312,7 +312,16 @@ void Draw(ImDrawList* dl, const Rect& r, const LineChart& c) {
   if (!std::isfinite(xlo)) xlo = 0, xhi = 1, ylo = 0, yhi = 1;
   if (c.y_range) std::tie(ylo, yhi) = *c.y_range;
   const double pad = (yhi - ylo) * 0.05 + 1e-9;
-  const Frame f = Axes(dl, r, c.title, c.x_label, c.y_label, xlo, xhi,
+  const float fh = ImGui::GetFontSize();
+  float lw = 0;
+  for (const LineSeries& s : c.series) lw = std::max(lw, TextSize(s.name).x);
+  // more series than fit in a corner: the legend takes a column of its own beside the plot,
+  // where it hides no line
+  constexpr size_t kCornerLegend = 8;
+  const bool beside = c.series.size() > kCornerLegend;
+  Rect plot = r;
+  if (beside) plot.w -= lw + 46;
+  const Frame f = Axes(dl, plot, c.title, c.x_label, c.y_label, xlo, xhi,
                        c.y_range ? ylo : ylo - pad, c.y_range ? yhi : yhi + pad);
   dl->PushClipRect(ImVec2(f.x0 - 5, f.y0 - 5), ImVec2(f.x1 + 5, f.y1 + 5), true);
   for (const LineSeries& s : c.series) {
@@ -324,12 +333,12 @@ void Draw(ImDrawList* dl, const Rect& r, const LineChart& c) {
       dl->AddCircleFilled(ImVec2(f.X(s.x[i]), f.Y(s.y[i])), 3.5f, col, 10);
   }
   dl->PopClipRect();
-  // the legend in the lower right corner, on a panel of its own
-  const float fh = ImGui::GetFontSize();
-  float lw = 0;
-  for (const LineSeries& s : c.series) lw = std::max(lw, TextSize(s.name).x);
-  const float lx = f.x1 - lw - 40, ly0 = f.y1 - 10 - fh * static_cast<float>(c.series.size());
-  dl->AddRectFilled(ImVec2(lx - 6, ly0 - 4), ImVec2(f.x1 - 4, f.y1 - 4), IM_COL32(32, 34, 38, 230), 3);
+  // the legend in the lower right corner (or beside the plot), on a panel of its own
+  const float n = static_cast<float>(c.series.size());
+  const float lx = beside ? plot.x + plot.w + 12 : f.x1 - lw - 40;
+  const float ly0 = beside ? f.y0 : f.y1 - 10 - fh * n;
+  const float lx1 = beside ? r.x + r.w - 4 : f.x1 - 4, ly1 = beside ? f.y0 + fh * n + 6 : f.y1 - 4;
+  dl->AddRectFilled(ImVec2(lx - 6, ly0 - 4), ImVec2(lx1, ly1), IM_COL32(32, 34, 38, 230), 3);
   float ly = ly0;
   for (const LineSeries& s : c.series) {
     dl->AddLine(ImVec2(lx, ly + fh / 2), ImVec2(lx + 20, ly + fh / 2), Col(s.color), 2);
