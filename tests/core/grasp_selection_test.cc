@@ -204,7 +204,7 @@ TEST_F(SelectGraspTest, ParallelEvaluationGivesTheSameResult) {
 
 // By score: every subset is evaluated, and the surest prediction wins wherever it is.
 TEST_F(SelectGraspTest, ChoosingByScoreTakesTheSurestPredictionOfEverySubset) {
-  // n and Σh per grasp: distinct n, so the stub reads Σh back from n
+  // n and Σh per grasp: distinct n, so ScoreDiscriminator reads Σh back from n
   features_ = {{0, Features(9, 0.5, 0.1)}, {1, Features(2, 0.3, 0.1)}, {2, Features(7, 0.1, 0.0)},
                {3, Features(1, 0.2, 0.2)}, {4, Features(3, 0.0, 0.0)}, {5, Features(4, 0.1, 0.1)},
                {6, Features(0, 0.05, 0.0)}, {7, Features(5, 0.0, 0.0)}, {8, Features(6, 0.0, 0.0)}};
