@@ -182,6 +182,9 @@ class SegmentEstimation {
         scene_C_(scene_.points),
         score_C_(internal::EvenlySpread(scene_C_, cfg_.score_points)),
         icp_C_(internal::EvenlySpread(scene_C_, cfg_.icp_points)) {}
+  // scene_C_ refers to the object's own scene_: a copy would refer to the original's
+  SegmentEstimation(const SegmentEstimation&) = delete;
+  SegmentEstimation& operator=(const SegmentEstimation&) = delete;
 
   // The coarse hypotheses, best first: each view near the segment in CVFH space at each CRH roll
   // peak and at its principal axes' rolls, each also turned half a turn about the segment's
