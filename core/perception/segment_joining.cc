@@ -33,6 +33,18 @@ struct Candidate {
   size_t points = 0;
 };
 
+// The points of the segments `segs`, in order.
+std::vector<Vector3f> SegmentPoints(const std::vector<Vector3f>& cloud_W,
+                                    std::span<const Segment> segments,
+                                    const std::vector<int>& segs) {
+  std::vector<Vector3f> points;
+  for (const int s : segs) {
+    for (const int i : segments[static_cast<size_t>(s)].indices)
+      points.push_back(cloud_W[static_cast<size_t>(i)]);
+  }
+  return points;
+}
+
 // Pairs of segments and the pairs of their pixels within kReach px of each other.
 std::map<std::pair<int, int>, int> Touching(const DepthImage& frame,
                                             std::span<const Segment> segments,
@@ -115,12 +127,7 @@ class Claims {
         out_(out) {}
 
   std::vector<Vector3f> PointsOf(const std::vector<int>& segs) const {
-    std::vector<Vector3f> points;
-    for (const int s : segs) {
-      for (const int i : segments_[static_cast<size_t>(s)].indices)
-        points.push_back(cloud_W_[static_cast<size_t>(i)]);
-    }
-    return points;
+    return SegmentPoints(cloud_W_, segments_, segs);
   }
   // Whether the candidate is ruled out: its segment has an accepted estimate, or its pixels
   // are mostly claimed. (Claims only grow: once ruled out, always.)
@@ -243,15 +250,16 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
                                                         << cloud_W.size());
     }
   }
-  Claims claims(m, cloud_W, segments, pixel_of, frame.depth.size(), out);
   if (!m.config.frame_ranking) {
     // every part-sized segment on its own, all in parallel
     tbb::parallel_for(size_t{0}, segments.size(), [&](size_t s) {
       if (segments[s].part_sized)
-        out[s] = Estimate(claims.PointsOf({static_cast<int>(s)}), frame.X_WC, &frame);
+        out[s] = Estimate(SegmentPoints(cloud_W, segments, {static_cast<int>(s)}), frame.X_WC,
+                          &frame);
     });
     return out;
   }
+  Claims claims(m, cloud_W, segments, pixel_of, frame.depth.size(), out);
 
   const std::vector<Candidate> candidates = FrameCandidates(m, frame, cloud_W, segments, pixel_of);
   // Estimated in parallel, committed in order: candidate i is judged against the claims of
