@@ -6,6 +6,7 @@ set(OpenGL_GL_PREFERENCE GLVND)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL)
 
 add_library(binpick_app_lib STATIC
+  cmd_copy.cc
   cmd_curve.cc
   cmd_demo.cc
   cmd_failures.cc

@@ -161,7 +161,7 @@ void RunCurve(const CurveOptions& o) {
   };
   int test_pos = 0;
   for (const size_t i : test) test_pos += items[i].label > 0;
-  std::cout << "learning curves on " << o.store << ": " << items.size() << " labelled picks; "
+  std::cout << "learning curves on " << storage::ShownLocation(o.store) << ": " << items.size() << " labelled picks; "
             << test.size() << " held out (" << test_pos << " success), training sets drawn from "
             << pool.size() << "; mean of " << o.repeats << " draws (seed " << o.seed << ")\n"
             << "precision = success among the held-out picks predicted to succeed; accuracy over "
@@ -260,7 +260,7 @@ void RegisterCurveCommand(CLI::App& app) {
       "Precision and accuracy of the SVM, the 5 x 5 and a 10 x 10 random forest and 5 x 5 "
       "boosted trees against the number of training picks, on a held-out part of a store's "
       "labelled picks");
-  c->add_option("store", o->store, "Store file")->required();
+  c->add_option("store", o->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   c->add_option("--part-type", o->part, "The trials' part (for the finer histogram's target)")
       ->capture_default_str();
   c->add_option("--sizes", o->sizes, "Training-set sizes, comma-separated")

@@ -231,7 +231,7 @@ void RegisterFailureCommands(CLI::App& app) {
   auto fa = std::make_shared<FailuresArgs>();
   CLI::App* failures = app.add_subcommand(
       "failures", "Why picks failed: executed picks by result x first cause x pose x prediction");
-  failures->add_option("store", fa->store, "Store file")->required();
+  failures->add_option("store", fa->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   failures->add_option("--model", fa->model,
                        "Model whose predictions to count (default: the newest that predicted)");
   failures->add_flag("--json", fa->json, "Print JSON");
@@ -240,7 +240,7 @@ void RegisterFailureCommands(CLI::App& app) {
   auto ra = std::make_shared<ReplayArgs>();
   CLI::App* replay = app.add_subcommand(
       "replay", "Execute a stored simulated pick again and compare its outcome and contacts");
-  replay->add_option("store", ra->store, "Store file")->required();
+  replay->add_option("store", ra->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   replay->add_option("trial", ra->trial, "Trial id")->required();
   replay->add_option("--frames", ra->frames,
                      "Also draw the pick into DIR (no display needed): frame_NNN.png and "
@@ -257,7 +257,7 @@ void RegisterFailureCommands(CLI::App& app) {
       "repeatability",
       "Execute stored simulated picks again under small perturbations: each pick's success "
       "fraction and the ceiling of any discriminator");
-  rep->add_option("store", pa->store, "Store file")->required();
+  rep->add_option("store", pa->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   rep->add_option("--trials", pa->trials, "Picks (the first replayable ones)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

@@ -103,7 +103,8 @@ std::unique_ptr<Workbench> StartScreen(GLFWwindow* window, const GuiArgs& a) {
     if (quit) return nullptr;
     if (create) {
       std::error_code ec;
-      std::filesystem::create_directories(std::filesystem::path(path).parent_path(), ec);
+      if (!storage::IsStoreUrl(path))
+        std::filesystem::create_directories(std::filesystem::path(path).parent_path(), ec);
       auto store = storage::Store::Open(path, storage::Store::Mode::kCreate);
       if (!store) {
         error = store.error();
@@ -126,7 +127,7 @@ void RunWindow(const GuiArgs& a) {
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
   glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
-  GLFWwindow* window = glfwCreateWindow(w, h, ("binpick: " + a.store).c_str(), nullptr, nullptr);
+  GLFWwindow* window = glfwCreateWindow(w, h, ("binpick: " + storage::ShownLocation(a.store)).c_str(), nullptr, nullptr);
   if (window == nullptr) {
     glfwTerminate();
     throw std::runtime_error("GLFW could not open a 3.3 core OpenGL window");
@@ -207,7 +208,7 @@ void RegisterGuiCommand(CLI::App& app) {
       "gui", "The workbench window: review, relabel (S/F/U, Ctrl+Z), browse (J/K), 3D view of each "
              "trial; --headless runs a script of UI actions and saves the window as PNG");
   cmd->add_option("store", a->store,
-                  "Store file; without one the window offers to create a demo store with the "
+                  "Store (a file or a postgresql:// URL); without one the window offers to create a demo store with the "
                   "simulated cell");
   cmd->add_flag("--headless", a->headless, "No window: render off-screen (EGL), for CI");
   cmd->add_option("--script", a->script, "With --headless: a file of UI actions (docs/gui.md)");

@@ -129,7 +129,7 @@ void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
   const auto [pos, neg] = t.data_counts;
   std::cout << "trained " << core::ModelKindName(kind) << " model " << t.model_id << " on "
             << pos + neg << " labelled trials (" << pos << " success, " << neg << " failure) of "
-            << o.store << "\n";
+            << storage::ShownLocation(o.store) << "\n";
   std::cout << "  " << DescribeModel(*t.trained.model) << "\n";
   std::cout << "  " << OperatingPointLine(t.trained) << "\n";
   std::cout << "  training set digest " << t.digest << "\n";
@@ -351,7 +351,7 @@ void RegisterLearnCommands(CLI::App& app) {
   CLI::App* train = app.add_subcommand("train",
                                        "Train a linear SVM, random forest or boosted trees on a "
                                        "STORE's labelled trials (kept with provenance) or a CSV");
-  train->add_option("store", t->store, "Store file (omit to train on --data CSV)");
+  train->add_option("store", t->store, "Store: a file or a postgresql:// URL (omit to train on --data CSV)");
   train
       ->add_option("--kind", t->kind,
                    "svm (on sum h, sum d), rf (the paper's forest on the histogram) or gbt "
@@ -411,7 +411,7 @@ void RegisterLearnCommands(CLI::App& app) {
   CLI::App* eval = app.add_subcommand("evaluate",
                                       "Evaluate a model (confusion matrix in the paper's form) on "
                                       "a STORE's labelled trials or a CSV");
-  eval->add_option("store", e->store, "Store file (omit to evaluate on --data CSV)");
+  eval->add_option("store", e->store, "Store: a file or a postgresql:// URL (omit to evaluate on --data CSV)");
   eval->add_option("--model", e->model,
                    "Model id in the STORE, or a model file written by 'binpick train'")
       ->required();

@@ -37,7 +37,7 @@ void RunCollect(const RunOptions& o) {
   PickMode mode;
   mode.fresh_pile = o.fresh_pile;
   const Tally t = crew.Run(mode, o.trials, false, "collect");
-  PrintTally(t, "collect (training mode) into " + o.store);
+  PrintTally(t, "collect (training mode) into " + storage::ShownLocation(o.store));
 }
 
 void RunPick(const RunOptions& o) {
@@ -56,7 +56,7 @@ void RunPick(const RunOptions& o) {
   std::ostringstream what;
   what << "pick with model " << o.model << " (" << core::ModelKindName(model->kind())
        << ", decision threshold " << model->threshold() << ", choosing by " << o.choose_by
-       << ") into " << o.store;
+       << ") into " << storage::ShownLocation(o.store);
   PrintTally(t, what.str());
   std::cout << "  predictions of the executed grasps against their outcomes:\n"
             << FormatConfusion(t.confusion, "    ");
@@ -92,7 +92,7 @@ void RunExperiment(ExperimentOptions o) {
   auto stopped = [&](const Tally& t, const std::string& phase) {
     if (t.interrupted) {
       std::cout << "experiment interrupted during the " << phase << "; its trials so far are in "
-                << o.store << ", no later phase was run\n";
+                << storage::ShownLocation(o.store) << ", no later phase was run\n";
     }
     return t.interrupted;
   };
@@ -185,7 +185,7 @@ void AddArmOptions(CLI::App* c, ArmLimits& arm) {
 }
 
 void AddRunOptions(CLI::App* c, RunOptions& o) {
-  c->add_option("store", o.store, "Store file")->required();
+  c->add_option("store", o.store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   c->add_option("--trials", o.trials, "Trials (each recorded, executed or not)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -265,7 +265,7 @@ void RegisterPickCommands(CLI::App& app) {
       "experiment",
       "Paper VI on the simulated cell: a baseline without discriminator, training sets for the "
       "SVM and the random forest, test picks with each; prints Tables I and II");
-  experiment->add_option("store", e->store, "Store file (created if missing)")->required();
+  experiment->add_option("store", e->store, "Store: a file or a postgresql:// URL (created if missing or empty)")->required();
   experiment->add_option("--seed", e->seed, "Seed")->capture_default_str();
   experiment->add_option("--part-type", e->part, "Part of the piles")->capture_default_str();
   AddPerceptionOption(experiment, e->perception);

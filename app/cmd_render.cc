@@ -88,7 +88,7 @@ void RegisterRenderCommands(CLI::App& app) {
   auto s = std::make_shared<SnapshotArgs>();
   CLI::App* snap = app.add_subcommand(
       "snapshot", "Render one trial (cloud, swept volumes, gripper, poses) to a PNG, no display needed");
-  snap->add_option("store", s->store, "Store file")->required();
+  snap->add_option("store", s->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   snap->add_option("trial", s->trial, "Trial id")->required();
   snap->add_option("--out", s->out, "PNG file to write")->required();
   snap->add_option("--view", s->view, "top, front or grasp")->capture_default_str();
@@ -106,7 +106,7 @@ void RegisterRenderCommands(CLI::App& app) {
   CLI::App* rep = app.add_subcommand(
       "report", "Write DIR/index.html with its PNGs: store summary, models, confusion matrices, "
                 "feature charts and a gallery of trials (errors first); no display needed");
-  rep->add_option("store", r->store, "Store file")->required();
+  rep->add_option("store", r->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   rep->add_option("--out", r->out, "Folder to write (created)")->required();
   rep->add_option("--model", r->model, "Model whose errors lead the gallery (default: newest)");
   rep->add_option("--label", r->label, "Only trials labelled success, failure or unlabelled");

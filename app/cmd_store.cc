@@ -31,6 +31,10 @@ std::unique_ptr<Store> OpenStore(const std::string& path) {
 }
 
 std::unique_ptr<Store> OpenOrCreateStore(const std::string& path, bool replace) {
+  if (replace && storage::IsStoreUrl(path)) {
+    throw std::invalid_argument(
+        "--replace removes store files; a store on PostgreSQL is emptied with dropdb and createdb");
+  }
   if (replace) {
     for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path + suffix);
   }
@@ -125,11 +129,19 @@ core::Pose PoseFrom(const nlohmann::json& j, const std::string& where) {
 
 void RunInit(const std::string& path) {
   std::error_code ec;
-  if (std::filesystem::exists(path, ec))
+  if (storage::IsStoreUrl(path)) {
+    // a database is made by its server's administrator (createdb); init puts a store in it
+    if (auto existing = Store::Open(path, Store::Mode::kOpenExisting)) {
+      throw std::runtime_error(existing.value()->path().string() +
+                               " holds a binpick store already; init makes new stores only");
+    }
+  } else if (std::filesystem::exists(path, ec)) {
     throw std::runtime_error(path + " exists already; init makes new stores only");
+  }
   auto store = Store::Open(path, Store::Mode::kCreate);
   if (!store) throw std::runtime_error(store.error());
-  std::cout << "created store " << path << " (schema version " << storage::kSchemaVersion << ")\n";
+  std::cout << "created store " << store.value()->path().string() << " (schema version "
+            << storage::kSchemaVersion << ")\n";
 }
 
 // the meta file's "result" (with "target_push", "lost_phase", "lost_slip", "hand_force" and
@@ -574,13 +586,13 @@ void PrintChange(const storage::LabelChange& c) {
 }
 
 void RunRelabel(const std::string& path, int64_t id, const std::string& label_text,
-                const std::string& reason, const std::string& by) {
+                const std::string& reason, const std::string& by, std::optional<int> if_version) {
   const auto label = storage::ParseLabel(label_text);
   if (!label)
     throw std::invalid_argument("label must be success, failure or unlabelled, got '" + label_text +
                                 "'");
   auto store = OpenStore(path);
-  auto c = store->Relabel(id, *label, WhoIs(by), reason);
+  auto c = store->Relabel(id, *label, WhoIs(by), reason, if_version);
   if (!c) throw std::runtime_error(c.error());
   PrintChange(c.value());
 }
@@ -676,7 +688,7 @@ void RunCheck(const std::string& path) {
   auto store = OpenStore(path);
   const auto ok = store->CheckIntegrity();
   if (!ok) throw std::runtime_error(path + " has problems: " + ok.error());
-  std::cout << path << ": ok (" << store->TrialCount() << " trials, " << store->ListModels().size()
+  std::cout << storage::ShownLocation(path) << ": ok (" << store->TrialCount() << " trials, " << store->ListModels().size()
             << " models, schema version " << storage::kSchemaVersion << ")\n";
 }
 
@@ -686,17 +698,17 @@ void RegisterStoreCommands(CLI::App& app) {
   auto check_path = std::make_shared<std::string>();
   CLI::App* check = app.add_subcommand(
       "check", "Check a store: SQLite's integrity and foreign keys, and every trial complete");
-  check->add_option("store", *check_path, "Store file")->required();
+  check->add_option("store", *check_path, "Store: a file (SQLite) or a postgresql:// URL")->required();
   check->callback([check_path] { RunCheck(*check_path); });
 
   auto init_path = std::make_shared<std::string>();
   CLI::App* init = app.add_subcommand("init", "Create an empty trial store");
-  init->add_option("store", *init_path, "Store file (SQLite) to create")->required();
+  init->add_option("store", *init_path, "Store to create: a file (SQLite) or an empty PostgreSQL database (postgresql:// URL)")->required();
   init->callback([init_path] { RunInit(*init_path); });
 
   auto im = std::make_shared<ImportOptions>();
   CLI::App* import = app.add_subcommand("import", "Import a point cloud (PCD or PLY) as a trial");
-  import->add_option("store", im->store, "Store file")->required();
+  import->add_option("store", im->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   import
       ->add_option("--cloud", im->cloud,
                    "Cloud file (.pcd ascii/binary/binary_compressed, or .ply), world frame")
@@ -711,7 +723,7 @@ void RegisterStoreCommands(CLI::App& app) {
 auto ex = std::make_shared<ExportOptions>();
 CLI::App* exp = app.add_subcommand(
     "export", "Export a trial's cloud (PCD) or the labelled trials' features (CSV)");
-exp->add_option("store", ex->store, "Store file")->required();
+exp->add_option("store", ex->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
 exp->add_option("--trial", ex->trial, "Trial id (with --cloud)");
 exp->add_option("--cloud", ex->cloud, "PCD file to write the trial's cloud to");
 exp->add_option("--features", ex->features, "CSV file to write every labelled trial's features to");
@@ -720,7 +732,7 @@ exp->callback([ex] { RunExport(*ex); });
 
 auto tr = std::make_shared<TrialsOptions>();
 CLI::App* trials = app.add_subcommand("trials", "List trials, filtered");
-trials->add_option("store", tr->store, "Store file")->required();
+trials->add_option("store", tr->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
 trials->add_option("--label", tr->label, "success, failure or unlabelled");
 trials->add_option("--outcome", tr->outcome, "success, failure or unknown");
 trials->add_option("--predicted", tr->predicted,
@@ -742,29 +754,35 @@ struct TrialArgs {
   std::string label;
   std::string reason;
   std::string by;
+  std::optional<int> if_version;
 };
 auto sh = std::make_shared<TrialArgs>();
 CLI::App* show = app.add_subcommand("show", "Show one trial");
-show->add_option("store", sh->store, "Store file")->required();
+show->add_option("store", sh->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
 show->add_option("trial", sh->id, "Trial id")->required();
 show->add_flag("--json", sh->json, "Print JSON");
 show->callback([sh] { RunShow(sh->store, sh->id, sh->json); });
 
 auto rl = std::make_shared<TrialArgs>();
 CLI::App* relabel = app.add_subcommand("relabel", "Change a trial's label (kept in its history)");
-relabel->add_option("store", rl->store, "Store file")->required();
+relabel->add_option("store", rl->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
 relabel->add_option("trial", rl->id, "Trial id")->required();
 relabel->add_option("label", rl->label, "success, failure or unlabelled")->required();
 relabel->add_option("--reason", rl->reason, "Why");
 relabel->add_option("--by", rl->by, "Who (default $USER)");
-relabel->callback([rl] { RunRelabel(rl->store, rl->id, rl->label, rl->reason, rl->by); });
+relabel->add_option("--if-version", rl->if_version,
+                    "Only if the label is still at this version (as 'show' printed it): otherwise "
+                    "exit 1 with the label someone else set, and change nothing")
+    ->check(CLI::NonNegativeNumber);
+relabel->callback(
+    [rl] { RunRelabel(rl->store, rl->id, rl->label, rl->reason, rl->by, rl->if_version); });
 
 for (const bool redo : {false, true}) {
   auto un = std::make_shared<TrialArgs>();
   CLI::App* cmd =
       app.add_subcommand(redo ? "redo" : "undo", redo ? "Re-apply the label change undone last"
                                                       : "Undo a trial's newest label change");
-  cmd->add_option("store", un->store, "Store file")->required();
+  cmd->add_option("store", un->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   cmd->add_option("trial", un->id, "Trial id")->required();
   cmd->add_option("--by", un->by, "Who (default $USER)");
   cmd->callback([un, redo] { RunUndo(un->store, un->id, un->by, redo); });
@@ -772,14 +790,14 @@ for (const bool redo : {false, true}) {
 
 auto hi = std::make_shared<TrialArgs>();
 CLI::App* history = app.add_subcommand("history", "A trial's label history");
-history->add_option("store", hi->store, "Store file")->required();
+history->add_option("store", hi->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
 history->add_option("trial", hi->id, "Trial id")->required();
 history->add_flag("--json", hi->json, "Print JSON");
 history->callback([hi] { RunHistory(hi->store, hi->id, hi->json); });
 
 auto mo = std::make_shared<TrialArgs>();
 CLI::App* models = app.add_subcommand("models", "List the store's models with their provenance");
-models->add_option("store", mo->store, "Store file")->required();
+models->add_option("store", mo->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
 models->add_flag("--json", mo->json, "Print JSON");
 models->callback([mo] { RunModels(mo->store, mo->json); });
 }  // namespace binpick::app

@@ -22,6 +22,7 @@ void RegisterFeaturesCommand(CLI::App& app);
 void RegisterLearnCommands(CLI::App& app);
 void RegisterSynthCommands(CLI::App& app);
 void RegisterStoreCommands(CLI::App& app);
+void RegisterCopyCommand(CLI::App& app);
 void RegisterFailureCommands(CLI::App& app);
 void RegisterSimCommands(CLI::App& app);
 void RegisterDemoCommand(CLI::App& app);

@@ -855,7 +855,7 @@ core::Result<core::Unit> StartRun(Workbench& wb, RunJob& job) {
   using R = core::Result<core::Unit>;
   if (job.running()) return R::Error("a run is going on");
   if (job.thread.joinable()) job.thread.join();
-  job.request.store = wb.store().path().string();
+  job.request.store = wb.store().location();
   job.request.model.reset();
   if (job.discriminator) {
     job.request.model = wb.newest_rf() ? wb.newest_rf() : wb.newest_svm();

@@ -8,6 +8,7 @@
 
 #include "app/commands.h"
 #include "core/version.h"
+#include "storage/store.h"
 
 int main(int argc, char** argv) try {
   CLI::App app{"binpick: learning-based randomized bin-picking workbench (Harada et al.)",
@@ -18,6 +19,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterLearnCommands(app);
   binpick::app::RegisterSynthCommands(app);
   binpick::app::RegisterStoreCommands(app);
+  binpick::app::RegisterCopyCommand(app);
   binpick::app::RegisterFailureCommands(app);
   binpick::app::RegisterSimCommands(app);
   binpick::app::RegisterDemoCommand(app);
@@ -38,7 +40,8 @@ int main(int argc, char** argv) try {
               << "Run 'binpick --help' or 'binpick COMMAND --help' for usage.\n";
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "binpick: error: " << e.what() << "\n";
+    // a store's password never reaches the terminal or a log, whichever message names it
+    std::cerr << "binpick: error: " << binpick::storage::ShownLocation(e.what()) << "\n";
     return 1;
   }
   return 0;

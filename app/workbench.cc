@@ -216,8 +216,20 @@ core::Result<storage::LabelChange> Workbench::Relabel(storage::Label label,
                                                       const std::string& reason) {
   using R = core::Result<storage::LabelChange>;
   if (!selected_) return R::Error("no trial is selected");
-  auto change = store_->Relabel(*selected_, label, user_, reason);
-  if (!change) return change;
+  // only over the label this window shows (the selected trial's record, as its panel draws it):
+  // another window or process may have changed it since
+  const storage::TrialRecord* record = SelectedTrial();
+  const std::optional<int> shown =
+      record ? std::optional<int>(record->label_version) : std::nullopt;
+  auto change = store_->Relabel(*selected_, label, user_, reason, shown);
+  if (!change) {
+    // show what the store holds now, so the next decision is made on it
+    if (auto now = store_->LoadTrial(*selected_, false)) {
+      UpdateRow(*selected_, now->label);
+      selected_trial_ = std::move(now);
+    }
+    return change;
+  }
   undo_.push_back(*selected_);
   redo_.clear();
   UpdateRow(*selected_, label);

@@ -114,7 +114,9 @@ class Workbench {
   const storage::TrialRecord* SelectedTrial();
 
   /// Sets the selected trial's label, recorded with `reason` and the user. Clears the redo
-  /// list. An error value when nothing is selected.
+  /// list. An error value when nothing is selected, or a conflict when the store's label is no
+  /// longer the version this workbench shows (another window or process relabelled it): then
+  /// nothing is written and the workbench shows the store's current label.
   core::Result<storage::LabelChange> Relabel(storage::Label label, const std::string& reason = "");
   /// Undoes the newest label change made in this session (on whichever trial) and selects that
   /// trial; an error value when there is none.

@@ -7,7 +7,9 @@ target_link_libraries(binpick_bench PRIVATE binpick_core benchmark::benchmark ${
 binpick_set_warnings(binpick_bench)
 
 add_executable(binpick_store_bench store_bench.cc)
-target_link_libraries(binpick_store_bench PRIVATE binpick_core binpick_storage)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
+target_link_libraries(binpick_store_bench PRIVATE binpick_core binpick_storage PkgConfig::LIBPQ)
 binpick_set_warnings(binpick_store_bench)
 
 add_executable(binpick_sim_bench sim_bench.cc)

@@ -1,6 +1,12 @@
 // The store's benchmarks (figures in docs/performance.md). A plain program: some runs take
 // seconds and are run once, which Google Benchmark's repetition model does not suit.
-//   build/bench/binpick_store_bench [DIR]
+//   build/bench/binpick_store_bench [DIR [TRIALS [POSTGRES_URL]]]
+// With POSTGRES_URL (a cluster's admin database, e.g. postgresql:///postgres?host=/tmp/pg), every
+// stage runs on a SQLite file in DIR and on a fresh PostgreSQL database of that cluster.
+#include <libpq-fe.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -102,8 +108,37 @@ binpick::storage::TrialRecord PickTrial(Rng& rng, bool with_depth) {
   return t;
 }
 
-std::unique_ptr<binpick::storage::Store> Fresh(const std::filesystem::path& path) {
-  for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path.string() + suffix);
+// where a stage's store lives: a file in the bench's folder, or a database of the cluster
+struct Where {
+  std::filesystem::path dir;
+  std::string postgres;  // the cluster's admin URL; empty: SQLite
+  std::string Of(const std::string& name) const {
+    if (postgres.empty()) return (dir / (name + ".db")).string();
+    const std::size_t at = postgres.find("/postgres");
+    return postgres.substr(0, at) + "/binpick_bench_" + name + postgres.substr(at + 9);
+  }
+  const char* Engine() const { return postgres.empty() ? "sqlite" : "postgres"; }
+};
+
+void Admin(const std::string& url, const std::string& sql) {
+  PGconn* c = PQconnectdb(url.c_str());
+  PGresult* r = PQexec(c, sql.c_str());
+  if (PQresultStatus(r) != PGRES_COMMAND_OK) {
+    std::fprintf(stderr, "%s: %s", sql.c_str(), PQerrorMessage(c));
+    std::exit(1);
+  }
+  PQclear(r);
+  PQfinish(c);
+}
+
+std::unique_ptr<binpick::storage::Store> Fresh(const Where& w, const std::string& name) {
+  const std::string path = w.Of(name);
+  if (w.postgres.empty()) {
+    for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path + suffix);
+  } else {
+    Admin(w.postgres, "DROP DATABASE IF EXISTS binpick_bench_" + name + " WITH (FORCE)");
+    Admin(w.postgres, "CREATE DATABASE binpick_bench_" + name);
+  }
   auto store = binpick::storage::Store::Open(path, binpick::storage::Store::Mode::kCreate);
   if (!store) {
     std::fprintf(stderr, "%s\n", store.error().c_str());
@@ -122,22 +157,15 @@ std::uintmax_t SizeOnDisk(const std::filesystem::path& path) {
   return total;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  const std::filesystem::path dir =
-      argc > 1 ? argv[1] : std::filesystem::temp_directory_path() / "binpick_store_bench";
-  std::filesystem::create_directories(dir);
+void Run(const Where& where, int count) {
   Rng rng(2026);
-
+  std::printf("--- %s\n", where.Engine());
   // 1. writing 1,000 trials with depth images, one transaction each, as the cell does
-  int count = 1000;
   {
-    const auto path = dir / "depth.db";
-    auto store = Fresh(path);
+    const std::string path = where.Of("depth");
+    auto store = Fresh(where, "depth");
     // the scenes are made beforehand: only the store's work is timed
     std::vector<binpick::storage::TrialRecord> trials;
-    count = argc > 2 ? std::atoi(argv[2]) : 1000;
     for (int i = 0; i < count; ++i) trials.push_back(PickTrial(rng, true));
     // the parts of the cost: the PNG encoding alone, and the rows alone
     {
@@ -146,7 +174,7 @@ int main(int argc, char** argv) {
       for (int i = 0; i < sample; ++i) binpick::storage::EncodeDepthPng(*trials[i].depth);
       std::printf("  encode one 640x480 depth PNG: %.2f ms (mean of %d)\n",
                   Ms(Clock::now() - t0) / sample, sample);
-      auto rows_only = Fresh(dir / "rows.db");
+      auto rows_only = Fresh(where, "rows");
       const auto t1 = Clock::now();
       for (int i = 0; i < sample; ++i) {
         binpick::storage::TrialRecord t = trials[i];
@@ -160,10 +188,13 @@ int main(int argc, char** argv) {
     for (const auto& t : trials) store->AddTrial(t);
     const double ms = Ms(Clock::now() - start);
     store.reset();  // checkpoints the WAL into the file
-    std::printf(
-        "write %d trials (640x480 depth, 450 candidates each): %.2f s, %.1f ms/trial, %.0f "
-        "KB/trial on disk\n",
-        count, ms / 1000, ms / count, SizeOnDisk(path) / static_cast<double>(count) / 1024.0);
+    std::printf("write %d trials (640x480 depth, 450 candidates each): %.2f s, %.1f ms/trial",
+                count, ms / 1000, ms / count);
+    if (where.postgres.empty()) {
+      std::printf(", %.0f KB/trial on disk",
+                  SizeOnDisk(path) / static_cast<double>(count) / 1024.0);
+    }
+    std::printf("\n");
     store =
         std::move(binpick::storage::Store::Open(path, binpick::storage::Store::Mode::kOpenExisting))
             .value();
@@ -179,10 +210,41 @@ int main(int argc, char** argv) {
         points, Median(loads));
   }
 
-  // 2. listing and filtering 100,000 trials
+  // 2. the same trials from 4 writer processes at once into one store, a quarter each
   {
-    const auto path = dir / "list.db";
-    auto store = Fresh(path);
+    Fresh(where, "writers");
+    const std::string path = where.Of("writers");
+    std::vector<binpick::storage::TrialRecord> trials;
+    for (int i = 0; i < count / 4; ++i) trials.push_back(PickTrial(rng, true));
+    const auto start = Clock::now();
+    std::vector<pid_t> children;
+    for (int w = 0; w < 4; ++w) {
+      const pid_t child = ::fork();
+      if (child == 0) {
+        auto store = binpick::storage::Store::Open(path, binpick::storage::Store::Mode::kOpenExisting);
+        if (!store) ::_exit(3);
+        for (const auto& t : trials) store.value()->AddTrial(t);
+        ::_exit(0);
+      }
+      children.push_back(child);
+    }
+    bool ok = true;
+    for (pid_t c : children) {
+      int status = 0;
+      ::waitpid(c, &status, 0);
+      ok = ok && WIFEXITED(status) && WEXITSTATUS(status) == 0;
+    }
+    const double ms = Ms(Clock::now() - start);
+    auto store = binpick::storage::Store::Open(path, binpick::storage::Store::Mode::kOpenExisting);
+    std::printf("write %d trials from 4 writer processes at once (%d each): %.2f s, %.1f ms/trial%s "
+                "(%lld trials stored)\n",
+                4 * (count / 4), count / 4, ms / 1000, ms / (4 * (count / 4)),
+                ok ? "" : ", A WRITER FAILED", static_cast<long long>(store.value()->TrialCount()));
+  }
+
+  // 3. listing and filtering 100,000 trials
+  {
+    auto store = Fresh(where, "list");
     std::vector<binpick::storage::TrialRecord> batch;
     std::vector<std::pair<int64_t, binpick::core::Prediction>> predictions;
     for (int i = 0; i < 100000; ++i) {
@@ -234,6 +296,20 @@ int main(int argc, char** argv) {
     binpick::storage::TrialFilter predicted;
     predicted.predicted_success = true;
     time("predicted=success", predicted);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Where where;
+  where.dir = argc > 1 ? argv[1] : std::filesystem::temp_directory_path() / "binpick_store_bench";
+  std::filesystem::create_directories(where.dir);
+  const int count = argc > 2 ? std::atoi(argv[2]) : 1000;
+  Run(where, count);
+  if (argc > 3) {
+    where.postgres = argv[3];
+    Run(where, count);
   }
   return 0;
 }

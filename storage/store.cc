@@ -16,8 +16,7 @@
 #include "core/error.h"
 #include "core/version.h"
 #include "storage/codecs.h"
-#include "storage/schema.h"
-#include "storage/sqlite.h"
+#include "storage/database.h"
 #include "storage/store_impl.h"
 
 namespace binpick::storage {
@@ -28,7 +27,6 @@ using internal::Hex;
 using internal::LabelColumn;
 using internal::NowUtc;
 using internal::ReadPose;
-using internal::SqliteError;
 using internal::Statement;
 using internal::Transaction;
 
@@ -234,118 +232,6 @@ Store::~Store() = default;
 const std::filesystem::path& Store::path() const { return impl_->path; }
 core::FeatureLayout Store::layout() const { return impl_->layout; }
 
-Result<std::unique_ptr<Store>> Store::Open(const std::filesystem::path& path, Mode mode) {
-  using R = Result<std::unique_ptr<Store>>;
-  const std::string name = path.string();
-  std::error_code ec;
-  const bool exists = std::filesystem::exists(path, ec);
-  if (!exists && mode == Mode::kOpenExisting)
-    return R::Error("no such store: " + name + " (create one with 'binpick init')");
-  if (exists && !std::filesystem::is_regular_file(path, ec))
-    return R::Error(name + " is not a file");
-  if (exists && std::filesystem::file_size(path, ec) > 0) {
-    // refuse anything that is not SQLite before SQLite touches it
-    char header[16] = {};
-    std::ifstream in(path, std::ios::binary);
-    in.read(header, sizeof(header));
-    if (in.gcount() < 16 || std::memcmp(header, "SQLite format 3", 16) != 0) {
-      return R::Error(name + " is not a binpick store (not a SQLite database)");
-    }
-  }
-  sqlite3* raw = nullptr;
-  // a Store is used from one thread at a time: no per-call mutex (SQLite's multi-thread mode)
-  const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX |
-                    (mode == Mode::kCreate ? SQLITE_OPEN_CREATE : 0);
-  const int rc = sqlite3_open_v2(name.c_str(), &raw, flags, nullptr);
-  internal::DbHandle db(raw);
-  if (rc != SQLITE_OK)
-    return R::Error("cannot open store " + name + ": " +
-                    (raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc)));
-  auto impl = std::make_unique<Impl>();
-  impl->path = path;
-  try {
-    sqlite3_busy_timeout(db.get(), 5000);
-    sqlite3_extended_result_codes(db.get(), 1);
-    Exec(db.get(), "PRAGMA foreign_keys = ON");
-    int version = 0;
-    int app_id = 0;
-    int objects = 0;
-    {
-      Statement v(db.get(), "PRAGMA user_version");
-      v.Step();
-      version = static_cast<int>(v.Int(0));
-      Statement a(db.get(), "PRAGMA application_id");
-      a.Step();
-      app_id = static_cast<int>(a.Int(0));
-      Statement o(db.get(), "SELECT count(*) FROM sqlite_schema");
-      o.Step();
-      objects = static_cast<int>(o.Int(0));
-    }
-    if (version > kSchemaVersion) {
-      return R::Error(name + " has store schema version " + std::to_string(version) +
-                      ", newer than this binpick reads (" + std::to_string(kSchemaVersion) +
-                      "): use a newer binpick; the file was not changed");
-    }
-    if ((version > 0 || objects > 0) && app_id != internal::kApplicationId) {
-      return R::Error(name + " is a SQLite database but not a binpick store");
-    }
-    if (version == 0 && mode == Mode::kOpenExisting)
-      return R::Error(name + " is empty: create a store with 'binpick init'");
-    Exec(db.get(), "PRAGMA journal_mode = WAL");
-    Exec(db.get(), "PRAGMA synchronous = NORMAL");
-    // reads through a memory map and a 64 MB page cache: listing 100,000 trials stays fast
-    Exec(db.get(), "PRAGMA mmap_size = 268435456");
-    Exec(db.get(), "PRAGMA cache_size = -65536");
-    // forward migrations, each in its own transaction; foreign keys off meanwhile, so a
-    // migration that rebuilds a parent table (DROP, then RENAME of the new one) cascades
-    // nothing, and checked once they have run
-    if (version < kSchemaVersion) Exec(db.get(), "PRAGMA foreign_keys = OFF");
-    for (int v = version; v < kSchemaVersion; ++v) {
-      Transaction tx(db.get());
-      Exec(db.get(), internal::kMigrations[v]);
-      if (v == 0) {
-        Statement info(db.get(), "INSERT INTO store_info (key, value) VALUES (?, ?)");
-        const core::FeatureConfig defaults;
-        for (const auto& [k, val] : std::vector<std::pair<std::string, std::string>>{
-                 {"created_at", NowUtc()},
-                 {"created_by", core::VersionString()},
-                 {"bins_y", std::to_string(defaults.bins_y)},
-                 {"bins_z", std::to_string(defaults.bins_z)},
-                 {"bin_width_y", std::to_string(defaults.bin_width_y)},
-                 {"bin_width_z", std::to_string(defaults.bin_width_z)}}) {
-          info.Bind(1, k).Bind(2, val);
-          info.Run();
-        }
-        Exec(db.get(),
-             ("PRAGMA application_id = " + std::to_string(internal::kApplicationId)).c_str());
-      }
-      Exec(db.get(), ("PRAGMA user_version = " + std::to_string(v + 1)).c_str());
-      tx.Commit();
-    }
-    if (version < kSchemaVersion) {
-      Statement check(db.get(), "PRAGMA foreign_key_check");
-      if (check.Step()) {
-        return R::Error(name + ": a migration left a row of " + check.Text(0) +
-                        " without its parent in " + check.Text(2));
-      }
-      Exec(db.get(), "PRAGMA foreign_keys = ON");
-    }
-    Statement info(db.get(), "SELECT key, value FROM store_info");
-    while (info.Step()) {
-      const std::string k = info.Text(0);
-      const std::string val = info.Text(1);
-      if (k == "bins_y") impl->layout.bins_y = std::stoi(val);
-      if (k == "bins_z") impl->layout.bins_z = std::stoi(val);
-      if (k == "bin_width_y") impl->layout.bin_width_y = std::stod(val);
-      if (k == "bin_width_z") impl->layout.bin_width_z = std::stod(val);
-    }
-  } catch (const SqliteError& e) {
-    return R::Error("cannot use store " + name + ": " + e.what());
-  }
-  impl->db = std::move(db);
-  return R::Ok(std::unique_ptr<Store>(new Store(std::move(impl))));
-}
-
 // --- parts, grippers, grasps ---------------------------------------------------------------
 
 int64_t Store::AddPart(const std::string& name, const std::string& mesh_format,
@@ -359,7 +245,7 @@ int64_t Store::AddPart(const std::string& name, const std::string& mesh_format,
       "INSERT INTO parts (name, units, mesh_format, mesh, created_at) VALUES (?, ?, ?, ?, ?)");
   s.Bind(1, name).Bind(2, units).Bind(3, mesh_format).Bind(4, mesh).Bind(5, NowUtc());
   s.Run();
-  return sqlite3_last_insert_rowid(impl_->raw());
+  return impl_->raw()->LastInsertId();
 }
 
 std::optional<int64_t> Store::FindPart(const std::string& name) const {
@@ -388,7 +274,7 @@ int64_t Store::AddGripper(const core::GripperModel& gripper) {
   auto s = impl_->Prepare("INSERT INTO grippers (name, model_json, created_at) VALUES (?, ?, ?)");
   s.Bind(1, gripper.name).Bind(2, core::GripperModelToJson(gripper)).Bind(3, NowUtc());
   s.Run();
-  return sqlite3_last_insert_rowid(impl_->raw());
+  return impl_->raw()->LastInsertId();
 }
 
 std::optional<core::GripperModel> Store::LoadGripper(int64_t gripper_id) const {
@@ -438,11 +324,19 @@ std::vector<core::GraspRecord> Store::LoadGraspDatabase(int64_t part_id) const {
 // --- labels ----------------------------------------------------------------------------------
 
 Result<LabelChange> Store::Relabel(int64_t trial_id, Label label, const std::string& by,
-                                   const std::string& reason) {
+                                   const std::string& reason, std::optional<int> if_version) {
   Transaction tx(impl_->raw());
   int version = 0;
   const std::optional<Label> current = impl_->CurrentLabel(trial_id, &version);
   if (!current) return Result<LabelChange>::Error("no trial with id " + std::to_string(trial_id));
+  if (if_version && *if_version != version) {
+    const std::vector<LabelChange> history = History(trial_id);
+    const std::string who = history.empty() ? "" : " by " + history.back().changed_by;
+    return Result<LabelChange>::Error(
+        "conflict: trial " + std::to_string(trial_id) + " was relabelled" + who + " since version " +
+        std::to_string(*if_version) + "; it is now '" + std::string(LabelName(*current)) +
+        "' at version " + std::to_string(version) + ", and this change was not made");
+  }
   LabelChange c = impl_->ApplyChange(trial_id, *current, version, label, by, reason, std::nullopt);
   tx.Commit();
   return Result<LabelChange>::Ok(std::move(c));
@@ -547,7 +441,7 @@ int64_t Store::AddModel(const ModelRecord& m, const std::vector<TrainingItem>& t
       .Bind(5, static_cast<int64_t>(training_set.size()));
   s.Bind(6, m.cv_json).Bind(7, m.bytes).Bind(8, m.notes);
   s.Run();
-  const int64_t id = sqlite3_last_insert_rowid(impl_->raw());
+  const int64_t id = impl_->raw()->LastInsertId();
   auto t = impl_->Prepare(
       "INSERT INTO model_training_set (model_id, trial_id, label_version, label) VALUES (?, ?, ?, "
       "?)");
@@ -606,8 +500,9 @@ void Store::AddPredictions(int64_t model_id,
                            const std::vector<std::pair<int64_t, core::Prediction>>& predictions) {
   Transaction tx(impl_->raw());
   auto s = impl_->Prepare(
-      "INSERT OR REPLACE INTO predictions (model_id, trial_id, success, score, created_at) VALUES "
-      "(?, ?, ?, ?, ?)");
+      "INSERT INTO predictions (model_id, trial_id, success, score, created_at) VALUES "
+      "(?, ?, ?, ?, ?) ON CONFLICT (model_id, trial_id) DO UPDATE SET success = excluded.success, "
+      "score = excluded.score, created_at = excluded.created_at");
   const std::string now = NowUtc();
   for (const auto& [trial, p] : predictions) {
     s.Bind(1, model_id).Bind(2, trial).Bind(3, p.success ? 1 : 0).Bind(4, p.score).Bind(5, now);

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -247,22 +248,45 @@ std::string TrainingSetDigest(std::vector<TrainingItem> items);
 /// The SHA-256 of `bytes` in hex (64 characters).
 std::string Sha256Hex(std::string_view bytes);
 
-/// An open trial store. Open reports a file it cannot use (missing, not SQLite, another
-/// program's database, a newer schema) as a value; operations on an open store report expected
-/// failures (unknown ids, nothing to undo) as values, bad records by std::invalid_argument, and
-/// SQLite I/O failures (disk full) by std::runtime_error. One thread uses a Store at a time.
+/// What Store::CopyFrom wrote: each table's name and rows, in the order copied.
+struct CopyReport {
+  std::vector<std::pair<std::string, int64_t>> rows;
+};
+
+/// True when `location` names a store on a server (`postgresql://…`, `postgres://…`) rather
+/// than a file.
+bool IsStoreUrl(std::string_view location);
+
+/// `text` (a store's location, or a message naming one) as it may be shown or logged: the
+/// password of every `postgresql://` URL in it replaced by `***`.
+std::string ShownLocation(std::string_view text);
+
+/// An open trial store: a SQLite file (the embedded default) or a PostgreSQL database
+/// (`postgresql://user@host:port/db`, any libpq connection URI), with the same tables and the
+/// same semantics. Open reports a store it cannot use (missing, not SQLite, another program's
+/// database, a newer schema, a server it cannot reach) as a value; operations on an open store
+/// report expected failures (unknown ids, nothing to undo, a relabel conflict) as values, bad
+/// records by std::invalid_argument, and database failures (disk full, a lost connection) by
+/// std::runtime_error, with no partial trial written. One thread uses a Store at a time; many
+/// processes may use one store at once.
 class Store {
  public:
-  /// How Open treats a missing file.
+  /// How Open treats a missing file or an empty database.
   enum class Mode { kOpenExisting, kCreate };
 
-  /// Opens (and with kCreate creates) a store, migrating an older schema forward.
+  /// Opens (and with kCreate creates) a store, migrating an older schema forward. `path` is a
+  /// file or a `postgresql://` URL (IsStoreUrl).
   /// Errors (as values): missing file, not a SQLite database, corrupt, a schema newer than
-  /// kSchemaVersion, a SQLite database that is not a binpick store.
+  /// kSchemaVersion, a database that is not a binpick store, a server that refuses or is down.
+  /// An error names the store with its password masked.
   static core::Result<std::unique_ptr<Store>> Open(const std::filesystem::path& path, Mode mode);
   ~Store();
 
+  /// Where the store is, as it may be shown: the file, or the URL with its password masked.
   const std::filesystem::path& path() const;
+  /// Where the store is, as given to Open (a URL with its credentials): to open it again, in
+  /// another process or thread; never to show.
+  const std::string& location() const;
   /// The histogram layout every trial's features use (set at creation).
   core::FeatureLayout layout() const;
 
@@ -308,8 +332,13 @@ class Store {
 
   // labels
   /// Sets the label (a no-op change is still recorded), or an error for an unknown trial.
+  /// With `if_version`, only if the trial's label is still at that version (the version the
+  /// caller showed its user): otherwise a conflict error that names the current label and
+  /// version, and nothing is written. Writers relabelling one trial at once take turns, so no
+  /// change is lost either way.
   core::Result<LabelChange> Relabel(int64_t trial_id, Label label, const std::string& by,
-                                    const std::string& reason);
+                                    const std::string& reason,
+                                    std::optional<int> if_version = std::nullopt);
   /// Undoes the trial's newest change that is not undone yet (ingest excepted): the label
   /// goes back, and an entry recording the undo is appended. Error when nothing is left.
   core::Result<LabelChange> Undo(int64_t trial_id, const std::string& by);
@@ -331,6 +360,24 @@ class Store {
   /// Stores (or replaces) predictions of trials' executed grasps by a model.
   void AddPredictions(int64_t model_id,
                       const std::vector<std::pair<int64_t, core::Prediction>>& predictions);
+
+  // whole stores
+  /// Copies every row of `source` (trials with their sensor data, label histories, models with
+  /// their training sets and predictions, parts, grippers, grasp databases, the store's
+  /// description) into this store, which must be empty, keeping every id; in one transaction,
+  /// so an error leaves this store as it was. `progress(table, rows)` is called every 1,000
+  /// rows and at each table's end. Errors (as values): this store is not empty, a database
+  /// failure.
+  core::Result<CopyReport> CopyFrom(
+      const Store& source, const std::function<void(std::string_view, int64_t)>& progress = {});
+  /// The SHA-256 (hex) of the store's whole content: every table's rows in key order, each
+  /// value with its storage class, independent of the back end (a zero's sign does not count,
+  /// as SQLite keeps none). Two stores with equal digests
+  /// hold the same trials, labels, histories and models.
+  std::string ContentDigest() const;
+  /// Each table's digest (name, SHA-256 hex), in copy order; ContentDigest is the digest of
+  /// these. Where two stores differ, these say in which tables.
+  std::vector<std::pair<std::string, std::string>> TableDigests() const;
 
  private:
   struct Impl;

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "storage/codecs.h"
-#include "storage/sqlite.h"
+#include "storage/database.h"
 #include "storage/store.h"
 
 namespace binpick::storage {
@@ -34,11 +34,13 @@ std::string Hex(const unsigned char* d, unsigned n);
 }  // namespace internal
 
 struct Store::Impl {
-  std::filesystem::path path;
-  internal::DbHandle db;
+  std::filesystem::path path;  // as shown: a URL's password masked
+  std::string location;         // as given to Open
+  std::unique_ptr<internal::Connection> db;
   core::FeatureLayout layout;
 
-  sqlite3* raw() const { return db.get(); }
+  internal::Connection* raw() const { return db.get(); }
+  internal::Dialect dialect() const { return db->dialect(); }
   // throws std::invalid_argument for an inconsistent trial; writes nothing
   void CheckTrial(const TrialRecord& t) const;
   // writes one checked trial; the caller holds the transaction
@@ -93,8 +95,13 @@ struct Store::Impl {
     return internal::Lease(*it->second);
   }
 
+  // the trial's label and version; inside a write transaction the row stays locked until it
+  // ends (SQLite's BEGIN IMMEDIATE locks the whole file; PostgreSQL locks the row), so two
+  // writers relabelling one trial take turns and neither change is lost
   std::optional<Label> CurrentLabel(int64_t trial_id, int* version) const {
-    auto s = Prepare("SELECT label, label_version FROM trials WHERE id = ?");
+    auto s = Prepare(dialect() == internal::Dialect::kPostgres
+                         ? "SELECT label, label_version FROM trials WHERE id = ? FOR UPDATE"
+                         : "SELECT label, label_version FROM trials WHERE id = ?");
     s.Bind(1, trial_id);
     if (!s.Step()) return std::nullopt;
     if (version != nullptr) *version = static_cast<int>(s.Int(1));
@@ -124,7 +131,7 @@ struct Store::Impl {
         .Bind(4, LabelName(new_label));
     ins.Bind(5, by).Bind(6, c.changed_at).Bind(7, reason).Bind(8, undoes);
     ins.Run();
-    c.id = sqlite3_last_insert_rowid(raw());
+    c.id = raw()->LastInsertId();
     auto upd = Prepare("UPDATE trials SET label = ?, label_version = ? WHERE id = ?");
     upd.Bind(1, LabelName(new_label)).Bind(2, c.version).Bind(3, trial_id);
     upd.Run();

@@ -18,7 +18,7 @@ using internal::NowUtc;
 using internal::ParseFate;
 using internal::ReadFeatures;
 using internal::ReadPose;
-using internal::SqliteError;
+using internal::DbError;
 using internal::Statement;
 using internal::Transaction;
 
@@ -153,14 +153,14 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
   }
   try {
     s.Run();
-  } catch (const SqliteError& e) {
-    if ((e.code() & 0xff) == SQLITE_CONSTRAINT) {
+  } catch (const DbError& e) {
+    if (e.constraint()) {
       throw std::invalid_argument(std::string("trial refers to an unknown part or gripper: ") +
                                   e.what());
     }
     throw;
   }
-  const int64_t id = sqlite3_last_insert_rowid(raw());
+  const int64_t id = raw()->LastInsertId();
 
   if (t.depth || !t.cloud.empty()) {
     auto sd = Prepare(
@@ -563,12 +563,15 @@ int64_t Store::TrialCount() const {
 
 Result<core::Unit> Store::CheckIntegrity() const {
   std::string problems;
-  auto check = impl_->Prepare("PRAGMA integrity_check");
-  while (check.Step()) {
-    if (check.Text(0) != "ok") problems += check.Text(0) + "; ";
+  // PostgreSQL checks its pages and foreign keys itself; SQLite is asked
+  if (impl_->dialect() == internal::Dialect::kSqlite) {
+    auto check = impl_->Prepare("PRAGMA integrity_check");
+    while (check.Step()) {
+      if (check.Text(0) != "ok") problems += check.Text(0) + "; ";
+    }
+    auto fk = impl_->Prepare("PRAGMA foreign_key_check");
+    while (fk.Step()) problems += "foreign key violation in " + fk.Text(0) + "; ";
   }
-  auto fk = impl_->Prepare("PRAGMA foreign_key_check");
-  while (fk.Step()) problems += "foreign key violation in " + fk.Text(0) + "; ";
   auto counts = impl_->Prepare(
       "SELECT t.id FROM trials t WHERE "
       "t.pose_count != (SELECT count(*) FROM part_poses p WHERE p.trial_id = t.id) OR "
@@ -604,8 +607,9 @@ std::vector<TrialSummary> Store::ListTrials(const TrialFilter& filter) const {
   auto s = impl_->Prepare(
       "SELECT id, source, part_id, outcome, label, n IS NOT NULL, created_at, model_id, result, "
       "cause FROM trials INDEXED BY trials_listing "
-      "WHERE (?1 IS NULL OR label = ?1) AND (?2 IS NULL OR outcome = ?2) AND (?3 IS NULL OR source "
-      "= ?3) AND (?4 IS NULL OR result = ?4) AND (?5 IS NULL OR cause = ?5) ORDER BY id");
+      "WHERE (CAST(?1 AS TEXT) IS NULL OR label = ?1) AND (CAST(?2 AS TEXT) IS NULL OR outcome = "
+      "?2) AND (CAST(?3 AS TEXT) IS NULL OR source = ?3) AND (CAST(?4 AS TEXT) IS NULL OR result = "
+      "?4) AND (CAST(?5 AS TEXT) IS NULL OR cause = ?5) ORDER BY id");
   if (filter.label) {
     s.Bind(1, LabelName(*filter.label));
   } else {

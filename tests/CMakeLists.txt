@@ -2,14 +2,39 @@ find_package(GTest REQUIRED)
 find_package(nlohmann_json REQUIRED)
 include(GoogleTest)
 
+# The store's tests run on both back ends: ctest starts a throw-away PostgreSQL cluster (its own
+# folder, a Unix socket, no TCP port) before the first test that needs it and stops it after the
+# last (scripts/pg-cluster.sh; the fixture 'postgres').
+string(MD5 binpick_build_hash "${CMAKE_BINARY_DIR}")
+string(SUBSTRING "${binpick_build_hash}" 0 8 binpick_build_hash)
+set(BINPICK_TEST_PG_DIR "/tmp/binpick-pg-${binpick_build_hash}")
+set(BINPICK_TEST_PG_URL "postgresql:///postgres?host=${BINPICK_TEST_PG_DIR}&port=5432&user=binpick")
+add_test(NAME postgres_cluster_start
+         COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/pg-cluster.sh start ${BINPICK_TEST_PG_DIR})
+add_test(NAME postgres_cluster_stop
+         COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/pg-cluster.sh stop ${BINPICK_TEST_PG_DIR})
+set_tests_properties(postgres_cluster_start PROPERTIES FIXTURES_SETUP postgres)
+set_tests_properties(postgres_cluster_stop PROPERTIES FIXTURES_CLEANUP postgres)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
+
+# binpick_add_test(name [POSTGRES] sources...): a GoogleTest executable, each test a ctest test;
+# POSTGRES: its tests get the cluster ($BINPICK_TEST_POSTGRES, tests/test_postgres.h)
 function(binpick_add_test name)
-  add_executable(${name} ${ARGN})
+  cmake_parse_arguments(ARG "POSTGRES" "" "" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main GTest::gmock binpick_core binpick_storage)
   target_compile_definitions(${name} PRIVATE
     BINPICK_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     BINPICK_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
   binpick_set_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  if(ARG_POSTGRES)
+    target_link_libraries(${name} PRIVATE PkgConfig::LIBPQ)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED postgres
+                         ENVIRONMENT "BINPICK_TEST_POSTGRES=${BINPICK_TEST_PG_URL}")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 binpick_add_test(core_tests
@@ -34,10 +59,11 @@ binpick_add_test(core_tests
 find_package(ZLIB REQUIRED)
 find_library(BINPICK_XGBOOST_LIB xgboost REQUIRED)
 target_link_libraries(core_tests PRIVATE ZLIB::ZLIB ${BINPICK_XGBOOST_LIB})
-binpick_add_test(storage_tests
+binpick_add_test(storage_tests POSTGRES
   storage/cloud_io_test.cc
   storage/formats_test.cc
   storage/pick_record_test.cc
+  storage/store_backends_test.cc
   storage/store_test.cc
 )
 find_package(SQLite3 REQUIRED)
@@ -52,7 +78,7 @@ binpick_add_test(gui_tests gui/workbench_test.cc gui/learning_test.cc)
 target_link_libraries(gui_tests PRIVATE binpick_app_lib nlohmann_json::nlohmann_json)
 target_compile_definitions(gui_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(gui_tests binpick)
-binpick_add_test(app_tests app/cli_test.cc app/failures_cli_test.cc app/pick_cli_test.cc app/sim_cli_test.cc
+binpick_add_test(app_tests POSTGRES app/cli_test.cc app/failures_cli_test.cc app/pick_cli_test.cc app/postgres_cli_test.cc app/sim_cli_test.cc
                  app/store_cli_test.cc app/render_cli_test.cc)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>"

@@ -152,6 +152,24 @@ TEST_F(WorkbenchTest, RelabelIsStoredAtOnceAndUndoRedoWorkAcrossTrials) {
   EXPECT_EQ(h[1].changed_by, "tester");
 }
 
+TEST_F(WorkbenchTest, ARelabelOverAnotherWindowsChangeIsAConflictAndShowsTheirLabel) {
+  ASSERT_TRUE(wb_->Select(4));
+  ASSERT_NE(wb_->SelectedTrial(), nullptr);  // the panel shows the trial at its version
+  {
+    auto other = storage::Store::Open(path_, storage::Store::Mode::kOpenExisting);
+    ASSERT_TRUE(other.value()->Relabel(4, Label::kUnlabelled, "another window", ""));
+  }
+  const auto r = wb_->Relabel(Label::kSuccess);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("conflict"), std::string::npos) << r.error();
+  EXPECT_EQ(StoredLabel(4), Label::kUnlabelled);  // their change stands
+  EXPECT_EQ(wb_->Row(4)->label, Label::kUnlabelled);  // and this window shows it
+  EXPECT_FALSE(wb_->CanUndo());
+  // now shown, the same relabel goes through
+  ASSERT_TRUE(wb_->Relabel(Label::kSuccess));
+  EXPECT_EQ(StoredLabel(4), Label::kSuccess);
+}
+
 TEST_F(WorkbenchTest, FilterOrderAndNavigation) {
   RowFilter f;
   f.label = Label::kFailure;

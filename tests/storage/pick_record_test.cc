@@ -9,6 +9,7 @@
 
 #include "storage/store.h"
 #include "tests/test_dir.h"
+#include "tests/test_postgres.h"
 
 namespace binpick::storage {
 namespace {
@@ -25,6 +26,21 @@ class PickRecordTest : public ::testing::Test {
   binpick::testing::TestDir test_dir_{"binpick_pickrecord_"};
   const fs::path& dir_ = test_dir_.path();
 };
+
+// the same records on both back ends: a store file, or a fresh PostgreSQL database
+class AnyPickRecordTest : public PickRecordTest, public ::testing::WithParamInterface<bool> {
+ protected:
+  std::unique_ptr<Store> CreateStore() {
+    if (!GetParam()) return Open(dir_ / "s.db", Store::Mode::kCreate);
+    database_.emplace();
+    return Open(database_->url(), Store::Mode::kCreate);
+  }
+  std::optional<binpick::testing::TestDatabase> database_;
+};
+INSTANTIATE_TEST_SUITE_P(BackEnds, AnyPickRecordTest, ::testing::Bool(),
+                         [](const ::testing::TestParamInfo<bool>& p) {
+                           return p.param ? "Postgres" : "Sqlite";
+                         });
 
 // an executed simulated trial with one pose (0.5 mm off), its chosen candidate and two contacts
 TrialRecord ExecutedTrial(bool success) {
@@ -78,8 +94,8 @@ TrialRecord ExecutedTrial(bool success) {
   return t;
 }
 
-TEST_F(PickRecordTest, APickRecordAndItsContactsComeBackAsWritten) {
-  auto store = Open(dir_ / "s.db", Store::Mode::kCreate);
+TEST_P(AnyPickRecordTest, APickRecordAndItsContactsComeBackAsWritten) {
+  auto store = CreateStore();
   const TrialRecord written = ExecutedTrial(false);
   const int64_t id = store->AddTrial(written);
   const auto t = store->LoadTrial(id, false);
@@ -110,8 +126,8 @@ TEST_F(PickRecordTest, APickRecordAndItsContactsComeBackAsWritten) {
       << "the fixture's turn should not survive a quaternion round trip exactly";
 }
 
-TEST_F(PickRecordTest, TheArmsForceAndStopComeBackAndAStopNeedsABlockedResult) {
-  auto store = Open(dir_ / "s.db", Store::Mode::kCreate);
+TEST_P(AnyPickRecordTest, TheArmsForceAndStopComeBackAndAStopNeedsABlockedResult) {
+  auto store = CreateStore();
   TrialRecord t = ExecutedTrial(false);
   t.pick.result = core::PickResult::kBlocked;
   t.pick.cause = core::PickCause::kBlocked;
@@ -142,8 +158,8 @@ TEST_F(PickRecordTest, TheArmsForceAndStopComeBackAndAStopNeedsABlockedResult) {
   EXPECT_EQ(store->ListTrials({}).size(), 1u);
 }
 
-TEST_F(PickRecordTest, ListingsFilterByResultAndCauseAndPicksCarryTheTargetsPose) {
-  auto store = Open(dir_ / "s.db", Store::Mode::kCreate);
+TEST_P(AnyPickRecordTest, ListingsFilterByResultAndCauseAndPicksCarryTheTargetsPose) {
+  auto store = CreateStore();
   const int64_t failed = store->AddTrial(ExecutedTrial(false));
   const int64_t worked = store->AddTrial(ExecutedTrial(true));
   TrialRecord nothing;
@@ -174,8 +190,8 @@ TEST_F(PickRecordTest, ListingsFilterByResultAndCauseAndPicksCarryTheTargetsPose
   (void)none;
 }
 
-TEST_F(PickRecordTest, AnExecutedTrialWithoutAResultIsUnknownUnlessItSucceeded) {
-  auto store = Open(dir_ / "s.db", Store::Mode::kCreate);
+TEST_P(AnyPickRecordTest, AnExecutedTrialWithoutAResultIsUnknownUnlessItSucceeded) {
+  auto store = CreateStore();
   TrialRecord t = ExecutedTrial(false);
   t.pick = {};
   const int64_t failed = store->AddTrial(t);
@@ -188,8 +204,8 @@ TEST_F(PickRecordTest, AnExecutedTrialWithoutAResultIsUnknownUnlessItSucceeded) 
   EXPECT_EQ(store->LoadTrial(worked, false)->pick.cause, core::PickCause::kNone);
 }
 
-TEST_F(PickRecordTest, InconsistentPickRecordsAreRefusedAndNothingIsWritten) {
-  auto store = Open(dir_ / "s.db", Store::Mode::kCreate);
+TEST_P(AnyPickRecordTest, InconsistentPickRecordsAreRefusedAndNothingIsWritten) {
+  auto store = CreateStore();
   TrialRecord t = ExecutedTrial(false);
   t.pick.result = core::PickResult::kSuccess;  // but the outcome is failure
   EXPECT_THROW(store->AddTrial(t), std::invalid_argument);

@@ -14,123 +14,25 @@
 #include "core/random.h"
 #include "storage/codecs.h"
 #include "storage/schema.h"
-#include "tests/test_dir.h"
+#include "tests/storage/store_fixtures.h"
 
 namespace binpick::storage {
 namespace {
 
-class StoreTest : public ::testing::Test {
- protected:
-  void SetUp() override { path_ = dir_ / "s.db"; }
+using namespace store_testing;  // NOLINT(google-build-using-namespace)
 
-  std::unique_ptr<Store> Create() {
-    auto s = Store::Open(path_, Store::Mode::kCreate);
-    EXPECT_TRUE(s) << s.error();
-    return std::move(s).value();
-  }
-  binpick::testing::TestDir test_dir_{"binpick_store_"};
-  const std::filesystem::path& dir_ = test_dir_.path();
-  std::filesystem::path path_;
-};
-
-core::SweptVolumeFeatures SomeFeatures(int n) {
-  core::SweptVolumeFeatures f;
-  f.n = n;
-  f.sum_h = 0.01 * n;
-  f.sum_d = 0.002 * n;
-  f.histogram.assign(25, 0);
-  f.histogram[n % 25] = n;
-  f.removed_as_target = 3;
-  return f;
-}
-
-core::Pose SomePose(double a) {
-  core::Pose X = core::Pose::Identity();
-  X.linear() = Eigen::AngleAxisd(a, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-  X.translation() = Eigen::Vector3d(a, -a, 2 * a);
-  return X;
-}
-
-// a depth image of a plane 0.8 m below a camera looking straight down, with a box on it
-core::DepthImage SomeDepth(int width, int height, core::Rng& rng) {
-  core::DepthImage d;
-  d.camera = {width,
-              height,
-              570.3 * width / 640.0,
-              570.3 * width / 640.0,
-              (width - 1) / 2.0,
-              (height - 1) / 2.0};
-  d.X_WC = core::Pose::Identity();
-  d.X_WC.linear() << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // z down, y flipped
-  d.X_WC.translation() = Eigen::Vector3d(0, 0, 0.8);
-  d.depth.resize(static_cast<std::size_t>(width) * height);
-  for (int v = 0; v < height; ++v) {
-    for (int u = 0; u < width; ++u) {
-      const bool box = std::abs(u - width / 2) < width / 6 && std::abs(v - height / 2) < height / 6;
-      const double z = (box ? 0.75 : 0.8) + 0.001 * core::StandardNormal(rng);
-      d.depth[static_cast<std::size_t>(v) * width + u] =
-          core::UniformUnit(rng) < 0.01 ? 0 : static_cast<uint16_t>(std::lround(z * 1000));
-    }
-  }
-  return d;
-}
-
-TrialRecord FullTrial(core::Rng& rng) {
-  TrialRecord t;
-  t.source = TrialSource::kSimulated;
-  t.source_detail = "sim cell";
-  t.seed = 1234567890123ULL;
-  t.depth = SomeDepth(64, 48, rng);
-  t.segments = {{{3, 4, 5, 900, 1000}, {0.01, 0.02, 0.03}, {0.06, 0.03, 0.01}, true},
-                {{7, 8}, {0.1, 0.2, 0.3}, {0.002, 0.001, 0}, false}};
-  PartPoseRecord p0;
-  p0.X_WO = SomePose(0.1);
-  p0.error = 0.004;
-  p0.X_WO_true = SomePose(0.11);
-  p0.segment = 0;
-  p0.inlier_fraction = 0.97;
-  PartPoseRecord p1;
-  p1.X_WO = SomePose(0.2);
-  p1.error = 0.009;
-  p1.accepted = false;
-  t.poses = {p0, p1};
-  t.mode = TrialMode::kDiscriminator;
-  t.status = TrialStatus::kExecuted;
-  t.pile_seed = 77;
-  t.pile_pick = 2;
-  t.timings = {{"segment", 0.05}, {"pose", 0.4}, {"execute", 0.7}};
-  for (int i = 0; i < 6; ++i) {
-    CandidateRecord c;
-    c.object = i % 2;
-    c.grasp = i;
-    c.grasp_W = {SomePose(0.3 + i), 0.06, 0.03 + 0.001 * i};
-    c.stability = 1.0 - 0.1 * i;
-    c.subset = i / 2;
-    c.reachable = i != 3;
-    c.fate = i == 0   ? core::CandidateFate::kChosen
-             : i == 3 ? core::CandidateFate::kUnreachable
-                      : core::CandidateFate::kLaterSubset;
-    if (c.reachable) c.features = SomeFeatures(i + 1);
-    if (i == 1) c.prediction = core::Prediction{false, -0.25};
-    if (i == 2) c.fate = core::CandidateFate::kCollidesWithBox;
-    if (i == 0) c.joints = {0.1, -0.2, 0.3, -0.4, 0.5, -0.6};
-    t.candidates.push_back(c);
-  }
-  t.chosen_candidate = 0;
-  t.executed_grasp = t.candidates[0].grasp_W;
-  t.features = t.candidates[0].features;
-  t.outcome = Outcome::kFailure;
-  t.label = Label::kFailure;
-  t.contacts = {{1, 1, "approach", 0.25, {}, {}, {}}, {-1, 1, "closing", 0.6, {}, {}, {}}, {0, 0, "lift", 0.9, {}, {}, {}}};
-  return t;
-}
+INSTANTIATE_TEST_SUITE_P(BackEnds, AnyStoreTest,
+                         ::testing::Values(BackEnd::kSqlite, BackEnd::kPostgres),
+                         [](const ::testing::TestParamInfo<BackEnd>& p) {
+                           return p.param == BackEnd::kSqlite ? "Sqlite" : "Postgres";
+                         });
 
 void ExpectPoseEq(const core::Pose& a, const core::Pose& b) {
   EXPECT_TRUE(a.translation().isApprox(b.translation(), 1e-12));
   EXPECT_TRUE(a.linear().isApprox(b.linear(), 1e-12));
 }
 
-TEST_F(StoreTest, TrialRoundTripKeepsEveryField) {
+TEST_P(AnyStoreTest, TrialRoundTripKeepsEveryField) {
   auto store = Create();
   core::Rng rng(1);
   const TrialRecord in = FullTrial(rng);
@@ -208,7 +110,7 @@ TEST_F(StoreTest, TrialRoundTripKeepsEveryField) {
   EXPECT_FALSE(store->LoadTrial(id + 1));
 }
 
-TEST_F(StoreTest, CloudComesBackFromDepthOrFromCompressedPoints) {
+TEST_P(AnyStoreTest, CloudComesBackFromDepthOrFromCompressedPoints) {
   auto store = Create();
   core::Rng rng(2);
   TrialRecord a = FullTrial(rng);
@@ -233,7 +135,7 @@ TEST_F(StoreTest, CloudComesBackFromDepthOrFromCompressedPoints) {
   EXPECT_THROW(store->AddTrial(nan_cloud), std::invalid_argument);
 }
 
-TEST_F(StoreTest, PartsGrippersAndGraspDatabases) {
+TEST_P(AnyStoreTest, PartsGrippersAndGraspDatabases) {
   auto store = Create();
   const std::vector<uint8_t> mesh = {1, 2, 3, 4};
   const int64_t part = store->AddPart("bracket", "stl", mesh);
@@ -260,7 +162,7 @@ TEST_F(StoreTest, PartsGrippersAndGraspDatabases) {
   EXPECT_EQ(store->TrialCount(), 0);
 }
 
-TEST_F(StoreTest, ModelsKeepTheirTrainingSetAndPredictionsNameTheirModel) {
+TEST_P(AnyStoreTest, ModelsKeepTheirTrainingSetAndPredictionsNameTheirModel) {
   auto store = Create();
   std::vector<TrainingItem> items;
   for (int i = 0; i < 4; ++i) {
@@ -311,7 +213,7 @@ TEST_F(StoreTest, ModelsKeepTheirTrainingSetAndPredictionsNameTheirModel) {
   EXPECT_EQ(store->ListModels().size(), 1u);
 }
 
-TEST_F(StoreTest, DigestChangesWithAnyLabelVersion) {
+TEST_P(AnyStoreTest, DigestChangesWithAnyLabelVersion) {
   const std::vector<TrainingItem> a = {{1, 0, Label::kSuccess}, {2, 0, Label::kFailure}};
   std::vector<TrainingItem> b = {{2, 0, Label::kFailure}, {1, 0, Label::kSuccess}};
   EXPECT_EQ(TrainingSetDigest(a), TrainingSetDigest(b));  // order does not matter
@@ -320,7 +222,7 @@ TEST_F(StoreTest, DigestChangesWithAnyLabelVersion) {
   EXPECT_EQ(TrainingSetDigest(a).size(), 64u);
 }
 
-TEST_F(StoreTest, FiltersByLabelOutcomeAndSource) {
+TEST_P(AnyStoreTest, FiltersByLabelOutcomeAndSource) {
   auto store = Create();
   for (int i = 0; i < 30; ++i) {
     TrialRecord t;
@@ -345,7 +247,7 @@ TEST_F(StoreTest, FiltersByLabelOutcomeAndSource) {
   EXPECT_THROW(store->ListTrials(f), std::invalid_argument);  // no model yet
 }
 
-TEST_F(StoreTest, RelabelUndoRedoAgainstAReferenceModel) {
+TEST_P(AnyStoreTest, RelabelUndoRedoAgainstAReferenceModel) {
   auto store = Create();
   TrialRecord t;
   t.outcome = Outcome::kSuccess;
@@ -661,7 +563,7 @@ TEST_F(StoreTest, MigratesAVersionTwoStoreToAListingWithTimesAndModels) {
   sqlite3_close(db);
 }
 
-TEST_F(StoreTest, BadSegmentsAndPoseReferencesAreRefused) {
+TEST_P(AnyStoreTest, BadSegmentsAndPoseReferencesAreRefused) {
   auto store = Create();
   core::Rng rng(3);
   TrialRecord t = FullTrial(rng);
@@ -673,7 +575,7 @@ TEST_F(StoreTest, BadSegmentsAndPoseReferencesAreRefused) {
   EXPECT_EQ(store->TrialCount(), 0);
 }
 
-TEST_F(StoreTest, KilledWriterLeavesEveryTrialCompleteOrAbsent) {
+TEST_P(AnyStoreTest, KilledWriterLeavesEveryTrialCompleteOrAbsent) {
   { Create(); }
   core::Rng delays(5);
   for (int round = 0; round < 3; ++round) {
@@ -723,7 +625,7 @@ TEST_F(StoreTest, KilledWriterLeavesEveryTrialCompleteOrAbsent) {
   }
 }
 
-TEST_F(StoreTest, ReaderAndWriterInTwoProcesses) {
+TEST_P(AnyStoreTest, ReaderAndWriterInTwoProcesses) {
   { Create(); }
   const pid_t child = ::fork();
   ASSERT_GE(child, 0);

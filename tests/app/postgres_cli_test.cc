@@ -1,0 +1,89 @@
+// The commands on a store on PostgreSQL, as a user runs them: collect, relabel with a version
+// check, copy to a file and back, and errors that never show a password.
+#include <algorithm>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include "tests/app/cli_runner.h"
+#include "tests/test_dir.h"
+#include "tests/test_postgres.h"
+
+namespace {
+
+using binpick::testing::Binpick;
+using binpick::testing::CliRun;
+using binpick::testing::TestDatabase;
+
+int Lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+// a URL quoted for the shell that runs the command
+std::string Q(const std::string& s) { return "'" + s + "'"; }
+
+TEST(PostgresCliTest, CollectRelabelWithAVersionAndCopyToAFileAndBack) {
+  binpick::testing::TestDir dir("binpick_pg_cli_");
+  TestDatabase db;
+  const CliRun init = Binpick("init " + Q(db.url()));
+  ASSERT_EQ(init.code, 0) << init.err;
+  const CliRun again = Binpick("init " + Q(db.url()));
+  EXPECT_EQ(again.code, 1);
+  EXPECT_NE(again.err.find("holds a binpick store already"), std::string::npos) << again.err;
+
+  const CliRun collect = Binpick("collect " + Q(db.url()) + " --trials 6 --seed 5");
+  ASSERT_EQ(collect.code, 0) << collect.err;
+  EXPECT_NE(collect.out.find("6 trials"), std::string::npos) << collect.out;
+  const CliRun check = Binpick("check " + Q(db.url()));
+  EXPECT_EQ(check.code, 0) << check.err;
+  EXPECT_NE(check.out.find("ok (6 trials"), std::string::npos) << check.out;
+
+  // two users relabel trial 1, both having seen version 0: the second is refused
+  ASSERT_EQ(Binpick("relabel " + Q(db.url()) + " 1 success --if-version 0 --by ana").code, 0);
+  const CliRun late = Binpick("relabel " + Q(db.url()) + " 1 failure --if-version 0 --by ben");
+  EXPECT_EQ(late.code, 1);
+  EXPECT_EQ(Lines(late.err), 1) << late.err;
+  EXPECT_NE(late.err.find("relabelled by ana"), std::string::npos) << late.err;
+  EXPECT_NE(late.err.find("now 'success' at version 1"), std::string::npos) << late.err;
+
+  const std::string file = (dir.path() / "copy.db").string();
+  const CliRun out = Binpick("copy " + Q(db.url()) + " " + file);
+  ASSERT_EQ(out.code, 0) << out.err;
+  EXPECT_NE(out.out.find("content digest"), std::string::npos) << out.out;
+  EXPECT_NE(out.out.find("trials 6;"), std::string::npos) << out.out;
+  const CliRun listed_pg = Binpick("trials --json " + Q(db.url()));
+  const CliRun listed_file = Binpick("trials --json " + file);
+  ASSERT_EQ(listed_pg.code, 0) << listed_pg.err;
+  EXPECT_EQ(nlohmann::json::parse(listed_pg.out), nlohmann::json::parse(listed_file.out));
+  EXPECT_EQ(Binpick("history " + file + " 1").out, Binpick("history " + Q(db.url()) + " 1").out);
+
+  // back into the database: it holds trials, so nothing is written
+  const CliRun back = Binpick("copy " + file + " " + Q(db.url()));
+  EXPECT_EQ(back.code, 1);
+  EXPECT_EQ(Lines(back.err), 1) << back.err;
+  EXPECT_NE(back.err.find("not empty"), std::string::npos) << back.err;
+  EXPECT_EQ(Binpick("trials --json " + Q(db.url())).out, listed_pg.out);
+}
+
+TEST(PostgresCliTest, AWrongPasswordOrADownServerIsOneLineThatNeverShowsThePassword) {
+  TestDatabase db;
+  ASSERT_EQ(Binpick("init " + Q(db.url())).code, 0);
+  std::string url = db.url();
+  url.replace(0, std::string("postgresql:///").size(),
+              "postgresql://binpick_pw:wrong-secret-7@/");
+  url.erase(url.find("&user=binpick"), std::string("&user=binpick").size());
+  const CliRun r = Binpick("trials " + Q(url));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(Lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("password authentication failed"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("wrong-secret-7"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("binpick_pw:***@"), std::string::npos) << r.err;
+
+  const CliRun down =
+      Binpick("collect " + Q("postgresql://u:hunter2@/x?host=/nonexistent-dir&port=5999") +
+              " --trials 1");
+  EXPECT_EQ(down.code, 1);
+  EXPECT_EQ(Lines(down.err), 1) << down.err;
+  EXPECT_EQ(down.err.find("hunter2"), std::string::npos) << down.err;
+  EXPECT_NE(down.err.find("cannot connect"), std::string::npos) << down.err;
+}
+
+}  // namespace

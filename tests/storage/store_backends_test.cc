@@ -1,0 +1,292 @@
+// The store across back ends: copies between SQLite and PostgreSQL, concurrent relabels, and
+// what a PostgreSQL store refuses (other databases, newer schemas, wrong passwords, lost servers).
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "core/random.h"
+#include "storage/store.h"
+#include "tests/storage/store_fixtures.h"
+
+namespace binpick::storage {
+namespace {
+
+using namespace store_testing;  // NOLINT(google-build-using-namespace)
+using binpick::testing::PostgresAdminUrl;
+using binpick::testing::PostgresExec;
+using binpick::testing::TestDatabase;
+
+std::unique_ptr<Store> MustOpen(const std::string& where, Store::Mode mode) {
+  auto s = Store::Open(where, mode);
+  EXPECT_TRUE(s) << s.error();
+  return s ? std::move(s).value() : nullptr;
+}
+
+// a store with everything a store holds: a part with its grasp database, a gripper, trials
+// with depth images, a model with its training set and predictions, and a label history with an
+// undo and a redo
+void FillStore(Store& store) {
+  core::Rng rng(11);
+  const std::vector<uint8_t> mesh = {1, 2, 3, 0, 255};
+  const int64_t part = store.AddPart("bracket", "stl", mesh);
+  core::GraspRecord g;
+  g.X_OG = SomePose(0.3);
+  g.finger_joint_angles = {0.1, 0.2};
+  g.stability = 0.75;
+  store.SetGraspDatabase(part, {g, g});
+  std::vector<int64_t> ids;
+  for (int i = 0; i < 3; ++i) {
+    TrialRecord t = FullTrial(rng);
+    t.part_id = part;
+    ids.push_back(store.AddTrial(t));
+  }
+  ASSERT_TRUE(store.Relabel(ids[1], Label::kSuccess, "ana", "looked again"));
+  ASSERT_TRUE(store.Relabel(ids[1], Label::kFailure, "ben", ""));
+  ASSERT_TRUE(store.Undo(ids[1], "ben"));
+  ASSERT_TRUE(store.Redo(ids[1], "ana"));
+  ModelRecord m;
+  m.kind = core::ModelKind::kRandomForest;
+  m.params_json = R"({"trees":10})";
+  m.cv_json = "{}";
+  m.bytes = {9, 8, 7, 6, 0, 1};
+  m.notes = "a note";
+  const int64_t model = store.AddModel(m, {{ids[0], 0, Label::kFailure}, {ids[1], 4, Label::kFailure}});
+  store.AddPredictions(model, {{ids[0], {true, 0.125}}, {ids[2], {false, -1.0 / 3.0}}});
+}
+
+TEST(StoreCopyTest, SqliteToPostgresToSqliteKeepsEveryRowAndId) {
+  binpick::testing::TestDir dir("binpick_copy_");
+  TestDatabase db;
+  const std::string a = (dir.path() / "a.db").string();
+  const std::string c = (dir.path() / "c.db").string();
+  auto sa = MustOpen(a, Store::Mode::kCreate);
+  FillStore(*sa);
+  auto sb = MustOpen(db.url(), Store::Mode::kCreate);
+  auto sc = MustOpen(c, Store::Mode::kCreate);
+  std::vector<std::string> tables;
+  const auto to_pg = sb->CopyFrom(*sa, [&](std::string_view t, int64_t) { tables.emplace_back(t); });
+  ASSERT_TRUE(to_pg) << to_pg.error();
+  ASSERT_TRUE(sc->CopyFrom(*sb));
+  EXPECT_FALSE(tables.empty());
+  EXPECT_EQ(sa->ContentDigest(), sb->ContentDigest());
+  EXPECT_EQ(sa->ContentDigest(), sc->ContentDigest());
+  // what the digest stands for, read back through the store on each side
+  for (Store* s : {sb.get(), sc.get()}) {
+    EXPECT_EQ(s->TrialCount(), 3);
+    const auto h = s->History(2);
+    ASSERT_EQ(h.size(), 5u);
+    EXPECT_EQ(h[1].changed_by, "ana");
+    EXPECT_EQ(h[3].undoes, h[2].id);
+    EXPECT_EQ(h[2].undone_by, h[3].id);
+    EXPECT_EQ(h[4].redoes, h[3].id);
+    const auto models = s->ListModels(true);
+    ASSERT_EQ(models.size(), 1u);
+    EXPECT_EQ(models[0].bytes, (std::vector<uint8_t>{9, 8, 7, 6, 0, 1}));
+    EXPECT_EQ(models[0].training_digest, sa->ListModels()[0].training_digest);
+    const auto p = s->Predictions(models[0].id);
+    ASSERT_EQ(p.size(), 2u);
+    EXPECT_EQ(p[1].second.score, -1.0 / 3.0);  // bit for bit
+    const auto t = s->LoadTrial(1);
+    ASSERT_TRUE(t && t->depth);
+    EXPECT_EQ(t->depth->depth, sa->LoadTrial(1)->depth->depth);
+    EXPECT_TRUE(s->CheckIntegrity());
+  }
+  // ids continue after the copied ones on both back ends
+  core::Rng rng(4);
+  EXPECT_EQ(sb->AddTrial(FullTrial(rng)), 4);
+  EXPECT_EQ(sc->AddTrial(FullTrial(rng)), 4);
+  EXPECT_NE(sb->ContentDigest(), sa->ContentDigest());
+}
+
+TEST(StoreCopyTest, IntoAStoreThatHoldsTrialsIsRefusedAndChangesNothing) {
+  binpick::testing::TestDir dir("binpick_copy_");
+  TestDatabase db;
+  auto src = MustOpen((dir.path() / "a.db").string(), Store::Mode::kCreate);
+  FillStore(*src);
+  auto dst = MustOpen(db.url(), Store::Mode::kCreate);
+  core::Rng rng(5);
+  dst->AddTrial(FullTrial(rng));
+  const std::string before = dst->ContentDigest();
+  const auto r = dst->CopyFrom(*src);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("not empty"), std::string::npos) << r.error();
+  EXPECT_EQ(dst->ContentDigest(), before);
+}
+
+// the column names of every table of a store file, and of a store on PostgreSQL
+std::set<std::string> SqliteColumns(const std::string& file) {
+  sqlite3* db = nullptr;
+  sqlite3_open(file.c_str(), &db);
+  sqlite3_stmt* s = nullptr;
+  sqlite3_prepare_v2(db,
+                     "SELECT m.name || '.' || c.name FROM sqlite_schema m, pragma_table_info(m.name) c "
+                     "WHERE m.type IN ('table', 'view')",
+                     -1, &s, nullptr);
+  std::set<std::string> out;
+  while (sqlite3_step(s) == SQLITE_ROW) out.insert(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
+  sqlite3_finalize(s);
+  sqlite3_close(db);
+  return out;
+}
+std::set<std::string> PostgresColumns(const std::string& url) {
+  PGconn* c = PQconnectdb(url.c_str());
+  PGresult* r = PQexec(c,
+                       "SELECT table_name || '.' || column_name FROM information_schema.columns "
+                       "WHERE table_schema = current_schema()");
+  std::set<std::string> out;
+  for (int i = 0; i < PQntuples(r); ++i) out.insert(PQgetvalue(r, i, 0));
+  PQclear(r);
+  PQfinish(c);
+  return out;
+}
+
+TEST(PostgresStoreTest, HasTheSameTablesAndColumnsAsAStoreFile) {
+  binpick::testing::TestDir dir("binpick_pgschema_");
+  TestDatabase db;
+  const std::string file = (dir.path() / "s.db").string();
+  MustOpen(file, Store::Mode::kCreate);
+  MustOpen(db.url(), Store::Mode::kCreate);
+  const auto lite = SqliteColumns(file);
+  EXPECT_GT(lite.size(), 150u);
+  EXPECT_EQ(lite, PostgresColumns(db.url()));
+}
+
+TEST(PostgresStoreTest, RefusesEmptyAndForeignDatabasesAndNewerSchemasAndChangesNothing) {
+  TestDatabase empty;
+  auto r = Store::Open(empty.url(), Store::Mode::kOpenExisting);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("is empty"), std::string::npos) << r.error();
+
+  TestDatabase foreign;
+  ASSERT_EQ(PostgresExec(foreign.url(), "CREATE TABLE orders (id int)"), "");
+  r = Store::Open(foreign.url(), Store::Mode::kCreate);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("other tables"), std::string::npos) << r.error();
+
+  TestDatabase newer;
+  MustOpen(newer.url(), Store::Mode::kCreate);
+  ASSERT_EQ(PostgresExec(newer.url(), "UPDATE store_info SET value = '" +
+                                          std::to_string(kSchemaVersion + 1) +
+                                          "' WHERE key = 'schema_version'"),
+            "");
+  r = Store::Open(newer.url(), Store::Mode::kOpenExisting);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("newer than this binpick reads"), std::string::npos) << r.error();
+  EXPECT_EQ(binpick::testing::PostgresValue(
+                newer.url(), "SELECT value FROM store_info WHERE key = 'schema_version'"),
+            std::to_string(kSchemaVersion + 1));
+}
+
+TEST(PostgresStoreTest, AWrongPasswordOrAServerThatIsDownIsOneLineWithoutThePassword) {
+  TestDatabase db;
+  MustOpen(db.url(), Store::Mode::kCreate);
+  // the cluster's role binpick_pw must give its password (scripts/pg-cluster.sh)
+  std::string url = db.url();
+  url.replace(url.find("user=binpick"), 12, "user=binpick_pw&password=not-the-secret-42");
+  auto r = Store::Open(url, Store::Mode::kOpenExisting);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("password authentication failed"), std::string::npos) << r.error();
+  EXPECT_EQ(r.error().find("not-the-secret-42"), std::string::npos) << r.error();
+  EXPECT_NE(r.error().find("password=***"), std::string::npos) << r.error();
+  EXPECT_EQ(r.error().find('\n'), std::string::npos) << r.error();
+
+  r = Store::Open("postgresql://binpick:hunter2@/db?host=/nonexistent-socket-dir&port=5999",
+                  Store::Mode::kOpenExisting);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("cannot connect to store postgresql://binpick:***@/db"), std::string::npos)
+      << r.error();
+  EXPECT_EQ(r.error().find("hunter2"), std::string::npos) << r.error();
+  EXPECT_EQ(r.error().find('\n'), std::string::npos) << r.error();
+}
+
+TEST(PostgresStoreTest, AConnectionLostMidWriteThrowsAndLeavesNoPartialTrial) {
+  TestDatabase db;
+  auto store = MustOpen(db.url(), Store::Mode::kCreate);
+  core::Rng rng(6);
+  store->AddTrial(FullTrial(rng));
+  // the server ends this store's session, as a restart would
+  ASSERT_EQ(PostgresExec(db.url(), "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE "
+                                   "datname = '" + db.name() + "' AND pid <> pg_backend_pid()"),
+            "");
+  try {
+    store->AddTrial(FullTrial(rng));
+    ADD_FAILURE() << "a write on a lost connection succeeded";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("connection"), std::string::npos) << e.what();
+  }
+  auto again = MustOpen(db.url(), Store::Mode::kOpenExisting);
+  EXPECT_EQ(again->TrialCount(), 1);
+  EXPECT_TRUE(again->CheckIntegrity());
+}
+
+TEST(StoreLocationTest, PasswordsAreMaskedWhereverAUrlIsShown) {
+  EXPECT_EQ(ShownLocation("postgresql://ana:s3cret@db.lab:5432/picks"),
+            "postgresql://ana:***@db.lab:5432/picks");
+  EXPECT_EQ(ShownLocation("cannot use postgres://u:p@h/d?password=x&sslmode=require: down"),
+            "cannot use postgres://u:***@h/d?password=***&sslmode=require: down");
+  EXPECT_EQ(ShownLocation("postgresql://ana@db.lab/picks"), "postgresql://ana@db.lab/picks");
+  EXPECT_EQ(ShownLocation("/data/store.db"), "/data/store.db");
+  EXPECT_TRUE(IsStoreUrl("postgresql://x/y"));
+  EXPECT_FALSE(IsStoreUrl("store.db"));
+}
+
+TEST_P(AnyStoreTest, ARelabelOnAStaleVersionIsAConflictThatNamesTheCurrentLabel) {
+  auto mine = Create();
+  core::Rng rng(7);
+  const int64_t id = mine->AddTrial(FullTrial(rng));
+  const int seen = mine->LoadTrial(id, false)->label_version;
+  auto theirs = MustOpen(path_.string(), Store::Mode::kOpenExisting);
+  ASSERT_TRUE(theirs->Relabel(id, Label::kSuccess, "ben", "", seen));
+  const auto r = mine->Relabel(id, Label::kUnlabelled, "ana", "", seen);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("conflict"), std::string::npos) << r.error();
+  EXPECT_NE(r.error().find("by ben"), std::string::npos) << r.error();
+  EXPECT_NE(r.error().find("now 'success' at version 1"), std::string::npos) << r.error();
+  EXPECT_EQ(mine->History(id).size(), 2u);
+  EXPECT_EQ(mine->LoadTrial(id, false)->label, Label::kSuccess);
+  ASSERT_TRUE(mine->Relabel(id, Label::kUnlabelled, "ana", "", 1));
+}
+
+TEST_P(AnyStoreTest, TwoProcessesRelabellingOneTrialLoseNoChange) {
+  core::Rng rng(8);
+  const int64_t id = Create()->AddTrial(FullTrial(rng));
+  constexpr int kEach = 30;
+  std::vector<pid_t> children;
+  for (int w = 0; w < 2; ++w) {
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      auto s = Store::Open(path_, Store::Mode::kOpenExisting);
+      if (!s) ::_exit(3);
+      for (int i = 0; i < kEach; ++i) {
+        const Label l = (i + w) % 2 ? Label::kSuccess : Label::kFailure;
+        if (!s.value()->Relabel(id, l, "writer " + std::to_string(w), std::to_string(i))) ::_exit(4);
+      }
+      ::_exit(0);
+    }
+    children.push_back(child);
+  }
+  for (pid_t c : children) {
+    int status = 0;
+    ::waitpid(c, &status, 0);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0);
+  }
+  auto s = MustOpen(path_.string(), Store::Mode::kOpenExisting);
+  const auto h = s->History(id);
+  ASSERT_EQ(h.size(), 2u * kEach + 1);
+  for (std::size_t v = 0; v < h.size(); ++v) {
+    EXPECT_EQ(h[v].version, static_cast<int>(v));
+    if (v > 0) {
+      EXPECT_EQ(h[v].old_label, h[v - 1].new_label) << "version " << v;
+    }
+  }
+  EXPECT_EQ(s->LoadTrial(id, false)->label_version, 2 * kEach);
+}
+
+}  // namespace
+}  // namespace binpick::storage
