@@ -223,36 +223,7 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
     pose.Bind(19, p.segment).Bind(20, p.accepted ? 1 : 0).Bind(21, p.inlier_fraction);
     pose.Run();
   }
-  auto cand = Prepare(
-      "INSERT INTO candidates (trial_id, idx, object_idx, grasp_idx, px, py, pz, qw, qx, qy, qz, "
-      "preshape, opening, "
-      "stability, subset, reachable, fate, n, sum_h, sum_d, histogram, removed_as_target, "
-      "model_id, predicted, score, joints) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
-  for (std::size_t i = 0; i < t.candidates.size(); ++i) {
-    const CandidateRecord& c = t.candidates[i];
-    cand.Bind(1, id).Bind(2, static_cast<int64_t>(i)).Bind(3, c.object).Bind(4, c.grasp);
-    BindPose(cand, 5, c.grasp_W.X_WG);
-    cand.Bind(12, c.grasp_W.preshape_opening)
-        .Bind(13, c.grasp_W.grasp_opening)
-        .Bind(14, c.stability);
-    cand.Bind(15, c.subset).Bind(16, c.reachable ? 1 : 0).Bind(17, core::CandidateFateName(c.fate));
-    BindFeatures(cand, 18, c.features);
-    cand.Bind(23, c.model_id);
-    if (c.prediction) {
-      cand.Bind(24, c.prediction->success ? 1 : 0).Bind(25, c.prediction->score);
-    } else {
-      cand.BindNull(24).BindNull(25);
-    }
-    if (c.joints.empty()) {
-      cand.BindNull(26);
-    } else {
-      std::vector<uint8_t> bytes(c.joints.size() * sizeof(double));
-      std::memcpy(bytes.data(), c.joints.data(), bytes.size());
-      cand.Bind(26, std::span<const uint8_t>(bytes));
-    }
-    cand.Run();
-  }
+  WriteCandidates(id, t.candidates);
   auto contact = Prepare(
       "INSERT INTO contacts (trial_id, idx, finger, part_idx, phase, time, peak_force, "
       "part_moved, cell_part) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
@@ -276,6 +247,73 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
   hist.Bind(1, id).Bind(2, LabelName(t.label)).Bind(3, NowUtc());
   hist.Run();
   return id;
+}
+
+namespace {
+
+// the candidate's 26 columns from parameter `first` on
+void BindCandidate(Statement& s, int first, int64_t trial_id, std::size_t i,
+                   const CandidateRecord& c) {
+  const int o = first - 1;
+  s.Bind(o + 1, trial_id).Bind(o + 2, static_cast<int64_t>(i)).Bind(o + 3, c.object);
+  s.Bind(o + 4, c.grasp);
+  BindPose(s, o + 5, c.grasp_W.X_WG);
+  s.Bind(o + 12, c.grasp_W.preshape_opening)
+      .Bind(o + 13, c.grasp_W.grasp_opening)
+      .Bind(o + 14, c.stability);
+  s.Bind(o + 15, c.subset).Bind(o + 16, c.reachable ? 1 : 0);
+  s.Bind(o + 17, core::CandidateFateName(c.fate));
+  BindFeatures(s, o + 18, c.features);
+  s.Bind(o + 23, c.model_id);
+  if (c.prediction) {
+    s.Bind(o + 24, c.prediction->success ? 1 : 0).Bind(o + 25, c.prediction->score);
+  } else {
+    s.BindNull(o + 24).BindNull(o + 25);
+  }
+  if (c.joints.empty()) {
+    s.BindNull(o + 26);
+  } else {
+    std::vector<uint8_t> bytes(c.joints.size() * sizeof(double));
+    std::memcpy(bytes.data(), c.joints.data(), bytes.size());
+    s.Bind(o + 26, std::span<const uint8_t>(bytes));
+  }
+}
+
+// INSERT INTO candidates of `rows` rows in one statement
+std::string CandidateInsert(int rows) {
+  std::string sql =
+      "INSERT INTO candidates (trial_id, idx, object_idx, grasp_idx, px, py, pz, qw, qx, qy, qz, "
+      "preshape, opening, stability, subset, reachable, fate, n, sum_h, sum_d, histogram, "
+      "removed_as_target, model_id, predicted, score, joints) VALUES ";
+  for (int r = 0; r < rows; ++r) {
+    sql += r == 0 ? "(" : ", (";
+    for (int k = 0; k < 26; ++k) sql += k == 0 ? "?" : ", ?";
+    sql += ")";
+  }
+  return sql;
+}
+
+}  // namespace
+
+void Store::Impl::WriteCandidates(int64_t id, const std::vector<CandidateRecord>& candidates) {
+  // a trial has hundreds of candidates: 32 rows a statement (a round trip each on PostgreSQL),
+  // the remainder one by one
+  constexpr int kRows = 32;
+  static const std::string kBatch = CandidateInsert(kRows);
+  static const std::string kOne = CandidateInsert(1);
+  std::size_t i = 0;
+  if (candidates.size() >= kRows) {
+    auto batch = Prepare(kBatch);
+    for (; i + kRows <= candidates.size(); i += kRows) {
+      for (int r = 0; r < kRows; ++r) BindCandidate(batch, 1 + 26 * r, id, i + r, candidates[i + r]);
+      batch.Run();
+    }
+  }
+  auto one = Prepare(kOne);
+  for (; i < candidates.size(); ++i) {
+    BindCandidate(one, 1, id, i, candidates[i]);
+    one.Run();
+  }
 }
 
 void Store::Impl::WritePick(int64_t id, const TrialRecord& t) {
