@@ -1,5 +1,7 @@
 // binpick collect / pick / experiment: the live picking pipeline on the simulated cell, every
 // trial into a store (paper III and VI).
+#include <unistd.h>
+
 #include <cmath>
 #include <iostream>
 #include <limits>
@@ -28,9 +30,46 @@ struct RunOptions {
   std::string perception = "cloud";
   int workers = DefaultWorkers();
   ArmLimits arm;
+  std::string job;  // collect --job: piles claimed through the store, shared with other collectors
+  int piles = 0;
+  double claim_timeout = 60;
+  bool trials_given = false;
 };
 
+// collect --job NAME --piles P: this process's share of a job many collectors run at once
+void RunCollectJob(const RunOptions& o) {
+  if (o.trials_given)
+    throw std::invalid_argument("--trials with --job: a job is as long as its --piles");
+  if (o.piles < 1) throw std::invalid_argument("--job " + o.job + " needs --piles P (at least 1)");
+  PickCrew crew(o.part, o.perception, o.workers, o.arm);
+  auto store = OpenOrCreateStore(o.store);
+  crew.Begin(*store, o.seed);
+  PickMode mode;
+  mode.fresh_pile = o.fresh_pile;
+  std::ostringstream settings;  // what makes a pile's trials: every collector of the job agrees
+  settings << R"({"mode":"training","part":")" << o.part << R"(","perception":")" << o.perception
+           << R"(","seed":)" << o.seed << R"(,"fresh_pile":)" << (o.fresh_pile ? "true" : "false")
+           << R"(,"arm_force_limit":)" << o.arm.force_limit << R"(,"collision_stop":)"
+           << o.arm.collision_stop << "}";
+  char host[256] = "";
+  ::gethostname(host, sizeof host - 1);
+  JobSpec job{o.job, o.piles, settings.str(), o.claim_timeout,
+              std::string(host) + ":" + std::to_string(::getpid())};
+  const JobTally j = crew.RunJob(mode, job, "collect job " + o.job);
+  PrintTally(j.tally, "collect (training mode, job " + o.job + ", " + job.worker + ") into " +
+                          storage::ShownLocation(o.store));
+  std::cout << "  job " << o.job << ": " << j.status.done << " of " << j.status.piles
+            << " piles done (" << j.status.trials << " trials), " << j.status.claimed
+            << " claimed, " << j.status.pending << " pending; this collector wrote "
+            << j.piles_written << " piles";
+  if (j.lost_claims > 0) std::cout << ", lost " << j.lost_claims << " claims that lapsed";
+  if (j.status.reclaimed > 0)
+    std::cout << "; " << j.status.reclaimed << " piles were picked again after a collector stopped";
+  std::cout << "\n";
+}
+
 void RunCollect(const RunOptions& o) {
+  if (!o.job.empty()) return RunCollectJob(o);
   PickCrew crew(o.part, o.perception, o.workers, o.arm);
   auto store = OpenOrCreateStore(o.store);
   crew.Begin(*store, o.seed);
@@ -240,7 +279,22 @@ void RegisterPickCommands(CLI::App& app) {
       "Training-mode picks (paper IV-B: no discriminator, choice by stability index) on the "
       "simulated cell through the live pipeline, every trial into STORE (created if missing)");
   AddRunOptions(collect, *c);
-  collect->callback([c] { RunCollect(*c); });
+  collect->add_option("--job", c->job,
+                      "Share a job with other collectors on this store (other processes or "
+                      "machines, PostgreSQL or SQLite): its --piles piles of --seed are claimed "
+                      "through the store, each done once, each written whole "
+                      "(docs/storage.md#many-writers)");
+  collect->add_option("--piles", c->piles, "With --job: the job's piles (0 to P - 1 of --seed)")
+      ->check(CLI::PositiveNumber);
+  collect->add_option("--claim-timeout", c->claim_timeout,
+                      "With --job: a pile claimed by a collector that stopped renewing its claim "
+                      "(killed, disconnected) is picked again after this many seconds")
+      ->check(CLI::Range(1.0, 86400.0))
+      ->capture_default_str();
+  collect->callback([c, collect] {
+    c->trials_given = collect->count("--trials") > 0;
+    RunCollect(*c);
+  });
 
   auto p = std::make_shared<RunOptions>();
   CLI::App* pick = app.add_subcommand(

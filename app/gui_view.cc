@@ -706,7 +706,7 @@ void RunPanel(Workbench& wb, ViewState& v) {
   }
   if (ImGui::Button("Start")) {
     const auto r = StartRun(wb, job);
-    v.status = r ? "running the simulated cell on " + wb.store().path().filename().string() : r.error();
+    v.status = r ? "running the simulated cell on " + wb.store_name() : r.error();
   }
   if (running) ImGui::EndDisabled();
   if (job.progress) {
@@ -958,7 +958,7 @@ void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer, Tria
   ImGui::SameLine();
   ImGui::TextUnformatted(v.status.empty() ? "H: keys" : v.status.c_str());
   ImGui::SameLine(W - 330);
-  ImGui::TextDisabled("%s  |  undo %s  redo %s", wb.store().path().filename().c_str(),
+  ImGui::TextDisabled("%s  |  undo %s  redo %s", wb.store_name().c_str(),
                       wb.CanUndo() ? "yes" : "no", wb.CanRedo() ? "yes" : "no");
   ImGui::End();
   PollRetrain(v.retrain, false);

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <deque>
 #include <exception>
 #include <csignal>
 #include <iomanip>
@@ -97,10 +98,7 @@ int64_t StoreTrial(storage::Store& store, const PickTrial& trial) {
   return id;
 }
 
-namespace {
-
-// Adds one written trial to the tally.
-void Count(Tally& t, const PickTrial& trial, int64_t id) {
+void CountTrial(Tally& t, const PickTrial& trial, int64_t id) {
   ++t.trials;
   for (const auto& [stage, s] : trial.record.timings) t.timings[stage].push_back(s);
   t.candidates.push_back(static_cast<double>(trial.record.candidates.size()));
@@ -118,6 +116,8 @@ void Count(Tally& t, const PickTrial& trial, int64_t id) {
                     trial.record.predictions.front().prediction.success ? 1 : -1);
   }
 }
+
+namespace {
 
 // The piles in flight between the workers and the writer, by pile index.
 struct PileQueue {
@@ -250,7 +250,7 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const std:
     const int64_t id = StoreTrial(*store_, trial);
     last_pile = q.writing;
     if (on_trial) on_trial(trial, id);
-    Count(t, trial, id);
+    CountTrial(t, trial, id);
     std::ostringstream tally;
     tally << t.successes << " of " << t.executed << " picks succeeded";
     progress.Step(count_executed ? t.executed : t.trials, tally.str());
@@ -269,6 +269,129 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const std:
     std::cerr << "\ninterrupted: " << t.trials << " trials written, nothing lost\n";
   }
   return t;
+}
+
+JobTally PickCrew::RunJob(const PickMode& mode, const JobSpec& job, const std::string& what) {
+  if (store_ == nullptr) throw std::logic_error("PickCrew::RunJob before Begin");
+  const auto started = store_->StartJob(job.name, job.settings, job.piles);
+  if (!started) throw std::invalid_argument(started.error());
+  // the workers claim through a connection of their own while the writer writes through store_
+  auto opened = storage::Store::Open(store_->location(), storage::Store::Mode::kOpenExisting);
+  if (!opened) throw std::runtime_error(opened.error());
+  const std::unique_ptr<storage::Store> claims = std::move(opened).value();
+  std::mutex claims_mutex;
+  struct Finished {
+    int pile = 0;
+    std::vector<PickTrial> trials;
+  };
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::deque<Finished> finished;
+  int active = workers();
+  bool stop = false;
+  std::exception_ptr error;
+  auto pick_claimed_piles = [&](PickTrialRunner& runner) {
+    try {
+      for (;;) {
+        {
+          std::lock_guard lock(mutex);
+          if (stop) break;
+        }
+        storage::PileClaim c;
+        {
+          std::lock_guard lock(claims_mutex);
+          c = claims->ClaimPile(job.name, job.worker, job.lease_seconds);
+        }
+        if (c.kind == storage::PileClaim::Kind::kDone) break;
+        if (c.kind == storage::PileClaim::Kind::kWait) {  // others' claims may yet lapse
+          std::unique_lock lock(mutex);
+          changed.wait_for(lock, std::chrono::milliseconds(500), [&] { return stop; });
+          continue;
+        }
+        Finished f{c.pile, {}};
+        bool whole = true;
+        runner.PickPile(c.pile, mode, [&](PickTrial trial) {
+          std::lock_guard lock(mutex);
+          if (stop) return whole = false;
+          f.trials.push_back(std::move(trial));
+          return true;
+        });
+        if (!whole) break;
+        std::lock_guard lock(mutex);
+        finished.push_back(std::move(f));
+        changed.notify_all();
+      }
+    } catch (...) {
+      std::lock_guard lock(mutex);
+      if (!error) error = std::current_exception();
+      stop = true;
+    }
+    std::lock_guard lock(mutex);
+    --active;
+    changed.notify_all();
+  };
+
+  JobTally out;
+  Progress progress(what, job.piles);
+  InterruptAfterTrial interrupt;
+  const auto start = std::chrono::steady_clock::now();
+  auto renewed = start;
+  std::vector<std::thread> pool;
+  for (const std::unique_ptr<PickTrialRunner>& r : runners_) {
+    pool.emplace_back(pick_claimed_piles, std::ref(*r));
+  }
+  for (;;) {
+    std::optional<Finished> f;
+    {
+      std::unique_lock lock(mutex);
+      changed.wait_for(lock, std::chrono::milliseconds(100),
+                       [&] { return !finished.empty() || active == 0 || error; });
+      if (interrupt.interrupted()) stop = true;
+      if (error || (finished.empty() && active == 0)) break;
+      if (!finished.empty()) {
+        f = std::move(finished.front());
+        finished.pop_front();
+      }
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - renewed).count() > job.lease_seconds / 3) {
+      std::lock_guard lock(claims_mutex);
+      claims->RenewClaims(job.name, job.worker, job.lease_seconds);
+      renewed = now;
+    }
+    if (!f) continue;  // woken to renew or to see Ctrl-C
+    std::vector<storage::TrialRecord> records;
+    records.reserve(f->trials.size());
+    for (const PickTrial& t : f->trials) records.push_back(t.record);
+    const auto ids = store_->CompletePile(job.name, f->pile, job.worker, records);
+    if (!ids) {
+      ++out.lost_claims;
+      continue;
+    }
+    ++out.piles_written;
+    for (std::size_t i = 0; i < f->trials.size(); ++i) CountTrial(out.tally, f->trials[i], (*ids)[i]);
+    std::ostringstream tally;
+    tally << out.tally.successes << " of " << out.tally.executed << " picks succeeded";
+    progress.Step(out.piles_written, tally.str());
+  }
+  {
+    std::lock_guard lock(mutex);
+    stop = true;
+    changed.notify_all();
+  }
+  for (std::thread& w : pool) w.join();
+  // piles in progress go back at once rather than when their claims lapse
+  claims->ReleaseClaims(job.name, job.worker);
+  if (error) std::rethrow_exception(error);
+  out.tally.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  out.tally.interrupted = interrupt.interrupted();
+  if (out.tally.interrupted) {
+    std::cerr << "\ninterrupted: " << out.piles_written
+              << " piles written whole, the others given back to the job\n";
+  }
+  out.status = store_->Job(job.name).value_or(storage::JobStatus{});
+  return out;
 }
 
 void PrintTally(const Tally& t, const std::string& what) {

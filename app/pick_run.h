@@ -16,6 +16,7 @@
 #include "app/sim_util.h"
 #include "core/evaluation.h"
 #include "storage/formats.h"
+#include "storage/store.h"
 
 namespace binpick::app {
 
@@ -61,6 +62,28 @@ struct Tally {
 /// returns its id. The one write of collect, pick, experiment, demo and the GUI's Run panel.
 int64_t StoreTrial(storage::Store& store, const PickTrial& trial);
 
+/// A collection job shared with other collectors, in other processes or on other machines,
+/// through the store: its piles are claimed from the store's job table
+/// (docs/storage.md#many-writers).
+struct JobSpec {
+  std::string name;
+  int piles = 0;               ///< piles 0 … piles − 1 of the crew's seed
+  std::string settings;        ///< JSON of what makes the piles' trials; equal for every collector
+  double lease_seconds = 60;   ///< a claim lapses this long after its last renewal [s]
+  std::string worker;          ///< this collector's name in the claims (host:pid)
+};
+
+/// What a collector did for a job, and where the job stands.
+struct JobTally {
+  Tally tally;                 ///< the trials this collector wrote
+  int piles_written = 0;
+  int lost_claims = 0;         ///< piles finished after their claim lapsed: not written
+  storage::JobStatus status;   ///< the whole job's, at the end
+};
+
+/// Adds one written trial (its id `id`) to the tally.
+void CountTrial(Tally& t, const PickTrial& trial, int64_t id);
+
 /// The workers of a run and where its pile sequence stands. Piles are the unit of work: pile
 /// k of seed S is dropped from SplitMix64(S + k) and picked by one worker, on its own rig; the
 /// calling thread is the one writer and stores trials in pile order. What a run stores
@@ -90,6 +113,15 @@ class PickCrew {
   /// named `what` on a terminal. @throws std::logic_error before Begin; what a worker threw.
   Tally Run(const PickMode& mode, int n, bool count_executed, const std::string& what,
             const std::function<void(const PickTrial&, int64_t)>& on_trial = {});
+  /// Picks piles of `job` as the store hands them out, until every pile of the job is done
+  /// (waiting for claims of other collectors to end or lapse) or Ctrl-C. Each pile is written
+  /// whole, in one transaction that also marks it done, and only while this collector's claim
+  /// holds: a collector killed at any moment loses only its piles in progress, which others
+  /// pick again once their claims lapse. Claims are renewed while their piles run and given
+  /// back on Ctrl-C. Pile k's trials are those `Run` makes of pile k of the same seed.
+  /// @throws std::logic_error before Begin; std::invalid_argument when the store holds the job
+  ///   with other settings; what a worker threw.
+  JobTally RunJob(const PickMode& mode, const JobSpec& job, const std::string& what);
 
  private:
   std::vector<std::unique_ptr<Rig>> rigs_;

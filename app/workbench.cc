@@ -212,6 +212,12 @@ void Workbench::UpdateRow(int64_t id, storage::Label label) {
   Refilter();
 }
 
+std::string Workbench::store_name() const {
+  const std::string where = store_->path().string();
+  if (!storage::IsStoreUrl(where)) return store_->path().filename().string();
+  return where.substr(0, where.find('?'));  // path() is masked already
+}
+
 core::Result<storage::LabelChange> Workbench::Relabel(storage::Label label,
                                                       const std::string& reason) {
   using R = core::Result<storage::LabelChange>;

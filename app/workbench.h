@@ -113,6 +113,8 @@ class Workbench {
   /// The selected trial's full record (sensor data not loaded), cached.
   const storage::TrialRecord* SelectedTrial();
 
+  /// The store as the window names it: a file's name, or a URL up to its query, password masked.
+  std::string store_name() const;
   /// Sets the selected trial's label, recorded with `reason` and the user. Clears the redo
   /// list. An error value when nothing is selected, or a conflict when the store's label is no
   /// longer the version this workbench shows (another window or process relabelled it): then

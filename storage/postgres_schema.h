@@ -5,8 +5,9 @@
 /// The same tables, columns, constraints and indices as a SQLite store at schema version 6
 /// (storage/schema.h applied from 0), in PostgreSQL's types: INTEGER columns are BIGINT, REAL
 /// columns DOUBLE PRECISION, BLOBs BYTEA, and each id an identity column. PostgreSQL stores
-/// begin at version 6; a later schema version adds its step to storage/schema.h and a
-/// PostgreSQL step beside it (store.cc asserts that none is forgotten). The version and the
+/// are created at version 6 and brought forward by kPostgresMigrations; a later schema version
+/// adds its step to storage/schema.h and one here (store_open.cc asserts that none is
+/// forgotten). The version and the
 /// store's kind live in store_info ('schema_version', 'application'), as PostgreSQL has no
 /// user_version or application_id.
 
@@ -238,5 +239,29 @@ CREATE VIEW trial_overview AS
             FROM predictions p WHERE p.trial_id = t.id ORDER BY p.model_id DESC LIMIT 1) AS predicted
     FROM trials t;
 )sql";
+
+/// kPostgresMigrations[i] takes a PostgreSQL store from version kPostgresFirstVersion + i to the
+/// next, as storage/schema.h's step of the same number does a SQLite file.
+inline constexpr const char* kPostgresMigrations[] = {
+    // 6 -> 7: collection jobs that many collectors share (docs/storage.md#many-writers)
+    R"sql(
+CREATE TABLE jobs (
+  name       TEXT PRIMARY KEY,
+  settings   TEXT NOT NULL,
+  piles      BIGINT NOT NULL CHECK (piles > 0),
+  created_at TEXT NOT NULL
+);
+CREATE TABLE job_piles (
+  job        TEXT NOT NULL REFERENCES jobs(name) ON DELETE CASCADE,
+  pile       BIGINT NOT NULL,
+  state      TEXT NOT NULL DEFAULT 'pending' CHECK (state IN ('pending', 'claimed', 'done')),
+  worker     TEXT,
+  claims     BIGINT NOT NULL DEFAULT 0,
+  expires_at DOUBLE PRECISION,
+  trials     BIGINT,
+  PRIMARY KEY (job, pile)
+);
+)sql",
+};
 
 }  // namespace binpick::storage::internal

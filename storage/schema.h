@@ -334,6 +334,26 @@ ALTER TABLE trials ADD COLUMN approach_shortfall REAL;
 ALTER TABLE trials ADD COLUMN stop_phase TEXT
   CHECK (stop_phase IN ('approach', 'closing', 'lift', 'transfer'));
 )sql",
+    // 6 -> 7: collection jobs that many collectors share, claiming piles through the store
+    // (docs/storage.md#many-writers)
+    R"sql(
+CREATE TABLE jobs (
+  name       TEXT PRIMARY KEY,
+  settings   TEXT NOT NULL,
+  piles      INTEGER NOT NULL CHECK (piles > 0),
+  created_at TEXT NOT NULL
+) WITHOUT ROWID;
+CREATE TABLE job_piles (
+  job        TEXT NOT NULL REFERENCES jobs(name) ON DELETE CASCADE,
+  pile       INTEGER NOT NULL,
+  state      TEXT NOT NULL DEFAULT 'pending' CHECK (state IN ('pending', 'claimed', 'done')),
+  worker     TEXT,
+  claims     INTEGER NOT NULL DEFAULT 0,
+  expires_at REAL,
+  trials     INTEGER,
+  PRIMARY KEY (job, pile)
+) WITHOUT ROWID;
+)sql",
 };
 
 }  // namespace binpick::storage::internal

@@ -499,10 +499,7 @@ std::vector<TrainingItem> Store::TrainingSet(int64_t model_id) const {
 void Store::AddPredictions(int64_t model_id,
                            const std::vector<std::pair<int64_t, core::Prediction>>& predictions) {
   Transaction tx(impl_->raw());
-  auto s = impl_->Prepare(
-      "INSERT INTO predictions (model_id, trial_id, success, score, created_at) VALUES "
-      "(?, ?, ?, ?, ?) ON CONFLICT (model_id, trial_id) DO UPDATE SET success = excluded.success, "
-      "score = excluded.score, created_at = excluded.created_at");
+  auto s = impl_->Prepare(internal::kUpsertPrediction);
   const std::string now = NowUtc();
   for (const auto& [trial, p] : predictions) {
     s.Bind(1, model_id).Bind(2, trial).Bind(3, p.success ? 1 : 0).Bind(4, p.score).Bind(5, now);

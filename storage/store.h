@@ -25,7 +25,7 @@
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 6;
+inline constexpr int kSchemaVersion = 7;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -248,6 +248,27 @@ std::string TrainingSetDigest(std::vector<TrainingItem> items);
 /// The SHA-256 of `bytes` in hex (64 characters).
 std::string Sha256Hex(std::string_view bytes);
 
+/// A collection job's piles by state (Store::StartJob, ClaimPile, CompletePile).
+struct JobStatus {
+  int piles = 0;
+  int pending = 0;
+  int claimed = 0;
+  int done = 0;
+  int64_t trials = 0;  ///< written by the piles that are done
+  int reclaimed = 0;   ///< piles claimed more than once (their first worker died or stopped)
+};
+
+/// What ClaimPile found.
+struct PileClaim {
+  enum class Kind {
+    kClaimed,  ///< `pile` is this worker's now
+    kWait,     ///< none is free, but others hold claims that may lapse: ask again later
+    kDone,     ///< every pile of the job is done
+  };
+  Kind kind = Kind::kDone;
+  int pile = -1;
+};
+
 /// What Store::CopyFrom wrote: each table's name and rows, in the order copied.
 struct CopyReport {
   std::vector<std::pair<std::string, int64_t>> rows;
@@ -360,6 +381,31 @@ class Store {
   /// Stores (or replaces) predictions of trials' executed grasps by a model.
   void AddPredictions(int64_t model_id,
                       const std::vector<std::pair<int64_t, core::Prediction>>& predictions);
+
+  // collection jobs shared by many collectors (docs/storage.md#many-writers)
+  /// Registers job `name` of `piles` piles (0 … piles − 1) made with `settings` (JSON of what
+  /// makes a pile's trials), or finds it registered with the same: many collectors start one
+  /// job. An error (as a value) when a job of that name has other settings or another number
+  /// of piles, naming both. @throws std::invalid_argument for an empty name or piles < 1.
+  core::Result<JobStatus> StartJob(const std::string& name, const std::string& settings,
+                                   int piles);
+  /// The job's piles by state; nullopt for an unknown job.
+  std::optional<JobStatus> Job(const std::string& name) const;
+  /// Claims for `worker` the lowest pile of the job that is pending or whose claim lapsed,
+  /// until `lease_seconds` from now (by the database's clock); concurrent claimers never get
+  /// the same pile (PostgreSQL: FOR UPDATE SKIP LOCKED; SQLite: one writer at a time).
+  PileClaim ClaimPile(const std::string& job, const std::string& worker, double lease_seconds);
+  /// Extends every claim `worker` holds in the job to `lease_seconds` from now.
+  void RenewClaims(const std::string& job, const std::string& worker, double lease_seconds);
+  /// Returns the worker's unfinished claims to pending (a collector stopped by Ctrl-C).
+  void ReleaseClaims(const std::string& job, const std::string& worker);
+  /// Writes the pile's trials (and their predictions) and marks the pile done, in one
+  /// transaction, if `worker` still holds its claim: the ids; nullopt, with nothing written,
+  /// when the claim lapsed and another worker took the pile.
+  /// @throws std::invalid_argument as AddTrial (then nothing is written).
+  std::optional<std::vector<int64_t>> CompletePile(const std::string& job, int pile,
+                                                   const std::string& worker,
+                                                   const std::vector<TrialRecord>& trials);
 
   // whole stores
   /// Copies every row of `source` (trials with their sensor data, label histories, models with

@@ -21,7 +21,7 @@ using internal::ValueType;
 
 namespace {
 
-// every table of schema 6, parents before children; `page` is the integer column a table is
+// every table of schema 7, parents before children; `page` is the integer column a table is
 // read in ranges of (so a table of millions of rows never sits in memory whole), `order` its
 // primary key
 struct TableSpec {
@@ -45,6 +45,8 @@ constexpr TableSpec kTables[] = {
     {"label_changes", "id", "id", 5000},
     {"model_training_set", "model_id, trial_id", "model_id", 1},
     {"predictions", "model_id, trial_id", "model_id", 1},
+    {"jobs", "name", nullptr, 0},
+    {"job_piles", "job, pile", nullptr, 0},
 };
 
 // store_info keys that describe the back end, not the store's content
@@ -214,7 +216,8 @@ Result<CopyReport> Store::CopyFrom(const Store& source,
   {
     Statement held(to,
                    "SELECT (SELECT count(*) FROM trials) + (SELECT count(*) FROM parts) + "
-                   "(SELECT count(*) FROM grippers) + (SELECT count(*) FROM models)");
+                   "(SELECT count(*) FROM grippers) + (SELECT count(*) FROM models) + "
+                   "(SELECT count(*) FROM jobs)");
     held.Step();
     if (held.Int(0) > 0) {
       return R::Error(impl_->path.string() +

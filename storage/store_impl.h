@@ -30,6 +30,11 @@ void BindFeatures(Statement& s, int first, const std::optional<core::SweptVolume
 std::optional<core::SweptVolumeFeatures> ReadFeatures(const Statement& s, int first);
 Label LabelColumn(const Statement& s, int col);
 std::string Hex(const unsigned char* d, unsigned n);
+/// Stores or replaces one prediction: model_id, trial_id, success, score, created_at.
+inline constexpr const char* kUpsertPrediction =
+    "INSERT INTO predictions (model_id, trial_id, success, score, created_at) VALUES "
+    "(?, ?, ?, ?, ?) ON CONFLICT (model_id, trial_id) DO UPDATE SET success = excluded.success, "
+    "score = excluded.score, created_at = excluded.created_at";
 
 }  // namespace internal
 

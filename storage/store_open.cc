@@ -1,5 +1,6 @@
 // Store::Open: a SQLite file or a PostgreSQL database, checked, created or migrated.
 #include <cstring>
+#include <iterator>
 #include <fstream>
 
 #include "core/version.h"
@@ -19,8 +20,11 @@ using internal::NowUtc;
 using internal::Statement;
 using internal::Transaction;
 
-static_assert(kSchemaVersion == internal::kPostgresFirstVersion,
+static_assert(kSchemaVersion == internal::kPostgresFirstVersion +
+                                    static_cast<int>(std::size(internal::kPostgresMigrations)),
               "a new schema version needs its PostgreSQL step beside storage/schema.h's");
+static_assert(kSchemaVersion == static_cast<int>(std::size(internal::kMigrations)),
+              "storage/schema.h has a step for each schema version");
 
 namespace {
 
@@ -181,6 +185,17 @@ std::optional<std::string> OpenPostgresStore(const std::string& url, Store::Mode
   if (st.version < internal::kPostgresFirstVersion) {
     return name + " has store schema version " + std::to_string(st.version) +
            ", older than any binpick store on PostgreSQL";
+  }
+  // forward migrations, each in its own transaction, one migrator at a time
+  for (int v = st.version; v < kSchemaVersion; ++v) {
+    Transaction tx(c);
+    Exec(c, "SELECT pg_advisory_xact_lock(" + std::to_string(internal::kApplicationId) + ")");
+    if (ReadPostgresState(c).version == v) {
+      Exec(c, internal::kPostgresMigrations[v - internal::kPostgresFirstVersion]);
+      Exec(c, "UPDATE store_info SET value = '" + std::to_string(v + 1) +
+                  "' WHERE key = 'schema_version'");
+    }
+    tx.Commit();
   }
   out = std::move(db);
   return std::nullopt;

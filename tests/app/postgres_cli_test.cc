@@ -1,11 +1,20 @@
 // The commands on a store on PostgreSQL, as a user runs them: collect, relabel with a version
 // check, copy to a file and back, and errors that never show a password.
+#include <fcntl.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <chrono>
+#include <csignal>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include "core/random.h"
 #include "tests/app/cli_runner.h"
 #include "tests/test_dir.h"
 #include "tests/test_postgres.h"
@@ -84,6 +93,110 @@ TEST(PostgresCliTest, AWrongPasswordOrADownServerIsOneLineThatNeverShowsThePassw
   EXPECT_EQ(Lines(down.err), 1) << down.err;
   EXPECT_EQ(down.err.find("hunter2"), std::string::npos) << down.err;
   EXPECT_NE(down.err.find("cannot connect"), std::string::npos) << down.err;
+}
+
+}  // namespace
+
+namespace {
+
+// starts binpick with `args` in the background (output to /dev/null); its pid
+pid_t Spawn(const std::vector<std::string>& args) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(BINPICK_EXE));
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    const int null = ::open("/dev/null", O_WRONLY);
+    ::dup2(null, 1);
+    ::dup2(null, 2);
+    ::execv(BINPICK_EXE, argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// each trial's pile, pick and what came of it, in that order: from a store file, or a database
+std::vector<std::string> PileTrials(const std::string& file) {
+  sqlite3* db = nullptr;
+  sqlite3_open(file.c_str(), &db);
+  sqlite3_stmt* s = nullptr;
+  sqlite3_prepare_v2(db,
+                     "SELECT pile_seed || ' ' || pile_pick || ' ' || outcome || ' ' || "
+                     "coalesce(n, -1) || ' ' || coalesce(result, '-') FROM trials "
+                     "ORDER BY pile_seed, pile_pick",
+                     -1, &s, nullptr);
+  std::vector<std::string> out;
+  while (sqlite3_step(s) == SQLITE_ROW) out.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
+  sqlite3_finalize(s);
+  sqlite3_close(db);
+  return out;
+}
+std::vector<std::string> PileTrialsOnPostgres(const std::string& url) {
+  PGconn* c = PQconnectdb(url.c_str());
+  PGresult* r = PQexec(c,
+                       "SELECT pile_seed || ' ' || pile_pick || ' ' || outcome || ' ' || "
+                       "coalesce(n, -1) || ' ' || coalesce(result, '-') FROM trials "
+                       "ORDER BY pile_seed, pile_pick");
+  std::vector<std::string> out;
+  for (int i = 0; i < PQntuples(r); ++i) out.emplace_back(PQgetvalue(r, i, 0));
+  PQclear(r);
+  PQfinish(c);
+  return out;
+}
+
+TEST(PostgresCliTest, FourCollectorsOnOneJobTwoKilledAtRandomDoEveryPileExactlyOnce) {
+  binpick::testing::TestDir dir("binpick_pg_job_");
+  TestDatabase db;
+  ASSERT_EQ(Binpick("init " + Q(db.url())).code, 0);
+  constexpr int kPiles = 10;
+  const std::vector<std::string> args = {"collect", db.url(), "--job", "farm", "--piles",
+                                         std::to_string(kPiles), "--seed", "7", "--workers",
+                                         "1", "--claim-timeout", "2"};
+  std::vector<pid_t> collectors;
+  for (int i = 0; i < 4; ++i) collectors.push_back(Spawn(args));
+  // once the job is under way, two collectors are killed at seeded, arbitrary moments
+  binpick::core::Rng rng(31);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (binpick::testing::PostgresValue(
+             db.url(), "SELECT count(*) FROM job_piles WHERE state = 'done'") == "0" &&
+         std::chrono::steady_clock::now() < deadline) {
+    ::usleep(20000);
+  }
+  for (int k = 0; k < 2; ++k) {
+    ::usleep(static_cast<useconds_t>(binpick::core::UniformIndex(rng, 700000)));
+    ::kill(collectors[k], SIGKILL);
+  }
+  for (int k = 0; k < 4; ++k) {
+    int status = 0;
+    ::waitpid(collectors[k], &status, 0);
+    if (k >= 2) {
+      ASSERT_TRUE(WIFEXITED(status));
+      EXPECT_EQ(WEXITSTATUS(status), 0) << "collector " << k;
+    }
+  }
+  EXPECT_EQ(binpick::testing::PostgresValue(
+                db.url(), "SELECT count(*) FROM job_piles WHERE state = 'done'"),
+            std::to_string(kPiles));
+  EXPECT_EQ(binpick::testing::PostgresValue(
+                db.url(), "SELECT (SELECT sum(trials) FROM job_piles) - (SELECT count(*) FROM trials)"),
+            "0");
+  // the killed collectors held claims (each always holds the pile it is picking): those piles
+  // were picked again by the others once the claims lapsed
+  EXPECT_GE(std::stoi(binpick::testing::PostgresValue(
+                db.url(), "SELECT count(*) FROM job_piles WHERE claims > 1")),
+            1);
+  const CliRun check = Binpick("check " + Q(db.url()));
+  EXPECT_EQ(check.code, 0) << check.err;
+  // the same trials as one collector doing the whole job alone
+  const std::string ref = (dir.path() / "ref.db").string();
+  ASSERT_EQ(Binpick("collect " + ref + " --job farm --piles " + std::to_string(kPiles) +
+                    " --seed 7 --workers 2")
+                .code,
+            0);
+  const auto shared = PileTrialsOnPostgres(db.url());
+  EXPECT_EQ(shared, PileTrials(ref));
+  EXPECT_GE(shared.size(), static_cast<std::size_t>(kPiles));
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <functional>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -24,6 +25,24 @@ std::unique_ptr<Store> MustOpen(const std::string& where, Store::Mode mode) {
   auto s = Store::Open(where, mode);
   EXPECT_TRUE(s) << s.error();
   return s ? std::move(s).value() : nullptr;
+}
+
+// runs body(w) in `n` child processes at once, each exiting with what it returns; checks that
+// each exited with 0
+void RunInChildren(int n, const std::function<int(int)>& body) {
+  std::vector<pid_t> children;
+  for (int w = 0; w < n; ++w) {
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) ::_exit(body(w));
+    children.push_back(child);
+  }
+  for (pid_t c : children) {
+    int status = 0;
+    ::waitpid(c, &status, 0);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0);
+  }
 }
 
 // a store with everything a store holds: a part with its grasp database, a gripper, trials
@@ -181,6 +200,23 @@ TEST(PostgresStoreTest, RefusesEmptyAndForeignDatabasesAndNewerSchemasAndChanges
             std::to_string(kSchemaVersion + 1));
 }
 
+TEST(PostgresStoreTest, AVersionSixStoreIsMigratedToCollectionJobsWithItsTrialsKept) {
+  TestDatabase db;
+  core::Rng rng(13);
+  MustOpen(db.url(), Store::Mode::kCreate)->AddTrial(FullTrial(rng));
+  // the store as schema 6 left it
+  ASSERT_EQ(PostgresExec(db.url(), "DROP TABLE job_piles; DROP TABLE jobs; UPDATE store_info SET "
+                                   "value = '6' WHERE key = 'schema_version'"),
+            "");
+  auto store = MustOpen(db.url(), Store::Mode::kOpenExisting);
+  EXPECT_EQ(binpick::testing::PostgresValue(
+                db.url(), "SELECT value FROM store_info WHERE key = 'schema_version'"),
+            std::to_string(kSchemaVersion));
+  EXPECT_EQ(store->TrialCount(), 1);
+  ASSERT_TRUE(store->StartJob("after", "{}", 1));
+  EXPECT_EQ(store->ClaimPile("after", "me", 60).pile, 0);
+}
+
 TEST(PostgresStoreTest, AWrongPasswordOrAServerThatIsDownIsOneLineWithoutThePassword) {
   TestDatabase db;
   MustOpen(db.url(), Store::Mode::kCreate);
@@ -255,27 +291,15 @@ TEST_P(AnyStoreTest, TwoProcessesRelabellingOneTrialLoseNoChange) {
   core::Rng rng(8);
   const int64_t id = Create()->AddTrial(FullTrial(rng));
   constexpr int kEach = 30;
-  std::vector<pid_t> children;
-  for (int w = 0; w < 2; ++w) {
-    const pid_t child = ::fork();
-    ASSERT_GE(child, 0);
-    if (child == 0) {
-      auto s = Store::Open(path_, Store::Mode::kOpenExisting);
-      if (!s) ::_exit(3);
-      for (int i = 0; i < kEach; ++i) {
-        const Label l = (i + w) % 2 ? Label::kSuccess : Label::kFailure;
-        if (!s.value()->Relabel(id, l, "writer " + std::to_string(w), std::to_string(i))) ::_exit(4);
-      }
-      ::_exit(0);
+  RunInChildren(2, [&](int w) {
+    auto s = Store::Open(path_, Store::Mode::kOpenExisting);
+    if (!s) return 3;
+    for (int i = 0; i < kEach; ++i) {
+      const Label l = (i + w) % 2 ? Label::kSuccess : Label::kFailure;
+      if (!s.value()->Relabel(id, l, "writer " + std::to_string(w), std::to_string(i))) return 4;
     }
-    children.push_back(child);
-  }
-  for (pid_t c : children) {
-    int status = 0;
-    ::waitpid(c, &status, 0);
-    ASSERT_TRUE(WIFEXITED(status));
-    EXPECT_EQ(WEXITSTATUS(status), 0);
-  }
+    return 0;
+  });
   auto s = MustOpen(path_.string(), Store::Mode::kOpenExisting);
   const auto h = s->History(id);
   ASSERT_EQ(h.size(), 2u * kEach + 1);
@@ -286,6 +310,86 @@ TEST_P(AnyStoreTest, TwoProcessesRelabellingOneTrialLoseNoChange) {
     }
   }
   EXPECT_EQ(s->LoadTrial(id, false)->label_version, 2 * kEach);
+}
+
+TEST_P(AnyStoreTest, AJobsPilesAreClaimedOnceAndALapsedClaimIsTakenOverWithoutDuplicates) {
+  auto a = Create();
+  auto b = MustOpen(path_.string(), Store::Mode::kOpenExisting);
+  ASSERT_TRUE(a->StartJob("j", R"({"seed":1})", 3));
+  const auto same = b->StartJob("j", R"({"seed":1})", 3);  // a second collector joins
+  ASSERT_TRUE(same) << same.error();
+  EXPECT_EQ(same.value().pending, 3);
+  const auto other = b->StartJob("j", R"({"seed":2})", 3);
+  ASSERT_FALSE(other);
+  EXPECT_NE(other.error().find(R"({"seed":1})"), std::string::npos) << other.error();
+  EXPECT_THROW(a->StartJob("k", "{}", 0), std::invalid_argument);
+
+  EXPECT_EQ(a->ClaimPile("j", "a", 60).pile, 0);
+  EXPECT_EQ(b->ClaimPile("j", "b", 60).pile, 1);
+  const PileClaim lapsing = a->ClaimPile("j", "a", -1);  // a claim that has lapsed already
+  EXPECT_EQ(lapsing.pile, 2);
+  const PileClaim taken = b->ClaimPile("j", "b", 60);
+  ASSERT_EQ(taken.kind, PileClaim::Kind::kClaimed);
+  EXPECT_EQ(taken.pile, 2);
+  EXPECT_EQ(a->ClaimPile("j", "a", 60).kind, PileClaim::Kind::kWait);  // 3 claimed, none done
+
+  core::Rng rng(12);
+  const std::vector<TrialRecord> two = {FullTrial(rng), FullTrial(rng)};
+  EXPECT_FALSE(a->CompletePile("j", 2, "a", two));  // b holds it now: nothing written
+  EXPECT_EQ(a->TrialCount(), 0);
+  const auto ids = b->CompletePile("j", 2, "b", two);
+  ASSERT_TRUE(ids);
+  EXPECT_EQ(ids->size(), 2u);
+  ASSERT_TRUE(a->CompletePile("j", 0, "a", {FullTrial(rng)}));
+  ASSERT_TRUE(b->CompletePile("j", 1, "b", {}));  // a pile with nothing to pick
+  EXPECT_FALSE(b->CompletePile("j", 1, "b", {}));  // done once only
+  EXPECT_EQ(a->ClaimPile("j", "a", 60).kind, PileClaim::Kind::kDone);
+  const JobStatus st = *a->Job("j");
+  EXPECT_EQ(st.done, 3);
+  EXPECT_EQ(st.trials, 3);
+  EXPECT_EQ(st.reclaimed, 1);
+  EXPECT_EQ(a->TrialCount(), 3);
+  EXPECT_FALSE(a->Job("nope"));
+
+  // a stopped collector gives its claims back at once
+  ASSERT_TRUE(a->StartJob("k", "{}", 1));
+  EXPECT_EQ(a->ClaimPile("k", "a", 600).pile, 0);
+  a->ReleaseClaims("k", "a");
+  EXPECT_EQ(b->ClaimPile("k", "b", 600).pile, 0);
+}
+
+TEST_P(AnyStoreTest, FourProcessesClaimingAtOnceDoEveryPileExactlyOnce) {
+  constexpr int kPiles = 24;
+  ASSERT_TRUE(Create()->StartJob("many", "{}", kPiles));
+  RunInChildren(4, [&](int w) {
+    auto s = Store::Open(path_, Store::Mode::kOpenExisting);
+    if (!s) return 3;
+    core::Rng rng(20 + w);
+    const std::string me = "worker " + std::to_string(w);
+    for (;;) {
+      const PileClaim c = s.value()->ClaimPile("many", me, 60);
+      if (c.kind != PileClaim::Kind::kClaimed) return 0;
+      TrialRecord t = FullTrial(rng);
+      t.pile_seed = static_cast<uint64_t>(c.pile);
+      t.source_detail = me;
+      if (!s.value()->CompletePile("many", c.pile, me, {t})) return 4;
+    }
+  });
+  auto s = MustOpen(path_.string(), Store::Mode::kOpenExisting);
+  const JobStatus st = *s->Job("many");
+  EXPECT_EQ(st.done, kPiles);
+  EXPECT_EQ(st.reclaimed, 0);
+  EXPECT_EQ(s->TrialCount(), kPiles);
+  std::set<uint64_t> piles;
+  std::set<std::string> workers;
+  for (int64_t id = 1; id <= kPiles; ++id) {
+    const auto t = s->LoadTrial(id, false);
+    ASSERT_TRUE(t && t->pile_seed);
+    piles.insert(*t->pile_seed);
+    workers.insert(t->source_detail);
+  }
+  EXPECT_EQ(piles.size(), static_cast<std::size_t>(kPiles));  // each pile once
+  EXPECT_GT(workers.size(), 1u);  // shared out, not done by the first alone
 }
 
 }  // namespace

@@ -336,20 +336,43 @@ TEST_F(StoreTest, NewerSchemaIsRefusedAndTheFileLeftAlone) {
   { Create(); }
   sqlite3* db = nullptr;
   sqlite3_open(path_.c_str(), &db);
-  sqlite3_exec(db, "PRAGMA user_version = 7", nullptr, nullptr, nullptr);
+  const std::string newer = std::to_string(kSchemaVersion + 1);
+  sqlite3_exec(db, ("PRAGMA user_version = " + newer).c_str(), nullptr, nullptr, nullptr);
   sqlite3_close(db);
   const auto before = std::filesystem::file_size(path_);
   auto r = Store::Open(path_, Store::Mode::kOpenExisting);
   ASSERT_FALSE(r);
-  EXPECT_NE(r.error().find("schema version 7, newer"), std::string::npos) << r.error();
+  EXPECT_NE(r.error().find("schema version " + newer + ", newer"), std::string::npos) << r.error();
   EXPECT_EQ(std::filesystem::file_size(path_), before);
   sqlite3_open(path_.c_str(), &db);
   sqlite3_stmt* s = nullptr;
   sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, nullptr);
   sqlite3_step(s);
-  EXPECT_EQ(sqlite3_column_int(s, 0), 7);
+  EXPECT_EQ(sqlite3_column_int(s, 0), kSchemaVersion + 1);
   sqlite3_finalize(s);
   sqlite3_close(db);
+}
+
+TEST_F(StoreTest, MigratesAVersionSixStoreToCollectionJobsWithItsTrialsKept) {
+  core::Rng rng(6);
+  {
+    auto store = Create();
+    store->AddTrial(FullTrial(rng));
+  }
+  // the store as schema 6 left it: no job tables
+  sqlite3* db = nullptr;
+  sqlite3_open(path_.c_str(), &db);
+  ASSERT_EQ(sqlite3_exec(db, "DROP TABLE job_piles; DROP TABLE jobs; PRAGMA user_version = 6",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+  auto store = Store::Open(path_, Store::Mode::kOpenExisting);
+  ASSERT_TRUE(store) << store.error();
+  EXPECT_EQ(store.value()->TrialCount(), 1);
+  EXPECT_TRUE(store.value()->LoadTrial(1)->depth);
+  ASSERT_TRUE(store.value()->StartJob("after", "{}", 2));
+  EXPECT_EQ(store.value()->ClaimPile("after", "me", 60).pile, 0);
+  EXPECT_TRUE(store.value()->CheckIntegrity());
 }
 
 TEST_F(StoreTest, MigratesFromVersionZero) {
