@@ -7,6 +7,7 @@
 #include <condition_variable>
 #include <deque>
 #include <exception>
+#include <functional>
 #include <csignal>
 #include <iomanip>
 #include <iostream>
@@ -50,6 +51,27 @@ double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
 }
+
+// Tells the workers to stop and joins them when the writer's scope ends, however it ends: a
+// write that throws (a full disk, a lost server) reaches the caller as its error, with no
+// worker left running.
+class JoinWorkers {
+ public:
+  JoinWorkers(std::vector<std::thread>& pool, std::function<void()> stop)
+      : pool_(pool), stop_(std::move(stop)) {}
+  ~JoinWorkers() {
+    stop_();
+    for (std::thread& w : pool_) {
+      if (w.joinable()) w.join();
+    }
+  }
+  JoinWorkers(const JoinWorkers&) = delete;
+  JoinWorkers& operator=(const JoinWorkers&) = delete;
+
+ private:
+  std::vector<std::thread>& pool_;
+  std::function<void()> stop_;
+};
 
 }  // namespace
 
@@ -219,6 +241,11 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const std:
   q.next_to_start = q.writing = next_pile_;
   q.lookahead = 4 * workers();  // a worker rarely waits for a long pile to be written
   std::vector<std::thread> pool;
+  JoinWorkers join(pool, [&q] {
+    std::lock_guard lock(q.mutex);
+    q.stop = true;
+    q.changed.notify_all();
+  });
   for (const std::unique_ptr<PickTrialRunner>& r : runners_) {
     pool.emplace_back(PickPiles, std::ref(q), std::ref(*r), std::cref(mode));
   }
@@ -337,6 +364,11 @@ JobTally PickCrew::RunJob(const PickMode& mode, const JobSpec& job, const std::s
   const auto start = std::chrono::steady_clock::now();
   auto renewed = start;
   std::vector<std::thread> pool;
+  JoinWorkers join(pool, [&] {
+    std::lock_guard lock(mutex);
+    stop = true;
+    changed.notify_all();
+  });
   for (const std::unique_ptr<PickTrialRunner>& r : runners_) {
     pool.emplace_back(pick_claimed_piles, std::ref(*r));
   }

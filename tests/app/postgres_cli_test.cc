@@ -8,6 +8,9 @@
 #include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -197,6 +200,103 @@ TEST(PostgresCliTest, FourCollectorsOnOneJobTwoKilledAtRandomDoEveryPileExactlyO
   const auto shared = PileTrialsOnPostgres(db.url());
   EXPECT_EQ(shared, PileTrials(ref));
   EXPECT_GE(shared.size(), static_cast<std::size_t>(kPiles));
+}
+
+// every file under `dir` and the outputs, searched for `secret`
+bool AppearsAnywhere(const std::string& secret, const std::filesystem::path& dir,
+                     const std::vector<CliRun>& runs) {
+  for (const CliRun& r : runs) {
+    if (r.out.find(secret) != std::string::npos || r.err.find(secret) != std::string::npos)
+      return true;
+  }
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    std::ifstream in(e.path(), std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (bytes.find(secret) != std::string::npos) return true;
+  }
+  return false;
+}
+
+TEST(PostgresCliTest, APasswordInTheUrlAppearsInNoOutputReportOrError) {
+  binpick::testing::TestDir dir("binpick_pg_secret_");
+  TestDatabase db;
+  // a store owned by the role that must give its password (scripts/pg-cluster.sh)
+  ASSERT_EQ(binpick::testing::PostgresExec(binpick::testing::PostgresAdminUrl(),
+                                           "ALTER DATABASE " + db.name() + " OWNER TO binpick_pw"),
+            "");
+  ASSERT_EQ(binpick::testing::PostgresExec(db.url(), "ALTER SCHEMA public OWNER TO binpick_pw"), "");
+  std::string url = db.url();
+  url.replace(0, std::string("postgresql:///").size(),
+              "postgresql://binpick_pw:binpick-test-secret@/");
+  url.erase(url.find("&user=binpick"), std::string("&user=binpick").size());
+  std::vector<CliRun> runs;
+  runs.push_back(Binpick("collect " + Q(url) + " --trials 4 --seed 3 --workers 1"));
+  ASSERT_EQ(runs.back().code, 0) << runs.back().err;
+  runs.push_back(Binpick("train " + Q(url) + " --kind rf --cv 0"));
+  runs.push_back(Binpick("models " + Q(url)));
+  runs.push_back(Binpick("check " + Q(url)));
+  runs.push_back(Binpick("trials " + Q(url)));
+  runs.push_back(Binpick("failures " + Q(url)));
+  runs.push_back(Binpick("report " + Q(url) + " --out " + (dir.path() / "report").string() +
+                         " --gallery 2 --size 240x180 --no-replays"));
+  EXPECT_EQ(runs.back().code, 0) << runs.back().err;
+  runs.push_back(Binpick("show " + Q(url) + " 99"));  // an error naming the store
+  EXPECT_EQ(runs.back().code, 1);
+  runs.push_back(Binpick("copy " + Q(url) + " " + Q(url)));
+  EXPECT_EQ(runs.back().code, 1);
+  EXPECT_FALSE(AppearsAnywhere("binpick-test-secret", dir.path(), runs));
+  EXPECT_NE(runs.back().err.find("binpick_pw:***@"), std::string::npos) << runs.back().err;
+}
+
+TEST(PostgresCliTest, AServerRestartedMidCollectIsOneLineAndLeavesEveryTrialWhole) {
+  // a cluster of this test's own, restarted while a collect writes into it
+  binpick::testing::TestDir dir("binpick_pg_restart_");
+  // (a Unix socket's path has at most 107 characters: a short folder of its own)
+  const std::string cluster = "/tmp/bp-restart-" + std::to_string(::getpid());
+  const std::string script = std::string(BINPICK_SOURCE_DIR) + "/scripts/pg-cluster.sh";
+  ASSERT_EQ(std::system(("bash " + script + " start " + cluster + " > /dev/null").c_str()), 0);
+  const std::string url = "postgresql:///postgres?host=" + cluster + "&port=5432&user=binpick";
+  ASSERT_EQ(Binpick("init " + Q(url)).code, 0);
+  const std::filesystem::path err = dir.path() / "collect.err";
+  const pid_t collect = ::fork();
+  if (collect == 0) {
+    const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 2);
+    const int null = ::open("/dev/null", O_WRONLY);
+    ::dup2(null, 1);
+    ::execl(BINPICK_EXE, BINPICK_EXE, "collect", url.c_str(), "--trials", "500", "--seed", "4",
+            "--workers", "1", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // once trials arrive, the server restarts under the writer
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  auto trials = [&] {
+    const std::string v = binpick::testing::PostgresValue(url, "SELECT count(*) FROM trials");
+    return v.empty() ? 0 : std::stoi(v);
+  };
+  while (trials() < 3 && std::chrono::steady_clock::now() < deadline) {
+    ::usleep(50000);
+  }
+  const std::string bindir = "$(pg_config --bindir)";
+  const std::string as_server = ::getuid() == 0 ? "runuser -u nobody -- " : "";
+  ASSERT_EQ(std::system((as_server + bindir + "/pg_ctl -D " + cluster + "/data -m fast -w restart " +
+                         "-l " + cluster + "/server.log > /dev/null")
+                            .c_str()),
+            0);
+  int status = 0;
+  ::waitpid(collect, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  std::ifstream in(err);
+  const std::string message((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(Lines(message), 1) << message;
+  EXPECT_NE(message.find("binpick: error: "), std::string::npos) << message;
+  // every trial the store holds is whole
+  const CliRun check = Binpick("check " + Q(url));
+  EXPECT_EQ(check.code, 0) << check.err << check.out;
+  EXPECT_NE(check.out.find("ok ("), std::string::npos) << check.out;
+  std::system(("bash " + script + " stop " + cluster).c_str());
 }
 
 }  // namespace
