@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
@@ -20,14 +21,25 @@ void RunCopy(const std::string& from, const std::string& to) {
   if (from == to) throw std::invalid_argument("copy needs two different stores, got " + ShownLocation(from) + " twice");
   const auto start = std::chrono::steady_clock::now();
   auto source = OpenStore(from);
+  std::error_code ec;
+  const bool new_file = !storage::IsStoreUrl(to) && !std::filesystem::exists(to, ec);
   auto target = OpenOrCreateStore(to);
+  // a failed copy into a file it made leaves no file behind
+  auto drop_new_file = [&] {
+    if (!new_file) return;
+    target.reset();
+    for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(to + suffix, ec);
+  };
   // progress on a terminal only: a log gets the summary
   const bool tty = ::isatty(2) == 1;
   const auto copied = target->CopyFrom(*source, [tty](std::string_view table, int64_t rows) {
     if (tty) std::cerr << "\r  " << table << ": " << rows << " rows" << std::string(12, ' ') << std::flush;
   });
   if (tty) std::cerr << "\r" << std::string(60, ' ') << "\r";
-  if (!copied) throw std::runtime_error(copied.error());
+  if (!copied) {
+    drop_new_file();
+    throw std::runtime_error(copied.error());
+  }
   const std::string digest_from = source->ContentDigest();
   const std::string digest_to = target->ContentDigest();
   if (digest_from != digest_to) {
@@ -37,8 +49,10 @@ void RunCopy(const std::string& from, const std::string& to) {
     for (std::size_t i = 0; i < a.size() && i < b.size(); ++i) {
       if (a[i].second != b[i].second) tables += (tables.empty() ? "" : ", ") + a[i].first;
     }
-    throw std::runtime_error("the copy in " + target->path().string() + " differs from " +
-                             source->path().string() + " in " + tables);
+    const std::string message = "the copy in " + target->path().string() + " differs from " +
+                                source->path().string() + " in " + tables;
+    drop_new_file();
+    throw std::runtime_error(message);
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
