@@ -1,4 +1,5 @@
-// The one translation unit of storage that includes OpenCV and libpng.
+// The one translation unit of storage that includes libpng and zlib: depth and colour PNGs, and
+// the cloud and index codecs.
 #include "storage/codecs.h"
 
 #include <limits>
@@ -10,8 +11,6 @@
 #include <cstring>
 
 #include <zlib.h>
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 namespace binpick::storage {
 
@@ -93,28 +92,62 @@ std::vector<uint8_t> EncodeDepthPng(const core::DepthImage& image, int level) {
   return WritePngRows(l, rows, image.depth.size());
 }
 
+namespace {
+
+// libpng reads from this span; past its end is an error (a truncated file)
+struct PngSource {
+  std::span<const uint8_t> bytes;
+  std::size_t pos = 0;
+};
+void ReadBytes(png_structp png, png_bytep out, png_size_t n) {
+  auto* src = static_cast<PngSource*>(png_get_io_ptr(png));
+  if (n > src->bytes.size() - src->pos) png_error(png, "the PNG is truncated");
+  std::memcpy(out, src->bytes.data() + src->pos, n);
+  src->pos += n;
+}
+
+}  // namespace
+
 Result<std::vector<uint16_t>> DecodeDepthPng(std::span<const uint8_t> png,
                                              const core::PinholeCamera& camera) {
   using R = Result<std::vector<uint16_t>>;
-  cv::Mat mat;
-  try {
-    const cv::Mat buffer(1, static_cast<int>(png.size()), CV_8UC1,
-                         const_cast<uint8_t*>(png.data()));
-    mat = cv::imdecode(buffer, cv::IMREAD_ANYDEPTH | cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    return R::Error(std::string("depth PNG does not decode: ") + e.what());
+  if (png.size() < 8 || png_sig_cmp(png.data(), 0, 8) != 0)
+    return R::Error("depth PNG does not decode: not a PNG");
+  // libpng reports errors by longjmp (its default), which must not cross C++ frames: everything
+  // that lives across the setjmp is made before it
+  png_structp reader =
+      png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, PngWarning);
+  if (reader == nullptr) throw std::runtime_error("libpng could not start");
+  png_infop info = png_create_info_struct(reader);
+  PngSource source{png, 0};
+  std::vector<uint16_t> depth;
+  std::vector<png_bytep> rows;
+  std::string problem;
+  if (setjmp(png_jmpbuf(reader)) != 0) {
+    png_destroy_read_struct(&reader, &info, nullptr);
+    return R::Error("depth PNG does not decode");
   }
-  if (mat.empty()) return R::Error("depth PNG does not decode");
-  if (mat.type() != CV_16UC1) return R::Error("depth PNG is not 16-bit single-channel");
-  if (mat.cols != camera.width || mat.rows != camera.height) {
-    return R::Error("depth PNG is " + std::to_string(mat.cols) + "x" + std::to_string(mat.rows) +
-                    ", the camera " + std::to_string(camera.width) + "x" +
-                    std::to_string(camera.height));
+  png_set_read_fn(reader, &source, ReadBytes);
+  png_read_info(reader, info);
+  const int width = static_cast<int>(png_get_image_width(reader, info));
+  const int height = static_cast<int>(png_get_image_height(reader, info));
+  if (png_get_bit_depth(reader, info) != 16 || png_get_color_type(reader, info) != PNG_COLOR_TYPE_GRAY) {
+    problem = "depth PNG is not 16-bit single-channel";
+  } else if (width != camera.width || height != camera.height) {
+    problem = "depth PNG is " + std::to_string(width) + "x" + std::to_string(height) +
+              ", the camera " + std::to_string(camera.width) + "x" +
+              std::to_string(camera.height);
+  } else {
+    depth.resize(static_cast<std::size_t>(width) * height);
+    rows.resize(static_cast<std::size_t>(height));
+    for (int r = 0; r < height; ++r)
+      rows[r] = reinterpret_cast<png_bytep>(&depth[static_cast<std::size_t>(r) * width]);
+    png_set_swap(reader);  // PNG's big-endian samples to this machine's little-endian
+    png_read_image(reader, rows.data());
+    png_read_end(reader, nullptr);
   }
-  std::vector<uint16_t> depth(static_cast<std::size_t>(mat.rows) * mat.cols);
-  for (int r = 0; r < mat.rows; ++r)
-    std::memcpy(&depth[static_cast<std::size_t>(r) * mat.cols], mat.ptr<uint16_t>(r),
-                static_cast<std::size_t>(mat.cols) * 2);
+  png_destroy_read_struct(&reader, &info, nullptr);
+  if (!problem.empty()) return R::Error(problem);
   return R::Ok(std::move(depth));
 }
 
@@ -175,13 +208,17 @@ std::vector<uint8_t> EncodeRgbPng(int width, int height, std::span<const uint8_t
       width > 0 && height > 0 && rgb.size() == static_cast<size_t>(width) * height * 3,
       "RGB image of " << width << "x" << height << " needs "
                       << static_cast<size_t>(width) * height * 3 << " bytes, got " << rgb.size());
-  cv::Mat bgr(height, width, CV_8UC3);
-  for (size_t i = 0; i < rgb.size(); i += 3) {
-    bgr.data[i] = rgb[i + 2], bgr.data[i + 1] = rgb[i + 1], bgr.data[i + 2] = rgb[i];
+  std::vector<png_bytep> rows(static_cast<std::size_t>(height));
+  for (int r = 0; r < height; ++r) {
+    rows[r] = const_cast<png_bytep>(&rgb[static_cast<std::size_t>(r) * width * 3]);
   }
-  std::vector<uint8_t> out;
-  cv::imencode(".png", bgr, out);
-  return out;
+  PngLayout l;
+  l.width = width;
+  l.height = height;
+  l.color_type = PNG_COLOR_TYPE_RGB;
+  l.filters = PNG_ALL_FILTERS;
+  l.level = 6;
+  return WritePngRows(l, rows, rgb.size() / 2);
 }
 
 std::vector<uint8_t> EncodeRgbaPng(int width, int height, std::span<const uint8_t> rgba,

@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// Compact lossless encodings of sensor data for the store: depth images as 16-bit PNG
-/// (OpenCV) and point clouds as byte-shuffled, zlib-compressed float32 (docs/storage.md).
+/// (libpng) and point clouds as byte-shuffled, zlib-compressed float32 (docs/storage.md).
 
 #include <cstdint>
 #include <span>
