@@ -13,7 +13,7 @@
 #include "app/sim_util.h"
 #include "app/store_util.h"
 #include "core/evaluation.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 #include "storage/formats.h"
 
 namespace binpick::app {
@@ -107,7 +107,7 @@ void RunDemo(const DemoOptions& o) {
   std::cout << "picking success rate in training mode (stability index only): "
             << RateText(tp, static_cast<int>(train.rows.size())) << "\n";
   auto write = [](const fs::path& p, const std::string& text) {
-    if (auto r = storage::WriteTextFileAtomic(p, text); !r) throw std::runtime_error(r.error());
+    if (auto r = core::WriteTextFileAtomic(p, text); !r) throw std::runtime_error(r.error());
   };
   write(dir / "train.csv", storage::FeatureTableToCsv(train));
   write(dir / "test.csv", storage::FeatureTableToCsv(test));
@@ -121,7 +121,7 @@ void RunDemo(const DemoOptions& o) {
   for (const core::ModelKind kind : {core::ModelKind::kLinearSvm, core::ModelKind::kRandomForest}) {
     const StoredTraining stored = TrainIntoStore(*store, kind, params, o.cv);
     const fs::path model_path = dir / (std::string(core::ModelKindName(kind)) + ".bpm");
-    if (auto r = storage::WriteFileAtomic(model_path, stored.trained.model->Serialize()); !r) {
+    if (auto r = core::WriteFileAtomic(model_path, stored.trained.model->Serialize()); !r) {
       throw std::runtime_error(r.error());
     }
     std::cout << "\n[" << core::ModelKindName(kind) << "] model " << stored.model_id << ": "

@@ -10,7 +10,7 @@
 #include "core/features.h"
 #include "core/target_surface.h"
 #include "storage/cloud_io.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 #include "storage/formats.h"
 
 namespace binpick::app {
@@ -54,7 +54,7 @@ void Run(const FeaturesOptions& o) {
   const core::GripperModel gripper = LoadGripper(o.gripper);
   auto cloud = storage::ReadCloud(o.cloud);
   if (!cloud) throw std::runtime_error(cloud.error());
-  auto grasps_text = storage::ReadTextFile(o.grasps);
+  auto grasps_text = core::ReadTextFile(o.grasps);
   if (!grasps_text) throw std::runtime_error(grasps_text.error());
   const std::vector<core::Grasp> grasps = storage::ParseGraspsJson(grasps_text.value(), gripper);
 

@@ -10,7 +10,7 @@
 #include "app/commands.h"
 #include "app/learning.h"
 #include "app/store_util.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 #include "storage/formats.h"
 
 namespace binpick::app {
@@ -18,7 +18,7 @@ namespace binpick::app {
 namespace {
 
 storage::FeatureTable LoadTable(const std::string& path) {
-  auto text = storage::ReadTextFile(path);
+  auto text = core::ReadTextFile(path);
   if (!text) throw std::runtime_error(text.error());
   try {
     return storage::ParseFeatureCsv(text.value());
@@ -148,7 +148,7 @@ void RunTrainCsv(const TrainOptions& o, core::ModelKind kind) {
   CheckFolds(data, o.cv);
   TrainedModel trained = TrainAndValidate(data, o.params, o.cv);
   if (o.target_precision) SetOperatingPoint(trained, data, *o.target_precision);
-  auto written = storage::WriteFileAtomic(o.out, trained.model->Serialize());
+  auto written = core::WriteFileAtomic(o.out, trained.model->Serialize());
   if (!written) throw std::runtime_error(written.error());
   const auto [pos, neg] = data.ClassCounts();
   std::cout << "trained " << core::ModelKindName(kind) << " on " << data.size() << " samples ("
@@ -264,7 +264,7 @@ void RunEvaluate(const EvaluateOptions& o) {
     return;
   }
   if (o.data.empty()) throw CLI::ValidationError("evaluate", "without a STORE, --data is needed");
-  auto bytes = storage::ReadBinaryFile(o.model);
+  auto bytes = core::ReadBinaryFile(o.model);
   if (!bytes) throw std::runtime_error(bytes.error());
   std::unique_ptr<core::Discriminator> model;
   try {

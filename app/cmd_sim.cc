@@ -11,11 +11,12 @@
 #include "app/commands.h"
 #include "app/sim_util.h"
 #include "core/grasp_planner.h"
+#include "core/png.h"
 #include "core/part_model.h"
 #include "core/sim/simulated_cell.h"
 #include "storage/cloud_io.h"
 #include "storage/codecs.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 #include "storage/formats.h"
 
 namespace binpick::app {
@@ -39,7 +40,7 @@ void MakeAssets(const std::string& out_dir) {
   for (const std::string& name : core::BuiltInPartNames()) {
     const core::PartModel part = core::MakeBuiltInPart(name);
     Check(storage::WriteMeshStl(dir / (name + ".stl"), part.mesh));
-    Check(storage::WriteTextFileAtomic(dir / (name + ".json"),
+    Check(core::WriteTextFileAtomic(dir / (name + ".json"),
                                        core::PartModelToJson(part, name + ".stl")));
     std::cout << "wrote " << (dir / (name + ".json")).string() << " and " << name << ".stl ("
               << part.mesh.faces.size() << " triangles, " << part.pieces.size()
@@ -70,7 +71,7 @@ void PlanGraspsCommand(const std::string& part_name, const std::string& out, uin
     db.widths.push_back(g.width);
   }
   const fs::path file = out.empty() ? GraspDatabaseFileOf(part_name) : fs::path(out);
-  Check(storage::WriteTextFileAtomic(file, storage::GraspDatabaseToJson(db)));
+  Check(core::WriteTextFileAtomic(file, storage::GraspDatabaseToJson(db)));
   std::cout << "planned " << planned.size() << " grasps for " << part.name << " in " << std::fixed
             << std::setprecision(2) << seconds << " s; stability index from "
             << planned.back().record.stability << " to " << planned.front().record.stability
@@ -128,7 +129,7 @@ std::vector<uint8_t> PreviewPng(const core::DepthFrame& frame) {
       }
     }
   }
-  return storage::EncodeRgbPng(2 * cw, 2 * ch, big);
+  return core::EncodeRgbPng(2 * cw, 2 * ch, big);
 }
 
 struct SceneOptions {
@@ -151,16 +152,16 @@ void SimScene(const SceneOptions& o, const std::string& out_dir) {
   const fs::path dir(out_dir);
   fs::create_directories(dir);
   const core::DepthImage& depth = image.value();
-  Check(storage::WriteFileAtomic(dir / "depth.png", storage::EncodeDepthPng(depth)));
+  Check(core::WriteFileAtomic(dir / "depth.png", storage::EncodeDepthPng(depth)));
   const std::vector<Eigen::Vector3f> cloud = core::DepthImageToCloud(depth);
   Check(storage::WriteCloudPcd(dir / "cloud.pcd", cloud));
   const std::string mesh_file = cell->config().part.name + ".stl";
   Check(storage::WriteMeshStl(dir / mesh_file, cell->config().part.mesh));
-  Check(storage::WriteTextFileAtomic(dir / "scene.xml", cell->SceneMjcf(mesh_file)));
+  Check(core::WriteTextFileAtomic(dir / "scene.xml", cell->SceneMjcf(mesh_file)));
 
   const std::vector<core::Pose> poses = cell->PartPoses();
   const std::vector<bool> in_bin = cell->PartsInBin();
-  Check(storage::WriteFileAtomic(dir / "preview.png", PreviewPng(cell->last_frame())));
+  Check(core::WriteFileAtomic(dir / "preview.png", PreviewPng(cell->last_frame())));
   std::vector<int> visible(poses.size(), 0);
   for (int32_t id : cell->last_frame().object) {
     if (id >= 0) ++visible[id];
@@ -190,7 +191,7 @@ void SimScene(const SceneOptions& o, const std::string& out_dir) {
   j["parts"] = parts;
   j["settle"] = {{"steps", cell->timings().settle_steps},
                  {"cell_time_s", cell->timings().settle_steps * cell->config().physics.timestep}};
-  Check(storage::WriteTextFileAtomic(dir / "poses.json", j.dump(2) + "\n"));
+  Check(core::WriteTextFileAtomic(dir / "poses.json", j.dump(2) + "\n"));
   std::cout << "pile of " << poses.size() << " " << cell->config().part.name << " (seed " << o.seed
             << ") settled in " << cell->timings().settle_steps << " steps (" << std::fixed
             << std::setprecision(2) << cell->timings().settle << " s); " << cloud.size()

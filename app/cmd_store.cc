@@ -16,7 +16,7 @@
 #include "app/store_util.h"
 #include "core/target_surface.h"
 #include "storage/cloud_io.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 #include "storage/formats.h"
 
 namespace binpick::app {
@@ -237,7 +237,7 @@ void RunImport(const ImportOptions& o) {
   std::optional<std::pair<std::string, std::vector<uint8_t>>> new_part;  // name, STL bytes
   std::string part_format = "stl";
   if (!o.meta.empty()) {
-    auto text = storage::ReadTextFile(o.meta);
+    auto text = core::ReadTextFile(o.meta);
     if (!text) throw std::runtime_error(text.error());
     nlohmann::json j;
     try {
@@ -293,7 +293,7 @@ void RunImport(const ImportOptions& o) {
         auto read = storage::ReadMesh(mesh_path);
         if (!read) throw std::runtime_error(read.error());
         mesh = std::move(read).value();
-        auto bytes = storage::ReadBinaryFile(mesh_path);
+        auto bytes = core::ReadBinaryFile(mesh_path);
         if (!bytes) throw std::runtime_error(bytes.error());
         const std::string name = mesh_path.stem().string();
         part_format = mesh_path.extension() == ".ply" ? "ply" : "stl";
@@ -371,7 +371,7 @@ void RunExport(const ExportOptions& o) {
       table.trial_ids.push_back(row.id);
       if (model) table.predictions.emplace_back(model->Predict(*trial->features));
     }
-    if (auto w = storage::WriteTextFileAtomic(o.features, storage::FeatureTableToCsv(table)); !w) {
+    if (auto w = core::WriteTextFileAtomic(o.features, storage::FeatureTableToCsv(table)); !w) {
       throw std::runtime_error(w.error());
     }
     std::cout << "wrote " << table.rows.size() << " labelled trials' features to " << o.features

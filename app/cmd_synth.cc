@@ -15,7 +15,7 @@
 #include "core/synthetic_scenes.h"
 #include "core/target_surface.h"
 #include "storage/cloud_io.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 #include "storage/formats.h"
 
 namespace binpick::app {
@@ -45,7 +45,7 @@ storage::FeatureTable GenerateTable(const core::GripperModel& gripper, int trial
 }
 
 void Write(const std::filesystem::path& path, const std::string& text) {
-  auto r = storage::WriteTextFileAtomic(path, text);
+  auto r = core::WriteTextFileAtomic(path, text);
   if (!r) throw std::runtime_error(r.error());
 }
 

@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 
 namespace binpick::app {
 
@@ -22,7 +22,7 @@ std::filesystem::path AssetsDir() {
 core::GripperModel LoadGripper(const std::string& path) {
   const std::filesystem::path file =
       path.empty() ? AssetsDir() / "grippers" / "hironx.json" : std::filesystem::path(path);
-  auto text = storage::ReadTextFile(file);
+  auto text = core::ReadTextFile(file);
   if (!text) throw std::runtime_error(text.error());
   try {
     return core::ParseGripperModelJson(text.value());

@@ -20,7 +20,7 @@
 
 #include "app/commands.h"
 #include "app/progress.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 
 namespace binpick::app {
 namespace {
@@ -91,7 +91,7 @@ Rig MakeRig(const std::string& part, const std::string& perception, const ArmLim
   rig.config.physics.stop_force = arm.collision_stop;
   rig.db = LoadGraspDatabase(part);
   auto mesh =
-      storage::ReadBinaryFile(PartFile(part).parent_path() / (rig.config.part.name + ".stl"));
+      core::ReadBinaryFile(PartFile(part).parent_path() / (rig.config.part.name + ".stl"));
   if (!mesh) throw std::runtime_error(mesh.error());
   rig.mesh = std::move(mesh).value();
   rig.cell = MakeCell(rig.config);

@@ -84,6 +84,17 @@ std::string Caption(const storage::TrialRecord& t, const render::TrialScene& sce
 
 }  // namespace
 
+render::TrialView TrialViewOf(const storage::TrialRecord& trial) {
+  render::TrialView v;
+  v.id = trial.id;
+  for (const storage::SegmentRecord& g : trial.segments) v.segments.push_back({g.indices});
+  for (const storage::PartPoseRecord& p : trial.poses) v.poses.push_back({p.X_WO, p.X_WO_true, p.accepted});
+  for (const storage::CandidateRecord& c : trial.candidates) v.candidates.push_back({c.object, c.grasp_W, c.fate});
+  v.chosen_candidate = trial.chosen_candidate;
+  v.executed_grasp = trial.executed_grasp;
+  return v;
+}
+
 PreparedTrial PrepareTrial(storage::Store& store, TrialAssetCache& assets, int64_t trial_id,
                            const render::TrialSceneOptions& options) {
   auto trial = store.LoadTrial(trial_id, false);
@@ -93,7 +104,7 @@ PreparedTrial PrepareTrial(storage::Store& store, TrialAssetCache& assets, int64
   auto cloud = store.LoadCloud(trial_id);
   if (!cloud) throw std::runtime_error(cloud.error());
   PreparedTrial p;
-  p.scene = render::BuildTrialScene(*trial, cloud.value(), assets.For(*trial), options);
+  p.scene = render::BuildTrialScene(TrialViewOf(*trial), cloud.value(), assets.For(*trial), options);
   p.trial = std::move(*trial);
   return p;
 }

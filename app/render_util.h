@@ -39,6 +39,9 @@ struct SnapshotOptions {
 };
 
 /// A trial loaded with its cloud and built into a scene, ready to draw from any view.
+/// What render draws of a stored trial: its segments, poses, candidates and executed grasp.
+render::TrialView TrialViewOf(const storage::TrialRecord& trial);
+
 struct PreparedTrial {
   storage::TrialRecord trial;  ///< without sensor data
   render::TrialScene scene;

@@ -22,7 +22,7 @@
 #include "core/linear_svm.h"
 #include "core/version.h"
 #include "render/charts.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 
 namespace binpick::app {
 namespace {
@@ -463,7 +463,7 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
   h << "</div>\n</body></html>\n";
   result.images = images.count();
   result.index = o.out_dir / "index.html";
-  if (auto w = storage::WriteTextFileAtomic(result.index, h.str()); !w)
+  if (auto w = core::WriteTextFileAtomic(result.index, h.str()); !w)
     throw std::runtime_error(w.error());
   return result;
 }

@@ -4,7 +4,7 @@
 
 #include "app/commands.h"
 #include "storage/cloud_io.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 
 namespace binpick::app {
 
@@ -16,7 +16,7 @@ std::filesystem::path PartFile(const std::string& name_or_path) {
 
 core::PartModel LoadPart(const std::string& name_or_path) {
   const std::filesystem::path file = PartFile(name_or_path);
-  auto text = storage::ReadTextFile(file);
+  auto text = core::ReadTextFile(file);
   if (!text) {
     throw std::runtime_error(text.error() + " (built-in parts: l_bracket, flanged_shaft; " +
                              "'binpick make-assets' writes them)");
@@ -42,7 +42,7 @@ std::filesystem::path GraspDatabaseFileOf(const std::string& name_or_path) {
 
 storage::GraspDatabaseFile LoadGraspDatabase(const std::string& name_or_path) {
   const std::filesystem::path file = GraspDatabaseFileOf(name_or_path);
-  auto text = storage::ReadTextFile(file);
+  auto text = core::ReadTextFile(file);
   if (!text) {
     throw std::runtime_error(text.error() + " (make it with 'binpick plan-grasps " + name_or_path +
                              "')");

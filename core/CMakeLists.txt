@@ -10,6 +10,8 @@ find_package(orocos_kdl REQUIRED)
 find_library(BINPICK_XGBOOST xgboost REQUIRED)
 find_path(BINPICK_XGBOOST_INCLUDE xgboost/c_api.h REQUIRED)
 
+find_package(PNG REQUIRED)
+
 add_library(binpick_core
   arm_kinematics.cc
   boosted_trees.cc
@@ -20,6 +22,7 @@ add_library(binpick_core
   error.cc
   evaluation.cc
   features.cc
+  file_io.cc
   geometry.cc
   grasp_planner.cc
   grasp_selection.cc
@@ -29,6 +32,7 @@ add_library(binpick_core
   random.cc
   random_forest.cc
   pick_analysis.cc
+  png.cc
   pose_error.cc
   robot_cell.cc
   swept_volume.cc
@@ -43,7 +47,7 @@ target_include_directories(binpick_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(binpick_core SYSTEM PRIVATE ${BINPICK_LIBLINEAR_INCLUDE} ${BINPICK_XGBOOST_INCLUDE} ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(binpick_core
   PUBLIC Eigen3::Eigen
-  PRIVATE ${BINPICK_LIBLINEAR} ${BINPICK_XGBOOST} TBB::tbb ${orocos_kdl_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json
+  PRIVATE ${BINPICK_LIBLINEAR} ${BINPICK_XGBOOST} TBB::tbb ${orocos_kdl_LIBRARIES} ZLIB::ZLIB PNG::PNG nlohmann_json::nlohmann_json
           VTK::CommonCore VTK::CommonDataModel)
 binpick_set_warnings(binpick_core)
 add_subdirectory(sim)

@@ -1,5 +1,5 @@
 # binpick_render: the 3D renderer, charts and headless frames (OpenGL 3.3 core; EGL surfaceless
-# when there is no display; Dear ImGui for text and charts). Depends on core and storage.
+# when there is no display; Dear ImGui for text and charts). Depends on core.
 set(OpenGL_GL_PREFERENCE GLVND)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 find_package(PkgConfig REQUIRED)
@@ -20,7 +20,7 @@ add_library(binpick_render
 target_include_directories(binpick_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(binpick_render
   # ImGui is public: the GUI and the report draw with it (charts.h takes its draw lists)
-  PUBLIC binpick_core binpick_storage PkgConfig::IMGUI
+  PUBLIC binpick_core PkgConfig::IMGUI
   PRIVATE OpenGL::OpenGL OpenGL::EGL ${CMAKE_DL_LIBS})
 target_compile_definitions(binpick_render PRIVATE
   BINPICK_FONT_FILE="/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf")

@@ -7,8 +7,8 @@
 #include <stb_image.h>
 
 #include "core/error.h"
-#include "storage/codecs.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
+#include "core/png.h"
 
 namespace binpick::render {
 
@@ -42,11 +42,11 @@ uint8_t* Image::at(int x, int y) {
 std::vector<uint8_t> EncodePng(const Image& image) {
   BINPICK_DEMAND(image.width > 0 && image.height > 0 &&
                  image.rgba.size() == static_cast<size_t>(image.width) * image.height * 4);
-  return storage::EncodeRgbaPng(image.width, image.height, image.rgba);
+  return core::EncodeRgbaPng(image.width, image.height, image.rgba);
 }
 
 core::Result<core::Unit> WritePng(const std::filesystem::path& path, const Image& image) {
-  return storage::WriteFileAtomic(path, EncodePng(image));
+  return core::WriteFileAtomic(path, EncodePng(image));
 }
 
 core::Result<Image> ReadPng(const std::filesystem::path& path) {

@@ -115,7 +115,7 @@ std::vector<LegendEntry> TrialLegend(const TrialSceneOptions& o) {
   return l;
 }
 
-TrialScene BuildTrialScene(const storage::TrialRecord& trial,
+TrialScene BuildTrialScene(const TrialView& trial,
                            std::span<const Eigen::Vector3f> cloud_W, const TrialAssets& assets,
                            const TrialSceneOptions& o) {
   TrialScene out;

@@ -4,7 +4,9 @@
 /// estimated and true poses, the gripper at the chosen grasp and at its approach pose, the
 /// fingers' swept volumes, the grasp frame, and optionally every candidate by its fate.
 /// Frames: everything in the world frame W [m].
+#include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -16,7 +18,6 @@
 #include "core/gripper_model.h"
 #include "render/camera.h"
 #include "render/scene.h"
-#include "storage/store.h"
 
 namespace binpick::render {
 
@@ -64,10 +65,34 @@ struct TrialScene {
   std::optional<core::Pose> X_WG;         ///< the executed grasp's wrist pose
 };
 
-/// Builds the scene of `trial` on `cloud_W` (Store::LoadCloud).
+/// What a trial's scene shows of the trial: a plain description, filled by whoever holds the
+/// trial (the app, from a stored trial), so that render knows no store.
+struct TrialView {
+  int64_t id = 0;  ///< named in errors
+  struct Segment {
+    std::vector<int> indices;  ///< the segment's points: indices into the cloud, increasing
+  };
+  std::vector<Segment> segments;
+  struct PartPose {
+    core::Pose X_WO = core::Pose::Identity();  ///< estimated [W]
+    std::optional<core::Pose> X_WO_true;        ///< ground truth, where the source knows it
+    bool accepted = true;                       ///< passed the estimator's gates
+  };
+  std::vector<PartPose> poses;
+  struct Candidate {
+    int object = 0;   ///< index into `poses`
+    core::Grasp grasp_W;
+    core::CandidateFate fate = core::CandidateFate::kLaterSubset;
+  };
+  std::vector<Candidate> candidates;
+  std::optional<int> chosen_candidate;     ///< index into `candidates`
+  std::optional<core::Grasp> executed_grasp;
+};
+
+/// Builds the scene of `trial` on `cloud_W` (its cloud in W, e.g. Store::LoadCloud's).
 /// @throws std::invalid_argument if a segment index lies outside the cloud or the trial's
 ///   chosen candidate refers to a missing pose.
-TrialScene BuildTrialScene(const storage::TrialRecord& trial,
+TrialScene BuildTrialScene(const TrialView& trial,
                            std::span<const Eigen::Vector3f> cloud_W, const TrialAssets& assets,
                            const TrialSceneOptions& options);
 

@@ -7,12 +7,10 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(ZLIB REQUIRED)
-find_package(PNG REQUIRED)
 
 add_library(binpick_storage
   cloud_io.cc
   codecs.cc
-  file_io.cc
   formats.cc
   mesh_io.cc
   postgres.cc
@@ -27,6 +25,6 @@ target_include_directories(binpick_storage PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(binpick_storage SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(binpick_storage
   PUBLIC binpick_core
-  PRIVATE ${PCL_LIBRARIES} nlohmann_json::nlohmann_json SQLite::SQLite3 PkgConfig::LIBPQ OpenSSL::Crypto PNG::PNG ZLIB::ZLIB
+  PRIVATE ${PCL_LIBRARIES} nlohmann_json::nlohmann_json SQLite::SQLite3 PkgConfig::LIBPQ OpenSSL::Crypto ZLIB::ZLIB
           VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::IOGeometry VTK::IOPLY)
 binpick_set_warnings(binpick_storage)

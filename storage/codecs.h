@@ -24,16 +24,6 @@ std::vector<uint8_t> EncodeDepthPng(const core::DepthImage& image, int level = 1
 core::Result<std::vector<uint16_t>> DecodeDepthPng(std::span<const uint8_t> png,
                                                    const core::PinholeCamera& camera);
 
-/// An 8-bit RGB image (row-major, 3 bytes a pixel) as PNG bytes, for previews.
-/// @throws std::invalid_argument if the size does not match.
-std::vector<uint8_t> EncodeRgbPng(int width, int height, std::span<const uint8_t> rgb);
-
-/// An 8-bit RGBA image (row-major, top row first, 4 bytes a pixel) as PNG bytes, with the up
-/// and sub filters at zlib `level` (rendered pictures: mostly flat colour, where this is fast).
-/// @throws std::invalid_argument if the size does not match.
-std::vector<uint8_t> EncodeRgbaPng(int width, int height, std::span<const uint8_t> rgba,
-                                   int level = 2);
-
 /// The points, lossless: magic, count, then zlib over the points' bytes grouped by byte
 /// position (all first bytes of x, then all second bytes, …), which compresses float data well.
 std::vector<uint8_t> EncodeCloud(std::span<const Eigen::Vector3f> points);

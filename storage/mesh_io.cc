@@ -20,7 +20,7 @@
 #include <vtkTriangleFilter.h>
 
 #include "storage/cloud_io.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 
 namespace binpick::storage {
 
@@ -90,7 +90,7 @@ Result<core::TriangleMesh> ParseMesh(std::string_view format, std::span<const ui
       std::filesystem::temp_directory_path() /
       ("binpick_mesh_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + "." +
        std::string(format));
-  if (auto w = WriteFileAtomic(tmp, bytes); !w) return R::Error(w.error());
+  if (auto w = core::WriteFileAtomic(tmp, bytes); !w) return R::Error(w.error());
   auto mesh = ReadMesh(tmp);
   std::error_code ec;
   std::filesystem::remove(tmp, ec);

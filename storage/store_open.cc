@@ -105,6 +105,20 @@ std::optional<std::string> OpenSqliteStore(const std::filesystem::path& path, St
   if (version < kSchemaVersion) Exec(c, "PRAGMA foreign_keys = OFF");
   for (int v = version; v < kSchemaVersion; ++v) {
     Transaction tx(c);
+    // another process may have migrated the file since this one read its version (a collector
+    // creating the store while a reader opens it): under the write lock, the step runs only if
+    // the file is still at v
+    int now = 0;
+    {
+      Statement at(c, "PRAGMA user_version");
+      at.Step();
+      now = static_cast<int>(at.Int(0));
+    }
+    if (now > v) {
+      tx.Commit();
+      v = now - 1;
+      continue;
+    }
     Exec(c, internal::kMigrations[v]);
     if (v == 0) {
       WriteInfo(c, InitialInfo());

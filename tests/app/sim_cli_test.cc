@@ -11,7 +11,7 @@
 
 #include "storage/cloud_io.h"
 #include "storage/codecs.h"
-#include "storage/file_io.h"
+#include "core/file_io.h"
 #include "tests/app/cli_runner.h"
 #include "tests/test_dir.h"
 
@@ -71,7 +71,7 @@ TEST_F(SimCliTest, SimSceneWritesConsistentFilesDeterministically) {
   EXPECT_EQ(in_bin, 9);
   EXPECT_GE(seen, 5);  // a pile hides some parts, never most
   // the cloud is the depth image back-projected: one point per pixel with a return
-  const auto png = binpick::storage::ReadBinaryFile(dir_ / "a" / "depth.png");
+  const auto png = binpick::core::ReadBinaryFile(dir_ / "a" / "depth.png");
   ASSERT_TRUE(png.ok());
   const auto depth = binpick::storage::DecodeDepthPng(png.value(), binpick::core::PinholeCamera{});
   ASSERT_TRUE(depth.ok()) << depth.error();

@@ -435,7 +435,7 @@ TEST(ChartsTest, EveryChartMatchesItsGoldenImage) {
 // A grasp from above whose swept volume holds known points, with a box-shaped target between
 // the fingers: 7 points in a finger's volume, 5 within 3 mm of the target (removed), 10 far.
 struct AnalyticTrial {
-  binpick::storage::TrialRecord trial;
+  TrialView trial;
   std::vector<Eigen::Vector3f> cloud;
   TrialAssets assets;
 };
@@ -453,11 +453,11 @@ AnalyticTrial MakeAnalyticTrial() {
   X_GO.translation() = Eigen::Vector3d(0, 0, 0.125);
   auto& t = a.trial;
   t.id = 1;
-  binpick::storage::PartPoseRecord pose;
+  TrialView::PartPose pose;
   pose.X_WO = X_WG * X_GO;
   pose.X_WO_true = pose.X_WO;
   t.poses.push_back(pose);
-  binpick::storage::CandidateRecord cand;
+  TrialView::Candidate cand;
   cand.grasp_W = {X_WG, 0.06, 0.03};
   cand.fate = binpick::core::CandidateFate::kChosen;
   t.candidates.push_back(cand);
@@ -468,7 +468,7 @@ AnalyticTrial MakeAnalyticTrial() {
   for (int k = 0; k < 5; ++k)  // 2 mm from the target's +y face, inside the volume
     a.cloud.push_back((X_WG * Eigen::Vector3d(-0.004 + 0.002 * k, 0.016, 0.12)).cast<float>());
   for (int k = 0; k < 10; ++k) a.cloud.emplace_back(0.3f, 0.3f + 0.01f * k, 0.f);
-  binpick::storage::SegmentRecord seg;
+  TrialView::Segment seg;
   for (int i = 0; i < 12; ++i) seg.indices.push_back(i);
   t.segments.push_back(seg);
   return a;
@@ -556,7 +556,7 @@ TEST(TrialSceneTest, TheGraspViewLooksAcrossTheClosingPlane) {
     EXPECT_LE(std::abs(n.y()), 1.0);
   }
   // without an executed grasp it falls back to the front view of the overview
-  binpick::storage::TrialRecord none = a.trial;
+  TrialView none = a.trial;
   none.executed_grasp.reset();
   none.chosen_candidate.reset();
   const TrialScene n = BuildTrialScene(none, a.cloud, a.assets, {});

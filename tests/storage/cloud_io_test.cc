@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "storage/file_io.h"
+#include "core/file_io.h"
 #include "tests/test_dir.h"
 
 namespace binpick::storage {
@@ -86,12 +86,12 @@ TEST_F(CloudIoTest, StlMeshRoundTrip) {
 
 TEST_F(CloudIoTest, AtomicWriteLeavesNoTemporaryFile) {
   const std::vector<uint8_t> bytes = {1, 2, 3};
-  ASSERT_TRUE(WriteFileAtomic(dir_ / "f.bin", bytes));
-  EXPECT_EQ(ReadBinaryFile(dir_ / "f.bin").value(), bytes);
+  ASSERT_TRUE(core::WriteFileAtomic(dir_ / "f.bin", bytes));
+  EXPECT_EQ(core::ReadBinaryFile(dir_ / "f.bin").value(), bytes);
   int files = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir_)) files += e.is_regular_file();
   EXPECT_EQ(files, 1);
-  EXPECT_FALSE(WriteFileAtomic(dir_ / "no_such_dir" / "f.bin", bytes));
+  EXPECT_FALSE(core::WriteFileAtomic(dir_ / "no_such_dir" / "f.bin", bytes));
 }
 
 }  // namespace

@@ -375,6 +375,43 @@ TEST_F(StoreTest, MigratesAVersionSixStoreToCollectionJobsWithItsTrialsKept) {
   EXPECT_TRUE(store.value()->CheckIntegrity());
 }
 
+TEST_F(StoreTest, ProcessesOpeningANewStoreAtOnceMigrateItOnce) {
+  // a collector creating the store while readers open it: every opener succeeds, and the store
+  // ends at the current version with each migration run once
+  for (int round = 0; round < 6; ++round) {
+    const std::filesystem::path path = dir_ / ("race" + std::to_string(round) + ".db");
+    std::vector<pid_t> children;
+    for (int w = 0; w < 4; ++w) {
+      const pid_t child = ::fork();
+      ASSERT_GE(child, 0);
+      if (child == 0) {
+        // the openers of an existing store retry until the file exists and has a schema
+        for (int attempt = 0; attempt < 2000; ++attempt) {
+          auto s = Store::Open(path, w == 0 ? Store::Mode::kCreate : Store::Mode::kOpenExisting);
+          if (s) ::_exit(s.value()->CheckIntegrity() ? 0 : 5);
+          const std::string e = s.error();
+          if (e.find("no such store") == std::string::npos &&
+              e.find("is empty") == std::string::npos) {
+            std::fprintf(stderr, "%s\n", e.c_str());
+            ::_exit(4);
+          }
+          ::usleep(200);
+        }
+        ::_exit(3);
+      }
+      children.push_back(child);
+    }
+    for (pid_t c : children) {
+      int status = 0;
+      ::waitpid(c, &status, 0);
+      ASSERT_TRUE(WIFEXITED(status));
+      EXPECT_EQ(WEXITSTATUS(status), 0) << "round " << round;
+    }
+    auto s = Store::Open(path, Store::Mode::kOpenExisting);
+    ASSERT_TRUE(s) << s.error();
+  }
+}
+
 TEST_F(StoreTest, MigratesFromVersionZero) {
   // version 0 is an empty SQLite file: creating migrates it to the current schema
   sqlite3* db = nullptr;

@@ -1,4 +1,4 @@
-#include "storage/file_io.h"
+#include "core/file_io.h"
 
 #include <unistd.h>
 #include <cerrno>
@@ -6,10 +6,8 @@
 #include <fstream>
 #include <sstream>
 
-namespace binpick::storage {
+namespace binpick::core {
 
-using core::Result;
-using core::Unit;
 
 Result<std::vector<uint8_t>> ReadBinaryFile(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -61,4 +59,4 @@ Result<Unit> WriteTextFileAtomic(const std::filesystem::path& path, const std::s
   return WriteFileAtomic(path, {reinterpret_cast<const uint8_t*>(text.data()), text.size()});
 }
 
-}  // namespace binpick::storage
+}  // namespace binpick::core

@@ -10,18 +10,18 @@
 
 #include "core/result.h"
 
-namespace binpick::storage {
+namespace binpick::core {
 
 /// The file's bytes, or why they could not be read.
-core::Result<std::vector<uint8_t>> ReadBinaryFile(const std::filesystem::path& path);
+Result<std::vector<uint8_t>> ReadBinaryFile(const std::filesystem::path& path);
 /// The file's text, or why it could not be read.
-core::Result<std::string> ReadTextFile(const std::filesystem::path& path);
+Result<std::string> ReadTextFile(const std::filesystem::path& path);
 /// Writes `bytes` to a temporary file beside `path`, then renames it over `path`: a reader
 /// sees the old file or the new one, never half of one.
-core::Result<core::Unit> WriteFileAtomic(const std::filesystem::path& path,
+Result<Unit> WriteFileAtomic(const std::filesystem::path& path,
                                          std::span<const uint8_t> bytes);
 /// Text variant of WriteFileAtomic.
-core::Result<core::Unit> WriteTextFileAtomic(const std::filesystem::path& path,
+Result<Unit> WriteTextFileAtomic(const std::filesystem::path& path,
                                              const std::string& text);
 
-}  // namespace binpick::storage
+}  // namespace binpick::core
