@@ -108,6 +108,16 @@ class PgStatement final : public StatementBackend {
     values_.resize(static_cast<std::size_t>(params));
     binary_.assign(static_cast<std::size_t>(params), 0);
   }
+  // the server keeps a prepared statement until the session ends: given back with its owner
+  ~PgStatement() override {
+    res_.reset();
+    if (PQstatus(conn_) == CONNECTION_OK &&
+        PQtransactionStatus(conn_) != PQTRANS_INERROR) {
+      PQclear(PQexec(conn_, ("DEALLOCATE " + name_).c_str()));
+    }
+  }
+  PgStatement(const PgStatement&) = delete;
+  PgStatement& operator=(const PgStatement&) = delete;
 
   void Bind(int i, int64_t v) override { Set(i, std::to_string(v), false); }
   void Bind(int i, double v) override {
