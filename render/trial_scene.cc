@@ -115,15 +115,10 @@ std::vector<LegendEntry> TrialLegend(const TrialSceneOptions& o) {
   return l;
 }
 
-TrialScene BuildTrialScene(const TrialView& trial,
-                           std::span<const Eigen::Vector3f> cloud_W, const TrialAssets& assets,
-                           const TrialSceneOptions& o) {
-  TrialScene out;
-  Scene& s = out.scene;
-  s.revision = NewSceneRevision();
-  const core::GripperModel& g = assets.gripper;
+namespace {
 
-  // the target: the chosen candidate's pose
+// The target: the chosen candidate's pose (its index and the pose), checked against the trial.
+std::pair<std::optional<size_t>, std::optional<core::Pose>> TargetOf(const TrialView& trial) {
   std::optional<core::Pose> X_WO_target;
   std::optional<size_t> target_pose;
   if (trial.chosen_candidate) {
@@ -139,7 +134,16 @@ TrialScene BuildTrialScene(const TrialView& trial,
     X_WO_target = trial.poses[object].X_WO;
   }
 
-  // the cloud, classified
+  return {target_pose, X_WO_target};
+}
+
+// The cloud, classified by the executed grasp's swept volume (or coloured by segment), as
+// point layers; counts the classes into `out`.
+void AddCloud(const TrialView& trial, std::span<const Eigen::Vector3f> cloud_W,
+              const TrialAssets& assets, const TrialSceneOptions& o,
+              const std::optional<core::Pose>& X_WO_target, TrialScene& out) {
+  Scene& s = out.scene;
+  const core::GripperModel& g = assets.gripper;
   std::vector<Rgba> colors(cloud_W.size(), kOther);
   std::vector<uint8_t> cls(cloud_W.size(), 0);  // 0 other, 1 inside, 2 target
   if (trial.executed_grasp) {
@@ -213,6 +217,12 @@ TrialScene BuildTrialScene(const TrialView& trial,
     s.points.push_back(std::move(cloud));
   }
 
+}
+
+// The bin (or, without one, the cloud's bounds) as the overview the top and front views frame.
+void AddBinAndOverview(std::span<const Eigen::Vector3f> cloud_W, const TrialAssets& assets,
+                       const TrialSceneOptions& o, TrialScene& out) {
+  Scene& s = out.scene;
   if (!assets.bin.empty()) {
     out.overview = assets.bin.front();
     for (const core::Box& b : assets.bin) {
@@ -234,6 +244,11 @@ TrialScene BuildTrialScene(const TrialView& trial,
     out.overview = any ? b : core::Box{Eigen::Vector3d::Constant(-0.1), Eigen::Vector3d::Constant(0.1)};
   }
 
+}
+
+// The part at each estimated pose (the grasped one highlighted) and at its true pose.
+void AddParts(const TrialView& trial, const TrialAssets& assets, const TrialSceneOptions& o,
+              const std::optional<size_t>& target_pose, Scene& s) {
   if (assets.part_mesh) {
     for (size_t k = 0; k < trial.poses.size(); ++k) {
       const auto& pose = trial.poses[k];
@@ -247,6 +262,12 @@ TrialScene BuildTrialScene(const TrialView& trial,
     }
   }
 
+}
+
+// The executed grasp: swept volumes, the gripper closed and at its approach, the grasp frame.
+void AddGrasp(const TrialView& trial, const core::GripperModel& g, const TrialSceneOptions& o,
+              TrialScene& out) {
+  Scene& s = out.scene;
   if (trial.executed_grasp) {
     const core::Grasp& grasp = *trial.executed_grasp;
     out.X_WG = grasp.X_WG;
@@ -277,6 +298,11 @@ TrialScene BuildTrialScene(const TrialView& trial,
     }
   }
 
+}
+
+// Every candidate's finger-tip centre and approach, coloured by its fate.
+void AddCandidates(const TrialView& trial, const core::GripperModel& g,
+                   const TrialSceneOptions& o, Scene& s) {
   if (o.candidates && !trial.candidates.empty()) {
     LineLayer l{"candidates", {}, {}, 1.5f};
     // later-subset first so that the evaluated ones draw over them, the chosen one last
@@ -307,6 +333,21 @@ TrialScene BuildTrialScene(const TrialView& trial,
     }
     s.lines.push_back(std::move(l));
   }
+}
+
+}  // namespace
+
+TrialScene BuildTrialScene(const TrialView& trial,
+                           std::span<const Eigen::Vector3f> cloud_W, const TrialAssets& assets,
+                           const TrialSceneOptions& o) {
+  TrialScene out;
+  out.scene.revision = NewSceneRevision();
+  const auto [target_pose, X_WO_target] = TargetOf(trial);
+  AddCloud(trial, cloud_W, assets, o, X_WO_target, out);
+  AddBinAndOverview(cloud_W, assets, o, out);
+  AddParts(trial, assets, o, target_pose, out.scene);
+  AddGrasp(trial, assets.gripper, o, out);
+  AddCandidates(trial, assets.gripper, o, out.scene);
   return out;
 }
 
