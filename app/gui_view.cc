@@ -109,32 +109,10 @@ void EnsureScene(Workbench& wb, ViewState& v, TrialAssetCache& assets, double as
   }
 }
 
-void Browser(Workbench& wb, ViewState& v) {
-  RowFilter f = wb.filter();
-  int label = f.label ? 1 + static_cast<int>(*f.label == storage::Label::kSuccess   ? 0
-                                             : *f.label == storage::Label::kFailure ? 1
-                                                                                   : 2)
-                      : 0;
-  int outcome = !f.outcome                              ? 0
-                : *f.outcome == storage::Outcome::kSuccess ? 1
-                : *f.outcome == storage::Outcome::kFailure ? 2
-                                                           : 3;
-  int predicted = f.predicted_success ? (*f.predicted_success ? 1 : 2) : 0;
-  int source = f.source ? 1 + static_cast<int>(*f.source) : 0;
+// The browser's filters by the executed pick's result and first cause, by the model that chose
+// the grasp, and (in a store of several parts) by part; true when one changed `f`.
+bool PickAndModelCombos(Workbench& wb, RowFilter& f) {
   bool changed = false;
-  // two filters a line, each a field and its name; the fields share what the names leave
-  const ImGuiStyle& style = ImGui::GetStyle();
-  const float names = ImGui::CalcTextSize("predicted").x + ImGui::CalcTextSize("chosen by").x;
-  const float field = std::clamp(
-      (ImGui::GetContentRegionAvail().x - names - 3 * style.ItemInnerSpacing.x - style.ItemSpacing.x) / 2,
-      60.0f, 140.0f);
-  ImGui::PushItemWidth(field);
-  changed |= ImGui::Combo("label", &label, kLabelNames, 4);
-  ImGui::SameLine();
-  changed |= ImGui::Combo("outcome", &outcome, kOutcomeNames, 4);
-  changed |= ImGui::Combo("predicted", &predicted, kPredictedNames, 3);
-  ImGui::SameLine();
-  changed |= ImGui::Combo("source", &source, kSourceNames, 5);
   {
     // the executed picks' result and first cause
     std::string current = f.result ? std::string(core::PickResultName(*f.result)) : "any";
@@ -187,6 +165,97 @@ void Browser(Workbench& wb, ViewState& v) {
       ImGui::EndCombo();
     }
   }
+  return changed;
+}
+
+// The browser's table of the visible trials, the selection kept in view.
+void TrialTable(Workbench& wb, ViewState& v) {
+  const ImGuiTableFlags flags = ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY |
+                                ImGuiTableFlags_BordersInnerV | ImGuiTableFlags_SizingStretchProp;
+  if (ImGui::BeginTable("trials", 7, flags)) {
+    ImGui::TableSetupScrollFreeze(0, 1);
+    ImGui::TableSetupColumn("id");
+    ImGui::TableSetupColumn("result");
+    ImGui::TableSetupColumn("outcome");
+    ImGui::TableSetupColumn("label");
+    ImGui::TableSetupColumn("SVM");
+    ImGui::TableSetupColumn("RF");
+    ImGui::TableSetupColumn("review");
+    ImGui::TableHeadersRow();
+    ImGuiListClipper clipper;
+    const auto& visible = wb.visible();
+    clipper.Begin(static_cast<int>(visible.size()));
+    // keep the selection in view when it moved by keys
+    int selected_pos = -1;
+    std::optional<int64_t>& scrolled_to = v.scrolled_to;
+    if (wb.selected() && scrolled_to != wb.selected()) {
+      for (size_t k = 0; k < visible.size(); ++k)
+        if (wb.rows()[visible[k]].id == *wb.selected()) selected_pos = static_cast<int>(k);
+      scrolled_to = wb.selected();
+      if (selected_pos >= 0) clipper.ForceDisplayRangeByIndices(selected_pos, selected_pos + 1);
+    }
+    while (clipper.Step()) {
+      for (int k = clipper.DisplayStart; k < clipper.DisplayEnd; ++k) {
+        const TrialRow& r = wb.rows()[visible[static_cast<size_t>(k)]];
+        ImGui::TableNextRow();
+        ImGui::TableNextColumn();
+        char id[32];
+        std::snprintf(id, sizeof id, "%lld", static_cast<long long>(r.id));
+        if (ImGui::Selectable(id, wb.selected() == r.id, ImGuiSelectableFlags_SpanAllColumns))
+          wb.Select(r.id);
+        if (ImGui::IsItemHovered()) {
+          const std::string by = r.chosen_by ? "chosen by model " + std::to_string(*r.chosen_by)
+                                             : "chosen by no model";
+          ImGui::SetTooltip("trial %s, %s, %s", id, r.created_at.c_str(), by.c_str());
+        }
+        if (k == selected_pos) ImGui::SetScrollHereY(0.5f);
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(r.result ? core::PickResultName(*r.result).data() : "-");
+        if (r.result && ImGui::IsItemHovered())
+          ImGui::SetTooltip("first cause: %s", core::PickCauseName(r.cause).data());
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(storage::OutcomeName(r.outcome).data());
+        ImGui::TableNextColumn();
+        ImGui::TextColored(LabelColor(r.label), "%s", storage::LabelName(r.label).data());
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(PredictionText(r.svm).c_str());
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(PredictionText(r.rf).c_str());
+        ImGui::TableNextColumn();
+        ImGui::Text("%.2f", r.review_priority);
+      }
+    }
+    ImGui::EndTable();
+  }
+}
+
+void Browser(Workbench& wb, ViewState& v) {
+  RowFilter f = wb.filter();
+  int label = f.label ? 1 + static_cast<int>(*f.label == storage::Label::kSuccess   ? 0
+                                             : *f.label == storage::Label::kFailure ? 1
+                                                                                   : 2)
+                      : 0;
+  int outcome = !f.outcome                              ? 0
+                : *f.outcome == storage::Outcome::kSuccess ? 1
+                : *f.outcome == storage::Outcome::kFailure ? 2
+                                                           : 3;
+  int predicted = f.predicted_success ? (*f.predicted_success ? 1 : 2) : 0;
+  int source = f.source ? 1 + static_cast<int>(*f.source) : 0;
+  bool changed = false;
+  // two filters a line, each a field and its name; the fields share what the names leave
+  const ImGuiStyle& style = ImGui::GetStyle();
+  const float names = ImGui::CalcTextSize("predicted").x + ImGui::CalcTextSize("chosen by").x;
+  const float field = std::clamp(
+      (ImGui::GetContentRegionAvail().x - names - 3 * style.ItemInnerSpacing.x - style.ItemSpacing.x) / 2,
+      60.0f, 140.0f);
+  ImGui::PushItemWidth(field);
+  changed |= ImGui::Combo("label", &label, kLabelNames, 4);
+  ImGui::SameLine();
+  changed |= ImGui::Combo("outcome", &outcome, kOutcomeNames, 4);
+  changed |= ImGui::Combo("predicted", &predicted, kPredictedNames, 3);
+  ImGui::SameLine();
+  changed |= ImGui::Combo("source", &source, kSourceNames, 5);
+  changed |= PickAndModelCombos(wb, f);
   // the days the trials were made: applied when a field is left after an edit
   ImGui::InputTextWithHint("##from", "from", v.from_day.data(), v.from_day.size(),
                            ImGuiInputTextFlags_CharsDecimal);
@@ -246,63 +315,7 @@ void Browser(Workbench& wb, ViewState& v) {
     if (ImGui::SmallButton("show all")) wb.SetFilter({});
     ImGui::TextDisabled("only %s", wb.filter().trials_what.c_str());
   }
-  const ImGuiTableFlags flags = ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY |
-                                ImGuiTableFlags_BordersInnerV | ImGuiTableFlags_SizingStretchProp;
-  if (ImGui::BeginTable("trials", 7, flags)) {
-    ImGui::TableSetupScrollFreeze(0, 1);
-    ImGui::TableSetupColumn("id");
-    ImGui::TableSetupColumn("result");
-    ImGui::TableSetupColumn("outcome");
-    ImGui::TableSetupColumn("label");
-    ImGui::TableSetupColumn("SVM");
-    ImGui::TableSetupColumn("RF");
-    ImGui::TableSetupColumn("review");
-    ImGui::TableHeadersRow();
-    ImGuiListClipper clipper;
-    const auto& visible = wb.visible();
-    clipper.Begin(static_cast<int>(visible.size()));
-    // keep the selection in view when it moved by keys
-    int selected_pos = -1;
-    std::optional<int64_t>& scrolled_to = v.scrolled_to;
-    if (wb.selected() && scrolled_to != wb.selected()) {
-      for (size_t k = 0; k < visible.size(); ++k)
-        if (wb.rows()[visible[k]].id == *wb.selected()) selected_pos = static_cast<int>(k);
-      scrolled_to = wb.selected();
-      if (selected_pos >= 0) clipper.ForceDisplayRangeByIndices(selected_pos, selected_pos + 1);
-    }
-    while (clipper.Step()) {
-      for (int k = clipper.DisplayStart; k < clipper.DisplayEnd; ++k) {
-        const TrialRow& r = wb.rows()[visible[static_cast<size_t>(k)]];
-        ImGui::TableNextRow();
-        ImGui::TableNextColumn();
-        char id[32];
-        std::snprintf(id, sizeof id, "%lld", static_cast<long long>(r.id));
-        if (ImGui::Selectable(id, wb.selected() == r.id, ImGuiSelectableFlags_SpanAllColumns))
-          wb.Select(r.id);
-        if (ImGui::IsItemHovered()) {
-          const std::string by = r.chosen_by ? "chosen by model " + std::to_string(*r.chosen_by)
-                                             : "chosen by no model";
-          ImGui::SetTooltip("trial %s, %s, %s", id, r.created_at.c_str(), by.c_str());
-        }
-        if (k == selected_pos) ImGui::SetScrollHereY(0.5f);
-        ImGui::TableNextColumn();
-        ImGui::TextUnformatted(r.result ? core::PickResultName(*r.result).data() : "-");
-        if (r.result && ImGui::IsItemHovered())
-          ImGui::SetTooltip("first cause: %s", core::PickCauseName(r.cause).data());
-        ImGui::TableNextColumn();
-        ImGui::TextUnformatted(storage::OutcomeName(r.outcome).data());
-        ImGui::TableNextColumn();
-        ImGui::TextColored(LabelColor(r.label), "%s", storage::LabelName(r.label).data());
-        ImGui::TableNextColumn();
-        ImGui::TextUnformatted(PredictionText(r.svm).c_str());
-        ImGui::TableNextColumn();
-        ImGui::TextUnformatted(PredictionText(r.rf).c_str());
-        ImGui::TableNextColumn();
-        ImGui::Text("%.2f", r.review_priority);
-      }
-    }
-    ImGui::EndTable();
-  }
+  TrialTable(wb, v);
 }
 
 void View3D(ViewState& v, render::Renderer& renderer) {
