@@ -173,6 +173,156 @@ std::string ReplayStrip(const storage::Store& store, render::HeadlessUi& ui, Ima
          note + ": the first touch of a neighbour and the end of each phase</span></div>";
 }
 
+// The two views of a trial card.
+struct CardViews {
+  SnapshotOptions front;
+  SnapshotOptions grasp;
+};
+
+// One model's section: provenance, operating point, confusion matrices, its predicted values,
+// precision by threshold and, for an SVM, the (sum h, sum d) plane; its verdict on each labelled
+// trial into `verdicts`.
+void ModelSection(std::ostringstream& h, const storage::ModelRecord& m,
+                  const std::vector<Labelled>& labelled, render::HeadlessUi& ui,
+                  ImageWriter& images, std::map<int64_t, core::Prediction>& verdicts) {
+  const auto model = core::DeserializeModel(m.bytes);
+  core::ConfusionMatrix now_cm;
+  render::ValueHistogramChart vh;
+  vh.title = "model " + std::to_string(m.id) + ": predicted value by label";
+  if (m.kind != core::ModelKind::kLinearSvm) {
+    vh.x_label = "predicted success probability";
+    vh.lo = 0, vh.hi = 1;
+  } else {
+    vh.x_label = "SVM decision value";
+  }
+  vh.threshold = model->threshold();
+  for (const auto& l : labelled) {
+    if (model->layout().bins_y * model->layout().bins_z !=
+        static_cast<int>(l.features.histogram.size()))
+      continue;
+    const core::Prediction p = model->Predict(l.features);
+    verdicts[l.id] = p;
+    now_cm.Add(l.label, p.success ? 1 : -1);
+    (l.label > 0 ? vh.success_values : vh.failure_values).push_back(p.score);
+  }
+  if (m.kind == core::ModelKind::kLinearSvm) {
+    double lo = -1, hi = 1;
+    for (const auto* v : {&vh.success_values, &vh.failure_values})
+      for (double x : *v) lo = std::min(lo, x), hi = std::max(hi, x);
+    const double span = std::max({std::abs(lo), std::abs(hi), std::abs(vh.threshold)});
+    vh.lo = -span, vh.hi = span;
+  }
+  const auto cv = nlohmann::json::parse(m.cv_json.empty() ? "{}" : m.cv_json);
+  h << "<h3>Model " << m.id << ": " << core::ModelKindName(m.kind) << "</h3>\n<table>"
+    << "<tr><td>created</td><td>" << Html(m.created_at) << "</td></tr>"
+    << "<tr><td>trained on</td><td>" << m.training_size << " trials</td></tr>"
+    << "<tr><td>training-set digest</td><td><code>" << Html(m.training_digest)
+    << "</code></td></tr><tr><td>parameters</td><td><code>" << Html(m.params_json)
+    << "</code></td></tr><tr><td>model</td><td>" << Html(DescribeModel(*model)) << "</td></tr>";
+  if (cv.contains("folds"))
+    h << "<tr><td>cross-validation</td><td>" << cv["folds"].get<int>() << " folds, seed "
+      << cv.value("seed", 0) << "</td></tr>";
+  const std::vector<core::OperatingPoint> curve = StoredCurve(m.cv_json);
+  const std::optional<core::OperatingPoint> op = PointAt(curve, model->threshold());
+  h << "<tr><td>decision threshold</td><td>" << model->threshold();
+  if (cv.contains("target_precision"))
+    h << " (set for precision " << cv["target_precision"].get<double>() << ")";
+  if (op) {
+    h << "; cross-validated precision " << Html(RateText(op->true_positives, op->predicted_success))
+      << ", lets through " << Html(RateText(op->predicted_success, op->total));
+  }
+  h << "</td></tr></table>\n<div class=\"row\">";
+  if (const auto pooled = CrossValidatedConfusion(m.cv_json)) {
+    render::ConfusionChart c{"model " + std::to_string(m.id) + ": cross-validated (at training)",
+                             *pooled};
+    h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_cv", ChartImage(ui, c, 420, 260))
+      << "\" alt=\"cross-validated confusion matrix\">";
+  }
+  render::ConfusionChart cnow{"model " + std::to_string(m.id) + ": on today's " +
+                                  std::to_string(now_cm.total()) + " labels (training set included)",
+                              now_cm};
+  h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_now", ChartImage(ui, cnow, 420, 260))
+    << "\" alt=\"confusion matrix on the current labels\">";
+  h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_values", ChartImage(ui, vh, 420, 260))
+    << "\" alt=\"histogram of predicted values\">";
+  if (!curve.empty()) {
+    h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_pr",
+                                      ChartImage(ui, PrecisionRateChart("model " + std::to_string(m.id) +
+                                                                        ": cross-validated precision by threshold",
+                                                                    curve, op),
+                                                 420, 260))
+      << "\" alt=\"cross-validated precision against the share of picks let through\">";
+  }
+  if (const auto* svm = dynamic_cast<const core::LinearSvm*>(model.get())) {
+    const auto [a, c] = svm->RawHyperplane();
+    render::FeaturePlaneChart plane;
+    plane.title = "model " + std::to_string(m.id) + ": the (sum h, sum d) plane";
+    for (const auto& l : labelled) plane.points.push_back({l.features.sum_h, l.features.sum_d, l.label});
+    plane.line = std::array<double, 3>{a[0], a[1], c - model->threshold()};
+    h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_plane", ChartImage(ui, plane, 520, 400))
+      << "\" alt=\"SVM feature plane\">";
+  }
+  h << "</div>\n";
+}
+
+// One trial's card in the gallery: the pile from the front, the grasp close up, the replayed
+// pick of a failed simulated one, the histogram, and the trial's outcome, features and each
+// model's verdict.
+void TrialCard(std::ostringstream& h, storage::Store& store, TrialAssetCache& assets,
+               render::HeadlessUi& ui, ImageWriter& images, const ReportOptions& o,
+               const CardViews& views, Category category, int64_t id,
+               const storage::TrialRecord& t,
+               const std::map<int64_t, std::map<int64_t, core::Prediction>>& predicted,
+               const core::FeatureConfig& fc, ReportResult& result) {
+  const SnapshotOptions& front = views.front;
+  const SnapshotOptions& grasp = views.grasp;
+  const std::string tag = std::to_string(id);
+  const char* css = category == Category::kFalsePositive   ? "fp"
+                    : category == Category::kFalseNegative ? "fn"
+                    : category == Category::kTruePositive  ? "tp"
+                    : category == Category::kTrueNegative  ? "tn"
+                                                           : "other";
+  h << "<div class=\"card " << css << "\" id=\"trial-" << id << "\"><h3>trial " << id << ": "
+    << CategoryName(category) << "</h3><div class=\"row\">";
+  PreparedTrial prepared = PrepareTrial(store, assets, id, front.scene);
+  h << "<img src=\"" << images.Write("trial_" + tag + "_front", DrawTrial(ui, prepared, front))
+    << "\" width=\"" << o.snapshot_width << "\" alt=\"trial " << id << " from the front\">";
+  if (t.executed_grasp) {
+    // the close-up without the bin's walls, which would stand between camera and grasp: a
+    // changed scene, so a new revision (the renderer keeps buffers per revision)
+    std::erase_if(prepared.scene.scene.boxes, [](const render::BoxItem& b) { return b.name == "bin"; });
+    prepared.scene.scene.revision = render::NewSceneRevision();
+    h << "<img src=\"" << images.Write("trial_" + tag + "_grasp", DrawTrial(ui, prepared, grasp))
+      << "\" width=\"" << o.snapshot_width << "\" alt=\"trial " << id << " grasp\">";
+  }
+  if (o.replays && t.source == storage::TrialSource::kSimulated &&
+      t.status == storage::TrialStatus::kExecuted && t.outcome == storage::Outcome::kFailure) {
+    h << ReplayStrip(store, ui, images, id, o.snapshot_height * 2 / 3, &result.replays);
+  }
+  if (t.features && static_cast<int>(t.features->histogram.size()) == fc.histogram_size())
+    h << "<img src=\""
+      << images.Write("trial_" + tag + "_hist",
+                      ChartImage(ui, render::HistogramChart(*t.features, fc, "histogram of (d, h)"),
+                                 o.snapshot_height, o.snapshot_height))
+      << "\" alt=\"trial " << id << " histogram\">";
+  h << "</div><table><tr><td>outcome</td><td>" << storage::OutcomeName(t.outcome)
+    << "</td><td>label</td><td>" << storage::LabelName(t.label) << "</td><td>status</td><td>"
+    << storage::TrialStatusName(t.status) << "</td></tr>";
+  if (t.status == storage::TrialStatus::kExecuted)
+    h << "<tr><td>result</td><td>"
+      << (t.pick.result ? core::PickResultName(*t.pick.result) : "unknown")
+      << "</td><td>first cause</td><td colspan=\"3\">" << Html(t.pick.cause_text) << "</td></tr>";
+  if (t.features)
+    h << "<tr><td>n</td><td>" << t.features->n << "</td><td>sum h</td><td>"
+      << Fixed(t.features->sum_h, 4) << " m</td><td>sum d</td><td>" << Fixed(t.features->sum_d, 4)
+      << " m</td></tr>";
+  for (const auto& [model_id, v] : predicted)
+    if (const auto it = v.find(id); it != v.end())
+      h << "<tr><td>model " << model_id << "</td><td>" << (it->second.success ? "success" : "failure")
+        << "</td><td>score</td><td>" << Fixed(it->second.score, 3) << "</td><td></td><td></td></tr>";
+  h << "</table></div>\n";
+}
+
 }  // namespace
 
 ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
@@ -278,87 +428,7 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
   h << "<h2>Models</h2>\n";
   if (models.empty()) h << "<p>No model in the store (<code>binpick train</code> makes one).</p>\n";
   std::map<int64_t, std::map<int64_t, core::Prediction>> predicted;  // model → trial → verdict
-  for (const auto& m : models) {
-    const auto model = core::DeserializeModel(m.bytes);
-    auto& verdicts = predicted[m.id];
-    core::ConfusionMatrix now_cm;
-    render::ValueHistogramChart vh;
-    vh.title = "model " + std::to_string(m.id) + ": predicted value by label";
-    if (m.kind != core::ModelKind::kLinearSvm) {
-      vh.x_label = "predicted success probability";
-      vh.lo = 0, vh.hi = 1;
-    } else {
-      vh.x_label = "SVM decision value";
-    }
-    vh.threshold = model->threshold();
-    for (const auto& l : labelled) {
-      if (model->layout().bins_y * model->layout().bins_z !=
-          static_cast<int>(l.features.histogram.size()))
-        continue;
-      const core::Prediction p = model->Predict(l.features);
-      verdicts[l.id] = p;
-      now_cm.Add(l.label, p.success ? 1 : -1);
-      (l.label > 0 ? vh.success_values : vh.failure_values).push_back(p.score);
-    }
-    if (m.kind == core::ModelKind::kLinearSvm) {
-      double lo = -1, hi = 1;
-      for (const auto* v : {&vh.success_values, &vh.failure_values})
-        for (double x : *v) lo = std::min(lo, x), hi = std::max(hi, x);
-      const double span = std::max({std::abs(lo), std::abs(hi), std::abs(vh.threshold)});
-      vh.lo = -span, vh.hi = span;
-    }
-    const auto cv = nlohmann::json::parse(m.cv_json.empty() ? "{}" : m.cv_json);
-    h << "<h3>Model " << m.id << ": " << core::ModelKindName(m.kind) << "</h3>\n<table>"
-      << "<tr><td>created</td><td>" << Html(m.created_at) << "</td></tr>"
-      << "<tr><td>trained on</td><td>" << m.training_size << " trials</td></tr>"
-      << "<tr><td>training-set digest</td><td><code>" << Html(m.training_digest)
-      << "</code></td></tr><tr><td>parameters</td><td><code>" << Html(m.params_json)
-      << "</code></td></tr><tr><td>model</td><td>" << Html(DescribeModel(*model)) << "</td></tr>";
-    if (cv.contains("folds"))
-      h << "<tr><td>cross-validation</td><td>" << cv["folds"].get<int>() << " folds, seed "
-        << cv.value("seed", 0) << "</td></tr>";
-    const std::vector<core::OperatingPoint> curve = StoredCurve(m.cv_json);
-    const std::optional<core::OperatingPoint> op = PointAt(curve, model->threshold());
-    h << "<tr><td>decision threshold</td><td>" << model->threshold();
-    if (cv.contains("target_precision"))
-      h << " (set for precision " << cv["target_precision"].get<double>() << ")";
-    if (op) {
-      h << "; cross-validated precision " << Html(RateText(op->true_positives, op->predicted_success))
-        << ", lets through " << Html(RateText(op->predicted_success, op->total));
-    }
-    h << "</td></tr></table>\n<div class=\"row\">";
-    if (const auto pooled = CrossValidatedConfusion(m.cv_json)) {
-      render::ConfusionChart c{"model " + std::to_string(m.id) + ": cross-validated (at training)",
-                               *pooled};
-      h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_cv", ChartImage(*ui, c, 420, 260))
-        << "\" alt=\"cross-validated confusion matrix\">";
-    }
-    render::ConfusionChart cnow{"model " + std::to_string(m.id) + ": on today's " +
-                                    std::to_string(now_cm.total()) + " labels (training set included)",
-                                now_cm};
-    h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_now", ChartImage(*ui, cnow, 420, 260))
-      << "\" alt=\"confusion matrix on the current labels\">";
-    h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_values", ChartImage(*ui, vh, 420, 260))
-      << "\" alt=\"histogram of predicted values\">";
-    if (!curve.empty()) {
-      h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_pr",
-                                        ChartImage(*ui, PrecisionRateChart("model " + std::to_string(m.id) +
-                                                                          ": cross-validated precision by threshold",
-                                                                      curve, op),
-                                                   420, 260))
-        << "\" alt=\"cross-validated precision against the share of picks let through\">";
-    }
-    if (const auto* svm = dynamic_cast<const core::LinearSvm*>(model.get())) {
-      const auto [a, c] = svm->RawHyperplane();
-      render::FeaturePlaneChart plane;
-      plane.title = "model " + std::to_string(m.id) + ": the (sum h, sum d) plane";
-      for (const auto& l : labelled) plane.points.push_back({l.features.sum_h, l.features.sum_d, l.label});
-      plane.line = std::array<double, 3>{a[0], a[1], c - model->threshold()};
-      h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_plane", ChartImage(*ui, plane, 520, 400))
-        << "\" alt=\"SVM feature plane\">";
-    }
-    h << "</div>\n";
-  }
+  for (const auto& m : models) ModelSection(h, m, labelled, *ui, images, predicted[m.id]);
 
   // --- gallery ------------------------------------------------------------------------------
   std::vector<std::pair<Category, int64_t>> order;
@@ -409,54 +479,11 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
   front.overlay = false;
   SnapshotOptions grasp = front;
   grasp.view = render::ViewPreset::kGrasp;
+  const CardViews views{front, grasp};
   int done = 0;
   for (const auto& [category, id] : order) {
-    const auto& t = light.at(id);
-    const std::string tag = std::to_string(id);
-    const char* css = category == Category::kFalsePositive   ? "fp"
-                      : category == Category::kFalseNegative ? "fn"
-                      : category == Category::kTruePositive  ? "tp"
-                      : category == Category::kTrueNegative  ? "tn"
-                                                             : "other";
-    h << "<div class=\"card " << css << "\" id=\"trial-" << id << "\"><h3>trial " << id << ": "
-      << CategoryName(category) << "</h3><div class=\"row\">";
-    PreparedTrial prepared = PrepareTrial(store, assets, id, front.scene);
-    h << "<img src=\"" << images.Write("trial_" + tag + "_front", DrawTrial(*ui, prepared, front))
-      << "\" width=\"" << o.snapshot_width << "\" alt=\"trial " << id << " from the front\">";
-    if (t.executed_grasp) {
-      // the close-up without the bin's walls, which would stand between camera and grasp: a
-      // changed scene, so a new revision (the renderer keeps buffers per revision)
-      std::erase_if(prepared.scene.scene.boxes, [](const render::BoxItem& b) { return b.name == "bin"; });
-      prepared.scene.scene.revision = render::NewSceneRevision();
-      h << "<img src=\"" << images.Write("trial_" + tag + "_grasp", DrawTrial(*ui, prepared, grasp))
-        << "\" width=\"" << o.snapshot_width << "\" alt=\"trial " << id << " grasp\">";
-    }
-    if (o.replays && t.source == storage::TrialSource::kSimulated &&
-        t.status == storage::TrialStatus::kExecuted && t.outcome == storage::Outcome::kFailure) {
-      h << ReplayStrip(store, *ui, images, id, o.snapshot_height * 2 / 3, &result.replays);
-    }
-    if (t.features && static_cast<int>(t.features->histogram.size()) == fc.histogram_size())
-      h << "<img src=\""
-        << images.Write("trial_" + tag + "_hist",
-                        ChartImage(*ui, render::HistogramChart(*t.features, fc, "histogram of (d, h)"),
-                                   o.snapshot_height, o.snapshot_height))
-        << "\" alt=\"trial " << id << " histogram\">";
-    h << "</div><table><tr><td>outcome</td><td>" << storage::OutcomeName(t.outcome)
-      << "</td><td>label</td><td>" << storage::LabelName(t.label) << "</td><td>status</td><td>"
-      << storage::TrialStatusName(t.status) << "</td></tr>";
-    if (t.status == storage::TrialStatus::kExecuted)
-      h << "<tr><td>result</td><td>"
-        << (t.pick.result ? core::PickResultName(*t.pick.result) : "unknown")
-        << "</td><td>first cause</td><td colspan=\"3\">" << Html(t.pick.cause_text) << "</td></tr>";
-    if (t.features)
-      h << "<tr><td>n</td><td>" << t.features->n << "</td><td>sum h</td><td>"
-        << Fixed(t.features->sum_h, 4) << " m</td><td>sum d</td><td>" << Fixed(t.features->sum_d, 4)
-        << " m</td></tr>";
-    for (const auto& [model_id, v] : predicted)
-      if (const auto it = v.find(id); it != v.end())
-        h << "<tr><td>model " << model_id << "</td><td>" << (it->second.success ? "success" : "failure")
-          << "</td><td>score</td><td>" << Fixed(it->second.score, 3) << "</td><td></td><td></td></tr>";
-    h << "</table></div>\n";
+    TrialCard(h, store, assets, *ui, images, o, views, category, id, light.at(id), predicted, fc,
+              result);
     ++done;
     if (progress) progress(done, result.gallery);
   }
