@@ -173,6 +173,38 @@ std::string ReplayStrip(const storage::Store& store, render::HeadlessUi& ui, Ima
          note + ": the first touch of a neighbour and the end of each phase</span></div>";
 }
 
+// What the store's summary counts, and the covered trials without their sensor data.
+struct TrialTally {
+  std::map<std::string, std::map<std::string, int>> counts;  // by label, outcome, source, …
+  std::vector<Labelled> labelled;                            // with their features
+  std::map<int64_t, storage::TrialRecord> light;             // without sensor data
+  int relabelled = 0;
+  std::string first_date, last_date;
+};
+
+TrialTally TallyTrials(const storage::Store& store,
+                       const std::vector<storage::TrialSummary>& rows) {
+  TrialTally tally;
+  auto& [counts, labelled, light, relabelled, first_date, last_date] = tally;
+  for (const auto& r : rows) {
+    auto t = store.LoadTrial(r.id, false);
+    if (!t) continue;
+    ++counts["label"][std::string(storage::LabelName(t->label))];
+    ++counts["outcome"][std::string(storage::OutcomeName(t->outcome))];
+    ++counts["source"][std::string(storage::SourceName(t->source))];
+    ++counts["status"][std::string(storage::TrialStatusName(t->status))];
+    ++counts["mode"][t->mode ? std::string(storage::TrialModeName(*t->mode)) : "none"];
+    if (t->outcome != storage::Outcome::kUnknown && storage::LabelOf(t->outcome) != t->label)
+      ++relabelled;
+    if (first_date.empty() || t->created_at < first_date) first_date = t->created_at;
+    if (t->created_at > last_date) last_date = t->created_at;
+    if (t->label != storage::Label::kUnlabelled && t->features)
+      labelled.push_back({t->id, t->label == storage::Label::kSuccess ? 1 : -1, *t->features});
+    light.emplace(r.id, std::move(*t));
+  }
+  return tally;
+}
+
 // The two views of a trial card.
 struct CardViews {
   SnapshotOptions front;
@@ -351,27 +383,8 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
   }
 
   // counts, and the labelled trials with their features
-  std::map<std::string, std::map<std::string, int>> counts;
-  std::vector<Labelled> labelled;
-  std::map<int64_t, storage::TrialRecord> light;  // without sensor data
-  int relabelled = 0;
-  std::string first_date, last_date;
-  for (const auto& r : rows) {
-    auto t = store.LoadTrial(r.id, false);
-    if (!t) continue;
-    ++counts["label"][std::string(storage::LabelName(t->label))];
-    ++counts["outcome"][std::string(storage::OutcomeName(t->outcome))];
-    ++counts["source"][std::string(storage::SourceName(t->source))];
-    ++counts["status"][std::string(storage::TrialStatusName(t->status))];
-    ++counts["mode"][t->mode ? std::string(storage::TrialModeName(*t->mode)) : "none"];
-    if (t->outcome != storage::Outcome::kUnknown && storage::LabelOf(t->outcome) != t->label)
-      ++relabelled;
-    if (first_date.empty() || t->created_at < first_date) first_date = t->created_at;
-    if (t->created_at > last_date) last_date = t->created_at;
-    if (t->label != storage::Label::kUnlabelled && t->features)
-      labelled.push_back({t->id, t->label == storage::Label::kSuccess ? 1 : -1, *t->features});
-    light.emplace(r.id, std::move(*t));
-  }
+  TrialTally tally = TallyTrials(store, rows);
+  auto& [counts, labelled, light, relabelled, first_date, last_date] = tally;
 
   std::ostringstream h;
   const auto now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
