@@ -8,6 +8,8 @@
 #include <sstream>
 #include <memory>
 
+#include <nlohmann/json.hpp>
+
 #include "app/cell_run.h"
 #include "app/commands.h"
 #include "app/pick_run.h"
@@ -46,14 +48,17 @@ void RunCollectJob(const RunOptions& o) {
   crew.Begin(*store, o.seed);
   PickMode mode;
   mode.fresh_pile = o.fresh_pile;
-  std::ostringstream settings;  // what makes a pile's trials: every collector of the job agrees
-  settings << R"({"mode":"training","part":")" << o.part << R"(","perception":")" << o.perception
-           << R"(","seed":)" << o.seed << R"(,"fresh_pile":)" << (o.fresh_pile ? "true" : "false")
-           << R"(,"arm_force_limit":)" << o.arm.force_limit << R"(,"collision_stop":)"
-           << o.arm.collision_stop << "}";
+  // what makes a pile's trials: every collector of the job agrees on it
+  const nlohmann::ordered_json settings = {{"mode", "training"},
+                                           {"part", o.part},
+                                           {"perception", o.perception},
+                                           {"seed", o.seed},
+                                           {"fresh_pile", o.fresh_pile},
+                                           {"arm_force_limit", o.arm.force_limit},
+                                           {"collision_stop", o.arm.collision_stop}};
   char host[256] = "";
   ::gethostname(host, sizeof host - 1);
-  JobSpec job{o.job, o.piles, settings.str(), o.claim_timeout,
+  JobSpec job{o.job, o.piles, settings.dump(), o.claim_timeout,
               std::string(host) + ":" + std::to_string(::getpid())};
   const JobTally j = crew.RunJob(mode, job, "collect job " + o.job);
   PrintTally(j.tally, "collect (training mode, job " + o.job + ", " + job.worker + ") into " +

@@ -1,14 +1,16 @@
 #pragma once
-// A fresh PostgreSQL database per test on the throw-away cluster that ctest starts
+// A fresh PostgreSQL database per test, and one-column queries on either back end for checks, on the throw-away cluster that ctest starts
 // (scripts/pg-cluster.sh, the fixture 'postgres' in tests/CMakeLists.txt), dropped when the test
 // ends. The cluster's URL comes from $BINPICK_TEST_POSTGRES; a test run outside ctest without
 // it fails with a message saying how to start one.
 #include <libpq-fe.h>
+#include <sqlite3.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -36,14 +38,37 @@ inline std::string PostgresExec(const std::string& url, const std::string& sql) 
   return error;
 }
 
-/// The first value of the first row of `sql` on `url` ("" when there is none).
-inline std::string PostgresValue(const std::string& url, const std::string& sql) {
+/// The first column of every row `sql` gives on `url`, in the order it gives them.
+inline std::vector<std::string> PostgresRows(const std::string& url, const std::string& sql) {
   PGconn* c = PQconnectdb(url.c_str());
   PGresult* r = PQexec(c, sql.c_str());
-  std::string v = PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) > 0 ? PQgetvalue(r, 0, 0) : "";
+  std::vector<std::string> out;
+  if (PQresultStatus(r) == PGRES_TUPLES_OK) {
+    for (int i = 0; i < PQntuples(r); ++i) out.emplace_back(PQgetvalue(r, i, 0));
+  }
   PQclear(r);
   PQfinish(c);
-  return v;
+  return out;
+}
+
+/// The first value of the first row of `sql` on `url` ("" when there is none).
+inline std::string PostgresValue(const std::string& url, const std::string& sql) {
+  const std::vector<std::string> rows = PostgresRows(url, sql);
+  return rows.empty() ? "" : rows.front();
+}
+
+/// The first column of every row `sql` gives on the SQLite file `file`.
+inline std::vector<std::string> SqliteRows(const std::string& file, const std::string& sql) {
+  sqlite3* db = nullptr;
+  sqlite3_open(file.c_str(), &db);
+  sqlite3_stmt* s = nullptr;
+  sqlite3_prepare_v2(db, sql.c_str(), -1, &s, nullptr);
+  std::vector<std::string> out;
+  while (sqlite3_step(s) == SQLITE_ROW)
+    out.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
+  sqlite3_finalize(s);
+  sqlite3_close(db);
+  return out;
 }
 
 /// `url` (of the cluster's 'postgres' database) with another database name.

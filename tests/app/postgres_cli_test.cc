@@ -1,7 +1,6 @@
 // The commands on a store on PostgreSQL, as a user runs them: collect, relabel with a version
 // check, copy to a file and back, and errors that never show a password.
 #include <fcntl.h>
-#include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -119,34 +118,10 @@ pid_t Spawn(const std::vector<std::string>& args) {
   return pid;
 }
 
-// each trial's pile, pick and what came of it, in that order: from a store file, or a database
-std::vector<std::string> PileTrials(const std::string& file) {
-  sqlite3* db = nullptr;
-  sqlite3_open(file.c_str(), &db);
-  sqlite3_stmt* s = nullptr;
-  sqlite3_prepare_v2(db,
-                     "SELECT pile_seed || ' ' || pile_pick || ' ' || outcome || ' ' || "
-                     "coalesce(n, -1) || ' ' || coalesce(result, '-') FROM trials "
-                     "ORDER BY pile_seed, pile_pick",
-                     -1, &s, nullptr);
-  std::vector<std::string> out;
-  while (sqlite3_step(s) == SQLITE_ROW) out.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
-  sqlite3_finalize(s);
-  sqlite3_close(db);
-  return out;
-}
-std::vector<std::string> PileTrialsOnPostgres(const std::string& url) {
-  PGconn* c = PQconnectdb(url.c_str());
-  PGresult* r = PQexec(c,
-                       "SELECT pile_seed || ' ' || pile_pick || ' ' || outcome || ' ' || "
-                       "coalesce(n, -1) || ' ' || coalesce(result, '-') FROM trials "
-                       "ORDER BY pile_seed, pile_pick");
-  std::vector<std::string> out;
-  for (int i = 0; i < PQntuples(r); ++i) out.emplace_back(PQgetvalue(r, i, 0));
-  PQclear(r);
-  PQfinish(c);
-  return out;
-}
+// each trial's pile, pick and what came of it, in that order (on either back end)
+constexpr const char* kPileTrials =
+    "SELECT pile_seed || ' ' || pile_pick || ' ' || outcome || ' ' || coalesce(n, -1) || ' ' || "
+    "coalesce(result, '-') FROM trials ORDER BY pile_seed, pile_pick";
 
 TEST(PostgresCliTest, FourCollectorsOnOneJobTwoKilledAtRandomDoEveryPileExactlyOnce) {
   binpick::testing::TestDir dir("binpick_pg_job_");
@@ -197,8 +172,8 @@ TEST(PostgresCliTest, FourCollectorsOnOneJobTwoKilledAtRandomDoEveryPileExactlyO
                     " --seed 7 --workers 2")
                 .code,
             0);
-  const auto shared = PileTrialsOnPostgres(db.url());
-  EXPECT_EQ(shared, PileTrials(ref));
+  const auto shared = binpick::testing::PostgresRows(db.url(), kPileTrials);
+  EXPECT_EQ(shared, binpick::testing::SqliteRows(ref, kPileTrials));
   EXPECT_GE(shared.size(), static_cast<std::size_t>(kPiles));
 }
 

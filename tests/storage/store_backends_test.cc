@@ -1,6 +1,5 @@
 // The store across back ends: copies between SQLite and PostgreSQL, concurrent relabels, and
 // what a PostgreSQL store refuses (other databases, newer schemas, wrong passwords, lost servers).
-#include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -138,29 +137,18 @@ TEST(StoreCopyTest, IntoAStoreThatHoldsTrialsIsRefusedAndChangesNothing) {
 
 // the column names of every table of a store file, and of a store on PostgreSQL
 std::set<std::string> SqliteColumns(const std::string& file) {
-  sqlite3* db = nullptr;
-  sqlite3_open(file.c_str(), &db);
-  sqlite3_stmt* s = nullptr;
-  sqlite3_prepare_v2(db,
-                     "SELECT m.name || '.' || c.name FROM sqlite_schema m, pragma_table_info(m.name) c "
-                     "WHERE m.type IN ('table', 'view')",
-                     -1, &s, nullptr);
-  std::set<std::string> out;
-  while (sqlite3_step(s) == SQLITE_ROW) out.insert(reinterpret_cast<const char*>(sqlite3_column_text(s, 0)));
-  sqlite3_finalize(s);
-  sqlite3_close(db);
-  return out;
+  const auto rows = binpick::testing::SqliteRows(
+      file,
+      "SELECT m.name || '.' || c.name FROM sqlite_schema m, pragma_table_info(m.name) c "
+      "WHERE m.type IN ('table', 'view')");
+  return {rows.begin(), rows.end()};
 }
 std::set<std::string> PostgresColumns(const std::string& url) {
-  PGconn* c = PQconnectdb(url.c_str());
-  PGresult* r = PQexec(c,
-                       "SELECT table_name || '.' || column_name FROM information_schema.columns "
-                       "WHERE table_schema = current_schema()");
-  std::set<std::string> out;
-  for (int i = 0; i < PQntuples(r); ++i) out.insert(PQgetvalue(r, i, 0));
-  PQclear(r);
-  PQfinish(c);
-  return out;
+  const auto rows = binpick::testing::PostgresRows(
+      url,
+      "SELECT table_name || '.' || column_name FROM information_schema.columns "
+      "WHERE table_schema = current_schema()");
+  return {rows.begin(), rows.end()};
 }
 
 TEST(PostgresStoreTest, HasTheSameTablesAndColumnsAsAStoreFile) {
