@@ -3,8 +3,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <functional>
 #include <set>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -354,9 +356,18 @@ TEST_P(AnyStoreTest, FourProcessesClaimingAtOnceDoEveryPileExactlyOnce) {
     if (!s) return 3;
     core::Rng rng(20 + w);
     const std::string me = "worker " + std::to_string(w);
-    for (;;) {
+    for (bool first = true;; first = false) {
       const PileClaim c = s.value()->ClaimPile("many", me, 60);
       if (c.kind != PileClaim::Kind::kClaimed) return 0;
+      // Each worker holds its first claim until all four hold one, so the
+      // piles are shared out by construction rather than by timing.
+      // No pile is done before that, so claimed + done reaches 4 just then and stays there.
+      for (int tries = 0; first; ++tries) {
+        const JobStatus st = *s.value()->Job("many");
+        if (st.claimed + st.done >= 4) break;
+        if (tries == 3000) return 5;  // 30 s
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
       TrialRecord t = FullTrial(rng);
       t.pile_seed = static_cast<uint64_t>(c.pile);
       t.source_detail = me;
@@ -377,7 +388,7 @@ TEST_P(AnyStoreTest, FourProcessesClaimingAtOnceDoEveryPileExactlyOnce) {
     workers.insert(t->source_detail);
   }
   EXPECT_EQ(piles.size(), static_cast<std::size_t>(kPiles));  // each pile once
-  EXPECT_GT(workers.size(), 1u);  // shared out, not done by the first alone
+  EXPECT_EQ(workers.size(), 4u);  // shared out: each held one pile while the others claimed
 }
 
 }  // namespace

@@ -22,6 +22,8 @@ class StoreFixture {
     } else {
       database_.emplace();
       path_ = database_->url();
+      // without a database there is nothing to test: stop here rather than in a null store
+      if (path_.empty()) GTEST_FAIL() << "no test database";
     }
   }
   std::unique_ptr<Store> Create() {
