@@ -5,27 +5,18 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/ray_triangle.h"
 
 namespace binpick::core {
 namespace {
 
 using Eigen::Vector3d;
 
-// Möller–Trumbore for a ray from the origin along `dir` (dir.z = 1, so t is the depth).
-// Returns t or a negative value. Edges are inclusive by a hair so that neighbours leave no cracks.
+// The depth t of the ray from the camera's origin along `dir` (dir.z = 1) through the triangle
+// (a, a + e1, a + e2), or a negative value; edges inclusive by a hair, so neighbours leave no
+// cracks.
 double Intersect(const Vector3d& dir, const Vector3d& a, const Vector3d& e1, const Vector3d& e2) {
-  const Vector3d pvec = dir.cross(e2);
-  const double det = e1.dot(pvec);
-  if (std::abs(det) < 1e-15) return -1;
-  const double inv = 1.0 / det;
-  const Vector3d tvec = -a;
-  const double u = tvec.dot(pvec) * inv;
-  constexpr double kEps = 1e-9;
-  if (u < -kEps || u > 1 + kEps) return -1;
-  const Vector3d qvec = tvec.cross(e1);
-  const double v = dir.dot(qvec) * inv;
-  if (v < -kEps || u + v > 1 + kEps) return -1;
-  return e2.dot(qvec) * inv;
+  return RayTriangle(Vector3d::Zero(), dir, a, e1, e2, 1e-9);
 }
 
 }  // namespace

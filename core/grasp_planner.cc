@@ -5,29 +5,13 @@
 #include <numbers>
 
 #include "core/error.h"
+#include "core/ray_triangle.h"
 #include "core/swept_volume.h"
 
 namespace binpick::core {
 namespace {
 
 using Eigen::Vector3d;
-
-// The first hit t > t_min of the ray o + t·d with triangle (a, b, c), or a negative value.
-double RayTriangle(const Vector3d& o, const Vector3d& d, const Vector3d& a, const Vector3d& b,
-                   const Vector3d& c) {
-  const Vector3d e1 = b - a, e2 = c - a;
-  const Vector3d pvec = d.cross(e2);
-  const double det = e1.dot(pvec);
-  if (std::abs(det) < 1e-18) return -1;
-  const double inv = 1.0 / det;
-  const Vector3d tvec = o - a;
-  const double u = tvec.dot(pvec) * inv;
-  if (u < 0 || u > 1) return -1;
-  const Vector3d qvec = tvec.cross(e1);
-  const double v = d.dot(qvec) * inv;
-  if (v < 0 || u + v > 1) return -1;
-  return e2.dot(qvec) * inv;
-}
 
 Vector3d FaceNormal(const TriangleMesh& mesh, int f) {
   const Eigen::Vector3i& i = mesh.faces[f];
@@ -256,7 +240,8 @@ std::vector<PlannedGrasp> PlanGrasps(const PartModel& part, const GripperModel& 
       if (static_cast<int>(f) == f1) continue;
       const Eigen::Vector3i& i = mesh.faces[f];
       const double t =
-          RayTriangle(p1, -n1, mesh.vertices[i[0]], mesh.vertices[i[1]], mesh.vertices[i[2]]);
+          RayTriangle(p1, -n1, mesh.vertices[i[0]], mesh.vertices[i[1]] - mesh.vertices[i[0]],
+                      mesh.vertices[i[2]] - mesh.vertices[i[0]]);
       if (t > 1e-7 && (t_best < 0 || t < t_best)) t_best = t, f2 = static_cast<int>(f);
     }
     const double phase = UniformUnit(rng) * 2 * std::numbers::pi / config.approach_angles;

@@ -100,6 +100,15 @@ std::string_view CandidateFateName(CandidateFate fate) {
   return "unknown";
 }
 
+std::optional<CandidateFate> ParseCandidateFate(std::string_view name) {
+  for (const CandidateFate f :
+       {CandidateFate::kChosen, CandidateFate::kUnreachable, CandidateFate::kCollidesWithBox,
+        CandidateFate::kPredictedFailure, CandidateFate::kLowerIndex, CandidateFate::kLaterSubset}) {
+    if (CandidateFateName(f) == name) return f;
+  }
+  return std::nullopt;
+}
+
 std::string_view ChoiceRuleName(ChoiceRule rule) {
   switch (rule) {
     case ChoiceRule::kIndex:

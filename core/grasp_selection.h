@@ -66,6 +66,8 @@ enum class CandidateFate {
 /// "chosen", "unreachable", "collides-with-box", "predicted-failure", "lower-index" or
 /// "later-subset".
 std::string_view CandidateFateName(CandidateFate fate);
+/// The fate a CandidateFateName names, or nullopt for any other text.
+std::optional<CandidateFate> ParseCandidateFate(std::string_view name);
 
 /// What selection found out about one candidate.
 struct CandidateEvaluation {

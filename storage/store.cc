@@ -45,6 +45,11 @@ constexpr NameEntry<TrialSource> kSourceNames[] = {{TrialSource::kSimulated, "si
                                                    {TrialSource::kReal, "real"},
                                                    {TrialSource::kImported, "imported"},
                                                    {TrialSource::kSynthetic, "synthetic"}};
+constexpr NameEntry<TrialMode> kModeNames[] = {{TrialMode::kTraining, "training"},
+                                               {TrialMode::kDiscriminator, "discriminator"}};
+constexpr NameEntry<TrialStatus> kStatusNames[] = {{TrialStatus::kExecuted, "executed"},
+                                                   {TrialStatus::kSkipped, "skipped"},
+                                                   {TrialStatus::kNothingToPick, "nothing-to-pick"}};
 
 template <typename E, std::size_t N>
 std::string_view NameIn(const NameEntry<E> (&table)[N], E value) {
@@ -76,42 +81,17 @@ Label LabelOf(Outcome o) {
                                   : Label::kUnlabelled;
 }
 
-std::string_view TrialModeName(TrialMode m) {
-  return m == TrialMode::kTraining ? "training" : "discriminator";
-}
-std::string_view TrialStatusName(TrialStatus s) {
-  switch (s) {
-    case TrialStatus::kExecuted:
-      return "executed";
-    case TrialStatus::kSkipped:
-      return "skipped";
-    case TrialStatus::kNothingToPick:
-      return "nothing-to-pick";
-  }
-  return "executed";
-}
-std::optional<TrialMode> ParseTrialMode(std::string_view s) {
-  for (auto m : {TrialMode::kTraining, TrialMode::kDiscriminator}) {
-    if (TrialModeName(m) == s) return m;
-  }
-  return std::nullopt;
-}
+std::string_view TrialModeName(TrialMode m) { return NameIn(kModeNames, m); }
+std::string_view TrialStatusName(TrialStatus s) { return NameIn(kStatusNames, s); }
+std::optional<TrialMode> ParseTrialMode(std::string_view s) { return ParseIn(kModeNames, s); }
 std::optional<TrialStatus> ParseTrialStatus(std::string_view s) {
-  for (auto v : {TrialStatus::kExecuted, TrialStatus::kSkipped, TrialStatus::kNothingToPick}) {
-    if (TrialStatusName(v) == s) return v;
-  }
-  return std::nullopt;
+  return ParseIn(kStatusNames, s);
 }
 
 namespace internal {
 
 std::optional<core::CandidateFate> ParseFate(std::string_view s) {
-  for (auto f : {core::CandidateFate::kChosen, core::CandidateFate::kUnreachable,
-                 core::CandidateFate::kCollidesWithBox, core::CandidateFate::kPredictedFailure,
-                 core::CandidateFate::kLowerIndex, core::CandidateFate::kLaterSubset}) {
-    if (core::CandidateFateName(f) == s) return f;
-  }
-  return std::nullopt;
+  return core::ParseCandidateFate(s);
 }
 
 std::string NowUtc() {

@@ -11,6 +11,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/error.h"
+#include "core/ray_triangle.h"
 #include "core/perception/pose_internal.h"
 #include "core/random.h"
 
@@ -131,20 +132,10 @@ std::optional<Vector3d> PoseModel::MidPointUnder(const Vector3f& p_O) const {
   const Vector3d n = sample_normals[static_cast<size_t>(k)].cast<double>();
   const Vector3d from = samples[static_cast<size_t>(k)].cast<double>() - 1e-5 * n;
   double nearest = std::numeric_limits<double>::infinity();
-  for (const Eigen::Vector3i& f : mesh.faces) {  // Möller–Trumbore, the ray along −n
+  for (const Eigen::Vector3i& f : mesh.faces) {  // the ray along −n
     const Vector3d& a = mesh.vertices[static_cast<size_t>(f[0])];
-    const Vector3d e1 = mesh.vertices[static_cast<size_t>(f[1])] - a;
-    const Vector3d e2 = mesh.vertices[static_cast<size_t>(f[2])] - a;
-    const Vector3d p = (-n).cross(e2);
-    const double det = e1.dot(p);
-    if (std::abs(det) < 1e-15) continue;
-    const Vector3d s = from - a;
-    const double u = s.dot(p) / det;
-    if (u < 0 || u > 1) continue;
-    const Vector3d q = s.cross(e1);
-    const double v = (-n).dot(q) / det;
-    if (v < 0 || u + v > 1) continue;
-    const double t = e2.dot(q) / det;
+    const double t = RayTriangle(from, -n, a, mesh.vertices[static_cast<size_t>(f[1])] - a,
+                                 mesh.vertices[static_cast<size_t>(f[2])] - a);
     if (t > 1e-6) nearest = std::min(nearest, t);
   }
   if (!std::isfinite(nearest)) return std::nullopt;

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <numbers>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <tuple>
 
@@ -552,6 +553,261 @@ std::vector<double> SimulatedCell::VisibleFractions() const {
   return out;
 }
 
+// One pick's simulation: the motion's phases stepped through MuJoCo with the contacts on
+// other parts, the force on the hand (the arm's torque limit and collision stop) and the
+// target's hold tracked as it goes, then the result it comes to.
+class SimulatedCell::PickRun {
+ public:
+  PickRun(SimulatedCell& cell, const core::PickRequest& request)
+      : cell_(cell),
+        im_(*cell.impl_),
+        g_(cell.config_.gripper),
+        mo_(cell.config_.motion),
+        ph_(cell.config_.physics),
+        dt_(ph_.timestep),
+        X_WG_(request.grasp.X_WG),
+        target_(request.target),
+        window_(std::max(1, static_cast<int>(std::lround(ph_.stop_filter_time / dt_)))),
+        recent_(static_cast<size_t>(window_), Vector3d::Zero()) {}
+
+  /// Approach, close, lift, carry out of the bin and hold; false when the collision stop ended
+  /// it. Fills the outcome's contacts, approach shortfall, target push and losses.
+  bool Motion();
+  /// Sets the outcome's result, slip and final opening from the state Motion left.
+  void Classify(bool completed);
+  /// The frame observer's last frame, at the end of the motion.
+  void ObserveEnd() {
+    if (cell_.observer_) Observe(core::PickPhase::kTransfer);
+  }
+
+  core::PickOutcome out;
+  double t = 0;   ///< simulated time so far, s
+  int steps = 0;  ///< physics steps so far
+
+ private:
+  Vector3d Centre(int part) const {
+    const mjtNum* c = im_.d->xipos + 3 * static_cast<ptrdiff_t>(im_.part_body[part]);
+    return Vector3d(c[0], c[1], c[2]);
+  }
+  void Observe(core::PickPhase phase);
+  void Step(core::PickPhase phase);
+  // at a phase's end: how far each part touched in it moved since its first touch
+  void EndPhase(core::PickPhase phase) {
+    for (size_t k = 0; k < out.contacts.size(); ++k) {
+      if (out.contacts[k].phase != phase) continue;
+      out.contacts[k].part_moved = (Centre(out.contacts[k].part) - touched_at_[k]).norm();
+    }
+  }
+  // one phase of the motion; false when the collision stop tripped in it: the arm then halts
+  // where the palm is and stays there for 0.1 s while the pile comes to rest against it
+  template <typename SetTargets>
+  bool Run(core::PickPhase phase, double duration, SetTargets&& set_targets) {
+    const int n = std::max(1, static_cast<int>(std::lround(duration / dt_)));
+    for (int k = 1; k <= n && !stopped_; ++k) {
+      set_targets(Smooth(static_cast<double>(k) / n));
+      Step(phase);
+    }
+    if (stopped_) {
+      im_.SetMocap(im_.BodyPose(im_.palm_body));
+      for (int k = 0; k < static_cast<int>(0.1 / dt_); ++k) Step(phase);
+    }
+    EndPhase(phase);
+    return !stopped_;
+  }
+  void CheckHold(core::PickPhase phase);
+  bool Approach(Pose* X_W_reached);
+
+  SimulatedCell& cell_;
+  Impl& im_;
+  const core::GripperModel& g_;
+  const PickMotion& mo_;
+  const PhysicsSettings& ph_;
+  const double dt_;
+  const Pose X_WG_;
+  const int target_;
+  // (finger, part, phase) -> index into out.contacts; the touched part's centre at first touch
+  std::map<std::tuple<int, int, int>, size_t> seen_;
+  std::vector<Vector3d> touched_at_;
+  size_t observed_contacts_ = 0;
+  // the arm's collision stop: the external force on the hand (every contact force on the palm
+  // and the fingers, summed as vectors in W), averaged over the last `window_` steps
+  const int window_;
+  std::vector<Vector3d> recent_;
+  Vector3d recent_sum_ = Vector3d::Zero();
+  double peak_hand_force_ = 0;
+  double hand_force_now_ = 0;
+  std::optional<core::PickPhase> stopped_;
+  bool held_after_close_ = false;
+  Pose X_PT_closed_ = Pose::Identity();
+  // while the target is held: its slip so far
+  std::optional<double> slip_while_held_;
+};
+
+void SimulatedCell::PickRun::Observe(core::PickPhase phase) {
+  PickFrame f;
+  f.time = t;
+  f.phase = phase;
+  f.X_WP = im_.BodyPose(im_.palm_body);
+  f.opening = im_.d->qpos[im_.finger_qpos[0]] + im_.d->qpos[im_.finger_qpos[1]];
+  f.X_WO = cell_.PartPoses();
+  f.new_contacts.assign(out.contacts.begin() + static_cast<ptrdiff_t>(observed_contacts_),
+                        out.contacts.end());
+  observed_contacts_ = out.contacts.size();
+  cell_.observer_(f);
+}
+
+void SimulatedCell::PickRun::Step(core::PickPhase phase) {
+  mj_step(im_.m, im_.d);
+  Vector3d hand_W = Vector3d::Zero();
+  for (int c = 0; c < im_.d->ncon; ++c) {
+    const mjContact& con = im_.d->contact[c];
+    const bool on1 = im_.geom_finger[con.geom1] != Impl::kNotGripper;
+    const bool on2 = im_.geom_finger[con.geom2] != Impl::kNotGripper;
+    if (on1 == on2) continue;  // neither geom is the hand's, or both are (internal)
+    mjtNum f[6];
+    mj_contactForce(im_.m, im_.d, c, f);  // in the contact frame: normal, then two tangents
+    const Vector3d f_W = f[0] * Vector3d(con.frame[0], con.frame[1], con.frame[2]) +
+                         f[1] * Vector3d(con.frame[3], con.frame[4], con.frame[5]) +
+                         f[2] * Vector3d(con.frame[6], con.frame[7], con.frame[8]);
+    hand_W += on2 ? f_W : Vector3d(-f_W);  // along the frame on geom2, against it on geom1
+    const int finger = im_.geom_finger[on1 ? con.geom1 : con.geom2];
+    const int part = im_.geom_part[on1 ? con.geom2 : con.geom1];
+    if (part < 0 || part == target_) continue;
+    const auto [it, fresh] =
+        seen_.emplace(std::tuple{finger, part, static_cast<int>(phase)}, out.contacts.size());
+    if (fresh) {
+      out.contacts.push_back({finger, part, phase, t + dt_, 0.0, 0.0});
+      touched_at_.push_back(Centre(part));
+    }
+    double& peak = *out.contacts[it->second].peak_force;
+    peak = std::max(peak, std::abs(f[0]));
+  }
+  const size_t slot = static_cast<size_t>(steps % window_);
+  recent_sum_ += hand_W - recent_[slot];
+  recent_[slot] = hand_W;
+  const double hand_force = recent_sum_.norm() / window_;
+  peak_hand_force_ = std::max(peak_hand_force_, hand_force);
+  hand_force_now_ = hand_force;
+  if (ph_.stop_force > 0 && hand_force > ph_.stop_force && !stopped_) stopped_ = phase;
+  ++steps;
+  t += dt_;
+  if (cell_.observer_ && steps % cell_.observe_every_ == 0) Observe(phase);
+}
+
+void SimulatedCell::PickRun::CheckHold(core::PickPhase phase) {
+  if (!held_after_close_ || out.lost_phase) return;
+  if (im_.Held(target_)) {
+    const Pose X_PT = im_.BodyPose(im_.palm_body).inverse() * im_.BodyPose(im_.part_body[target_]);
+    slip_while_held_ = (X_PT.translation() - X_PT_closed_.translation()).norm();
+  } else {
+    out.lost_phase = phase;  // the first phase end that finds it lost
+    out.lost_slip = slip_while_held_;
+  }
+}
+
+// approach: from the approach pose to the grasp pose along the approach direction. The arm's
+// joint-torque limit: the path advances only while the hand meets less force than the arm can
+// push with; where it cannot, the hand stalls and the approach ends short.
+bool SimulatedCell::PickRun::Approach(Pose* X_W_reached) {
+  const Vector3d target_start = target_ >= 0 ? Centre(target_) : Vector3d::Zero();
+  double progress = 0, last_s = 0;
+  const bool approached =
+      Run(core::PickPhase::kApproach, g_.approach_distance / mo_.approach_speed, [&](double s) {
+        if (ph_.arm_force_limit == 0 || hand_force_now_ < ph_.arm_force_limit) {
+          progress = std::min(1.0, progress + (s - last_s));
+        }
+        last_s = s;
+        im_.SetMocap(X_WG_ * Eigen::Translation3d(0, 0, -g_.approach_distance * (1 - progress)));
+      });
+  out.approach_shortfall = g_.approach_distance * (1 - progress);
+  // where the arm's path ended: the grasp, or short of it where the hand stalled
+  *X_W_reached = X_WG_ * Eigen::Translation3d(0, 0, -*out.approach_shortfall);
+  if (target_ >= 0) out.target_push = (Centre(target_) - target_start).norm();
+  return approached;
+}
+
+bool SimulatedCell::PickRun::Motion() {
+  const bool completed = [&] {
+    Pose X_W_reached;
+    if (!Approach(&X_W_reached)) return false;
+    // closing: drive past closed so that each finger presses with its force limit
+    for (int k = 0; k < 2; ++k) im_.d->ctrl[im_.actuator[k]] = -kOverdrive;
+    if (!Run(core::PickPhase::kClosing, mo_.close_time, [](double) {})) return false;
+    held_after_close_ = target_ >= 0 && im_.Held(target_);
+    if (held_after_close_) {
+      X_PT_closed_ = im_.BodyPose(im_.palm_body).inverse() * im_.BodyPose(im_.part_body[target_]);
+      slip_while_held_ = 0.0;
+    }
+    // lift straight up, then carry along +x out of the bin
+    Pose X_W_lift = X_W_reached;
+    if (!Run(core::PickPhase::kLift, mo_.lift_time, [&](double s) {
+          X_W_lift = X_W_reached;
+          X_W_lift.translation().z() += mo_.lift_height * s;
+          im_.SetMocap(X_W_lift);
+        })) {
+      return false;
+    }
+    CheckHold(core::PickPhase::kLift);
+    if (!Run(core::PickPhase::kTransfer, mo_.transfer_time, [&](double s) {
+          Pose X = X_W_lift;
+          X.translation().x() += mo_.transfer_distance * s;
+          im_.SetMocap(X);
+        })) {
+      return false;
+    }
+    CheckHold(core::PickPhase::kTransfer);
+    if (!Run(core::PickPhase::kTransfer, mo_.hold_time, [](double) {})) return false;
+    CheckHold(core::PickPhase::kTransfer);
+    return true;
+  }();
+  out.peak_hand_force = peak_hand_force_;
+  return completed;
+}
+
+void SimulatedCell::PickRun::Classify(bool completed) {
+  const bool held = target_ >= 0 && im_.Held(target_);
+  bool other_held = false;
+  for (int i = 0; i < cell_.config_.num_parts; ++i) {
+    if (i != target_ && im_.Held(i)) {
+      if (!other_held) out.held_part = i;
+      other_held = true;
+    }
+  }
+  bool outside = false;
+  if (target_ >= 0) {
+    const mjtNum* c = im_.d->xipos + 3 * static_cast<ptrdiff_t>(im_.part_body[target_]);
+    const Eigen::Vector2d half = cell_.config_.bin.OuterHalfSize();
+    outside = (std::abs(c[0]) > half.x() || std::abs(c[1]) > half.y()) && c[2] > 0;
+  }
+  if (!completed) {
+    out.result = core::PickResult::kBlocked;
+    out.stop_phase = stopped_;
+  } else if (held && outside) {
+    out.result = core::PickResult::kSuccess;
+  } else if (held) {
+    out.result = core::PickResult::kStillInBox;
+  } else if (other_held) {
+    out.result = core::PickResult::kWrongPart;
+  } else if (held_after_close_) {
+    out.result = core::PickResult::kDropped;
+  } else {
+    out.result = core::PickResult::kMissed;
+  }
+  out.success = out.result == core::PickResult::kSuccess;
+  if (out.result != core::PickResult::kDropped) {
+    out.lost_phase.reset();  // lost for a moment at a phase end, held again at the end
+    out.lost_slip.reset();
+  }
+  if (completed && held_after_close_ && held) {
+    const Pose X_PT = im_.BodyPose(im_.palm_body).inverse() * im_.BodyPose(im_.part_body[target_]);
+    out.slip_G = X_PT.translation() - X_PT_closed_.translation();
+    out.slip = out.slip_G->norm();
+    out.slip_angle = Eigen::AngleAxisd(X_PT_closed_.linear().transpose() * X_PT.linear()).angle();
+  }
+  out.final_opening = im_.d->qpos[im_.finger_qpos[0]] + im_.d->qpos[im_.finger_qpos[1]];
+  out.duration = t;
+}
+
 core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& request) {
   using R = core::Result<core::PickOutcome>;
   const core::GripperModel& g = config_.gripper;
@@ -569,215 +825,16 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
   }
   const auto start = std::chrono::steady_clock::now();
   Impl& im = *impl_;
-  const PickMotion& mo = config_.motion;
   const double dt = config_.physics.timestep;
-  const Pose X_WG = grasp.X_WG;
-  const Pose X_WA = X_WG * Eigen::Translation3d(0, 0, -g.approach_distance);
+  const Pose X_WA = grasp.X_WG * Eigen::Translation3d(0, 0, -g.approach_distance);
   im.SetGripper(X_WA, grasp.preshape_opening);
   im.ClearWarnings();
   mj_forward(im.m, im.d);
 
-  core::PickOutcome out;
-  // (finger, part, phase) -> index into out.contacts; the touched part's centre at first touch
-  std::map<std::tuple<int, int, int>, size_t> seen;
-  std::vector<Vector3d> touched_at;
-  double t = 0;
-  int steps = 0;
-  const int target = request.target;
-  auto centre = [&](int part) {
-    const mjtNum* c = im.d->xipos + 3 * static_cast<ptrdiff_t>(im.part_body[part]);
-    return Vector3d(c[0], c[1], c[2]);
-  };
-  size_t observed_contacts = 0;
-  auto observe = [&](core::PickPhase phase) {
-    PickFrame f;
-    f.time = t;
-    f.phase = phase;
-    f.X_WP = im.BodyPose(im.palm_body);
-    f.opening = im.d->qpos[im.finger_qpos[0]] + im.d->qpos[im.finger_qpos[1]];
-    f.X_WO = PartPoses();
-    f.new_contacts.assign(out.contacts.begin() + static_cast<ptrdiff_t>(observed_contacts),
-                          out.contacts.end());
-    observed_contacts = out.contacts.size();
-    observer_(f);
-  };
-  // the arm's collision stop: the external force on the hand (every contact force on the palm
-  // and the fingers, summed as vectors in W), averaged over the last `window` steps
-  const PhysicsSettings& ph = config_.physics;
-  const int window = std::max(1, static_cast<int>(std::lround(ph.stop_filter_time / dt)));
-  std::vector<Vector3d> recent(static_cast<size_t>(window), Vector3d::Zero());
-  Vector3d recent_sum = Vector3d::Zero();
-  double peak_hand_force = 0;
-  double hand_force_now = 0;
-  std::optional<core::PickPhase> stopped;
-  auto step = [&](core::PickPhase phase) {
-    mj_step(im.m, im.d);
-    Vector3d hand_W = Vector3d::Zero();
-    for (int c = 0; c < im.d->ncon; ++c) {
-      const mjContact& con = im.d->contact[c];
-      const bool on1 = im.geom_finger[con.geom1] != Impl::kNotGripper;
-      const bool on2 = im.geom_finger[con.geom2] != Impl::kNotGripper;
-      if (on1 == on2) continue;  // neither geom is the hand's, or both are (internal)
-      mjtNum f[6];
-      mj_contactForce(im.m, im.d, c, f);  // in the contact frame: normal, then two tangents
-      const Vector3d f_W = f[0] * Vector3d(con.frame[0], con.frame[1], con.frame[2]) +
-                           f[1] * Vector3d(con.frame[3], con.frame[4], con.frame[5]) +
-                           f[2] * Vector3d(con.frame[6], con.frame[7], con.frame[8]);
-      hand_W += on2 ? f_W : Vector3d(-f_W);  // along the frame on geom2, against it on geom1
-      const int finger = im.geom_finger[on1 ? con.geom1 : con.geom2];
-      const int part = im.geom_part[on1 ? con.geom2 : con.geom1];
-      if (part < 0 || part == target) continue;
-      const auto [it, fresh] =
-          seen.emplace(std::tuple{finger, part, static_cast<int>(phase)}, out.contacts.size());
-      if (fresh) {
-        out.contacts.push_back({finger, part, phase, t + dt, 0.0, 0.0});
-        touched_at.push_back(centre(part));
-      }
-      double& peak = *out.contacts[it->second].peak_force;
-      peak = std::max(peak, std::abs(f[0]));
-    }
-    const size_t slot = static_cast<size_t>(steps % window);
-    recent_sum += hand_W - recent[slot];
-    recent[slot] = hand_W;
-    const double hand_force = recent_sum.norm() / window;
-    peak_hand_force = std::max(peak_hand_force, hand_force);
-    hand_force_now = hand_force;
-    if (ph.stop_force > 0 && hand_force > ph.stop_force && !stopped) stopped = phase;
-    ++steps;
-    t += dt;
-    if (observer_ && steps % observe_every_ == 0) observe(phase);
-  };
-  // at a phase's end: how far each part touched in it moved since its first touch
-  auto end_phase = [&](core::PickPhase phase) {
-    for (size_t k = 0; k < out.contacts.size(); ++k) {
-      if (out.contacts[k].phase != phase) continue;
-      out.contacts[k].part_moved = (centre(out.contacts[k].part) - touched_at[k]).norm();
-    }
-  };
-  // one phase of the motion; false when the collision stop tripped in it: the arm then halts
-  // where the palm is and stays there for 0.1 s while the pile comes to rest against it
-  auto run = [&](core::PickPhase phase, double duration, auto&& set_targets) {
-    const int n = std::max(1, static_cast<int>(std::lround(duration / dt)));
-    for (int k = 1; k <= n && !stopped; ++k) {
-      set_targets(Smooth(static_cast<double>(k) / n));
-      step(phase);
-    }
-    if (stopped) {
-      im.SetMocap(im.BodyPose(im.palm_body));
-      for (int k = 0; k < static_cast<int>(0.1 / dt); ++k) step(phase);
-    }
-    end_phase(phase);
-    return !stopped;
-  };
-  const int palm_body = im.palm_body;
-  bool held_after_close = false;
-  Pose X_PT_closed = Pose::Identity();
-  // while the target is held: its slip so far; the first phase end that finds it lost
-  std::optional<double> slip_while_held;
-  auto check_hold = [&](core::PickPhase phase) {
-    if (!held_after_close || out.lost_phase) return;
-    if (im.Held(target)) {
-      const Pose X_PT = im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target]);
-      slip_while_held = (X_PT.translation() - X_PT_closed.translation()).norm();
-    } else {
-      out.lost_phase = phase;
-      out.lost_slip = slip_while_held;
-    }
-  };
-  // approach, close, lift, carry out of the bin; false when the collision stop ended it
-  const Vector3d target_start = target >= 0 ? centre(target) : Vector3d::Zero();
-  const bool completed = [&] {
-    // approach: from the approach pose to the grasp pose along the approach direction
-    // the arm's joint-torque limit: the path advances only while the hand meets less force
-    // than the arm can push with; where it cannot, the hand stalls and the approach ends short
-    double progress = 0, last_s = 0;
-    const bool approached =
-        run(core::PickPhase::kApproach, g.approach_distance / mo.approach_speed, [&](double s) {
-          if (ph.arm_force_limit == 0 || hand_force_now < ph.arm_force_limit) {
-            progress = std::min(1.0, progress + (s - last_s));
-          }
-          last_s = s;
-          im.SetMocap(X_WG * Eigen::Translation3d(0, 0, -g.approach_distance * (1 - progress)));
-        });
-    out.approach_shortfall = g.approach_distance * (1 - progress);
-    // where the arm's path ended: the grasp, or short of it where the hand stalled
-    const Pose X_W_reached = X_WG * Eigen::Translation3d(0, 0, -*out.approach_shortfall);
-    if (target >= 0) out.target_push = (centre(target) - target_start).norm();
-    if (!approached) return false;
-    // closing: drive past closed so that each finger presses with its force limit
-    for (int k = 0; k < 2; ++k) im.d->ctrl[im.actuator[k]] = -kOverdrive;
-    if (!run(core::PickPhase::kClosing, mo.close_time, [](double) {})) return false;
-    held_after_close = target >= 0 && im.Held(target);
-    if (held_after_close) {
-      X_PT_closed = im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target]);
-      slip_while_held = 0.0;
-    }
-    // lift straight up, then carry along +x out of the bin
-    Pose X_W_lift = X_W_reached;
-    if (!run(core::PickPhase::kLift, mo.lift_time, [&](double s) {
-          X_W_lift = X_W_reached;
-          X_W_lift.translation().z() += mo.lift_height * s;
-          im.SetMocap(X_W_lift);
-        })) {
-      return false;
-    }
-    check_hold(core::PickPhase::kLift);
-    if (!run(core::PickPhase::kTransfer, mo.transfer_time, [&](double s) {
-          Pose X = X_W_lift;
-          X.translation().x() += mo.transfer_distance * s;
-          im.SetMocap(X);
-        })) {
-      return false;
-    }
-    check_hold(core::PickPhase::kTransfer);
-    if (!run(core::PickPhase::kTransfer, mo.hold_time, [](double) {})) return false;
-    check_hold(core::PickPhase::kTransfer);
-    return true;
-  }();
-  out.peak_hand_force = peak_hand_force;
-
-  if (observer_) observe(core::PickPhase::kTransfer);
-  const bool held = target >= 0 && im.Held(target);
-  bool other_held = false;
-  for (int i = 0; i < config_.num_parts; ++i) {
-    if (i != target && im.Held(i)) {
-      if (!other_held) out.held_part = i;
-      other_held = true;
-    }
-  }
-  bool outside = false;
-  if (target >= 0) {
-    const mjtNum* c = im.d->xipos + 3 * static_cast<ptrdiff_t>(im.part_body[target]);
-    const Eigen::Vector2d half = config_.bin.OuterHalfSize();
-    outside = (std::abs(c[0]) > half.x() || std::abs(c[1]) > half.y()) && c[2] > 0;
-  }
-  if (!completed) {
-    out.result = core::PickResult::kBlocked;
-    out.stop_phase = stopped;
-  } else if (held && outside) {
-    out.result = core::PickResult::kSuccess;
-  } else if (held) {
-    out.result = core::PickResult::kStillInBox;
-  } else if (other_held) {
-    out.result = core::PickResult::kWrongPart;
-  } else if (held_after_close) {
-    out.result = core::PickResult::kDropped;
-  } else {
-    out.result = core::PickResult::kMissed;
-  }
-  out.success = out.result == core::PickResult::kSuccess;
-  if (out.result != core::PickResult::kDropped) {
-    out.lost_phase.reset();  // lost for a moment at a phase end, held again at the end
-    out.lost_slip.reset();
-  }
-  if (completed && held_after_close && held) {
-    const Pose X_PT = im.BodyPose(palm_body).inverse() * im.BodyPose(im.part_body[target]);
-    out.slip_G = X_PT.translation() - X_PT_closed.translation();
-    out.slip = out.slip_G->norm();
-    out.slip_angle = Eigen::AngleAxisd(X_PT_closed.linear().transpose() * X_PT.linear()).angle();
-  }
-  out.final_opening = im.d->qpos[im.finger_qpos[0]] + im.d->qpos[im.finger_qpos[1]];
-  out.duration = t;
+  PickRun run(*this, request);
+  const bool completed = run.Motion();
+  run.ObserveEnd();
+  run.Classify(completed);
   const std::string warnings = im.Warnings();
 
   // tidy the cell: parts outside the bin are set aside, the gripper parked, the pile settles
@@ -787,6 +844,7 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
   }
   im.SetGripper(ParkedGripperPose(), g.preshape_opening);
   mj_forward(im.m, im.d);
+  int steps = run.steps;
   int calm = 0;
   for (int k = 0; k < static_cast<int>(0.5 / dt) && calm < 50; ++k) {
     mj_step(im.m, im.d);
@@ -799,7 +857,7 @@ core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& 
   timings_.execute_steps = steps;
   RecordPeaks();
   if (!warnings.empty()) return R::Error("MuJoCo flagged the pick's simulation: " + warnings);
-  return R::Ok(std::move(out));
+  return R::Ok(std::move(run.out));
 }
 
 void SimulatedCell::SetFrameObserver(std::function<void(const PickFrame&)> observer,

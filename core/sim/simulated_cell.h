@@ -180,6 +180,7 @@ class SimulatedCell final : public core::RobotCell {
 
  private:
   struct Impl;
+  class PickRun;  // one Execute's simulation (simulated_cell.cc)
   explicit SimulatedCell(const CellConfig& config);
   void RecordPeaks();
   CellConfig config_;
