@@ -23,6 +23,7 @@ add_library(binpick_app_lib STATIC
   gui_failures.cc
   gui_replay.cc
   gui_script.cc
+  gui_trial.cc
   gui_view.cc
   learning.cc
   pick_run.cc
@@ -32,6 +33,7 @@ add_library(binpick_app_lib STATIC
   replay_frames.cc
   report.cc
   sim_util.cc
+  stored_features.cc
   workbench.cc
 )
 target_include_directories(binpick_app_lib PUBLIC ${PROJECT_SOURCE_DIR})

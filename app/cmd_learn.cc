@@ -9,7 +9,9 @@
 
 #include "app/commands.h"
 #include "app/learning.h"
+#include "app/progress.h"
 #include "app/store_util.h"
+#include "app/stored_features.h"
 #include "core/file_io.h"
 #include "storage/formats.h"
 
@@ -33,13 +35,23 @@ struct StoreDataset {
   std::vector<storage::TrainingItem> items;
 };
 
-StoreDataset LabelledTrials(const storage::Store& store, const storage::TrialFilter& filter) {
+StoreDataset LabelledTrials(const storage::Store& store, const storage::TrialFilter& filter,
+                            std::optional<core::ExtraFeatures> extra) {
   StoreDataset d;
   d.table.layout = store.layout();
-  for (const auto& row : store.ListTrials(filter)) {
+  StoredFeatures features(store, extra);
+  const auto rows = store.ListTrials(filter);
+  // recomputing an extra set reads every trial's cloud: say how far it is
+  std::optional<Progress> progress;
+  if (extra) progress.emplace(std::string(core::ExtraFeaturesName(*extra)) + " features", static_cast<int>(rows.size()));
+  int done = 0;
+  for (const auto& row : rows) {
+    if (progress) progress->Step(++done);
     if (row.label == storage::Label::kUnlabelled || !row.has_features) continue;
     const auto trial = store.LoadTrial(row.id, false);
-    d.table.rows.push_back(*trial->features);
+    const auto f = features.Of(*trial);
+    if (!f) continue;
+    d.table.rows.push_back(*f);
     d.table.labels.push_back(trial->label == storage::Label::kSuccess ? 1 : -1);
     d.table.trial_ids.push_back(row.id);
     d.items.push_back({row.id, trial->label_version, trial->label});
@@ -56,7 +68,19 @@ struct TrainOptions {
   TrainingParams params;
   std::optional<double> target_precision;
   bool only_training_mode = false;
+  std::string features = "paper";
 };
+
+// --features: nullopt for the paper's, else the extra set a model can read
+std::optional<core::ExtraFeatures> ParseModelFeatures(const std::string& name) {
+  if (name == "paper") return std::nullopt;
+  const auto set = core::ParseExtraFeatures(name);
+  if (!set || !core::AppendsToPaperHistogram(*set)) {
+    throw std::invalid_argument("--features '" + name +
+                                "' is not one of paper, along-width, below-tips, palm");
+  }
+  return set;
+}
 
 // The decision threshold and what it does in cross-validation, as a line.
 std::string OperatingPointLine(const TrainedModel& t) {
@@ -72,9 +96,11 @@ std::string OperatingPointLine(const TrainedModel& t) {
   return s.str();
 }
 
-std::string ParamsJson(core::ModelKind kind, const TrainingParams& p) {
+std::string ParamsJson(core::ModelKind kind, const TrainingParams& p,
+                       std::optional<core::ExtraFeatures> extra) {
   nlohmann::ordered_json j;
   j["seed"] = p.seed;
+  j["features"] = extra ? std::string(core::ExtraFeaturesName(*extra)) : "paper";
   if (kind == core::ModelKind::kLinearSvm) {
     j["c"] = p.svm.c;
     j["weight_success"] = p.svm.weight_success;
@@ -119,7 +145,7 @@ void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
       if (!row.chosen_by) only->push_back(row.id);
     }
   }
-  const PreparedTraining prepared = PrepareTraining(*store, kind, only);
+  const PreparedTraining prepared = PrepareTraining(*store, kind, only, ParseModelFeatures(o.features));
   prepared.data.ValidateForTraining();
   CheckFolds(prepared.data, o.cv);
   TrainedModel trained = TrainAndValidate(prepared.data, o.params, o.cv);
@@ -142,6 +168,10 @@ void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
 }
 
 void RunTrainCsv(const TrainOptions& o, core::ModelKind kind) {
+  if (ParseModelFeatures(o.features)) {
+    throw CLI::ValidationError("--features", "an extra feature set is recomputed from a STORE's "
+                                             "clouds; a feature CSV holds the paper's only");
+  }
   const storage::FeatureTable table = LoadTable(o.data);
   const core::Dataset data = core::MakeDataset(kind, table.layout, table.rows, table.labels);
   data.ValidateForTraining();
@@ -250,11 +280,11 @@ void RunEvaluateStore(const EvaluateOptions& o) {
       throw std::invalid_argument("--source must be simulated, real, imported or synthetic, got " +
                                   o.source);
   }
-  const StoreDataset d = LabelledTrials(*store, filter);
+  const StoreDataset d = LabelledTrials(*store, filter, model->extra_features());
   if (d.table.rows.empty())
     throw std::runtime_error("no labelled trials with features match in " + o.store);
-  const core::Dataset data =
-      core::MakeDataset(model->kind(), d.table.layout, d.table.rows, d.table.labels);
+  const core::Dataset data = core::MakeDataset(model->kind(), d.table.layout, d.table.rows,
+                                               d.table.labels, model->extra_features());
   PrintEvaluation(o, std::to_string(id), *model, o.store + " (labelled trials)", data);
 }
 
@@ -285,8 +315,9 @@ void RunEvaluate(const EvaluateOptions& o) {
 }  // namespace
 
 PreparedTraining PrepareTraining(const storage::Store& store, core::ModelKind kind,
-                                 const std::optional<std::vector<int64_t>>& only_trials) {
-  StoreDataset d = LabelledTrials(store, {});
+                                 const std::optional<std::vector<int64_t>>& only_trials,
+                                 std::optional<core::ExtraFeatures> extra) {
+  StoreDataset d = LabelledTrials(store, {}, extra);
   if (only_trials) {
     const std::set<int64_t> keep(only_trials->begin(), only_trials->end());
     StoreDataset kept;
@@ -300,7 +331,8 @@ PreparedTraining PrepareTraining(const storage::Store& store, core::ModelKind ki
     }
     d = std::move(kept);
   }
-  PreparedTraining p{kind, core::MakeDataset(kind, d.table.layout, d.table.rows, d.table.labels),
+  PreparedTraining p{kind,
+                     core::MakeDataset(kind, d.table.layout, d.table.rows, d.table.labels, extra),
                      std::move(d.items)};
   return p;
 }
@@ -322,17 +354,18 @@ StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepa
   cv["training_confusion"] = nlohmann::json::parse(ConfusionJson(out.trained.training));
   storage::ModelRecord record;
   record.kind = prepared.kind;
-  record.params_json = ParamsJson(prepared.kind, params);
+  record.params_json = ParamsJson(prepared.kind, params, prepared.data.extra);
   record.cv_json = cv.dump();
   record.bytes = out.trained.model->Serialize();
   out.model_id = store.AddModel(record, prepared.items);
   out.digest = storage::TrainingSetDigest(prepared.items);
   // the new model's verdict on every trial with features, so listings can filter by it
   std::vector<std::pair<int64_t, core::Prediction>> predictions;
+  StoredFeatures features(store, prepared.data.extra);
   for (const auto& row : store.ListTrials({})) {
     if (!row.has_features) continue;
-    predictions.emplace_back(row.id,
-                             out.trained.model->Predict(*store.LoadTrial(row.id, false)->features));
+    const auto f = features.Of(row.id);
+    if (f) predictions.emplace_back(row.id, out.trained.model->Predict(*f));
   }
   store.AddPredictions(out.model_id, predictions);
   out.predictions = static_cast<int>(predictions.size());
@@ -341,8 +374,9 @@ StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepa
 
 StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
                               const TrainingParams& params, int cv_folds,
-                              const std::optional<std::vector<int64_t>>& only_trials) {
-  const PreparedTraining prepared = PrepareTraining(store, kind, only_trials);
+                              const std::optional<std::vector<int64_t>>& only_trials,
+                              std::optional<core::ExtraFeatures> extra) {
+  const PreparedTraining prepared = PrepareTraining(store, kind, only_trials, extra);
   return KeepTraining(store, prepared, params, TrainAndValidate(prepared.data, params, cv_folds));
 }
 
@@ -393,6 +427,13 @@ void RegisterLearnCommands(CLI::App& app) {
                    "cross-validation, among thresholds that let at least 20 picks through; in "
                    "(0, 1]")
       ->check(CLI::Range(std::nextafter(0.0, 1.0), 1.0));
+  train
+      ->add_option("--features", t->features,
+                   "What the model reads: paper (the paper's (sum h, sum d) or histogram), or "
+                   "that followed by an extra set's counts, recomputed from each trial's cloud: "
+                   "along-width, below-tips or palm (docs/learning.md)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"paper", "along-width", "below-tips", "palm"}));
   train->add_flag("--only-training-mode", t->only_training_mode,
                   "STORE: train only on trials no model chose (training mode, imported, real); "
                   "the picks a model chose are a sample biased by its own predictions");

@@ -14,6 +14,7 @@
 #include "app/commands.h"
 #include "app/failure_analysis.h"
 #include "app/store_util.h"
+#include "app/stored_features.h"
 #include "core/target_surface.h"
 #include "storage/cloud_io.h"
 #include "core/file_io.h"
@@ -361,15 +362,22 @@ void RunExport(const ExportOptions& o) {
   if (!o.features.empty()) {
     std::unique_ptr<core::Discriminator> model;
     if (o.model > 0) model = LoadStoredModel(*store, o.model);
+    // the CSV holds the paper's features; the model's verdict is on the features it reads
+    StoredFeatures model_features(*store, model ? model->extra_features() : std::nullopt);
     storage::FeatureTable table;
     table.layout = store->layout();
     for (const auto& row : store->ListTrials({})) {
       if (row.label == Label::kUnlabelled || !row.has_features) continue;
       const auto trial = store->LoadTrial(row.id, false);
+      std::optional<core::SweptVolumeFeatures> read;
+      if (model) {
+        read = model_features.Of(*trial);
+        if (!read) continue;  // nothing to recompute the model's extra features for
+      }
       table.rows.push_back(*trial->features);
       table.labels.push_back(row.label == Label::kSuccess ? 1 : -1);
       table.trial_ids.push_back(row.id);
-      if (model) table.predictions.emplace_back(model->Predict(*trial->features));
+      if (model) table.predictions.emplace_back(model->Predict(*read));
     }
     if (auto w = core::WriteTextFileAtomic(o.features, storage::FeatureTableToCsv(table)); !w) {
       throw std::runtime_error(w.error());
@@ -488,6 +496,10 @@ void RunShow(const std::string& path, int64_t id, bool json) {
     e["error"] = p.error;
     e["accepted"] = p.accepted;
     e["segment"] = p.segment ? nlohmann::json(*p.segment) : nlohmann::json(nullptr);
+    e["inlier_fraction"] = p.inlier_fraction ? nlohmann::json(*p.inlier_fraction) : nlohmann::json(nullptr);
+    e["violations"] = p.violations ? nlohmann::json(*p.violations) : nlohmann::json(nullptr);
+    e["outside"] = p.outside ? nlohmann::json(*p.outside) : nlohmann::json(nullptr);
+    e["rejected_by"] = p.rejected_by ? nlohmann::json(*p.rejected_by) : nlohmann::json(nullptr);
     if (p.X_WO_true) e["true"] = PoseJson(*p.X_WO_true);
     j["poses"].push_back(e);
   }
@@ -559,6 +571,7 @@ void RunShow(const std::string& path, int64_t id, bool json) {
             << t->candidates.size() << " candidate(s)";
   for (const auto& [fate, n] : fates) std::cout << ", " << n << " " << fate;
   std::cout << ", " << t->contacts.size() << " contact(s)\n";
+  for (size_t i = 0; i < t->poses.size(); ++i) std::cout << "    pose " << i << ": " << PoseText(t->poses[i]) << "\n";
   for (const auto& c : t->contacts) {
     std::cout << "    " << (c.finger == 0 ? "palm" : "finger " + core::FingerName(c.finger))
               << " on " << (c.part_index >= 0 ? "part " + std::to_string(c.part_index) : "an unestimated part")

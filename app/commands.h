@@ -16,6 +16,10 @@
 #include "core/gripper_model.h"
 #include "core/robot_cell.h"
 
+namespace binpick::storage {
+struct PartPoseRecord;
+}
+
 namespace binpick::app {
 
 void RegisterFeaturesCommand(CLI::App& app);
@@ -49,6 +53,10 @@ void AddWorkersOption(CLI::App* c, int& workers, const std::string& help);
 /// measured none of it. `hand_force` [N], `shortfall` [m].
 std::string ArmText(std::optional<double> hand_force, std::optional<double> shortfall,
                     std::optional<core::PickPhase> stop_phase);
+/// An estimated pose's gates for a person: "accepted: error 1.2 mm, inliers 96 %, seen through
+/// 1 %, 0.0 mm out of the bin" or "rejected by error, ambiguous: error 8.1 mm, …"; a pose stored
+/// before the gates were kept says "rejected (gates not stored)". Values it lacks are left out.
+std::string PoseText(const storage::PartPoseRecord& pose);
 /// Every pick result's name, "success, missed, …, wrong-part or blocked", for error messages.
 std::string PickResultList();
 /// "66.0 %" for 0.66, "n/a" when empty.

@@ -11,6 +11,7 @@
 
 #include "app/commands.h"
 #include "core/file_io.h"
+#include "storage/store.h"
 
 namespace binpick::app {
 
@@ -65,6 +66,34 @@ std::string ArmText(std::optional<double> hand_force, std::optional<double> shor
   std::string text;
   for (size_t k = 0; k < parts.size(); ++k) text += (k == 0 ? "" : "; ") + parts[k];
   return text;
+}
+
+std::string PoseText(const storage::PartPoseRecord& pose) {
+  std::string verdict = pose.accepted ? "accepted" : "rejected";
+  if (!pose.accepted) {
+    if (!pose.rejected_by) {
+      verdict += " (gates not stored)";
+    } else {
+      for (size_t k = 0; k < pose.rejected_by->size(); ++k)
+        verdict += (k == 0 ? " by " : ", ") + (*pose.rejected_by)[k];
+    }
+  }
+  char buf[64];
+  std::snprintf(buf, sizeof buf, ": error %.1f mm", pose.error * 1000);
+  verdict += buf;
+  if (pose.inlier_fraction) {
+    std::snprintf(buf, sizeof buf, ", inliers %.0f %%", *pose.inlier_fraction * 100);
+    verdict += buf;
+  }
+  if (pose.violations) {
+    std::snprintf(buf, sizeof buf, ", seen through %.0f %%", *pose.violations * 100);
+    verdict += buf;
+  }
+  if (pose.outside) {
+    std::snprintf(buf, sizeof buf, ", %.1f mm out of the bin", *pose.outside * 1000);
+    verdict += buf;
+  }
+  return verdict;
 }
 
 std::string PickResultList() {

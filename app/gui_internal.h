@@ -1,11 +1,13 @@
 #pragma once
 /// @file
-/// What the workbench window's translation units share (gui_view.cc, gui_script.cc,
-/// gui_failures.cc). Internal to the app.
+/// What the workbench window's translation units share (gui_view.cc, gui_trial.cc,
+/// gui_script.cc, gui_failures.cc). Internal to the app.
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <utility>
+
+#include <imgui.h>
 
 #include "app/gui_view.h"
 
@@ -21,6 +23,17 @@ std::optional<int64_t> WholeNumber(const std::string& text);
 
 /// The status line after a label change (or its error).
 void SetStatus(ViewState& v, const core::Result<storage::LabelChange>& r, const std::string& what);
+
+/// A score with three decimals.
+std::string Pct(double v);
+/// A label's colour in tables and the trial panel.
+ImVec4 LabelColor(storage::Label l);
+/// "S 0.812", "F 0.120", or "-" without a prediction.
+std::string PredictionText(const std::optional<core::Prediction>& p);
+
+/// The selected trial's panel: what it is, relabel, its features, histogram and SVM plane,
+/// label history, estimated poses with their gates, and candidates.
+void TrialPanel(Workbench& wb, ViewState& v);
 
 /// The "Why picks failed" window, when open.
 void FailuresWindow(Workbench& wb, ViewState& v);

@@ -140,6 +140,7 @@ std::optional<R> ViewAction(Line& l) {
     if (l.cmd == "panel" && name == "help") l.v.show_help = on;
     else if (l.cmd == "panel" && name == "candidates") l.v.show_candidates = on;
     else if (l.cmd == "panel" && name == "history") l.v.show_history = on;
+    else if (l.cmd == "panel" && name == "poses") l.v.open_poses = on;
     else if (l.cmd == "panel" && name == "retrain") l.v.retrain.open = on;
     else if (l.cmd == "panel" && name == "run") l.v.run.open = on;
     else if (l.cmd == "panel" && name == "failures") l.v.failures.open = on;

@@ -147,6 +147,9 @@ struct ViewState {
   bool show_help = false;
   bool show_candidates = true;
   bool show_history = true;
+  /// the Trial panel's poses section: opened or closed on the next frame (the script's `panel
+  /// poses on|off`), then the user's to toggle
+  std::optional<bool> open_poses;
   std::string status;  ///< the last action's message (bottom line)
   std::string reason;  ///< the reason typed for the next relabel
   int jump_to = 0;     ///< the browser's "go to id" field

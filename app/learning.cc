@@ -188,7 +188,13 @@ std::string DescribeModel(const core::Discriminator& model) {
     const auto [a, c] = svm->RawHyperplane();
     // the decision boundary at the model's threshold t: a · x + c = t
     s << "linear SVM, C = " << svm->params().c << "; boundary " << a[0] << " * sum_h + " << a[1]
-      << " * sum_d + " << c - svm->threshold() << " = 0 (success at or above 0)";
+      << " * sum_d + ";
+    // an extra set's counts, one weight per count
+    for (Eigen::Index i = 2; i < a.size(); ++i) {
+      s << a[i] << " * " << core::ExtraFeaturesName(*model.extra_features()) << "[" << i - 2
+        << "] + ";
+    }
+    s << c - svm->threshold() << " = 0 (success at or above 0)";
   } else if (const auto* rf = dynamic_cast<const core::RandomForest*>(&model)) {
     s << "random forest, " << rf->params().num_trees
       << " trees, depth <= " << rf->params().max_depth << ", " << 100 * rf->params().subsample
@@ -198,6 +204,9 @@ std::string DescribeModel(const core::Discriminator& model) {
     s << "gradient-boosted trees (XGBoost), " << gbt->trees().size() << " rounds, depth <= "
       << p.max_depth << ", learning rate " << p.learning_rate << ", " << 100 * p.subsample
       << " % subsets, seed " << p.seed;
+  }
+  if (model.extra_features()) {
+    s << "; reads the paper's features and " << core::ExtraFeaturesName(*model.extra_features());
   }
   return s.str();
 }

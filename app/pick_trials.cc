@@ -134,12 +134,8 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   const std::vector<int> pixel_of_point = core::CloudPixels(frame.value());
   std::vector<int> segment_part(d.segments.size(), -1);
   for (size_t s = 0; s < d.segments.size(); ++s) {
-    storage::SegmentRecord g;
-    g.indices = d.segments[s].indices;
+    core::Segment g = d.segments[s];
     std::sort(g.indices.begin(), g.indices.end());
-    g.centroid = d.segments[s].centroid;
-    g.extents = d.segments[s].extents;
-    g.part_sized = d.segments[s].part_sized;
     segment_part[s] = core::MajorityLabel(g.indices, [&](int i) {
                         return ids[static_cast<size_t>(pixel_of_point[static_cast<size_t>(i)])];
                       }).value_or(-1);
@@ -154,6 +150,11 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
     p.segment = segment;
     p.accepted = estimate.accepted;
     p.inlier_fraction = estimate.inlier_fraction;
+    p.violations = estimate.violations;
+    p.outside = estimate.outside;
+    p.rejected_by.emplace();
+    for (const std::string_view gate : core::FailedPoseGates(estimate, pipeline_->config().pose))
+      p.rejected_by->emplace_back(gate);
     const int part = segment_part[static_cast<size_t>(segment)];
     if (part >= 0) p.X_WO_true = truth[static_cast<size_t>(part)];
     pose_part.push_back(part >= 0 ? part : -1);

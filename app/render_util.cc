@@ -87,7 +87,7 @@ std::string Caption(const storage::TrialRecord& t, const render::TrialScene& sce
 render::TrialView TrialViewOf(const storage::TrialRecord& trial) {
   render::TrialView v;
   v.id = trial.id;
-  for (const storage::SegmentRecord& g : trial.segments) v.segments.push_back({g.indices});
+  for (const core::Segment& g : trial.segments) v.segments.push_back({g.indices});
   for (const storage::PartPoseRecord& p : trial.poses) v.poses.push_back({p.X_WO, p.X_WO_true, p.accepted});
   for (const storage::CandidateRecord& c : trial.candidates) v.candidates.push_back({c.object, c.grasp_W, c.fate});
   v.chosen_candidate = trial.chosen_candidate;

@@ -19,6 +19,7 @@
 #include "app/replay_frames.h"
 #include "app/render_util.h"
 #include "app/store_util.h"
+#include "app/stored_features.h"
 #include "core/linear_svm.h"
 #include "core/version.h"
 #include "render/charts.h"
@@ -214,10 +215,13 @@ struct CardViews {
 // One model's section: provenance, operating point, confusion matrices, its predicted values,
 // precision by threshold and, for an SVM, the (sum h, sum d) plane; its verdict on each labelled
 // trial into `verdicts`.
-void ModelSection(std::ostringstream& h, const storage::ModelRecord& m,
-                  const std::vector<Labelled>& labelled, render::HeadlessUi& ui,
-                  ImageWriter& images, std::map<int64_t, core::Prediction>& verdicts) {
+void ModelSection(std::ostringstream& h, const storage::Store& store,
+                  const storage::ModelRecord& m, const std::vector<Labelled>& labelled,
+                  render::HeadlessUi& ui, ImageWriter& images,
+                  std::map<int64_t, core::Prediction>& verdicts) {
   const auto model = core::DeserializeModel(m.bytes);
+  // a model on an extra feature set reads counts recomputed from each trial's cloud
+  StoredFeatures extra(store, model->extra_features());
   core::ConfusionMatrix now_cm;
   render::ValueHistogramChart vh;
   vh.title = "model " + std::to_string(m.id) + ": predicted value by label";
@@ -232,7 +236,10 @@ void ModelSection(std::ostringstream& h, const storage::ModelRecord& m,
     if (model->layout().bins_y * model->layout().bins_z !=
         static_cast<int>(l.features.histogram.size()))
       continue;
-    const core::Prediction p = model->Predict(l.features);
+    std::optional<core::SweptVolumeFeatures> read = l.features;
+    if (model->extra_features()) read = extra.Of(l.id);
+    if (!read) continue;
+    const core::Prediction p = model->Predict(*read);
     verdicts[l.id] = p;
     now_cm.Add(l.label, p.success ? 1 : -1);
     (l.label > 0 ? vh.success_values : vh.failure_values).push_back(p.score);
@@ -248,6 +255,11 @@ void ModelSection(std::ostringstream& h, const storage::ModelRecord& m,
   h << "<h3>Model " << m.id << ": " << core::ModelKindName(m.kind) << "</h3>\n<table>"
     << "<tr><td>created</td><td>" << Html(m.created_at) << "</td></tr>"
     << "<tr><td>trained on</td><td>" << m.training_size << " trials</td></tr>"
+    << "<tr><td>features</td><td>"
+    << (model->extra_features()
+            ? "the paper's and " + std::string(core::ExtraFeaturesName(*model->extra_features()))
+            : std::string("the paper's"))
+    << "</td></tr>"
     << "<tr><td>training-set digest</td><td><code>" << Html(m.training_digest)
     << "</code></td></tr><tr><td>parameters</td><td><code>" << Html(m.params_json)
     << "</code></td></tr><tr><td>model</td><td>" << Html(DescribeModel(*model)) << "</td></tr>";
@@ -441,7 +453,7 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
   h << "<h2>Models</h2>\n";
   if (models.empty()) h << "<p>No model in the store (<code>binpick train</code> makes one).</p>\n";
   std::map<int64_t, std::map<int64_t, core::Prediction>> predicted;  // model → trial → verdict
-  for (const auto& m : models) ModelSection(h, m, labelled, *ui, images, predicted[m.id]);
+  for (const auto& m : models) ModelSection(h, store, m, labelled, *ui, images, predicted[m.id]);
 
   // --- gallery ------------------------------------------------------------------------------
   std::vector<std::pair<Category, int64_t>> order;

@@ -45,10 +45,13 @@ struct PreparedTraining {
   std::vector<storage::TrainingItem> items;  ///< its trials with their label versions
 };
 /// Reads the training set of `kind`: every labelled trial with features (or those of
-/// `only_trials`). @throws std::invalid_argument for an unusable set (e.g. a single class).
+/// `only_trials`), with `extra`'s counts recomputed for each (StoredFeatures; trials without
+/// an executed grasp to recompute them for are left out).
+/// @throws std::invalid_argument for an unusable set (e.g. a single class).
 PreparedTraining PrepareTraining(
     const storage::Store& store, core::ModelKind kind,
-    const std::optional<std::vector<int64_t>>& only_trials = std::nullopt);
+    const std::optional<std::vector<int64_t>>& only_trials = std::nullopt,
+    std::optional<core::ExtraFeatures> extra = std::nullopt);
 /// Stores a model trained on `prepared` with its provenance and its predictions for every
 /// trial with features.
 StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepared,
@@ -60,6 +63,7 @@ StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepa
 /// @throws std::invalid_argument for an unusable training set (e.g. a single class).
 StoredTraining TrainIntoStore(
     storage::Store& store, core::ModelKind kind, const TrainingParams& params, int cv_folds,
-    const std::optional<std::vector<int64_t>>& only_trials = std::nullopt);
+    const std::optional<std::vector<int64_t>>& only_trials = std::nullopt,
+    std::optional<core::ExtraFeatures> extra = std::nullopt);
 
 }  // namespace binpick::app

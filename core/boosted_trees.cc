@@ -121,7 +121,7 @@ std::vector<uint8_t> BoostedTrees::Serialize() const {
       w.Put(n.leaf);
     }
   }
-  return internal::WrapModel(ModelKind::kBoostedTrees, threshold(), w.bytes());
+  return internal::WrapModel(*this, w.bytes());
 }
 
 std::unique_ptr<BoostedTrees> BoostedTrees::FromPayload(std::span<const uint8_t> payload) {
@@ -208,7 +208,9 @@ std::unique_ptr<BoostedTrees> TrainBoostedTrees(const Dataset& data, const Boost
   Check(XGBoosterDumpModelEx(booster.h, "", 0, "json", &count, &dump), "dump");
   std::vector<std::vector<BoostNode>> trees(count);
   for (bst_ulong t = 0; t < count; ++t) ReadTree(nlohmann::json::parse(dump[t]), trees[t]);
-  return std::make_unique<BoostedTrees>(data.layout, params, static_cast<int>(cols), std::move(trees));
+  auto model = std::make_unique<BoostedTrees>(data.layout, params, static_cast<int>(cols), std::move(trees));
+  SetExtraFeatures(*model, data.extra);
+  return model;
 }
 
 }  // namespace binpick::core

@@ -49,10 +49,9 @@ class ByteReader {
   std::size_t offset_ = 0;
 };
 
-/// Wraps a payload in the model envelope (magic, version, kind, decision threshold, length,
-/// CRC-32).
-std::vector<uint8_t> WrapModel(ModelKind kind, double threshold,
-                               const std::vector<uint8_t>& payload);
+/// Wraps `model`'s payload in the model envelope (magic, version, kind, decision threshold,
+/// extra feature set (version 3), length, CRC-32).
+std::vector<uint8_t> WrapModel(const Discriminator& model, const std::vector<uint8_t>& payload);
 
 void PutLayout(ByteWriter& w, const FeatureLayout& layout);
 FeatureLayout GetLayout(ByteReader& r);

@@ -16,9 +16,13 @@ namespace binpick::core {
 
 namespace {
 constexpr char kMagic[8] = {'B', 'P', 'M', 'O', 'D', 'E', 'L', '\0'};
-// version 1 had no threshold (each kind's default); version 2 stores it after the kind
+// version 1 had no threshold (each kind's default); version 2 stores it after the kind;
+// version 3 (written only for a model on an extra feature set) adds the set after it
 constexpr uint32_t kFormatVersion = 2;
-std::size_t HeaderBytes(uint32_t version) { return 8 + 4 + 4 + (version >= 2 ? 8 : 0) + 8; }
+constexpr uint32_t kExtraFormatVersion = 3;
+std::size_t HeaderBytes(uint32_t version) {
+  return 8 + 4 + 4 + (version >= 2 ? 8 : 0) + (version >= 3 ? 4 : 0) + 8;
+}
 
 uint32_t Crc32(std::span<const uint8_t> bytes) {
   return static_cast<uint32_t>(
@@ -46,11 +50,24 @@ std::optional<ModelKind> ParseModelKind(std::string_view name) {
 }
 
 Eigen::VectorXd FeatureVector(ModelKind kind, const SweptVolumeFeatures& f) {
-  if (kind == ModelKind::kLinearSvm) return Eigen::Vector2d(f.sum_h, f.sum_d);
-  Eigen::VectorXd x(static_cast<Eigen::Index>(f.histogram.size()));
-  for (std::size_t i = 0; i < f.histogram.size(); ++i)
-    x[static_cast<Eigen::Index>(i)] = f.histogram[i];
+  const std::size_t base = kind == ModelKind::kLinearSvm ? 2 : f.histogram.size();
+  Eigen::VectorXd x(static_cast<Eigen::Index>(base + f.extra.size()));
+  if (kind == ModelKind::kLinearSvm) {
+    x[0] = f.sum_h;
+    x[1] = f.sum_d;
+  } else {
+    for (std::size_t i = 0; i < f.histogram.size(); ++i)
+      x[static_cast<Eigen::Index>(i)] = f.histogram[i];
+  }
+  for (std::size_t i = 0; i < f.extra.size(); ++i)
+    x[static_cast<Eigen::Index>(base + i)] = f.extra[i];
   return x;
+}
+
+int InputDimension(ModelKind kind, const FeatureLayout& layout,
+                   std::optional<ExtraFeatures> extra) {
+  const int base = kind == ModelKind::kLinearSvm ? 2 : layout.bins_y * layout.bins_z;
+  return base + (extra ? AppendedFeaturesSize(*extra) : 0);
 }
 
 std::pair<int, int> Dataset::ClassCounts() const {
@@ -64,6 +81,7 @@ Dataset Dataset::Subset(std::span<const int> rows) const {
   Dataset out;
   out.kind = kind;
   out.layout = layout;
+  out.extra = extra;
   out.x.resize(static_cast<Eigen::Index>(rows.size()), x.cols());
   out.y.reserve(rows.size());
   for (std::size_t r = 0; r < rows.size(); ++r) {
@@ -80,8 +98,7 @@ void Dataset::ValidateForTraining() const {
   BINPICK_THROW_UNLESS(
       x.rows() == static_cast<Eigen::Index>(y.size()),
       "training set has " << x.rows() << " feature rows but " << y.size() << " labels");
-  const Eigen::Index expected =
-      kind == ModelKind::kLinearSvm ? 2 : static_cast<Eigen::Index>(layout.bins_y) * layout.bins_z;
+  const Eigen::Index expected = InputDimension(kind, layout, extra);
   BINPICK_THROW_UNLESS(x.cols() == expected, ModelKindName(kind)
                                                  << " training set needs " << expected
                                                  << " feature columns, got " << x.cols());
@@ -104,19 +121,27 @@ void Dataset::ValidateForTraining() const {
 }
 
 Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
-                    std::span<const SweptVolumeFeatures> features, std::span<const int> labels) {
+                    std::span<const SweptVolumeFeatures> features, std::span<const int> labels,
+                    std::optional<ExtraFeatures> extra) {
   BINPICK_THROW_UNLESS(features.size() == labels.size(),
                        features.size() << " feature rows but " << labels.size() << " labels");
   Dataset d;
   d.kind = kind;
   d.layout = layout;
-  const int dim = kind == ModelKind::kLinearSvm ? 2 : layout.bins_y * layout.bins_z;
-  d.x.resize(static_cast<Eigen::Index>(features.size()), dim);
+  d.extra = extra;
+  const int bins = layout.bins_y * layout.bins_z;
+  const int appended = extra ? AppendedFeaturesSize(*extra) : 0;
+  d.x.resize(static_cast<Eigen::Index>(features.size()), InputDimension(kind, layout, extra));
   for (std::size_t i = 0; i < features.size(); ++i) {
     BINPICK_THROW_UNLESS(
-        kind == ModelKind::kLinearSvm || static_cast<int>(features[i].histogram.size()) == dim,
+        kind == ModelKind::kLinearSvm || static_cast<int>(features[i].histogram.size()) == bins,
         "row " << i << " has a histogram of " << features[i].histogram.size()
-               << " bins; the layout has " << dim);
+               << " bins; the layout has " << bins);
+    BINPICK_THROW_UNLESS(static_cast<int>(features[i].extra.size()) == appended,
+                         "row " << i << " has " << features[i].extra.size()
+                                << " extra counts; "
+                                << (extra ? ExtraFeaturesName(*extra) : "the paper's features")
+                                << " has " << appended);
     BINPICK_THROW_UNLESS(labels[i] == 1 || labels[i] == -1,
                          "label of row " << i << " is " << labels[i] << "; labels are +1 or -1");
     d.x.row(static_cast<Eigen::Index>(i)) = FeatureVector(kind, features[i]).transpose();
@@ -135,23 +160,38 @@ std::unique_ptr<Discriminator> Discriminator::WithThreshold(double t) const {
 }
 
 Prediction Discriminator::Predict(const SweptVolumeFeatures& f) const {
+  const int appended = extra_ ? AppendedFeaturesSize(*extra_) : 0;
+  BINPICK_THROW_UNLESS(static_cast<int>(f.extra.size()) == appended,
+                       "features have " << f.extra.size() << " extra counts; the model reads "
+                                        << (extra_ ? ExtraFeaturesName(*extra_)
+                                                   : "the paper's features alone")
+                                        << ", " << appended);
   if (kind() != ModelKind::kLinearSvm) {
-    BINPICK_THROW_UNLESS(static_cast<int>(f.histogram.size()) == input_dim(),
+    BINPICK_THROW_UNLESS(static_cast<int>(f.histogram.size()) + appended == input_dim(),
                          "features have " << f.histogram.size() << " histogram bins; the model "
-                                          << "was trained on " << input_dim());
+                                          << "was trained on " << input_dim() - appended);
   }
   return PredictVector(FeatureVector(kind(), f));
 }
 
+void SetExtraFeatures(Discriminator& model, std::optional<ExtraFeatures> extra) {
+  BINPICK_THROW_UNLESS(model.input_dim() == InputDimension(model.kind(), model.layout(), extra),
+                       "a " << ModelKindName(model.kind()) << " model of input dimension "
+                            << model.input_dim() << " cannot read "
+                            << (extra ? ExtraFeaturesName(*extra) : "the paper's features"));
+  model.extra_ = extra;
+}
+
 namespace internal {
 
-std::vector<uint8_t> WrapModel(ModelKind kind, double threshold,
-                               const std::vector<uint8_t>& payload) {
+std::vector<uint8_t> WrapModel(const Discriminator& model, const std::vector<uint8_t>& payload) {
   ByteWriter w;
   w.PutBytes({reinterpret_cast<const uint8_t*>(kMagic), sizeof(kMagic)});
-  w.Put<uint32_t>(kFormatVersion);
-  w.Put<uint32_t>(static_cast<uint32_t>(kind));
-  w.Put<double>(threshold);
+  const std::optional<ExtraFeatures> extra = model.extra_features();
+  w.Put<uint32_t>(extra ? kExtraFormatVersion : kFormatVersion);
+  w.Put<uint32_t>(static_cast<uint32_t>(model.kind()));
+  w.Put<double>(model.threshold());
+  if (extra) w.Put<uint32_t>(static_cast<uint32_t>(*extra));
   w.Put<uint64_t>(payload.size());
   w.PutBytes(payload);
   w.Put<uint32_t>(Crc32(w.bytes()));
@@ -186,15 +226,25 @@ std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes) 
   }
   internal::ByteReader r(bytes.subspan(sizeof(kMagic)));
   const uint32_t version = r.Get<uint32_t>("format version");
-  if (version != 1 && version != kFormatVersion) {
+  if (version < 1 || version > kExtraFormatVersion) {
     throw ModelFormatError("model format version " + std::to_string(version) +
-                           " is not supported (this binpick reads versions 1 and " +
-                           std::to_string(kFormatVersion) + ")");
+                           " is not supported (this binpick reads versions 1 to " +
+                           std::to_string(kExtraFormatVersion) + ")");
   }
   const uint32_t kind = r.Get<uint32_t>("model kind");
   // version 1 had none: each kind's default
   const double threshold = version >= 2 ? r.Get<double>("decision threshold")
                                         : DefaultThreshold(static_cast<ModelKind>(kind));
+  std::optional<ExtraFeatures> extra;
+  if (version >= 3) {
+    const uint32_t set = r.Get<uint32_t>("extra feature set");
+    const std::vector<ExtraFeatures> all = AllExtraFeatures();
+    if (set >= all.size() || !AppendsToPaperHistogram(all[set])) {
+      throw ModelFormatError("model's extra feature set " + std::to_string(set) +
+                             " is not one a model can read");
+    }
+    extra = all[set];
+  }
   const uint64_t length = r.Get<uint64_t>("payload length");
   const std::size_t header = HeaderBytes(version);
   if (bytes.size() < header + 4 || length != bytes.size() - header - 4) {
@@ -227,6 +277,11 @@ std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes) 
       throw ModelFormatError("unknown model kind " + std::to_string(kind));
   }
   model->threshold_ = threshold;
+  if (model->input_dim() != InputDimension(model->kind(), model->layout(), extra)) {
+    throw ModelFormatError("model's input dimension " + std::to_string(model->input_dim()) +
+                           " does not fit its layout and feature set");
+  }
+  model->extra_ = extra;
   return model;
 }
 

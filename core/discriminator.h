@@ -30,7 +30,7 @@ std::string_view ModelKindName(ModelKind kind);
 std::optional<ModelKind> ParseModelKind(std::string_view name);
 
 /// The input vector of `kind` for `f`: (Σh, Σd) [m] for the SVM, the histogram counts for the
-/// tree learners.
+/// tree learners; then f.extra (an extra feature set's counts) for either.
 Eigen::VectorXd FeatureVector(ModelKind kind, const SweptVolumeFeatures& f);
 
 /// The histogram layout a model was trained on: a model refuses features of another layout.
@@ -53,10 +53,18 @@ struct FeatureLayout {
   bool operator==(const FeatureLayout&) const = default;
 };
 
+/// The input dimension of `kind` on `layout`, with the counts `extra` adds (none for the
+/// paper's features). @throws std::invalid_argument for an extra set that replaces the
+///   histogram (see AppendsToPaperHistogram).
+int InputDimension(ModelKind kind, const FeatureLayout& layout,
+                   std::optional<ExtraFeatures> extra);
+
 /// Labelled samples for one model kind: row i of x is sample i, y[i] is +1 or −1.
 struct Dataset {
   ModelKind kind = ModelKind::kLinearSvm;
   FeatureLayout layout;
+  /// The extra feature set whose counts follow the paper's in each row (none: the paper's).
+  std::optional<ExtraFeatures> extra;
   Eigen::MatrixXd x;
   std::vector<int> y;
 
@@ -71,11 +79,13 @@ struct Dataset {
   void ValidateForTraining() const;
 };
 
-/// The dataset of `kind` built from per-trial features and labels (+1 / −1).
-/// @throws std::invalid_argument if the sizes differ, a label is not ±1 or a histogram's size
-///   does not match `layout`.
+/// The dataset of `kind` built from per-trial features and labels (+1 / −1), with `extra`'s
+/// counts (each row's SweptVolumeFeatures::extra) after the paper's.
+/// @throws std::invalid_argument if the sizes differ, a label is not ±1, a histogram's size
+///   does not match `layout` or a row's extra counts do not match `extra`.
 Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
-                    std::span<const SweptVolumeFeatures> features, std::span<const int> labels);
+                    std::span<const SweptVolumeFeatures> features, std::span<const int> labels,
+                    std::optional<ExtraFeatures> extra = std::nullopt);
 
 /// A discriminator's verdict on one grasp.
 struct Prediction {
@@ -96,6 +106,9 @@ class Discriminator {
   virtual ModelKind kind() const = 0;
   /// The histogram layout the model was trained on.
   virtual const FeatureLayout& layout() const = 0;
+  /// The extra feature set whose counts the model reads after the paper's features
+  /// (SweptVolumeFeatures::extra); nullopt for a model on the paper's features alone.
+  std::optional<ExtraFeatures> extra_features() const { return extra_; }
   /// Dimension of FeatureVector(kind(), ·).
   virtual int input_dim() const = 0;
   /// @throws std::invalid_argument if x has the wrong size or a non-finite entry.
@@ -104,7 +117,8 @@ class Discriminator {
   virtual std::vector<uint8_t> Serialize() const = 0;
 
   /// Predicts from swept-volume features. @throws std::invalid_argument if the histogram's
-  ///   size does not match the model's layout.
+  ///   size does not match the model's layout, or f.extra does not hold the counts of the
+  ///   model's extra feature set.
   Prediction Predict(const SweptVolumeFeatures& f) const;
 
   /// The decision threshold on the score: success is predicted iff score >= threshold.
@@ -120,8 +134,14 @@ class Discriminator {
 
  private:
   friend std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes);
+  friend void SetExtraFeatures(Discriminator& model, std::optional<ExtraFeatures> extra);
   double threshold_;
+  std::optional<ExtraFeatures> extra_;
 };
+
+/// For the trainers: marks a newly trained `model` as reading `extra`'s counts (the dataset's).
+/// @throws std::invalid_argument if the model's input dimension does not fit.
+void SetExtraFeatures(Discriminator& model, std::optional<ExtraFeatures> extra);
 
 /// A model's bytes could not be read: truncated, corrupted, of another version, or not a model.
 class ModelFormatError : public std::runtime_error {

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "core/error.h"
 #include "core/grasp_planner.h"
@@ -186,7 +188,6 @@ std::vector<int> ComputeExtraFeatures(ExtraFeatures set, const FeatureExtractor&
   const FeatureConfig& config = paper.config();
   std::vector<ClassifiedPoint> points;
   const SweptVolumeFeatures f = paper.Compute(cloud, grasp, target, &points);
-  std::vector<int> out;
   switch (set) {
     case ExtraFeatures::kFittedBins: {
       FeatureConfig fitted = config;
@@ -195,6 +196,7 @@ std::vector<int> ComputeExtraFeatures(ExtraFeatures set, const FeatureExtractor&
       return FeaturesFromPoints(points, fitted).histogram;
     }
     case ExtraFeatures::kPerFinger: {
+      std::vector<int> out;
       for (const Finger finger : {Finger::kPlusY, Finger::kMinusY}) {
         std::vector<ClassifiedPoint> mine;
         for (const ClassifiedPoint& p : points) {
@@ -205,22 +207,67 @@ std::vector<int> ComputeExtraFeatures(ExtraFeatures set, const FeatureExtractor&
       }
       return out;
     }
+    case ExtraFeatures::kAlongWidth:
+    case ExtraFeatures::kBelowTips:
+    case ExtraFeatures::kPalm: {
+      std::vector<int> out = f.histogram;
+      const std::vector<int> tail =
+          AppendedFeatures(set, paper, points_W, cloud, grasp, target, points);
+      out.insert(out.end(), tail.begin(), tail.end());
+      return out;
+    }
+  }
+  BINPICK_DEMAND(false);
+  return {};
+}
+
+bool AppendsToPaperHistogram(ExtraFeatures set) {
+  return set == ExtraFeatures::kAlongWidth || set == ExtraFeatures::kBelowTips ||
+         set == ExtraFeatures::kPalm;
+}
+
+int AppendedFeaturesSize(ExtraFeatures set) {
+  switch (set) {
+    case ExtraFeatures::kAlongWidth:
+      return kWidthBins;
+    case ExtraFeatures::kBelowTips:
+      return 2;
+    case ExtraFeatures::kPalm:
+      return 1;
+    case ExtraFeatures::kFittedBins:
+    case ExtraFeatures::kPerFinger:
+      break;
+  }
+  throw std::invalid_argument("feature set '" + std::string(ExtraFeaturesName(set)) +
+                              "' replaces the paper's histogram instead of adding to it");
+}
+
+std::vector<int> AppendedFeatures(ExtraFeatures set, const FeatureExtractor& paper,
+                                  std::span<const Eigen::Vector3f> points_W,
+                                  const CloudIndex& cloud, const Grasp& grasp,
+                                  const TargetInstance* target,
+                                  std::span<const ClassifiedPoint> points) {
+  const GripperModel& g = paper.gripper();
+  const FeatureConfig& config = paper.config();
+  std::vector<int> out;
+  switch (set) {
     case ExtraFeatures::kAlongWidth: {
-      out = f.histogram;
-      out.resize(out.size() + kWidthBins, 0);
+      out.assign(kWidthBins, 0);
       const Pose X_GW = grasp.X_WG.inverse();
       const double half = 0.5 * g.finger_width + g.margin;
       for (const ClassifiedPoint& p : points) {
         if (p.is_target) continue;
+        BINPICK_THROW_UNLESS(p.index < points_W.size(),
+                             "classified point " << p.index << " is outside the cloud of "
+                                                 << points_W.size() << " points");
         const double x = (X_GW * points_W[p.index].cast<double>()).x();
         const int bin = std::clamp(static_cast<int>(std::floor((x + half) / (2 * half) * kWidthBins)),
                                    0, kWidthBins - 1);
-        ++out[f.histogram.size() + static_cast<size_t>(bin)];
+        ++out[static_cast<size_t>(bin)];
       }
       return out;
     }
     case ExtraFeatures::kBelowTips: {
-      out = f.histogram;
       const SweptVolume volume(g, grasp.preshape_opening, grasp.grasp_opening);
       for (const Finger finger : {Finger::kPlusY, Finger::kMinusY}) {
         Box beyond = volume.closing_box(finger);
@@ -231,7 +278,6 @@ std::vector<int> ComputeExtraFeatures(ExtraFeatures set, const FeatureExtractor&
       return out;
     }
     case ExtraFeatures::kPalm: {
-      out = f.histogram;
       // the palm at the preshape opening, swept from the approach pose (approach_distance
       // back along z_G) to the grasp, inflated by the margin
       Box sweep = GripperBoxes(g, grasp.preshape_opening)[2];
@@ -241,9 +287,19 @@ std::vector<int> ComputeExtraFeatures(ExtraFeatures set, const FeatureExtractor&
       out.push_back(CountInBox(cloud, grasp, sweep, target, config.target_distance));
       return out;
     }
+    case ExtraFeatures::kFittedBins:
+    case ExtraFeatures::kPerFinger:
+      break;
   }
-  BINPICK_DEMAND(false);
+  AppendedFeaturesSize(set);  // throws naming the set
   return out;
+}
+
+std::optional<ExtraFeatures> ParseExtraFeatures(std::string_view name) {
+  for (const ExtraFeatures set : AllExtraFeatures()) {
+    if (name == ExtraFeaturesName(set)) return set;
+  }
+  return std::nullopt;
 }
 
 }  // namespace binpick::core

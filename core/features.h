@@ -4,6 +4,7 @@
 /// (eq. 1) and the b_y × b_z histogram of (d, h) for the random forest.
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -40,6 +41,10 @@ struct SweptVolumeFeatures {
   double sum_d = 0;            ///< Σd over those points [m]
   std::vector<int> histogram;  ///< b_y·b_z point counts, slot j_z · b_y + j_y
   int removed_as_target = 0;   ///< points in the volume that belonged to the target
+  /// The counts a model's extra feature set adds after the histogram
+  /// (Discriminator::extra_features, AppendedFeatures); empty for the paper's features. Not
+  /// stored: recomputed from the trial's cloud where a model needs them.
+  std::vector<int> extra;
 };
 
 /// What happened to one cloud point inside the swept volume (for the GUI and tests).
@@ -77,25 +82,27 @@ class FeatureExtractor {
 
 /// Feature sets beyond the paper's, compared with it on the same held-out picks by `binpick
 /// learning-curve` (docs/learning.md#features-beyond-the-paper). Each is a vector of point
-/// counts of the cloud's non-target points; the paper's features stay the ones models train on.
-enum class ExtraFeatures {
+/// counts of the cloud's non-target points. The paper's features stay the default; the sets that
+/// add counts after the paper's histogram (AppendsToPaperHistogram) can also feed a model
+/// (`binpick train --features`). The numbers are part of the model format.
+enum class ExtraFeatures : uint32_t {
   /// The b_y × b_z histogram of (d, h) with bins spanning the gripper's own volume: d over
   /// [0, (o_p/2 + t)/2] (the widest closing sweep's half width) and h over [0, l + a] (finger
   /// length plus approach distance), instead of the paper's 10 mm bins.
-  kFittedBins,
+  kFittedBins = 0,
   /// One paper histogram per finger, +y then −y (2 b_y b_z).
-  kPerFinger,
+  kPerFinger = 1,
   /// The paper's histogram, then the volume's points in 5 equal bins of x across the finger's
   /// width (b_y b_z + 5).
-  kAlongWidth,
+  kAlongWidth = 2,
   /// The paper's histogram, then per finger (+y, −y) the points within 10 mm beyond its tip
   /// at the grasp, over the closing sweep's x–y extent: what the tip will land on
   /// (b_y b_z + 2).
-  kBelowTips,
+  kBelowTips = 3,
   /// The paper's histogram, then the points in the palm's sweep on the approach (the palm's
   /// box, inflated by the margin, from the approach pose to the grasp): what the palm will
   /// land on, which the fingers' volume does not see (b_y b_z + 1).
-  kPalm,
+  kPalm = 4,
 };
 /// "fitted-bins", "per-finger", "along-width", "below-tips", "palm".
 std::string_view ExtraFeaturesName(ExtraFeatures f);
@@ -103,6 +110,25 @@ std::string_view ExtraFeaturesName(ExtraFeatures f);
 std::vector<ExtraFeatures> AllExtraFeatures();
 /// The length of the set's vector for the paper's layout of `config`.
 int ExtraFeaturesSize(ExtraFeatures set, const FeatureConfig& config);
+
+/// The sets that add counts after the paper's histogram (along-width, below-tips, palm), and
+/// so can feed a model beside the paper's (Σh, Σd) or histogram.
+bool AppendsToPaperHistogram(ExtraFeatures set);
+/// How many counts such a set adds. @throws std::invalid_argument for a set that replaces the
+///   histogram (fitted-bins, per-finger).
+int AppendedFeaturesSize(ExtraFeatures set);
+/// The counts `set` adds after the paper's histogram for `grasp`: `points` are the volume's
+/// classified points from paper.Compute (along-width bins them; the others count the cloud's
+/// non-target points in boxes of their own).
+/// @throws std::invalid_argument for a set that replaces the histogram, or a point index
+///   outside `points_W`.
+std::vector<int> AppendedFeatures(ExtraFeatures set, const FeatureExtractor& paper,
+                                  std::span<const Eigen::Vector3f> points_W,
+                                  const CloudIndex& cloud, const Grasp& grasp,
+                                  const TargetInstance* target,
+                                  std::span<const ClassifiedPoint> points);
+/// The set named `name` (ExtraFeaturesName); nullopt for any other name.
+std::optional<ExtraFeatures> ParseExtraFeatures(std::string_view name);
 
 /// The extra features `set` of `grasp` on the cloud `points_W` (indexed by `cloud`), with the
 /// target's points removed as FeatureExtractor::Compute removes them.

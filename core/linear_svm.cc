@@ -75,7 +75,7 @@ std::vector<uint8_t> LinearSvm::Serialize() const {
     for (Eigen::Index i = 0; i < v->size(); ++i) w.Put((*v)[i]);
   }
   w.Put(b_);
-  return internal::WrapModel(ModelKind::kLinearSvm, threshold(), w.bytes());
+  return internal::WrapModel(*this, w.bytes());
 }
 
 std::unique_ptr<LinearSvm> LinearSvm::FromPayload(std::span<const uint8_t> payload) {
@@ -158,7 +158,9 @@ std::unique_ptr<LinearSvm> TrainLinearSvm(const Dataset& data, const SvmParams& 
   Eigen::VectorXd w(dim);
   for (int j = 0; j < dim; ++j) w[j] = sign * trained->w[j];
   const double b = sign * trained->w[dim] * prob.bias;
-  return std::make_unique<LinearSvm>(data.layout, params, mean, scale, w, b);
+  auto model = std::make_unique<LinearSvm>(data.layout, params, mean, scale, w, b);
+  SetExtraFeatures(*model, data.extra);
+  return model;
 }
 
 }  // namespace binpick::core

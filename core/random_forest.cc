@@ -121,7 +121,7 @@ std::vector<uint8_t> RandomForest::Serialize() const {
       w.Put(n.count);
     }
   }
-  return internal::WrapModel(ModelKind::kRandomForest, threshold(), w.bytes());
+  return internal::WrapModel(*this, w.bytes());
 }
 
 std::unique_ptr<RandomForest> RandomForest::FromPayload(std::span<const uint8_t> payload) {
@@ -372,7 +372,9 @@ std::unique_ptr<RandomForest> TrainRandomForest(const Dataset& data, const Fores
     std::sort(subset.begin(), subset.end());
     trees.push_back(builder.Build(subset, rng));
   }
-  return std::make_unique<RandomForest>(data.layout, params, dim, std::move(trees));
+  auto model = std::make_unique<RandomForest>(data.layout, params, dim, std::move(trees));
+  SetExtraFeatures(*model, data.extra);
+  return model;
 }
 
 }  // namespace binpick::core

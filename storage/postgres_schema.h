@@ -262,6 +262,12 @@ CREATE TABLE job_piles (
   PRIMARY KEY (job, pile)
 );
 )sql",
+    // 7 -> 8: each estimated pose keeps what its gates judged
+    R"sql(
+ALTER TABLE part_poses ADD COLUMN violations DOUBLE PRECISION;
+ALTER TABLE part_poses ADD COLUMN outside DOUBLE PRECISION;
+ALTER TABLE part_poses ADD COLUMN rejected_by TEXT;
+)sql",
 };
 
 }  // namespace binpick::storage::internal

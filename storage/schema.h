@@ -354,6 +354,12 @@ CREATE TABLE job_piles (
   PRIMARY KEY (job, pile)
 ) WITHOUT ROWID;
 )sql",
+    // 7 -> 8: each estimated pose keeps what its gates judged, so a rejected pose says why
+    R"sql(
+ALTER TABLE part_poses ADD COLUMN violations REAL;
+ALTER TABLE part_poses ADD COLUMN outside REAL;
+ALTER TABLE part_poses ADD COLUMN rejected_by TEXT;
+)sql",
 };
 
 }  // namespace binpick::storage::internal

@@ -17,6 +17,7 @@
 
 #include "core/camera.h"
 #include "core/discriminator.h"
+#include "core/segment.h"
 #include "core/features.h"
 #include "core/grasp_selection.h"
 #include "core/pick_analysis.h"
@@ -25,7 +26,7 @@
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 7;
+inline constexpr int kSchemaVersion = 8;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -53,15 +54,13 @@ struct PartPoseRecord {
   std::optional<int> segment;             ///< the segment it was estimated from
   bool accepted = true;                   ///< passed the error gate: candidates are made from it
   std::optional<double> inlier_fraction;  ///< of the segment's points within 3 mm of the model
-};
-
-/// A segment of a trial's cloud (the pipeline's clustering).
-struct SegmentRecord {
-  std::vector<int> indices;  ///< into the trial's cloud (the depth image's valid pixels in
-                             ///< row order), increasing
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< [m, W]
-  Eigen::Vector3d extents = Eigen::Vector3d::Zero();   ///< along its principal axes [m]
-  bool part_sized = false;
+  /// schema 8: of the model's pixels at X_WO, the fraction the camera saw through
+  std::optional<double> violations;
+  std::optional<double> outside;  ///< schema 8: how far the model reaches out of the bin [m]
+  /// schema 8: the gates the estimate failed (core::FailedPoseGates: "error", "violations",
+  /// "outside", "ambiguous", "claimed", "inliers"); empty when accepted, nullopt for a pose
+  /// stored before the gates were kept
+  std::optional<std::vector<std::string>> rejected_by;
 };
 
 /// How a trial chose its grasp.
@@ -142,7 +141,9 @@ struct TrialRecord {
   std::optional<int64_t> gripper_id;
   std::optional<core::DepthImage> depth;  ///< sensor data: a depth image, and/or
   std::vector<Eigen::Vector3f> cloud;     ///< a cloud (imported clouds) [m, world]
-  std::vector<SegmentRecord> segments;
+  /// the pipeline's clustering; each segment's indices increasing, into the cloud (the depth
+  /// image's valid pixels in row order)
+  std::vector<core::Segment> segments;
   std::vector<PartPoseRecord> poses;
   std::vector<CandidateRecord> candidates;
   std::optional<int> chosen_candidate;

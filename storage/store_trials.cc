@@ -22,6 +22,26 @@ using internal::DbError;
 using internal::Statement;
 using internal::Transaction;
 
+namespace {
+
+// a pose's failed gates as one column: their names joined by commas ("" when it passed)
+std::string JoinGates(const std::vector<std::string>& gates) {
+  std::string out;
+  for (const std::string& g : gates) out += (out.empty() ? "" : ",") + g;
+  return out;
+}
+std::vector<std::string> SplitGates(const std::string& text) {
+  std::vector<std::string> out;
+  for (size_t from = 0; from < text.size();) {
+    const size_t comma = std::min(text.find(',', from), text.size());
+    out.push_back(text.substr(from, comma - from));
+    from = comma + 1;
+  }
+  return out;
+}
+
+}  // namespace
+
 // --- trials ----------------------------------------------------------------------------------
 
 int64_t Store::AddTrial(const TrialRecord& t) { return AddTrials({t}).at(0); }
@@ -67,6 +87,11 @@ void Store::Impl::CheckTrial(const TrialRecord& t) const {
     BINPICK_THROW_UNLESS(
         !seg || (*seg >= 0 && *seg < static_cast<int>(t.segments.size())),
         "pose " << i << " names segment " << seg.value_or(-1) << " of " << t.segments.size());
+    for (const std::string& gate : t.poses[i].rejected_by.value_or(std::vector<std::string>{})) {
+      BINPICK_THROW_UNLESS(!gate.empty() && gate.find(',') == std::string::npos,
+                           "pose " << i << " names a failed gate '" << gate
+                                   << "': a gate's name is a word without commas");
+    }
   }
   for (const Eigen::Vector3f& p : t.cloud) {
     BINPICK_THROW_UNLESS(p.allFinite(), "the trial's cloud has a non-finite point");
@@ -197,7 +222,7 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
       "INSERT INTO segments (trial_id, idx, points, cx, cy, cz, ex, ey, ez, part_sized, indices) "
       "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   for (std::size_t i = 0; i < t.segments.size(); ++i) {
-    const SegmentRecord& g = t.segments[i];
+    const core::Segment& g = t.segments[i];
     segment.Bind(1, id)
         .Bind(2, static_cast<int64_t>(i))
         .Bind(3, static_cast<int64_t>(g.indices.size()));
@@ -208,8 +233,9 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
   auto pose = Prepare(
       "INSERT INTO part_poses (trial_id, idx, part_id, px, py, pz, qw, qx, qy, qz, error, true_px, "
       "true_py, true_pz, "
-      "true_qw, true_qx, true_qy, true_qz, segment_idx, accepted, inlier_fraction) VALUES (?, ?, "
-      "?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "true_qw, true_qx, true_qy, true_qz, segment_idx, accepted, inlier_fraction, violations, "
+      "outside, rejected_by) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
+      "?, ?, ?, ?)");
   for (std::size_t i = 0; i < t.poses.size(); ++i) {
     const PartPoseRecord& p = t.poses[i];
     pose.Bind(1, id).Bind(2, static_cast<int64_t>(i)).Bind(3, p.part_id);
@@ -221,6 +247,12 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
       BindNullPose(pose, 12);
     }
     pose.Bind(19, p.segment).Bind(20, p.accepted ? 1 : 0).Bind(21, p.inlier_fraction);
+    pose.Bind(22, p.violations).Bind(23, p.outside);
+    if (p.rejected_by) {
+      pose.Bind(24, JoinGates(*p.rejected_by));
+    } else {
+      pose.BindNull(24);
+    }
     pose.Run();
   }
   WriteCandidates(id, t.candidates);
@@ -462,7 +494,7 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
       "ORDER BY idx");
   segment.Bind(1, id);
   while (segment.Step()) {
-    SegmentRecord g;
+    core::Segment g;
     for (int k = 0; k < 3; ++k) {
       g.centroid[k] = segment.Double(k);
       g.extents[k] = segment.Double(3 + k);
@@ -477,8 +509,8 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
   }
   auto pose = impl_->Prepare(
       "SELECT part_id, px, py, pz, qw, qx, qy, qz, error, true_px, true_py, true_pz, true_qw, "
-      "true_qx, true_qy, true_qz, segment_idx, accepted, inlier_fraction "
-      "FROM part_poses WHERE trial_id = ? ORDER BY idx");
+      "true_qx, true_qy, true_qz, segment_idx, accepted, inlier_fraction, violations, outside, "
+      "rejected_by FROM part_poses WHERE trial_id = ? ORDER BY idx");
   pose.Bind(1, id);
   while (pose.Step()) {
     PartPoseRecord p;
@@ -489,6 +521,9 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
     if (!pose.IsNull(16)) p.segment = static_cast<int>(pose.Int(16));
     p.accepted = pose.Int(17) != 0;
     if (!pose.IsNull(18)) p.inlier_fraction = pose.Double(18);
+    if (!pose.IsNull(19)) p.violations = pose.Double(19);
+    if (!pose.IsNull(20)) p.outside = pose.Double(20);
+    if (!pose.IsNull(21)) p.rejected_by = SplitGates(pose.Text(21));
     t.poses.push_back(p);
   }
   auto cand = impl_->Prepare(

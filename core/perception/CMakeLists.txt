@@ -7,6 +7,7 @@ add_library(binpick_perception
   face_placement.cc
   frame_explanation.cc
   pose_estimation.cc
+  pose_gates.cc
   pose_model.cc
   segment_joining.cc
   segmentation.cc

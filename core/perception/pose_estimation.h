@@ -15,6 +15,7 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -168,6 +169,15 @@ struct PoseEstimate {
   int view = -1;       ///< the database view that gave the coarse pose (-1: a model face laid on)
   int hypotheses = 0;  ///< view × roll hypotheses scored
 };
+
+/// The gates `estimate` failed when judged under `config`, in the order PoseEstimate::accepted
+/// lists them: "error" (error > max_error), "violations" (violations above max_violations, or
+/// frame_max_violations with frame ranking), "outside" (outside > container_margin),
+/// "ambiguous", "claimed" and, with frame ranking, "inliers" (inlier_fraction below
+/// frame_min_inliers, its neighbours' share not making up for it). Empty for an accepted
+/// estimate. A rejected estimate that passes each of these by its stored values gives "other".
+std::vector<std::string_view> FailedPoseGates(const PoseEstimate& estimate,
+                                              const PoseEstimationConfig& config);
 
 /// A part's view database and its estimator. Building it renders the views and a grid of the
 /// nearest model samples (about 1.5 s for 162 views on 2 cores); Estimate is const and safe to

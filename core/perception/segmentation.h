@@ -14,6 +14,7 @@
 
 #include "core/camera.h"
 #include "core/geometry.h"
+#include "core/segment.h"
 
 namespace binpick::core {
 
@@ -44,14 +45,6 @@ struct SegmentationConfig {
   int normal_window = 2;  ///< [px]
   /// @throws std::invalid_argument naming the bad field.
   void Validate() const;
-};
-
-/// One cluster of the cloud.
-struct Segment {
-  std::vector<int> indices;                            ///< into the input cloud
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< [m, W]
-  Eigen::Vector3d extents = Eigen::Vector3d::Zero();   ///< PrincipalExtents, sorted [m]
-  bool part_sized = false;  ///< its bounding box is similar in size to the part's
 };
 
 /// The extents of the points `indices` of `cloud_W`, sorted largest first [m], and their

@@ -104,6 +104,8 @@ Decision PickingPipeline::Decide(const DepthImage& frame, bool training_mode,
   selection.parallel = true;
   selection.rule = rule;
   const GraspCandidate* first = d.candidates.data();
+  const std::optional<ExtraFeatures> extra =
+      !training_mode && discriminator != nullptr ? discriminator->extra_features() : std::nullopt;
   d.selection = SelectGrasp(
       d.candidates, selection,
       [&](const GraspCandidate& cand) {
@@ -114,7 +116,13 @@ Decision PickingPipeline::Decide(const DepthImage& frame, bool training_mode,
       [&](const GraspCandidate& cand) {
         const TargetInstance target{impl_->surface.get(),
                                     d.poses[static_cast<size_t>(cand.object)].second.X_WO};
-        return impl_->extractor->Compute(index, cand.grasp_W, &target);
+        if (!extra) return impl_->extractor->Compute(index, cand.grasp_W, &target);
+        // the model reads an extra feature set's counts after the paper's features
+        std::vector<ClassifiedPoint> points;
+        SweptVolumeFeatures f = impl_->extractor->Compute(index, cand.grasp_W, &target, &points);
+        f.extra =
+            AppendedFeatures(*extra, *impl_->extractor, d.cloud, index, cand.grasp_W, &target, points);
+        return f;
       },
       discriminator);
   d.chosen = d.selection.chosen;

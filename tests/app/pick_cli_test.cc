@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/discriminator.h"
 #include "storage/store.h"
 #include "tests/app/cli_runner.h"
 #include "tests/test_dir.h"
@@ -45,7 +46,7 @@ TEST_F(PickCliTest, CollectRecordsEveryTrialWithWhatTheGuiNeeds) {
   auto store = Open(P("s.db"));
   ASSERT_EQ(store->TrialCount(), 4);
   EXPECT_TRUE(store->CheckIntegrity()) << store->CheckIntegrity().error();
-  int executed = 0, with_poses = 0;
+  int executed = 0, with_poses = 0, accepted_poses = 0, rejected_poses = 0;
   for (int64_t id = 1; id <= 4; ++id) {
     const auto t = store->LoadTrial(id);
     ASSERT_TRUE(t);
@@ -61,6 +62,20 @@ TEST_F(PickCliTest, CollectRecordsEveryTrialWithWhatTheGuiNeeds) {
       ASSERT_TRUE(p.segment);
       EXPECT_LT(*p.segment, static_cast<int>(t->segments.size()));
       EXPECT_EQ(p.accepted, p.error <= 0.007 && p.accepted);  // accepted implies the paper's gate
+      // what the gates judged is kept: a rejected pose names the gates it failed, by its values
+      ASSERT_TRUE(p.rejected_by);
+      ASSERT_TRUE(p.violations && p.outside);
+      EXPECT_EQ(p.accepted, p.rejected_by->empty());
+      for (const std::string& gate : *p.rejected_by) {
+        if (gate == "error") {
+          EXPECT_GT(p.error, 0.007);
+        } else if (gate == "violations") {
+          EXPECT_GT(*p.violations, 0.15);
+        } else if (gate == "outside") {
+          EXPECT_GT(*p.outside, 0.002);
+        }
+      }
+      ++(p.accepted ? accepted_poses : rejected_poses);
     }
     for (const auto& c : t->candidates) {
       EXPECT_TRUE(t->poses[static_cast<size_t>(c.object)].accepted);  // only from accepted poses
@@ -81,6 +96,13 @@ TEST_F(PickCliTest, CollectRecordsEveryTrialWithWhatTheGuiNeeds) {
     }
   }
   EXPECT_GE(with_poses, 1);
+  EXPECT_GE(accepted_poses, 1);
+  EXPECT_GE(rejected_poses, 1);
+  // `show` gives each pose's verdict
+  const CliRun show = Binpick("show " + P("s.db") + " 1");
+  ASSERT_EQ(show.code, 0) << show.err;
+  EXPECT_NE(show.out.find("    pose 0: "), std::string::npos) << show.out;
+  EXPECT_NE(show.out.find(", inliers "), std::string::npos) << show.out;
   // the same pile is picked again after a pick; a new pile starts after nothing-to-pick
   const auto t2 = store->LoadTrial(2);
   const auto t1 = store->LoadTrial(1);
@@ -177,6 +199,43 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
   const CliRun own = Binpick("train " + P("e.db") + " --kind svm --cv 0 --only-training-mode");
   ASSERT_EQ(own.code, 0) << own.err;
   EXPECT_NE(own.out.find("on 18 labelled trials"), std::string::npos) << own.out;
+  // a model on the paper's features and the counts in the palm's sweep, recomputed from the
+  // stored clouds: trained, stored with its feature set, and picking with it
+  const CliRun palm = Binpick("train " + P("e.db") + " --kind svm --cv 0 --features palm");
+  ASSERT_EQ(palm.code, 0) << palm.err;
+  EXPECT_NE(palm.out.find("on 22 labelled trials"), std::string::npos) << palm.out;
+  EXPECT_NE(palm.out.find(" * palm[0] + "), std::string::npos) << palm.out;
+  EXPECT_NE(palm.out.find("reads the paper's features and palm"), std::string::npos) << palm.out;
+  const auto with_palm = store->ListModels(true);
+  ASSERT_EQ(with_palm.size(), 4u);
+  const std::string palm_id = std::to_string(with_palm.back().id);
+  EXPECT_NE(with_palm.back().params_json.find("\"features\":\"palm\""), std::string::npos)
+      << with_palm.back().params_json;
+  EXPECT_EQ(binpick::core::DeserializeModel(with_palm.back().bytes)->extra_features(),
+            binpick::core::ExtraFeatures::kPalm);
+  const CliRun palm_eval = Binpick("evaluate " + P("e.db") + " --model " + palm_id);
+  ASSERT_EQ(palm_eval.code, 0) << palm_eval.err;
+  EXPECT_NE(palm_eval.out.find("(22 samples)"), std::string::npos) << palm_eval.out;
+  const CliRun palm_pick =
+      Binpick("pick " + P("e.db") + " --model " + palm_id + " --trials 2 --seed 9");
+  ASSERT_EQ(palm_pick.code, 0) << palm_pick.err;
+  int palm_trials = 0;
+  for (const auto& row : store->ListTrials({})) {
+    const auto t = store->LoadTrial(row.id, false);
+    if (!t->model_id || std::to_string(*t->model_id) != palm_id) continue;
+    ++palm_trials;
+    if (t->status != binpick::storage::TrialStatus::kExecuted) continue;
+    bool predicted = false;
+    for (const auto& p : t->predictions) predicted |= std::to_string(p.model_id) == palm_id;
+    EXPECT_TRUE(predicted) << "trial " << row.id;
+  }
+  EXPECT_EQ(palm_trials, 2);
+  // a set that replaces the histogram cannot feed a model; a CSV has no clouds to recompute from
+  EXPECT_EQ(Binpick("train " + P("e.db") + " --kind rf --features per-finger").code, 2);
+  const CliRun csv_palm = Binpick("train --kind svm --data " + P("x.csv") + " --out " +
+                                  P("x.bpm") + " --features palm");
+  EXPECT_EQ(csv_palm.code, 2);
+  EXPECT_NE(csv_palm.err.find("--features"), std::string::npos) << csv_palm.err;
   const std::string id = std::to_string(models[0].id);
   const CliRun pick = Binpick("pick " + P("e.db") + " --model " + id +
                               " --trials 2 --seed 9 --stop-on-predicted-failure");

@@ -89,8 +89,8 @@ TEST_F(ModelFormatTest, CorruptedByteIsDetected) {
 
 TEST_F(ModelFormatTest, OtherVersionIsRefusedByName) {
   std::vector<uint8_t> bytes = svm_->Serialize();
-  bytes[8] = 3;  // the version field follows the 8-byte magic
-  EXPECT_NE(ErrorOf(bytes).find("version 3 is not supported"), std::string::npos);
+  bytes[8] = 4;  // the version field follows the 8-byte magic
+  EXPECT_NE(ErrorOf(bytes).find("version 4 is not supported"), std::string::npos);
 }
 
 // The decision threshold travels with the model: a model at another threshold predicts success
@@ -180,6 +180,93 @@ TEST(MakeDataset, BuildsTheKindsFeatureVectors) {
                std::invalid_argument);
   EXPECT_THROW(MakeDataset(ModelKind::kRandomForest, {4, 4, 0.01, 0.01}, rows, labels),
                std::invalid_argument);
+}
+
+// Rows whose label only the palm's count tells: the paper's features are drawn from one law for
+// both classes, and a pick fails exactly when the palm's sweep holds 10 points or more.
+std::vector<SweptVolumeFeatures> PalmDecides(int m, Rng& rng, std::vector<int>& labels) {
+  std::vector<SweptVolumeFeatures> rows = RandomFeatures(m, rng, labels);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const int palm = UniformIndex(rng, 2) == 0 ? 0 : 10 + static_cast<int>(UniformIndex(rng, 30));
+    rows[i].extra = {palm};
+    labels[i] = palm == 0 ? 1 : -1;
+  }
+  return rows;
+}
+
+TEST(ExtraFeatureModels, LearnWhatOnlyTheExtraSetTellsAndKeepItThroughTheirBytes) {
+  Rng rng(5);
+  std::vector<int> labels;
+  const std::vector<SweptVolumeFeatures> rows = PalmDecides(200, rng, labels);
+  std::vector<SweptVolumeFeatures> paper_rows = rows;
+  for (SweptVolumeFeatures& f : paper_rows) f.extra.clear();
+  ForestParams fp;
+  fp.num_trees = 10;
+  const std::vector<std::unique_ptr<Discriminator>> models = [&] {
+    std::vector<std::unique_ptr<Discriminator>> out;
+    out.push_back(TrainLinearSvm(
+        MakeDataset(ModelKind::kLinearSvm, {}, rows, labels, ExtraFeatures::kPalm), SvmParams{}));
+    out.push_back(TrainRandomForest(
+        MakeDataset(ModelKind::kRandomForest, {}, rows, labels, ExtraFeatures::kPalm), fp));
+    return out;
+  }();
+  const auto paper_svm =
+      TrainLinearSvm(MakeDataset(ModelKind::kLinearSvm, {}, paper_rows, labels), SvmParams{});
+  auto correct = [&](const Discriminator& m, const std::vector<SweptVolumeFeatures>& r) {
+    int n = 0;
+    for (std::size_t i = 0; i < r.size(); ++i) n += m.Predict(r[i]).success == (labels[i] > 0);
+    return n;
+  };
+  EXPECT_LT(correct(*paper_svm, paper_rows), 140);  // near chance without the palm
+  EXPECT_EQ(DeserializeModel(paper_svm->Serialize())->Serialize()[8], 2);  // paper: version 2
+  for (const auto& model : models) {
+    EXPECT_EQ(model->extra_features(), ExtraFeatures::kPalm);
+    EXPECT_EQ(correct(*model, rows), 200) << ModelKindName(model->kind());
+    const std::vector<uint8_t> bytes = model->Serialize();
+    EXPECT_EQ(bytes[8], 3);  // a model on an extra set is version 3
+    const auto loaded = DeserializeModel(bytes);
+    EXPECT_EQ(loaded->extra_features(), ExtraFeatures::kPalm);
+    EXPECT_EQ(loaded->WithThreshold(0.25)->extra_features(), ExtraFeatures::kPalm);
+    for (const SweptVolumeFeatures& f : rows) EXPECT_EQ(loaded->Predict(f).score, model->Predict(f).score);
+    // the paper's features alone are not what it reads: refused by name
+    try {
+      model->Predict(paper_rows[0]);
+      ADD_FAILURE() << "no error";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("palm"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(paper_svm->Predict(rows[0]), std::invalid_argument);  // and the other way round
+  }
+  // the set's field names a set that replaces the histogram (fitted-bins, 0): refused
+  std::vector<uint8_t> bytes = models[0]->Serialize();
+  std::memset(bytes.data() + 24, 0, 4);
+  const uint32_t crc = static_cast<uint32_t>(
+      crc32(crc32(0L, Z_NULL, 0), bytes.data(), static_cast<uInt>(bytes.size() - 4)));
+  std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+  try {
+    DeserializeModel(bytes);
+    ADD_FAILURE() << "no error";
+  } catch (const ModelFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("extra feature set 0"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ExtraFeatureModels, DatasetsRefuseRowsWithoutTheSetsCounts) {
+  SweptVolumeFeatures f;
+  f.histogram.assign(25, 0);
+  const std::vector<int> labels = {1};
+  EXPECT_THROW(MakeDataset(ModelKind::kLinearSvm, {}, std::vector{f}, labels, ExtraFeatures::kPalm),
+               std::invalid_argument);
+  f.extra = {1, 2};
+  const Dataset d =
+      MakeDataset(ModelKind::kRandomForest, {}, std::vector{f}, labels, ExtraFeatures::kBelowTips);
+  EXPECT_EQ(d.x.cols(), 27);
+  EXPECT_EQ(d.x(0, 26), 2);
+  EXPECT_EQ(d.Subset(std::vector{0}).extra, ExtraFeatures::kBelowTips);
+  EXPECT_THROW(MakeDataset(ModelKind::kLinearSvm, {}, std::vector{f}, labels), std::invalid_argument);
+  EXPECT_THROW(MakeDataset(ModelKind::kLinearSvm, {}, std::vector{f}, labels,
+                           ExtraFeatures::kPerFinger),
+               std::invalid_argument);  // replaces the histogram: no model reads it
 }
 
 }  // namespace

@@ -245,7 +245,26 @@ TEST(ExtraFeatures, HandMadeCloudGivesHandComputedExtraFeatures) {
   EXPECT_EQ(total, 6);
   for (const ExtraFeatures set : AllExtraFeatures()) {
     EXPECT_FALSE(ExtraFeaturesName(set).empty());
+    EXPECT_EQ(ParseExtraFeatures(ExtraFeaturesName(set)), set);
   }
+  EXPECT_FALSE(ParseExtraFeatures("paper"));
+  // what a model reads: the counts the appending sets add, alone
+  std::vector<ClassifiedPoint> points;
+  extractor.Compute(index, grasp, nullptr, &points);
+  EXPECT_EQ(AppendedFeatures(ExtraFeatures::kAlongWidth, extractor, cloud, index, grasp, nullptr,
+                             points),
+            (std::vector<int>{0, 0, 5, 1, 0}));
+  EXPECT_EQ(AppendedFeatures(ExtraFeatures::kBelowTips, extractor, cloud, index, grasp, nullptr,
+                             points),
+            (std::vector<int>{1, 1}));
+  EXPECT_EQ(
+      AppendedFeatures(ExtraFeatures::kPalm, extractor, cloud, index, grasp, nullptr, points),
+      (std::vector<int>{2}));
+  EXPECT_EQ(AppendedFeaturesSize(ExtraFeatures::kAlongWidth), 5);
+  EXPECT_THROW(AppendedFeatures(ExtraFeatures::kPerFinger, extractor, cloud, index, grasp,
+                                nullptr, points),
+               std::invalid_argument);
+  EXPECT_THROW(AppendedFeaturesSize(ExtraFeatures::kFittedBins), std::invalid_argument);
 }
 
 TEST(FeatureConfig, RejectsBadValues) {

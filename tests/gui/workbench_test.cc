@@ -375,6 +375,8 @@ TEST_F(WorkbenchTest, ScriptLinesDriveTheSameActionsAndNameBadLines) {
   EXPECT_EQ(view.layers.coloring, render::CloudColoring::kSegment);
   ASSERT_TRUE(app::RunScriptLine(*wb_, view, "panel help on"));
   EXPECT_TRUE(view.show_help);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "panel poses on"));
+  EXPECT_EQ(view.open_poses, true);  // opened on the next frame, then the user's
   ASSERT_TRUE(app::RunScriptLine(*wb_, view, "# a comment"));
   ASSERT_TRUE(app::RunScriptLine(*wb_, view, ""));
   for (const char* bad : {"select 99", "label maybe", "filter colour=red", "order random",
@@ -384,6 +386,29 @@ TEST_F(WorkbenchTest, ScriptLinesDriveTheSameActionsAndNameBadLines) {
     EXPECT_NE(r.error().find(bad), std::string::npos) << r.error();
   }
   EXPECT_EQ(wb_->visible().size(), 5u);  // the bad filter left the filter as it was
+}
+
+// Each pose's line in the Trial panel (and `binpick show`): its verdict, the gates it failed
+// and the values they judged.
+TEST(PoseText, SaysWhichGatesRejectedAPoseAndByWhatValues) {
+  storage::PartPoseRecord p;
+  p.error = 0.0012;
+  p.inlier_fraction = 0.96;
+  p.violations = 0.01;
+  p.outside = 0.0;
+  p.rejected_by.emplace();
+  EXPECT_EQ(app::PoseText(p),
+            "accepted: error 1.2 mm, inliers 96 %, seen through 1 %, 0.0 mm out of the bin");
+  p.accepted = false;
+  p.error = 0.0081;
+  p.rejected_by = std::vector<std::string>{"error", "ambiguous"};
+  EXPECT_EQ(app::PoseText(p), "rejected by error, ambiguous: error 8.1 mm, inliers 96 %, seen "
+                              "through 1 %, 0.0 mm out of the bin");
+  // a pose stored before the gates were kept
+  storage::PartPoseRecord old;
+  old.accepted = false;
+  old.error = 0.009;
+  EXPECT_EQ(app::PoseText(old), "rejected (gates not stored): error 9.0 mm");
 }
 
 // Clicking a cell of the failure breakdown, or of the model's confusion matrix, filters the

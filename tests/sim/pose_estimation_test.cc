@@ -625,5 +625,36 @@ TEST(PoseEstimationConfig, RejectsBadValuesByName) {
   expect_named(c, "pair_fraction");
 }
 
+
+TEST(FailedPoseGates, NameEveryGateARejectedEstimateFailedByItsValues) {
+  using Gates = std::vector<std::string_view>;
+  PoseEstimationConfig segment;  // cloud perception: judged by the segment
+  PoseEstimate e;
+  e.error = 0.001;
+  e.inlier_fraction = 0.95;
+  e.accepted = true;
+  EXPECT_EQ(FailedPoseGates(e, segment), Gates{});
+  e.accepted = false;
+  EXPECT_EQ(FailedPoseGates(e, segment), Gates{"other"});  // rejected, every stored value passes
+  e.error = segment.max_error + 0.001;
+  e.violations = segment.max_violations + 0.01;
+  e.outside = segment.container_margin + 0.001;
+  e.ambiguous = true;
+  e.claimed = true;
+  EXPECT_EQ(FailedPoseGates(e, segment),
+            (Gates{"error", "violations", "outside", "ambiguous", "claimed"}));
+  // by the frame: its own (lower) violations gate, and the inlier gate with the neighbours' share
+  PoseEstimationConfig frame;
+  frame.frame_ranking = true;
+  PoseEstimate f;
+  f.error = 0.001;
+  f.violations = (frame.frame_max_violations + frame.max_violations) / 2;  // between the two
+  f.inlier_fraction = frame.frame_min_inliers - 0.05;
+  EXPECT_EQ(FailedPoseGates(f, segment), Gates{"other"});
+  EXPECT_EQ(FailedPoseGates(f, frame), (Gates{"violations", "inliers"}));
+  f.neighbour_fraction = 0.1;
+  EXPECT_EQ(FailedPoseGates(f, frame), Gates{"violations"});
+}
+
 }  // namespace
 }  // namespace binpick::core

@@ -102,7 +102,7 @@ TEST(FeatureCsv, RoundTripKeepsEveryValue) {
   f.sum_d = 1e-5;
   f.histogram.assign(25, 0);
   f.histogram[24] = 3;
-  t.rows = {f, core::SweptVolumeFeatures{0, 0, 0, std::vector<int>(25, 0), 0}};
+  t.rows = {f, core::SweptVolumeFeatures{0, 0, 0, std::vector<int>(25, 0), 0, {}}};
   t.labels = {1, -1};
   const FeatureTable back = ParseFeatureCsv(FeatureTableToCsv(t));
   ASSERT_EQ(back.rows.size(), 2u);
@@ -115,7 +115,7 @@ TEST(FeatureCsv, RoundTripKeepsEveryValue) {
 
 TEST(FeatureCsv, ErrorsNameLineAndColumn) {
   FeatureTable t;
-  t.rows = {core::SweptVolumeFeatures{1, 0.1, 0.1, std::vector<int>(25, 0), 0}};
+  t.rows = {core::SweptVolumeFeatures{1, 0.1, 0.1, std::vector<int>(25, 0), 0, {}}};
   t.labels = {1};
   std::string csv = FeatureTableToCsv(t);
   EXPECT_NE(ErrorOf([&] { ParseFeatureCsv("n,sum_h\n1,2\n"); }).find("header needs"),

@@ -104,10 +104,16 @@ inline TrialRecord FullTrial(core::Rng& rng) {
   p0.X_WO_true = SomePose(0.11);
   p0.segment = 0;
   p0.inlier_fraction = 0.97;
+  p0.violations = 0.02;
+  p0.outside = 0.0;
+  p0.rejected_by.emplace();  // accepted: no failed gate
   PartPoseRecord p1;
   p1.X_WO = SomePose(0.2);
   p1.error = 0.009;
   p1.accepted = false;
+  p1.violations = 0.25;
+  p1.outside = 0.004;
+  p1.rejected_by = std::vector<std::string>{"error", "violations", "outside"};
   t.poses = {p0, p1};
   t.mode = TrialMode::kDiscriminator;
   t.status = TrialStatus::kExecuted;

@@ -93,6 +93,14 @@ TEST_P(AnyStoreTest, TrialRoundTripKeepsEveryField) {
   EXPECT_TRUE(out->poses[0].accepted);
   EXPECT_FALSE(out->poses[1].accepted);
   EXPECT_FALSE(out->poses[1].segment);
+  // what the gates judged (schema 8)
+  EXPECT_EQ(out->poses[0].violations, 0.02);
+  EXPECT_EQ(out->poses[0].outside, 0.0);
+  ASSERT_TRUE(out->poses[0].rejected_by);
+  EXPECT_TRUE(out->poses[0].rejected_by->empty());
+  EXPECT_EQ(out->poses[1].violations, 0.25);
+  EXPECT_EQ(out->poses[1].outside, 0.004);
+  EXPECT_EQ(out->poses[1].rejected_by, in.poses[1].rejected_by);
   EXPECT_EQ(out->candidates[2].fate, core::CandidateFate::kCollidesWithBox);
   EXPECT_EQ(out->candidates[0].joints, in.candidates[0].joints);
   EXPECT_TRUE(out->candidates[1].joints.empty());
@@ -362,7 +370,10 @@ TEST_F(StoreTest, MigratesAVersionSixStoreToCollectionJobsWithItsTrialsKept) {
   // the store as schema 6 left it: no job tables
   sqlite3* db = nullptr;
   sqlite3_open(path_.c_str(), &db);
-  ASSERT_EQ(sqlite3_exec(db, "DROP TABLE job_piles; DROP TABLE jobs; PRAGMA user_version = 6",
+  ASSERT_EQ(sqlite3_exec(db,
+                         "DROP TABLE job_piles; DROP TABLE jobs; ALTER TABLE part_poses DROP "
+                         "COLUMN violations; ALTER TABLE part_poses DROP COLUMN outside; ALTER "
+                         "TABLE part_poses DROP COLUMN rejected_by; PRAGMA user_version = 6",
                          nullptr, nullptr, nullptr),
             SQLITE_OK);
   sqlite3_close(db);
@@ -459,6 +470,37 @@ class OldStoreFile {
  private:
   sqlite3* db_ = nullptr;
 };
+
+// Schema 8 keeps each pose's gates: a pose stored before has none, and says so.
+TEST_F(StoreTest, MigratesAVersionSevenStoreToPosesWithTheirGates) {
+  OldStoreFile file(path_, 7);
+  file.Exec(
+      "INSERT INTO trials (id, created_at, source, outcome, label, pose_count, candidate_count, "
+      "contact_count) VALUES (1, '2026-03-02T10:00:00.000Z', 'simulated', 'unknown', "
+      "'unlabelled', 1, 0, 0)");
+  file.Exec(
+      "INSERT INTO label_changes (trial_id, version, new_label, changed_by, changed_at) VALUES "
+      "(1, 0, 'unlabelled', 'ingest', '2026-03-02T10:00:00.000Z')");
+  file.Exec(
+      "INSERT INTO part_poses (trial_id, idx, px, py, pz, qw, qx, qy, qz, error, accepted, "
+      "inlier_fraction) VALUES (1, 0, 0, 0, 0.1, 1, 0, 0, 0, 0.009, 0, 0.7)");
+  file.Close();
+  auto r = Store::Open(path_, Store::Mode::kOpenExisting);
+  ASSERT_TRUE(r) << r.error();
+  Store& store = *r.value();
+  EXPECT_TRUE(store.CheckIntegrity()) << store.CheckIntegrity().error();
+  const auto t = store.LoadTrial(1, false);
+  ASSERT_EQ(t->poses.size(), 1u);
+  EXPECT_FALSE(t->poses[0].accepted);
+  EXPECT_EQ(t->poses[0].inlier_fraction, 0.7);
+  EXPECT_FALSE(t->poses[0].rejected_by);  // not known: stored before the gates were kept
+  EXPECT_FALSE(t->poses[0].violations);
+  // a new trial keeps them
+  core::Rng rng(8);
+  const int64_t id = store.AddTrial(FullTrial(rng));
+  EXPECT_EQ(store.LoadTrial(id, false)->poses[1].rejected_by,
+            (std::vector<std::string>{"error", "violations", "outside"}));
+}
 
 TEST_F(StoreTest, MigratesAVersionOneStoreWithItsTrials) {
   // a store as binpick wrote it at schema 1, with one trial, candidate and contact
@@ -632,6 +674,14 @@ TEST_P(AnyStoreTest, BadSegmentsAndPoseReferencesAreRefused) {
   t = FullTrial(rng);
   t.poses[1].segment = 2;  // only 2 segments
   EXPECT_THROW(store->AddTrial(t), std::invalid_argument);
+  t = FullTrial(rng);
+  t.poses[1].rejected_by = std::vector<std::string>{"error,violations"};  // one column holds them
+  try {
+    store->AddTrial(t);
+    ADD_FAILURE() << "a gate name with a comma was stored";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'error,violations'"), std::string::npos) << e.what();
+  }
   EXPECT_EQ(store->TrialCount(), 0);
 }
 
