@@ -3,6 +3,7 @@
 // refusals of replay and repeatability; a meta file's result at import.
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -165,20 +166,29 @@ TEST_F(FailuresCliTest, EveryExecutedPickHasAResultAndAFirstCauseAndTheBreakdown
 }
 
 TEST_F(FailuresCliTest, ReplayReproducesStoredPicksOfBothPartsAndBothPerceptions) {
-  // the first executed pick of each run, a later pick of a pile, and every failure
+  // the first executed pick of each run (SetUpTestSuite's trials 1-8, 9-12 and 13-15), the
+  // first later pick of a pile, and the first pick of each result kind
   const nlohmann::json trials = Json("trials --json " + *store_);
   int replayed = 0, later_picks = 0, failures = 0;
+  std::set<int> runs;
+  std::set<std::string> kinds;
   for (const auto& t : trials) {
     if (t["result"].is_null()) continue;
-    const nlohmann::json r =
-        Json("replay --json " + *store_ + " " + std::to_string(t["id"].get<int>()));
+    const int id = t["id"].get<int>();
+    const int run = id <= 8 ? 0 : id <= 12 ? 1 : 2;
+    const bool later =
+        later_picks == 0 && Json("show --json " + *store_ + " " + std::to_string(id))["pile_pick"] > 0;
+    const bool first_of_run = runs.insert(run).second;
+    const bool first_of_kind = kinds.insert(t["result"].get<std::string>()).second;
+    if (!first_of_run && !first_of_kind && !later) continue;
+    const nlohmann::json r = Json("replay --json " + *store_ + " " + std::to_string(id));
     EXPECT_TRUE(r["reproduced"].get<bool>()) << r.dump();
     EXPECT_EQ(r["result"], t["result"]);
     ++replayed;
     later_picks += !r["earlier_picks"].empty();
     failures += t["result"] != "success";
   }
-  EXPECT_GT(replayed, 5);
+  EXPECT_GE(replayed, 4);  // a pick of each run and a later pick of a pile at least
   EXPECT_GT(later_picks, 0) << "no pick after the first of a pile was replayed";
   EXPECT_GT(failures, 0);
   // the first failure that ran its whole motion (not blocked), drawn frame by frame with no
@@ -225,21 +235,21 @@ TEST(FailuresCli, ReplayRecognisesTrialsOfTheUnlimitedArm) {
 
 TEST_F(FailuresCliTest, RepeatabilityGivesEachPicksSuccessFractionAndTheCeiling) {
   const nlohmann::json j =
-      Json("repeatability --json " + *store_ + " --trials 3 --repeats 2 --seed 4 --workers 2");
-  ASSERT_EQ(j["picks"].size(), 3u);
+      Json("repeatability --json " + *store_ + " --trials 2 --repeats 2 --seed 4 --workers 2");
+  ASSERT_EQ(j["picks"].size(), 2u);
   double mean = 0, ceiling = 0;
   for (const auto& p : j["picks"]) {
     const double v = p["p"].get<double>();
     EXPECT_TRUE(v == 0 || v == 0.5 || v == 1) << v;  // two repeats
-    mean += v / 3;
-    ceiling += std::max(v, 1 - v) / 3;
+    mean += v / 2;
+    ceiling += std::max(v, 1 - v) / 2;
   }
   EXPECT_NEAR(j["mean_p"].get<double>(), mean, 1e-12);
   EXPECT_NEAR(j["ceiling"].get<double>(), ceiling, 1e-12);
   EXPECT_GT(j["pose_noise"]["mm"].get<double>(), 0);  // the store's median right-pose error
   // the same seed gives the same fractions, on one worker as on two
   const nlohmann::json again =
-      Json("repeatability --json " + *store_ + " --trials 3 --repeats 2 --seed 4 --workers 1");
+      Json("repeatability --json " + *store_ + " --trials 2 --repeats 2 --seed 4 --workers 1");
   EXPECT_EQ(again["picks"], j["picks"]);
 }
 

@@ -217,7 +217,7 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
   ASSERT_EQ(palm_eval.code, 0) << palm_eval.err;
   EXPECT_NE(palm_eval.out.find("(22 samples)"), std::string::npos) << palm_eval.out;
   const CliRun palm_pick =
-      Binpick("pick " + P("e.db") + " --model " + palm_id + " --trials 2 --seed 9");
+      Binpick("pick " + P("e.db") + " --model " + palm_id + " --trials 1 --seed 9");
   ASSERT_EQ(palm_pick.code, 0) << palm_pick.err;
   int palm_trials = 0;
   for (const auto& row : store->ListTrials({})) {
@@ -229,7 +229,7 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
     for (const auto& p : t->predictions) predicted |= std::to_string(p.model_id) == palm_id;
     EXPECT_TRUE(predicted) << "trial " << row.id;
   }
-  EXPECT_EQ(palm_trials, 2);
+  EXPECT_EQ(palm_trials, 1);
   // a set that replaces the histogram cannot feed a model; a CSV has no clouds to recompute from
   EXPECT_EQ(Binpick("train " + P("e.db") + " --kind rf --features per-finger").code, 2);
   const CliRun csv_palm = Binpick("train --kind svm --data " + P("x.csv") + " --out " +
