@@ -5,7 +5,10 @@ find_package(glfw3 REQUIRED)
 set(OpenGL_GL_PREFERENCE GLVND)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL)
 
+add_subdirectory(cell_rpc)
+
 add_library(binpick_app_lib STATIC
+  cmd_cell.cc
   cmd_copy.cc
   cmd_curve.cc
   cmd_demo.cc
@@ -37,7 +40,7 @@ add_library(binpick_app_lib STATIC
   workbench.cc
 )
 target_include_directories(binpick_app_lib PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(binpick_app_lib PUBLIC binpick_core binpick_pipeline binpick_render binpick_sim binpick_storage CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(binpick_app_lib PUBLIC binpick_core binpick_pipeline binpick_render binpick_sim binpick_storage binpick_cell_rpc CLI11::CLI11 nlohmann_json::nlohmann_json
   PRIVATE glfw OpenGL::OpenGL)
 target_compile_definitions(binpick_app_lib PRIVATE BINPICK_SOURCE_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
 binpick_set_warnings(binpick_app_lib)

@@ -20,12 +20,16 @@ struct CellRunRequest {
   std::optional<int64_t> model;  ///< discriminator mode with this model; training mode without
   bool stop_on_predicted_failure = false;
   bool fresh_pile = false;
+  /// The cell: empty for the simulated cell in process, or a grpc:// URL (docs/robot-cell.md).
+  std::string cell;
 };
 
 /// Shared between the job and its watcher.
 struct CellRunProgress {
   std::atomic<int> trials{0}, executed{0}, successes{0};
-  std::atomic<bool> cancel{false};  ///< set by the watcher: stop after the current trial
+  /// Set by the watcher: stop after the current trial; a remote cell's pick in progress is
+  /// cancelled (and not written).
+  std::atomic<bool> cancel{false};
   std::atomic<bool> done{false};    ///< set by the job last
   std::mutex mutex;
   std::string error;  ///< why the job stopped early (under `mutex`); empty on success

@@ -30,6 +30,7 @@ struct DemoOptions {
   uint64_t seed = 1;
   int cv = 5;
   int workers = DefaultWorkers();
+  std::string cell;  // empty: the simulated cell in process
 };
 
 // `n` executed training-mode picks on fresh piles into `store`, every trial recorded (those
@@ -50,10 +51,11 @@ Tally RunPicks(PickCrew& crew, storage::Store& store, uint64_t seed, int n,
 void RunDemo(const DemoOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   const fs::path dir = o.out;
-  PickCrew crew(o.part, o.perception, o.workers);  // bad input fails here, before any file
-                                                   // is written
+  // bad input fails here, before any file is written
+  PickCrew crew(o.part, o.perception, o.workers, {}, o.cell);
   fs::create_directories(dir);
-  std::cout << "binpick demo: training-mode picks on the simulated MuJoCo cell (" << o.part
+  std::cout << "binpick demo: training-mode picks on the " << crew.rig().info.name << " ("
+            << crew.rig().info.part
             << ", 9 parts a pile, a fresh pile per trial) through the live pipeline\n"
             << "  (" << o.perception
             << " perception: segmentation, CVFH/CRH + ICP pose estimation, candidates, the arm's "
@@ -189,7 +191,11 @@ void RegisterDemoCommand(CLI::App& app) {
   demo->add_option("--cv", d->cv, "Cross-validation folds")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  demo->callback([d] { RunDemo(*d); });
+  AddCellOption(demo, d->cell);
+  demo->callback([d, demo] {
+    ResolveCellOptions(demo, d->cell, d->workers, d->part);
+    RunDemo(*d);
+  });
 }
 
 }  // namespace binpick::app

@@ -2,7 +2,10 @@
 // trial into a store (paper III and VI).
 #include <unistd.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <thread>
 #include <iostream>
 #include <limits>
 #include <sstream>
@@ -36,6 +39,7 @@ struct RunOptions {
   int piles = 0;
   double claim_timeout = 60;
   bool trials_given = false;
+  std::string cell;  // empty: the simulated cell in process
 };
 
 // collect --job NAME --piles P: this process's share of a job many collectors run at once
@@ -43,19 +47,20 @@ void RunCollectJob(const RunOptions& o) {
   if (o.trials_given)
     throw std::invalid_argument("--trials with --job: a job is as long as its --piles");
   if (o.piles < 1) throw std::invalid_argument("--job " + o.job + " needs --piles P (at least 1)");
-  PickCrew crew(o.part, o.perception, o.workers, o.arm);
+  PickCrew crew(o.part, o.perception, o.workers, o.arm, o.cell);
   auto store = OpenOrCreateStore(o.store);
   crew.Begin(*store, o.seed);
   PickMode mode;
   mode.fresh_pile = o.fresh_pile;
   // what makes a pile's trials: every collector of the job agrees on it
   const nlohmann::ordered_json settings = {{"mode", "training"},
-                                           {"part", o.part},
+                                           {"part", crew.rig().info.part},
                                            {"perception", o.perception},
                                            {"seed", o.seed},
                                            {"fresh_pile", o.fresh_pile},
                                            {"arm_force_limit", o.arm.force_limit},
-                                           {"collision_stop", o.arm.collision_stop}};
+                                           {"collision_stop", o.arm.collision_stop},
+                                           {"cell", o.cell}};
   char host[256] = "";
   ::gethostname(host, sizeof host - 1);
   JobSpec job{o.job, o.piles, settings.dump(), o.claim_timeout,
@@ -75,7 +80,7 @@ void RunCollectJob(const RunOptions& o) {
 
 void RunCollect(const RunOptions& o) {
   if (!o.job.empty()) return RunCollectJob(o);
-  PickCrew crew(o.part, o.perception, o.workers, o.arm);
+  PickCrew crew(o.part, o.perception, o.workers, o.arm, o.cell);
   auto store = OpenOrCreateStore(o.store);
   crew.Begin(*store, o.seed);
   PickMode mode;
@@ -87,7 +92,7 @@ void RunCollect(const RunOptions& o) {
 void RunPick(const RunOptions& o) {
   auto store = OpenStore(o.store);
   const std::unique_ptr<core::Discriminator> model = LoadStoredModel(*store, o.model);
-  PickCrew crew(o.part, o.perception, o.workers, o.arm);
+  PickCrew crew(o.part, o.perception, o.workers, o.arm, o.cell);
   crew.Begin(*store, o.seed);
   PickMode mode;
   mode.training = false;
@@ -115,6 +120,7 @@ struct ExperimentOptions {
   std::string perception = "cloud";
   int workers = DefaultWorkers();
   ArmLimits arm;
+  std::string cell;
 };
 
 void RunExperiment(ExperimentOptions o) {
@@ -125,10 +131,11 @@ void RunExperiment(ExperimentOptions o) {
     }
     *phase *= o.scale;
   }
-  PickCrew crew(o.part, o.perception, o.workers, o.arm);
+  PickCrew crew(o.part, o.perception, o.workers, o.arm, o.cell);
   auto store = OpenOrCreateStore(o.store);
   crew.Begin(*store, o.seed);
-  std::cout << "binpick experiment: paper VI on the simulated cell (" << o.part << ", seed "
+  std::cout << "binpick experiment: paper VI on the " << crew.rig().info.name << " ("
+            << crew.rig().info.part << ", seed "
             << o.seed << "); counts are executed picks";
   if (o.scale > 1) std::cout << ", every phase " << o.scale << " times the paper's size";
   std::cout << "\n";
@@ -200,6 +207,23 @@ void AddPerceptionOption(CLI::App* c, std::string& perception) {
       ->capture_default_str();
 }
 
+void AddRunOptions(CLI::App* c, RunOptions& o) {
+  c->add_option("store", o.store, "Store: a file (SQLite) or a postgresql:// URL")->required();
+  c->add_option("--trials", o.trials, "Trials (each recorded, executed or not)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  c->add_option("--seed", o.seed, "Seed of the piles")->capture_default_str();
+  c->add_option("--part-type", o.part, "Part of the piles (assets/parts)")->capture_default_str();
+  AddPerceptionOption(c, o.perception);
+  AddArmOptions(c, o.arm);
+  AddWorkersOption(c, o.workers, kWorkersHelp);
+  AddCellOption(c, o.cell);
+  c->add_flag("--fresh-pile", o.fresh_pile,
+              "A new pile for every trial (default: pick each pile until the bin is empty)");
+}
+
+}  // namespace
+
 // a force in newtons, >= 0 (0: none), named in the error otherwise
 const CLI::Validator kForce(
     [](const std::string& text) -> std::string {
@@ -228,25 +252,9 @@ void AddArmOptions(CLI::App* c, ArmLimits& arm) {
       ->capture_default_str();
 }
 
-void AddRunOptions(CLI::App* c, RunOptions& o) {
-  c->add_option("store", o.store, "Store: a file (SQLite) or a postgresql:// URL")->required();
-  c->add_option("--trials", o.trials, "Trials (each recorded, executed or not)")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
-  c->add_option("--seed", o.seed, "Seed of the piles")->capture_default_str();
-  c->add_option("--part-type", o.part, "Part of the piles (assets/parts)")->capture_default_str();
-  AddPerceptionOption(c, o.perception);
-  AddArmOptions(c, o.arm);
-  AddWorkersOption(c, o.workers, kWorkersHelp);
-  c->add_flag("--fresh-pile", o.fresh_pile,
-              "A new pile for every trial (default: pick each pile until the bin is empty)");
-}
-
-}  // namespace
-
 void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
   try {
-    Rig rig = MakeRig(request.part, "cloud");
+    Rig rig = MakeRig(request.part, "cloud", {}, request.cell);
     auto store = OpenOrCreateStore(request.store);
     std::unique_ptr<core::Discriminator> model;
     if (request.model) model = LoadStoredModel(*store, *request.model);
@@ -261,6 +269,20 @@ void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
       mode.model_id = *request.model;
       mode.stop_on_predicted_failure = request.stop_on_predicted_failure;
     }
+    // the operator's stop reaches a remote cell's pick in progress
+    std::atomic<bool> running{true};
+    std::thread watch([&] {
+      while (running && !progress.cancel) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      if (progress.cancel) rig.cell->Cancel();
+    });
+    struct Join {
+      std::atomic<bool>& running;
+      std::thread& t;
+      ~Join() {
+        running = false;
+        t.join();
+      }
+    } join{running, watch};
     while (progress.trials < request.trials && !progress.cancel) {
       const PickTrial trial = runner.Next(mode);
       StoreTrial(*store, trial);
@@ -297,6 +319,7 @@ void RegisterPickCommands(CLI::App& app) {
       ->check(CLI::Range(1.0, 86400.0))
       ->capture_default_str();
   collect->callback([c, collect] {
+    ResolveCellOptions(collect, c->cell, c->workers, c->part);
     c->trials_given = collect->count("--trials") > 0;
     RunCollect(*c);
   });
@@ -317,7 +340,10 @@ void RegisterPickCommands(CLI::App& app) {
                    "the highest prediction score over every subset (docs/learning.md)")
       ->check(CLI::IsMember({"index", "score"}))
       ->capture_default_str();
-  pick->callback([p] { RunPick(*p); });
+  pick->callback([p, pick] {
+    ResolveCellOptions(pick, p->cell, p->workers, p->part);
+    RunPick(*p);
+  });
 
   auto e = std::make_shared<ExperimentOptions>();
   CLI::App* experiment = app.add_subcommand(
@@ -330,6 +356,7 @@ void RegisterPickCommands(CLI::App& app) {
   AddPerceptionOption(experiment, e->perception);
   AddArmOptions(experiment, e->arm);
   AddWorkersOption(experiment, e->workers, kWorkersHelp);
+  AddCellOption(experiment, e->cell);
   experiment->add_option("--baseline", e->baseline, "Baseline picks")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -346,7 +373,10 @@ void RegisterPickCommands(CLI::App& app) {
                          "Multiply every phase's size (baseline, both training sets, test picks)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  experiment->callback([e] { RunExperiment(*e); });
+  experiment->callback([e, experiment] {
+    ResolveCellOptions(experiment, e->cell, e->workers, e->part);
+    RunExperiment(*e);
+  });
 }
 
 }  // namespace binpick::app

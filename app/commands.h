@@ -34,6 +34,7 @@ void RegisterPickCommands(CLI::App& app);
 void RegisterCurveCommand(CLI::App& app);
 void RegisterRenderCommands(CLI::App& app);
 void RegisterGuiCommand(CLI::App& app);
+void RegisterCellCommands(CLI::App& app);
 
 /// The assets folder: $BINPICK_ASSETS if set, else the source tree's assets/.
 std::filesystem::path AssetsDir();
@@ -43,6 +44,15 @@ core::GripperModel LoadGripper(const std::string& path);
 /// A --size value "WxH" in pixels, each side within [min_w, 8192] × [min_h, 8192].
 /// @throws std::invalid_argument naming the value otherwise.
 std::pair<int, int> ParseSize(const std::string& text, int min_w, int min_h);
+/// Adds `--cell URL`: the cell to pick on, a grpc:// URL of a cell server (a real cell's
+/// driver, or `binpick cell serve`; docs/robot-cell.md); without it, the simulated cell in
+/// process.
+void AddCellOption(CLI::App* c, std::string& cell);
+/// After parsing, with a remote cell: one worker unless --workers was given, the part type the
+/// cell's unless --part-type was given (`part` is cleared), and the simulated arm's options
+/// refused (the server sets them). @throws std::invalid_argument naming the option.
+void ResolveCellOptions(const CLI::App* c, const std::string& cell, int& workers,
+                        std::string& part);
 /// The machine's cores (at least 1): the default number of workers.
 int DefaultWorkers();
 /// Adds `--workers N` (at least 1; default: the machine's cores) to a command that runs trials

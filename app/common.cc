@@ -34,6 +34,31 @@ core::GripperModel LoadGripper(const std::string& path) {
 
 int DefaultWorkers() { return std::max(1, static_cast<int>(std::thread::hardware_concurrency())); }
 
+void AddCellOption(CLI::App* c, std::string& cell) {
+  c->add_option("--cell", cell,
+                "The cell: grpc://HOST:PORT (grpcs:// for TLS; ?timeout=SECONDS) of a cell "
+                "server, a real cell's driver or 'binpick cell serve' (docs/robot-cell.md); "
+                "default: the simulated cell in this process")
+      ->check([](const std::string& url) -> std::string {
+        if (url.starts_with("grpc://") || url.starts_with("grpcs://")) return "";
+        return "must be grpc://HOST:PORT or grpcs://HOST:PORT, got " + url;
+      });
+}
+
+void ResolveCellOptions(const CLI::App* c, const std::string& cell, int& workers,
+                        std::string& part) {
+  if (cell.empty()) return;
+  for (const char* sim_only : {"--arm-force-limit", "--collision-stop"}) {
+    if (c->count(sim_only) > 0) {
+      throw std::invalid_argument(std::string(sim_only) + " with --cell " + cell +
+                                  ": the arm's limits are the cell's (binpick cell serve " +
+                                  sim_only + ")");
+    }
+  }
+  if (c->count("--workers") == 0) workers = 1;
+  if (c->count("--part-type") == 0) part.clear();
+}
+
 void AddWorkersOption(CLI::App* c, int& workers, const std::string& help) {
   c->add_option("--workers", workers, help + " (default: the machine's cores, here " +
                                           std::to_string(workers) + ")")

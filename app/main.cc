@@ -27,6 +27,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterCurveCommand(app);
   binpick::app::RegisterRenderCommands(app);
   binpick::app::RegisterGuiCommand(app);
+  binpick::app::RegisterCellCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -20,10 +20,47 @@
 
 #include "app/commands.h"
 #include "app/progress.h"
+#include "app/cell_rpc/grpc_cell.h"
 #include "core/file_io.h"
 
 namespace binpick::app {
 namespace {
+
+// A rig on the cell at `url`: its part type's model and grasps from assets/parts, checked
+// against the mesh the cell says it has.
+Rig MakeRemoteRig(const std::string& url, const std::string& perception,
+                  const std::string& wanted_part) {
+  auto endpoint = cell_rpc::ParseCellUrl(url);
+  if (!endpoint) throw std::invalid_argument(endpoint.error());
+  auto cell = cell_rpc::GrpcCell::Connect(endpoint.value());
+  if (!cell) throw std::runtime_error(cell.error());
+  Rig rig;
+  rig.cell = std::move(cell).value();
+  rig.info = DescribeWithDigest(*rig.cell);
+  const std::string& part = rig.info.part;
+  if (!wanted_part.empty() && wanted_part != part) {
+    throw std::invalid_argument("--part-type " + wanted_part + ": the cell at " + url +
+                                " has piles of " + part);
+  }
+  const core::PartModel model = LoadPart(part);
+  rig.db = LoadGraspDatabase(part);
+  const std::filesystem::path mesh_file = PartFile(part).parent_path() / (model.name + ".stl");
+  auto mesh = core::ReadBinaryFile(mesh_file);
+  if (!mesh) throw std::runtime_error(mesh.error());
+  rig.mesh = std::move(mesh).value();
+  const std::string local = storage::Sha256Hex(
+      std::string_view(reinterpret_cast<const char*>(rig.mesh.data()), rig.mesh.size()));
+  if (!rig.info.part_mesh_sha256.empty() && rig.info.part_mesh_sha256 != local) {
+    throw std::runtime_error("cell " + url + ": its " + part + " mesh (SHA-256 " +
+                             rig.info.part_mesh_sha256.substr(0, 12) + "…) is not " +
+                             mesh_file.string() + " (" +
+                             local.substr(0, 12) +
+                             "…): the pipeline would plan for another part");
+  }
+  rig.pipeline = std::make_unique<core::PickingPipeline>(
+      PipelineConfigFor(rig.info, model, rig.db.grasps, perception == "frame"));
+  return rig;
+}
 
 std::atomic<bool> g_interrupted{false};
 
@@ -77,7 +114,9 @@ class JoinWorkers {
 
 // Reads the part and its grasp database and builds the cell and the pipeline: everything that
 // can fail on bad input, before any store is touched.
-Rig MakeRig(const std::string& part, const std::string& perception, const ArmLimits& arm) {
+Rig MakeRig(const std::string& part, const std::string& perception, const ArmLimits& arm,
+            const std::string& cell) {
+  if (!cell.empty()) return MakeRemoteRig(cell, perception, part);
   for (auto [v, name] : {std::pair{arm.force_limit, "--arm-force-limit"},
                          {arm.collision_stop, "--collision-stop"}}) {
     if (!(v >= 0) || !std::isfinite(v)) {
@@ -94,21 +133,23 @@ Rig MakeRig(const std::string& part, const std::string& perception, const ArmLim
       core::ReadBinaryFile(PartFile(part).parent_path() / (rig.config.part.name + ".stl"));
   if (!mesh) throw std::runtime_error(mesh.error());
   rig.mesh = std::move(mesh).value();
-  rig.cell = MakeCell(rig.config);
+  std::unique_ptr<sim::SimulatedCell> sim = MakeCell(rig.config);
   rig.pipeline = std::make_unique<core::PickingPipeline>(
-      SimPipelineConfig(*rig.cell, rig.db.grasps, perception == "frame"));
+      SimPipelineConfig(*sim, rig.db.grasps, perception == "frame"));
+  rig.cell = std::move(sim);
+  rig.info = DescribeWithDigest(*rig.cell);
   return rig;
 }
 
 // The part (once per store) and the gripper rows of the run.
 void AddToStore(Rig& rig, storage::Store& store) {
-  if (auto found = store.FindPart(rig.config.part.name)) {
+  if (auto found = store.FindPart(rig.info.part)) {
     rig.part_id = *found;
   } else {
-    rig.part_id = store.AddPart(rig.config.part.name, "stl", rig.mesh);
+    rig.part_id = store.AddPart(rig.info.part, "stl", rig.mesh);
     store.SetGraspDatabase(rig.part_id, rig.db.grasps);
   }
-  rig.gripper_id = store.AddGripper(rig.config.gripper);
+  rig.gripper_id = store.AddGripper(rig.info.gripper);
 }
 
 // Writes the trial with its chooser's verdict (the model's prediction of the executed grasp);
@@ -192,12 +233,17 @@ void PickPiles(PileQueue& q, PickTrialRunner& runner, const PickMode& mode) {
 }  // namespace
 
 PickCrew::PickCrew(const std::string& part, const std::string& perception, int workers,
-                   const ArmLimits& arm) {
+                   const ArmLimits& arm, const std::string& cell) {
   if (workers < 1) {
     throw std::invalid_argument("--workers " + std::to_string(workers) + ": must be at least 1");
   }
+  if (!cell.empty() && workers > 1) {
+    throw std::invalid_argument("--workers " + std::to_string(workers) + " with --cell " + cell +
+                                ": a remote cell is one cell, picked by one worker");
+  }
   rigs_.resize(static_cast<size_t>(workers));
-  rigs_[0] = std::make_unique<Rig>(MakeRig(part, perception, arm));  // bad input fails here, once
+  // bad input fails here, once
+  rigs_[0] = std::make_unique<Rig>(MakeRig(part, perception, arm, cell));
   std::vector<std::thread> builders;
   std::vector<std::exception_ptr> errors(rigs_.size());
   for (size_t w = 1; w < rigs_.size(); ++w) {

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "app/pick_trials.h"
 #include "app/sim_util.h"
 #include "core/evaluation.h"
@@ -22,10 +24,11 @@ namespace binpick::app {
 
 /// The cell, the pipeline, and the part and gripper rows of a run.
 struct Rig {
-  sim::CellConfig config;
+  sim::CellConfig config;  ///< the in-process simulated cell's (unused for a remote cell)
+  core::CellInfo info;     ///< the cell's description, with its digest
   storage::GraspDatabaseFile db;
   std::vector<uint8_t> mesh;
-  std::unique_ptr<sim::SimulatedCell> cell;
+  std::unique_ptr<core::RobotCell> cell;  ///< the simulated cell, or a remote one
   std::unique_ptr<core::PickingPipeline> pipeline;
   int64_t part_id = 0;
   int64_t gripper_id = 0;
@@ -37,12 +40,17 @@ struct ArmLimits {
   double collision_stop = sim::PhysicsSettings{}.stop_force;    ///< the pick is abandoned
 };
 
+/// Adds --arm-force-limit and --collision-stop (forces >= 0 N; 0: none) to a command.
+void AddArmOptions(CLI::App* c, ArmLimits& arm);
+
 /// Reads the part and its grasp database and builds the cell and the pipeline (`perception`:
 /// "cloud" or "frame"; the arm's limits `arm`): everything that can fail on bad input, before
-/// any store is touched.
-/// @throws std::runtime_error naming what could not be read; std::invalid_argument for a
-///   negative or non-finite limit.
-Rig MakeRig(const std::string& part, const std::string& perception, const ArmLimits& arm = {});
+/// any store is touched. With `cell` a grpc:// URL, the cell is the remote one there
+/// (docs/robot-cell.md), its part type that cell's, and `part` and `arm` are not used.
+/// @throws std::runtime_error naming what could not be read or reached; std::invalid_argument
+///   for a negative or non-finite limit, or a bad cell URL.
+Rig MakeRig(const std::string& part, const std::string& perception, const ArmLimits& arm = {},
+            const std::string& cell = "");
 
 /// Sets the rig's part row (added once per store, with its grasp database) and gripper row.
 void AddToStore(Rig& rig, storage::Store& store);
@@ -90,10 +98,11 @@ void CountTrial(Tally& t, const PickTrial& trial, int64_t id);
 /// therefore depends on the seed only, never on the number of workers.
 class PickCrew {
  public:
-  /// `workers` rigs as MakeRig builds them (in parallel).
-  /// @throws std::invalid_argument if workers < 1; as MakeRig.
+  /// `workers` rigs as MakeRig builds them (in parallel); a remote `cell` is one cell, so
+  /// one worker.
+  /// @throws std::invalid_argument if workers < 1, or > 1 with a remote cell; as MakeRig.
   PickCrew(const std::string& part, const std::string& perception, int workers,
-           const ArmLimits& arm = {});
+           const ArmLimits& arm = {}, const std::string& cell = "");
   ~PickCrew();
   PickCrew(const PickCrew&) = delete;
   PickCrew& operator=(const PickCrew&) = delete;

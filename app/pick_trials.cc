@@ -12,38 +12,57 @@ namespace binpick::app {
 core::PipelineConfig SimPipelineConfig(const sim::SimulatedCell& cell,
                                        const std::vector<core::GraspRecord>& grasps,
                                        bool frame_perception) {
-  const sim::CellConfig& c = cell.config();
+  return PipelineConfigFor(cell.Describe(), cell.config().part, grasps, frame_perception);
+}
+
+core::PipelineConfig PipelineConfigFor(const core::CellInfo& cell, const core::PartModel& part,
+                                       const std::vector<core::GraspRecord>& grasps,
+                                       bool frame_perception) {
   core::PipelineConfig p;
-  p.part_mesh = c.part.mesh;
+  p.part_mesh = part.mesh;
   p.grasps = grasps;
-  p.gripper = cell.gripper();
-  p.bin_mesh = c.bin.Mesh();
-  p.segmentation.box_inside = {{-c.bin.inner_x / 2, -c.bin.inner_y / 2, 0},
-                               {c.bin.inner_x / 2, c.bin.inner_y / 2, 1}};
-  Eigen::Vector3d e = c.part.mesh.Bounds().Size();
+  p.gripper = cell.gripper;
+  p.bin_mesh = cell.bin.Mesh();
+  p.segmentation.box_inside = {{-cell.bin.inner_x / 2, -cell.bin.inner_y / 2, 0},
+                               {cell.bin.inner_x / 2, cell.bin.inner_y / 2, 1}};
+  Eigen::Vector3d e = part.mesh.Bounds().Size();
   std::sort(e.data(), e.data() + 3, std::greater<>());
   p.segmentation.part_extents = e;
   // the bin's inside up to its walls' top: no part can be through its floor or walls
   p.pose.container_W = p.segmentation.box_inside;
-  p.pose.container_W->hi.z() = c.bin.wall_height;
-  p.pose.symmetry.axis_O = c.part.symmetry_axis;
+  p.pose.container_W->hi.z() = cell.bin.wall_height;
+  p.pose.symmetry.axis_O = part.symmetry_axis;
   p.pose.frame_ranking = frame_perception;
   return p;
 }
 
-PickTrialRunner::PickTrialRunner(sim::SimulatedCell* cell, const core::PickingPipeline* pipeline,
+PickTrialRunner::PickTrialRunner(core::RobotCell* cell, const core::PickingPipeline* pipeline,
                                  std::optional<int64_t> part_id, std::optional<int64_t> gripper_id,
                                  uint64_t seed)
     : cell_(cell), pipeline_(pipeline), part_id_(part_id), gripper_id_(gripper_id), seed_(seed) {
   if (cell_ == nullptr || pipeline_ == nullptr) {
     throw std::invalid_argument("PickTrialRunner: no cell or no pipeline");
   }
-  cell_digest_ = CellDigest(cell_->config());
+  info_ = DescribeWithDigest(*cell_);
 }
 
 std::string CellDigest(const sim::CellConfig& config) {
   return storage::Sha256Hex(sim::CellDescription(config));
 }
+
+core::CellInfo DescribeWithDigest(const core::RobotCell& cell) {
+  core::CellInfo info = cell.Describe();
+  if (const auto* sim = dynamic_cast<const sim::SimulatedCell*>(&cell); sim && info.digest.empty())
+    info.digest = CellDigest(sim->config());
+  return info;
+}
+
+namespace {
+bool BinEmpty(const core::RobotCell& cell) {
+  const auto in_bin = cell.KnownPartsInBin();
+  return in_bin && std::none_of(in_bin->begin(), in_bin->end(), [](bool b) { return b; });
+}
+}  // namespace
 
 storage::PickRecord PickRecordOf(const core::PickOutcome& outcome, const storage::TrialRecord& r,
                                  const std::vector<int>& part_of_pose, int target,
@@ -91,17 +110,15 @@ storage::PickRecord PickRecordOf(const core::PickOutcome& outcome, const storage
 
 PickTrial PickTrialRunner::Next(const PickMode& mode) {
   using Clock = std::chrono::steady_clock;
-  const auto in_bin = cell_->PartsInBin();
-  const bool bin_empty = std::none_of(in_bin.begin(), in_bin.end(), [](bool b) { return b; });
-  if (!pile_seed_ || mode.fresh_pile || bin_empty) {
+  if (!pile_seed_ || mode.fresh_pile || BinEmpty(*cell_)) {
     pile_seed_ = core::SplitMix64(seed_ + static_cast<uint64_t>(piles_++));
     pile_pick_ = 0;
     if (auto pile = cell_->NewPile(*pile_seed_); !pile) throw std::runtime_error(pile.error());
   }
   auto frame = cell_->Capture();
   if (!frame) throw std::runtime_error(frame.error());
-  const std::vector<core::Pose> truth = cell_->PartPoses();
-  const std::vector<int32_t>& ids = cell_->last_frame().object;
+  // the simulator's ground truth (none from a real cell): every part's pose, each pixel's part
+  const std::optional<core::CaptureTruth> truth = cell_->LastCaptureTruth();
 
   const core::Decision d =
       pipeline_->Decide(frame.value(), mode.training, mode.training ? nullptr : mode.discriminator,
@@ -109,8 +126,8 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
 
   PickTrial trial;
   storage::TrialRecord& r = trial.record;
-  r.source = storage::TrialSource::kSimulated;
-  r.source_detail = std::string("simulated cell, ") +
+  r.source = info_.simulated ? storage::TrialSource::kSimulated : storage::TrialSource::kReal;
+  r.source_detail = info_.name + ", " +
                     (mode.training ? std::string("training mode")
                      : mode.rule == core::ChoiceRule::kScore
                          ? std::string("discriminator mode, choosing by score")
@@ -133,12 +150,16 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   // frame's valid pixels in row order)
   const std::vector<int> pixel_of_point = core::CloudPixels(frame.value());
   std::vector<int> segment_part(d.segments.size(), -1);
+  const bool labelled = truth && truth->pixel_part.size() == frame.value().depth.size();
   for (size_t s = 0; s < d.segments.size(); ++s) {
     core::Segment g = d.segments[s];
     std::sort(g.indices.begin(), g.indices.end());
-    segment_part[s] = core::MajorityLabel(g.indices, [&](int i) {
-                        return ids[static_cast<size_t>(pixel_of_point[static_cast<size_t>(i)])];
-                      }).value_or(-1);
+    if (labelled) {
+      segment_part[s] = core::MajorityLabel(g.indices, [&](int i) {
+                          return truth->pixel_part[static_cast<size_t>(
+                              pixel_of_point[static_cast<size_t>(i)])];
+                        }).value_or(-1);
+    }
     r.segments.push_back(std::move(g));
   }
   std::vector<int> pose_part;  // the cell's part index of each pose (−1: none)
@@ -156,7 +177,8 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
     for (const std::string_view gate : core::FailedPoseGates(estimate, pipeline_->config().pose))
       p.rejected_by->emplace_back(gate);
     const int part = segment_part[static_cast<size_t>(segment)];
-    if (part >= 0) p.X_WO_true = truth[static_cast<size_t>(part)];
+    if (part >= 0 && static_cast<size_t>(part) < truth->X_WO.size())
+      p.X_WO_true = truth->X_WO[static_cast<size_t>(part)];
     pose_part.push_back(part >= 0 ? part : -1);
     r.poses.push_back(p);
   }
@@ -180,7 +202,9 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   }
   r.executed_grasp = pick.grasp_W;
   const auto t = Clock::now();
-  auto outcome = cell_->Execute({pick.grasp_W, pose_part[static_cast<size_t>(pick.object)]});
+  core::PickRequest request{pick.grasp_W, pose_part[static_cast<size_t>(pick.object)], {}};
+  if (!d.joints.empty()) request.joints = d.joints[static_cast<size_t>(*d.chosen)];
+  auto outcome = cell_->Execute(request);
   if (!outcome) throw std::runtime_error(outcome.error());
   r.timings.emplace_back("execute", std::chrono::duration<double>(Clock::now() - t).count());
   trial.executed = true;
@@ -190,7 +214,7 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   r.contacts = ContactRecords(outcome.value().contacts, pose_part);
   r.pick = PickRecordOf(outcome.value(), r, pose_part, pose_part[static_cast<size_t>(pick.object)],
                         pipeline_->config().pose.symmetry);
-  r.pick.cell_digest = cell_digest_;
+  r.pick.cell_digest = info_.digest;
   return trial;
 }
 
@@ -199,14 +223,13 @@ void PickTrialRunner::PickPile(int index, const PickMode& mode,
   BINPICK_DEMAND(index >= 0);
   piles_ = index;
   pile_seed_.reset();
-  const int limit = kPicksPerPartLimit * cell_->config().num_parts;
+  // a cell that does not say how many parts its piles hold: the paper's 9
+  const int limit = kPicksPerPartLimit * (info_.num_parts > 0 ? info_.num_parts : 9);
   for (int made = 1;; ++made) {
     PickTrial trial = Next(mode);
     // Next drops the pile (nothing to pick, skipped) by forgetting its seed
     const bool ended = mode.fresh_pile || !pile_seed_ || made >= limit;
-    if (!sink(std::move(trial)) || ended) return;
-    const auto in_bin = cell_->PartsInBin();
-    if (std::none_of(in_bin.begin(), in_bin.end(), [](bool b) { return b; })) return;
+    if (!sink(std::move(trial)) || ended || BinEmpty(*cell_)) return;
   }
 }
 

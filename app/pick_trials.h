@@ -40,7 +40,7 @@ struct PickTrial {
 class PickTrialRunner {
  public:
   /// @throws std::invalid_argument for null pointers.
-  PickTrialRunner(sim::SimulatedCell* cell, const core::PickingPipeline* pipeline,
+  PickTrialRunner(core::RobotCell* cell, const core::PickingPipeline* pipeline,
                   std::optional<int64_t> part_id, std::optional<int64_t> gripper_id, uint64_t seed);
   /// The next trial: on the current pile, or on a new one (from the runner's seed sequence)
   /// when there is none, the bin is empty, the last trial found nothing to pick or skipped, or
@@ -58,18 +58,21 @@ class PickTrialRunner {
   static constexpr int kPicksPerPartLimit = 4;
 
  private:
-  sim::SimulatedCell* cell_;
+  core::RobotCell* cell_;
+  core::CellInfo info_;  // with its digest
   const core::PickingPipeline* pipeline_;
   std::optional<int64_t> part_id_, gripper_id_;
   uint64_t seed_;
   int piles_ = 0;
   std::optional<uint64_t> pile_seed_;
   int pile_pick_ = 0;
-  std::string cell_digest_;
 };
 
 /// The SHA-256 of the cell's description (sim::CellDescription), stored with each trial.
 std::string CellDigest(const sim::CellConfig& config);
+/// The cell's description with its digest: the cell's own, or CellDigest for an in-process
+/// simulated cell.
+core::CellInfo DescribeWithDigest(const core::RobotCell& cell);
 
 /// What the cell measured of an executed pick as a store record, with the first cause named
 /// by core::NameFirstCause from the trial's poses (the chosen target's error against the
@@ -95,6 +98,10 @@ std::vector<storage::ContactRecord> ContactRecords(const std::vector<core::Finge
 /// The pipeline's configuration for the simulated cell `cell` and a grasp database. With
 /// `frame_perception`, the depth frame is segmented by its pixel grid (core::SegmentFrame) and
 /// poses are ranked by the whole frame (PoseEstimationConfig::frame_ranking).
+core::PipelineConfig PipelineConfigFor(const core::CellInfo& cell, const core::PartModel& part,
+                                       const std::vector<core::GraspRecord>& grasps,
+                                       bool frame_perception = false);
+/// PipelineConfigFor the simulated cell's description and part.
 core::PipelineConfig SimPipelineConfig(const sim::SimulatedCell& cell,
                                        const std::vector<core::GraspRecord>& grasps,
                                        bool frame_perception = false);

@@ -5,11 +5,14 @@
 /// bridge to a robot controller and a sensor driver) is another. docs/robot-cell.md says what
 /// an implementation must provide. World frame W: the cell's base frame, z up, metres.
 
+#include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "core/bin_model.h"
 #include "core/camera.h"
 #include "core/gripper_model.h"
 #include "core/result.h"
@@ -96,6 +99,34 @@ struct PickRequest {
   /// The intended part (the cell's index), −1 when unknown to the cell. The simulated cell needs
   /// it to judge success: with −1 the result is wrong-part when something is held, else missed.
   int target = -1;
+  /// The arm's joint solution at the grasp [rad] when the pipeline solved it (a real cell may
+  /// move to it directly); empty otherwise.
+  std::vector<double> joints = {};
+};
+
+/// What a cell says of itself: enough for a client to set up the pipeline for it (part type,
+/// gripper, bin, camera) and to draw its trials. Constant while the cell runs.
+struct CellInfo {
+  std::string name;        ///< as RobotCell::name()
+  bool simulated = false;  ///< trials are `simulated` when true, `real` otherwise
+  std::string part;        ///< the part type of its piles (a name in assets/parts)
+  /// SHA-256 (hex) of the part's mesh file as the cell knows it; empty when it does not say.
+  std::string part_mesh_sha256;
+  int num_parts = 0;  ///< parts per pile; 0 when the cell cannot tell
+  BinModel bin;
+  GripperModel gripper;
+  PinholeCamera camera;          ///< the depth camera's intrinsics
+  Pose X_WC = Pose::Identity();  ///< the camera in W (hand–eye calibrated for a wrist camera)
+  /// What fixes how the cell executes a pick (for the simulated cell, the SHA-256 of
+  /// sim::CellDescription): stored with each trial, so that a replay can tell the cell changed.
+  /// Empty when the cell cannot say.
+  std::string digest;
+};
+
+/// What a simulated cell knows of its last capture and a sensor cannot.
+struct CaptureTruth {
+  std::vector<Pose> X_WO;           ///< every part of the pile in W, set-aside ones included
+  std::vector<int32_t> pixel_part;  ///< per pixel of the frame: the part it shows, or < 0
 };
 
 /// A picking cell. Implementations are not thread-safe: one caller at a time.
@@ -106,12 +137,33 @@ class RobotCell {
   virtual std::string name() const = 0;
   /// The gripper the cell carries.
   virtual const GripperModel& gripper() const = 0;
+  /// The cell's description (CellInfo).
+  virtual CellInfo Describe() const = 0;
+  /// Starts a new pile: the simulated cell drops one from `seed`; a real cell has its bin
+  /// refilled (and may ignore the seed). An error value when it cannot.
+  virtual Result<Unit> NewPile(uint64_t seed) = 0;
+  /// Which of the pile's parts (the cell's indices) are still in the bin; empty when the cell
+  /// cannot tell (a real cell without a bin-empty sensor).
+  virtual std::optional<std::vector<bool>> KnownPartsInBin() const { return std::nullopt; }
+  /// The ground truth of the last capture (read it before Execute changes the pile); empty for
+  /// a real cell.
+  virtual std::optional<CaptureTruth> LastCaptureTruth() const { return std::nullopt; }
   /// Captures one depth frame with its intrinsics and camera pose in W. Failure (sensor
   /// unplugged, timeout) is an error value.
   virtual Result<DepthImage> Capture() = 0;
   /// Moves approach → preshape → grasp, closes, lifts and moves out of the box, and reports.
   /// An error value means the cell could not run the motion at all (not that the pick failed).
   virtual Result<PickOutcome> Execute(const PickRequest& request) = 0;
+  /// Asks a running Execute to stop as soon as the cell can (the operator stopped): it then
+  /// returns an error value. Thread-safe; does nothing when nothing runs or the cell cannot
+  /// stop mid-pick (the simulated cell finishes its pick).
+  virtual void Cancel() {}
+  /// Calls `observer` with each phase of an Execute as it begins and its time since the
+  /// approach started [s], on the thread that called Execute; an empty observer stops it. A
+  /// cell that cannot tell its phases never calls it.
+  virtual void SetPhaseObserver(std::function<void(PickPhase, double)> observer) {
+    (void)observer;
+  }
 };
 
 }  // namespace binpick::core

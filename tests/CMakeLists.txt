@@ -79,9 +79,12 @@ target_link_libraries(gui_tests PRIVATE binpick_app_lib nlohmann_json::nlohmann_
 target_compile_definitions(gui_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(gui_tests binpick)
 binpick_add_test(app_tests POSTGRES app/cli_test.cc app/failures_cli_test.cc app/pick_cli_test.cc app/postgres_cli_test.cc app/sim_cli_test.cc
-                 app/store_cli_test.cc app/render_cli_test.cc)
+                 app/store_cli_test.cc app/render_cli_test.cc app/cell_cli_test.cc)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>"
   BINPICK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BINPICK_PROJECT_VERSION="${PROJECT_VERSION}")
 add_dependencies(app_tests binpick)
+find_package(gRPC CONFIG REQUIRED)
+binpick_add_test(cell_rpc_tests cell_rpc/messages_test.cc cell_rpc/grpc_cell_test.cc)
+target_link_libraries(cell_rpc_tests PRIVATE binpick_cell_rpc gRPC::grpc++)

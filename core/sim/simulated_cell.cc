@@ -62,49 +62,6 @@ Pose SetAsidePose(int i) {
 
 }  // namespace
 
-// ----------------------------------------------------------------------------------- BinModel
-
-std::vector<core::Box> BinModel::Pieces() const {
-  const double hx = inner_x / 2, hy = inner_y / 2, t = wall_thickness, f = floor_thickness;
-  const double top = wall_height;
-  return {
-      {{-hx - t, -hy - t, -f}, {hx + t, hy + t, 0}},  // floor
-      {{-hx - t, -hy - t, 0}, {-hx, hy + t, top}},    // −x wall
-      {{hx, -hy - t, 0}, {hx + t, hy + t, top}},      // +x wall
-      {{-hx, -hy - t, 0}, {hx, -hy, top}},            // −y wall
-      {{-hx, hy, 0}, {hx, hy + t, top}},              // +y wall
-  };
-}
-
-core::TriangleMesh BinModel::Mesh() const {
-  core::TriangleMesh mesh;
-  for (const core::Box& b : Pieces()) {
-    core::Append(mesh, core::Transformed(core::MakeBoxMesh(b.Size()),
-                                         Pose(Eigen::Translation3d((b.lo + b.hi) / 2))));
-  }
-  return mesh;
-}
-
-Eigen::Vector2d BinModel::OuterHalfSize() const {
-  return {inner_x / 2 + wall_thickness, inner_y / 2 + wall_thickness};
-}
-
-bool BinModel::Inside(const Vector3d& p) const {
-  // a part heaped above the rim is still in the bin; one carried high above it is not
-  return std::abs(p.x()) < inner_x / 2 && std::abs(p.y()) < inner_y / 2 && p.z() > -1e-3 &&
-         p.z() < wall_height + 0.1;
-}
-
-void BinModel::Validate() const {
-  for (auto [v, name] : {std::pair{inner_x, "inner_x"},
-                         {inner_y, "inner_y"},
-                         {wall_height, "wall_height"},
-                         {wall_thickness, "wall_thickness"},
-                         {floor_thickness, "floor_thickness"}}) {
-    BINPICK_THROW_UNLESS(std::isfinite(v) && v > 0, "bin " << name << " " << v << " must be > 0");
-  }
-}
-
 // --------------------------------------------------------------------------------- CellConfig
 
 Pose CellConfig::DefaultCameraPose() {
@@ -513,6 +470,23 @@ std::vector<bool> SimulatedCell::PartsInBin() const {
   return out;
 }
 
+core::CellInfo SimulatedCell::Describe() const {
+  core::CellInfo info;
+  info.name = name();
+  info.simulated = true;
+  info.part = config_.part.name;
+  info.num_parts = config_.num_parts;
+  info.bin = config_.bin;
+  info.gripper = config_.gripper;
+  info.camera = config_.sensor.camera;
+  info.X_WC = config_.X_WC;
+  return info;
+}
+
+std::optional<core::CaptureTruth> SimulatedCell::LastCaptureTruth() const {
+  return core::CaptureTruth{PartPoses(), last_frame_.object};
+}
+
 core::Result<core::DepthImage> SimulatedCell::Capture() {
   const auto start = std::chrono::steady_clock::now();
   const core::TriangleMesh ground = core::MakeBoxMesh(Vector3d(3, 3, 0.1));
@@ -603,6 +577,8 @@ class SimulatedCell::PickRun {
   template <typename SetTargets>
   bool Run(core::PickPhase phase, double duration, SetTargets&& set_targets) {
     const int n = std::max(1, static_cast<int>(std::lround(duration / dt_)));
+    if (cell_.phase_observer_ && phase != reported_phase_) cell_.phase_observer_(phase, t);
+    reported_phase_ = phase;
     for (int k = 1; k <= n && !stopped_; ++k) {
       set_targets(Smooth(static_cast<double>(k) / n));
       Step(phase);
@@ -618,6 +594,7 @@ class SimulatedCell::PickRun {
   bool Approach(Pose* X_W_reached);
 
   SimulatedCell& cell_;
+  std::optional<core::PickPhase> reported_phase_;  // the last phase told to the phase observer
   Impl& im_;
   const core::GripperModel& g_;
   const PickMotion& mo_;

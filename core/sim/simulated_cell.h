@@ -8,9 +8,11 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "core/bin_model.h"
 #include "core/depth_sensor.h"
 #include "core/geometry.h"
 #include "core/gripper_model.h"
@@ -20,26 +22,8 @@
 
 namespace binpick::sim {
 
-/// The bin: a floor and four walls, centred at the origin of W with its floor's top at z = 0.
-struct BinModel {
-  double inner_x = 0.17;      ///< inside length along x [m]
-  double inner_y = 0.14;      ///< inside width along y [m]
-  double wall_height = 0.08;  ///< top of the walls above the floor's top face [m]
-  double wall_thickness = 0.01;
-  double floor_thickness = 0.01;
-  /// The bin's solid pieces as boxes in W: floor, −x, +x, −y, +y walls.
-  std::vector<core::Box> Pieces() const;
-  /// The pieces as one closed-box-per-piece triangle mesh in W (for the sensor and collision
-  /// checks against the bin).
-  core::TriangleMesh Mesh() const;
-  /// The outer footprint half-sizes (x, y) [m].
-  Eigen::Vector2d OuterHalfSize() const;
-  /// True when the world point lies over the inside of the bin, no higher than 0.1 m above
-  /// its rim.
-  bool Inside(const Eigen::Vector3d& p_W) const;
-  /// @throws std::invalid_argument naming the bad field.
-  void Validate() const;
-};
+/// The bin (core/bin_model.h).
+using BinModel = core::BinModel;
 
 /// MuJoCo's physics settings (docs/robot-cell.md says why each).
 struct PhysicsSettings {
@@ -144,7 +128,12 @@ class SimulatedCell final : public core::RobotCell {
   /// Drops config.num_parts parts at poses drawn from `seed` into the bin and settles them.
   /// An error value when MuJoCo flagged the simulation (a full contact buffer, bad numbers);
   /// the pile is then still there, as it came out.
-  core::Result<core::Unit> NewPile(uint64_t seed);
+  core::Result<core::Unit> NewPile(uint64_t seed) override;
+  /// The cell's description; `digest` is left empty (app::CellDigest computes it).
+  core::CellInfo Describe() const override;
+  std::optional<std::vector<bool>> KnownPartsInBin() const override { return PartsInBin(); }
+  /// The part poses now and the last capture's per-pixel part ids.
+  std::optional<core::CaptureTruth> LastCaptureTruth() const override;
   /// Places parts at the given poses (at most config.num_parts; the others are set aside),
   /// then settles them if asked. For tests and replay; `seed` seeds the sensor noise only.
   /// @throws std::invalid_argument for too many or non-finite poses.
@@ -156,6 +145,9 @@ class SimulatedCell final : public core::RobotCell {
   /// after its last step); an empty observer stops it. Observing does not change the physics.
   /// @throws std::invalid_argument for every_steps < 1.
   void SetFrameObserver(std::function<void(const PickFrame&)> observer, int every_steps);
+  void SetPhaseObserver(std::function<void(core::PickPhase, double)> observer) override {
+    phase_observer_ = std::move(observer);
+  }
 
   const CellConfig& config() const { return config_; }
   /// The seed of the current pile.
@@ -190,6 +182,7 @@ class SimulatedCell final : public core::RobotCell {
   core::DepthFrame last_frame_;
   CellTimings timings_;
   std::function<void(const PickFrame&)> observer_;
+  std::function<void(core::PickPhase, double)> phase_observer_;
   int observe_every_ = 1;
 };
 
