@@ -31,6 +31,7 @@ add_library(binpick_app_lib STATIC
   learning.cc
   pick_run.cc
   pick_trials.cc
+  recording_cell.cc
   render_util.cc
   replay.cc
   replay_frames.cc

@@ -17,6 +17,7 @@
 #include "app/commands.h"
 #include "app/pick_run.h"
 #include "app/pick_trials.h"
+#include "app/recording_cell.h"
 #include "app/store_util.h"
 #include "core/evaluation.h"
 
@@ -40,6 +41,7 @@ struct RunOptions {
   double claim_timeout = 60;
   bool trials_given = false;
   std::string cell;  // empty: the simulated cell in process
+  std::string record;  // collect --record DIR: what the cell says, into DIR
 };
 
 // collect --job NAME --piles P: this process's share of a job many collectors run at once
@@ -79,8 +81,17 @@ void RunCollectJob(const RunOptions& o) {
 }
 
 void RunCollect(const RunOptions& o) {
-  if (!o.job.empty()) return RunCollectJob(o);
+  if (!o.job.empty()) {
+    if (!o.record.empty()) throw std::invalid_argument("--record with --job: record a plain collect");
+    return RunCollectJob(o);
+  }
+  if (!o.record.empty() && o.workers != 1) {
+    throw std::invalid_argument("--record with --workers " + std::to_string(o.workers) +
+                                ": a recording is of one cell; use --workers 1");
+  }
   PickCrew crew(o.part, o.perception, o.workers, o.arm, o.cell);
+  if (!o.record.empty())
+    crew.rig().cell = std::make_unique<RecordingCell>(std::move(crew.rig().cell), o.record);
   auto store = OpenOrCreateStore(o.store);
   crew.Begin(*store, o.seed);
   PickMode mode;
@@ -313,6 +324,11 @@ void RegisterPickCommands(CLI::App& app) {
                       "(docs/storage.md#many-writers)");
   collect->add_option("--piles", c->piles, "With --job: the job's piles (0 to P - 1 of --seed)")
       ->check(CLI::PositiveNumber);
+  collect->add_option("--record", c->record,
+                      "Also write what the cell says (its description, every depth frame as a "
+                      "16-bit PNG, every outcome as JSON) into this folder, which "
+                      "app/cell_rpc/python/recorded_cell.py serves back (docs/robot-cell.md); "
+                      "one worker");
   collect->add_option("--claim-timeout", c->claim_timeout,
                       "With --job: a pile claimed by a collector that stopped renewing its claim "
                       "(killed, disconnected) is picked again after this many seconds")
@@ -320,6 +336,7 @@ void RegisterPickCommands(CLI::App& app) {
       ->capture_default_str();
   collect->callback([c, collect] {
     ResolveCellOptions(collect, c->cell, c->workers, c->part);
+    if (!c->record.empty() && collect->count("--workers") == 0) c->workers = 1;
     c->trials_given = collect->count("--trials") > 0;
     RunCollect(*c);
   });

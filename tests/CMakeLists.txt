@@ -83,8 +83,11 @@ binpick_add_test(app_tests POSTGRES app/cli_test.cc app/failures_cli_test.cc app
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>"
   BINPICK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  BINPICK_PROJECT_VERSION="${PROJECT_VERSION}")
-add_dependencies(app_tests binpick)
+  BINPICK_PROJECT_VERSION="${PROJECT_VERSION}"
+  BINPICK_PYTHON="/usr/bin/python3"
+  BINPICK_RECORDED_CELL="${PROJECT_SOURCE_DIR}/app/cell_rpc/python/recorded_cell.py"
+  BINPICK_PYTHON_STUBS="${PROJECT_BINARY_DIR}/gen/python")
+add_dependencies(app_tests binpick binpick_cell_python)
 find_package(gRPC CONFIG REQUIRED)
 binpick_add_test(cell_rpc_tests cell_rpc/messages_test.cc cell_rpc/grpc_cell_test.cc)
 target_link_libraries(cell_rpc_tests PRIVATE binpick_cell_rpc gRPC::grpc++)

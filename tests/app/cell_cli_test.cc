@@ -14,6 +14,8 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "storage/store.h"
 #include "tests/app/cli_runner.h"
 #include "tests/test_dir.h"
@@ -29,17 +31,17 @@ using binpick::testing::CliRun;
 // "serving … on HOST:PORT"). Killed with SIGTERM when it goes out of scope.
 class Child {
  public:
-  explicit Child(const std::vector<std::string>& args) {
+  explicit Child(const std::vector<std::string>& args, const char* program = BINPICK_EXE) {
     int out[2];
     EXPECT_EQ(::pipe(out), 0);
     pid_ = ::fork();
     if (pid_ == 0) {
       ::dup2(out[1], 1);
       ::close(out[0]);
-      std::vector<char*> argv{const_cast<char*>(BINPICK_EXE)};
+      std::vector<char*> argv{const_cast<char*>(program)};
       for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
       argv.push_back(nullptr);
-      ::execv(BINPICK_EXE, argv.data());
+      ::execv(program, argv.data());
       ::_exit(127);
     }
     ::close(out[1]);
@@ -214,6 +216,79 @@ TEST_F(CellCliTest, ATokenGuardsTheServer) {
   r = Binpick("cell describe " + server.url());
   ::unsetenv("BINPICK_CELL_TOKEN");
   EXPECT_EQ(r.code, 0) << r.err;
+}
+
+// The Python template server on a free loopback port, serving `folder`.
+class PythonServer {
+ public:
+  explicit PythonServer(const std::string& folder) {
+    ::setenv("PYTHONPATH", BINPICK_PYTHON_STUBS, 1);
+    child_ = std::make_unique<Child>(
+        std::vector<std::string>{BINPICK_RECORDED_CELL, folder, "--listen", "127.0.0.1:0"},
+        BINPICK_PYTHON);
+    line_ = child_->Line();
+    const size_t at = line_.find("127.0.0.1:");
+    EXPECT_NE(at, std::string::npos) << line_;
+    if (at != std::string::npos) port_ = std::stoi(line_.substr(at + 10));
+  }
+  std::string url() const { return "grpc://127.0.0.1:" + std::to_string(port_); }
+  const std::string& line() const { return line_; }
+
+ private:
+  std::unique_ptr<Child> child_;
+  std::string line_;
+  int port_ = 0;
+};
+
+TEST_F(CellCliTest, ThePythonTemplateServesARecordingBackToCollect) {
+  const std::string rec = P("rec");
+  const CliRun made =
+      Binpick("collect " + P("a.db") + " --trials 3 --seed 31 --record " + rec);
+  ASSERT_EQ(made.code, 0) << made.err;
+  ASSERT_TRUE(fs::exists(rec + "/piles/0000/capture-0.png"));
+  ASSERT_TRUE(fs::exists(rec + "/piles/0000/execute-0.json"));
+  // a lab's recording: a real cell
+  nlohmann::json cell = nlohmann::json::parse(std::ifstream(rec + "/cell.json"));
+  cell["simulated"] = false;
+  cell["name"] = "lab cell";
+  std::ofstream(rec + "/cell.json") << cell.dump(2);
+
+  PythonServer server(rec);
+  EXPECT_NE(server.line().find("recorded cell: serving"), std::string::npos) << server.line();
+  const CliRun served = Binpick("collect " + P("b.db") + " --trials 3 --cell " + server.url());
+  ASSERT_EQ(served.code, 0) << served.err;
+  auto a = Open(P("a.db")), b = Open(P("b.db"));
+  ASSERT_EQ(b->TrialCount(), 3);
+  int executed = 0;
+  for (int64_t id = 1; id <= 3; ++id) {
+    const auto x = a->LoadTrial(id, true), y = b->LoadTrial(id, true);
+    ASSERT_TRUE(x && y) << id;
+    EXPECT_EQ(y->source, binpick::storage::TrialSource::kReal) << id;
+    EXPECT_EQ(y->source_detail.rfind("lab cell, training mode", 0), 0u) << y->source_detail;
+    ASSERT_TRUE(x->depth && y->depth);
+    EXPECT_EQ(x->depth->depth, y->depth->depth) << id;  // the PNG, sample for sample
+    EXPECT_EQ(x->status, y->status) << id;
+    EXPECT_EQ(x->chosen_candidate, y->chosen_candidate) << id;
+    EXPECT_EQ(x->outcome, y->outcome) << id;
+    EXPECT_EQ(x->pick.result, y->pick.result) << id;
+    EXPECT_EQ(x->pick.hand_force, y->pick.hand_force) << id;
+    EXPECT_EQ(x->contacts.size(), y->contacts.size()) << id;
+    for (const auto& p : y->poses) EXPECT_FALSE(p.X_WO_true) << id;  // no truth from a real cell
+    executed += y->status == binpick::storage::TrialStatus::kExecuted;
+  }
+  EXPECT_GE(executed, 1);
+  // past its end the recording says so in one line, and what was served is kept
+  const CliRun beyond = Binpick("collect " + P("c.db") + " --trials 9 --cell " + server.url());
+  EXPECT_EQ(beyond.code, 1);
+  EXPECT_NE(beyond.err.find("all served"), std::string::npos) << beyond.err;
+  EXPECT_EQ(std::count(beyond.err.begin(), beyond.err.end(), '\n'), 1) << beyond.err;
+}
+
+TEST_F(CellCliTest, ThePythonTemplateRefusesAFolderThatIsNoRecording) {
+  fs::create_directories(P("empty"));
+  Child child({BINPICK_RECORDED_CELL, P("empty"), "--listen", "127.0.0.1:0"}, BINPICK_PYTHON);
+  EXPECT_EQ(child.Line(), "");
+  EXPECT_EQ(child.Wait(), 1);
 }
 
 }  // namespace
