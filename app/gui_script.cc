@@ -2,7 +2,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <optional>
+#include <chrono>
 #include <sstream>
+#include <thread>
 
 #include "app/gui_internal.h"
 #include "app/gui_view.h"
@@ -235,14 +237,18 @@ std::optional<R> LearningAction(Line& l) {
   return std::nullopt;
 }
 
-// run, cancel, wait: the simulated cell
+// run, cancel, wait: the simulated cell, or the cell at a grpc:// URL
 std::optional<R> RunAction(Line& l) {
   if (l.cmd == "run") {
-    std::string what;
+    std::string what, cell;
     int trials = 0;
     uint64_t seed = 1;
     if (!(l.in >> what >> trials >> seed) || (what != "collect" && what != "pick") || trials < 1)
-      return l.bad("run collect|pick TRIALS SEED");
+      return l.bad("run collect|pick TRIALS SEED [CELL-URL]");
+    l.in >> cell;
+    if (cell.size() >= l.v.run.cell_url.size()) return l.bad("cell URL too long: " + cell);
+    l.v.run.cell_url.fill('\0');
+    std::copy(cell.begin(), cell.end(), l.v.run.cell_url.begin());
     l.v.run.discriminator = what == "pick";
     l.v.run.request.trials = trials;
     l.v.run.request.seed = seed;
@@ -256,7 +262,9 @@ std::optional<R> RunAction(Line& l) {
   }
   if (l.cmd == "wait") {
     PollRetrain(l.v.retrain, true);
-    if (l.v.run.thread.joinable()) l.v.run.thread.join();
+    // PollRun joins the finished run and reports its error, once
+    while (l.v.run.progress && !l.v.run.progress->done)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (const auto error = PollRun(l.wb, l.v.run, true)) return l.bad("the run stopped: " + *error);
     return R::Ok({});
   }

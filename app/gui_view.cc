@@ -555,7 +555,7 @@ void RunPanel(Workbench& wb, ViewState& v) {
   if (!job.open) return;
   ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x * 0.5f, 80), ImGuiCond_Always, ImVec2(0.5f, 0));
   ImGui::SetNextWindowBgAlpha(1.0f);
-  ImGui::Begin("Run the simulated cell", &job.open, ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_AlwaysAutoResize);
+  ImGui::Begin("Run a cell", &job.open, ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_AlwaysAutoResize);
   const bool running = job.running();
   if (running) ImGui::BeginDisabled();
   int mode = job.discriminator ? 1 : 0;
@@ -570,6 +570,10 @@ void RunPanel(Workbench& wb, ViewState& v) {
   int seed = static_cast<int>(job.request.seed);
   if (ImGui::InputInt("seed", &seed)) job.request.seed = static_cast<uint64_t>(std::max(0, seed));
   ImGui::PopItemWidth();
+  ImGui::PushItemWidth(300);
+  ImGui::InputTextWithHint("cell", "the simulated cell, in process; or grpc://HOST:PORT",
+                           job.cell_url.data(), job.cell_url.size());
+  ImGui::PopItemWidth();
   ImGui::Checkbox("fresh pile every trial", &job.request.fresh_pile);
   if (job.discriminator) {
     ImGui::SameLine();
@@ -577,7 +581,11 @@ void RunPanel(Workbench& wb, ViewState& v) {
   }
   if (ImGui::Button("Start")) {
     const auto r = StartRun(wb, job);
-    v.status = r ? "running the simulated cell on " + wb.store_name() : r.error();
+    v.status = r ? "running " +
+                       (job.request.cell.empty() ? std::string("the simulated cell")
+                                                 : "the cell at " + job.request.cell) +
+                       " into " + wb.store_name()
+                 : r.error();
   }
   if (running) ImGui::EndDisabled();
   if (job.progress) {
@@ -589,7 +597,11 @@ void RunPanel(Workbench& wb, ViewState& v) {
     if (running) {
       ImGui::SameLine();
       if (ImGui::Button("Cancel")) job.progress->cancel = true;
-      if (job.progress->cancel) ImGui::TextDisabled("cancelling after the current trial...");
+      if (job.progress->cancel) {
+        ImGui::TextDisabled(job.request.cell.empty()
+                                ? "cancelling after the current trial..."
+                                : "cancelling: the pick in progress is stopped and not written...");
+      }
     }
   }
   ImGui::End();
@@ -727,6 +739,12 @@ core::Result<core::Unit> StartRun(Workbench& wb, RunJob& job) {
   if (job.running()) return R::Error("a run is going on");
   if (job.thread.joinable()) job.thread.join();
   job.request.store = wb.store().location();
+  job.request.cell = std::string(job.cell_url.data());
+  if (!job.request.cell.empty() && !job.request.cell.starts_with("grpc://") &&
+      !job.request.cell.starts_with("grpcs://")) {
+    return R::Error("cell " + job.request.cell +
+                    ": must be grpc://HOST:PORT or grpcs://HOST:PORT (empty: the simulated cell)");
+  }
   job.request.model.reset();
   if (job.discriminator) {
     job.request.model = wb.newest_rf() ? wb.newest_rf() : wb.newest_svm();

@@ -63,11 +63,12 @@ core::Result<core::Unit> ChooseOperatingPoint(RetrainJob& job, double target);
 core::Result<int64_t> KeepRetrained(Workbench& wb, RetrainJob& job);
 void DiscardRetrained(RetrainJob& job);
 
-/// The Run panel: collect or pick on the simulated cell on a worker thread; new trials appear
-/// in the browser while it runs.
+/// The Run panel: collect or pick on the simulated cell, or a remote cell, on a worker thread;
+/// new trials appear in the browser while it runs.
 struct RunJob {
   bool open = false;
   CellRunRequest request;
+  std::array<char, 256> cell_url{};  ///< the panel's cell field: empty, or a grpc:// URL
   bool discriminator = false;  ///< pick with the newest random forest (else the newest SVM)
   std::unique_ptr<CellRunProgress> progress;
   std::thread thread;

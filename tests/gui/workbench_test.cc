@@ -12,7 +12,9 @@
 #include <imgui.h>
 #include <nlohmann/json.hpp>
 
+#include "app/cell_rpc/cell_server.h"
 #include "app/gui_internal.h"
+#include "app/pick_run.h"
 #include "app/commands.h"
 #include "app/gui_view.h"
 #include "app/store_util.h"
@@ -628,6 +630,32 @@ TEST_F(WorkbenchTest, RunTheSimulatedCellFromTheGuiAndCancelIt) {
   const auto last = wb_->store().LoadTrial(wb_->rows().back().id, false);
   ASSERT_TRUE(last->model_id);
   EXPECT_EQ(*last->model_id, *wb_->newest_rf());
+}
+
+TEST_F(WorkbenchTest, TheRunPanelPicksOnACellServerAndSaysWhenItCannotReachOne) {
+  // the simulated cell behind the cell protocol, in this process, on a free loopback port
+  app::Rig rig = app::MakeRig("l_bracket", "cloud");
+  cell_rpc::ServerOptions options;
+  options.listen = "127.0.0.1:0";
+  auto server = cell_rpc::CellServer::Start(*rig.cell, rig.info, options);
+  ASSERT_TRUE(server) << server.error();
+  const std::string url = "grpc://127.0.0.1:" + std::to_string(server.value()->port());
+  app::ViewState view;
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "run collect 2 5 " + url));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "wait"));
+  EXPECT_EQ(view.run.request.cell, url);
+  ASSERT_EQ(wb_->rows().size(), 14u);
+  const auto last = wb_->store().LoadTrial(wb_->rows().back().id, false);
+  EXPECT_EQ(last->source, storage::TrialSource::kSimulated);  // the cell says it is simulated
+  EXPECT_EQ(last->source_detail.rfind("simulated MuJoCo cell, training mode", 0), 0u);
+  // a cell that is not there is the run's one-line error, and nothing is written
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "run collect 1 5 http://nowhere:1"));
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "run collect 1 5 grpc://127.0.0.1:1?timeout=1"));
+  const auto stopped = app::RunScriptLine(*wb_, view, "wait");
+  ASSERT_FALSE(stopped);
+  EXPECT_NE(stopped.error().find("connect: no connection within 1 s"), std::string::npos)
+      << stopped.error();
+  EXPECT_EQ(wb_->rows().size(), 14u);
 }
 
 // Draws the workbench after `script` and compares it with tests/data/golden/<name>.png
