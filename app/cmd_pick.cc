@@ -271,7 +271,7 @@ void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
     if (request.model) model = LoadStoredModel(*store, *request.model);
     AddToStore(rig, *store);
     PickTrialRunner runner(rig.cell.get(), rig.pipeline.get(), rig.part_id, rig.gripper_id,
-                           request.seed);
+                           request.seed, rig.cell_id);
     PickMode mode;
     mode.fresh_pile = request.fresh_pile;
     if (model) {

@@ -150,6 +150,7 @@ void AddToStore(Rig& rig, storage::Store& store) {
     store.SetGraspDatabase(rig.part_id, rig.db.grasps);
   }
   rig.gripper_id = store.AddGripper(rig.info.gripper);
+  rig.cell_id = store.AddCell(rig.info);
 }
 
 // Writes the trial with its chooser's verdict (the model's prediction of the executed grasp);
@@ -269,8 +270,9 @@ void PickCrew::Begin(storage::Store& store, uint64_t seed) {
   for (const std::unique_ptr<Rig>& r : rigs_) {
     r->part_id = rig().part_id;
     r->gripper_id = rig().gripper_id;
-    runners_.push_back(std::make_unique<PickTrialRunner>(r->cell.get(), r->pipeline.get(),
-                                                         r->part_id, r->gripper_id, seed));
+    r->cell_id = rig().cell_id;
+    runners_.push_back(std::make_unique<PickTrialRunner>(
+        r->cell.get(), r->pipeline.get(), r->part_id, r->gripper_id, seed, r->cell_id));
   }
   store_ = &store;
   next_pile_ = 0;
@@ -479,7 +481,8 @@ void PrintTally(const Tally& t, const std::string& what) {
             << (t.seconds > 0 ? 3600 * t.trials / t.seconds : 0) << " trials/hour)\n";
   std::cout << "  median per trial: " << Median(t.accepted_poses) << " accepted poses, "
             << Median(t.candidates) << " candidates; stage times:";
-  for (const char* stage : {"segment", "pose", "candidates", "select", "decide", "execute"}) {
+  for (const char* stage :
+       {"new pile", "capture", "segment", "pose", "candidates", "select", "decide", "execute"}) {
     const auto it = t.timings.find(stage);
     if (it == t.timings.end()) continue;
     std::cout << " " << stage << " " << std::setprecision(3) << Median(it->second) << " s";

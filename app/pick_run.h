@@ -32,6 +32,7 @@ struct Rig {
   std::unique_ptr<core::PickingPipeline> pipeline;
   int64_t part_id = 0;
   int64_t gripper_id = 0;
+  int64_t cell_id = 0;  ///< the store's row of `info`
 };
 
 /// The simulated arm's force limits [N] (sim::PhysicsSettings; 0: none).
@@ -52,7 +53,8 @@ void AddArmOptions(CLI::App* c, ArmLimits& arm);
 Rig MakeRig(const std::string& part, const std::string& perception, const ArmLimits& arm = {},
             const std::string& cell = "");
 
-/// Sets the rig's part row (added once per store, with its grasp database) and gripper row.
+/// Sets the rig's part row (added once per store, with its grasp database), gripper row and
+/// cell row (the cell's description).
 void AddToStore(Rig& rig, storage::Store& store);
 
 /// What a run did, for its summary.

@@ -38,8 +38,13 @@ core::PipelineConfig PipelineConfigFor(const core::CellInfo& cell, const core::P
 
 PickTrialRunner::PickTrialRunner(core::RobotCell* cell, const core::PickingPipeline* pipeline,
                                  std::optional<int64_t> part_id, std::optional<int64_t> gripper_id,
-                                 uint64_t seed)
-    : cell_(cell), pipeline_(pipeline), part_id_(part_id), gripper_id_(gripper_id), seed_(seed) {
+                                 uint64_t seed, std::optional<int64_t> cell_id)
+    : cell_(cell),
+      pipeline_(pipeline),
+      part_id_(part_id),
+      gripper_id_(gripper_id),
+      cell_id_(cell_id),
+      seed_(seed) {
   if (cell_ == nullptr || pipeline_ == nullptr) {
     throw std::invalid_argument("PickTrialRunner: no cell or no pipeline");
   }
@@ -110,13 +115,19 @@ storage::PickRecord PickRecordOf(const core::PickOutcome& outcome, const storage
 
 PickTrial PickTrialRunner::Next(const PickMode& mode) {
   using Clock = std::chrono::steady_clock;
+  const auto started = Clock::now();
+  std::optional<double> new_pile_seconds;
   if (!pile_seed_ || mode.fresh_pile || BinEmpty(*cell_)) {
     pile_seed_ = core::SplitMix64(seed_ + static_cast<uint64_t>(piles_++));
     pile_pick_ = 0;
     if (auto pile = cell_->NewPile(*pile_seed_); !pile) throw std::runtime_error(pile.error());
+    new_pile_seconds = std::chrono::duration<double>(Clock::now() - started).count();
   }
+  const auto capture_started = Clock::now();
   auto frame = cell_->Capture();
   if (!frame) throw std::runtime_error(frame.error());
+  const double capture_seconds =
+      std::chrono::duration<double>(Clock::now() - capture_started).count();
   // the simulator's ground truth (none from a real cell): every part's pose, each pixel's part
   const std::optional<core::CaptureTruth> truth = cell_->LastCaptureTruth();
 
@@ -141,10 +152,14 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   r.pile_pick = pile_pick_++;
   r.part_id = part_id_;
   r.gripper_id = gripper_id_;
+  r.cell_id = cell_id_;
   r.mode = mode.training ? storage::TrialMode::kTraining : storage::TrialMode::kDiscriminator;
   if (!mode.training) r.model_id = mode.model_id;
   r.depth = frame.value();
   r.timings = d.timings;
+  // the cell's own stages, after the pipeline's
+  r.timings.emplace_back("capture", capture_seconds);
+  if (new_pile_seconds) r.timings.emplace_back("new pile", *new_pile_seconds);
 
   // ground truth of each segment: the part most of its points belong to (cloud order = the
   // frame's valid pixels in row order)

@@ -40,8 +40,10 @@ struct PickTrial {
 class PickTrialRunner {
  public:
   /// @throws std::invalid_argument for null pointers.
+  /// `cell_id`: the store's row of the cell's description, kept with every trial.
   PickTrialRunner(core::RobotCell* cell, const core::PickingPipeline* pipeline,
-                  std::optional<int64_t> part_id, std::optional<int64_t> gripper_id, uint64_t seed);
+                  std::optional<int64_t> part_id, std::optional<int64_t> gripper_id, uint64_t seed,
+                  std::optional<int64_t> cell_id = std::nullopt);
   /// The next trial: on the current pile, or on a new one (from the runner's seed sequence)
   /// when there is none, the bin is empty, the last trial found nothing to pick or skipped, or
   /// `mode.fresh_pile`. @throws std::runtime_error when the cell fails.
@@ -61,7 +63,7 @@ class PickTrialRunner {
   core::RobotCell* cell_;
   core::CellInfo info_;  // with its digest
   const core::PickingPipeline* pipeline_;
-  std::optional<int64_t> part_id_, gripper_id_;
+  std::optional<int64_t> part_id_, gripper_id_, cell_id_;
   uint64_t seed_;
   int piles_ = 0;
   std::optional<uint64_t> pile_seed_;

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/png.h"
+#include "storage/formats.h"
 
 namespace binpick::app {
 namespace {
@@ -42,31 +43,10 @@ RecordingCell::RecordingCell(std::unique_ptr<core::RobotCell> inner, fs::path fo
   std::error_code ec;
   fs::create_directories(folder_ / "piles", ec);
   if (ec) throw std::runtime_error("--record " + folder_.string() + ": " + ec.message());
-  const core::CellInfo info = inner_->Describe();
-  const ordered_json j = {
-      {"format", "binpick-cell-recording"},
-      {"version", 1},
-      {"name", info.name},
-      {"simulated", info.simulated},
-      {"part", info.part},
-      {"part_mesh_sha256", info.part_mesh_sha256},
-      {"num_parts", info.num_parts},
-      {"bin",
-       {{"inner_x", info.bin.inner_x},
-        {"inner_y", info.bin.inner_y},
-        {"wall_height", info.bin.wall_height},
-        {"wall_thickness", info.bin.wall_thickness},
-        {"floor_thickness", info.bin.floor_thickness}}},
-      {"gripper", ordered_json::parse(core::GripperModelToJson(info.gripper))},
-      {"camera",
-       {{"width", info.camera.width},
-        {"height", info.camera.height},
-        {"fx", info.camera.fx},
-        {"fy", info.camera.fy},
-        {"cx", info.camera.cx},
-        {"cy", info.camera.cy}}},
-      {"X_WC", PoseJson(info.X_WC)},
-      {"digest", info.digest}};
+  // the store's description of a cell, with the recording's format tag first
+  ordered_json j = {{"format", "binpick-cell-recording"}, {"version", 1}};
+  const ordered_json cell = ordered_json::parse(storage::CellInfoToJson(inner_->Describe()));
+  for (const auto& [key, value] : cell.items()) j[key] = value;
   Write(folder_ / "cell.json", j.dump(2) + "\n");
 }
 

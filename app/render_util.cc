@@ -48,7 +48,16 @@ render::TrialAssets TrialAssetCache::For(const storage::TrialRecord& trial) {
     a.gripper = LoadGripper("");
   }
   a.features = store_.layout().Config(a.features);
-  if (trial.source == storage::TrialSource::kSimulated) a.bin = bin_;
+  if (trial.cell_id) {  // the bin of the cell the trial was made on
+    auto it = cell_bins_.find(*trial.cell_id);
+    if (it == cell_bins_.end()) {
+      const auto cell = store_.LoadCell(*trial.cell_id);
+      it = cell_bins_.emplace(*trial.cell_id, cell ? cell->bin.Pieces() : bin_).first;
+    }
+    a.bin = it->second;
+  } else if (trial.source == storage::TrialSource::kSimulated) {
+    a.bin = bin_;  // simulated before stores kept the cell: the default cell's
+  }
   return a;
 }
 

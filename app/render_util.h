@@ -19,7 +19,8 @@ class TrialAssetCache {
  public:
   explicit TrialAssetCache(const storage::Store& store);
   /// The trial's part mesh (from the store), gripper (the store's, else the default), the
-  /// store's feature layout, and the simulated cell's bin for simulated trials.
+  /// store's feature layout, and the bin of the trial's stored cell (for simulated trials of
+  /// stores that kept no cell, the default simulated cell's).
   /// @throws std::runtime_error if the stored mesh does not parse.
   render::TrialAssets For(const storage::TrialRecord& trial);
 
@@ -27,7 +28,8 @@ class TrialAssetCache {
   const storage::Store& store_;
   std::map<int64_t, std::shared_ptr<const core::TriangleMesh>> meshes_;
   std::map<int64_t, core::GripperModel> grippers_;
-  std::vector<core::Box> bin_;  // the simulated cell's (trials record no bin)
+  std::vector<core::Box> bin_;  // the default simulated cell's
+  std::map<int64_t, std::vector<core::Box>> cell_bins_;  // of the stored cells, by id
 };
 
 /// How a snapshot looks.

@@ -343,4 +343,84 @@ GraspDatabaseFile ParseGraspDatabaseJson(std::string_view text) {
   return db;
 }
 
+namespace {
+
+nlohmann::ordered_json PoseToJson(const core::Pose& X) {
+  nlohmann::ordered_json rotation = nlohmann::ordered_json::array();
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) rotation.push_back(X.linear()(r, k));
+  return {{"translation", {X.translation().x(), X.translation().y(), X.translation().z()}},
+          {"rotation", rotation}};
+}
+
+core::Pose PoseFromJson(const nlohmann::json& j, const char* what) {
+  const auto& t = j.at("translation");
+  const auto& r = j.at("rotation");
+  if (!t.is_array() || t.size() != 3 || !r.is_array() || r.size() != 9)
+    throw std::invalid_argument(std::string(what) + ": needs 3 translation and 9 rotation values");
+  core::Pose X = core::Pose::Identity();
+  for (int k = 0; k < 3; ++k) X.translation()[k] = t[static_cast<size_t>(k)].get<double>();
+  for (int k = 0; k < 9; ++k) X.linear()(k / 3, k % 3) = r[static_cast<size_t>(k)].get<double>();
+  const double off = (X.linear() * X.linear().transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (!std::isfinite(off) || off > 1e-4 || X.linear().determinant() < 0)
+    throw std::invalid_argument(std::string(what) + ": the rotation is not a rotation matrix");
+  return X;
+}
+
+}  // namespace
+
+std::string CellInfoToJson(const core::CellInfo& cell) {
+  const nlohmann::ordered_json j = {
+      {"name", cell.name},
+      {"simulated", cell.simulated},
+      {"part", cell.part},
+      {"part_mesh_sha256", cell.part_mesh_sha256},
+      {"num_parts", cell.num_parts},
+      {"bin",
+       {{"inner_x", cell.bin.inner_x},
+        {"inner_y", cell.bin.inner_y},
+        {"wall_height", cell.bin.wall_height},
+        {"wall_thickness", cell.bin.wall_thickness},
+        {"floor_thickness", cell.bin.floor_thickness}}},
+      {"gripper", nlohmann::ordered_json::parse(core::GripperModelToJson(cell.gripper))},
+      {"camera",
+       {{"width", cell.camera.width},
+        {"height", cell.camera.height},
+        {"fx", cell.camera.fx},
+        {"fy", cell.camera.fy},
+        {"cx", cell.camera.cx},
+        {"cy", cell.camera.cy}}},
+      {"X_WC", PoseToJson(cell.X_WC)},
+      {"digest", cell.digest}};
+  return j.dump(2, ' ', false, nlohmann::json::error_handler_t::strict);
+}
+
+core::CellInfo ParseCellInfoJson(std::string_view text) {
+  core::CellInfo c;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    c.name = j.at("name").get<std::string>();
+    c.simulated = j.at("simulated").get<bool>();
+    c.part = j.at("part").get<std::string>();
+    c.part_mesh_sha256 = j.value("part_mesh_sha256", std::string());
+    c.num_parts = j.at("num_parts").get<int>();
+    const auto& b = j.at("bin");
+    c.bin = {b.at("inner_x").get<double>(), b.at("inner_y").get<double>(),
+             b.at("wall_height").get<double>(), b.at("wall_thickness").get<double>(),
+             b.at("floor_thickness").get<double>()};
+    c.gripper = core::ParseGripperModelJson(j.at("gripper").dump());
+    const auto& k = j.at("camera");
+    c.camera = {k.at("width").get<int>(), k.at("height").get<int>(), k.at("fx").get<double>(),
+                k.at("fy").get<double>(), k.at("cx").get<double>(), k.at("cy").get<double>()};
+    c.X_WC = PoseFromJson(j.at("X_WC"), "X_WC");
+    c.digest = j.value("digest", std::string());
+  } catch (const nlohmann::json::exception& e) {
+    throw std::invalid_argument(std::string("cell description: ") + e.what());
+  }
+  if (c.num_parts < 0) throw std::invalid_argument("cell description: num_parts must be >= 0");
+  c.bin.Validate();
+  c.camera.Validate();
+  return c;
+}
+
 }  // namespace binpick::storage

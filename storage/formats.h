@@ -11,6 +11,7 @@
 #include "core/features.h"
 #include "core/grasp_selection.h"
 #include "core/gripper_model.h"
+#include "core/robot_cell.h"
 
 namespace binpick::storage {
 
@@ -23,6 +24,16 @@ std::vector<core::Grasp> ParseGraspsJson(std::string_view text, const core::Grip
 
 /// The grasps file text for `grasps`.
 std::string GraspsToJson(const std::vector<core::Grasp>& grasps);
+
+/// A cell's description as JSON: {"name", "simulated", "part", "part_mesh_sha256",
+/// "num_parts", "bin": {inner_x, inner_y, wall_height, wall_thickness, floor_thickness},
+/// "gripper": {the gripper format}, "camera": {width, height, fx, fy, cx, cy},
+/// "X_WC": {"translation": [3], "rotation": [9, row-major]}, "digest"} (docs/formats.md).
+/// Numbers with 17 significant digits: an exact round trip.
+std::string CellInfoToJson(const core::CellInfo& cell);
+/// Parses CellInfoToJson's text (extra keys, such as a recording's "format", are ignored).
+/// @throws std::invalid_argument naming the field at fault.
+core::CellInfo ParseCellInfoJson(std::string_view text);
 
 /// A part's grasp database as a file (format "binpick-grasp-database", docs/formats.md).
 struct GraspDatabaseFile {

@@ -360,6 +360,18 @@ ALTER TABLE part_poses ADD COLUMN violations REAL;
 ALTER TABLE part_poses ADD COLUMN outside REAL;
 ALTER TABLE part_poses ADD COLUMN rejected_by TEXT;
 )sql",
+    // 8 -> 9: the description of the cell each trial was made on (a remote cell's bin, gripper
+    // and camera; docs/robot-cell.md)
+    R"sql(
+CREATE TABLE cells (
+  id          INTEGER PRIMARY KEY,
+  name        TEXT NOT NULL,
+  simulated   INTEGER NOT NULL CHECK (simulated IN (0, 1)),
+  description TEXT NOT NULL,
+  created_at  TEXT NOT NULL
+);
+ALTER TABLE trials ADD COLUMN cell_id INTEGER;  -- a cells(id); checked on write
+)sql",
 };
 
 }  // namespace binpick::storage::internal

@@ -1,5 +1,7 @@
 #include "storage/store.h"
 
+#include "storage/formats.h"
+
 #include <openssl/evp.h>
 
 #include <algorithm>
@@ -262,6 +264,27 @@ std::optional<core::GripperModel> Store::LoadGripper(int64_t gripper_id) const {
   s.Bind(1, gripper_id);
   if (!s.Step()) return std::nullopt;
   return core::ParseGripperModelJson(s.Text(0));
+}
+
+int64_t Store::AddCell(const core::CellInfo& cell) {
+  cell.bin.Validate();
+  cell.camera.Validate();
+  cell.gripper.Validate();
+  auto s = impl_->Prepare(
+      "INSERT INTO cells (name, simulated, description, created_at) VALUES (?, ?, ?, ?)");
+  s.Bind(1, cell.name)
+      .Bind(2, static_cast<int64_t>(cell.simulated ? 1 : 0))
+      .Bind(3, CellInfoToJson(cell))
+      .Bind(4, NowUtc());
+  s.Run();
+  return impl_->raw()->LastInsertId();
+}
+
+std::optional<core::CellInfo> Store::LoadCell(int64_t cell_id) const {
+  auto s = impl_->Prepare("SELECT description FROM cells WHERE id = ?");
+  s.Bind(1, cell_id);
+  if (!s.Step()) return std::nullopt;
+  return ParseCellInfoJson(s.Text(0));
 }
 
 void Store::SetGraspDatabase(int64_t part_id, const std::vector<core::GraspRecord>& grasps) {

@@ -26,7 +26,7 @@
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 8;
+inline constexpr int kSchemaVersion = 9;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -139,6 +139,9 @@ struct TrialRecord {
   std::optional<uint64_t> seed;  ///< the simulated cell's seed
   std::optional<int64_t> part_id;
   std::optional<int64_t> gripper_id;
+  /// The cell the trial was made on (Store::AddCell); empty for imported trials and trials of
+  /// stores older than schema 9.
+  std::optional<int64_t> cell_id;
   std::optional<core::DepthImage> depth;  ///< sensor data: a depth image, and/or
   std::vector<Eigen::Vector3f> cloud;     ///< a cloud (imported clouds) [m, world]
   /// the pipeline's clustering; each segment's indices increasing, into the cloud (the depth
@@ -322,6 +325,12 @@ class Store {
   std::optional<std::pair<std::string, std::vector<uint8_t>>> PartMesh(int64_t part_id) const;
   int64_t AddGripper(const core::GripperModel& gripper);
   std::optional<core::GripperModel> LoadGripper(int64_t gripper_id) const;
+  /// Adds the description of a cell trials are made on (core::CellInfo, kept as
+  /// CellInfoToJson's text); returns its id. @throws std::invalid_argument for a bad bin,
+  ///   camera or gripper.
+  int64_t AddCell(const core::CellInfo& cell);
+  /// The cell's description; empty for an unknown id.
+  std::optional<core::CellInfo> LoadCell(int64_t cell_id) const;
   /// Replaces the part's grasp database. @throws std::invalid_argument for an unknown part.
   void SetGraspDatabase(int64_t part_id, const std::vector<core::GraspRecord>& grasps);
   std::vector<core::GraspRecord> LoadGraspDatabase(int64_t part_id) const;

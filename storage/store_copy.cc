@@ -21,7 +21,7 @@ using internal::ValueType;
 
 namespace {
 
-// every table of schema 7, parents before children; `page` is the integer column a table is
+// every table of schema 9, parents before children; `page` is the integer column a table is
 // read in ranges of (so a table of millions of rows never sits in memory whole), `order` its
 // primary key
 struct TableSpec {
@@ -34,6 +34,7 @@ constexpr TableSpec kTables[] = {
     {"store_info", "key", nullptr, 0},
     {"parts", "id", "id", 64},
     {"grippers", "id", "id", 256},
+    {"cells", "id", "id", 256},
     {"grasps", "part_id, idx", "part_id", 4},
     {"models", "id", "id", 16},
     {"trials", "id", "id", 1000},
@@ -216,7 +217,8 @@ Result<CopyReport> Store::CopyFrom(const Store& source,
   {
     Statement held(to,
                    "SELECT (SELECT count(*) FROM trials) + (SELECT count(*) FROM parts) + "
-                   "(SELECT count(*) FROM grippers) + (SELECT count(*) FROM models) + "
+                   "(SELECT count(*) FROM grippers) + (SELECT count(*) FROM cells) + "
+                   "(SELECT count(*) FROM models) + "
                    "(SELECT count(*) FROM jobs)");
     held.Step();
     if (held.Int(0) > 0) {
@@ -235,7 +237,7 @@ Result<CopyReport> Store::CopyFrom(const Store& source,
     }
     if (impl_->dialect() == internal::Dialect::kPostgres) {
       // ids were copied as they were: each identity continues after the largest
-      for (const char* table : {"parts", "grippers", "models", "trials", "label_changes"}) {
+      for (const char* table : {"parts", "grippers", "cells", "models", "trials", "label_changes"}) {
         internal::Exec(to, std::string("SELECT setval(pg_get_serial_sequence('") + table +
                                "', 'id'), coalesce((SELECT max(id) FROM " + table +
                                "), 1), (SELECT max(id) FROM " + table + ") IS NOT NULL)");

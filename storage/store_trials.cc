@@ -271,6 +271,16 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
     contact.Run();
   }
   if (t.status == TrialStatus::kExecuted) WritePick(id, t);
+  if (t.cell_id) {
+    // checked here rather than by a foreign key, which SQLite could not add to trials
+    auto known = Prepare("SELECT 1 FROM cells WHERE id = ?");
+    known.Bind(1, *t.cell_id);
+    if (!known.Step())
+      throw std::invalid_argument("trial refers to an unknown cell " + std::to_string(*t.cell_id));
+    auto cell = Prepare("UPDATE trials SET cell_id = ? WHERE id = ?");
+    cell.Bind(1, *t.cell_id).Bind(2, id);
+    cell.Run();
+  }
   // the ingest label is version 0 of the history
   auto hist = Prepare(
       "INSERT INTO label_changes (trial_id, version, old_label, new_label, changed_by, changed_at, "
@@ -569,6 +579,11 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
     t.contacts.push_back(std::move(c));
   }
   impl_->ReadPick(id, t);
+  {
+    auto cell = impl_->Prepare("SELECT cell_id FROM trials WHERE id = ?");
+    cell.Bind(1, id);
+    if (cell.Step()) t.cell_id = cell.OptInt(0);
+  }
   auto pred = impl_->Prepare(
       "SELECT model_id, success, score FROM predictions WHERE trial_id = ? ORDER BY model_id");
   pred.Bind(1, id);

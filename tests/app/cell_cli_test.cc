@@ -125,6 +125,12 @@ TEST_F(CellCliTest, TheSameSeedsGiveTheSameTrialsThroughTheServerAsInProcess) {
     ASSERT_TRUE(x && y) << id;
     EXPECT_EQ(y->source, binpick::storage::TrialSource::kSimulated) << id;
     EXPECT_EQ(x->source_detail, y->source_detail) << id;
+    ASSERT_TRUE(y->cell_id) << id;  // the store keeps the cell's description
+    const auto cell = b->LoadCell(*y->cell_id);
+    ASSERT_TRUE(cell);
+    EXPECT_EQ(cell->name, "simulated MuJoCo cell");
+    EXPECT_EQ(cell->part, "l_bracket");
+    EXPECT_EQ(cell->digest, y->pick.cell_digest.empty() ? cell->digest : y->pick.cell_digest);
     EXPECT_EQ(x->pile_seed, y->pile_seed) << id;
     EXPECT_EQ(x->status, y->status) << id;
     ASSERT_TRUE(x->depth && y->depth) << id;
@@ -264,6 +270,9 @@ TEST_F(CellCliTest, ThePythonTemplateServesARecordingBackToCollect) {
     const auto x = a->LoadTrial(id, true), y = b->LoadTrial(id, true);
     ASSERT_TRUE(x && y) << id;
     EXPECT_EQ(y->source, binpick::storage::TrialSource::kReal) << id;
+    ASSERT_TRUE(y->cell_id) << id;
+    EXPECT_EQ(b->LoadCell(*y->cell_id)->name, "lab cell");
+    EXPECT_FALSE(b->LoadCell(*y->cell_id)->simulated);
     EXPECT_EQ(y->source_detail.rfind("lab cell, training mode", 0), 0u) << y->source_detail;
     ASSERT_TRUE(x->depth && y->depth);
     EXPECT_EQ(x->depth->depth, y->depth->depth) << id;  // the PNG, sample for sample

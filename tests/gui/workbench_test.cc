@@ -15,6 +15,7 @@
 #include "app/cell_rpc/cell_server.h"
 #include "app/gui_internal.h"
 #include "app/pick_run.h"
+#include "app/render_util.h"
 #include "app/commands.h"
 #include "app/gui_view.h"
 #include "app/store_util.h"
@@ -107,6 +108,29 @@ class WorkbenchTest : public ::testing::Test {
   std::string path_;
   std::unique_ptr<Workbench> wb_;
 };
+
+TEST_F(WorkbenchTest, ATrialIsDrawnInTheBinOfTheCellItWasMadeOn) {
+  storage::Store& store = wb_->store();
+  core::CellInfo cell;
+  cell.name = "hironx@lab";
+  cell.part = "l_bracket";
+  cell.bin.inner_x = 0.30;  // wider than the simulated cell's 0.17 m
+  storage::TrialRecord on_cell;
+  on_cell.source = storage::TrialSource::kReal;
+  on_cell.cell_id = store.AddCell(cell);
+  storage::TrialRecord unknown_cell;
+  unknown_cell.source = storage::TrialSource::kReal;
+  storage::TrialRecord old_simulated;
+  old_simulated.source = storage::TrialSource::kSimulated;
+  app::TrialAssetCache assets(store);
+  const auto drawn = assets.For(*store.LoadTrial(store.AddTrial(on_cell), false));
+  ASSERT_EQ(drawn.bin.size(), 5u);
+  EXPECT_DOUBLE_EQ(drawn.bin[0].hi.x(), 0.16);  // the floor reaches the stored cell's walls
+  EXPECT_TRUE(assets.For(*store.LoadTrial(store.AddTrial(unknown_cell), false)).bin.empty());
+  const auto sim = assets.For(*store.LoadTrial(store.AddTrial(old_simulated), false));
+  ASSERT_EQ(sim.bin.size(), 5u);
+  EXPECT_DOUBLE_EQ(sim.bin[0].hi.x(), 0.095);  // the default simulated cell's
+}
 
 TEST_F(WorkbenchTest, LoadsEveryTrialWithBothModelsPredictions) {
   ASSERT_EQ(wb_->rows().size(), 12u);

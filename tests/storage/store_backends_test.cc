@@ -195,7 +195,8 @@ TEST(PostgresStoreTest, AVersionSixStoreIsMigratedToCollectionJobsWithItsTrialsK
   core::Rng rng(13);
   MustOpen(db.url(), Store::Mode::kCreate)->AddTrial(FullTrial(rng));
   // the store as schema 6 left it
-  ASSERT_EQ(PostgresExec(db.url(), "DROP TABLE job_piles; DROP TABLE jobs; ALTER TABLE part_poses "
+  ASSERT_EQ(PostgresExec(db.url(), "ALTER TABLE trials DROP COLUMN cell_id; DROP TABLE cells; "
+                                   "DROP TABLE job_piles; DROP TABLE jobs; ALTER TABLE part_poses "
                                    "DROP COLUMN violations, DROP COLUMN outside, DROP COLUMN "
                                    "rejected_by; UPDATE store_info SET value = '6' WHERE key = "
                                    "'schema_version'"),

@@ -164,10 +164,44 @@ TEST_P(AnyStoreTest, PartsGrippersAndGraspDatabases) {
   EXPECT_EQ(back[100].stability, db[100].stability);
   EXPECT_EQ(back[100].finger_joint_angles, db[100].finger_joint_angles);
   EXPECT_THROW(store->SetGraspDatabase(part + 5, db), std::invalid_argument);
+  // a cell's description comes back field for field
+  core::CellInfo cell;
+  cell.name = "hironx@192.168.0.10";
+  cell.simulated = false;
+  cell.part = "flanged_shaft";
+  cell.part_mesh_sha256 = std::string(64, 'e');
+  cell.num_parts = 7;
+  cell.bin = {0.3, 0.2, 0.1, 0.012, 0.008};
+  cell.gripper = g;
+  cell.camera = {1280, 720, 900.5, 901.25, 640.5, 360.25};
+  cell.X_WC = SomePose(0.3);
+  cell.digest = "d1";
+  const int64_t cid = store->AddCell(cell);
+  const auto back_cell = store->LoadCell(cid);
+  ASSERT_TRUE(back_cell);
+  EXPECT_EQ(back_cell->name, cell.name);
+  EXPECT_FALSE(back_cell->simulated);
+  EXPECT_EQ(back_cell->part, "flanged_shaft");
+  EXPECT_EQ(back_cell->part_mesh_sha256, cell.part_mesh_sha256);
+  EXPECT_EQ(back_cell->num_parts, 7);
+  EXPECT_EQ(back_cell->bin.inner_y, 0.2);
+  EXPECT_EQ(back_cell->bin.floor_thickness, 0.008);
+  EXPECT_EQ(back_cell->gripper.finger_length, 0.05);
+  EXPECT_EQ(back_cell->camera.fy, 901.25);
+  EXPECT_EQ(back_cell->X_WC.matrix(), cell.X_WC.matrix());
+  EXPECT_EQ(back_cell->digest, "d1");
+  EXPECT_FALSE(store->LoadCell(cid + 1));
+  cell.bin.inner_x = -1;
+  EXPECT_THROW(store->AddCell(cell), std::invalid_argument);
+  TrialRecord on_cell;
+  on_cell.cell_id = cid + 9;  // unknown cell: refused whole
+  EXPECT_THROW(store->AddTrial(on_cell), std::invalid_argument);
+  on_cell.cell_id = cid;
+  EXPECT_EQ(store->LoadTrial(store->AddTrial(on_cell), false)->cell_id, cid);
   TrialRecord t;
   t.part_id = part + 5;  // unknown part: the trial is refused whole
   EXPECT_THROW(store->AddTrial(t), std::invalid_argument);
-  EXPECT_EQ(store->TrialCount(), 0);
+  EXPECT_EQ(store->TrialCount(), 1);  // the trial on the stored cell only
 }
 
 TEST_P(AnyStoreTest, ModelsKeepTheirTrainingSetAndPredictionsNameTheirModel) {
@@ -371,6 +405,7 @@ TEST_F(StoreTest, MigratesAVersionSixStoreToCollectionJobsWithItsTrialsKept) {
   sqlite3* db = nullptr;
   sqlite3_open(path_.c_str(), &db);
   ASSERT_EQ(sqlite3_exec(db,
+                         "ALTER TABLE trials DROP COLUMN cell_id; DROP TABLE cells; "
                          "DROP TABLE job_piles; DROP TABLE jobs; ALTER TABLE part_poses DROP "
                          "COLUMN violations; ALTER TABLE part_poses DROP COLUMN outside; ALTER "
                          "TABLE part_poses DROP COLUMN rejected_by; PRAGMA user_version = 6",
@@ -500,6 +535,35 @@ TEST_F(StoreTest, MigratesAVersionSevenStoreToPosesWithTheirGates) {
   const int64_t id = store.AddTrial(FullTrial(rng));
   EXPECT_EQ(store.LoadTrial(id, false)->poses[1].rejected_by,
             (std::vector<std::string>{"error", "violations", "outside"}));
+}
+
+// Schema 9 keeps the description of the cell each trial was made on.
+TEST_F(StoreTest, MigratesAVersionEightStoreToTrialsWithTheirCell) {
+  OldStoreFile file(path_, 8);
+  file.Exec(
+      "INSERT INTO trials (id, created_at, source, outcome, label, pose_count, candidate_count, "
+      "contact_count) VALUES (1, '2026-03-02T10:00:00.000Z', 'real', 'unknown', "
+      "'unlabelled', 0, 0, 0)");
+  file.Exec(
+      "INSERT INTO label_changes (trial_id, version, new_label, changed_by, changed_at) VALUES "
+      "(1, 0, 'unlabelled', 'ingest', '2026-03-02T10:00:00.000Z')");
+  file.Close();
+  auto r = Store::Open(path_, Store::Mode::kOpenExisting);
+  ASSERT_TRUE(r) << r.error();
+  Store& store = *r.value();
+  EXPECT_TRUE(store.CheckIntegrity()) << store.CheckIntegrity().error();
+  EXPECT_FALSE(store.LoadTrial(1, false)->cell_id);  // made before cells were kept
+  core::CellInfo cell;
+  cell.name = "hironx@lab";
+  cell.part = "l_bracket";
+  cell.bin.inner_x = 0.25;
+  const int64_t cid = store.AddCell(cell);
+  TrialRecord t;
+  t.source = TrialSource::kReal;
+  t.cell_id = cid;
+  const int64_t id = store.AddTrial(t);
+  EXPECT_EQ(store.LoadTrial(id, false)->cell_id, cid);
+  EXPECT_EQ(store.LoadCell(cid)->bin.inner_x, 0.25);
 }
 
 TEST_F(StoreTest, MigratesAVersionOneStoreWithItsTrials) {
