@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <csignal>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -53,6 +54,12 @@ void RunServe(const ServeOptions& o) {
   options.tls_cert_file = o.tls_cert;
   options.tls_key_file = o.tls_key;
   options.png_depth = o.png_depth;
+  options.log = [](const std::string& line) {
+    const std::time_t now = std::time(nullptr);
+    char stamp[32];
+    std::strftime(stamp, sizeof stamp, "%H:%M:%S", std::localtime(&now));
+    std::cout << stamp << " " << line << std::endl;
+  };
   core::CellInfo info = rig.info;
   info.part_mesh_sha256 = storage::Sha256Hex(
       std::string_view(reinterpret_cast<const char*>(rig.mesh.data()), rig.mesh.size()));

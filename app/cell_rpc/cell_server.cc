@@ -57,8 +57,12 @@ class CellService final : public pb::Cell::Service {
     if (Status s = Admit(ctx, q->protocol()); !s.ok()) return s;
     std::lock_guard lock(mutex_);
     auto done = cell_.NewPile(q->seed());
-    if (!done) return {StatusCode::ABORTED, "the cell could not make a new pile: " + done.error()};
+    if (!done) {
+      Log("new pile failed: " + done.error());
+      return {StatusCode::ABORTED, "the cell could not make a new pile: " + done.error()};
+    }
     *r->mutable_pile() = ToProto(cell_.KnownPartsInBin());
+    Log("new pile, seed " + std::to_string(q->seed()));
     return Status::OK;
   }
 
@@ -89,8 +93,21 @@ class CellService final : public pb::Cell::Service {
       return {StatusCode::INVALID_ARGUMENT, e.what()};
     }
     cell_.SetPhaseObserver({});
-    if (!outcome) return {StatusCode::ABORTED, "the cell could not run the pick: " + outcome.error()};
-    if (ctx->IsCancelled()) return {StatusCode::CANCELLED, "the client cancelled the pick"};
+    if (!outcome) {
+      Log("pick failed to run: " + outcome.error());
+      return {StatusCode::ABORTED, "the cell could not run the pick: " + outcome.error()};
+    }
+    if (ctx->IsCancelled()) {
+      Log("pick cancelled by the client");
+      return {StatusCode::CANCELLED, "the client cancelled the pick"};
+    }
+    {
+      std::ostringstream line;
+      line << "pick of part " << request.value().target << ": "
+           << core::PickResultName(outcome.value().result) << ", " << outcome.value().duration
+           << " s of cell time";
+      Log(line.str());
+    }
     pb::ExecuteEvent e;
     *e.mutable_outcome() = ToProto(outcome.value());
     *e.mutable_outcome()->mutable_pile() = ToProto(cell_.KnownPartsInBin());
@@ -115,10 +132,12 @@ class CellService final : public pb::Cell::Service {
       const std::string expected = "Bearer " + options_.token;
       if (it == md.end() ||
           !SameToken(std::string_view(it->second.data(), it->second.size()), expected)) {
+        Log("refused a call from " + ctx->peer() + ": missing or wrong token");
         return {StatusCode::UNAUTHENTICATED, "missing or wrong token"};
       }
     }
     if (protocol != kProtocolVersion) {
+      Log("refused a call of protocol version " + std::to_string(protocol) + " from " + ctx->peer());
       return {StatusCode::FAILED_PRECONDITION,
               "the client speaks protocol version " + std::to_string(protocol) +
                   ", this cell version " + std::to_string(kProtocolVersion)};
@@ -126,7 +145,14 @@ class CellService final : public pb::Cell::Service {
     return Status::OK;
   }
 
+  void Log(const std::string& line) const {
+    if (!options_.log) return;
+    std::lock_guard lock(log_mutex_);
+    options_.log(line);
+  }
+
   core::RobotCell& cell_;
+  mutable std::mutex log_mutex_;
   const core::CellInfo info_;
   const ServerOptions options_;
   std::mutex mutex_;  // one call at the cell at a time

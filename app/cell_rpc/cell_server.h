@@ -4,6 +4,7 @@
 /// what `binpick cell serve` runs for the simulated cell. Nothing of gRPC appears here.
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -24,6 +25,9 @@ struct ServerOptions {
   std::string tls_cert_file, tls_key_file;
   /// Send depth as 16-bit PNG rather than raw samples (smaller on a slow link, slower to make).
   bool png_depth = false;
+  /// Called with a line for the operator on each new pile, pick outcome and refused call (from
+  /// the server's threads, one at a time); empty: silent.
+  std::function<void(const std::string&)> log;
 };
 
 /// True when `listen`'s host is a loopback address or `localhost`.

@@ -150,6 +150,9 @@ TEST_F(CellCliTest, TheSameSeedsGiveTheSameTrialsThroughTheServerAsInProcess) {
     executed += x->status == binpick::storage::TrialStatus::kExecuted;
   }
   EXPECT_GE(executed, 2);
+  // the server tells its operator what it does, a line per pile and per pick
+  const std::string first = server.child().Line();
+  EXPECT_NE(first.find(" new pile, seed "), std::string::npos) << first;
   const CliRun described = Binpick("cell describe " + server.url());
   ASSERT_EQ(described.code, 0) << described.err;
   EXPECT_NE(described.out.find("health: ready"), std::string::npos) << described.out;
