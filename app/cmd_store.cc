@@ -243,7 +243,7 @@ void RunImport(const ImportOptions& o) {
     nlohmann::json j;
     try {
       j = nlohmann::json::parse(text.value());
-    } catch (const nlohmann::json::parse_error& e) {
+    } catch (const nlohmann::json::exception& e) {
       throw std::invalid_argument(o.meta + " is not valid JSON: " + e.what());
     }
     if (!j.is_object()) throw std::invalid_argument(o.meta + " must hold a JSON object");

@@ -570,8 +570,8 @@ void RunPanel(Workbench& wb, ViewState& v) {
   int seed = static_cast<int>(job.request.seed);
   if (ImGui::InputInt("seed", &seed)) job.request.seed = static_cast<uint64_t>(std::max(0, seed));
   ImGui::PopItemWidth();
-  ImGui::PushItemWidth(300);
-  ImGui::InputTextWithHint("cell", "the simulated cell, in process; or grpc://HOST:PORT",
+  ImGui::PushItemWidth(320);
+  ImGui::InputTextWithHint("cell", "empty: simulated, in process; grpc://HOST:PORT",
                            job.cell_url.data(), job.cell_url.size());
   ImGui::PopItemWidth();
   ImGui::Checkbox("fresh pile every trial", &job.request.fresh_pile);

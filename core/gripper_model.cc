@@ -66,7 +66,7 @@ GripperModel ParseGripperModelJson(std::string_view json_text) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(json_text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("gripper file is not valid JSON: ") + e.what());
   }
   BINPICK_THROW_UNLESS(j.is_object(), "gripper file must hold a JSON object");

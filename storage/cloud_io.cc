@@ -73,6 +73,24 @@ Result<std::vector<Eigen::Vector3f>> ReadCloud(const std::filesystem::path& path
   if (!has("x") || !has("y") || !has("z")) {
     return R::Error("cloud " + path.string() + " has no x, y, z fields");
   }
+  // what PCL's conversion trusts without checking: it takes the first point of an empty cloud
+  // and copies width × height points of point_step bytes from the data (found by fuzzing:
+  // tests/storage/cloud_io_test.cc, NoPointsAndTruncatedDataAreErrorsNotCrashes)
+  const uint64_t points_declared = static_cast<uint64_t>(blob.width) * blob.height;
+  if (points_declared == 0) return R::Ok({});
+  for (const pcl::PCLPointField& f : blob.fields) {
+    const uint64_t end = f.offset + static_cast<uint64_t>(pcl::getFieldSize(f.datatype)) *
+                                        std::max<uint32_t>(f.count, 1);
+    if (pcl::getFieldSize(f.datatype) == 0 || end > blob.point_step) {
+      return R::Error("cloud " + path.string() + ": field " + f.name +
+                      " lies outside its point of " + std::to_string(blob.point_step) + " bytes");
+    }
+  }
+  if (blob.point_step == 0 || blob.row_step < static_cast<uint64_t>(blob.width) * blob.point_step ||
+      blob.data.size() < static_cast<uint64_t>(blob.row_step) * blob.height) {
+    return R::Error("cloud " + path.string() + " declares " + std::to_string(points_declared) +
+                    " points but holds " + std::to_string(blob.data.size()) + " bytes of them");
+  }
   pcl::PointCloud<pcl::PointXYZ> cloud;
   pcl::fromPCLPointCloud2(blob, cloud);
   std::vector<Eigen::Vector3f> points;

@@ -54,7 +54,7 @@ std::vector<core::Grasp> ParseGraspsJson(std::string_view text, const core::Grip
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("grasps file is not valid JSON: ") + e.what());
   }
   BINPICK_THROW_UNLESS(
@@ -210,8 +210,17 @@ FeatureTable ParseFeatureCsv(std::string_view text) {
         if (eq == std::string::npos) continue;
         const std::string key = token.substr(0, eq);
         const std::string value = token.substr(eq + 1);
-        if (key == "bins_y") t.layout.bins_y = static_cast<int>(ParseNumber(value, line_no, key));
-        if (key == "bins_z") t.layout.bins_z = static_cast<int>(ParseNumber(value, line_no, key));
+        // a bin count as an int only once it is known to fit (fuzzing found 6.7e91)
+        const auto count = [&] {
+          const double n = ParseNumber(value, line_no, key);
+          if (!(n >= 1 && n <= 1000) || n != std::floor(n)) {
+            throw std::invalid_argument("line " + std::to_string(line_no) + ": " + key + "=" +
+                                        value + " must be a whole number of bins, 1 to 1000");
+          }
+          return static_cast<int>(n);
+        };
+        if (key == "bins_y") t.layout.bins_y = count();
+        if (key == "bins_z") t.layout.bins_z = count();
         if (key == "bin_width_y") t.layout.bin_width_y = ParseNumber(value, line_no, key);
         if (key == "bin_width_z") t.layout.bin_width_z = ParseNumber(value, line_no, key);
       }
@@ -307,7 +316,7 @@ GraspDatabaseFile ParseGraspDatabaseJson(std::string_view text) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("grasp database is not valid JSON: ") + e.what());
   }
   BINPICK_THROW_UNLESS(j.is_object() && j.value("format", "") == "binpick-grasp-database",

@@ -73,6 +73,55 @@ TEST_F(CloudIoTest, BadFilesAreErrorsNotCrashes) {
   EXPECT_NE(ReadCloud(dir_ / "cloud.xyz").error().find(".pcd or .ply"), std::string::npos);
 }
 
+// Inputs the fuzzer found (scripts/fuzz.sh cloud-pcd, cloud-ply): PCL's conversion read the
+// first point of an empty cloud. No points is an empty cloud; points the data cannot hold are
+// an error.
+TEST_F(CloudIoTest, NoPointsAndTruncatedDataAreErrorsNotCrashes) {
+  std::ofstream(dir_ / "fuzz.pcd", std::ios::binary)
+      << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYP# .PE ";
+  const auto pcd = ReadCloud(dir_ / "fuzz.pcd");
+  EXPECT_TRUE(!pcd || pcd.value().empty());
+  std::ofstream(dir_ / "fuzz.ply", std::ios::binary)
+      << "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+         "property float z\nend_header\n0 0 0\n0.1 0.2 0.3\n";
+  const auto ply = ReadCloud(dir_ / "fuzz.ply");
+  ASSERT_TRUE(ply) << ply.error();
+  EXPECT_TRUE(ply.value().empty());  // it declares no vertices
+  // a binary PCD that declares more points than it holds
+  std::ofstream(dir_ / "short.pcd", std::ios::binary)
+      << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+         "WIDTH 1000\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1000\nDATA binary\n"
+      << std::string(24, '\0');
+  EXPECT_FALSE(ReadCloud(dir_ / "short.pcd"));
+}
+
+// More inputs the fuzzer found (mesh-stl, mesh-ply): VTK allocated 8 GB for a binary STL's
+// declared triangles, and read a truncated ASCII PLY's missing value through a null pointer.
+TEST_F(CloudIoTest, MeshesThatDeclareMoreThanTheyHoldAreErrors) {
+  std::string stl(80, 'x');
+  stl += std::string("\xff\xff\xff\x0f", 4);  // 268 million triangles
+  stl += std::string(50, '\0');
+  const auto big = ParseMesh("stl", std::span(reinterpret_cast<const uint8_t*>(stl.data()), stl.size()));
+  ASSERT_FALSE(big);
+  EXPECT_NE(big.error().find("declares 268435455 triangles in 134 bytes"), std::string::npos)
+      << big.error();
+  const std::string ply =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n00\nele3 0 1 2\n";
+  const auto cut = ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(ply.data()), ply.size()));
+  ASSERT_FALSE(cut);
+  EXPECT_NE(cut.error().find("ASCII PLY"), std::string::npos) << cut.error();
+  // the well-formed triangle still reads
+  const std::string good =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  const auto tri = ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(good.data()), good.size()));
+  ASSERT_TRUE(tri) << tri.error();
+  EXPECT_EQ(tri.value().faces.size(), 1u);
+}
+
 TEST_F(CloudIoTest, StlMeshRoundTrip) {
   const core::TriangleMesh box = core::MakeBoxMesh({0.1, 0.2, 0.3});
   ASSERT_TRUE(WriteMeshStl(dir_ / "box.stl", box));

@@ -133,3 +133,30 @@ TEST(FeatureCsv, ErrorsNameLineAndColumn) {
 
 }  // namespace
 }  // namespace binpick::storage
+
+namespace binpick::storage {
+namespace {
+// An input the fuzzer found (feature-csv): a bin count far beyond an int was cast to one.
+TEST(FeatureCsvFuzzFindings, BinCountsOutsideAnIntAreErrors) {
+  try {
+    ParseFeatureCsv("#bins_z=6666666666666666666666666666666666666666666666666666666666666666666666"
+                    "666666666666666666666661110\nn,sum_h,sum_d,label\n");
+    FAIL() << "accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("must be a whole number of bins, 1 to 1000"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(ParseFeatureCsv("#bins_y=2.5\nn,sum_h,sum_d,label\n"), std::invalid_argument);
+}
+
+// Another (grasps-json): a number beyond a double escaped as nlohmann's out_of_range.
+TEST(FeatureCsvFuzzFindings, AGraspsFileWithANumberBeyondADoubleIsAnInvalidArgument) {
+  const std::string text = R"({"format": "binpick-grasps", "version": 1, "grasps": [{"position": )"
+                           R"([1.7e57268, 0, 0], "quaternion": [1, 0, 0, 0]}]})";
+  EXPECT_THROW(ParseGraspsJson(text, core::GripperModel{}), std::invalid_argument);
+  EXPECT_THROW(ParseGraspDatabaseJson(R"({"format": 1e99999})"), std::invalid_argument);
+  EXPECT_THROW(core::ParseGripperModelJson(R"({"finger_width": 1e99999})"), std::invalid_argument);
+}
+}  // namespace
+}  // namespace binpick::storage
