@@ -38,7 +38,8 @@ std::string ReadToken(const std::string& path) {
   std::getline(in, token);
   while (!token.empty() && (token.back() == '\r' || token.back() == ' ')) token.pop_back();
   if (token.size() < 16)
-    throw std::invalid_argument("--token-file " + path + ": the token must be at least 16 characters");
+    throw std::invalid_argument("--token-file " + path +
+                                ": the token must be at least 16 characters");
   return token;
 }
 
@@ -94,8 +95,8 @@ void RunDescribe(const std::string& url) {
             << (info.part_mesh_sha256.empty() ? "not given" : info.part_mesh_sha256) << "\n"
             << "  bin inside " << info.bin.inner_x * 1e3 << " x " << info.bin.inner_y * 1e3
             << " mm, walls " << info.bin.wall_height * 1e3 << " mm high\n"
-            << "  gripper " << info.gripper.name << ", preshape " << info.gripper.preshape_opening * 1e3
-            << " mm\n"
+            << "  gripper " << info.gripper.name << ", preshape "
+            << info.gripper.preshape_opening * 1e3 << " mm\n"
             << "  camera " << info.camera.width << " x " << info.camera.height << " px, fx "
             << info.camera.fx << ", at (" << info.X_WC.translation().transpose() << ") m\n"
             << "  digest " << (info.digest.empty() ? "not given" : info.digest) << "\n"
@@ -115,16 +116,18 @@ void RegisterCellCommands(CLI::App& app) {
       "serve",
       "Serve the simulated MuJoCo cell over the cell protocol, for collect, pick, experiment, "
       "demo and the GUI's Run panel with --cell grpc://HOST:PORT (docs/robot-cell.md)");
-  serve->add_option("--listen", s->listen,
-                    "HOST:PORT to listen on (port 0: a free one, printed); an address other than "
-                    "the loopback needs a token")
+  serve
+      ->add_option("--listen", s->listen,
+                   "HOST:PORT to listen on (port 0: a free one, printed); an address other than "
+                   "the loopback needs a token")
       ->capture_default_str();
   serve->add_option("--part-type", s->part, "Part of the piles (assets/parts)")
       ->capture_default_str();
   AddArmOptions(serve, s->arm);
-  serve->add_option("--token-file", s->token_file,
-                    "A file whose first line is the token every call must carry (clients set "
-                    "BINPICK_CELL_TOKEN); default: BINPICK_CELL_TOKEN, else none")
+  serve
+      ->add_option("--token-file", s->token_file,
+                   "A file whose first line is the token every call must carry (clients set "
+                   "BINPICK_CELL_TOKEN); default: BINPICK_CELL_TOKEN, else none")
       ->check(CLI::ExistingFile);
   serve->add_option("--tls-cert", s->tls_cert, "PEM certificate chain: TLS (clients use grpcs://)")
       ->check(CLI::ExistingFile);

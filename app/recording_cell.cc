@@ -96,28 +96,27 @@ core::Result<core::PickOutcome> RecordingCell::Execute(const core::PickRequest& 
   std::optional<std::string> lost, stop;
   if (o.lost_phase) lost = std::string(core::PickPhaseName(*o.lost_phase));
   if (o.stop_phase) stop = std::string(core::PickPhaseName(*o.stop_phase));
-  const ordered_json j = {
-      {"request",
-       {{"X_WG", PoseJson(request.grasp.X_WG)},
-        {"preshape_opening", request.grasp.preshape_opening},
-        {"grasp_opening", request.grasp.grasp_opening},
-        {"target", request.target}}},
-      {"outcome",
-       {{"success", o.success},
-        {"result", core::PickResultName(o.result)},
-        {"contacts", contacts},
-        {"final_opening", o.final_opening},
-        {"duration", o.duration},
-        {"slip", Opt(o.slip)},
-        {"slip_angle", Opt(o.slip_angle)},
-        {"target_push", Opt(o.target_push)},
-        {"lost_phase", Opt(lost)},
-        {"lost_slip", Opt(o.lost_slip)},
-        {"held_part", o.held_part},
-        {"peak_hand_force", Opt(o.peak_hand_force)},
-        {"approach_shortfall", Opt(o.approach_shortfall)},
-        {"stop_phase", Opt(stop)}}},
-      {"in_bin", Opt(inner_->KnownPartsInBin())}};
+  const ordered_json j = {{"request",
+                           {{"X_WG", PoseJson(request.grasp.X_WG)},
+                            {"preshape_opening", request.grasp.preshape_opening},
+                            {"grasp_opening", request.grasp.grasp_opening},
+                            {"target", request.target}}},
+                          {"outcome",
+                           {{"success", o.success},
+                            {"result", core::PickResultName(o.result)},
+                            {"contacts", contacts},
+                            {"final_opening", o.final_opening},
+                            {"duration", o.duration},
+                            {"slip", Opt(o.slip)},
+                            {"slip_angle", Opt(o.slip_angle)},
+                            {"target_push", Opt(o.target_push)},
+                            {"lost_phase", Opt(lost)},
+                            {"lost_slip", Opt(o.lost_slip)},
+                            {"held_part", o.held_part},
+                            {"peak_hand_force", Opt(o.peak_hand_force)},
+                            {"approach_shortfall", Opt(o.approach_shortfall)},
+                            {"stop_phase", Opt(stop)}}},
+                          {"in_bin", Opt(inner_->KnownPartsInBin())}};
   Write(PileDir() / ("execute-" + std::to_string(executes_++) + ".json"), j.dump(2) + "\n");
   return r;
 }

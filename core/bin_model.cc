@@ -22,8 +22,7 @@ std::vector<Box> BinModel::Pieces() const {
 TriangleMesh BinModel::Mesh() const {
   TriangleMesh mesh;
   for (const Box& b : Pieces()) {
-    Append(mesh, Transformed(MakeBoxMesh(b.Size()),
-                                         Pose(Eigen::Translation3d((b.lo + b.hi) / 2))));
+    Append(mesh, Transformed(MakeBoxMesh(b.Size()), Pose(Eigen::Translation3d((b.lo + b.hi) / 2))));
   }
   return mesh;
 }

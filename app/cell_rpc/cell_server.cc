@@ -81,7 +81,8 @@ class CellService final : public pb::Cell::Service {
     std::lock_guard lock(mutex_);
     cell_.SetPhaseObserver([&](core::PickPhase phase, double t) {
       pb::ExecuteEvent e;
-      e.mutable_phase()->set_phase(static_cast<pb::Phase>(pb::PHASE_APPROACH + static_cast<int>(phase)));
+      e.mutable_phase()->set_phase(
+          static_cast<pb::Phase>(pb::PHASE_APPROACH + static_cast<int>(phase)));
       e.mutable_phase()->set_time(t);
       writer->Write(e);  // a client gone shows as a cancelled context below
     });
@@ -137,7 +138,8 @@ class CellService final : public pb::Cell::Service {
       }
     }
     if (protocol != kProtocolVersion) {
-      Log("refused a call of protocol version " + std::to_string(protocol) + " from " + ctx->peer());
+      Log("refused a call of protocol version " + std::to_string(protocol) + " from " +
+          ctx->peer());
       return {StatusCode::FAILED_PRECONDITION,
               "the client speaks protocol version " + std::to_string(protocol) +
                   ", this cell version " + std::to_string(kProtocolVersion)};
@@ -215,7 +217,8 @@ core::Result<std::unique_ptr<CellServer>> CellServer::Start(core::RobotCell& cel
   builder.SetMaxSendMessageSize(kMaxMessageBytes);
   impl->server = builder.BuildAndStart();
   if (!impl->server || impl->port == 0)
-    return R::Error("--listen " + at + ": cannot listen there (a bad address, or the port is in use)");
+    return R::Error("--listen " + at +
+                    ": cannot listen there (a bad address, or the port is in use)");
   return R::Ok(std::unique_ptr<CellServer>(new CellServer(std::move(impl))));
 }
 

@@ -40,8 +40,7 @@ class CellServer {
   /// Starts serving `cell` (not owned; it must outlive the server) described by `info`.
   /// An error value, one line, for a bad address, one in use, a non-loopback address without a
   /// token, or unreadable TLS files.
-  static core::Result<std::unique_ptr<CellServer>> Start(core::RobotCell& cell,
-                                                         core::CellInfo info,
+  static core::Result<std::unique_ptr<CellServer>> Start(core::RobotCell& cell, core::CellInfo info,
                                                          const ServerOptions& options);
   ~CellServer();  ///< shuts down: calls in progress are cancelled
   CellServer(const CellServer&) = delete;

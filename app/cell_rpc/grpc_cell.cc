@@ -151,7 +151,8 @@ Result<std::unique_ptr<GrpcCell>> GrpcCell::Connect(const Endpoint& endpoint) {
     grpc::SslCredentialsOptions ssl;
     if (!endpoint.ca_file.empty()) {
       std::ifstream in(endpoint.ca_file);
-      if (!in) return R::Error(impl->Fail("connect", "cannot read BINPICK_CELL_CA " + endpoint.ca_file));
+      if (!in)
+        return R::Error(impl->Fail("connect", "cannot read BINPICK_CELL_CA " + endpoint.ca_file));
       ssl.pem_root_certs.assign(std::istreambuf_iterator<char>(in), {});
     }
     credentials = grpc::SslCredentials(ssl);
@@ -163,8 +164,9 @@ Result<std::unique_ptr<GrpcCell>> GrpcCell::Connect(const Endpoint& endpoint) {
   args.SetMaxSendMessageSize(kMaxMessageBytes);
   impl->channel = grpc::CreateCustomChannel(endpoint.target, credentials, args);
   impl->stub = pb::Cell::NewStub(impl->channel);
-  const auto by = std::chrono::system_clock::now() + std::chrono::microseconds(static_cast<int64_t>(
-                                                         endpoint.deadlines.describe * 1e6));
+  const auto by =
+      std::chrono::system_clock::now() +
+      std::chrono::microseconds(static_cast<int64_t>(endpoint.deadlines.describe * 1e6));
   if (!impl->channel->WaitForConnected(by)) {
     return R::Error(impl->Fail("connect", "no connection within " +
                                               Seconds(endpoint.deadlines.describe) +
@@ -292,7 +294,8 @@ Result<core::PickOutcome> GrpcCell::Execute(const core::PickRequest& request) {
   impl_->Done();
   if (!s.ok()) return R::Error(impl_->Fail("Execute", Why(s, deadline)));
   if (!bad.empty()) return R::Error(impl_->Fail("Execute", "the cell sent " + bad));
-  if (!outcome) return R::Error(impl_->Fail("Execute", "the cell ended the pick without an outcome"));
+  if (!outcome)
+    return R::Error(impl_->Fail("Execute", "the cell ended the pick without an outcome"));
   auto o = FromProto(*outcome);
   if (!o) return R::Error(impl_->Fail("Execute", o.error()));
   impl_->in_bin = FromProto(outcome->pile());

@@ -115,7 +115,8 @@ Result<core::Pose> FromProto(const pb::Pose& p, const char* what) {
     }
     const double off = (R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
     if (off > 1e-4 || R.determinant() < 0) {
-      return Bad<core::Pose>(std::string(what) + ": the rotation matrix is not a rotation (R Rᵀ off " +
+      return Bad<core::Pose>(std::string(what) +
+                             ": the rotation matrix is not a rotation (R Rᵀ off " +
                              "the identity by " + Num(off) + ", det " + Num(R.determinant()) + ")");
     }
     X.linear() = R;
@@ -215,7 +216,8 @@ pb::CaptureReply ToProto(const Capture& c, bool png) {
     std::string ids(c.truth->pixel_part.size() * 4, '\0');
     for (size_t i = 0; i < c.truth->pixel_part.size(); ++i) {
       const auto v = static_cast<uint32_t>(c.truth->pixel_part[i]);
-      for (int b = 0; b < 4; ++b) ids[4 * i + static_cast<size_t>(b)] = static_cast<char>((v >> (8 * b)) & 0xff);
+      for (int b = 0; b < 4; ++b)
+        ids[4 * i + static_cast<size_t>(b)] = static_cast<char>((v >> (8 * b)) & 0xff);
     }
     t->set_pixel_part(std::move(ids));
   }
@@ -236,11 +238,12 @@ Result<Capture> FromProto(const pb::CaptureReply& r) {
     return R::Error("depth_unit " + Num(c.image.depth_unit) +
                     ": must be metres per count in (0, 1] (0.001 for millimetres)");
   }
-  const size_t pixels = static_cast<size_t>(c.image.camera.width) * static_cast<size_t>(c.image.camera.height);
+  const size_t pixels =
+      static_cast<size_t>(c.image.camera.width) * static_cast<size_t>(c.image.camera.height);
   if (r.has_depth_png()) {
     const std::string& png = r.depth_png();
-    auto decoded = core::DecodeGray16Png(
-        std::span(reinterpret_cast<const uint8_t*>(png.data()), png.size()));
+    auto decoded =
+        core::DecodeGray16Png(std::span(reinterpret_cast<const uint8_t*>(png.data()), png.size()));
     if (!decoded) return R::Error("depth_png: " + decoded.error());
     if (decoded.value().width != c.image.camera.width ||
         decoded.value().height != c.image.camera.height) {
@@ -267,8 +270,8 @@ Result<Capture> FromProto(const pb::CaptureReply& r) {
     return R::Error("the capture holds no depth (neither depth_u16 nor depth_png)");
   }
   if (!r.color_rgb().empty() && r.color_rgb().size() != 3 * pixels) {
-    return R::Error("color_rgb holds " + std::to_string(r.color_rgb().size()) + " bytes, the frame needs " +
-                    std::to_string(3 * pixels));
+    return R::Error("color_rgb holds " + std::to_string(r.color_rgb().size()) +
+                    " bytes, the frame needs " + std::to_string(3 * pixels));
   }
   if (r.has_truth()) {
     core::CaptureTruth t;
@@ -286,7 +289,9 @@ Result<Capture> FromProto(const pb::CaptureReply& r) {
     const int parts = static_cast<int>(t.X_WO.size());
     for (size_t i = 0; i < pixels; ++i) {
       uint32_t v = 0;
-      for (int b = 0; b < 4; ++b) v |= static_cast<uint32_t>(static_cast<uint8_t>(ids[4 * i + static_cast<size_t>(b)])) << (8 * b);
+      for (int b = 0; b < 4; ++b)
+        v |= static_cast<uint32_t>(static_cast<uint8_t>(ids[4 * i + static_cast<size_t>(b)]))
+             << (8 * b);
       const auto id = static_cast<int32_t>(v);
       if (id >= parts) {
         return R::Error("truth.pixel_part names part " + std::to_string(id) + " of " +
@@ -340,7 +345,8 @@ Result<core::PickRequest> FromProto(const pb::ExecuteRequest& r) {
   }
   if (!Finite({r.approach_distance()}) || r.approach_distance() < 0)
     return R::Error("approach_distance " + Num(r.approach_distance()) + " m: must be >= 0");
-  if (r.joints_size() > 64) return R::Error(std::to_string(r.joints_size()) + " joints: at most 64");
+  if (r.joints_size() > 64)
+    return R::Error(std::to_string(r.joints_size()) + " joints: at most 64");
   for (double j : r.joints()) {
     if (!std::isfinite(j)) return R::Error("joints: a non-finite angle");
     q.joints.push_back(j);
@@ -393,7 +399,9 @@ Result<core::PickOutcome> FromProto(const pb::Outcome& r) {
       known = true;
     }
   }
-  if (!known) return R::Error("outcome: result " + std::to_string(r.result()) + " is not one of the protocol's");
+  if (!known)
+    return R::Error("outcome: result " + std::to_string(r.result()) +
+                    " is not one of the protocol's");
   o.success = r.success();
   if (o.success != (o.result == core::PickResult::kSuccess)) {
     return R::Error(std::string("outcome: success ") + (o.success ? "true" : "false") +
@@ -405,10 +413,13 @@ Result<core::PickOutcome> FromProto(const pb::Outcome& r) {
     if (p.finger() < -1 || p.finger() > 1)
       return R::Error("contact: finger " + std::to_string(p.finger()) + ", must be -1, 0 or +1");
     c.finger = p.finger();
-    if (p.part() < -1) return R::Error("contact: part " + std::to_string(p.part()) + ", must be >= -1");
+    if (p.part() < -1)
+      return R::Error("contact: part " + std::to_string(p.part()) + ", must be >= -1");
     c.part = p.part();
     const auto phase = PhaseFromProto(p.phase());
-    if (!phase) return R::Error("contact: phase " + std::to_string(p.phase()) + " is not one of the protocol's");
+    if (!phase)
+      return R::Error("contact: phase " + std::to_string(p.phase()) +
+                      " is not one of the protocol's");
     c.phase = *phase;
     c.time = p.time();
     if (p.has_peak_force()) c.peak_force = p.peak_force();
@@ -425,16 +436,21 @@ Result<core::PickOutcome> FromProto(const pb::Outcome& r) {
   if (r.has_target_push()) o.target_push = r.target_push();
   if (r.lost_phase() != pb::PHASE_UNSPECIFIED) {
     o.lost_phase = PhaseFromProto(r.lost_phase());
-    if (!o.lost_phase) return R::Error("outcome: lost_phase " + std::to_string(r.lost_phase()) + " is not one of the protocol's");
+    if (!o.lost_phase)
+      return R::Error("outcome: lost_phase " + std::to_string(r.lost_phase()) +
+                      " is not one of the protocol's");
   }
   if (r.has_lost_slip()) o.lost_slip = r.lost_slip();
-  if (r.held_part() < -1) return R::Error("outcome: held_part " + std::to_string(r.held_part()) + ", must be >= -1");
+  if (r.held_part() < -1)
+    return R::Error("outcome: held_part " + std::to_string(r.held_part()) + ", must be >= -1");
   o.held_part = r.held_part();
   if (r.has_peak_hand_force()) o.peak_hand_force = r.peak_hand_force();
   if (r.has_approach_shortfall()) o.approach_shortfall = r.approach_shortfall();
   if (r.stop_phase() != pb::PHASE_UNSPECIFIED) {
     o.stop_phase = PhaseFromProto(r.stop_phase());
-    if (!o.stop_phase) return R::Error("outcome: stop_phase " + std::to_string(r.stop_phase()) + " is not one of the protocol's");
+    if (!o.stop_phase)
+      return R::Error("outcome: stop_phase " + std::to_string(r.stop_phase()) +
+                      " is not one of the protocol's");
   }
   if (o.stop_phase.has_value() != (o.result == core::PickResult::kBlocked))
     return R::Error("outcome: a stop_phase is given exactly when the result is blocked");

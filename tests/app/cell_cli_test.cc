@@ -251,8 +251,7 @@ class PythonServer {
 
 TEST_F(CellCliTest, ThePythonTemplateServesARecordingBackToCollect) {
   const std::string rec = P("rec");
-  const CliRun made =
-      Binpick("collect " + P("a.db") + " --trials 3 --seed 31 --record " + rec);
+  const CliRun made = Binpick("collect " + P("a.db") + " --trials 3 --seed 31 --record " + rec);
   ASSERT_EQ(made.code, 0) << made.err;
   ASSERT_TRUE(fs::exists(rec + "/piles/0000/capture-0.png"));
   ASSERT_TRUE(fs::exists(rec + "/piles/0000/execute-0.json"));

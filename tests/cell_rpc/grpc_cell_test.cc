@@ -55,7 +55,8 @@ class FakeCell final : public core::RobotCell {
   }
   std::optional<std::vector<bool>> KnownPartsInBin() const override { return in_bin; }
   core::Result<core::PickOutcome> Execute(const core::PickRequest& q) override {
-    if (q.target > 1) throw std::invalid_argument("target " + std::to_string(q.target) + " out of range");
+    if (q.target > 1)
+      throw std::invalid_argument("target " + std::to_string(q.target) + " out of range");
     for (auto p : {core::PickPhase::kApproach, core::PickPhase::kClosing, core::PickPhase::kLift})
       if (observer_) observer_(p, 0.1 * static_cast<int>(p));
     std::this_thread::sleep_for(pick_time);
@@ -147,9 +148,9 @@ TEST(GrpcCell, EveryCallReachesTheCellAndComesBackWhole) {
   EXPECT_TRUE(out.value().success);
   EXPECT_EQ(out.value().final_opening, 0.02);
   EXPECT_EQ(s.cell.last_joints, (std::vector<double>{0.5, 0.25}));
-  EXPECT_EQ(phases, (std::vector<core::PickPhase>{core::PickPhase::kApproach,
-                                                  core::PickPhase::kClosing,
-                                                  core::PickPhase::kLift}));
+  EXPECT_EQ(phases,
+            (std::vector<core::PickPhase>{core::PickPhase::kApproach, core::PickPhase::kClosing,
+                                          core::PickPhase::kLift}));
   EXPECT_EQ(cell.KnownPartsInBin(), (std::vector<bool>{true, false}));
   ASSERT_TRUE(cell.Reset());
 }
@@ -204,7 +205,8 @@ TEST(GrpcCell, ADroppedConnectionMidPickIsAnErrorNotAnOutcome) {
   EXPECT_NE(out.error().find("Execute: "), std::string::npos) << out.error();
   const auto after = cell->Capture();
   ASSERT_FALSE(after);
-  EXPECT_NE(after.error().find("Capture: cannot reach the cell"), std::string::npos) << after.error();
+  EXPECT_NE(after.error().find("Capture: cannot reach the cell"), std::string::npos)
+      << after.error();
 }
 
 TEST(GrpcCell, CancelStopsThePickInProgress) {

@@ -52,7 +52,8 @@ TEST(CellMessages, BadPosesAreRefusedByName) {
   p.set_rotation(0, 3);
   r = FromProto(p, "camera_pose");
   ASSERT_FALSE(r);
-  EXPECT_NE(r.error().find("camera_pose: the rotation matrix is not a rotation"), std::string::npos);
+  EXPECT_NE(r.error().find("camera_pose: the rotation matrix is not a rotation"),
+            std::string::npos);
   p.add_rotation(0);
   EXPECT_NE(FromProto(p, "x").error().find("10 values, not 9"), std::string::npos);
   p.clear_rotation();
