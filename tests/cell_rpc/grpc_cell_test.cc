@@ -1,6 +1,8 @@
 // The client and server over the loopback: an analytic fake cell behind the server, and a rogue
 // server that sends what no binpick cell would. Every fault ends in one line naming the cell
 // and the call, never a crash.
+#include <unistd.h>
+
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
@@ -250,6 +252,38 @@ TEST(GrpcCell, ATokenIsRequiredOffTheLoopbackAndChecked) {
   ::unsetenv("BINPICK_CELL_TOKEN");
   ASSERT_TRUE(known) << known.error();
   EXPECT_TRUE(known.value()->Capture());
+}
+
+TEST(GrpcCell, TlsWithTheServersCertificateAuthority) {
+  // a self-signed certificate for the loopback, made for this test
+  const std::string dir = ::testing::TempDir() + "binpick_tls_" + std::to_string(::getpid());
+  ASSERT_EQ(std::system(("mkdir -p " + dir + " && openssl req -x509 -newkey rsa:2048 -nodes "
+                         "-keyout " + dir + "/key.pem -out " + dir + "/cert.pem -days 1 "
+                         "-subj /CN=localhost -addext subjectAltName=IP:127.0.0.1 2>/dev/null")
+                            .c_str()),
+            0);
+  ServerOptions tls;
+  tls.tls_cert_file = dir + "/cert.pem";
+  tls.tls_key_file = dir + "/key.pem";
+  Served s(tls);
+  const std::string url = "grpcs://127.0.0.1:" + std::to_string(s.server->port());
+  ::setenv("BINPICK_CELL_CA", (dir + "/cert.pem").c_str(), 1);
+  auto e = ParseCellUrl(url + "?timeout=3");
+  ::unsetenv("BINPICK_CELL_CA");
+  ASSERT_TRUE(e) << e.error();
+  auto cell = GrpcCell::Connect(e.value());
+  ASSERT_TRUE(cell) << cell.error();
+  EXPECT_TRUE(cell.value()->Capture());
+  // plaintext to a TLS server, and TLS without the authority, do not connect
+  EXPECT_FALSE(GrpcCell::Connect(At(s.server->port(), "?timeout=1")));
+  EXPECT_FALSE(GrpcCell::Connect(ParseCellUrl(url + "?timeout=1").value()));
+  ServerOptions half;
+  half.tls_cert_file = dir + "/cert.pem";
+  FakeCell fake;
+  const auto refused = CellServer::Start(fake, fake.Describe(), half);
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error(), "TLS needs both --tls-cert and --tls-key");
+  std::system(("rm -rf " + dir).c_str());
 }
 
 TEST(CellServer, RequestsOfAnotherProtocolVersionAreRefused) {
