@@ -11,6 +11,7 @@ find_package(ZLIB REQUIRED)
 add_library(binpick_storage
   cloud_io.cc
   codecs.cc
+  file_checks.cc
   formats.cc
   mesh_io.cc
   postgres.cc

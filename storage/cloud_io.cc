@@ -1,5 +1,7 @@
 // The one translation unit of storage that includes PCL.
 #include "storage/cloud_io.h"
+#include "storage/file_checks.h"
+#include "core/file_io.h"
 
 #include <algorithm>
 #include <cctype>
@@ -31,6 +33,14 @@ void QuietPcl() {
   pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
 }
 
+// what `check` says of the file's bytes; a file that cannot be read passes (PCL says so)
+std::string CheckedBytes(const std::filesystem::path& path, std::string (*check)(std::string_view)) {
+  auto bytes = core::ReadBinaryFile(path);
+  if (!bytes) return "";
+  return check(std::string_view(reinterpret_cast<const char*>(bytes.value().data()),
+                                bytes.value().size()));
+}
+
 }  // namespace
 
 Result<std::vector<Eigen::Vector3f>> ReadCloud(const std::filesystem::path& path) {
@@ -52,6 +62,8 @@ Result<std::vector<Eigen::Vector3f>> ReadCloud(const std::filesystem::path& path
     int version = 0;
     int data_type = 0;
     unsigned int data_index = 0;
+    if (const std::string bad = CheckedBytes(path, internal::CheckPcd); !bad.empty())
+      return R::Error("cannot parse " + path.string() + ": " + bad);
     if (reader.readHeader(path.string(), header, origin, orientation, version, data_type,
                           data_index) < 0 ||
         header.fields.empty()) {
@@ -59,6 +71,8 @@ Result<std::vector<Eigen::Vector3f>> ReadCloud(const std::filesystem::path& path
     }
     status = reader.read(path.string(), blob);
   } else if (ext == ".ply") {
+    if (const std::string bad = CheckedBytes(path, internal::CheckPly); !bad.empty())
+      return R::Error("cannot parse " + path.string() + ": " + bad);
     pcl::PLYReader reader;
     status = reader.read(path.string(), blob);
   } else {

@@ -24,91 +24,13 @@
 #include <vtkTriangleFilter.h>
 
 #include "storage/cloud_io.h"
+#include "storage/file_checks.h"
 #include "core/file_io.h"
 
 namespace binpick::storage {
 
 using core::Result;
 using core::Unit;
-
-namespace {
-
-// What VTK 9.1's readers trust without checking, checked first (each found by fuzzing,
-// tests/storage/cloud_io_test.cc): a binary STL's triangle count, which VTK allocates for
-// before reading, and an ASCII PLY's body, whose missing values VTK's parser reads through a
-// null pointer. An empty string: fine.
-std::string CheckStl(std::string_view b) {
-  const size_t start = b.find_first_not_of(" \t\r\n");
-  const bool says_ascii = start != std::string_view::npos && b.substr(start, 5) == "solid";
-  const bool high_bytes = std::any_of(b.begin(), b.begin() + static_cast<long>(std::min<size_t>(256, b.size())),
-                                      [](char c) { return static_cast<unsigned char>(c) > 127; });
-  if (says_ascii && !high_bytes) return "";
-  if (b.size() < 84) return "a binary STL of " + std::to_string(b.size()) + " bytes (at least 84)";
-  uint32_t n = 0;
-  for (int k = 0; k < 4; ++k) n |= static_cast<uint32_t>(static_cast<unsigned char>(b[80 + static_cast<size_t>(k)])) << (8 * k);
-  if (84 + 50 * static_cast<uint64_t>(n) > b.size()) {
-    return "a binary STL that declares " + std::to_string(n) + " triangles in " +
-           std::to_string(b.size()) + " bytes";
-  }
-  return "";
-}
-
-std::string CheckPly(std::string_view b) {
-  struct Property {
-    bool list = false;
-  };
-  struct Element {
-    uint64_t count = 0;
-    std::vector<Property> properties;
-  };
-  std::vector<Element> elements;
-  bool ascii = false;
-  size_t at = 0;
-  for (;;) {
-    const size_t end = b.find('\n', at);
-    if (end == std::string_view::npos) return "a PLY header without end_header";
-    std::istringstream line{std::string(b.substr(at, end - at))};
-    at = end + 1;
-    std::string word;
-    line >> word;
-    if (word == "end_header") break;
-    if (word == "format") {
-      std::string f;
-      line >> f;
-      ascii = f == "ascii";
-    } else if (word == "element") {
-      std::string name;
-      double count = -1;
-      line >> name >> count;
-      if (!(count >= 0 && count <= 1e8)) return "a PLY element '" + name + "' of bad count";
-      elements.push_back({static_cast<uint64_t>(count), {}});
-    } else if (word == "property") {
-      if (elements.empty()) return "a PLY property before any element";
-      std::string type;
-      line >> type;
-      elements.back().properties.push_back({type == "list"});
-    }
-  }
-  if (!ascii) return "";
-  std::istringstream body{std::string(b.substr(at))};
-  double v = 0;
-  for (const Element& e : elements) {
-    for (uint64_t i = 0; i < e.count; ++i) {
-      for (const Property& p : e.properties) {
-        if (!(body >> v)) return "an ASCII PLY whose data ends before its header's elements do";
-        if (!p.list) continue;
-        if (!(v >= 0 && v <= 1000)) return "an ASCII PLY list of bad length";
-        for (int k = 0; k < static_cast<int>(v); ++k) {
-          double item = 0;
-          if (!(body >> item)) return "an ASCII PLY whose data ends inside a list";
-        }
-      }
-    }
-  }
-  return "";
-}
-
-}  // namespace
 
 Result<core::TriangleMesh> ReadMesh(const std::filesystem::path& path) {
   using R = Result<core::TriangleMesh>;
@@ -125,7 +47,7 @@ Result<core::TriangleMesh> ReadMesh(const std::filesystem::path& path) {
     if (!bytes) return R::Error(bytes.error());
     const std::string_view view(reinterpret_cast<const char*>(bytes.value().data()),
                                 bytes.value().size());
-    const std::string bad = ext == ".stl" ? CheckStl(view) : CheckPly(view);
+    const std::string bad = ext == ".stl" ? internal::CheckStl(view) : internal::CheckPly(view);
     if (!bad.empty()) return R::Error("cannot parse " + path.string() + ": " + bad);
   }
   vtkSmartPointer<vtkPolyData> poly;

@@ -122,6 +122,28 @@ TEST_F(CloudIoTest, MeshesThatDeclareMoreThanTheyHoldAreErrors) {
   EXPECT_EQ(tri.value().faces.size(), 1u);
 }
 
+// The fuzzer's second round: headers PCL and VTK half-parse.
+TEST_F(CloudIoTest, MalformedHeadersAreErrorsNotCrashes) {
+  std::ofstream(dir_ / "type.pcd", std::ios::binary)
+      << "# .PCD v0.7RSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F ^ F\nCOUNT 1 1 1\nWIDTH 2\n"
+         "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA.ascii\n0 0 0\n0.1_ 0.2 0.3\n";
+  EXPECT_FALSE(ReadCloud(dir_ / "type.pcd"));
+  std::ofstream(dir_ / "minus.ply", std::ios::binary)
+      << "ply\nformat ascii 1.0\nelement vertex -1\nproperty float x\nproperty float y\n"
+         "property float z\nend_header\n0 0\n0.1 \n";
+  const auto minus = ReadCloud(dir_ / "minus.ply");
+  ASSERT_FALSE(minus);
+  EXPECT_NE(minus.error().find("a name and a count up to 1e8"), std::string::npos) << minus.error();
+  const std::string ply =
+      "ply\nformat ascii 1.0\nelement vertoat z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  EXPECT_FALSE(ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(ply.data()), ply.size())));
+  std::string stl = "solidViVsualization T";
+  stl += std::string(64, '\0') + "ooation Tooli";
+  stl.resize(96, '\xff');
+  EXPECT_FALSE(ParseMesh("stl", std::span(reinterpret_cast<const uint8_t*>(stl.data()), stl.size())));
+}
+
 TEST_F(CloudIoTest, StlMeshRoundTrip) {
   const core::TriangleMesh box = core::MakeBoxMesh({0.1, 0.2, 0.3});
   ASSERT_TRUE(WriteMeshStl(dir_ / "box.stl", box));
