@@ -92,6 +92,9 @@ std::string CheckPly(std::string_view b) {
       if (a == "list") {
         if (!(in >> c >> d >> e) || PlyTypeSize(c) == 0 || PlyTypeSize(d) == 0)
           return "a PLY list property line '" + line + "'";
+        // VTK reads a face list of another name through a bad pointer (found by fuzzing)
+        if (e != "vertex_indices" && e != "vertex_index")
+          return "a PLY list property '" + e + "' (only vertex_indices or vertex_index)";
         elements.back().properties.push_back({PlyTypeSize(c), PlyTypeSize(d)});
       } else {
         if (!(in >> c) || PlyTypeSize(a) == 0) return "a PLY property line '" + line + "'";

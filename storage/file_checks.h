@@ -11,7 +11,8 @@
 namespace binpick::storage::internal {
 
 /// An empty string when a PLY file's header is well formed (format, elements with whole
-/// counts up to 10⁸, properties of known types) and its body holds what the header declares
+/// counts up to 10⁸, properties of known types, lists only of vertex_indices or vertex_index)
+/// and its body holds what the header declares
 /// (every value of an ASCII body; the bytes of a binary body without lists); else why not.
 std::string CheckPly(std::string_view bytes);
 /// The same for a PCD file: FIELDS, SIZE, TYPE and COUNT of one length, WIDTH × HEIGHT =

@@ -138,6 +138,13 @@ TEST_F(CloudIoTest, MalformedHeadersAreErrorsNotCrashes) {
       "ply\nformat ascii 1.0\nelement vertoat z\nelement face 1\n"
       "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
   EXPECT_FALSE(ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(ply.data()), ply.size())));
+  const std::string named =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int 6ertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  const auto list = ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(named.data()), named.size()));
+  ASSERT_FALSE(list);
+  EXPECT_NE(list.error().find("only vertex_indices or vertex_index"), std::string::npos);
   std::string stl = "solidViVsualization T";
   stl += std::string(64, '\0') + "ooation Tooli";
   stl.resize(96, '\xff');
