@@ -127,6 +127,20 @@ struct GrpcCell::Impl {
   std::string Fail(const char* call, const std::string& why) const {
     return "cell " + endpoint.url + ": " + call + ": " + why;
   }
+  // One unary call of `method` with its deadline and token: the reply, or the line saying why
+  // there is none.
+  template <typename Request, typename Reply>
+  Result<Reply> Call(const char* name, double deadline,
+                     grpc::Status (pb::Cell::Stub::*method)(grpc::ClientContext*, const Request&,
+                                                            Reply*),
+                     const Request& request) const {
+    grpc::ClientContext ctx;
+    Prepare(ctx, deadline);
+    Reply reply;
+    const grpc::Status s = (stub.get()->*method)(&ctx, request, &reply);
+    if (!s.ok()) return Result<Reply>::Error(Fail(name, Why(s, deadline)));
+    return Result<Reply>::Ok(std::move(reply));
+  }
   // Marks `ctx` as the call Cancel reaches; returns false when Cancel came first.
   bool Run(grpc::ClientContext* ctx) {
     std::lock_guard lock(running_mutex);
@@ -172,14 +186,12 @@ Result<std::unique_ptr<GrpcCell>> GrpcCell::Connect(const Endpoint& endpoint) {
                                               Seconds(endpoint.deadlines.describe) +
                                               " (is the cell running and listening there?)"));
   }
-  grpc::ClientContext ctx;
-  impl->Prepare(ctx, endpoint.deadlines.describe);
   pb::DescribeRequest request;
   request.set_protocol(kProtocolVersion);
-  pb::DescribeReply reply;
-  const grpc::Status s = impl->stub->Describe(&ctx, request, &reply);
-  if (!s.ok()) return R::Error(impl->Fail("Describe", Why(s, endpoint.deadlines.describe)));
-  auto info = FromProto(reply);
+  auto reply =
+      impl->Call("Describe", endpoint.deadlines.describe, &pb::Cell::Stub::Describe, request);
+  if (!reply) return R::Error(reply.error());
+  auto info = FromProto(reply.value());
   if (!info) return R::Error(impl->Fail("Describe", info.error()));
   impl->info = std::move(info).value();
   return R::Ok(std::unique_ptr<GrpcCell>(new GrpcCell(std::move(impl))));
@@ -202,16 +214,13 @@ void GrpcCell::Cancel() {
 
 Result<core::DepthImage> GrpcCell::Capture() {
   using R = Result<core::DepthImage>;
-  const double deadline = impl_->endpoint.deadlines.capture;
-  grpc::ClientContext ctx;
-  impl_->Prepare(ctx, deadline);
   pb::CaptureRequest request;
   request.set_protocol(kProtocolVersion);
-  pb::CaptureReply reply;
   impl_->truth.reset();
-  const grpc::Status s = impl_->stub->Capture(&ctx, request, &reply);
-  if (!s.ok()) return R::Error(impl_->Fail("Capture", Why(s, deadline)));
-  auto c = FromProto(reply);
+  auto reply =
+      impl_->Call("Capture", impl_->endpoint.deadlines.capture, &pb::Cell::Stub::Capture, request);
+  if (!reply) return R::Error(reply.error());
+  auto c = FromProto(reply.value());
   if (!c) return R::Error(impl_->Fail("Capture", c.error()));
   cell_rpc::Capture capture = std::move(c).value();
   impl_->truth = std::move(capture.truth);
@@ -219,45 +228,35 @@ Result<core::DepthImage> GrpcCell::Capture() {
 }
 
 Result<core::Unit> GrpcCell::NewPile(uint64_t seed) {
-  using R = Result<core::Unit>;
-  const double deadline = impl_->endpoint.deadlines.new_pile;
-  grpc::ClientContext ctx;
-  impl_->Prepare(ctx, deadline);
   pb::NewPileRequest request;
   request.set_protocol(kProtocolVersion);
   request.set_seed(seed);
-  pb::PileReply reply;
   impl_->truth.reset();
-  const grpc::Status s = impl_->stub->NewPile(&ctx, request, &reply);
-  if (!s.ok()) return R::Error(impl_->Fail("NewPile", Why(s, deadline)));
-  impl_->in_bin = FromProto(reply.pile());
-  return R::Ok({});
+  auto reply =
+      impl_->Call("NewPile", impl_->endpoint.deadlines.new_pile, &pb::Cell::Stub::NewPile, request);
+  if (!reply) return Result<core::Unit>::Error(reply.error());
+  impl_->in_bin = FromProto(reply.value().pile());
+  return Result<core::Unit>::Ok({});
 }
 
 Result<core::Unit> GrpcCell::Reset() {
-  using R = Result<core::Unit>;
-  const double deadline = impl_->endpoint.deadlines.reset;
-  grpc::ClientContext ctx;
-  impl_->Prepare(ctx, deadline);
   pb::ResetRequest request;
   request.set_protocol(kProtocolVersion);
-  pb::PileReply reply;
-  const grpc::Status s = impl_->stub->Reset(&ctx, request, &reply);
-  if (!s.ok()) return R::Error(impl_->Fail("Reset", Why(s, deadline)));
-  impl_->in_bin = FromProto(reply.pile());
-  return R::Ok({});
+  auto reply =
+      impl_->Call("Reset", impl_->endpoint.deadlines.reset, &pb::Cell::Stub::Reset, request);
+  if (!reply) return Result<core::Unit>::Error(reply.error());
+  impl_->in_bin = FromProto(reply.value().pile());
+  return Result<core::Unit>::Ok({});
 }
 
 Result<std::string> GrpcCell::Health() {
   using R = Result<std::string>;
-  const double deadline = impl_->endpoint.deadlines.describe;
-  grpc::ClientContext ctx;
-  impl_->Prepare(ctx, deadline);
-  pb::HealthReply reply;
-  const grpc::Status s = impl_->stub->Health(&ctx, pb::HealthRequest(), &reply);
-  if (!s.ok()) return R::Error(impl_->Fail("Health", Why(s, deadline)));
-  if (!reply.ready()) return R::Error(impl_->Fail("Health", "not ready: " + reply.status()));
-  return R::Ok("ready: " + reply.status());
+  auto reply = impl_->Call("Health", impl_->endpoint.deadlines.describe, &pb::Cell::Stub::Health,
+                           pb::HealthRequest());
+  if (!reply) return R::Error(reply.error());
+  if (!reply.value().ready())
+    return R::Error(impl_->Fail("Health", "not ready: " + reply.value().status()));
+  return R::Ok("ready: " + reply.value().status());
 }
 
 Result<core::PickOutcome> GrpcCell::Execute(const core::PickRequest& request) {

@@ -72,13 +72,16 @@ class Child {
   FILE* out_ = nullptr;
 };
 
-// `binpick cell serve` on a free loopback port; url() is where it listens.
+// A cell server in a child process that prints "… on 127.0.0.1:PORT" first: `binpick cell serve
+// ARGS` on a free loopback port, or with `program`, that program and ARGS as given (the Python
+// template). url() is where it listens.
 class Server {
  public:
-  explicit Server(std::vector<std::string> extra = {}) {
-    std::vector<std::string> args{"cell", "serve", "--listen", "127.0.0.1:0"};
+  explicit Server(std::vector<std::string> extra = {}, const char* program = nullptr) {
+    std::vector<std::string> args;
+    if (program == nullptr) args = {"cell", "serve", "--listen", "127.0.0.1:0"};
     args.insert(args.end(), extra.begin(), extra.end());
-    child_ = std::make_unique<Child>(args);
+    child_ = std::make_unique<Child>(args, program ? program : BINPICK_EXE);
     line_ = child_->Line();
     const size_t at = line_.find("127.0.0.1:");
     EXPECT_NE(at, std::string::npos) << line_;
@@ -228,26 +231,10 @@ TEST_F(CellCliTest, ATokenGuardsTheServer) {
 }
 
 // The Python template server on a free loopback port, serving `folder`.
-class PythonServer {
- public:
-  explicit PythonServer(const std::string& folder) {
-    ::setenv("PYTHONPATH", BINPICK_PYTHON_STUBS, 1);
-    child_ = std::make_unique<Child>(
-        std::vector<std::string>{BINPICK_RECORDED_CELL, folder, "--listen", "127.0.0.1:0"},
-        BINPICK_PYTHON);
-    line_ = child_->Line();
-    const size_t at = line_.find("127.0.0.1:");
-    EXPECT_NE(at, std::string::npos) << line_;
-    if (at != std::string::npos) port_ = std::stoi(line_.substr(at + 10));
-  }
-  std::string url() const { return "grpc://127.0.0.1:" + std::to_string(port_); }
-  const std::string& line() const { return line_; }
-
- private:
-  std::unique_ptr<Child> child_;
-  std::string line_;
-  int port_ = 0;
-};
+Server PythonServer(const std::string& folder) {
+  ::setenv("PYTHONPATH", BINPICK_PYTHON_STUBS, 1);
+  return Server({BINPICK_RECORDED_CELL, folder, "--listen", "127.0.0.1:0"}, BINPICK_PYTHON);
+}
 
 TEST_F(CellCliTest, ThePythonTemplateServesARecordingBackToCollect) {
   const std::string rec = P("rec");
@@ -261,7 +248,7 @@ TEST_F(CellCliTest, ThePythonTemplateServesARecordingBackToCollect) {
   cell["name"] = "lab cell";
   std::ofstream(rec + "/cell.json") << cell.dump(2);
 
-  PythonServer server(rec);
+  Server server = PythonServer(rec);
   EXPECT_NE(server.line().find("recorded cell: serving"), std::string::npos) << server.line();
   const CliRun served = Binpick("collect " + P("b.db") + " --trials 3 --cell " + server.url());
   ASSERT_EQ(served.code, 0) << served.err;
