@@ -16,6 +16,7 @@
 #include "app/failure_analysis.h"
 #include "app/progress.h"
 #include "app/render_util.h"
+#include "app/pick_trials.h"
 #include "app/replay.h"
 #include "app/replay_frames.h"
 #include "app/store_util.h"
@@ -49,13 +50,15 @@ struct ReplayArgs {
   int every = 40;
   std::string size = "800x600";
   bool json = false;
+  bool on_current_cell = false;
 };
 
 void RunReplay(const ReplayArgs& a) {
   auto store = OpenStore(a.store);
-  auto setup = PrepareReplay(*store, a.trial);
+  auto setup = PrepareReplay(*store, a.trial, a.on_current_cell);
   if (!setup) throw std::runtime_error(setup.error());
   ReplaySetup s = std::move(setup).value();
+  const bool cell_changed = CellDigest(s.config) != s.trial.pick.cell_digest;
   std::unique_ptr<render::HeadlessUi> ui;
   int width = 0, height = 0;
   if (!a.frames.empty()) {
@@ -71,6 +74,7 @@ void RunReplay(const ReplayArgs& a) {
     nlohmann::ordered_json j;
     j["trial"] = a.trial;
     j["reproduced"] = cmp.reproduced();
+    j["cell_changed"] = cell_changed;
     j["differences"] = cmp.differences;
     std::vector<int64_t> earlier;
     for (const auto& e : s.earlier) earlier.push_back(e.id);
@@ -86,7 +90,9 @@ void RunReplay(const ReplayArgs& a) {
     std::cout << "trial " << a.trial << ": replayed on pile " << *s.trial.pile_seed << " after "
               << s.earlier.size() << " earlier pick(s): " << core::PickResultName(o.result) << ", "
               << o.contacts.size() << " contact(s); "
-              << (cmp.reproduced() ? "reproduced" : "NOT reproduced") << "\n";
+              << (cmp.reproduced() ? "reproduced" : "NOT reproduced")
+              << (cell_changed ? " (on the current cell, which differs from the trial's)" : "")
+              << "\n";
     for (const std::string& d : cmp.differences) std::cout << "  " << d << "\n";
     std::cout << "  first cause: " << s.trial.pick.cause_text << "\n";
     if (ui) {
@@ -94,7 +100,10 @@ void RunReplay(const ReplayArgs& a) {
                 << a.frames << "\n";
     }
   }
-  if (!cmp.reproduced()) throw std::runtime_error("trial " + std::to_string(a.trial) + " was not reproduced");
+  // on a changed cell a different outcome is what the user asked to see, not an error
+  if (!cmp.reproduced() && !cell_changed) {
+    throw std::runtime_error("trial " + std::to_string(a.trial) + " was not reproduced");
+  }
 }
 
 struct RepeatArgs {
@@ -250,6 +259,9 @@ void RegisterFailureCommands(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   replay->add_option("--size", ra->size, "Frame size WxH")->capture_default_str();
   replay->add_flag("--json", ra->json, "Print JSON (\"reproduced\": true|false)");
+  replay->add_flag("--on-current-cell", ra->on_current_cell,
+                   "Replay a trial recorded on a cell whose settings changed since on the cell as "
+                   "it is now, to see what the change does to the pick (exit 0 either way)");
   replay->callback([ra] { RunReplay(*ra); });
 
   auto pa = std::make_shared<RepeatArgs>();

@@ -19,6 +19,7 @@
 #include "storage/cloud_io.h"
 #include "core/file_io.h"
 #include "storage/formats.h"
+#include "storage/import_meta.h"
 
 namespace binpick::app {
 
@@ -108,24 +109,6 @@ nlohmann::ordered_json FeaturesJson(const core::SweptVolumeFeatures& f) {
           {"histogram", f.histogram}};
 }
 
-core::Pose PoseFrom(const nlohmann::json& j, const std::string& where) {
-  if (!j.contains("position") || !j.contains("quaternion") || !j["position"].is_array() ||
-      j["position"].size() != 3 || !j["quaternion"].is_array() || j["quaternion"].size() != 4) {
-    throw std::invalid_argument(where +
-                                " needs \"position\" [x, y, z] and \"quaternion\" [w, x, y, z]");
-  }
-  try {
-    const auto& p = j["position"];
-    const auto& q = j["quaternion"];
-    return core::PoseFromPositionQuaternion(
-        {p[0].get<double>(), p[1].get<double>(), p[2].get<double>()},
-        Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
-                           q[3].get<double>()));
-  } catch (const nlohmann::json::exception&) {
-    throw std::invalid_argument(where + ": position and quaternion must hold numbers");
-  }
-}
-
 // --- init ----------------------------------------------------------------------------------
 
 void RunInit(const std::string& path) {
@@ -143,55 +126,6 @@ void RunInit(const std::string& path) {
   if (!store) throw std::runtime_error(store.error());
   std::cout << "created store " << store.value()->path().string() << " (schema version "
             << storage::kSchemaVersion << ")\n";
-}
-
-// the meta file's "result" (with "target_push", "lost_phase", "lost_slip", "hand_force" and
-// "stop_phase" when it has them)
-// and the first cause named from it and the contacts; the pose error is unknown
-storage::PickRecord PickFromMeta(const nlohmann::json& j, const storage::TrialRecord& t,
-                                 const std::string& meta) {
-  storage::PickRecord p;
-  const std::string result = j["result"].get<std::string>();
-  p.result = core::ParsePickResult(result);
-  if (!p.result) {
-    throw std::invalid_argument(meta + ": result '" + result + "' must be " + PickResultList());
-  }
-  if ((*p.result == core::PickResult::kSuccess) != (t.outcome == storage::Outcome::kSuccess)) {
-    throw std::invalid_argument(meta + ": result " + result + " contradicts the outcome " +
-                                std::string(storage::OutcomeName(t.outcome)));
-  }
-  if (j.contains("target_push")) p.target_push = j["target_push"].get<double>();
-  if (j.contains("lost_slip")) p.lost_slip = j["lost_slip"].get<double>();
-  if (j.contains("lost_phase")) {
-    p.lost_phase = core::ParsePickPhase(j["lost_phase"].get<std::string>());
-    if (!p.lost_phase)
-      throw std::invalid_argument(meta + ": lost_phase must be approach, closing, lift or transfer");
-  }
-  if (j.contains("hand_force")) p.hand_force = j["hand_force"].get<double>();
-  if (j.contains("stop_phase")) {
-    p.stop_phase = core::ParsePickPhase(j["stop_phase"].get<std::string>());
-    if (!p.stop_phase)
-      throw std::invalid_argument(meta + ": stop_phase must be approach, closing, lift or transfer");
-  }
-  if (p.stop_phase.has_value() != (*p.result == core::PickResult::kBlocked)) {
-    throw std::invalid_argument(meta + ": stop_phase is given exactly when the result is blocked");
-  }
-  core::PickFacts facts;
-  facts.result = p.result;
-  facts.target_push = p.target_push;
-  facts.lost_phase = p.lost_phase;
-  facts.lost_slip = p.lost_slip;
-  facts.stop_phase = p.stop_phase;
-  facts.peak_hand_force = p.hand_force;
-  for (const storage::ContactRecord& c : t.contacts) {
-    const auto phase = core::ParsePickPhase(c.phase);
-    if (!phase) continue;  // the store names the bad phase when the trial is written
-    facts.contacts.push_back({c.finger, c.part_index, *phase, c.time, c.peak_force, c.part_moved});
-  }
-  const core::FirstCause cause = core::NameFirstCause(facts);
-  p.cause = cause.cause;
-  p.cause_text = cause.text;
-  return p;
 }
 
 // --- import --------------------------------------------------------------------------------
@@ -240,46 +174,18 @@ void RunImport(const ImportOptions& o) {
   if (!o.meta.empty()) {
     auto text = core::ReadTextFile(o.meta);
     if (!text) throw std::runtime_error(text.error());
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(text.value());
-    } catch (const nlohmann::json::exception& e) {
-      throw std::invalid_argument(o.meta + " is not valid JSON: " + e.what());
-    }
-    if (!j.is_object()) throw std::invalid_argument(o.meta + " must hold a JSON object");
-    if (j.contains("outcome")) {
-      const auto outcome = storage::ParseOutcome(j["outcome"].get<std::string>());
-      if (!outcome)
-        throw std::invalid_argument(o.meta + ": outcome must be success, failure or unknown");
-      t.outcome = *outcome;
-    }
-    t.label = storage::LabelOf(t.outcome);
-    if (j.contains("label")) {
-      const auto label = storage::ParseLabel(j["label"].get<std::string>());
-      if (!label)
-        throw std::invalid_argument(o.meta + ": label must be success, failure or unlabelled");
-      t.label = *label;
-    }
-    if (j.contains("source")) {
-      const auto source = storage::ParseSource(j["source"].get<std::string>());
-      if (!source)
-        throw std::invalid_argument(o.meta +
-                                    ": source must be simulated, real, imported or synthetic");
-      t.source = *source;
-    }
-    if (j.contains("grasp")) {
-      nlohmann::json wrapped = {
-          {"format", "binpick-grasps"}, {"version", 1}, {"grasps", {j["grasp"]}}};
-      t.executed_grasp = storage::ParseGraspsJson(wrapped.dump(), gripper).at(0);
-    }
-    if (j.contains("target")) {
-      const auto& target = j["target"];
+    const storage::ImportMeta meta = storage::ParseImportMeta(text.value(), o.meta, gripper);
+    if (meta.outcome) t.outcome = *meta.outcome;
+    t.label = meta.label.value_or(storage::LabelOf(t.outcome));
+    if (meta.source) t.source = *meta.source;
+    t.executed_grasp = meta.grasp;
+    if (meta.target) {
       storage::PartPoseRecord pose;
-      pose.X_WO = PoseFrom(target, o.meta + ": target");
-      pose.error = target.value("error", 0.0);
+      pose.X_WO = meta.target->X_WO;
+      pose.error = meta.target->error;
       std::optional<core::TriangleMesh> mesh;
-      if (target.contains("part")) {
-        const std::string name = target["part"].get<std::string>();
+      if (meta.target->part) {
+        const std::string& name = *meta.target->part;
         pose.part_id = store->FindPart(name);
         if (!pose.part_id)
           throw std::invalid_argument(o.meta + ": no part named " + name + " in the store");
@@ -287,8 +193,8 @@ void RunImport(const ImportOptions& o) {
         auto read = storage::ParseMesh(stored->first, stored->second);
         if (!read) throw std::runtime_error("stored part " + name + ": " + read.error());
         mesh = std::move(read).value();
-      } else if (target.contains("mesh")) {
-        std::filesystem::path mesh_path = target["mesh"].get<std::string>();
+      } else if (meta.target->mesh) {
+        std::filesystem::path mesh_path = *meta.target->mesh;
         if (mesh_path.is_relative())
           mesh_path = std::filesystem::path(o.meta).parent_path() / mesh_path;
         auto read = storage::ReadMesh(mesh_path);
@@ -304,19 +210,8 @@ void RunImport(const ImportOptions& o) {
       if (mesh) surface = std::make_unique<core::TargetSurface>(*mesh);
       t.poses.push_back(pose);
     }
-    if (j.contains("contacts")) {
-      for (const auto& c : j["contacts"]) {
-        storage::ContactRecord r;
-        r.finger = c.value("finger", 1);
-        r.part_index = c.value("part_index", 0);
-        r.phase = c.value("phase", std::string("approach"));
-        r.time = c.value("time", 0.0);
-        if (c.contains("peak_force")) r.peak_force = c["peak_force"].get<double>();
-        if (c.contains("part_moved")) r.part_moved = c["part_moved"].get<double>();
-        t.contacts.push_back(std::move(r));
-      }
-    }
-    if (j.contains("result")) t.pick = PickFromMeta(j, t, o.meta);
+    t.contacts = meta.contacts;
+    if (meta.pick) t.pick = *meta.pick;
   }
   if (t.executed_grasp) {
     const core::FeatureExtractor extractor(gripper, core::FeatureConfig{});
@@ -409,7 +304,7 @@ void RunTrials(const TrialsOptions& o) {
     filter.result = core::ParsePickResult(o.result);
     if (!filter.result) {
       throw std::invalid_argument(
-          "--result must be " + PickResultList() + ", got " + o.result);
+          "--result must be " + core::PickResultList() + ", got " + o.result);
     }
   }
   if (!o.cause.empty()) {

@@ -67,8 +67,6 @@ std::string ArmText(std::optional<double> hand_force, std::optional<double> shor
 /// 1 %, 0.0 mm out of the bin" or "rejected by error, ambiguous: error 8.1 mm, …"; a pose stored
 /// before the gates were kept says "rejected (gates not stored)". Values it lacks are left out.
 std::string PoseText(const storage::PartPoseRecord& pose);
-/// Every pick result's name, "success, missed, …, wrong-part or blocked", for error messages.
-std::string PickResultList();
 /// "66.0 %" for 0.66, "n/a" when empty.
 std::string Percent(std::optional<double> rate);
 /// "58.3 % [32.0, 80.7] of 12": the rate of `k` in `n` with its Wilson 95 % interval (in

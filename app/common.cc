@@ -121,16 +121,6 @@ std::string PoseText(const storage::PartPoseRecord& pose) {
   return verdict;
 }
 
-std::string PickResultList() {
-  const std::vector<core::PickResult> all = core::AllPickResults();
-  std::string text;
-  for (size_t k = 0; k < all.size(); ++k) {
-    text += (k == 0 ? "" : k + 1 == all.size() ? " or " : ", ");
-    text += core::PickResultName(all[k]);
-  }
-  return text;
-}
-
 std::string RateText(int k, int n) {
   std::ostringstream s;
   if (n == 0) return "n/a of 0";

@@ -41,15 +41,17 @@ core::Pose Perturbation(core::Rng& rng, double m, double rad, const Eigen::Vecto
 
 }  // namespace
 
-core::Result<ReplaySetup> PrepareReplay(const storage::Store& store, int64_t trial_id) {
-  auto setup = LoadReplay(store, trial_id);
+core::Result<ReplaySetup> PrepareReplay(const storage::Store& store, int64_t trial_id,
+                                        bool on_current_cell) {
+  auto setup = LoadReplay(store, trial_id, on_current_cell);
   if (!setup) return setup;
   ReplaySetup s = std::move(setup).value();
   if (auto started = StartReplay(s); !started) return R::Error(started.error());
   return R::Ok(std::move(s));
 }
 
-core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_id) {
+core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_id,
+                                     bool on_current_cell) {
   auto loaded = store.LoadTrial(trial_id, false);
   if (!loaded) return R::Error("no " + Trial(trial_id) + " in " + store.path().string());
   ReplaySetup setup;
@@ -80,7 +82,7 @@ core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_
   unlimited.physics.arm_force_limit = 0;
   unlimited.physics.stop_force = 0;
   if (CellDigest(config) != t.pick.cell_digest) {
-    if (CellDigest(unlimited) != t.pick.cell_digest) {
+    if (CellDigest(unlimited) != t.pick.cell_digest && !on_current_cell) {
       return R::Error(Trial(trial_id) + " was recorded on another cell: the description of '" +
                       *part + "' with its stored gripper has digest " +
                       CellDigest(config).substr(0, 12) + " (" +
@@ -88,7 +90,7 @@ core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_
                       "trial's is " + t.pick.cell_digest.substr(0, 12) +
                       " (the part's assets or the cell's settings changed since)");
     }
-    config = unlimited;
+    if (CellDigest(unlimited) == t.pick.cell_digest) config = unlimited;
   }
   // the pile's earlier picks, from pick 0 up to this one's, each before the next
   std::vector<storage::TrialRecord> earlier;

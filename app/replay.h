@@ -31,10 +31,15 @@ struct ReplaySetup {
 /// the trial: an unknown id, a trial that is not simulated or was not executed, one recorded
 /// without what replay needs (stores older than schema 4), a cell whose description changed
 /// since (its digest differs), an earlier pick of the pile missing from the store.
-core::Result<ReplaySetup> PrepareReplay(const storage::Store& store, int64_t trial_id);
+/// With `on_current_cell`, a trial recorded on a cell whose description has changed since is
+/// replayed on the cell as it is now (with the arm's default limits): what the change does to
+/// that pick.
+core::Result<ReplaySetup> PrepareReplay(const storage::Store& store, int64_t trial_id,
+                                        bool on_current_cell = false);
 /// PrepareReplay's reading of the store alone (no cell yet): safe to run StartReplay on
 /// another thread afterwards.
-core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_id);
+core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_id,
+                                     bool on_current_cell = false);
 /// Makes the cell of a loaded setup, a new pile from the trial's seed, and executes the pile's
 /// earlier picks. An error value when the cell fails.
 core::Result<core::Unit> StartReplay(ReplaySetup& setup);

@@ -41,6 +41,16 @@ std::vector<PickResult> AllPickResults() {
           PickResult::kStillInBox, PickResult::kWrongPart, PickResult::kBlocked};
 }
 
+std::string PickResultList() {
+  const std::vector<PickResult> all = AllPickResults();
+  std::string text;
+  for (size_t k = 0; k < all.size(); ++k) {
+    text += (k == 0 ? "" : k + 1 == all.size() ? " or " : ", ");
+    text += PickResultName(all[k]);
+  }
+  return text;
+}
+
 std::optional<PickResult> ParsePickResult(std::string_view s) {
   for (PickResult r : AllPickResults()) {
     if (PickResultName(r) == s) return r;

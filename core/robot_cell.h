@@ -52,6 +52,8 @@ std::string_view PickResultName(PickResult r);  ///< "success", "missed", "dropp
 std::optional<PickResult> ParsePickResult(std::string_view s);
 /// Every result kind, success first.
 std::vector<PickResult> AllPickResults();
+/// Their names for a message: "success, missed, …, wrong-part or blocked".
+std::string PickResultList();
 std::optional<PickPhase> ParsePickPhase(std::string_view s);
 
 /// What the cell reports of one executed grasp.

@@ -1,6 +1,6 @@
 # binpick_storage: files, formats and the trial store on SQLite or PostgreSQL. Depends on core.
 find_package(PCL 1.13 REQUIRED COMPONENTS common io)
-find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore IOGeometry IOPLY)
+find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore IOGeometry)
 find_package(nlohmann_json REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(PkgConfig REQUIRED)
@@ -13,7 +13,9 @@ add_library(binpick_storage
   codecs.cc
   file_checks.cc
   formats.cc
+  import_meta.cc
   mesh_io.cc
+  ply_mesh.cc
   postgres.cc
   sqlite.cc
   store.cc
@@ -27,5 +29,5 @@ target_include_directories(binpick_storage SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(binpick_storage
   PUBLIC binpick_core
   PRIVATE ${PCL_LIBRARIES} nlohmann_json::nlohmann_json SQLite::SQLite3 PkgConfig::LIBPQ OpenSSL::Crypto ZLIB::ZLIB
-          VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::IOGeometry VTK::IOPLY)
+          VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::IOGeometry)
 binpick_set_warnings(binpick_storage)

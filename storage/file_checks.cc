@@ -1,5 +1,7 @@
 #include "storage/file_checks.h"
 
+#include "storage/ply_mesh.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -11,35 +13,6 @@ namespace binpick::storage::internal {
 namespace {
 
 constexpr double kMaxCount = 1e8;  // elements, points: far beyond any cloud or part mesh
-
-// a whole number in [0, kMaxCount], or -1
-double Count(const std::string& word) {
-  char* end = nullptr;
-  const double v = std::strtod(word.c_str(), &end);
-  if (word.empty() || *end != '\0' || !(v >= 0 && v <= kMaxCount) || v != std::floor(v)) return -1;
-  return v;
-}
-
-// bytes of a PLY scalar type, 0 when unknown
-int PlyTypeSize(const std::string& t) {
-  static const std::map<std::string, int> sizes = {
-      {"char", 1},   {"uchar", 1},  {"int8", 1},   {"uint8", 1},   {"short", 2},
-      {"ushort", 2}, {"int16", 2},  {"uint16", 2}, {"int", 4},     {"uint", 4},
-      {"int32", 4},  {"uint32", 4}, {"float", 4},  {"float32", 4}, {"double", 8},
-      {"float64", 8}};
-  const auto it = sizes.find(t);
-  return it == sizes.end() ? 0 : it->second;
-}
-
-// the next line of `b` from `at` (without its newline); false at the end
-bool NextLine(std::string_view b, size_t& at, std::string& line) {
-  if (at >= b.size()) return false;
-  const size_t end = b.find('\n', at);
-  line = std::string(b.substr(at, end == std::string_view::npos ? std::string_view::npos : end - at));
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  at = end == std::string_view::npos ? b.size() : end + 1;
-  return true;
-}
 
 // whitespace-separated numbers of `body`, counted up to `needed`
 bool HoldsNumbers(std::string_view body, double needed) {
@@ -57,64 +30,45 @@ bool HoldsNumbers(std::string_view body, double needed) {
 
 }  // namespace
 
+double Count(const std::string& word) {
+  char* end = nullptr;
+  const double v = std::strtod(word.c_str(), &end);
+  if (word.empty() || *end != '\0' || !(v >= 0 && v <= kMaxCount) || v != std::floor(v)) return -1;
+  return v;
+}
+
+// the next line of `b` from `at` (without its newline); false at the end
+bool NextLine(std::string_view b, size_t& at, std::string& line) {
+  if (at >= b.size()) return false;
+  const size_t end = b.find('\n', at);
+  line = std::string(b.substr(at, end == std::string_view::npos ? std::string_view::npos : end - at));
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  at = end == std::string_view::npos ? b.size() : end + 1;
+  return true;
+}
+
+
 std::string CheckPly(std::string_view b) {
-  struct Property {
-    int size = 0;       // of a scalar; of a list's count
-    int item_size = 0;  // of a list's items; 0 for a scalar
-  };
-  struct Element {
-    double count = 0;
-    std::vector<Property> properties;
-  };
-  std::vector<Element> elements;
-  std::string format;
-  size_t at = 0;
-  std::string line;
-  if (!NextLine(b, at, line) || line != "ply") return "not a PLY file (no 'ply' line)";
-  for (;;) {
-    if (!NextLine(b, at, line)) return "a PLY header without end_header";
-    std::istringstream in(line);
-    std::string word, a, c, d, e;
-    in >> word;
-    if (word == "end_header") break;
-    if (word == "comment" || word == "obj_info" || word.empty()) continue;
-    if (word == "format") {
-      if (!(in >> format >> a) || (format != "ascii" && format != "binary_little_endian" &&
-                                   format != "binary_big_endian"))
-        return "a PLY format line '" + line + "'";
-    } else if (word == "element") {
-      if (!(in >> a >> c) || (in >> d) || Count(c) < 0)
-        return "a PLY element line '" + line + "' (a name and a count up to 1e8)";
-      elements.push_back({Count(c), {}});
-    } else if (word == "property") {
-      if (elements.empty()) return "a PLY property before any element";
-      if (!(in >> a)) return "a PLY property line '" + line + "'";
-      if (a == "list") {
-        if (!(in >> c >> d >> e) || PlyTypeSize(c) == 0 || PlyTypeSize(d) == 0)
-          return "a PLY list property line '" + line + "'";
-        // VTK reads a face list of another name through a bad pointer (found by fuzzing)
-        if (e != "vertex_indices" && e != "vertex_index")
-          return "a PLY list property '" + e + "' (only vertex_indices or vertex_index)";
-        elements.back().properties.push_back({PlyTypeSize(c), PlyTypeSize(d)});
-      } else {
-        if (!(in >> c) || PlyTypeSize(a) == 0) return "a PLY property line '" + line + "'";
-        elements.back().properties.push_back({PlyTypeSize(a), 0});
-      }
-    } else {
-      return "a PLY header line '" + line + "'";
+  PlyHeader h;
+  if (std::string bad = ParsePlyHeader(b, &h); !bad.empty()) return bad;
+  for (const PlyElement& el : h.elements) {
+    for (const PlyProperty& p : el.properties) {
+      // VTK read a face list of another name through a bad pointer (found by fuzzing); PCL's
+      // reader is given no list it has not been seen to read
+      if (p.list && p.name != "vertex_indices" && p.name != "vertex_index")
+        return "a PLY list property '" + p.name + "' (only vertex_indices or vertex_index)";
     }
   }
-  if (format.empty()) return "a PLY header without a format line";
-  const std::string_view body = b.substr(at);
-  if (format != "ascii") {
+  const std::string_view body = b.substr(h.body);
+  if (h.format != PlyHeader::Format::kAscii) {
     // lists make a binary body's size data-dependent: check the fixed-size elements only
     double bytes = 0;
-    for (const Element& el : elements) {
+    for (const PlyElement& el : h.elements) {
       if (std::any_of(el.properties.begin(), el.properties.end(),
-                      [](const Property& p) { return p.item_size > 0; }))
+                      [](const PlyProperty& p) { return p.list; }))
         return "";
       double per = 0;
-      for (const Property& p : el.properties) per += p.size;
+      for (const PlyProperty& p : el.properties) per += static_cast<double>(SizeOf(p.type));
       bytes += per * el.count;
     }
     if (bytes > static_cast<double>(body.size()))
@@ -129,12 +83,12 @@ std::string CheckPly(std::string_view b) {
     *v = std::strtod(token.c_str(), &end);
     return *end == '\0';
   };
-  for (const Element& el : elements) {
+  for (const PlyElement& el : h.elements) {
     for (double i = 0; i < el.count; ++i) {
-      for (const Property& p : el.properties) {
+      for (const PlyProperty& p : el.properties) {
         double v = 0;
         if (!number(&v)) return "an ASCII PLY body that ends or breaks before its header's elements do";
-        if (p.item_size == 0) continue;
+        if (!p.list) continue;
         if (!(v >= 0 && v <= 1000 && v == std::floor(v))) return "an ASCII PLY list of bad length";
         for (int k = 0; k < static_cast<int>(v); ++k) {
           double item = 0;

@@ -5,10 +5,17 @@
 /// body), and fuzzing found each of those (scripts/fuzz.sh, tests/storage/cloud_io_test.cc).
 /// Internal to binpick_storage; no third-party types.
 
+#include <cstddef>
 #include <string>
 #include <string_view>
 
 namespace binpick::storage::internal {
+
+/// A whole number in [0, 10⁸] written as `word`, or −1.
+double Count(const std::string& word);
+/// The next line of `b` from `at` (without its newline or carriage return), moving `at` past
+/// it; false at the end.
+bool NextLine(std::string_view b, size_t& at, std::string& line);
 
 /// An empty string when a PLY file's header is well formed (format, elements with whole
 /// counts up to 10⁸, properties of known types, lists only of vertex_indices or vertex_index)

@@ -15,7 +15,6 @@
 #include <vtkIdList.h>
 #include <vtkNew.h>
 #include <vtkObject.h>
-#include <vtkPLYReader.h>
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkSTLReader.h>
@@ -25,6 +24,7 @@
 
 #include "storage/cloud_io.h"
 #include "storage/file_checks.h"
+#include "storage/ply_mesh.h"
 #include "core/file_io.h"
 
 namespace binpick::storage {
@@ -42,33 +42,26 @@ Result<core::TriangleMesh> ReadMesh(const std::filesystem::path& path) {
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return std::tolower(c); });
-  if (ext == ".stl" || ext == ".ply") {
-    auto bytes = core::ReadBinaryFile(path);
-    if (!bytes) return R::Error(bytes.error());
-    const std::string_view view(reinterpret_cast<const char*>(bytes.value().data()),
-                                bytes.value().size());
-    const std::string bad = ext == ".stl" ? internal::CheckStl(view) : internal::CheckPly(view);
-    if (!bad.empty()) return R::Error("cannot parse " + path.string() + ": " + bad);
-  }
-  vtkSmartPointer<vtkPolyData> poly;
-  if (ext == ".stl") {
-    vtkNew<vtkSTLReader> reader;
-    reader->SetFileName(path.string().c_str());
-    reader->Update();
-    if (reader->GetErrorCode() != 0) return R::Error("cannot parse " + path.string() + " as STL");
-    poly = reader->GetOutput();
-  } else if (ext == ".ply") {
-    if (!vtkPLYReader::CanReadFile(path.string().c_str())) {
-      return R::Error("cannot parse " + path.string() + " as PLY");
-    }
-    vtkNew<vtkPLYReader> reader;
-    reader->SetFileName(path.string().c_str());
-    reader->Update();
-    if (reader->GetErrorCode() != 0) return R::Error("cannot parse " + path.string() + " as PLY");
-    poly = reader->GetOutput();
-  } else {
+  if (ext != ".stl" && ext != ".ply") {
     return R::Error("mesh file " + path.string() + " must end in .stl or .ply");
   }
+  auto bytes = core::ReadBinaryFile(path);
+  if (!bytes) return R::Error(bytes.error());
+  const std::string_view view(reinterpret_cast<const char*>(bytes.value().data()),
+                              bytes.value().size());
+  if (ext == ".ply") {
+    auto mesh = internal::ParsePlyMesh(view);
+    if (!mesh) return R::Error("cannot parse " + path.string() + ": " + mesh.error());
+    return mesh;
+  }
+  if (const std::string bad = internal::CheckStl(view); !bad.empty()) {
+    return R::Error("cannot parse " + path.string() + ": " + bad);
+  }
+  vtkNew<vtkSTLReader> reader;
+  reader->SetFileName(path.string().c_str());
+  reader->Update();
+  if (reader->GetErrorCode() != 0) return R::Error("cannot parse " + path.string() + " as STL");
+  vtkSmartPointer<vtkPolyData> poly = reader->GetOutput();
   vtkNew<vtkTriangleFilter> triangles;
   triangles->SetInputData(poly);
   triangles->PassVertsOff();
@@ -97,6 +90,12 @@ Result<core::TriangleMesh> ParseMesh(std::string_view format, std::span<const ui
   using R = Result<core::TriangleMesh>;
   if (format != "stl" && format != "ply")
     return R::Error("mesh format '" + std::string(format) + "' is neither stl nor ply");
+  if (format == "ply") {
+    const std::string_view view(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    auto mesh = internal::ParsePlyMesh(view);
+    if (!mesh) return R::Error("cannot parse the PLY mesh: " + mesh.error());
+    return mesh;
+  }
   // VTK 9.1's STL reader reads files only: go through a private temporary file
   static std::atomic<int> counter{0};
   const std::filesystem::path tmp =

@@ -62,6 +62,7 @@ target_link_libraries(core_tests PRIVATE ZLIB::ZLIB ${BINPICK_XGBOOST_LIB})
 binpick_add_test(storage_tests POSTGRES
   storage/cloud_io_test.cc
   storage/formats_test.cc
+  storage/import_meta_test.cc
   storage/pick_record_test.cc
   storage/store_backends_test.cc
   storage/store_test.cc

@@ -25,7 +25,9 @@ using Eigen::Vector3d;
 
 constexpr int kFingerColumns = 1;    // finger boxes across the finger (x)
 constexpr int kFingerRows = 3;       // and along it (z)
-constexpr double kOverdrive = 0.02;  // closing target beyond fully closed, so the force saturates
+// closing drives each finger's servo this far beyond fully closed [m]: far enough that the servo
+// force kp × (q + overdrive) reaches the force limit at every opening q >= 0, with 5 mm to spare
+double Overdrive(const PhysicsSettings& ph) { return ph.finger_force_limit / ph.finger_kp + 0.005; }
 
 double Seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
@@ -90,6 +92,8 @@ void CellConfig::Validate() const {
   BINPICK_THROW_UNLESS(
       physics.finger_kp > 0 && physics.finger_force_limit > 0 && physics.weld_time_constant > 0,
       "cell finger gain, force limit and weld time constant must be > 0");
+  BINPICK_THROW_UNLESS(std::isfinite(physics.finger_speed) && physics.finger_speed > 0,
+                       "cell finger speed " << physics.finger_speed << " m/s must be > 0");
   BINPICK_THROW_UNLESS(std::isfinite(physics.arm_force_limit) && physics.arm_force_limit >= 0,
                        "cell arm force limit " << physics.arm_force_limit
                                                << " N must be >= 0 (0: no limit)");
@@ -174,7 +178,8 @@ std::string CellMjcf(const CellConfig& config, const std::vector<Pose>& X_WO,
     const std::string n = side > 0 ? "finger_p" : "finger_m";
     x << "      <body name=\"" << n << "\">\n"
       << "        <joint name=\"" << n << "\" type=\"slide\" axis=\"0 " << side << " 0\" range=\"0 "
-      << Num(half_max) << "\" damping=\"3\" ref=\"0\"/>\n";
+      << Num(half_max) << "\" damping=\"" << Num(ph.finger_force_limit / ph.finger_speed)
+      << "\" ref=\"0\"/>\n";
     // the finger as a grid of boxes (kFingerColumns along x, kFingerRows along z): MuJoCo 2.2.2
     // gives one contact point per convex pair, and a line contact (a pad on a cylinder) or a
     // face contact needs several
@@ -201,7 +206,7 @@ std::string CellMjcf(const CellConfig& config, const std::vector<Pose>& X_WO,
   for (const char* n : {"finger_p", "finger_m"}) {
     x << "    <position name=\"" << n << "\" joint=\"" << n << "\" kp=\"" << Num(ph.finger_kp)
       << "\" forcerange=\"" << Num(-ph.finger_force_limit) << " " << Num(ph.finger_force_limit)
-      << "\" ctrlrange=\"" << Num(-kOverdrive) << " " << Num(half_max) << "\"/>\n";
+      << "\" ctrlrange=\"" << Num(-Overdrive(ph)) << " " << Num(half_max) << "\"/>\n";
   }
   x << "  </actuator>\n"
     << "  <keyframe>\n    <key name=\"preshape\" qpos=\"";
@@ -708,7 +713,7 @@ bool SimulatedCell::PickRun::Motion() {
     Pose X_W_reached;
     if (!Approach(&X_W_reached)) return false;
     // closing: drive past closed so that each finger presses with its force limit
-    for (int k = 0; k < 2; ++k) im_.d->ctrl[im_.actuator[k]] = -kOverdrive;
+    for (int k = 0; k < 2; ++k) im_.d->ctrl[im_.actuator[k]] = -Overdrive(ph_);
     if (!Run(core::PickPhase::kClosing, mo_.close_time, [](double) {})) return false;
     held_after_close_ = target_ >= 0 && im_.Held(target_);
     if (held_after_close_) {

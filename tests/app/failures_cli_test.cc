@@ -97,6 +97,17 @@ void CheckRefusals(const std::string* store_, const fs::path* dir_) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("recorded on another cell"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  // … which --on-current-cell replays on the cell as it is now (here the same physics under
+  // another digest, so the pick comes out as stored), saying that the cell differs
+  r = Binpick("replay --json --on-current-cell " + changed.string() + " 1");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json current = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(current["cell_changed"].get<bool>());
+  EXPECT_TRUE(current["reproduced"].get<bool>()) << current.dump();
+  r = Binpick("replay --on-current-cell " + changed.string() + " 1");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("on the current cell, which differs from the trial's"), std::string::npos)
+      << r.out;
   // a store written before schema 4
   const fs::path old = *dir_ / "old.db";
   fs::copy_file(fs::path(BINPICK_TEST_DATA_DIR) / "store-v3.db", old,

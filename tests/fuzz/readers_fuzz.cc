@@ -1,6 +1,6 @@
 // libFuzzer: binpick's readers of files a user hands it. BINPICK_FUZZ_READER (set by
 // scripts/fuzz.sh) names the reader: mesh-stl, mesh-ply, cloud-pcd, cloud-ply, feature-csv,
-// model, grasps-json, cell-json. Every input must end in a value, an error value or
+// model, grasps-json, cell-json, import-meta. Every input must end in a value, an error value or
 // std::invalid_argument / std::runtime_error: never a crash.
 #include <unistd.h>
 
@@ -17,6 +17,7 @@
 #include "core/gripper_model.h"
 #include "storage/cloud_io.h"
 #include "storage/formats.h"
+#include "storage/import_meta.h"
 
 namespace {
 
@@ -52,6 +53,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       (void)binpick::core::DeserializeModel(bytes);
     } else if (reader == "grasps-json") {
       (void)binpick::storage::ParseGraspsJson(text, binpick::core::GripperModel{});
+    } else if (reader == "import-meta") {
+      (void)binpick::storage::ParseImportMeta(text, "meta.json", binpick::core::GripperModel{});
     } else if (reader == "cell-json") {
       (void)binpick::storage::ParseCellInfoJson(text);
     } else {

@@ -268,6 +268,43 @@ TEST(SimulatedCell, AGraspWithNothingInTheWayStaysFarBelowTheArmsLimits) {
   EXPECT_EQ(*o.approach_shortfall, 0.0);
 }
 
+// The fingers close at the gripper's speed, not in a slam: the opening shrinks at most at
+// 2 × finger_speed until they meet the plate, and the hand's peak force stays below one
+// finger's force limit plus the part's weight (a 2 m/s slam gave impact transients of 40 N).
+TEST(SimulatedCell, TheFingersCloseAtTheGrippersSpeedNotInASlam) {
+  const CellConfig config = BracketCell(1);
+  auto cell = Make(config);
+  ASSERT_TRUE(cell->SetPile({FlatBracket(0.01, 0.0)}, 7, true).ok());
+  std::vector<PickFrame> frames;
+  cell->SetFrameObserver([&](const PickFrame& f) { frames.push_back(f); }, 10);
+  const auto out = cell->Execute(AcrossPlate(cell->gripper(), 0.02, 0.0, 0));
+  cell->SetFrameObserver({}, 1);
+  ASSERT_TRUE(out.ok()) << out.error();
+  ASSERT_TRUE(out.value().success);
+  const double v = config.physics.finger_speed;
+  double fastest = 0, closing_time = 0;
+  for (size_t k = 1; k < frames.size(); ++k) {
+    if (frames[k].phase != core::PickPhase::kClosing) continue;
+    const double rate = (frames[k - 1].opening - frames[k].opening) /
+                        (frames[k].time - frames[k - 1].time);
+    fastest = std::max(fastest, rate);
+    if (frames[k].opening > 0.031) closing_time = frames[k].time;
+  }
+  // from the 60 mm preshape to the 30 mm plate: 15 mm a finger at 50 mm/s, about 0.3 s
+  EXPECT_LE(fastest, 2 * v * 1.05);
+  EXPECT_GT(fastest, 2 * v * 0.8);
+  const double closing_start = cell->gripper().approach_distance / config.motion.approach_speed;
+  EXPECT_NEAR(closing_time - closing_start, 0.015 / v, 0.05);
+  ASSERT_TRUE(out.value().peak_hand_force);
+  EXPECT_LT(*out.value().peak_hand_force,
+            config.physics.finger_force_limit + config.part.Mass() * 9.81);
+  EXPECT_NEAR(out.value().final_opening, 0.030, 0.002);
+  // a finger speed must be positive
+  CellConfig bad = config;
+  bad.physics.finger_speed = 0;
+  EXPECT_THROW((void)SimulatedCell::Create(bad), std::invalid_argument);
+}
+
 TEST(SimulatedCell, NegativeArmLimitsAreRefused) {
   CellConfig config = BracketCell(1);
   config.physics.arm_force_limit = -1;

@@ -2,6 +2,9 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
+#include <cstring>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -111,7 +114,9 @@ TEST_F(CloudIoTest, MeshesThatDeclareMoreThanTheyHoldAreErrors) {
       "0 0 0\n1 0 0\n00\nele3 0 1 2\n";
   const auto cut = ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(ply.data()), ply.size()));
   ASSERT_FALSE(cut);
-  EXPECT_NE(cut.error().find("ASCII PLY"), std::string::npos) << cut.error();
+  EXPECT_NE(cut.error().find("a PLY body that ends or breaks inside element 'vertex'"),
+            std::string::npos)
+      << cut.error();
   // the well-formed triangle still reads
   const std::string good =
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
@@ -144,11 +149,100 @@ TEST_F(CloudIoTest, MalformedHeadersAreErrorsNotCrashes) {
       "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
   const auto list = ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(named.data()), named.size()));
   ASSERT_FALSE(list);
-  EXPECT_NE(list.error().find("only vertex_indices or vertex_index"), std::string::npos);
+  EXPECT_NE(list.error().find("without a vertex_indices (or vertex_index) list"), std::string::npos)
+      << list.error();
   std::string stl = "solidViVsualization T";
   stl += std::string(64, '\0') + "ooation Tooli";
   stl.resize(96, '\xff');
   EXPECT_FALSE(ParseMesh("stl", std::span(reinterpret_cast<const uint8_t*>(stl.data()), stl.size())));
+}
+
+// binpick reads PLY meshes itself (storage/ply_mesh.cc): VTK 9.1's reader freed a bad pointer
+// when the vertex element lacked y and z (the fuzzer's mesh-ply target).
+core::Result<core::TriangleMesh> PlyMesh(const std::string& bytes) {
+  return ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()));
+}
+
+std::string PlyHeader(const std::string& format, const std::string& vertex_type,
+                      const std::string& index_type, int faces) {
+  return "ply\nformat " + format + " 1.0\ncomment a unit square\nelement vertex 4\nproperty " +
+         vertex_type + " x\nproperty " + vertex_type + " y\nproperty " + vertex_type +
+         " z\nproperty uchar red\nelement face " + std::to_string(faces) +
+         "\nproperty list uchar " + index_type + " vertex_indices\nend_header\n";
+}
+
+template <typename T>
+void Put(std::string* out, T v, bool big) {
+  char raw[sizeof(T)];
+  std::memcpy(raw, &v, sizeof(T));
+  if (big) std::reverse(raw, raw + sizeof(T));
+  out->append(raw, sizeof(T));
+}
+
+TEST_F(CloudIoTest, PlyMeshesReadInEveryEncodingAndPolygonsBecomeFans) {
+  const double square[4][3] = {{0, 0, 0}, {0.01, 0, 0}, {0.01, 0.02, 0}, {0, 0.02, 0.005}};
+  // ASCII: one quad, split into the fan (0 1 2) (0 2 3)
+  std::string ascii = PlyHeader("ascii", "float", "int", 1);
+  for (const auto& v : square) ascii += std::to_string(v[0]) + " " + std::to_string(v[1]) + " " +
+                                        std::to_string(v[2]) + " 255\n";
+  ascii += "4 0 1 2 3\n";
+  const auto a = PlyMesh(ascii);
+  ASSERT_TRUE(a) << a.error();
+  ASSERT_EQ(a.value().vertices.size(), 4u);
+  ASSERT_EQ(a.value().faces.size(), 2u);
+  EXPECT_EQ(a.value().faces[0], Eigen::Vector3i(0, 1, 2));
+  EXPECT_EQ(a.value().faces[1], Eigen::Vector3i(0, 2, 3));
+  EXPECT_NEAR(a.value().vertices[3].z(), 0.005, 1e-9);
+  // binary, both byte orders, doubles and 16-bit indices: the same mesh
+  for (const bool big : {false, true}) {
+    std::string bin = PlyHeader(big ? "binary_big_endian" : "binary_little_endian", "double",
+                                "ushort", 2);
+    for (const auto& v : square) {
+      for (double c : v) Put(&bin, c, big);
+      Put<uint8_t>(&bin, 255, big);
+    }
+    for (const auto& f : {std::array<uint16_t, 3>{0, 1, 2}, std::array<uint16_t, 3>{0, 2, 3}}) {
+      Put<uint8_t>(&bin, 3, big);
+      for (uint16_t id : f) Put(&bin, id, big);
+    }
+    const auto b = PlyMesh(bin);
+    ASSERT_TRUE(b) << (big ? "big endian: " : "little endian: ") << b.error();
+    ASSERT_EQ(b.value().faces.size(), 2u);
+    EXPECT_EQ(b.value().faces[1], Eigen::Vector3i(0, 2, 3));
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_EQ(b.value().vertices[k], Eigen::Vector3d(square[k][0], square[k][1], square[k][2]));
+    }
+    // cut short inside the last face
+    const auto cut = PlyMesh(bin.substr(0, bin.size() - 1));
+    ASSERT_FALSE(cut);
+    EXPECT_NE(cut.error().find("ends inside a list of element 'face'"), std::string::npos)
+        << cut.error();
+  }
+}
+
+TEST_F(CloudIoTest, BadPlyMeshesAreOneLineErrors) {
+  const auto expect = [&](const std::string& bytes, const std::string& why) {
+    const auto m = PlyMesh(bytes);
+    ASSERT_FALSE(m) << why;
+    EXPECT_NE(m.error().find(why), std::string::npos) << m.error();
+  };
+  // the fuzzer's input: a vertex element with x only
+  expect("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nelement face 1\n"
+         "property list uchar int vertex_indices\nend_header\n0\n1\n2\n3 0 1 2\n",
+         "without scalar x, y and z");
+  const std::string header = PlyHeader("ascii", "float", "int", 1);
+  const std::string vertices = "0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n";
+  expect(header + vertices + "3 0 1 4\n", "a PLY face naming vertex 4.000000 of 4");
+  expect(header + vertices + "3 0 1 -1\n", "naming vertex -1");
+  expect(header + vertices + "2000 0 1 2\n", "a PLY list of length 2000");
+  expect(header + "0 0 nan 1\n", "ends or breaks inside element 'vertex'");
+  expect(PlyHeader("ascii", "float", "int", 0) + vertices, "no triangles");
+  expect("ply\nformat ascii 2.0\nend_header\n", "a PLY format line");
+  expect("ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n"
+         "end_header\n3 0 1 2\n",
+         "without a vertex element");
+  expect("ply\nformat ascii 1.0\nelement vertex 1\nproperty list float int x\nend_header\n",
+         "a PLY list property line");
 }
 
 TEST_F(CloudIoTest, StlMeshRoundTrip) {
