@@ -206,21 +206,21 @@ core::Result<core::TriangleMesh> ParsePlyMesh(std::string_view bytes) {
         if (!(value >= 0 && value <= kMaxListLength && value == std::floor(value)))
           return R::Error("a PLY list of length " + std::to_string(value) + " in element '" +
                           el.name + "' (0 to 1000)");
-        std::vector<int> ids(static_cast<size_t>(value));
-        for (int& id : ids) {
+        // a face's vertex indices are kept (each checked); any other list is read past
+        const bool indices = is_face && IsIndexList(p);
+        std::vector<int> ids;
+        for (int item_k = 0; item_k < static_cast<int>(value); ++item_k) {
           double item = 0;
           if (!body.Next(p.item_type, &item))
             return R::Error("a PLY body that ends inside a list of element '" + el.name + "'");
-          if (is_face && IsIndexList(p) &&
-              !(item >= 0 && item < vertices && item == std::floor(item)))
+          if (!indices) continue;
+          if (!(item >= 0 && item < vertices && item == std::floor(item)))
             return R::Error("a PLY face naming vertex " + std::to_string(item) + " of " +
                             std::to_string(static_cast<int64_t>(vertices)));
-          id = static_cast<int>(item);
+          ids.push_back(static_cast<int>(item));
         }
         // polygons become triangle fans, as VTK's triangle filter makes them
-        if (is_face && IsIndexList(p)) {
-          for (size_t t = 2; t < ids.size(); ++t) mesh.faces.emplace_back(ids[0], ids[t - 1], ids[t]);
-        }
+        for (size_t t = 2; t < ids.size(); ++t) mesh.faces.emplace_back(ids[0], ids[t - 1], ids[t]);
       }
       if (is_vertex) mesh.vertices.push_back(v);
     }

@@ -243,6 +243,15 @@ TEST_F(CloudIoTest, BadPlyMeshesAreOneLineErrors) {
          "without a vertex element");
   expect("ply\nformat ascii 1.0\nelement vertex 1\nproperty list float int x\nend_header\n",
          "a PLY list property line");
+  // the fuzzer's second input: a list of another element holding an index beyond int (it was
+  // converted to int before being read past, undefined behaviour); read past, it is harmless
+  const auto other = PlyMesh(
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement afce 1\nproperty list uchar int vertex_indices\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n2 8888888888888888888000 3\n3 0 1 2\n");
+  ASSERT_TRUE(other) << other.error();
+  EXPECT_EQ(other.value().faces.size(), 1u);
 }
 
 TEST_F(CloudIoTest, StlMeshRoundTrip) {
