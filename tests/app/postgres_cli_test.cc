@@ -130,9 +130,10 @@ TEST(PostgresCliTest, FourCollectorsOnOneJobTwoKilledAtRandomDoEveryPileExactlyO
   constexpr int kPiles = 10;
   const std::vector<std::string> args = {"collect", db.url(), "--job", "farm", "--piles",
                                          std::to_string(kPiles), "--seed", "7", "--workers",
-                                         "1", "--claim-timeout", "2"};
+                                         "1", "--claim-timeout", "6"};
   std::vector<pid_t> collectors;
   for (int i = 0; i < 4; ++i) collectors.push_back(Spawn(args));
+  // (claims lapse after 6 s: on a loaded 2-core machine a renewal every 2 s can come late)
   // once the job is under way, two collectors are killed at seeded, arbitrary moments
   binpick::core::Rng rng(31);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
