@@ -28,9 +28,24 @@ Result<JobStatus> Store::StartJob(const std::string& name, const std::string& se
   BINPICK_THROW_UNLESS(piles >= 1, "job " << name << ": piles " << piles << " must be at least 1");
   {
     Transaction tx(impl_->raw());
-    auto find = impl_->Prepare("SELECT settings, piles FROM jobs WHERE name = ?");
-    find.Bind(1, name);
-    if (find.Step()) {
+    // Collectors started at one moment all try to create the job: one insert wins, the others'
+    // wait for it to commit and then do nothing, and they join the job it made.
+    auto add = impl_->Prepare(
+        "INSERT INTO jobs (name, settings, piles, created_at) VALUES (?, ?, ?, ?) "
+        "ON CONFLICT (name) DO NOTHING RETURNING name");
+    add.Bind(1, name).Bind(2, settings).Bind(3, piles).Bind(4, NowUtc());
+    const bool made = add.Step();
+    add.Reset();
+    if (made) {
+      auto pile = impl_->Prepare("INSERT INTO job_piles (job, pile) VALUES (?, ?)");
+      for (int k = 0; k < piles; ++k) {
+        pile.Bind(1, name).Bind(2, k);
+        pile.Run();
+      }
+    } else {
+      auto find = impl_->Prepare("SELECT settings, piles FROM jobs WHERE name = ?");
+      find.Bind(1, name);
+      BINPICK_DEMAND(find.Step());  // the conflicting row is committed and stays
       const std::string had = find.Text(0);
       const int64_t had_piles = find.Int(1);
       find.Reset();
@@ -39,17 +54,6 @@ Result<JobStatus> Store::StartJob(const std::string& name, const std::string& se
             "job " + name + " was started with " + std::to_string(had_piles) + " piles and " +
             had + "; this asks for " + std::to_string(piles) + " piles and " + settings +
             ": use the same settings, or another --job name");
-      }
-    } else {
-      find.Reset();
-      auto add = impl_->Prepare(
-          "INSERT INTO jobs (name, settings, piles, created_at) VALUES (?, ?, ?, ?)");
-      add.Bind(1, name).Bind(2, settings).Bind(3, piles).Bind(4, NowUtc());
-      add.Run();
-      auto pile = impl_->Prepare("INSERT INTO job_piles (job, pile) VALUES (?, ?)");
-      for (int k = 0; k < piles; ++k) {
-        pile.Bind(1, name).Bind(2, k);
-        pile.Run();
       }
     }
     tx.Commit();

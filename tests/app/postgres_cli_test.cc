@@ -101,17 +101,22 @@ TEST(PostgresCliTest, AWrongPasswordOrADownServerIsOneLineThatNeverShowsThePassw
 
 namespace {
 
-// starts binpick with `args` in the background (output to /dev/null); its pid
-pid_t Spawn(const std::vector<std::string>& args) {
+std::string ReadText(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// starts binpick with `args` in the background, its output written to `log`; its pid
+pid_t Spawn(const std::vector<std::string>& args, const std::filesystem::path& log) {
   const pid_t pid = ::fork();
   if (pid == 0) {
     std::vector<char*> argv;
     argv.push_back(const_cast<char*>(BINPICK_EXE));
     for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
-    const int null = ::open("/dev/null", O_WRONLY);
-    ::dup2(null, 1);
-    ::dup2(null, 2);
+    const int out = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(out, 1);
+    ::dup2(out, 2);
     ::execv(BINPICK_EXE, argv.data());
     ::_exit(127);
   }
@@ -130,10 +135,10 @@ TEST(PostgresCliTest, FourCollectorsOnOneJobTwoKilledAtRandomDoEveryPileExactlyO
   constexpr int kPiles = 10;
   const std::vector<std::string> args = {"collect", db.url(), "--job", "farm", "--piles",
                                          std::to_string(kPiles), "--seed", "7", "--workers",
-                                         "1", "--claim-timeout", "6"};
+                                         "1", "--claim-timeout", "2"};
   std::vector<pid_t> collectors;
-  for (int i = 0; i < 4; ++i) collectors.push_back(Spawn(args));
-  // (claims lapse after 6 s: on a loaded 2-core machine a renewal every 2 s can come late)
+  auto log = [&](int k) { return dir.path() / ("collector" + std::to_string(k) + ".log"); };
+  for (int k = 0; k < 4; ++k) collectors.push_back(Spawn(args, log(k)));
   // once the job is under way, two collectors are killed at seeded, arbitrary moments
   binpick::core::Rng rng(31);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
@@ -151,7 +156,7 @@ TEST(PostgresCliTest, FourCollectorsOnOneJobTwoKilledAtRandomDoEveryPileExactlyO
     ::waitpid(collectors[k], &status, 0);
     if (k >= 2) {
       ASSERT_TRUE(WIFEXITED(status));
-      EXPECT_EQ(WEXITSTATUS(status), 0) << "collector " << k;
+      EXPECT_EQ(WEXITSTATUS(status), 0) << "collector " << k << ": " << ReadText(log(k));
     }
   }
   EXPECT_EQ(binpick::testing::PostgresValue(

@@ -351,6 +351,31 @@ TEST_P(AnyStoreTest, AJobsPilesAreClaimedOnceAndALapsedClaimIsTakenOverWithoutDu
   EXPECT_EQ(b->ClaimPile("k", "b", 600).pile, 0);
 }
 
+TEST_P(AnyStoreTest, CollectorsStartingOneJobAtTheSameMomentAllJoinIt) {
+  Create();
+  constexpr int kCollectors = 6;
+  constexpr int kPiles = 40;
+  // every child opens its connection first, then all start the job at one moment of the
+  // machine's monotonic clock: their transactions overlap
+  const auto go = std::chrono::steady_clock::now() + std::chrono::milliseconds(800);
+  RunInChildren(kCollectors, [&](int) {
+    auto s = Store::Open(path_, Store::Mode::kOpenExisting);
+    if (!s) return 3;
+    std::this_thread::sleep_until(go);
+    try {
+      const auto started = s.value()->StartJob("together", R"({"seed":3})", kPiles);
+      if (!started) return 4;
+      return started.value().done == 0 && started.value().claimed == 0 ? 0 : 5;
+    } catch (const std::exception&) {
+      return 6;  // a collector that lost the race to create the job must join it instead
+    }
+  });
+  auto s = MustOpen(path_.string(), Store::Mode::kOpenExisting);
+  const JobStatus st = *s->Job("together");
+  EXPECT_EQ(st.piles, kPiles);  // the piles were made once
+  EXPECT_EQ(st.pending, kPiles);
+}
+
 TEST_P(AnyStoreTest, FourProcessesClaimingAtOnceDoEveryPileExactlyOnce) {
   constexpr int kPiles = 24;
   ASSERT_TRUE(Create()->StartJob("many", "{}", kPiles));
