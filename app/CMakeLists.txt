@@ -16,6 +16,7 @@ add_library(binpick_app_lib STATIC
   cmd_features.cc
   cmd_gui.cc
   cmd_learn.cc
+  cmd_operating_point.cc
   cmd_pick.cc
   cmd_render.cc
   cmd_sim.cc

@@ -69,6 +69,7 @@ struct TrainOptions {
   std::optional<double> target_precision;
   bool only_training_mode = false;
   std::string features = "paper";
+  bool grasp_record = false;
 };
 
 // --features: nullopt for the paper's, else the extra set a model can read
@@ -96,11 +97,15 @@ std::string OperatingPointLine(const TrainedModel& t) {
   return s.str();
 }
 
-std::string ParamsJson(core::ModelKind kind, const TrainingParams& p,
-                       std::optional<core::ExtraFeatures> extra) {
+std::string ParamsJson(core::ModelKind kind, const TrainingParams& p, const core::Dataset& data) {
   nlohmann::ordered_json j;
   j["seed"] = p.seed;
-  j["features"] = extra ? std::string(core::ExtraFeaturesName(*extra)) : "paper";
+  j["features"] = data.extra ? std::string(core::ExtraFeaturesName(*data.extra)) : "paper";
+  if (data.grasp_record) {
+    j["grasp_record"] = {{"grasps", data.grasp_record->picks.size()},
+                         {"prior_picks", data.grasp_record->prior_picks},
+                         {"folds", 5}};
+  }
   if (kind == core::ModelKind::kLinearSvm) {
     j["c"] = p.svm.c;
     j["weight_success"] = p.svm.weight_success;
@@ -145,7 +150,10 @@ void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
       if (!row.chosen_by) only->push_back(row.id);
     }
   }
-  const PreparedTraining prepared = PrepareTraining(*store, kind, only, ParseModelFeatures(o.features));
+  std::optional<core::GraspSuccessOptions> record;
+  if (o.grasp_record) record = core::GraspSuccessOptions{5, o.params.seed, 4};
+  const PreparedTraining prepared =
+      PrepareTraining(*store, kind, only, ParseModelFeatures(o.features), record);
   prepared.data.ValidateForTraining();
   CheckFolds(prepared.data, o.cv);
   TrainedModel trained = TrainAndValidate(prepared.data, o.params, o.cv);
@@ -171,6 +179,10 @@ void RunTrainCsv(const TrainOptions& o, core::ModelKind kind) {
   if (ParseModelFeatures(o.features)) {
     throw CLI::ValidationError("--features", "an extra feature set is recomputed from a STORE's "
                                              "clouds; a feature CSV holds the paper's only");
+  }
+  if (o.grasp_record) {
+    throw CLI::ValidationError("--grasp-record", "a grasp's record is read from a STORE's trials; "
+                                                 "a feature CSV names no trial's grasp");
   }
   const storage::FeatureTable table = LoadTable(o.data);
   const core::Dataset data = core::MakeDataset(kind, table.layout, table.rows, table.labels);
@@ -283,8 +295,11 @@ void RunEvaluateStore(const EvaluateOptions& o) {
   const StoreDataset d = LabelledTrials(*store, filter, model->extra_features());
   if (d.table.rows.empty())
     throw std::runtime_error("no labelled trials with features match in " + o.store);
-  const core::Dataset data = core::MakeDataset(model->kind(), d.table.layout, d.table.rows,
-                                               d.table.labels, model->extra_features());
+  if (!(d.table.layout == model->layout())) {
+    throw std::invalid_argument(
+        o.store + ": its histogram layout differs from the one the model was trained on");
+  }
+  const core::Dataset data = core::MakeDatasetFor(*model, d.table.rows, d.table.labels);
   PrintEvaluation(o, std::to_string(id), *model, o.store + " (labelled trials)", data);
 }
 
@@ -307,6 +322,10 @@ void RunEvaluate(const EvaluateOptions& o) {
     throw std::invalid_argument(
         o.data + ": its histogram layout differs from the one the model was trained on");
   }
+  if (model->grasp_record()) {
+    throw std::invalid_argument(o.model + " reads its grasp record, and " + o.data +
+                                " names no trial's grasp: evaluate it on a STORE");
+  }
   const core::Dataset data =
       core::MakeDataset(model->kind(), table.layout, table.rows, table.labels);
   PrintEvaluation(o, o.model, *model, o.data, data);
@@ -316,7 +335,8 @@ void RunEvaluate(const EvaluateOptions& o) {
 
 PreparedTraining PrepareTraining(const storage::Store& store, core::ModelKind kind,
                                  const std::optional<std::vector<int64_t>>& only_trials,
-                                 std::optional<core::ExtraFeatures> extra) {
+                                 std::optional<core::ExtraFeatures> extra,
+                                 std::optional<core::GraspSuccessOptions> grasp_record) {
   StoreDataset d = LabelledTrials(store, {}, extra);
   if (only_trials) {
     const std::set<int64_t> keep(only_trials->begin(), only_trials->end());
@@ -332,7 +352,8 @@ PreparedTraining PrepareTraining(const storage::Store& store, core::ModelKind ki
     d = std::move(kept);
   }
   PreparedTraining p{kind,
-                     core::MakeDataset(kind, d.table.layout, d.table.rows, d.table.labels, extra),
+                     core::MakeDataset(kind, d.table.layout, d.table.rows, d.table.labels, extra,
+                                       grasp_record),
                      std::move(d.items)};
   return p;
 }
@@ -354,7 +375,7 @@ StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepa
   cv["training_confusion"] = nlohmann::json::parse(ConfusionJson(out.trained.training));
   storage::ModelRecord record;
   record.kind = prepared.kind;
-  record.params_json = ParamsJson(prepared.kind, params, prepared.data.extra);
+  record.params_json = ParamsJson(prepared.kind, params, prepared.data);
   record.cv_json = cv.dump();
   record.bytes = out.trained.model->Serialize();
   out.model_id = store.AddModel(record, prepared.items);
@@ -375,8 +396,9 @@ StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepa
 StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
                               const TrainingParams& params, int cv_folds,
                               const std::optional<std::vector<int64_t>>& only_trials,
-                              std::optional<core::ExtraFeatures> extra) {
-  const PreparedTraining prepared = PrepareTraining(store, kind, only_trials, extra);
+                              std::optional<core::ExtraFeatures> extra,
+                              std::optional<core::GraspSuccessOptions> grasp_record) {
+  const PreparedTraining prepared = PrepareTraining(store, kind, only_trials, extra, grasp_record);
   return KeepTraining(store, prepared, params, TrainAndValidate(prepared.data, params, cv_folds));
 }
 
@@ -434,6 +456,10 @@ void RegisterLearnCommands(CLI::App& app) {
                    "along-width, below-tips or palm (docs/learning.md)")
       ->capture_default_str()
       ->check(CLI::IsMember({"paper", "along-width", "below-tips", "palm"}));
+  train->add_flag("--grasp-record", t->grasp_record,
+                  "STORE: the model also reads the grasp's own record, its smoothed success rate "
+                  "among the training trials that executed it (each training trial's own rate "
+                  "from the other 5 folds' trials; docs/learning.md)");
   train->add_flag("--only-training-mode", t->only_training_mode,
                   "STORE: train only on trials no model chose (training mode, imported, real); "
                   "the picks a model chose are a sample biased by its own predictions");

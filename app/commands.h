@@ -24,6 +24,7 @@ namespace binpick::app {
 
 void RegisterFeaturesCommand(CLI::App& app);
 void RegisterLearnCommands(CLI::App& app);
+void RegisterOperatingPointCommand(CLI::App& app);
 void RegisterSynthCommands(CLI::App& app);
 void RegisterStoreCommands(CLI::App& app);
 void RegisterCopyCommand(CLI::App& app);

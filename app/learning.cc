@@ -190,10 +190,12 @@ std::string DescribeModel(const core::Discriminator& model) {
     s << "linear SVM, C = " << svm->params().c << "; boundary " << a[0] << " * sum_h + " << a[1]
       << " * sum_d + ";
     // an extra set's counts, one weight per count
-    for (Eigen::Index i = 2; i < a.size(); ++i) {
+    const Eigen::Index counts = a.size() - (model.grasp_record() ? 1 : 0);
+    for (Eigen::Index i = 2; i < counts; ++i) {
       s << a[i] << " * " << core::ExtraFeaturesName(*model.extra_features()) << "[" << i - 2
         << "] + ";
     }
+    if (model.grasp_record()) s << a[counts] << " * grasp_rate + ";
     s << c - svm->threshold() << " = 0 (success at or above 0)";
   } else if (const auto* rf = dynamic_cast<const core::RandomForest*>(&model)) {
     s << "random forest, " << rf->params().num_trees
@@ -207,6 +209,13 @@ std::string DescribeModel(const core::Discriminator& model) {
   }
   if (model.extra_features()) {
     s << "; reads the paper's features and " << core::ExtraFeaturesName(*model.extra_features());
+  }
+  if (const auto& r = model.grasp_record()) {
+    int seen = 0;
+    for (const int k : r->picks) seen += k > 0 ? 1 : 0;
+    s << "; reads the grasp's record (" << seen << " grasps executed in training, success "
+      << std::setprecision(3) << 100 * r->prior_mean << " %, " << r->prior_picks
+      << " prior picks)";
   }
   return s.str();
 }

@@ -17,6 +17,7 @@ int main(int argc, char** argv) try {
   app.set_version_flag("--version", binpick::core::VersionString());
   binpick::app::RegisterFeaturesCommand(app);
   binpick::app::RegisterLearnCommands(app);
+  binpick::app::RegisterOperatingPointCommand(app);
   binpick::app::RegisterSynthCommands(app);
   binpick::app::RegisterStoreCommands(app);
   binpick::app::RegisterCopyCommand(app);

@@ -51,7 +51,8 @@ struct PreparedTraining {
 PreparedTraining PrepareTraining(
     const storage::Store& store, core::ModelKind kind,
     const std::optional<std::vector<int64_t>>& only_trials = std::nullopt,
-    std::optional<core::ExtraFeatures> extra = std::nullopt);
+    std::optional<core::ExtraFeatures> extra = std::nullopt,
+    std::optional<core::GraspSuccessOptions> grasp_record = std::nullopt);
 /// Stores a model trained on `prepared` with its provenance and its predictions for every
 /// trial with features.
 StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepared,
@@ -64,6 +65,7 @@ StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepa
 StoredTraining TrainIntoStore(
     storage::Store& store, core::ModelKind kind, const TrainingParams& params, int cv_folds,
     const std::optional<std::vector<int64_t>>& only_trials = std::nullopt,
-    std::optional<core::ExtraFeatures> extra = std::nullopt);
+    std::optional<core::ExtraFeatures> extra = std::nullopt,
+    std::optional<core::GraspSuccessOptions> grasp_record = std::nullopt);
 
 }  // namespace binpick::app

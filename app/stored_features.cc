@@ -46,7 +46,11 @@ const core::FeatureExtractor& StoredFeatures::ExtractorOf(std::optional<int64_t>
 
 std::optional<core::SweptVolumeFeatures> StoredFeatures::Of(const storage::TrialRecord& t) {
   if (!t.features) return std::nullopt;
-  if (!extra_) return t.features;
+  if (!extra_) {
+    core::SweptVolumeFeatures f = *t.features;
+    if (t.chosen_candidate) f.grasp = t.candidates.at(static_cast<size_t>(*t.chosen_candidate)).grasp;
+    return f;
+  }
   if (!t.executed_grasp || !t.chosen_candidate) return std::nullopt;
   const auto& candidate = t.candidates.at(static_cast<size_t>(*t.chosen_candidate));
   const storage::PartPoseRecord& pose = t.poses.at(static_cast<size_t>(candidate.object));
@@ -60,6 +64,7 @@ std::optional<core::SweptVolumeFeatures> StoredFeatures::Of(const storage::Trial
   std::vector<core::ClassifiedPoint> points;
   extractor.Compute(index, *t.executed_grasp, &target, &points);
   core::SweptVolumeFeatures f = *t.features;
+  f.grasp = candidate.grasp;
   f.extra = core::AppendedFeatures(*extra_, extractor, cloud.value(), index, *t.executed_grasp,
                                    &target, points);
   return f;

@@ -26,6 +26,7 @@ add_library(binpick_core
   file_io.cc
   geometry.cc
   grasp_planner.cc
+  grasp_success.cc
   grasp_selection.cc
   gripper_model.cc
   linear_svm.cc

@@ -209,7 +209,7 @@ std::unique_ptr<BoostedTrees> TrainBoostedTrees(const Dataset& data, const Boost
   std::vector<std::vector<BoostNode>> trees(count);
   for (bst_ulong t = 0; t < count; ++t) ReadTree(nlohmann::json::parse(dump[t]), trees[t]);
   auto model = std::make_unique<BoostedTrees>(data.layout, params, static_cast<int>(cols), std::move(trees));
-  SetExtraFeatures(*model, data.extra);
+  SetInputs(*model, data);
   return model;
 }
 

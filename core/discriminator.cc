@@ -17,12 +17,14 @@ namespace binpick::core {
 namespace {
 constexpr char kMagic[8] = {'B', 'P', 'M', 'O', 'D', 'E', 'L', '\0'};
 // version 1 had no threshold (each kind's default); version 2 stores it after the kind;
-// version 3 (written only for a model on an extra feature set) adds the set after it
+// version 3 (written only for a model on an extra feature set) adds the set after it;
+// version 4 (written only for a model with a grasp record) has the set or kNoExtraSet there,
+// then the record: prior mean, prior picks, the grasp count and each grasp's picks and successes
 constexpr uint32_t kFormatVersion = 2;
 constexpr uint32_t kExtraFormatVersion = 3;
-std::size_t HeaderBytes(uint32_t version) {
-  return 8 + 4 + 4 + (version >= 2 ? 8 : 0) + (version >= 3 ? 4 : 0) + 8;
-}
+constexpr uint32_t kRecordFormatVersion = 4;
+constexpr uint32_t kNoExtraSet = 0xffffffffu;
+constexpr uint32_t kMaxRecordGrasps = 1u << 20;
 
 uint32_t Crc32(std::span<const uint8_t> bytes) {
   return static_cast<uint32_t>(
@@ -65,9 +67,9 @@ Eigen::VectorXd FeatureVector(ModelKind kind, const SweptVolumeFeatures& f) {
 }
 
 int InputDimension(ModelKind kind, const FeatureLayout& layout,
-                   std::optional<ExtraFeatures> extra) {
+                   std::optional<ExtraFeatures> extra, bool grasp_record) {
   const int base = kind == ModelKind::kLinearSvm ? 2 : layout.bins_y * layout.bins_z;
-  return base + (extra ? AppendedFeaturesSize(*extra) : 0);
+  return base + (extra ? AppendedFeaturesSize(*extra) : 0) + (grasp_record ? 1 : 0);
 }
 
 std::pair<int, int> Dataset::ClassCounts() const {
@@ -82,6 +84,7 @@ Dataset Dataset::Subset(std::span<const int> rows) const {
   out.kind = kind;
   out.layout = layout;
   out.extra = extra;
+  out.grasp_record = grasp_record;
   out.x.resize(static_cast<Eigen::Index>(rows.size()), x.cols());
   out.y.reserve(rows.size());
   for (std::size_t r = 0; r < rows.size(); ++r) {
@@ -98,7 +101,7 @@ void Dataset::ValidateForTraining() const {
   BINPICK_THROW_UNLESS(
       x.rows() == static_cast<Eigen::Index>(y.size()),
       "training set has " << x.rows() << " feature rows but " << y.size() << " labels");
-  const Eigen::Index expected = InputDimension(kind, layout, extra);
+  const Eigen::Index expected = InputDimension(kind, layout, extra, grasp_record.has_value());
   BINPICK_THROW_UNLESS(x.cols() == expected, ModelKindName(kind)
                                                  << " training set needs " << expected
                                                  << " feature columns, got " << x.cols());
@@ -122,7 +125,8 @@ void Dataset::ValidateForTraining() const {
 
 Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
                     std::span<const SweptVolumeFeatures> features, std::span<const int> labels,
-                    std::optional<ExtraFeatures> extra) {
+                    std::optional<ExtraFeatures> extra,
+                    std::optional<GraspSuccessOptions> grasp_record) {
   BINPICK_THROW_UNLESS(features.size() == labels.size(),
                        features.size() << " feature rows but " << labels.size() << " labels");
   Dataset d;
@@ -131,7 +135,9 @@ Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
   d.extra = extra;
   const int bins = layout.bins_y * layout.bins_z;
   const int appended = extra ? AppendedFeaturesSize(*extra) : 0;
-  d.x.resize(static_cast<Eigen::Index>(features.size()), InputDimension(kind, layout, extra));
+  const Eigen::Index base_columns = InputDimension(kind, layout, extra);
+  d.x.resize(static_cast<Eigen::Index>(features.size()),
+             InputDimension(kind, layout, extra, grasp_record.has_value()));
   for (std::size_t i = 0; i < features.size(); ++i) {
     BINPICK_THROW_UNLESS(
         kind == ModelKind::kLinearSvm || static_cast<int>(features[i].histogram.size()) == bins,
@@ -144,9 +150,32 @@ Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
                                 << " has " << appended);
     BINPICK_THROW_UNLESS(labels[i] == 1 || labels[i] == -1,
                          "label of row " << i << " is " << labels[i] << "; labels are +1 or -1");
-    d.x.row(static_cast<Eigen::Index>(i)) = FeatureVector(kind, features[i]).transpose();
+    d.x.row(static_cast<Eigen::Index>(i)).head(base_columns) =
+        FeatureVector(kind, features[i]).transpose();
     d.y.push_back(labels[i]);
   }
+  if (grasp_record) {
+    std::vector<int> grasps;
+    grasps.reserve(features.size());
+    for (const SweptVolumeFeatures& f : features) grasps.push_back(f.grasp);
+    d.grasp_record = GraspSuccessRecord::Of(grasps, d.y, grasp_record->prior_picks);
+    const std::vector<double> rates = OutOfFoldGraspRates(
+        grasps, d.y, grasp_record->folds, grasp_record->seed, grasp_record->prior_picks);
+    for (std::size_t i = 0; i < rates.size(); ++i)
+      d.x(static_cast<Eigen::Index>(i), base_columns) = rates[i];
+  }
+  return d;
+}
+
+Dataset MakeDatasetFor(const Discriminator& model, std::span<const SweptVolumeFeatures> features,
+                       std::span<const int> labels) {
+  Dataset d = MakeDataset(model.kind(), model.layout(), features, labels, model.extra_features());
+  if (!model.grasp_record()) return d;
+  const Eigen::Index last = d.x.cols();
+  d.x.conservativeResize(Eigen::NoChange, last + 1);
+  for (std::size_t i = 0; i < features.size(); ++i)
+    d.x(static_cast<Eigen::Index>(i), last) = model.grasp_record()->Rate(features[i].grasp);
+  d.grasp_record = model.grasp_record();
   return d;
 }
 
@@ -167,19 +196,28 @@ Prediction Discriminator::Predict(const SweptVolumeFeatures& f) const {
                                                    : "the paper's features alone")
                                         << ", " << appended);
   if (kind() != ModelKind::kLinearSvm) {
-    BINPICK_THROW_UNLESS(static_cast<int>(f.histogram.size()) + appended == input_dim(),
+    const int own = appended + (grasp_record_ ? 1 : 0);
+    BINPICK_THROW_UNLESS(static_cast<int>(f.histogram.size()) + own == input_dim(),
                          "features have " << f.histogram.size() << " histogram bins; the model "
-                                          << "was trained on " << input_dim() - appended);
+                                          << "was trained on " << input_dim() - own);
   }
-  return PredictVector(FeatureVector(kind(), f));
+  if (!grasp_record_) return PredictVector(FeatureVector(kind(), f));
+  const Eigen::VectorXd base = FeatureVector(kind(), f);
+  Eigen::VectorXd x(base.size() + 1);
+  x << base, grasp_record_->Rate(f.grasp);
+  return PredictVector(x);
 }
 
-void SetExtraFeatures(Discriminator& model, std::optional<ExtraFeatures> extra) {
-  BINPICK_THROW_UNLESS(model.input_dim() == InputDimension(model.kind(), model.layout(), extra),
+void SetInputs(Discriminator& model, const Dataset& data) {
+  BINPICK_THROW_UNLESS(model.input_dim() == InputDimension(model.kind(), model.layout(),
+                                                           data.extra,
+                                                           data.grasp_record.has_value()),
                        "a " << ModelKindName(model.kind()) << " model of input dimension "
                             << model.input_dim() << " cannot read "
-                            << (extra ? ExtraFeaturesName(*extra) : "the paper's features"));
-  model.extra_ = extra;
+                            << (data.extra ? ExtraFeaturesName(*data.extra) : "the paper's features")
+                            << (data.grasp_record ? " and a grasp record" : ""));
+  model.extra_ = data.extra;
+  model.grasp_record_ = data.grasp_record;
 }
 
 namespace internal {
@@ -188,10 +226,22 @@ std::vector<uint8_t> WrapModel(const Discriminator& model, const std::vector<uin
   ByteWriter w;
   w.PutBytes({reinterpret_cast<const uint8_t*>(kMagic), sizeof(kMagic)});
   const std::optional<ExtraFeatures> extra = model.extra_features();
-  w.Put<uint32_t>(extra ? kExtraFormatVersion : kFormatVersion);
+  const std::optional<GraspSuccessRecord>& record = model.grasp_record();
+  w.Put<uint32_t>(record ? kRecordFormatVersion : extra ? kExtraFormatVersion : kFormatVersion);
   w.Put<uint32_t>(static_cast<uint32_t>(model.kind()));
   w.Put<double>(model.threshold());
-  if (extra) w.Put<uint32_t>(static_cast<uint32_t>(*extra));
+  if (record) {
+    w.Put<uint32_t>(extra ? static_cast<uint32_t>(*extra) : kNoExtraSet);
+    w.Put<double>(record->prior_mean);
+    w.Put<double>(record->prior_picks);
+    w.Put<uint32_t>(static_cast<uint32_t>(record->picks.size()));
+    for (std::size_t g = 0; g < record->picks.size(); ++g) {
+      w.Put<int32_t>(record->picks[g]);
+      w.Put<int32_t>(record->successes[g]);
+    }
+  } else if (extra) {
+    w.Put<uint32_t>(static_cast<uint32_t>(*extra));
+  }
   w.Put<uint64_t>(payload.size());
   w.PutBytes(payload);
   w.Put<uint32_t>(Crc32(w.bytes()));
@@ -226,10 +276,10 @@ std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes) 
   }
   internal::ByteReader r(bytes.subspan(sizeof(kMagic)));
   const uint32_t version = r.Get<uint32_t>("format version");
-  if (version < 1 || version > kExtraFormatVersion) {
+  if (version < 1 || version > kRecordFormatVersion) {
     throw ModelFormatError("model format version " + std::to_string(version) +
                            " is not supported (this binpick reads versions 1 to " +
-                           std::to_string(kExtraFormatVersion) + ")");
+                           std::to_string(kRecordFormatVersion) + ")");
   }
   const uint32_t kind = r.Get<uint32_t>("model kind");
   // version 1 had none: each kind's default
@@ -239,14 +289,38 @@ std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes) 
   if (version >= 3) {
     const uint32_t set = r.Get<uint32_t>("extra feature set");
     const std::vector<ExtraFeatures> all = AllExtraFeatures();
-    if (set >= all.size() || !AppendsToPaperHistogram(all[set])) {
+    if (version >= 4 && set == kNoExtraSet) {
+      // the paper's features and a grasp record
+    } else if (set >= all.size() || !AppendsToPaperHistogram(all[set])) {
       throw ModelFormatError("model's extra feature set " + std::to_string(set) +
                              " is not one a model can read");
+    } else {
+      extra = all[set];
     }
-    extra = all[set];
+  }
+  std::optional<GraspSuccessRecord> record;
+  if (version >= 4) {
+    GraspSuccessRecord g;
+    g.prior_mean = r.Get<double>("grasp record");
+    g.prior_picks = r.Get<double>("grasp record");
+    const uint32_t count = r.Get<uint32_t>("grasp record");
+    if (count > kMaxRecordGrasps || count * 8ull > r.remaining()) {
+      throw ModelFormatError("model's grasp record of " + std::to_string(count) +
+                             " grasps is truncated or out of range");
+    }
+    for (uint32_t k = 0; k < count; ++k) {
+      g.picks.push_back(r.Get<int32_t>("grasp record"));
+      g.successes.push_back(r.Get<int32_t>("grasp record"));
+    }
+    try {
+      g.Validate();
+    } catch (const std::invalid_argument& e) {
+      throw ModelFormatError(std::string("model's ") + e.what());
+    }
+    record = std::move(g);
   }
   const uint64_t length = r.Get<uint64_t>("payload length");
-  const std::size_t header = HeaderBytes(version);
+  const std::size_t header = bytes.size() - r.remaining();  // the bytes before the payload
   if (bytes.size() < header + 4 || length != bytes.size() - header - 4) {
     throw ModelFormatError(
         "model is truncated or has trailing bytes: header says " + std::to_string(length) +
@@ -277,11 +351,13 @@ std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes) 
       throw ModelFormatError("unknown model kind " + std::to_string(kind));
   }
   model->threshold_ = threshold;
-  if (model->input_dim() != InputDimension(model->kind(), model->layout(), extra)) {
+  if (model->input_dim() !=
+      InputDimension(model->kind(), model->layout(), extra, record.has_value())) {
     throw ModelFormatError("model's input dimension " + std::to_string(model->input_dim()) +
                            " does not fit its layout and feature set");
   }
   model->extra_ = extra;
+  model->grasp_record_ = std::move(record);
   return model;
 }
 

@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include "core/features.h"
+#include "core/grasp_success.h"
 
 namespace binpick::core {
 
@@ -54,10 +55,11 @@ struct FeatureLayout {
 };
 
 /// The input dimension of `kind` on `layout`, with the counts `extra` adds (none for the
-/// paper's features). @throws std::invalid_argument for an extra set that replaces the
-///   histogram (see AppendsToPaperHistogram).
+/// paper's features) and, with `grasp_record`, the grasp's rate last.
+/// @throws std::invalid_argument for an extra set that replaces the histogram (see
+///   AppendsToPaperHistogram).
 int InputDimension(ModelKind kind, const FeatureLayout& layout,
-                   std::optional<ExtraFeatures> extra);
+                   std::optional<ExtraFeatures> extra, bool grasp_record = false);
 
 /// Labelled samples for one model kind: row i of x is sample i, y[i] is +1 or −1.
 struct Dataset {
@@ -65,6 +67,9 @@ struct Dataset {
   FeatureLayout layout;
   /// The extra feature set whose counts follow the paper's in each row (none: the paper's).
   std::optional<ExtraFeatures> extra;
+  /// With a grasp record, each row's last column is its grasp's rate out of fold
+  /// (OutOfFoldGraspRates) and this is the record of every row, which the model keeps.
+  std::optional<GraspSuccessRecord> grasp_record;
   Eigen::MatrixXd x;
   std::vector<int> y;
 
@@ -79,13 +84,31 @@ struct Dataset {
   void ValidateForTraining() const;
 };
 
+/// How a dataset's rows read their grasp's record (`binpick train --grasp-record`).
+struct GraspSuccessOptions {
+  int folds = 5;          ///< the out-of-fold split of the training rows' own rates
+  uint64_t seed = 0;      ///< deals the rows into those folds
+  double prior_picks = 4; ///< GraspSuccessRecord::prior_picks
+};
+
 /// The dataset of `kind` built from per-trial features and labels (+1 / −1), with `extra`'s
-/// counts (each row's SweptVolumeFeatures::extra) after the paper's.
+/// counts (each row's SweptVolumeFeatures::extra) after the paper's and, with `grasp_record`,
+/// each row's grasp rate (from SweptVolumeFeatures::grasp) last.
 /// @throws std::invalid_argument if the sizes differ, a label is not ±1, a histogram's size
-///   does not match `layout` or a row's extra counts do not match `extra`.
+///   does not match `layout`, a row's extra counts do not match `extra`, or (with a grasp
+///   record) there are fewer rows than folds.
 Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
                     std::span<const SweptVolumeFeatures> features, std::span<const int> labels,
-                    std::optional<ExtraFeatures> extra = std::nullopt);
+                    std::optional<ExtraFeatures> extra = std::nullopt,
+                    std::optional<GraspSuccessOptions> grasp_record = std::nullopt);
+
+class Discriminator;
+/// The dataset `model` reads for these features and labels: its kind, layout and extra set,
+/// and, for a model with a grasp record, each row's grasp rate from the model's own record
+/// (what Discriminator::Predict reads), not out of fold. For evaluating a trained model.
+/// @throws std::invalid_argument as MakeDataset.
+Dataset MakeDatasetFor(const Discriminator& model, std::span<const SweptVolumeFeatures> features,
+                       std::span<const int> labels);
 
 /// A discriminator's verdict on one grasp.
 struct Prediction {
@@ -109,6 +132,10 @@ class Discriminator {
   /// The extra feature set whose counts the model reads after the paper's features
   /// (SweptVolumeFeatures::extra); nullopt for a model on the paper's features alone.
   std::optional<ExtraFeatures> extra_features() const { return extra_; }
+  /// The training set's record of the database's grasps, whose smoothed rate for the
+  /// features' grasp the model reads last (SweptVolumeFeatures::grasp); nullopt for a model
+  /// without one.
+  const std::optional<GraspSuccessRecord>& grasp_record() const { return grasp_record_; }
   /// Dimension of FeatureVector(kind(), ·).
   virtual int input_dim() const = 0;
   /// @throws std::invalid_argument if x has the wrong size or a non-finite entry.
@@ -116,9 +143,9 @@ class Discriminator {
   /// The model in the binpick model format (docs/formats.md).
   virtual std::vector<uint8_t> Serialize() const = 0;
 
-  /// Predicts from swept-volume features. @throws std::invalid_argument if the histogram's
-  ///   size does not match the model's layout, or f.extra does not hold the counts of the
-  ///   model's extra feature set.
+  /// Predicts from swept-volume features (and, for a model with a grasp record, f.grasp's
+  /// rate). @throws std::invalid_argument if the histogram's size does not match the model's
+  ///   layout, or f.extra does not hold the counts of the model's extra feature set.
   Prediction Predict(const SweptVolumeFeatures& f) const;
 
   /// The decision threshold on the score: success is predicted iff score >= threshold.
@@ -134,14 +161,16 @@ class Discriminator {
 
  private:
   friend std::unique_ptr<Discriminator> DeserializeModel(std::span<const uint8_t> bytes);
-  friend void SetExtraFeatures(Discriminator& model, std::optional<ExtraFeatures> extra);
+  friend void SetInputs(Discriminator& model, const Dataset& data);
   double threshold_;
   std::optional<ExtraFeatures> extra_;
+  std::optional<GraspSuccessRecord> grasp_record_;
 };
 
-/// For the trainers: marks a newly trained `model` as reading `extra`'s counts (the dataset's).
-/// @throws std::invalid_argument if the model's input dimension does not fit.
-void SetExtraFeatures(Discriminator& model, std::optional<ExtraFeatures> extra);
+/// For the trainers: marks a newly trained `model` as reading what `data`'s columns hold (its
+/// extra feature set, its grasp record). @throws std::invalid_argument if the model's input
+///   dimension does not fit.
+void SetInputs(Discriminator& model, const Dataset& data);
 
 /// A model's bytes could not be read: truncated, corrupted, of another version, or not a model.
 class ModelFormatError : public std::runtime_error {

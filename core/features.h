@@ -45,6 +45,9 @@ struct SweptVolumeFeatures {
   /// (Discriminator::extra_features, AppendedFeatures); empty for the paper's features. Not
   /// stored: recomputed from the trial's cloud where a model needs them.
   std::vector<int> extra;
+  /// The grasp's index in the part's grasp database; −1 where unknown. Read only by a model
+  /// with a grasp record (Discriminator::grasp_record); not stored with the features.
+  int grasp = -1;
 };
 
 /// What happened to one cloud point inside the swept volume (for the GUI and tests).

@@ -159,6 +159,7 @@ SelectionResult SelectGrasp(
       return;
     }
     e.features = compute_features(candidates[i]);
+    e.features->grasp = candidates[i].grasp;  // what a model with a grasp record reads
     e.index = config.training_mode ? candidates[i].stability
                                    : -(alpha * e.features->sum_h + beta * e.features->sum_d);
     if (use_discriminator) {

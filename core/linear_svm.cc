@@ -159,7 +159,7 @@ std::unique_ptr<LinearSvm> TrainLinearSvm(const Dataset& data, const SvmParams& 
   for (int j = 0; j < dim; ++j) w[j] = sign * trained->w[j];
   const double b = sign * trained->w[dim] * prob.bias;
   auto model = std::make_unique<LinearSvm>(data.layout, params, mean, scale, w, b);
-  SetExtraFeatures(*model, data.extra);
+  SetInputs(*model, data);
   return model;
 }
 

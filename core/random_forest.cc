@@ -373,7 +373,7 @@ std::unique_ptr<RandomForest> TrainRandomForest(const Dataset& data, const Fores
     trees.push_back(builder.Build(subset, rng));
   }
   auto model = std::make_unique<RandomForest>(data.layout, params, dim, std::move(trees));
-  SetExtraFeatures(*model, data.extra);
+  SetInputs(*model, data);
   return model;
 }
 

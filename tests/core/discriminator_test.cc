@@ -89,8 +89,8 @@ TEST_F(ModelFormatTest, CorruptedByteIsDetected) {
 
 TEST_F(ModelFormatTest, OtherVersionIsRefusedByName) {
   std::vector<uint8_t> bytes = svm_->Serialize();
-  bytes[8] = 4;  // the version field follows the 8-byte magic
-  EXPECT_NE(ErrorOf(bytes).find("version 4 is not supported"), std::string::npos);
+  bytes[8] = 5;  // the version field follows the 8-byte magic
+  EXPECT_NE(ErrorOf(bytes).find("version 5 is not supported"), std::string::npos);
 }
 
 // The decision threshold travels with the model: a model at another threshold predicts success
