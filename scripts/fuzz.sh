@@ -30,6 +30,7 @@ printf 'n,sum_h,sum_d,h0,label\n3,0.1,0.05,1,success\n' >"$seeds/feature-csv/t.c
 cp assets/parts/l_bracket.grasps.json "$seeds/grasps-json/db.json"
 printf '{"format":"binpick-grasps","version":1,"grasps":[{"position":[0,0,0.1],"quaternion":[1,0,0,0],"grasp_opening":0.02}]}' >"$seeds/grasps-json/g.json"
 printf '\1' >"$seeds/model/empty"
+cp tests/data/model-svm.bpm tests/data/model-svm-grasp-record.bpm "$seeds/model/"
 [ -f "$seeds/cell-json/cell.json" ] || printf '{"name":"c","simulated":true,"part":"l_bracket","num_parts":9,"bin":{"inner_x":0.17,"inner_y":0.14,"wall_height":0.08,"wall_thickness":0.01,"floor_thickness":0.01},"gripper":{},"camera":{"width":640,"height":480,"fx":570,"fy":570,"cx":319.5,"cy":239.5},"X_WC":{"translation":[0,0,0.6],"rotation":[1,0,0,0,-1,0,0,0,-1]},"digest":""}' >"$seeds/cell-json/cell.json"
 cp tests/data/import-meta.json "$seeds/import-meta/"
 printf '\1' >"$seeds/cell-client/empty"

@@ -1,6 +1,8 @@
 #include "core/grasp_success.h"
 
 #include <cstring>
+#include <fstream>
+#include <iterator>
 
 #include <gtest/gtest.h>
 #include <zlib.h>
@@ -135,6 +137,33 @@ TEST(GraspSuccessRecord, AModelWithTheRecordRanksTheGraspThatAlwaysFailsLastAndK
   // truncated inside the record
   bytes.resize(first_grasp + 2);
   EXPECT_THROW(DeserializeModel(bytes), ModelFormatError);
+}
+
+// Models written by binpick and kept in tests/data: their bytes stay readable as they were
+// written (the seeds of the model fuzz target too).
+TEST(GraspSuccessRecord, ModelFilesWrittenByBinpickReadBack) {
+  auto read = [](const std::string& name) {
+    std::ifstream in(std::string(BINPICK_TEST_DATA_DIR) + "/" + name, std::ios::binary);
+    return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  const auto with_record = DeserializeModel(read("model-svm-grasp-record.bpm"));
+  EXPECT_EQ(with_record->kind(), ModelKind::kLinearSvm);
+  ASSERT_TRUE(with_record->grasp_record());
+  EXPECT_EQ(with_record->grasp_record()->picks.size(), 169u);  // the shafts' database
+  EXPECT_EQ(with_record->grasp_record()->prior_picks, 4.0);
+  EXPECT_EQ(with_record->grasp_record()->picks[135], 16);  // the flange grasp: 0 of 16
+  EXPECT_EQ(with_record->grasp_record()->successes[135], 0);
+  EXPECT_EQ(with_record->input_dim(), 3);
+  const auto paper = DeserializeModel(read("model-svm.bpm"));
+  EXPECT_FALSE(paper->grasp_record());
+  EXPECT_EQ(paper->input_dim(), 2);
+  SweptVolumeFeatures f;
+  f.histogram.assign(25, 0);
+  f.grasp = 135;
+  SweptVolumeFeatures other = f;
+  other.grasp = 52;
+  EXPECT_LT(with_record->Predict(f).score, with_record->Predict(other).score);
+  EXPECT_EQ(paper->Predict(f).score, paper->Predict(other).score);
 }
 
 }  // namespace
