@@ -43,7 +43,10 @@ std::string CheckedBytes(const std::filesystem::path& path, std::string (*check)
 
 }  // namespace
 
-Result<std::vector<Eigen::Vector3f>> ReadCloud(const std::filesystem::path& path) {
+namespace {
+
+// ReadCloud, but an exception PCL throws passes through
+Result<std::vector<Eigen::Vector3f>> ReadCloudOrThrow(const std::filesystem::path& path) {
   using R = Result<std::vector<Eigen::Vector3f>>;
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
@@ -111,6 +114,18 @@ Result<std::vector<Eigen::Vector3f>> ReadCloud(const std::filesystem::path& path
   points.reserve(cloud.size());
   for (const pcl::PointXYZ& p : cloud.points) points.emplace_back(p.x, p.y, p.z);
   return R::Ok(std::move(points));
+}
+
+}  // namespace
+
+Result<std::vector<Eigen::Vector3f>> ReadCloud(const std::filesystem::path& path) {
+  // the checks above keep PCL off what it misreads; what they miss still ends as an error value
+  try {
+    return ReadCloudOrThrow(path);
+  } catch (const std::exception& e) {
+    return Result<std::vector<Eigen::Vector3f>>::Error("cannot parse " + path.string() + ": " +
+                                                       e.what());
+  }
 }
 
 Result<Unit> WriteCloudPcd(const std::filesystem::path& path,

@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cctype>
 #include <map>
+#include <set>
 #include <sstream>
 #include <vector>
 
@@ -26,6 +28,15 @@ bool HoldsNumbers(std::string_view body, double needed) {
     ++have;
   }
   return have >= needed;
+}
+
+// a header line as an error message shows it: 40 characters, non-printable ones as ?
+std::string Printable(std::string_view line) {
+  std::string out;
+  for (const char c : line.substr(0, 40)) {
+    out += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+  }
+  return out + (line.size() > 40 ? "…" : "");
 }
 
 }  // namespace
@@ -104,11 +115,19 @@ std::string CheckPcd(std::string_view b) {
   std::map<std::string, std::vector<std::string>> h;
   size_t at = 0;
   std::string line;
+  // PCL matches a header line by its first letters ("DATA…" is DATA) and reads the values that
+  // follow without checking they are there: each line must be one key, once, with values
+  static const std::set<std::string> kKeys = {"VERSION", "FIELDS", "COLUMNS", "SIZE",
+                                              "TYPE",    "COUNT",  "WIDTH",   "HEIGHT",
+                                              "VIEWPOINT", "POINTS", "DATA"};
   while (NextLine(b, at, line)) {
     if (line.empty() || line[0] == '#') continue;
     std::istringstream in(line);
     std::string key, v;
     in >> key;
+    if (!kKeys.count(key) || std::isspace(static_cast<unsigned char>(line[0])))
+      return "a PCD header line '" + Printable(line) + "'";
+    if (h.count(key)) return "a PCD header with two " + key + " lines";
     std::vector<std::string> values;
     while (in >> v) values.push_back(v);
     h[key] = values;

@@ -4,16 +4,17 @@
 // binary_little_endian or binary_big_endian; elements with scalar and list properties.
 #include "storage/ply_mesh.h"
 
-#include "storage/file_checks.h"
-
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <map>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "storage/file_checks.h"
 
 namespace binpick::storage::internal {
 namespace {
@@ -59,6 +60,9 @@ std::string ParsePlyHeader(std::string_view b, PlyHeader* h) {
   bool have_format = false;
   for (;;) {
     if (!NextLine(b, at, line)) return "a PLY header without end_header";
+    // PCL takes a line's first word after white space, then asserts the line starts with it
+    if (!line.empty() && std::isspace(static_cast<unsigned char>(line[0])))
+      return "a PLY header line that starts with white space";
     std::istringstream in(line);
     std::string word, a, c, d, e;
     in >> word;

@@ -157,6 +157,40 @@ TEST_F(CloudIoTest, MalformedHeadersAreErrorsNotCrashes) {
   EXPECT_FALSE(ParseMesh("stl", std::span(reinterpret_cast<const uint8_t*>(stl.data()), stl.size())));
 }
 
+// The fuzzer's third round (cloud-pcd, cloud-ply): PCL takes "DATA…" for a DATA line and reads
+// a value it lacks (an exception out of its header parser), and asserts that an obj_info line
+// after white space starts with obj_info (an abort).
+TEST_F(CloudIoTest, HeaderLinesPclMisreadsAreErrorsNotCrashes) {
+  static const char kPcd[] =
+      "# .PCD v0SIDATAON/0.7\nFIELDS \210\337\206\nDATA\377\377\377U\346\263z\nSIZE T\n Y4 44PE  "
+      "0.7\nFIELDS x y \263z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2 1 1 1\nWIDTH 2\n"
+      "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n0 0 0\n0.1 0.2 0.\0004\n\377\377";
+  std::ofstream(dir_ / "data.pcd", std::ios::binary).write(kPcd, sizeof(kPcd) - 1);
+  const auto pcd = ReadCloud(dir_ / "data.pcd");
+  ASSERT_FALSE(pcd);
+  EXPECT_NE(pcd.error().find("a PCD header line 'DATA"), std::string::npos) << pcd.error();
+  std::ofstream(dir_ / "twice.pcd", std::ios::binary)
+      << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\n"
+         "DATA ascii\n0 0 0\n";
+  const auto twice = ReadCloud(dir_ / "twice.pcd");
+  ASSERT_FALSE(twice);
+  EXPECT_NE(twice.error().find("two WIDTH lines"), std::string::npos) << twice.error();
+  static const char kPly[] =
+      "ply\n\n\n\n\n\n\n\n\n\n\n\n\n\n\013obj_info\n\n\n\n\n\n\n\n\n\n\n\n\nobj_info\n\n\n\n\n\n\n"
+      "format ascii 1.0\nelement vertex 1\nproperty float x\n\nend_header\n0 ";
+  std::ofstream(dir_ / "info.ply", std::ios::binary).write(kPly, sizeof(kPly) - 1);
+  const auto ply = ReadCloud(dir_ / "info.ply");
+  ASSERT_FALSE(ply);
+  EXPECT_NE(ply.error().find("starts with white space"), std::string::npos) << ply.error();
+  // a well-formed file still reads
+  std::ofstream(dir_ / "ok.pcd", std::ios::binary)
+      << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\n"
+         "HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1\nDATA ascii\n0.1 0.2 0.3\n";
+  const auto ok = ReadCloud(dir_ / "ok.pcd");
+  ASSERT_TRUE(ok) << ok.error();
+  EXPECT_EQ(ok.value().size(), 1u);
+}
+
 // binpick reads PLY meshes itself (storage/ply_mesh.cc): VTK 9.1's reader freed a bad pointer
 // when the vertex element lacked y and z (the fuzzer's mesh-ply target).
 core::Result<core::TriangleMesh> PlyMesh(const std::string& bytes) {
