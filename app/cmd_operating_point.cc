@@ -59,12 +59,8 @@ void RunOperatingPoint(const OperatingPointOptions& o) {
                                 ": must be at least 1");
   }
   auto store = OpenStore(o.store);
-  const auto record = store->LoadModel(o.model);
-  if (!record) {
-    throw std::invalid_argument("no model " + std::to_string(o.model) + " in " +
-                                storage::ShownLocation(o.store));
-  }
-  const auto model = LoadStoredModel(*store, o.model);
+  const auto model = LoadStoredModel(*store, o.model);  // refuses an unknown id by name
+  const storage::ModelRecord record = *store->LoadModel(o.model);
   const ChosenPicks picks = PicksChosenBy(*store, o.model);
   if (picks.scores.empty()) {
     throw std::runtime_error("model " + std::to_string(o.model) + " chose no executed, labelled " +
@@ -86,15 +82,15 @@ void RunOperatingPoint(const OperatingPointOptions& o) {
     throw std::runtime_error(s.str());
   }
   // the copy keeps the model's training set and provenance; what changes is its threshold
-  storage::ModelRecord copy = *record;
+  storage::ModelRecord copy = record;
   copy.created_at.clear();  // now
   copy.bytes = model->WithThreshold(point->threshold)->Serialize();
-  nlohmann::ordered_json cv = nlohmann::json::parse(record->cv_json);
+  nlohmann::ordered_json cv = nlohmann::json::parse(record.cv_json);
   cv["threshold"] = point->threshold;
   cv.erase("target_precision");
   // the cross-validation's confusion at the new threshold, read off its stored curve
   cv.erase("confusion");
-  if (const auto at = PointAt(StoredCurve(record->cv_json), point->threshold)) {
+  if (const auto at = PointAt(StoredCurve(record.cv_json), point->threshold)) {
     core::ConfusionMatrix cm;
     cm.succeeded_identified_success = at->true_positives;
     cm.failed_identified_success = at->predicted_success - at->true_positives;

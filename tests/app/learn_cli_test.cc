@@ -157,7 +157,7 @@ TEST_F(LearnCliTest, AnOperatingPointIsSetOnThePicksTheModelChoseAndStoredAsANew
   refused("--model 1 --target-precision 1 --min-picks 25",
           "no threshold reaches precision 1 on the 40 picks model 1 chose with at least 25", 1);
   refused("--model 1 --min-picks 0", "--min-picks 0", 1);
-  refused("--model 9", "no model 9", 1);
+  refused("--model 9", "no model with id 9", 1);
   refused("--model 2", "model 2 chose no executed, labelled pick", 1);
   refused("--model x", "--model", 2);
 }

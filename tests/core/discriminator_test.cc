@@ -9,6 +9,7 @@
 #include "core/linear_svm.h"
 #include "core/random.h"
 #include "core/random_forest.h"
+#include "tests/core/test_fixtures.h"
 
 namespace binpick::core {
 namespace {
@@ -240,9 +241,7 @@ TEST(ExtraFeatureModels, LearnWhatOnlyTheExtraSetTellsAndKeepItThroughTheirBytes
   // the set's field names a set that replaces the histogram (fitted-bins, 0): refused
   std::vector<uint8_t> bytes = models[0]->Serialize();
   std::memset(bytes.data() + 24, 0, 4);
-  const uint32_t crc = static_cast<uint32_t>(
-      crc32(crc32(0L, Z_NULL, 0), bytes.data(), static_cast<uInt>(bytes.size() - 4)));
-  std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+  testing::ResealModel(bytes);
   try {
     DeserializeModel(bytes);
     ADD_FAILURE() << "no error";

@@ -5,12 +5,12 @@
 #include <iterator>
 
 #include <gtest/gtest.h>
-#include <zlib.h>
 
 #include "core/boosted_trees.h"
 #include "core/discriminator.h"
 #include "core/linear_svm.h"
 #include "core/random.h"
+#include "tests/core/test_fixtures.h"
 
 namespace binpick::core {
 namespace {
@@ -124,9 +124,7 @@ TEST(GraspSuccessRecord, AModelWithTheRecordRanksTheGraspThatAlwaysFailsLastAndK
   const std::size_t first_grasp = 8 + 4 + 4 + 8 + 4 + 8 + 8 + 4;  // its picks, then successes
   const int32_t many = 1000;
   std::memcpy(bytes.data() + first_grasp + 4, &many, 4);
-  const uint32_t crc = static_cast<uint32_t>(
-      crc32(crc32(0L, Z_NULL, 0), bytes.data(), static_cast<uInt>(bytes.size() - 4)));
-  std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+  testing::ResealModel(bytes);
   try {
     DeserializeModel(bytes);
     ADD_FAILURE() << "no error";

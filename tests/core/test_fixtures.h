@@ -1,6 +1,12 @@
 #pragma once
 // Analytic fixtures shared by the core tests.
 
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#include <zlib.h>
+
 #include "core/gripper_model.h"
 
 namespace binpick::core::testing {
@@ -26,5 +32,13 @@ inline GripperModel RoundGripper() {
 }
 
 inline constexpr double kGraspOpening = 0.03;
+
+// Rewrites the CRC-32 that ends a model's bytes (core::Discriminator::Serialize) after a test
+// changed a field, so that reading reaches the field's own check.
+inline void ResealModel(std::vector<uint8_t>& bytes) {
+  const uint32_t crc = static_cast<uint32_t>(
+      crc32(crc32(0L, Z_NULL, 0), bytes.data(), static_cast<uInt>(bytes.size() - 4)));
+  std::memcpy(bytes.data() + bytes.size() - 4, &crc, 4);
+}
 
 }  // namespace binpick::core::testing
