@@ -44,7 +44,7 @@ std::string ReadToken(const std::string& path) {
 }
 
 void RunServe(const ServeOptions& o) {
-  Rig rig = MakeRig(o.part, "cloud", o.arm);  // the pipeline is not used: the client plans
+  Rig rig = MakeCellRig(o.part, o.arm);  // no pipeline: the client plans
   cell_rpc::ServerOptions options;
   options.listen = o.listen;
   if (!o.token_file.empty()) {

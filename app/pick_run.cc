@@ -112,11 +112,9 @@ class JoinWorkers {
 
 }  // namespace
 
-// Reads the part and its grasp database and builds the cell and the pipeline: everything that
-// can fail on bad input, before any store is touched.
-Rig MakeRig(const std::string& part, const std::string& perception, const ArmLimits& arm,
-            const std::string& cell) {
-  if (!cell.empty()) return MakeRemoteRig(cell, perception, part);
+// Reads the part and its grasp database and builds the simulated cell: everything that can
+// fail on bad input, before any store is touched.
+Rig MakeCellRig(const std::string& part, const ArmLimits& arm) {
   for (auto [v, name] : {std::pair{arm.force_limit, "--arm-force-limit"},
                          {arm.collision_stop, "--collision-stop"}}) {
     if (!(v >= 0) || !std::isfinite(v)) {
@@ -133,11 +131,19 @@ Rig MakeRig(const std::string& part, const std::string& perception, const ArmLim
       core::ReadBinaryFile(PartFile(part).parent_path() / (rig.config.part.name + ".stl"));
   if (!mesh) throw std::runtime_error(mesh.error());
   rig.mesh = std::move(mesh).value();
-  std::unique_ptr<sim::SimulatedCell> sim = MakeCell(rig.config);
-  rig.pipeline = std::make_unique<core::PickingPipeline>(
-      SimPipelineConfig(*sim, rig.db.grasps, perception == "frame"));
-  rig.cell = std::move(sim);
+  rig.cell = MakeCell(rig.config);
   rig.info = DescribeWithDigest(*rig.cell);
+  return rig;
+}
+
+Rig MakeRig(const std::string& part, const std::string& perception, const ArmLimits& arm,
+            const std::string& cell, std::shared_ptr<const core::PoseEstimator> estimator) {
+  if (!cell.empty()) return MakeRemoteRig(cell, perception, part);
+  Rig rig = MakeCellRig(part, arm);  // its cell is the simulated one
+  rig.pipeline = std::make_unique<core::PickingPipeline>(
+      SimPipelineConfig(static_cast<const sim::SimulatedCell&>(*rig.cell), rig.db.grasps,
+                        perception == "frame"),
+      std::move(estimator));
   return rig;
 }
 
@@ -243,14 +249,17 @@ PickCrew::PickCrew(const std::string& part, const std::string& perception, int w
                                 ": a remote cell is one cell, picked by one worker");
   }
   rigs_.resize(static_cast<size_t>(workers));
-  // bad input fails here, once
+  // bad input fails here, once; the other workers' pipelines share its pose estimator (1.5 s of
+  // CPU to build, const once built)
   rigs_[0] = std::make_unique<Rig>(MakeRig(part, perception, arm, cell));
+  const std::shared_ptr<const core::PoseEstimator> estimator =
+      rigs_[0]->pipeline->shared_estimator();
   std::vector<std::thread> builders;
   std::vector<std::exception_ptr> errors(rigs_.size());
   for (size_t w = 1; w < rigs_.size(); ++w) {
     builders.emplace_back([&, w] {
       try {
-        rigs_[w] = std::make_unique<Rig>(MakeRig(part, perception, arm));
+        rigs_[w] = std::make_unique<Rig>(MakeRig(part, perception, arm, "", estimator));
       } catch (...) {
         errors[w] = std::current_exception();
       }

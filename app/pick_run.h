@@ -44,14 +44,23 @@ struct ArmLimits {
 /// Adds --arm-force-limit and --collision-stop (forces >= 0 N; 0: none) to a command.
 void AddArmOptions(CLI::App* c, ArmLimits& arm);
 
+/// The rig of the in-process simulated cell of `part` with the arm's limits `arm`, without a
+/// pipeline (a cell served to clients that plan themselves: `binpick cell serve`).
+/// @throws std::runtime_error naming what could not be read; std::invalid_argument for a
+///   negative or non-finite limit.
+Rig MakeCellRig(const std::string& part, const ArmLimits& arm = {});
+
 /// Reads the part and its grasp database and builds the cell and the pipeline (`perception`:
 /// "cloud" or "frame"; the arm's limits `arm`): everything that can fail on bad input, before
 /// any store is touched. With `cell` a grpc:// URL, the cell is the remote one there
-/// (docs/robot-cell.md), its part type that cell's, and `part` and `arm` are not used.
+/// (docs/robot-cell.md), its part type that cell's, and `part` and `arm` are not used. With
+/// `estimator` (another rig's of the same part and perception: PickingPipeline::shared_estimator)
+/// the pipeline shares it instead of building its own.
 /// @throws std::runtime_error naming what could not be read or reached; std::invalid_argument
 ///   for a negative or non-finite limit, or a bad cell URL.
 Rig MakeRig(const std::string& part, const std::string& perception, const ArmLimits& arm = {},
-            const std::string& cell = "");
+            const std::string& cell = "",
+            std::shared_ptr<const core::PoseEstimator> estimator = nullptr);
 
 /// Sets the rig's part row (added once per store, with its grasp database), gripper row and
 /// cell row (the cell's description).

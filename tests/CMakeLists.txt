@@ -84,6 +84,7 @@ binpick_add_test(app_tests POSTGRES app/cli_test.cc app/failures_cli_test.cc app
                  app/store_cli_test.cc app/render_cli_test.cc app/cell_cli_test.cc app/learn_cli_test.cc)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>"
+  BINPICK_TEST_FIXTURE_DIR="${CMAKE_BINARY_DIR}/test-fixtures"
   BINPICK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BINPICK_PROJECT_VERSION="${PROJECT_VERSION}"
   BINPICK_PYTHON="/usr/bin/python3"

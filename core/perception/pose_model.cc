@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <flann/flann.hpp>
 #include <pcl/console/print.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
@@ -86,16 +87,29 @@ void PoseModel::BuildGrid() {
       (bounds.hi - bounds.lo).cast<float>() + Vector3f::Constant(2 * kGridMargin);
   for (int a = 0; a < 3; ++a) grid_n_[a] = static_cast<int>(std::ceil(size[a] / kGridCell)) + 1;
   grid_.assign(static_cast<size_t>(grid_n_.prod()), -1);
+  // each cell's nearest sample, a slice of cells to a query: the KD-tree PCL builds (leaf size
+  // 15, exact search), without the OpenMP region PCL opens for each single query (1.3 s of CPU
+  // of every process's start)
+  const flann::Matrix<float> points(const_cast<float*>(samples.front().data()), samples.size(), 3);
+  flann::Index<flann::L2_Simple<float>> index(points, flann::KDTreeSingleIndexParams(15));
+  index.buildIndex();
+  const flann::SearchParams params(-1, 0.0f);
   tbb::parallel_for(0, grid_n_.z(), [&](int z) {
-    pcl::Indices idx(1);
-    std::vector<float> d2(1);
+    const auto slice = static_cast<size_t>(grid_n_.x()) * static_cast<size_t>(grid_n_.y());
+    std::vector<float> centres(3 * slice);
     for (int y = 0; y < grid_n_.y(); ++y) {
       for (int x = 0; x < grid_n_.x(); ++x) {
         const Vector3f c = grid_lo_ + kGridCell * Vector3f(x + 0.5f, y + 0.5f, z + 0.5f);
-        tree_->tree.nearestKSearch(pcl::PointXYZ(c.x(), c.y(), c.z()), 1, idx, d2);
-        grid_[static_cast<size_t>((z * grid_n_.y() + y) * grid_n_.x() + x)] = idx[0];
+        std::copy(c.data(), c.data() + 3,
+                  centres.begin() + 3 * (static_cast<std::ptrdiff_t>(y) * grid_n_.x() + x));
       }
     }
+    std::vector<size_t> nearest(slice);
+    std::vector<float> d2(slice);
+    flann::Matrix<size_t> nearest_m(nearest.data(), slice, 1);
+    flann::Matrix<float> d2_m(d2.data(), slice, 1);
+    index.knnSearch(flann::Matrix<float>(centres.data(), slice, 3), nearest_m, d2_m, 1, params);
+    for (size_t i = 0; i < slice; ++i) grid_[static_cast<size_t>(z) * slice + i] = static_cast<int32_t>(nearest[i]);
   });
   // per inner cell, the distinct samples of its cell and the 26 around it, in the order a
   // query met them when it looked at all 27

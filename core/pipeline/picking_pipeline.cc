@@ -28,17 +28,27 @@ void PipelineConfig::Validate() const {
 
 struct PickingPipeline::Impl {
   PipelineConfig config;
-  std::unique_ptr<PoseEstimator> estimator;
+  std::shared_ptr<const PoseEstimator> estimator;
   std::unique_ptr<TargetSurface> surface;
   std::unique_ptr<FeatureExtractor> extractor;
   std::unique_ptr<ArmKinematics> arm;
 };
 
-PickingPipeline::PickingPipeline(PipelineConfig config) : impl_(std::make_unique<Impl>()) {
+PickingPipeline::PickingPipeline(PipelineConfig config,
+                                 std::shared_ptr<const PoseEstimator> estimator)
+    : impl_(std::make_unique<Impl>()) {
   config.Validate();
   impl_->config = std::move(config);
   const PipelineConfig& c = impl_->config;
-  impl_->estimator = std::make_unique<PoseEstimator>(c.part_mesh, c.pose);
+  if (estimator) {
+    const PoseEstimationConfig& e = estimator->config();
+    BINPICK_DEMAND(e.frame_ranking == c.pose.frame_ranking && e.seed == c.pose.seed &&
+                   e.model_points == c.pose.model_points &&
+                   e.sphere_subdivisions == c.pose.sphere_subdivisions);
+    impl_->estimator = std::move(estimator);
+  } else {
+    impl_->estimator = std::make_shared<const PoseEstimator>(c.part_mesh, c.pose);
+  }
   impl_->surface = std::make_unique<TargetSurface>(c.part_mesh);
   impl_->extractor = std::make_unique<FeatureExtractor>(c.gripper, c.features);
   impl_->arm = std::make_unique<ArmKinematics>(c.arm);
@@ -48,6 +58,9 @@ PickingPipeline::~PickingPipeline() = default;
 
 const PipelineConfig& PickingPipeline::config() const { return impl_->config; }
 const PoseEstimator& PickingPipeline::estimator() const { return *impl_->estimator; }
+std::shared_ptr<const PoseEstimator> PickingPipeline::shared_estimator() const {
+  return impl_->estimator;
+}
 
 std::pair<Reachability, std::vector<double>> PickingPipeline::Reach(const Grasp& grasp_W) const {
   const PipelineConfig& c = impl_->config;

@@ -63,15 +63,20 @@ struct Decision {
 /// all cores itself).
 class PickingPipeline {
  public:
-  /// Builds the pose estimator's view database (about 1 s). @throws std::invalid_argument for a
-  /// bad config.
-  explicit PickingPipeline(PipelineConfig config);
+  /// Builds the pose estimator's view database (about 1 s), unless `estimator` is given: one
+  /// built from config.part_mesh and config.pose (another pipeline's, shared by the workers of
+  /// a run; a different part or perception is an invariant violation and aborts).
+  /// @throws std::invalid_argument for a bad config.
+  explicit PickingPipeline(PipelineConfig config,
+                           std::shared_ptr<const PoseEstimator> estimator = nullptr);
   ~PickingPipeline();
   PickingPipeline(const PickingPipeline&) = delete;
   PickingPipeline& operator=(const PickingPipeline&) = delete;
 
   const PipelineConfig& config() const;
   const PoseEstimator& estimator() const;
+  /// The estimator, for another pipeline of the same part and perception to share.
+  std::shared_ptr<const PoseEstimator> shared_estimator() const;
 
   /// Decides a grasp on `frame`. Training mode (paper IV-B): α = β = 0, no discriminator, choice
   /// by stability index. Otherwise `discriminator` (may be null: every reachable candidate is

@@ -12,6 +12,7 @@
 #include "render/image.h"
 #include "storage/store.h"
 #include "tests/app/cli_runner.h"
+#include "tests/app/shared_fixture.h"
 #include "tests/test_dir.h"
 
 namespace {
@@ -27,27 +28,28 @@ nlohmann::json Json(const std::string& args) {
   return nlohmann::json::parse(r.out);
 }
 
-// one store per suite: collected once (brackets and shafts, piles picked until empty, cloud and
-// frame perception), read by every test
+// one store read by every test (brackets and shafts, piles picked until empty, cloud and frame
+// perception), collected once per build (tests/app/shared_fixture.h); what the tests write goes
+// to dir_
 class FailuresCliTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
+    const fs::path shared = binpick::testing::SharedFixture(
+        "failures-store", {"collect {dir}/s.db --trials 8 --seed 11",
+                           "collect {dir}/s.db --trials 4 --seed 3 --part-type flanged_shaft",
+                           "collect {dir}/s.db --trials 3 --seed 21 --perception frame --fresh-pile"});
+    store_ = new std::string(shared.empty() ? "" : (shared / "s.db").string());
     dir_ = new fs::path(fs::temp_directory_path() /
                         ("binpick_failures_cli_" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
     fs::create_directories(*dir_);
-    store_ = new std::string((*dir_ / "s.db").string());
-    for (const std::string args : {"--trials 8 --seed 11", "--trials 4 --seed 3 --part-type flanged_shaft",
-                                   "--trials 3 --seed 21 --perception frame --fresh-pile"}) {
-      const CliRun r = Binpick("collect " + *store_ + " " + args);
-      ASSERT_EQ(r.code, 0) << r.err;
-    }
   }
   static void TearDownTestSuite() {
     fs::remove_all(*dir_);
     delete dir_;
     delete store_;
   }
+  void SetUp() override { ASSERT_FALSE(store_->empty()) << "the shared store could not be made"; }
   static fs::path* dir_;
   static std::string* store_;
 };

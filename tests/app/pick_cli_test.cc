@@ -17,6 +17,7 @@
 #include "core/discriminator.h"
 #include "storage/store.h"
 #include "tests/app/cli_runner.h"
+#include "tests/app/shared_fixture.h"
 #include "tests/test_dir.h"
 
 namespace {
@@ -113,16 +114,7 @@ TEST_F(PickCliTest, CollectRecordsEveryTrialWithWhatTheGuiNeeds) {
     EXPECT_NE(t2->pile_seed, t1->pile_seed);
     EXPECT_EQ(*t2->pile_pick, 0);
   }
-  // the same seed gives the same trials
-  ASSERT_EQ(Binpick("collect " + P("again.db") + " --trials 4 --seed 3").code, 0);
-  auto again = Open(P("again.db"));
-  for (int64_t id = 1; id <= 4; ++id) {
-    const auto a = store->LoadTrial(id), b = again->LoadTrial(id);
-    EXPECT_EQ(a->status, b->status) << id;
-    EXPECT_EQ(a->outcome, b->outcome) << id;
-    EXPECT_EQ(a->candidates.size(), b->candidates.size()) << id;
-    EXPECT_EQ(a->chosen_candidate, b->chosen_candidate) << id;
-  }
+  // the same seed gives the same trials: TheSameTrialsWithOneAndTwoWorkers
 }
 
 TEST_F(PickCliTest, FreshPileStartsANewPileEveryTrial) {
@@ -157,26 +149,47 @@ TEST_F(PickCliTest, EachTrialRecordsWhichPerceptionMadeIt) {
   EXPECT_FALSE(fs::exists(P("bad.db")));
 }
 
-TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
-  // --scale 2 doubles every phase: 2 baseline picks, 8 and 8 training picks, 2 test picks each
-  const CliRun r = Binpick("experiment " + P("e.db") +
-                           " --seed 2 --baseline 1 --svm-train 4 --rf-train 4 --test 1 --scale 2");
-  ASSERT_EQ(r.code, 0) << r.err << r.out;
-  EXPECT_NE(r.out.find("every phase 2 times"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("Table I (linear SVM)"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("Table II (random forest)"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find(", 2 picks executed"), std::string::npos) << r.out;
+// One experiment's store (2 baseline picks, 8 and 8 training picks, 2 test picks each), made once
+// per build (tests/app/shared_fixture.h) and copied by each test that writes to it; its output
+// in out-0.txt.
+class ExperimentCliTest : public PickCliTest {
+ protected:
+  static void SetUpTestSuite() {
+    // --scale 2 doubles every phase
+    experiment_ = new fs::path(binpick::testing::SharedFixture(
+        "experiment-store",
+        {"experiment {dir}/e.db --seed 2 --baseline 1 --svm-train 4 --rf-train 4 --test 1 --scale 2"}));
+  }
+  static void TearDownTestSuite() { delete experiment_; }
+  void SetUp() override {
+    ASSERT_FALSE(experiment_->empty()) << "the experiment's store could not be made";
+    fs::copy_file(*experiment_ / "e.db", dir_ / "e.db");
+  }
+  static std::string Output() {
+    std::ifstream in(*experiment_ / "out-0.txt");
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  }
+  static fs::path* experiment_;
+};
+fs::path* ExperimentCliTest::experiment_ = nullptr;
+
+TEST_F(ExperimentCliTest, PrintsBothTablesEveryRateWithItsIntervalAndStoresBothModels) {
+  const std::string out = Output();
+  EXPECT_NE(out.find("every phase 2 times"), std::string::npos) << out;
+  EXPECT_NE(out.find("Table I (linear SVM)"), std::string::npos) << out;
+  EXPECT_NE(out.find("Table II (random forest)"), std::string::npos) << out;
+  EXPECT_NE(out.find(", 2 picks executed"), std::string::npos) << out;
   // every rate with its interval; each model's test picks against the baseline by the z-test
-  EXPECT_NE(r.out.find("  baseline without discriminator: "), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("] of 2\n"), std::string::npos) << r.out;
+  EXPECT_NE(out.find("  baseline without discriminator: "), std::string::npos) << out;
+  EXPECT_NE(out.find("] of 2\n"), std::string::npos) << out;
   for (const char* kind : {"svm", "rf"}) {
-    const size_t at = r.out.find(std::string("  with the ") + kind + ": ");
-    ASSERT_NE(at, std::string::npos) << r.out;
-    const std::string line = r.out.substr(at, r.out.find('\n', at) - at);
+    const size_t at = out.find(std::string("  with the ") + kind + ": ");
+    ASSERT_NE(at, std::string::npos) << out;
+    const std::string line = out.substr(at, out.find('\n', at) - at);
     EXPECT_NE(line.find(" points, p = "), std::string::npos) << line;
     EXPECT_NE(line.find("against the baseline"), std::string::npos) << line;
   }
-  EXPECT_NE(r.out.find("success rate when stopping on predicted failure: "), std::string::npos);
+  EXPECT_NE(out.find("success rate when stopping on predicted failure: "), std::string::npos);
   auto store = Open(P("e.db"));
   const auto models = store->ListModels();
   ASSERT_EQ(models.size(), 2u);
@@ -199,15 +212,19 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
   const CliRun own = Binpick("train " + P("e.db") + " --kind svm --cv 0 --only-training-mode");
   ASSERT_EQ(own.code, 0) << own.err;
   EXPECT_NE(own.out.find("on 18 labelled trials"), std::string::npos) << own.out;
+}
+
+TEST_F(ExperimentCliTest, AModelOnFeaturesRecomputedFromTheStoredCloudsTrainsAndPicks) {
   // a model on the paper's features and the counts in the palm's sweep, recomputed from the
   // stored clouds: trained, stored with its feature set, and picking with it
+  auto store = Open(P("e.db"));
   const CliRun palm = Binpick("train " + P("e.db") + " --kind svm --cv 0 --features palm");
   ASSERT_EQ(palm.code, 0) << palm.err;
   EXPECT_NE(palm.out.find("on 22 labelled trials"), std::string::npos) << palm.out;
   EXPECT_NE(palm.out.find(" * palm[0] + "), std::string::npos) << palm.out;
   EXPECT_NE(palm.out.find("reads the paper's features and palm"), std::string::npos) << palm.out;
   const auto with_palm = store->ListModels(true);
-  ASSERT_EQ(with_palm.size(), 4u);
+  ASSERT_EQ(with_palm.size(), 3u);
   const std::string palm_id = std::to_string(with_palm.back().id);
   EXPECT_NE(with_palm.back().params_json.find("\"features\":\"palm\""), std::string::npos)
       << with_palm.back().params_json;
@@ -236,7 +253,11 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
                                   P("x.bpm") + " --features palm");
   EXPECT_EQ(csv_palm.code, 2);
   EXPECT_NE(csv_palm.err.find("--features"), std::string::npos) << csv_palm.err;
-  const std::string id = std::to_string(models[0].id);
+}
+
+TEST_F(ExperimentCliTest, PickUsesAStoredModelChoosingByIndexOrByScore) {
+  auto store = Open(P("e.db"));
+  const std::string id = std::to_string(store->ListModels()[0].id);
   const CliRun pick = Binpick("pick " + P("e.db") + " --model " + id +
                               " --trials 2 --seed 9 --stop-on-predicted-failure");
   ASSERT_EQ(pick.code, 0) << pick.err;
@@ -258,7 +279,13 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
       Binpick("pick " + P("e.db") + " --model " + id + " --trials 1 --choose-by best");
   EXPECT_EQ(bad_rule.code, 2);
   EXPECT_NE(bad_rule.err.find("--choose-by"), std::string::npos) << bad_rule.err;
-  // learning curves from the same store: one row per size that fits, three models
+  const CliRun bad = Binpick("pick " + P("e.db") + " --model 99 --trials 1");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.err.find("99"), std::string::npos) << bad.err;
+}
+
+TEST_F(ExperimentCliTest, LearningCurvesOfThePapersFeaturesAndTheSetsBeyondThem) {
+  // one row per size that fits, three models
   const CliRun curve = Binpick("learning-curve " + P("e.db") +
                                " --sizes 5,10,1000 --repeats 2 --plot " + P("curves.png"));
   ASSERT_EQ(curve.code, 0) << curve.err;
@@ -286,9 +313,6 @@ TEST_F(PickCliTest, ExperimentPrintsBothTablesAndPickUsesAStoredModel) {
   EXPECT_EQ(row(beyond.out, "| 5 |").substr(0, row(curve.out, "| 5 |").size()),
             row(curve.out, "| 5 |"));
   EXPECT_EQ(Binpick("learning-curve " + P("e.db") + " --part-type flanged_shaft").code, 1);
-  const CliRun bad = Binpick("pick " + P("e.db") + " --model 99 --trials 1");
-  EXPECT_EQ(bad.code, 1);
-  EXPECT_NE(bad.err.find("99"), std::string::npos) << bad.err;
 }
 
 // Runs binpick with `args`, sends SIGINT once `store` holds a trial, and returns the exit code

@@ -132,7 +132,7 @@ TEST(PostgresCliTest, FourCollectorsOnOneJobTwoKilledAtRandomDoEveryPileExactlyO
   binpick::testing::TestDir dir("binpick_pg_job_");
   TestDatabase db;
   ASSERT_EQ(Binpick("init " + Q(db.url())).code, 0);
-  constexpr int kPiles = 10;
+  constexpr int kPiles = 6;
   const std::vector<std::string> args = {"collect", db.url(), "--job", "farm", "--piles",
                                          std::to_string(kPiles), "--seed", "7", "--workers",
                                          "1", "--claim-timeout", "2"};

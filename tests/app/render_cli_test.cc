@@ -11,6 +11,7 @@
 
 #include "render/image.h"
 #include "tests/app/cli_runner.h"
+#include "tests/app/shared_fixture.h"
 
 namespace {
 
@@ -20,26 +21,30 @@ using binpick::testing::CliRun;
 
 class RenderCliTest : public ::testing::Test {
  protected:
-  // one small demo store (simulated trials, an SVM and a random forest) for every test here
+  // one small demo store (simulated trials, an SVM and a random forest) read by every test here,
+  // made once per build (tests/app/shared_fixture.h); what the tests write goes to dir_
   static void SetUpTestSuite() {
     ::unsetenv("DISPLAY");
     ::unsetenv("WAYLAND_DISPLAY");
+    demo_ = new fs::path(binpick::testing::DemoFixture());
     dir_ = new fs::path(fs::temp_directory_path() /
                         ("binpick_rendercli_" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
-    const CliRun r = Binpick("demo --out " + (*dir_ / "demo").string() +
-                             " --trials 12 --test-trials 0 --cv 2 --seed 4");
-    ASSERT_EQ(r.code, 0) << r.err << r.out;
+    fs::create_directories(*dir_);
   }
   static void TearDownTestSuite() {
     fs::remove_all(*dir_);
     delete dir_;
+    delete demo_;
   }
-  static std::string Store() { return (*dir_ / "demo" / "store.db").string(); }
+  void SetUp() override { ASSERT_FALSE(demo_->empty()) << "the demo store could not be made"; }
+  static std::string Store() { return (*demo_ / "demo" / "store.db").string(); }
   static std::string P(const std::string& name) { return (*dir_ / name).string(); }
   static fs::path* dir_;
+  static fs::path* demo_;
 };
 fs::path* RenderCliTest::dir_ = nullptr;
+fs::path* RenderCliTest::demo_ = nullptr;
 
 std::string Slurp(const fs::path& p) {
   std::ifstream in(p);

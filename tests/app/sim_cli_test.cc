@@ -13,6 +13,7 @@
 #include "storage/codecs.h"
 #include "core/file_io.h"
 #include "tests/app/cli_runner.h"
+#include "tests/app/shared_fixture.h"
 #include "tests/test_dir.h"
 
 namespace {
@@ -115,8 +116,14 @@ TEST_F(SimCliTest, SimGraspReportsTheSameOutcomeEveryRun) {
 }
 
 TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
-  const CliRun r = Binpick("demo --out " + P("demo") + " --trials 14 --test-trials 3 --cv 3");
-  ASSERT_EQ(r.code, 0) << r.err;
+  // demo --trials 14 --test-trials 3 --cv 3, made once for this and the render tests
+  const fs::path demo = binpick::testing::DemoFixture();
+  ASSERT_FALSE(demo.empty());
+  CliRun r;
+  {
+    std::ifstream in(demo / "out-0.txt");
+    r.out.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
   // it says what is simulated and that the live pipeline chose the grasps
   EXPECT_NE(r.out.find("simulated MuJoCo cell"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("through the live pipeline"), std::string::npos) << r.out;
@@ -135,7 +142,7 @@ TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
   }
   EXPECT_EQ(summaries, 2u) << r.out;
   for (const char* store_name : {"demo/store.db", "demo/held-out.db"}) {
-    const std::string store = P(store_name);
+    const std::string store = (demo / store_name).string();
     const CliRun check = Binpick("check " + store);
     EXPECT_EQ(check.code, 0) << check.out << check.err;
     const CliRun trials = Binpick("trials " + store + " --json");
@@ -157,7 +164,7 @@ TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
   }
   // an executed trial: its estimated poses, and the 170 grasps of the database on each accepted
   // one
-  const std::string store = P("demo/store.db");
+  const std::string store = (demo / "demo/store.db").string();
   const CliRun executed = Binpick("trials " + store + " --json --outcome success");
   ASSERT_EQ(executed.code, 0) << executed.err;
   const nlohmann::json first = nlohmann::json::parse(executed.out).at(0);

@@ -47,23 +47,38 @@ DepthImage Render(const TriangleMesh& mesh, const Pose& X_WO, uint64_t seed) {
   return RenderDepth(sensor, DownCamera(), {&placed, 1}, &rng).image;
 }
 
+// ctest runs each test in a process of its own: each estimator (1.5 s of CPU) is built when a
+// test first asks for it, and kept for the others of the process
 class PoseEstimationTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    bracket_ = new PartModel(MakeBuiltInPart("l_bracket"));
-    estimator_ = new PoseEstimator(bracket_->mesh, PoseEstimationConfig{});
-    PoseEstimationConfig by_frame;
-    by_frame.frame_ranking = true;
-    frame_estimator_ = new PoseEstimator(bracket_->mesh, by_frame);
-  }
   static void TearDownTestSuite() {
     delete estimator_;
     delete frame_estimator_;
     delete bracket_;
+    estimator_ = frame_estimator_ = nullptr;
+    bracket_ = nullptr;
+  }
+  static const PartModel& Bracket() {
+    if (!bracket_) bracket_ = new PartModel(MakeBuiltInPart("l_bracket"));
+    return *bracket_;
+  }
+  /// cloud perception (the default)
+  static const PoseEstimator& Cloud() {
+    if (!estimator_) estimator_ = new PoseEstimator(Bracket().mesh, PoseEstimationConfig{});
+    return *estimator_;
+  }
+  /// frame ranking
+  static const PoseEstimator& Frame() {
+    if (!frame_estimator_) {
+      PoseEstimationConfig by_frame;
+      by_frame.frame_ranking = true;
+      frame_estimator_ = new PoseEstimator(Bracket().mesh, by_frame);
+    }
+    return *frame_estimator_;
   }
   static PartModel* bracket_;
-  static PoseEstimator* estimator_;        // cloud perception (the default)
-  static PoseEstimator* frame_estimator_;  // frame ranking
+  static PoseEstimator* estimator_;
+  static PoseEstimator* frame_estimator_;
 };
 PartModel* PoseEstimationTest::bracket_ = nullptr;
 PoseEstimator* PoseEstimationTest::estimator_ = nullptr;
@@ -98,11 +113,11 @@ std::pair<std::optional<PoseEstimate>, bool> EstimateAlone(const PoseEstimator& 
 }
 
 TEST_F(PoseEstimationTest, FindsAnIsolatedBracketOrSaysItIsAmbiguous) {
-  EXPECT_EQ(estimator_->num_views(), 162);
+  EXPECT_EQ(Cloud().num_views(), 162);
   const std::vector<Pose> truths = IsolatedTruths();
   int k = 0, right = 0;
   for (const Pose& truth : truths) {
-    const auto [estimate, within] = EstimateAlone(*estimator_, bracket_->mesh, truth, 100 + k++);
+    const auto [estimate, within] = EstimateAlone(Cloud(), Bracket().mesh, truth, 100 + k++);
     ASSERT_TRUE(estimate) << k;
     // the gate's promise: an accepted pose is right; a wrong one is flagged
     if (estimate->accepted) {
@@ -117,15 +132,15 @@ TEST_F(PoseEstimationTest, FindsAnIsolatedBracketOrSaysItIsAmbiguous) {
   }
   EXPECT_GE(right, 4);
   // the truth itself scores as well as the noise allows
-  const DepthImage frame = Render(bracket_->mesh, truths[2], 5);
+  const DepthImage frame = Render(Bracket().mesh, truths[2], 5);
   const auto points = DepthImageToCloud(frame);
-  const PoseEstimate at_truth = estimator_->Evaluate(points, truths[2], &frame);
+  const PoseEstimate at_truth = Cloud().Evaluate(points, truths[2], &frame);
   EXPECT_LT(at_truth.error, 0.0012);
   EXPECT_LT(at_truth.violations, 0.02);
   // and a pose 2 cm off does not
   Pose off = truths[2];
   off.translation().x() += 0.02;
-  EXPECT_FALSE(estimator_->Evaluate(points, off, &frame).accepted);
+  EXPECT_FALSE(Cloud().Evaluate(points, off, &frame).accepted);
 }
 
 TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
@@ -133,7 +148,7 @@ TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
   int k = 0, right = 0;
   for (const Pose& truth : truths) {
     const auto [estimate, within] =
-        EstimateAlone(*frame_estimator_, bracket_->mesh, truth, 100 + k++);
+        EstimateAlone(Frame(), Bracket().mesh, truth, 100 + k++);
     ASSERT_TRUE(estimate) << k;
     if (estimate->accepted) {
       EXPECT_TRUE(within) << "pose " << k;
@@ -164,7 +179,7 @@ Box BinInside() { return {{-0.085, -0.07, 0}, {0.085, 0.07, 0.08}}; }
 TEST_F(PoseEstimationTest, APoseThroughTheFloorOrAWallIsImpossible) {
   PoseEstimationConfig config;
   config.container_W = BinInside();
-  const PoseEstimator in_bin(bracket_->mesh, config);
+  const PoseEstimator in_bin(Bracket().mesh, config);
   // lying flat on the floor: its base's underside at z = 0 (the bounding box is 40 mm high)
   const Pose on_floor = PoseOf(0, 0, 0.3, {0.01, -0.02, 0.02});
   // the same 10 mm lower, seen as such (the rendering has no floor): it fits the points as
@@ -181,17 +196,17 @@ TEST_F(PoseEstimationTest, APoseThroughTheFloorOrAWallIsImpossible) {
   };
   for (const Case& c :
        {Case{on_floor, 0}, Case{sunk, 0.010}, Case{over_rim, 0}, Case{through_wall, 0.005}}) {
-    const DepthImage frame = Render(bracket_->mesh, c.X_WO, 11);
+    const DepthImage frame = Render(Bracket().mesh, c.X_WO, 11);
     const auto points = DepthImageToCloud(frame);
     const PoseEstimate e = in_bin.Evaluate(points, c.X_WO, &frame);
     EXPECT_NEAR(e.outside, c.outside, 1e-9) << c.X_WO.translation().transpose();
     EXPECT_LT(e.error, 0.0012);  // the points fit either way
     EXPECT_EQ(e.accepted, c.outside == 0) << c.X_WO.translation().transpose();
     // without a container nothing is outside
-    EXPECT_EQ(estimator_->Evaluate(points, c.X_WO, &frame).outside, 0);
+    EXPECT_EQ(Cloud().Evaluate(points, c.X_WO, &frame).outside, 0);
   }
   // the estimate of the sunk part is not accepted: every pose that fits it is through the floor
-  const DepthImage frame = Render(bracket_->mesh, sunk, 12);
+  const DepthImage frame = Render(Bracket().mesh, sunk, 12);
   const auto estimate = in_bin.Estimate(DepthImageToCloud(frame), frame.X_WC, &frame);
   ASSERT_TRUE(estimate);
   EXPECT_GT(estimate->outside, config.container_margin);
@@ -202,7 +217,7 @@ TEST_F(PoseEstimationTest, AWrongShapeIsNotAccepted) {
   // a 60 mm cube is no L-bracket: no pose of the bracket explains what the camera saw
   const TriangleMesh cube = MakeBoxMesh({0.06, 0.06, 0.06});
   const DepthImage frame = Render(cube, PoseOf(0, 0, 0.2, {0, 0, 0.03}), 7);
-  for (const PoseEstimator* estimator : {estimator_, frame_estimator_}) {
+  for (const PoseEstimator* estimator : {&Cloud(), &Frame()}) {
     const auto estimate = estimator->Estimate(DepthImageToCloud(frame), frame.X_WC, &frame);
     ASSERT_TRUE(estimate);
     EXPECT_FALSE(estimate->accepted);
@@ -211,14 +226,14 @@ TEST_F(PoseEstimationTest, AWrongShapeIsNotAccepted) {
 
 TEST_F(PoseEstimationTest, TooFewPointsGiveNoEstimate) {
   const std::vector<Eigen::Vector3f> few = {{0, 0, 0}, {0.001f, 0, 0}, {0, 0.001f, 0}};
-  EXPECT_FALSE(estimator_->Estimate(few, DownCamera()));
+  EXPECT_FALSE(Cloud().Estimate(few, DownCamera()));
 }
 
 TEST_F(PoseEstimationTest, SegmentsAreEstimatedInParallelLikeOneByOne) {
   const Pose a = PoseOf(0.4, 0.3, -2.0, {-0.07, 0, 0.02}),
              b = PoseOf(0.3, -0.4, 0.7, {0.07, 0.01, 0.02});
   DepthSensorModel sensor;
-  const PlacedMesh placed[2] = {{&bracket_->mesh, a, 0}, {&bracket_->mesh, b, 1}};
+  const PlacedMesh placed[2] = {{&Bracket().mesh, a, 0}, {&Bracket().mesh, b, 1}};
   Rng rng(3);
   const DepthFrame frame = RenderDepth(sensor, DownCamera(), placed, &rng);
   const auto cloud = DepthImageToCloud(frame.image);
@@ -228,7 +243,7 @@ TEST_F(PoseEstimationTest, SegmentsAreEstimatedInParallelLikeOneByOne) {
   seg.part_extents = kBracketExtents;
   const auto segments = SegmentCloud(cloud, seg);
   ASSERT_GE(segments.size(), 2u);
-  const auto estimates = estimator_->EstimateSegments(frame.image, cloud, segments);
+  const auto estimates = Cloud().EstimateSegments(frame.image, cloud, segments);
   ASSERT_EQ(estimates.size(), segments.size());
   int estimated = 0, part_sized = 0;
   for (size_t s = 0; s < segments.size(); ++s) {
@@ -239,8 +254,8 @@ TEST_F(PoseEstimationTest, SegmentsAreEstimatedInParallelLikeOneByOne) {
     }
     std::vector<Eigen::Vector3f> points;
     for (const int i : segments[s].indices) points.push_back(cloud[static_cast<size_t>(i)]);
-    const auto alone = estimator_->Estimate(points, frame.image.X_WC, &frame.image);
-    const auto again = estimator_->Estimate(points, frame.image.X_WC, &frame.image);
+    const auto alone = Cloud().Estimate(points, frame.image.X_WC, &frame.image);
+    const auto again = Cloud().Estimate(points, frame.image.X_WC, &frame.image);
     ASSERT_EQ(alone.has_value(), again.has_value());
     if (alone) {
       EXPECT_EQ(alone->error, again->error) << "the same input twice";
@@ -263,7 +278,7 @@ TEST_F(PoseEstimationTest, APartCutInTwoSegmentsIsEstimatedOnceFromBoth) {
   Pose truth = PoseOf(0, 0, 0.4, {0.0, 0.0, 0.020});
   const TriangleMesh floor = MakeBoxMesh({0.3, 0.3, 0.01});
   const PlacedMesh scene[2] = {{&floor, PoseOf(0, 0, 0, {0, 0, -0.005}), -1},
-                               {&bracket_->mesh, truth, 0}};
+                               {&Bracket().mesh, truth, 0}};
   DepthSensorModel sensor;
   Rng rng(21);
   const DepthFrame frame = RenderDepth(sensor, DownCamera(), scene, &rng);
@@ -281,7 +296,7 @@ TEST_F(PoseEstimationTest, APartCutInTwoSegmentsIsEstimatedOnceFromBoth) {
     SCOPED_TRACE(threads);
     std::vector<std::optional<PoseEstimate>> estimates;
     tbb::task_arena(threads).execute(
-        [&] { estimates = frame_estimator_->EstimateSegments(frame.image, cloud, segments); });
+        [&] { estimates = Frame().EstimateSegments(frame.image, cloud, segments); });
     ASSERT_TRUE(estimates[0]);
     EXPECT_TRUE(estimates[0]->accepted);
     EXPECT_EQ(estimates[0]->joined, 1);
@@ -299,12 +314,12 @@ TEST_F(PoseEstimationTest, APartCutInTwoSegmentsIsEstimatedOnceFromBoth) {
 // binpick_pose_bench, measures the same over ten piles.)
 TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPerception) {
   sim::CellConfig config;
-  config.part = *bracket_;
+  config.part = Bracket();
   auto cell = std::move(sim::SimulatedCell::Create(config)).value();
   const SegmentationConfig seg = BinSegmentation(config.bin, kBracketExtents);
-  PoseEstimationConfig in_bin_config = frame_estimator_->config();
+  PoseEstimationConfig in_bin_config = Frame().config();
   in_bin_config.container_W = BinInside();
-  const PoseEstimator in_bin(bracket_->mesh, in_bin_config);
+  const PoseEstimator in_bin(Bracket().mesh, in_bin_config);
   struct Tally {
     int right = 0, accepted = 0;
   } frame_tally, cloud_tally, in_bin_tally;
@@ -330,9 +345,9 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
         tally.right += e.translation <= 0.005 && e.rotation <= 5 * M_PI / 180;
       }
     };
-    score(SegmentFrame(image, seg), *frame_estimator_, frame_tally);
+    score(SegmentFrame(image, seg), Frame(), frame_tally);
     score(SegmentFrame(image, seg), in_bin, in_bin_tally);
-    score(SegmentCloud(cloud, seg), *estimator_, cloud_tally);
+    score(SegmentCloud(cloud, seg), Cloud(), cloud_tally);
   }
   // measured on these four piles: frame 27 right of 29 accepted, cloud 5 of 7 (frame 13 of 15
   // before its estimates were polished, the model's faces laid onto plane segments and the
@@ -386,7 +401,7 @@ std::pair<std::optional<PoseEstimate>, Pose> EstimatePartOfPile(
 // 179.6° off, and accepted, without them.)
 TEST_F(PoseEstimationTest, TheWinnerTurnedOverThroughItsPlateFindsABracketSeenByItsBase) {
   auto estimate_with = [&](int turns) {
-    return EstimatePartOfPile(*bracket_, frame_estimator_->config(), 7006, 6,
+    return EstimatePartOfPile(Bracket(), Frame().config(), 7006, 6,
                               [&](PoseEstimationConfig& c) {
                                 c.frame_winner_turns = turns;
                                 c.frame_planes = 0;
@@ -412,7 +427,7 @@ TEST_F(PoseEstimationTest, TheWinnerTurnedOverThroughItsPlateFindsABracketSeenBy
 // 179° off, rejected).
 TEST_F(PoseEstimationTest, FacesLaidOntoTheSegmentsPlanesFindABracketSeenFromItsSide) {
   auto estimate_with = [&](int planes) {
-    return EstimatePartOfPile(*bracket_, frame_estimator_->config(), 7004, 0,
+    return EstimatePartOfPile(Bracket(), Frame().config(), 7004, 0,
                               [&](PoseEstimationConfig& c) { c.frame_planes = planes; });
   };
   const auto [with_planes, X_WO] = estimate_with(2);
@@ -444,10 +459,10 @@ void ExpectAcceptedWithin2mmAnd2Degrees(const PoseEstimate& estimate, const Pose
 // (Measured before that second judgement: 0.2 mm and 0.1° off, rejected.)
 TEST_F(PoseEstimationTest, ANeighboursSliverInTheSegmentCountsAgainstTheInlierGateNoMore) {
   const auto [estimate, X_WO] =
-      EstimatePartOfPile(*bracket_, frame_estimator_->config(), 8003, 8, [](auto&) {});
+      EstimatePartOfPile(Bracket(), Frame().config(), 8003, 8, [](auto&) {});
   ASSERT_TRUE(estimate);
   ExpectAcceptedWithin2mmAnd2Degrees(*estimate, X_WO);
-  EXPECT_LT(estimate->inlier_fraction, frame_estimator_->config().frame_min_inliers)
+  EXPECT_LT(estimate->inlier_fraction, Frame().config().frame_min_inliers)
       << "the pose passes the gate alone: this test no longer shows the neighbour's points";
   EXPECT_GT(estimate->neighbour_fraction, 0.1);
   EXPECT_LT(estimate->neighbour_fraction, 0.25);
@@ -460,7 +475,7 @@ TEST_F(PoseEstimationTest, ANeighboursSliverInTheSegmentCountsAgainstTheInlierGa
 // plane's points, one starts at the truth. (Measured before: 27.7 mm and 151° off, rejected.)
 TEST_F(PoseEstimationTest, AFaceLaidAlongTheLeastBoxOfAPartlyHiddenPlaneFindsTheBracket) {
   const auto [estimate, X_WO] =
-      EstimatePartOfPile(*bracket_, frame_estimator_->config(), 9004, 0, [](auto&) {});
+      EstimatePartOfPile(Bracket(), Frame().config(), 9004, 0, [](auto&) {});
   ASSERT_TRUE(estimate);
   ExpectAcceptedWithin2mmAnd2Degrees(*estimate, X_WO);
 }
@@ -470,16 +485,16 @@ TEST_F(PoseEstimationTest, AFaceLaidAlongTheLeastBoxOfAPartlyHiddenPlaneFindsThe
 // has both: pieces of parts already found, and parts cut in two.
 TEST_F(PoseEstimationTest, FramePerceptionGivesTheSameEstimatesOnOneThreadAsOnTwo) {
   sim::CellConfig config;
-  config.part = *bracket_;
+  config.part = Bracket();
   auto cell = std::move(sim::SimulatedCell::Create(config)).value();
   ASSERT_TRUE(cell->NewPile(7006).ok());
   const DepthImage image = cell->Capture().value();
   const auto cloud = DepthImageToCloud(image);
   const SegmentationConfig seg = BinSegmentation(config.bin, kBracketExtents);
   const std::vector<Segment> segments = SegmentFrame(image, seg);
-  PoseEstimationConfig c = frame_estimator_->config();
+  PoseEstimationConfig c = Frame().config();
   c.container_W = BinInside();
-  const PoseEstimator estimator(bracket_->mesh, c);
+  const PoseEstimator estimator(Bracket().mesh, c);
   auto estimate_on = [&](int threads) {
     std::vector<std::optional<PoseEstimate>> estimates;
     tbb::task_arena(threads).execute(
