@@ -186,6 +186,13 @@ class PoseEstimator {
  public:
   /// @throws std::invalid_argument for an invalid config or an empty mesh.
   PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationConfig& config);
+  /// The estimator of `built`'s part with `config`'s settings of estimation (another
+  /// perception, another container): its view database and model copied from built's, in
+  /// milliseconds, instead of built again; it gives what PoseEstimator(mesh, config) gives.
+  /// @throws std::invalid_argument for an invalid config, or one that differs from built's in
+  ///   a setting the database is made of (sphere_subdivisions, view_distance, voxel,
+  ///   normal_radius, cvfh_angle, cvfh_cluster_tolerance, model_points, seed, symmetry), named.
+  PoseEstimator(const PoseEstimator& built, const PoseEstimationConfig& config);
   ~PoseEstimator();
   PoseEstimator(const PoseEstimator&) = delete;
   PoseEstimator& operator=(const PoseEstimator&) = delete;

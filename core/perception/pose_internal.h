@@ -171,6 +171,9 @@ class PoseModel {
   /// Samples the surface (config.model_points, seeded by config.seed), builds the grid, finds
   /// the faces and bands. The config is valid and the mesh not empty.
   PoseModel(const TriangleMesh& mesh_O, const PoseEstimationConfig& config);
+  /// `built`'s samples, grid, faces and bands, copied, with `config`'s settings of estimation
+  /// (those the model is made of equal built's).
+  PoseModel(const PoseModel& built, const PoseEstimationConfig& config);
   ~PoseModel();
   PoseModel(const PoseModel&) = delete;
   PoseModel& operator=(const PoseModel&) = delete;
@@ -305,6 +308,8 @@ namespace binpick::core {
 
 struct PoseEstimator::Impl : internal::PoseModel {
   using internal::PoseModel::PoseModel;
+  Impl(const Impl& built, const PoseEstimationConfig& settings)
+      : internal::PoseModel(built, settings), views(built.views) {}
   std::vector<internal::View> views;
 };
 

@@ -68,6 +68,25 @@ PoseModel::PoseModel(const TriangleMesh& mesh_O, const PoseEstimationConfig& cfg
   FindBands();
 }
 
+PoseModel::PoseModel(const PoseModel& built, const PoseEstimationConfig& cfg)
+    : config(cfg),
+      mesh(built.mesh),
+      bounds(built.bounds),
+      samples(built.samples),
+      sample_normals(built.sample_normals),
+      faces(built.faces),
+      bands(built.bands),
+      tree_(std::make_unique<Tree>()),
+      grid_lo_(built.grid_lo_),
+      grid_n_(built.grid_n_),
+      grid_(built.grid_),
+      near_begin_(built.near_begin_),
+      near_count_(built.near_count_),
+      near_(built.near_) {
+  *tree_->cloud = *built.tree_->cloud;
+  tree_->tree.setInputCloud(tree_->cloud);
+}
+
 PoseModel::~PoseModel() = default;
 
 std::pair<int, float> PoseModel::NearestByTree(const Vector3f& p_O) const {

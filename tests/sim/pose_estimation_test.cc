@@ -72,7 +72,7 @@ class PoseEstimationTest : public ::testing::Test {
     if (!frame_estimator_) {
       PoseEstimationConfig by_frame;
       by_frame.frame_ranking = true;
-      frame_estimator_ = new PoseEstimator(Bracket().mesh, by_frame);
+      frame_estimator_ = new PoseEstimator(Cloud(), by_frame);  // the views copied
     }
     return *frame_estimator_;
   }
@@ -141,6 +141,42 @@ TEST_F(PoseEstimationTest, FindsAnIsolatedBracketOrSaysItIsAmbiguous) {
   Pose off = truths[2];
   off.translation().x() += 0.02;
   EXPECT_FALSE(Cloud().Evaluate(points, off, &frame).accepted);
+}
+
+TEST_F(PoseEstimationTest, AnEstimatorWithItsViewsCopiedGivesWhatABuiltOneGives) {
+  PoseEstimationConfig by_frame;
+  by_frame.frame_ranking = true;
+  const PoseEstimator built(Bracket().mesh, by_frame);
+  const PoseEstimator copied(Cloud(), by_frame);
+  EXPECT_EQ(copied.num_views(), built.num_views());
+  EXPECT_TRUE(copied.config().frame_ranking);
+  int k = 0;
+  for (const Pose& truth : IsolatedTruths()) {
+    const DepthImage frame = Render(Bracket().mesh, truth, 300 + k++);
+    const auto points = DepthImageToCloud(frame);
+    const auto a = built.Estimate(points, frame.X_WC, &frame);
+    const auto b = copied.Estimate(points, frame.X_WC, &frame);
+    ASSERT_EQ(a.has_value(), b.has_value()) << k;
+    if (!a) continue;
+    EXPECT_TRUE(a->X_WO.isApprox(b->X_WO, 0)) << k;  // bit for bit
+    EXPECT_EQ(a->error, b->error) << k;
+    EXPECT_EQ(a->accepted, b->accepted) << k;
+  }
+  // the settings the views are made of cannot change: each is named
+  PoseEstimationConfig other = by_frame;
+  other.voxel = 0.003;
+  try {
+    const PoseEstimator bad(Cloud(), other);
+    ADD_FAILURE() << "a different voxel was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("config.voxel"), std::string::npos) << e.what();
+  }
+  other = by_frame;
+  other.symmetry.axis_O = Eigen::Vector3d::UnitZ();
+  EXPECT_THROW(PoseEstimator(Cloud(), other), std::invalid_argument);
+  other = by_frame;
+  other.max_error = -1;  // and an invalid config is refused as the constructor refuses it
+  EXPECT_THROW(PoseEstimator(Cloud(), other), std::invalid_argument);
 }
 
 TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
@@ -319,7 +355,7 @@ TEST_F(PoseEstimationTest, FramePerceptionFindsMorePartsInPilesThanCloudPercepti
   const SegmentationConfig seg = BinSegmentation(config.bin, kBracketExtents);
   PoseEstimationConfig in_bin_config = Frame().config();
   in_bin_config.container_W = BinInside();
-  const PoseEstimator in_bin(Bracket().mesh, in_bin_config);
+  const PoseEstimator in_bin(Frame(), in_bin_config);
   struct Tally {
     int right = 0, accepted = 0;
   } frame_tally, cloud_tally, in_bin_tally;
