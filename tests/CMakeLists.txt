@@ -80,7 +80,7 @@ binpick_add_test(gui_tests gui/workbench_test.cc gui/learning_test.cc)
 target_link_libraries(gui_tests PRIVATE binpick_app_lib nlohmann_json::nlohmann_json)
 target_compile_definitions(gui_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(gui_tests binpick)
-binpick_add_test(app_tests POSTGRES app/cli_test.cc app/failures_cli_test.cc app/pick_cli_test.cc app/postgres_cli_test.cc app/sim_cli_test.cc
+binpick_add_test(app_tests POSTGRES app/shared_stores_test.cc app/cli_test.cc app/failures_cli_test.cc app/pick_cli_test.cc app/postgres_cli_test.cc app/sim_cli_test.cc
                  app/store_cli_test.cc app/render_cli_test.cc app/cell_cli_test.cc app/learn_cli_test.cc)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>"

@@ -34,10 +34,7 @@ nlohmann::json Json(const std::string& args) {
 class FailuresCliTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    const fs::path shared = binpick::testing::SharedFixture(
-        "failures-store", {"collect {dir}/s.db --trials 8 --seed 11",
-                           "collect {dir}/s.db --trials 4 --seed 3 --part-type flanged_shaft",
-                           "collect {dir}/s.db --trials 3 --seed 21 --perception frame --fresh-pile"});
+    const fs::path shared = binpick::testing::FailureStoreFixture();
     store_ = new std::string(shared.empty() ? "" : (shared / "s.db").string());
     dir_ = new fs::path(fs::temp_directory_path() /
                         ("binpick_failures_cli_" + std::to_string(::getpid())));

@@ -155,10 +155,7 @@ TEST_F(PickCliTest, EachTrialRecordsWhichPerceptionMadeIt) {
 class ExperimentCliTest : public PickCliTest {
  protected:
   static void SetUpTestSuite() {
-    // --scale 2 doubles every phase
-    experiment_ = new fs::path(binpick::testing::SharedFixture(
-        "experiment-store",
-        {"experiment {dir}/e.db --seed 2 --baseline 1 --svm-train 4 --rf-train 4 --test 1 --scale 2"}));
+    experiment_ = new fs::path(binpick::testing::ExperimentFixture());
   }
   static void TearDownTestSuite() { delete experiment_; }
   void SetUp() override {

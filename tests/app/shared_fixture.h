@@ -86,4 +86,20 @@ inline std::filesystem::path DemoFixture() {
   return SharedFixture("demo", {"demo --out {dir}/demo --trials 14 --test-trials 3 --cv 3"});
 }
 
+/// s.db: brackets and shafts, piles picked until empty, cloud and frame perception (trials 1-8,
+/// 9-12 and 13-15), read by the failure-analysis tests.
+inline std::filesystem::path FailureStoreFixture() {
+  return SharedFixture("failures-store",
+                       {"collect {dir}/s.db --trials 8 --seed 11",
+                        "collect {dir}/s.db --trials 4 --seed 3 --part-type flanged_shaft",
+                        "collect {dir}/s.db --trials 3 --seed 21 --perception frame --fresh-pile"});
+}
+
+/// e.db: one experiment, every phase doubled by --scale 2 (2 baseline picks, 8 and 8 training
+/// picks, 2 test picks each); its output in out-0.txt.
+inline std::filesystem::path ExperimentFixture() {
+  return SharedFixture("experiment-store", {"experiment {dir}/e.db --seed 2 --baseline 1 "
+                                            "--svm-train 4 --rf-train 4 --test 1 --scale 2"});
+}
+
 }  // namespace binpick::testing
