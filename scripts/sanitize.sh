@@ -4,7 +4,8 @@
 # Any ASan, UBSan or LeakSanitizer report fails its test; tests/lsan.supp names the third-party
 # modules whose leaks LeakSanitizer may ignore (never binpick's). Extra arguments go to ctest
 # (e.g. -R RenderCli).
-#   bash scripts/sanitize.sh              # about an hour on 2 cores, most of it the build
+#   bash scripts/sanitize.sh              # the build alone about 30 min on 2 cores; the Debug
+#                                         # build runs the simulated cell ~14x slower
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${BINPICK_BUILD_DIR:-$root/build-asan}"
