@@ -39,6 +39,7 @@ add_library(binpick_app_lib STATIC
   report.cc
   sim_util.cc
   stored_features.cc
+  view_cache.cc
   workbench.cc
 )
 target_include_directories(binpick_app_lib PUBLIC ${PROJECT_SOURCE_DIR})

@@ -21,6 +21,7 @@
 #include "app/commands.h"
 #include "app/progress.h"
 #include "app/cell_rpc/grpc_cell.h"
+#include "app/view_cache.h"
 #include "core/file_io.h"
 
 namespace binpick::app {
@@ -57,8 +58,10 @@ Rig MakeRemoteRig(const std::string& url, const std::string& perception,
                              local.substr(0, 12) +
                              "…): the pipeline would plan for another part");
   }
-  rig.pipeline = std::make_unique<core::PickingPipeline>(
-      PipelineConfigFor(rig.info, model, rig.db.grasps, perception == "frame"));
+  core::PipelineConfig config =
+      PipelineConfigFor(rig.info, model, rig.db.grasps, perception == "frame");
+  auto estimator = CachedPoseEstimator(config.part_mesh, config.pose);
+  rig.pipeline = std::make_unique<core::PickingPipeline>(std::move(config), std::move(estimator));
   return rig;
 }
 
@@ -140,10 +143,10 @@ Rig MakeRig(const std::string& part, const std::string& perception, const ArmLim
             const std::string& cell, std::shared_ptr<const core::PoseEstimator> estimator) {
   if (!cell.empty()) return MakeRemoteRig(cell, perception, part);
   Rig rig = MakeCellRig(part, arm);  // its cell is the simulated one
-  rig.pipeline = std::make_unique<core::PickingPipeline>(
-      SimPipelineConfig(static_cast<const sim::SimulatedCell&>(*rig.cell), rig.db.grasps,
-                        perception == "frame"),
-      std::move(estimator));
+  core::PipelineConfig config = SimPipelineConfig(
+      static_cast<const sim::SimulatedCell&>(*rig.cell), rig.db.grasps, perception == "frame");
+  if (!estimator) estimator = CachedPoseEstimator(config.part_mesh, config.pose);
+  rig.pipeline = std::make_unique<core::PickingPipeline>(std::move(config), std::move(estimator));
   return rig;
 }
 

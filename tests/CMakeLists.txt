@@ -18,22 +18,40 @@ set_tests_properties(postgres_cluster_stop PROPERTIES FIXTURES_CLEANUP postgres)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
-# binpick_add_test(name [POSTGRES] sources...): a GoogleTest executable, each test a ctest test;
-# POSTGRES: its tests get the cluster ($BINPICK_TEST_POSTGRES, tests/test_postgres.h)
+# binpick_add_test(name [POSTGRES] [ONE_PROCESS pattern] sources...): a GoogleTest executable,
+# each test a ctest test; POSTGRES: its tests get the cluster ($BINPICK_TEST_POSTGRES,
+# tests/test_postgres.h); ONE_PROCESS: the tests the gtest pattern matches are one ctest test,
+# `name:pattern`, run in one process, for suites whose fixture is built once a process and
+# shared (the pose estimators: 1.5 s of CPU each). Every test's
+# processes keep the pose estimator's view databases in the build's own folder
+# (app/view_cache.h), never in the user's cache. (ENVIRONMENT_MODIFICATION: gtest_discover_tests
+# keeps only the first of a list of a property's values, so ENVIRONMENT holds the one variable
+# of the cluster.)
+set(BINPICK_TEST_VIEW_CACHE "BINPICK_CACHE_DIR=set:${CMAKE_BINARY_DIR}/test-fixtures/views")
 function(binpick_add_test name)
-  cmake_parse_arguments(ARG "POSTGRES" "" "" ${ARGN})
+  cmake_parse_arguments(ARG "POSTGRES" "ONE_PROCESS" "" ${ARGN})
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main GTest::gmock binpick_core binpick_storage)
   target_compile_definitions(${name} PRIVATE
     BINPICK_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     BINPICK_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
   binpick_set_warnings(${name})
+  set(filter "")
+  if(ARG_ONE_PROCESS)
+    set(filter TEST_FILTER "-${ARG_ONE_PROCESS}")
+    add_test(NAME ${name}:${ARG_ONE_PROCESS} COMMAND ${name} --gtest_filter=${ARG_ONE_PROCESS})
+    set_tests_properties(${name}:${ARG_ONE_PROCESS} PROPERTIES
+                         ENVIRONMENT_MODIFICATION "${BINPICK_TEST_VIEW_CACHE}")
+  endif()
   if(ARG_POSTGRES)
     target_link_libraries(${name} PRIVATE PkgConfig::LIBPQ)
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED postgres
-                         ENVIRONMENT "BINPICK_TEST_POSTGRES=${BINPICK_TEST_PG_URL}")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 ${filter}
+                         PROPERTIES FIXTURES_REQUIRED postgres
+                         ENVIRONMENT "BINPICK_TEST_POSTGRES=${BINPICK_TEST_PG_URL}"
+                         ENVIRONMENT_MODIFICATION "${BINPICK_TEST_VIEW_CACHE}")
   else()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 ${filter} PROPERTIES
+                         ENVIRONMENT_MODIFICATION "${BINPICK_TEST_VIEW_CACHE}")
   endif()
 endfunction()
 
@@ -70,13 +88,13 @@ binpick_add_test(storage_tests POSTGRES
 )
 find_package(SQLite3 REQUIRED)
 target_link_libraries(storage_tests PRIVATE SQLite::SQLite3)
-binpick_add_test(sim_tests sim/pose_estimation_test.cc sim/segmentation_test.cc
-                 sim/simulated_cell_test.cc)
+binpick_add_test(sim_tests ONE_PROCESS PoseEstimation*
+                 sim/pose_estimation_test.cc sim/segmentation_test.cc sim/simulated_cell_test.cc)
 find_package(mujoco REQUIRED)
 target_link_libraries(sim_tests PRIVATE binpick_sim binpick_perception mujoco::mujoco TBB::tbb)
 binpick_add_test(render_tests render/render_test.cc)
 target_link_libraries(render_tests PRIVATE binpick_render)
-binpick_add_test(gui_tests gui/workbench_test.cc gui/learning_test.cc)
+binpick_add_test(gui_tests gui/workbench_test.cc gui/learning_test.cc gui/view_cache_test.cc)
 target_link_libraries(gui_tests PRIVATE binpick_app_lib nlohmann_json::nlohmann_json)
 target_compile_definitions(gui_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(gui_tests binpick)

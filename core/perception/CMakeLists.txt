@@ -11,6 +11,7 @@ add_library(binpick_perception
   pose_model.cc
   segment_joining.cc
   segmentation.cc
+  view_database.cc
   view_matching.cc
 )
 target_include_directories(binpick_perception SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})

@@ -592,24 +592,11 @@ PoseEstimator::PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationCon
 
 PoseEstimator::PoseEstimator(const PoseEstimator& built, const PoseEstimationConfig& config) {
   config.Validate();
-  const PoseEstimationConfig& b = built.config();
-  const auto same_symmetry = [](const PartSymmetry& x, const PartSymmetry& y) {
-    return x.point_O == y.point_O && x.axis_O.has_value() == y.axis_O.has_value() &&
-           (!x.axis_O || *x.axis_O == *y.axis_O);
-  };
-  for (const auto& [same, name] : std::initializer_list<std::pair<bool, const char*>>{
-           {config.sphere_subdivisions == b.sphere_subdivisions, "sphere_subdivisions"},
-           {config.view_distance == b.view_distance, "view_distance"},
-           {config.voxel == b.voxel, "voxel"},
-           {config.normal_radius == b.normal_radius, "normal_radius"},
-           {config.cvfh_angle == b.cvfh_angle, "cvfh_angle"},
-           {config.cvfh_cluster_tolerance == b.cvfh_cluster_tolerance, "cvfh_cluster_tolerance"},
-           {config.model_points == b.model_points, "model_points"},
-           {config.seed == b.seed, "seed"},
-           {same_symmetry(config.symmetry, b.symmetry), "symmetry"}}) {
-    BINPICK_THROW_UNLESS(same, "PoseEstimator: config." << name
-                                   << " differs from the estimator whose views are copied");
-  }
+  const char* differing = internal::DatabaseSettingDiffering(config, built.config());
+  BINPICK_THROW_UNLESS(differing == nullptr, "PoseEstimator: config."
+                                                 << differing
+                                                 << " differs from the estimator whose views are"
+                                                    " copied");
   impl_ = std::make_unique<Impl>(*built.impl_, config);
 }
 

@@ -193,12 +193,25 @@ class PoseEstimator {
   ///   a setting the database is made of (sphere_subdivisions, view_distance, voxel,
   ///   normal_radius, cvfh_angle, cvfh_cluster_tolerance, model_points, seed, symmetry), named.
   PoseEstimator(const PoseEstimator& built, const PoseEstimationConfig& config);
+  /// The estimator of mesh_O with `config` whose view database and model are read from
+  /// `saved` (SaveViews of an estimator of the same mesh and database settings), in tens of
+  /// milliseconds instead of built: it gives what PoseEstimator(mesh_O, config) gives.
+  /// @throws std::invalid_argument for an invalid config, or when `saved` is not a view
+  ///   database of this format, its checksum fails, it ends early, it was made of another
+  ///   mesh, or it differs from config in a setting the database is made of (named).
+  PoseEstimator(const TriangleMesh& mesh_O, const PoseEstimationConfig& config,
+                std::span<const uint8_t> saved);
   ~PoseEstimator();
   PoseEstimator(const PoseEstimator&) = delete;
   PoseEstimator& operator=(const PoseEstimator&) = delete;
 
   const PoseEstimationConfig& config() const;
   int num_views() const;
+  /// The view database and model as bytes, for PoseEstimator(mesh, config, saved): a magic,
+  /// a format number, a checksum, the mesh's digest, the settings they are made of, then the
+  /// model's samples and grid and each view's pose, points, normals and descriptors
+  /// (little-endian, about 10 MB for the built-in parts).
+  std::vector<uint8_t> SaveViews() const;
 
   /// The pose of the part seen as `points_W` by a camera at X_WC. With `frame` (the depth
   /// frame the points come from) poses are also checked for visibility. nullopt when the

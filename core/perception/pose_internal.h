@@ -25,6 +25,7 @@
 
 #include <Eigen/Geometry>
 
+#include "core/byte_io.h"
 #include "core/camera.h"
 #include "core/geometry.h"
 #include "core/perception/pose_estimation.h"
@@ -174,6 +175,12 @@ class PoseModel {
   /// `built`'s samples, grid, faces and bands, copied, with `config`'s settings of estimation
   /// (those the model is made of equal built's).
   PoseModel(const PoseModel& built, const PoseEstimationConfig& config);
+  /// The model Save wrote to `saved`, of mesh_O with `config`'s settings (those the model is
+  /// made of equal the saved model's; the caller checks).
+  /// @throws ModelFormatError when `saved` ends early or holds sizes that do not fit together.
+  PoseModel(const TriangleMesh& mesh_O, const PoseEstimationConfig& config, ByteReader& saved);
+  /// Writes the samples, grid, faces and bands (not the mesh or config).
+  void Save(ByteWriter& out) const;
   ~PoseModel();
   PoseModel(const PoseModel&) = delete;
   PoseModel& operator=(const PoseModel&) = delete;
@@ -295,6 +302,17 @@ class PoseModel {
   std::vector<uint8_t> near_count_;
   std::vector<int32_t> near_;
 };
+
+// ---------------------------------------------------------------------------------------------
+// view_database.cc
+
+/// The first of the settings the view database and model are made of (sphere_subdivisions,
+/// view_distance, voxel, normal_radius, cvfh_angle, cvfh_cluster_tolerance, model_points,
+/// seed, symmetry) in which a and b differ; nullptr when they differ in none.
+const char* DatabaseSettingDiffering(const PoseEstimationConfig& a, const PoseEstimationConfig& b);
+
+/// FNV-1a (64 bits) of the mesh's vertices and faces.
+uint64_t MeshDigest(const TriangleMesh& mesh);
 
 /// One view of the database: the model in the view's camera frame, and its descriptors.
 struct View {

@@ -87,6 +87,48 @@ PoseModel::PoseModel(const PoseModel& built, const PoseEstimationConfig& cfg)
   tree_->tree.setInputCloud(tree_->cloud);
 }
 
+PoseModel::PoseModel(const TriangleMesh& mesh_O, const PoseEstimationConfig& cfg,
+                     ByteReader& saved)
+    : config(cfg), mesh(mesh_O), bounds(mesh_O.Bounds()), tree_(std::make_unique<Tree>()) {
+  samples = GetVector<Vector3f>(saved, "the model samples");
+  sample_normals = GetVector<Vector3f>(saved, "the sample normals");
+  faces = GetVector<Face>(saved, "the faces");
+  bands = GetVector<Band>(saved, "the bands");
+  grid_lo_ = saved.Get<Vector3f>("the grid's corner");
+  grid_n_ = saved.Get<Eigen::Vector3i>("the grid's size");
+  grid_ = GetVector<int32_t>(saved, "the grid");
+  near_begin_ = GetVector<uint32_t>(saved, "the grid's candidates");
+  near_count_ = GetVector<uint8_t>(saved, "the grid's candidates");
+  near_ = GetVector<int32_t>(saved, "the grid's candidates");
+  // what Nearest indexes by must fit together: a corrupt file is an error, never a bad read
+  const auto n = static_cast<int64_t>(samples.size());
+  bool fits = n > 0 && sample_normals.size() == samples.size() && grid_n_.minCoeff() >= 3 &&
+              grid_n_.maxCoeff() <= 100000;  // then the product below fits in 64 bits
+  fits = fits &&
+         static_cast<int64_t>(grid_.size()) == int64_t{grid_n_.x()} * grid_n_.y() * grid_n_.z() &&
+         near_begin_.size() == grid_.size() && near_count_.size() == grid_.size();
+  for (size_t c = 0; fits && c < near_begin_.size(); ++c) {
+    fits = uint64_t{near_begin_[c]} + near_count_[c] <= near_.size();
+  }
+  for (const int32_t k : near_) fits = fits && k >= 0 && k < n;
+  if (!fits) throw ModelFormatError("view database: its model's grid does not fit its samples");
+  for (const Vector3f& p : samples) tree_->cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+  tree_->tree.setInputCloud(tree_->cloud);
+}
+
+void PoseModel::Save(ByteWriter& out) const {
+  PutVector(out, samples);
+  PutVector(out, sample_normals);
+  PutVector(out, faces);
+  PutVector(out, bands);
+  out.Put(grid_lo_);
+  out.Put(grid_n_);
+  PutVector(out, grid_);
+  PutVector(out, near_begin_);
+  PutVector(out, near_count_);
+  PutVector(out, near_);
+}
+
 PoseModel::~PoseModel() = default;
 
 std::pair<int, float> PoseModel::NearestByTree(const Vector3f& p_O) const {

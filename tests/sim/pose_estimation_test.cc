@@ -179,6 +179,63 @@ TEST_F(PoseEstimationTest, AnEstimatorWithItsViewsCopiedGivesWhatABuiltOneGives)
   EXPECT_THROW(PoseEstimator(Cloud(), other), std::invalid_argument);
 }
 
+TEST_F(PoseEstimationTest, AnEstimatorReadFromSavedViewsGivesWhatABuiltOneGives) {
+  const std::vector<uint8_t> saved = Cloud().SaveViews();
+  PoseEstimationConfig by_frame;
+  by_frame.frame_ranking = true;
+  const PoseEstimator read_cloud(Bracket().mesh, PoseEstimationConfig{}, saved);
+  const PoseEstimator read_frame(Bracket().mesh, by_frame, saved);  // other estimation settings
+  EXPECT_EQ(read_cloud.num_views(), Cloud().num_views());
+  EXPECT_EQ(read_cloud.SaveViews(), saved);  // every byte read back
+  int k = 0;
+  for (const Pose& truth : IsolatedTruths()) {
+    const DepthImage frame = Render(Bracket().mesh, truth, 400 + k++);
+    const auto points = DepthImageToCloud(frame);
+    for (const auto& [built, read] : {std::pair{&Cloud(), &read_cloud}, {&Frame(), &read_frame}}) {
+      const auto a = built->Estimate(points, frame.X_WC, &frame);
+      const auto b = read->Estimate(points, frame.X_WC, &frame);
+      ASSERT_EQ(a.has_value(), b.has_value()) << k;
+      if (!a) continue;
+      EXPECT_TRUE(a->X_WO.isApprox(b->X_WO, 0)) << k;  // bit for bit
+      EXPECT_EQ(a->error, b->error) << k;
+      EXPECT_EQ(a->inlier_fraction, b->inlier_fraction) << k;
+      EXPECT_EQ(a->accepted, b->accepted) << k;
+    }
+  }
+  // what is not this part's database, whole and unchanged, is refused, saying why
+  const auto refused = [&](std::span<const uint8_t> bytes, const TriangleMesh& mesh,
+                           const PoseEstimationConfig& config) -> std::string {
+    try {
+      const PoseEstimator bad(mesh, config, bytes);
+      return "";
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+  };
+  const std::span<const uint8_t> all(saved);
+  for (const size_t n : {size_t{0}, size_t{7}, size_t{30}, saved.size() / 2, saved.size() - 1}) {
+    EXPECT_NE(refused(all.first(n), Bracket().mesh, {}), "") << n << " bytes";
+  }
+  EXPECT_NE(refused(all.first(10), Bracket().mesh, {}).find("truncated"), std::string::npos);
+  std::vector<uint8_t> flipped = saved;
+  flipped[flipped.size() / 3] ^= 0x10;
+  EXPECT_NE(refused(flipped, Bracket().mesh, {}).find("checksum"), std::string::npos);
+  std::vector<uint8_t> renamed = saved;
+  renamed[0] = 'X';
+  EXPECT_NE(refused(renamed, Bracket().mesh, {}).find("magic"), std::string::npos);
+  std::vector<uint8_t> later = saved;
+  later[8] = 9;  // the format number
+  EXPECT_NE(refused(later, Bracket().mesh, {}).find("format 9"), std::string::npos);
+  const PartModel shaft = MakeBuiltInPart("flanged_shaft");
+  EXPECT_NE(refused(saved, shaft.mesh, {}).find("another mesh"), std::string::npos);
+  PoseEstimationConfig other;
+  other.cvfh_angle = 0.2;
+  EXPECT_NE(refused(saved, Bracket().mesh, other).find("config.cvfh_angle"), std::string::npos);
+  other = {};
+  other.max_error = -1;  // an invalid config, as the building constructor refuses it
+  EXPECT_NE(refused(saved, Bracket().mesh, other).find("max_error"), std::string::npos);
+}
+
 TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
   const std::vector<Pose> truths = IsolatedTruths();
   int k = 0, right = 0;
