@@ -50,6 +50,8 @@ struct Store::Impl {
   void CheckTrial(const TrialRecord& t) const;
   // writes one checked trial; the caller holds the transaction
   int64_t WriteTrial(const TrialRecord& t);
+  // the trial's depth image (as PNG) or imported cloud, when it has one
+  void WriteSensorData(int64_t id, const TrialRecord& t);
   // the trial's candidates; the caller holds the transaction
   void WriteCandidates(int64_t id, const std::vector<CandidateRecord>& candidates);
   // the pick columns of an executed trial (schema 4); the caller holds the transaction

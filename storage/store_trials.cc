@@ -123,6 +123,39 @@ void Store::Impl::CheckTrial(const TrialRecord& t) const {
                        "hand force " << *p.hand_force << " N must be finite and >= 0");
 }
 
+void Store::Impl::WriteSensorData(int64_t id, const TrialRecord& t) {
+  if (!t.depth && t.cloud.empty()) return;
+  auto sd = Prepare(
+      "INSERT INTO sensor_data (trial_id, kind, data, points, width, height, fx, fy, cx, cy, "
+      "depth_unit, cam_px, "
+      "cam_py, cam_pz, cam_qw, cam_qx, cam_qy, cam_qz) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
+      "?, ?, ?, ?, ?, ?, ?)");
+  sd.Bind(1, id);
+  if (t.depth) {
+    const core::DepthImage& d = *t.depth;
+    const auto png = EncodeDepthPng(d);
+    const int64_t valid =
+        std::count_if(d.depth.begin(), d.depth.end(), [](uint16_t v) { return v != 0; });
+    sd.Bind(2, "depth_png")
+        .Bind(3, png)
+        .Bind(4, valid)
+        .Bind(5, d.camera.width)
+        .Bind(6, d.camera.height);
+    sd.Bind(7, d.camera.fx)
+        .Bind(8, d.camera.fy)
+        .Bind(9, d.camera.cx)
+        .Bind(10, d.camera.cy)
+        .Bind(11, d.depth_unit);
+    BindPose(sd, 12, d.X_WC);
+  } else {
+    sd.Bind(2, "cloud")
+        .Bind(3, EncodeCloud(t.cloud))
+        .Bind(4, static_cast<int64_t>(t.cloud.size()));
+    for (int i = 5; i <= 18; ++i) sd.BindNull(i);
+  }
+  sd.Run();
+}
+
 int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
   auto s = Prepare(
       "INSERT INTO trials (created_at, source, source_detail, seed, part_id, gripper_id, outcome, "
@@ -187,37 +220,7 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
   }
   const int64_t id = raw()->LastInsertId();
 
-  if (t.depth || !t.cloud.empty()) {
-    auto sd = Prepare(
-        "INSERT INTO sensor_data (trial_id, kind, data, points, width, height, fx, fy, cx, cy, "
-        "depth_unit, cam_px, "
-        "cam_py, cam_pz, cam_qw, cam_qx, cam_qy, cam_qz) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-        "?, ?, ?, ?, ?, ?, ?)");
-    sd.Bind(1, id);
-    if (t.depth) {
-      const core::DepthImage& d = *t.depth;
-      const auto png = EncodeDepthPng(d);
-      const int64_t valid =
-          std::count_if(d.depth.begin(), d.depth.end(), [](uint16_t v) { return v != 0; });
-      sd.Bind(2, "depth_png")
-          .Bind(3, png)
-          .Bind(4, valid)
-          .Bind(5, d.camera.width)
-          .Bind(6, d.camera.height);
-      sd.Bind(7, d.camera.fx)
-          .Bind(8, d.camera.fy)
-          .Bind(9, d.camera.cx)
-          .Bind(10, d.camera.cy)
-          .Bind(11, d.depth_unit);
-      BindPose(sd, 12, d.X_WC);
-    } else {
-      sd.Bind(2, "cloud")
-          .Bind(3, EncodeCloud(t.cloud))
-          .Bind(4, static_cast<int64_t>(t.cloud.size()));
-      for (int i = 5; i <= 18; ++i) sd.BindNull(i);
-    }
-    sd.Run();
-  }
+  WriteSensorData(id, t);
   auto segment = Prepare(
       "INSERT INTO segments (trial_id, idx, points, cx, cy, cz, ex, ey, ez, part_sized, indices) "
       "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");

@@ -162,10 +162,7 @@ class ExperimentCliTest : public PickCliTest {
     ASSERT_FALSE(experiment_->empty()) << "the experiment's store could not be made";
     fs::copy_file(*experiment_ / "e.db", dir_ / "e.db");
   }
-  static std::string Output() {
-    std::ifstream in(*experiment_ / "out-0.txt");
-    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  }
+  static std::string Output() { return binpick::testing::FixtureOutput(*experiment_); }
   static fs::path* experiment_;
 };
 fs::path* ExperimentCliTest::experiment_ = nullptr;

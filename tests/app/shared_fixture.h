@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -73,6 +74,12 @@ inline std::filesystem::path SharedFixture(const std::string& name,
   { std::ofstream(partial / ".made") << recipe << "\n"; }
   fs::rename(partial, dir);
   return dir;
+}
+
+/// What command k of the fixture made in `dir` printed (its out-k.txt).
+inline std::string FixtureOutput(const std::filesystem::path& dir, int k = 0) {
+  std::ifstream in(dir / ("out-" + std::to_string(k) + ".txt"));
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
 }  // namespace binpick::testing

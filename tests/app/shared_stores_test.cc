@@ -28,7 +28,7 @@ TEST(SharedStores, TheExperimentStoreIsMade) {
   const fs::path dir = binpick::testing::ExperimentFixture();
   ASSERT_FALSE(dir.empty());
   EXPECT_GT(fs::file_size(dir / "e.db"), 0u);
-  EXPECT_GT(fs::file_size(dir / "out-0.txt"), 0u);
+  EXPECT_FALSE(binpick::testing::FixtureOutput(dir).empty());
 }
 
 }  // namespace

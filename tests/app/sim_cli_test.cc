@@ -120,10 +120,7 @@ TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
   const fs::path demo = binpick::testing::DemoFixture();
   ASSERT_FALSE(demo.empty());
   CliRun r;
-  {
-    std::ifstream in(demo / "out-0.txt");
-    r.out.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
+  r.out = binpick::testing::FixtureOutput(demo);
   // it says what is simulated and that the live pipeline chose the grasps
   EXPECT_NE(r.out.find("simulated MuJoCo cell"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("through the live pipeline"), std::string::npos) << r.out;
