@@ -91,9 +91,12 @@ std::shared_ptr<const core::PoseEstimator> CachedPoseEstimator(
     const core::TriangleMesh& mesh, const core::PoseEstimationConfig& config) {
   config.Validate();  // bad settings are the caller's error, never a cache miss
   const std::optional<std::filesystem::path> folder = ViewCacheFolder();
-  if (!folder) return std::make_shared<const core::PoseEstimator>(mesh, config);
-  const std::filesystem::path file = *folder / ("views-" + Short(ExecutableKey()) + "-" +
-                                                Short(DatabaseKey(mesh, config)) + ".bin");
+  const std::string executable = ExecutableKey();  // none: no file name could tell builds apart
+  if (!folder || executable.empty()) {
+    return std::make_shared<const core::PoseEstimator>(mesh, config);
+  }
+  const std::filesystem::path file =
+      *folder / ("views-" + Short(executable) + "-" + Short(DatabaseKey(mesh, config)) + ".bin");
   if (auto saved = core::ReadBinaryFile(file)) {
     try {
       return std::make_shared<const core::PoseEstimator>(mesh, config, saved.value());
