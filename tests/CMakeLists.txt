@@ -40,7 +40,7 @@ function(binpick_add_test name)
   if(ARG_ONE_PROCESS)
     set(filter TEST_FILTER "-${ARG_ONE_PROCESS}")
     add_test(NAME ${name}:${ARG_ONE_PROCESS} COMMAND ${name} --gtest_filter=${ARG_ONE_PROCESS})
-    # (an hour: the pose tests take 26 s in one process, about 35 min on the sanitizer build)
+    # (an hour: the pose tests take 26 s in one process, about 31 min on the sanitizer build)
     set_tests_properties(${name}:${ARG_ONE_PROCESS} PROPERTIES TIMEOUT 3600
                          ENVIRONMENT_MODIFICATION "${BINPICK_TEST_VIEW_CACHE}")
   endif()
