@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <system_error>
 #include <utility>
 #include <vector>
@@ -38,23 +39,14 @@ std::string ExecutableKey() {
   return key;
 }
 
-// The mesh and the settings the database is made of (PoseEstimator(built, config) lists them).
-std::string DatabaseKey(const core::TriangleMesh& mesh, const core::PoseEstimationConfig& c) {
-  std::string key;
-  for (const Eigen::Vector3d& v : mesh.vertices) Append(key, v);
-  for (const Eigen::Vector3i& f : mesh.faces) Append(key, f);
-  for (const double v : {static_cast<double>(c.sphere_subdivisions), c.view_distance, c.voxel,
-                         c.normal_radius, c.cvfh_angle, c.cvfh_cluster_tolerance,
-                         static_cast<double>(c.model_points), static_cast<double>(c.seed)}) {
-    Append(key, v);
-  }
-  Append(key, c.symmetry.point_O);
-  if (c.symmetry.axis_O) Append(key, *c.symmetry.axis_O);
-  return key;
-}
-
 // the first 16 hexadecimal digits of the key's SHA-256
-std::string Short(const std::string& key) { return storage::Sha256Hex(key).substr(0, 16); }
+std::string Short(std::string_view key) { return storage::Sha256Hex(key).substr(0, 16); }
+
+// The mesh and the settings the database is made of.
+std::string DatabaseKey(const core::TriangleMesh& mesh, const core::PoseEstimationConfig& c) {
+  const std::vector<uint8_t> key = core::PoseEstimator::DatabaseKey(mesh, c);
+  return {reinterpret_cast<const char*>(key.data()), key.size()};
+}
 
 // Keeps the kKeptFiles view databases written last.
 void Prune(const std::filesystem::path& folder) {

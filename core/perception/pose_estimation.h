@@ -212,6 +212,11 @@ class PoseEstimator {
   /// model's samples and grid and each view's pose, points, normals and descriptors
   /// (little-endian, about 10 MB for the built-in parts).
   std::vector<uint8_t> SaveViews() const;
+  /// What the view database of mesh_O with `config` is made of, as bytes: the mesh's vertices
+  /// and faces and the database settings (those PoseEstimator(built, config) names). Equal
+  /// keys give equal databases; a cache names its files by them.
+  static std::vector<uint8_t> DatabaseKey(const TriangleMesh& mesh_O,
+                                          const PoseEstimationConfig& config);
 
   /// The pose of the part seen as `points_W` by a camera at X_WC. With `frame` (the depth
   /// frame the points come from) poses are also checked for visibility. nullopt when the

@@ -92,6 +92,15 @@ uint64_t MeshDigest(const TriangleMesh& mesh) {
 
 }  // namespace internal
 
+std::vector<uint8_t> PoseEstimator::DatabaseKey(const TriangleMesh& mesh_O,
+                                                const PoseEstimationConfig& config) {
+  ByteWriter w;
+  internal::PutVector(w, mesh_O.vertices);
+  internal::PutVector(w, mesh_O.faces);
+  PutSettings(w, config);
+  return std::move(w.bytes());
+}
+
 std::vector<uint8_t> PoseEstimator::SaveViews() const {
   const Impl& m = *impl_;
   ByteWriter body;

@@ -42,9 +42,10 @@ PickingPipeline::PickingPipeline(PipelineConfig config,
   const PipelineConfig& c = impl_->config;
   if (estimator) {
     const PoseEstimationConfig& e = estimator->config();
-    BINPICK_DEMAND(e.frame_ranking == c.pose.frame_ranking && e.seed == c.pose.seed &&
-                   e.model_points == c.pose.model_points &&
-                   e.sphere_subdivisions == c.pose.sphere_subdivisions);
+    // an estimator of this part's database settings and perception (frame or cloud)
+    BINPICK_DEMAND(e.frame_ranking == c.pose.frame_ranking &&
+                   PoseEstimator::DatabaseKey(c.part_mesh, e) ==
+                       PoseEstimator::DatabaseKey(c.part_mesh, c.pose));
     impl_->estimator = std::move(estimator);
   } else {
     impl_->estimator = std::make_shared<const PoseEstimator>(c.part_mesh, c.pose);

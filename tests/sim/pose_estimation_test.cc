@@ -734,6 +734,44 @@ TEST(PoseEstimationConfig, RejectsBadValuesByName) {
 }
 
 
+TEST(PoseEstimationConfig, TheDatabaseKeyChangesWithTheMeshAndEveryDatabaseSettingOnly) {
+  TriangleMesh mesh;
+  mesh.vertices = {{0, 0, 0}, {0.01, 0, 0}, {0, 0.01, 0}};
+  mesh.faces = {{0, 1, 2}};
+  const PoseEstimationConfig base;
+  const auto key = PoseEstimator::DatabaseKey(mesh, base);
+  EXPECT_EQ(PoseEstimator::DatabaseKey(mesh, base), key);
+  // settings ICP, the gates and frame ranking use: the same database
+  PoseEstimationConfig other = base;
+  other.max_error = 0.004;
+  other.frame_ranking = true;
+  other.refined = 3;
+  other.container_W = Box{{0, 0, 0}, {0.1, 0.1, 0.1}};
+  EXPECT_EQ(PoseEstimator::DatabaseKey(mesh, other), key);
+  // each setting the database is made of: another key
+  std::vector<std::pair<std::string, PoseEstimationConfig>> changed(10, {"", base});
+  changed[0].first = "sphere_subdivisions", changed[0].second.sphere_subdivisions = 3;
+  changed[1].first = "view_distance", changed[1].second.view_distance = 0.6;
+  changed[2].first = "voxel", changed[2].second.voxel = 0.003;
+  changed[3].first = "normal_radius", changed[3].second.normal_radius = 0.006;
+  changed[4].first = "cvfh_angle", changed[4].second.cvfh_angle = 0.14;
+  changed[5].first = "cvfh_cluster_tolerance", changed[5].second.cvfh_cluster_tolerance = 0.007;
+  changed[6].first = "model_points", changed[6].second.model_points = 4000;
+  changed[7].first = "seed", changed[7].second.seed = 2;
+  changed[8].first = "symmetry point", changed[8].second.symmetry.point_O = {0, 0, 0.001};
+  changed[9].first = "symmetry axis", changed[9].second.symmetry.axis_O = Eigen::Vector3d::UnitZ();
+  for (const auto& [name, c] : changed) {
+    EXPECT_NE(PoseEstimator::DatabaseKey(mesh, c), key) << name;
+  }
+  TriangleMesh moved = mesh;
+  moved.vertices[2].y() = 0.02;
+  EXPECT_NE(PoseEstimator::DatabaseKey(moved, base), key);
+  TriangleMesh turned = mesh;
+  turned.faces = {{0, 2, 1}};
+  EXPECT_NE(PoseEstimator::DatabaseKey(turned, base), key);
+}
+
+
 TEST(FailedPoseGates, NameEveryGateARejectedEstimateFailedByItsValues) {
   using Gates = std::vector<std::string_view>;
   PoseEstimationConfig segment;  // cloud perception: judged by the segment
