@@ -30,7 +30,7 @@ struct CellRunProgress {
   /// Set by the watcher: stop after the current trial; a remote cell's pick in progress is
   /// cancelled (and not written).
   std::atomic<bool> cancel{false};
-  std::atomic<bool> done{false};    ///< set by the job last
+  std::atomic<bool> done{false};  ///< set by the job last
   std::mutex mutex;
   std::string error;  ///< why the job stopped early (under `mutex`); empty on success
 };

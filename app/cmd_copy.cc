@@ -18,7 +18,9 @@ namespace {
 
 void RunCopy(const std::string& from, const std::string& to) {
   using storage::ShownLocation;
-  if (from == to) throw std::invalid_argument("copy needs two different stores, got " + ShownLocation(from) + " twice");
+  if (from == to)
+    throw std::invalid_argument("copy needs two different stores, got " + ShownLocation(from) +
+                                " twice");
   const auto start = std::chrono::steady_clock::now();
   auto source = OpenStore(from);
   std::error_code ec;
@@ -33,7 +35,8 @@ void RunCopy(const std::string& from, const std::string& to) {
   // progress on a terminal only: a log gets the summary
   const bool tty = ::isatty(2) == 1;
   const auto copied = target->CopyFrom(*source, [tty](std::string_view table, int64_t rows) {
-    if (tty) std::cerr << "\r  " << table << ": " << rows << " rows" << std::string(12, ' ') << std::flush;
+    if (tty)
+      std::cerr << "\r  " << table << ": " << rows << " rows" << std::string(12, ' ') << std::flush;
   });
   if (tty) std::cerr << "\r" << std::string(60, ' ') << "\r";
   if (!copied) {
@@ -75,8 +78,9 @@ void RegisterCopyCommand(CLI::App& app) {
       "and PostgreSQL databases, in one transaction, and check the copy by its content digest");
   copy->add_option("source", *from, "Store to copy: a file (SQLite) or a postgresql:// URL")
       ->required();
-  copy->add_option("destination", *to,
-                   "Store to copy into: a new file, or an empty PostgreSQL database (postgresql:// URL)")
+  copy->add_option(
+          "destination", *to,
+          "Store to copy into: a new file, or an empty PostgreSQL database (postgresql:// URL)")
       ->required();
   copy->callback([from, to] { RunCopy(*from, *to); });
 }

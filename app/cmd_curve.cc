@@ -161,9 +161,10 @@ void RunCurve(const CurveOptions& o) {
   };
   int test_pos = 0;
   for (const size_t i : test) test_pos += items[i].label > 0;
-  std::cout << "learning curves on " << storage::ShownLocation(o.store) << ": " << items.size() << " labelled picks; "
-            << test.size() << " held out (" << test_pos << " success), training sets drawn from "
-            << pool.size() << "; mean of " << o.repeats << " draws (seed " << o.seed << ")\n"
+  std::cout << "learning curves on " << storage::ShownLocation(o.store) << ": " << items.size()
+            << " labelled picks; " << test.size() << " held out (" << test_pos
+            << " success), training sets drawn from " << pool.size() << "; mean of " << o.repeats
+            << " draws (seed " << o.seed << ")\n"
             << "precision = success among the held-out picks predicted to succeed; accuracy over "
                "all held-out picks;\n[lo, hi] = Wilson 95 % interval of one draw's counts\n\n";
   std::cout << "| training trials |";
@@ -174,11 +175,10 @@ void RunCurve(const CurveOptions& o) {
   TrainingParams params;
   // the chart's series: precision and accuracy of each column, in percent
   std::vector<render::LineSeries> series;
-  const render::Rgba colours[] = {{0.95f, 0.75f, 0.25f, 1}, {0.35f, 0.75f, 0.95f, 1},
-                                  {0.75f, 0.45f, 0.95f, 1}, {0.45f, 0.90f, 0.45f, 1},
-                                  {0.95f, 0.45f, 0.45f, 1}, {0.95f, 0.95f, 0.95f, 1},
-                                  {0.45f, 0.55f, 0.95f, 1}, {0.95f, 0.60f, 0.85f, 1},
-                                  {0.60f, 0.95f, 0.85f, 1}};
+  const render::Rgba colours[] = {
+      {0.95f, 0.75f, 0.25f, 1}, {0.35f, 0.75f, 0.95f, 1}, {0.75f, 0.45f, 0.95f, 1},
+      {0.45f, 0.90f, 0.45f, 1}, {0.95f, 0.45f, 0.45f, 1}, {0.95f, 0.95f, 0.95f, 1},
+      {0.45f, 0.55f, 0.95f, 1}, {0.95f, 0.60f, 0.85f, 1}, {0.60f, 0.95f, 0.85f, 1}};
   BINPICK_DEMAND(columns.size() <= std::size(colours));  // a colour per column
   for (size_t k = 0; k < columns.size(); ++k) {
     series.push_back({columns[k].name + " precision", {}, {}, colours[k]});
@@ -236,16 +236,19 @@ void RunCurve(const CurveOptions& o) {
   }
   if (!o.plot.empty()) {
     render::LineChart chart;
-    chart.title = "learning curves on " + std::filesystem::path(o.store).filename().string() + ": " +
-                  std::to_string(test.size()) + " held-out picks, mean of " + std::to_string(o.repeats) +
-                  " draws";
+    chart.title = "learning curves on " + std::filesystem::path(o.store).filename().string() +
+                  ": " + std::to_string(test.size()) + " held-out picks, mean of " +
+                  std::to_string(o.repeats) + " draws";
     chart.x_label = "training picks";
     chart.y_label = "held-out precision (bright) and accuracy (dim) [%]";
     chart.series = series;
     auto ui = MakeHeadlessUi();
-    const render::Image im = ui->Frame(900, 560, [&] {
-      render::Draw(ImGui::GetBackgroundDrawList(), render::Rect{0, 0, 900, 560}, chart);
-    }, 1);
+    const render::Image im = ui->Frame(
+        900, 560,
+        [&] {
+          render::Draw(ImGui::GetBackgroundDrawList(), render::Rect{0, 0, 900, 560}, chart);
+        },
+        1);
     if (auto w = render::WritePng(o.plot, im); !w) throw std::runtime_error(w.error());
     std::cout << "\nwrote " << o.plot << "\n";
   }

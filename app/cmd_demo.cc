@@ -35,8 +35,8 @@ struct DemoOptions {
 
 // `n` executed training-mode picks on fresh piles into `store`, every trial recorded (those
 // that found nothing to pick too); the executed ones' features and outcomes into `table`.
-Tally RunPicks(PickCrew& crew, storage::Store& store, uint64_t seed, int n,
-               const std::string& what, storage::FeatureTable& table) {
+Tally RunPicks(PickCrew& crew, storage::Store& store, uint64_t seed, int n, const std::string& what,
+               storage::FeatureTable& table) {
   crew.Begin(store, seed);
   PickMode mode;
   mode.fresh_pile = true;
@@ -141,10 +141,8 @@ void RunDemo(const DemoOptions& o) {
       const int hits = cm.succeeded_identified_success, let = hits + cm.failed_identified_success;
       std::cout << "  picking success if stopping on predicted failure: " << RateText(hits, let)
                 << " held-out picks let through, against "
-                << RateText(tp_train, static_cast<int>(train.rows.size()))
-                << " in training mode: " << DifferenceText(hits, let, tp_train,
-                                                             static_cast<int>(train.rows.size()))
-                << "\n";
+                << RateText(tp_train, static_cast<int>(train.rows.size())) << " in training mode: "
+                << DifferenceText(hits, let, tp_train, static_cast<int>(train.rows.size())) << "\n";
     }
     std::cout << "  stored as model " << stored.model_id << " (training set "
               << stored.digest.substr(0, 16) << "...), also written to " << model_path.string()

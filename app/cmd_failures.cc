@@ -14,9 +14,9 @@
 
 #include "app/commands.h"
 #include "app/failure_analysis.h"
+#include "app/pick_trials.h"
 #include "app/progress.h"
 #include "app/render_util.h"
-#include "app/pick_trials.h"
 #include "app/replay.h"
 #include "app/replay_frames.h"
 #include "app/store_util.h"
@@ -161,8 +161,9 @@ void RunRepeatability(const RepeatArgs& a) {
     if (s) setups.push_back(std::move(s).value());
   }
   if (setups.empty()) {
-    throw std::runtime_error(a.store + " has no simulated pick that can be replayed (executed on "
-                                       "the simulated cell and recorded with schema 4 or later)");
+    throw std::runtime_error(a.store +
+                             " has no simulated pick that can be replayed (executed on "
+                             "the simulated cell and recorded with schema 4 or later)");
   }
   const int workers = a.workers;
   std::vector<double> p(setups.size(), 0.0);
@@ -174,7 +175,8 @@ void RunRepeatability(const RepeatArgs& a) {
   auto work = [&] {
     for (size_t i = next++; i < setups.size(); i = next++) {
       try {
-        if (auto started = StartReplay(setups[i]); !started) throw std::runtime_error(started.error());
+        if (auto started = StartReplay(setups[i]); !started)
+          throw std::runtime_error(started.error());
         p[i] = RepeatPick(setups[i], settings);
         setups[i].cell.reset();
       } catch (const std::exception& e) {
@@ -192,19 +194,23 @@ void RunRepeatability(const RepeatArgs& a) {
   if (!failure.empty()) throw std::runtime_error(failure);
   const Ceiling c = CeilingOf(p);
   int stored_successes = 0;
-  for (const ReplaySetup& s : setups) stored_successes += s.trial.outcome == storage::Outcome::kSuccess;
+  for (const ReplaySetup& s : setups)
+    stored_successes += s.trial.outcome == storage::Outcome::kSuccess;
   // precision at rates 10 %, 20 %, … 100 %
   std::vector<std::pair<double, double>> at_rates;
   for (int k = 1; k <= 10; ++k) {
-    const size_t idx = std::max<size_t>(1, static_cast<size_t>(std::lround(k / 10.0 * p.size()))) - 1;
+    const size_t idx =
+        std::max<size_t>(1, static_cast<size_t>(std::lround(k / 10.0 * p.size()))) - 1;
     at_rates.push_back(c.precision_at_rate[idx]);
   }
   if (a.json) {
     nlohmann::ordered_json j;
     j["trials"] = setups.size();
     j["repeats"] = settings.repeats;
-    j["pose_noise"] = {{"mm", settings.pose_noise_m * 1000}, {"deg", settings.pose_noise_rad / kDeg}};
-    j["pile_noise"] = {{"mm", settings.pile_noise_m * 1000}, {"deg", settings.pile_noise_rad / kDeg}};
+    j["pose_noise"] = {{"mm", settings.pose_noise_m * 1000},
+                       {"deg", settings.pose_noise_rad / kDeg}};
+    j["pile_noise"] = {{"mm", settings.pile_noise_m * 1000},
+                       {"deg", settings.pile_noise_rad / kDeg}};
     j["seed"] = settings.seed;
     j["stored_success_rate"] = static_cast<double>(stored_successes) / setups.size();
     j["mean_p"] = c.base_rate;
@@ -240,7 +246,8 @@ void RegisterFailureCommands(CLI::App& app) {
   auto fa = std::make_shared<FailuresArgs>();
   CLI::App* failures = app.add_subcommand(
       "failures", "Why picks failed: executed picks by result x first cause x pose x prediction");
-  failures->add_option("store", fa->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
+  failures->add_option("store", fa->store, "Store: a file (SQLite) or a postgresql:// URL")
+      ->required();
   failures->add_option("--model", fa->model,
                        "Model whose predictions to count (default: the newest that predicted)");
   failures->add_flag("--json", fa->json, "Print JSON");
@@ -249,7 +256,8 @@ void RegisterFailureCommands(CLI::App& app) {
   auto ra = std::make_shared<ReplayArgs>();
   CLI::App* replay = app.add_subcommand(
       "replay", "Execute a stored simulated pick again and compare its outcome and contacts");
-  replay->add_option("store", ra->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
+  replay->add_option("store", ra->store, "Store: a file (SQLite) or a postgresql:// URL")
+      ->required();
   replay->add_option("trial", ra->trial, "Trial id")->required();
   replay->add_option("--frames", ra->frames,
                      "Also draw the pick into DIR (no display needed): frame_NNN.png and "

@@ -8,9 +8,9 @@
 
 #include "app/commands.h"
 #include "core/features.h"
+#include "core/file_io.h"
 #include "core/target_surface.h"
 #include "storage/cloud_io.h"
-#include "core/file_io.h"
 #include "storage/formats.h"
 
 namespace binpick::app {
@@ -37,9 +37,10 @@ core::Pose ParsePose(const std::string& text) {
       v.push_back(std::stod(item, &used));
       if (used != item.size()) throw std::invalid_argument(item);
     } catch (const std::exception&) {
-      throw std::invalid_argument("--target-pose '" + text + "': '" + item +
-                                  "' is not a number");  // NOLINT(performance-inefficient-string-concatenation):
-                                                         // an error path
+      throw std::invalid_argument(
+          "--target-pose '" + text + "': '" + item +
+          "' is not a number");  // NOLINT(performance-inefficient-string-concatenation):
+                                 // an error path
     }
   }
   if (v.size() != 7) {

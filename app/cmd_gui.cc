@@ -58,8 +58,8 @@ void RunHeadless(const GuiArgs& a) {
     }
   }
   // three frames: windows size themselves, the 3D view fits its camera, then the picture
-  const render::Image image =
-      ui->Frame(w, h, [&] { DrawWorkbench(*wb, view, ui->renderer(), assets); }, 3);
+  const render::Image image = ui->Frame(
+      w, h, [&] { DrawWorkbench(*wb, view, ui->renderer(), assets); }, 3);
   if (auto r = render::WritePng(a.snapshot, image); !r) throw std::runtime_error(r.error());
   std::cout << "wrote " << a.snapshot << " (" << w << "x" << h << ")\n";
 }
@@ -89,10 +89,12 @@ std::unique_ptr<Workbench> StartScreen(GLFWwindow* window, const GuiArgs& a) {
     ImGui::NewFrame();
     const ImVec2 d = ImGui::GetIO().DisplaySize;
     ImGui::SetNextWindowPos(ImVec2(d.x / 2, d.y / 2), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
-    ImGui::Begin("binpick", nullptr, ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoCollapse);
+    ImGui::Begin("binpick", nullptr,
+                 ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoCollapse);
     ImGui::TextUnformatted("No store was given (binpick gui STORE opens one).");
     ImGui::Text("Create a demo store at %s and fill it with training-mode picks", path.c_str());
-    ImGui::TextUnformatted("from the simulated cell (40 trials, a few minutes; you can watch them arrive)?");
+    ImGui::TextUnformatted(
+        "from the simulated cell (40 trials, a few minutes; you can watch them arrive)?");
     bool create = ImGui::Button("Create the demo store");
     ImGui::SameLine();
     const bool quit = ImGui::Button("Quit");
@@ -127,7 +129,8 @@ void RunWindow(const GuiArgs& a) {
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
   glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
-  GLFWwindow* window = glfwCreateWindow(w, h, ("binpick: " + storage::ShownLocation(a.store)).c_str(), nullptr, nullptr);
+  GLFWwindow* window = glfwCreateWindow(
+      w, h, ("binpick: " + storage::ShownLocation(a.store)).c_str(), nullptr, nullptr);
   if (window == nullptr) {
     glfwTerminate();
     throw std::runtime_error("GLFW could not open a 3.3 core OpenGL window");
@@ -160,9 +163,11 @@ void RunWindow(const GuiArgs& a) {
       view.run.open = true;
       view.run.request.trials = 40;
       view.run.request.fresh_pile = true;
-      if (auto r = StartRun(*wb, view.run); !r) view.status = r.error();
-      else view.status = "collecting 40 training-mode trials into " + wb->store().path().string() +
-                         "; retrain when they are in";
+      if (auto r = StartRun(*wb, view.run); !r)
+        view.status = r.error();
+      else
+        view.status = "collecting 40 training-mode trials into " + wb->store().path().string() +
+                      "; retrain when they are in";
     }
     int shot = 0, frame = 0;
     while (!glfwWindowShouldClose(window)) {
@@ -205,10 +210,12 @@ void RunWindow(const GuiArgs& a) {
 void RegisterGuiCommand(CLI::App& app) {
   auto a = std::make_shared<GuiArgs>();
   CLI::App* cmd = app.add_subcommand(
-      "gui", "The workbench window: review, relabel (S/F/U, Ctrl+Z), browse (J/K), 3D view of each "
-             "trial; --headless runs a script of UI actions and saves the window as PNG");
+      "gui",
+      "The workbench window: review, relabel (S/F/U, Ctrl+Z), browse (J/K), 3D view of each "
+      "trial; --headless runs a script of UI actions and saves the window as PNG");
   cmd->add_option("store", a->store,
-                  "Store (a file or a postgresql:// URL); without one the window offers to create a demo store with the "
+                  "Store (a file or a postgresql:// URL); without one the window offers to create "
+                  "a demo store with the "
                   "simulated cell");
   cmd->add_flag("--headless", a->headless, "No window: render off-screen (EGL), for CI");
   cmd->add_option("--script", a->script, "With --headless: a file of UI actions (docs/gui.md)");
@@ -219,8 +226,10 @@ void RegisterGuiCommand(CLI::App& app) {
   cmd->add_option("--size", a->size, "Window size WxH")->capture_default_str();
   cmd->add_option("--by", a->by, "Name recorded with label changes (default $USER)");
   cmd->callback([a] {
-    if (a->headless) RunHeadless(*a);
-    else RunWindow(*a);
+    if (a->headless)
+      RunHeadless(*a);
+    else
+      RunWindow(*a);
   });
 }
 

@@ -43,7 +43,9 @@ StoreDataset LabelledTrials(const storage::Store& store, const storage::TrialFil
   const auto rows = store.ListTrials(filter);
   // recomputing an extra set reads every trial's cloud: say how far it is
   std::optional<Progress> progress;
-  if (extra) progress.emplace(std::string(core::ExtraFeaturesName(*extra)) + " features", static_cast<int>(rows.size()));
+  if (extra)
+    progress.emplace(std::string(core::ExtraFeaturesName(*extra)) + " features",
+                     static_cast<int>(rows.size()));
   int done = 0;
   for (const auto& row : rows) {
     if (progress) progress->Step(++done);
@@ -177,12 +179,14 @@ void RunTrainStore(const TrainOptions& o, core::ModelKind kind) {
 
 void RunTrainCsv(const TrainOptions& o, core::ModelKind kind) {
   if (ParseModelFeatures(o.features)) {
-    throw CLI::ValidationError("--features", "an extra feature set is recomputed from a STORE's "
-                                             "clouds; a feature CSV holds the paper's only");
+    throw CLI::ValidationError("--features",
+                               "an extra feature set is recomputed from a STORE's "
+                               "clouds; a feature CSV holds the paper's only");
   }
   if (o.grasp_record) {
-    throw CLI::ValidationError("--grasp-record", "a grasp's record is read from a STORE's trials; "
-                                                 "a feature CSV names no trial's grasp");
+    throw CLI::ValidationError("--grasp-record",
+                               "a grasp's record is read from a STORE's trials; "
+                               "a feature CSV names no trial's grasp");
   }
   const storage::FeatureTable table = LoadTable(o.data);
   const core::Dataset data = core::MakeDataset(kind, table.layout, table.rows, table.labels);
@@ -257,8 +261,7 @@ void PrintEvaluation(const EvaluateOptions& o, const std::string& model_name,
   }
   std::cout << core::ModelKindName(model.kind()) << " model " << model_name << " on " << data_name
             << " (" << data.size() << " samples)\n";
-  std::cout << "  " << DescribeModel(model) << ", decision threshold " << model.threshold()
-            << "\n"
+  std::cout << "  " << DescribeModel(model) << ", decision threshold " << model.threshold() << "\n"
             << FormatConfusion(cm, "  ");
   if (cv) {
     std::cout << "  " << cv->folds
@@ -351,10 +354,10 @@ PreparedTraining PrepareTraining(const storage::Store& store, core::ModelKind ki
     }
     d = std::move(kept);
   }
-  PreparedTraining p{kind,
-                     core::MakeDataset(kind, d.table.layout, d.table.rows, d.table.labels, extra,
-                                       grasp_record),
-                     std::move(d.items)};
+  PreparedTraining p{
+      kind,
+      core::MakeDataset(kind, d.table.layout, d.table.rows, d.table.labels, extra, grasp_record),
+      std::move(d.items)};
   return p;
 }
 
@@ -407,7 +410,8 @@ void RegisterLearnCommands(CLI::App& app) {
   CLI::App* train = app.add_subcommand("train",
                                        "Train a linear SVM, random forest or boosted trees on a "
                                        "STORE's labelled trials (kept with provenance) or a CSV");
-  train->add_option("store", t->store, "Store: a file or a postgresql:// URL (omit to train on --data CSV)");
+  train->add_option("store", t->store,
+                    "Store: a file or a postgresql:// URL (omit to train on --data CSV)");
   train
       ->add_option("--kind", t->kind,
                    "svm (on sum h, sum d), rf (the paper's forest on the histogram) or gbt "
@@ -469,8 +473,9 @@ void RegisterLearnCommands(CLI::App& app) {
       ->capture_default_str();
   train->add_option("--learning-rate", t->params.boost.learning_rate, "GBT: shrinkage (eta)")
       ->capture_default_str();
-  train->add_option("--gbt-subsample", t->params.boost.subsample,
-                    "GBT: fraction of the samples per round")
+  train
+      ->add_option("--gbt-subsample", t->params.boost.subsample,
+                   "GBT: fraction of the samples per round")
       ->capture_default_str();
   train->callback([t] { RunTrain(*t); });
 
@@ -478,7 +483,8 @@ void RegisterLearnCommands(CLI::App& app) {
   CLI::App* eval = app.add_subcommand("evaluate",
                                       "Evaluate a model (confusion matrix in the paper's form) on "
                                       "a STORE's labelled trials or a CSV");
-  eval->add_option("store", e->store, "Store: a file or a postgresql:// URL (omit to evaluate on --data CSV)");
+  eval->add_option("store", e->store,
+                   "Store: a file or a postgresql:// URL (omit to evaluate on --data CSV)");
   eval->add_option("--model", e->model,
                    "Model id in the STORE, or a model file written by 'binpick train'")
       ->required();

@@ -105,7 +105,8 @@ void RunOperatingPoint(const OperatingPointOptions& o) {
                            {"kept", point->predicted_success},
                            {"kept_successes", point->true_positives}};
   copy.cv_json = cv.dump();
-  copy.notes = "model " + std::to_string(o.model) + " with its operating point set on its own picks";
+  copy.notes =
+      "model " + std::to_string(o.model) + " with its operating point set on its own picks";
   const int64_t id = store->AddModel(copy, store->TrainingSet(o.model));
   if (o.json) {
     nlohmann::ordered_json j;

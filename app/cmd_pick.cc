@@ -5,11 +5,11 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <thread>
 #include <iostream>
 #include <limits>
-#include <sstream>
 #include <memory>
+#include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -40,7 +40,7 @@ struct RunOptions {
   int piles = 0;
   double claim_timeout = 60;
   bool trials_given = false;
-  std::string cell;  // empty: the simulated cell in process
+  std::string cell;    // empty: the simulated cell in process
   std::string record;  // collect --record DIR: what the cell says, into DIR
 };
 
@@ -82,7 +82,8 @@ void RunCollectJob(const RunOptions& o) {
 
 void RunCollect(const RunOptions& o) {
   if (!o.job.empty()) {
-    if (!o.record.empty()) throw std::invalid_argument("--record with --job: record a plain collect");
+    if (!o.record.empty())
+      throw std::invalid_argument("--record with --job: record a plain collect");
     return RunCollectJob(o);
   }
   if (!o.record.empty() && o.workers != 1) {
@@ -146,8 +147,7 @@ void RunExperiment(ExperimentOptions o) {
   auto store = OpenOrCreateStore(o.store);
   crew.Begin(*store, o.seed);
   std::cout << "binpick experiment: paper VI on the " << crew.rig().info.name << " ("
-            << crew.rig().info.part << ", seed "
-            << o.seed << "); counts are executed picks";
+            << crew.rig().info.part << ", seed " << o.seed << "); counts are executed picks";
   if (o.scale > 1) std::cout << ", every phase " << o.scale << " times the paper's size";
   std::cout << "\n";
   // Ctrl-C ends the phase after its current trial, and the experiment with it
@@ -184,8 +184,8 @@ void RunExperiment(ExperimentOptions o) {
     mode.training = false;
     mode.discriminator = trained.trained.model.get();
     mode.model_id = trained.model_id;
-    const Tally test = crew.Run(mode, o.test, true,
-                                 std::string(core::ModelKindName(kind)) + " test picks");
+    const Tally test =
+        crew.Run(mode, o.test, true, std::string(core::ModelKindName(kind)) + " test picks");
     PrintTally(test, "test picks with the " + std::string(core::ModelKindName(kind)));
     if (stopped(test, std::string(core::ModelKindName(kind)) + " test picks")) return;
     std::cout << "Table " << names[table++] << ": picking experiment, success/failure identified "
@@ -283,7 +283,8 @@ void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
     // the operator's stop reaches a remote cell's pick in progress
     std::atomic<bool> running{true};
     std::thread watch([&] {
-      while (running && !progress.cancel) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      while (running && !progress.cancel)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
       if (progress.cancel) rig.cell->Cancel();
     });
     struct Join {
@@ -329,9 +330,10 @@ void RegisterPickCommands(CLI::App& app) {
                       "16-bit PNG, every outcome as JSON) into this folder, which "
                       "app/cell_rpc/python/recorded_cell.py serves back (docs/robot-cell.md); "
                       "one worker");
-  collect->add_option("--claim-timeout", c->claim_timeout,
-                      "With --job: a pile claimed by a collector that stopped renewing its claim "
-                      "(killed, disconnected) is picked again after this many seconds")
+  collect
+      ->add_option("--claim-timeout", c->claim_timeout,
+                   "With --job: a pile claimed by a collector that stopped renewing its claim "
+                   "(killed, disconnected) is picked again after this many seconds")
       ->check(CLI::Range(1.0, 86400.0))
       ->capture_default_str();
   collect->callback([c, collect] {
@@ -367,7 +369,10 @@ void RegisterPickCommands(CLI::App& app) {
       "experiment",
       "Paper VI on the simulated cell: a baseline without discriminator, training sets for the "
       "SVM and the random forest, test picks with each; prints Tables I and II");
-  experiment->add_option("store", e->store, "Store: a file or a postgresql:// URL (created if missing or empty)")->required();
+  experiment
+      ->add_option("store", e->store,
+                   "Store: a file or a postgresql:// URL (created if missing or empty)")
+      ->required();
   experiment->add_option("--seed", e->seed, "Seed")->capture_default_str();
   experiment->add_option("--part-type", e->part, "Part of the piles")->capture_default_str();
   AddPerceptionOption(experiment, e->perception);
@@ -386,8 +391,9 @@ void RegisterPickCommands(CLI::App& app) {
   experiment->add_option("--test", e->test, "Test picks per model")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  experiment->add_option("--scale", e->scale,
-                         "Multiply every phase's size (baseline, both training sets, test picks)")
+  experiment
+      ->add_option("--scale", e->scale,
+                   "Multiply every phase's size (baseline, both training sets, test picks)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   experiment->callback([e, experiment] {

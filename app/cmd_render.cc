@@ -34,9 +34,12 @@ void RunSnapshot(const SnapshotArgs& a) {
   if (!view) throw std::invalid_argument("--view must be top, front or grasp, got " + a.view);
   o.view = *view;
   std::tie(o.width, o.height) = ParseSize(a.size, 16, 16);
-  if (a.color_by == "class") o.scene.coloring = render::CloudColoring::kClass;
-  else if (a.color_by == "segment") o.scene.coloring = render::CloudColoring::kSegment;
-  else throw std::invalid_argument("--color-by must be class or segment, got " + a.color_by);
+  if (a.color_by == "class")
+    o.scene.coloring = render::CloudColoring::kClass;
+  else if (a.color_by == "segment")
+    o.scene.coloring = render::CloudColoring::kSegment;
+  else
+    throw std::invalid_argument("--color-by must be class or segment, got " + a.color_by);
   o.scene.candidates = a.candidates;
   o.scene.gripper = !a.no_gripper;
   o.scene.bin = !a.no_bin;
@@ -87,7 +90,8 @@ void RunReport(const ReportArgs& a) {
 void RegisterRenderCommands(CLI::App& app) {
   auto s = std::make_shared<SnapshotArgs>();
   CLI::App* snap = app.add_subcommand(
-      "snapshot", "Render one trial (cloud, swept volumes, gripper, poses) to a PNG, no display needed");
+      "snapshot",
+      "Render one trial (cloud, swept volumes, gripper, poses) to a PNG, no display needed");
   snap->add_option("store", s->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   snap->add_option("trial", s->trial, "Trial id")->required();
   snap->add_option("--out", s->out, "PNG file to write")->required();
@@ -104,16 +108,19 @@ void RegisterRenderCommands(CLI::App& app) {
 
   auto r = std::make_shared<ReportArgs>();
   CLI::App* rep = app.add_subcommand(
-      "report", "Write DIR/index.html with its PNGs: store summary, models, confusion matrices, "
-                "feature charts and a gallery of trials (errors first); no display needed");
+      "report",
+      "Write DIR/index.html with its PNGs: store summary, models, confusion matrices, "
+      "feature charts and a gallery of trials (errors first); no display needed");
   rep->add_option("store", r->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   rep->add_option("--out", r->out, "Folder to write (created)")->required();
   rep->add_option("--model", r->model, "Model whose errors lead the gallery (default: newest)");
   rep->add_option("--label", r->label, "Only trials labelled success, failure or unlabelled");
   rep->add_option("--outcome", r->outcome, "Only trials with outcome success, failure or unknown");
-  rep->add_option("--predicted", r->predicted, "Only trials predicted success or failure by --model");
+  rep->add_option("--predicted", r->predicted,
+                  "Only trials predicted success or failure by --model");
   rep->add_option("--source", r->source, "Only simulated, real, imported or synthetic trials");
-  rep->add_option("--gallery", r->gallery, "Trials in the gallery")->capture_default_str()
+  rep->add_option("--gallery", r->gallery, "Trials in the gallery")
+      ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   rep->add_option("--size", r->size, "Gallery snapshot size WxH")->capture_default_str();
   rep->add_flag("--no-replays", r->no_replays,

@@ -10,13 +10,13 @@
 
 #include "app/commands.h"
 #include "app/sim_util.h"
+#include "core/file_io.h"
 #include "core/grasp_planner.h"
-#include "core/png.h"
 #include "core/part_model.h"
+#include "core/png.h"
 #include "core/sim/simulated_cell.h"
 #include "storage/cloud_io.h"
 #include "storage/codecs.h"
-#include "core/file_io.h"
 #include "storage/formats.h"
 
 namespace binpick::app {
@@ -41,7 +41,7 @@ void MakeAssets(const std::string& out_dir) {
     const core::PartModel part = core::MakeBuiltInPart(name);
     Check(storage::WriteMeshStl(dir / (name + ".stl"), part.mesh));
     Check(core::WriteTextFileAtomic(dir / (name + ".json"),
-                                       core::PartModelToJson(part, name + ".stl")));
+                                    core::PartModelToJson(part, name + ".stl")));
     std::cout << "wrote " << (dir / (name + ".json")).string() << " and " << name << ".stl ("
               << part.mesh.faces.size() << " triangles, " << part.pieces.size()
               << " collision pieces, " << std::fixed << std::setprecision(1) << part.Mass() * 1000

@@ -15,9 +15,9 @@
 #include "app/failure_analysis.h"
 #include "app/store_util.h"
 #include "app/stored_features.h"
+#include "core/file_io.h"
 #include "core/target_surface.h"
 #include "storage/cloud_io.h"
-#include "core/file_io.h"
 #include "storage/formats.h"
 #include "storage/import_meta.h"
 
@@ -303,8 +303,8 @@ void RunTrials(const TrialsOptions& o) {
   if (!o.result.empty()) {
     filter.result = core::ParsePickResult(o.result);
     if (!filter.result) {
-      throw std::invalid_argument(
-          "--result must be " + core::PickResultList() + ", got " + o.result);
+      throw std::invalid_argument("--result must be " + core::PickResultList() + ", got " +
+                                  o.result);
     }
   }
   if (!o.cause.empty()) {
@@ -327,7 +327,8 @@ void RunTrials(const TrialsOptions& o) {
                                   {"source", storage::SourceName(r.source)},
                                   {"outcome", storage::OutcomeName(r.outcome)},
                                   {"label", storage::LabelName(r.label)}};
-      e["result"] = r.result ? nlohmann::json(core::PickResultName(*r.result)) : nlohmann::json(nullptr);
+      e["result"] =
+          r.result ? nlohmann::json(core::PickResultName(*r.result)) : nlohmann::json(nullptr);
       e["cause"] = core::PickCauseName(r.cause);
       if (r.prediction) {
         e["predicted"] = r.prediction->success ? "success" : "failure";
@@ -391,7 +392,8 @@ void RunShow(const std::string& path, int64_t id, bool json) {
     e["error"] = p.error;
     e["accepted"] = p.accepted;
     e["segment"] = p.segment ? nlohmann::json(*p.segment) : nlohmann::json(nullptr);
-    e["inlier_fraction"] = p.inlier_fraction ? nlohmann::json(*p.inlier_fraction) : nlohmann::json(nullptr);
+    e["inlier_fraction"] =
+        p.inlier_fraction ? nlohmann::json(*p.inlier_fraction) : nlohmann::json(nullptr);
     e["violations"] = p.violations ? nlohmann::json(*p.violations) : nlohmann::json(nullptr);
     e["outside"] = p.outside ? nlohmann::json(*p.outside) : nlohmann::json(nullptr);
     e["rejected_by"] = p.rejected_by ? nlohmann::json(*p.rejected_by) : nlohmann::json(nullptr);
@@ -434,11 +436,11 @@ void RunShow(const std::string& path, int64_t id, bool json) {
             << storage::LabelName(t->label) << " (version " << t->label_version << ", "
             << history.size() - 1 << " change(s))\n";
   if (t->status == storage::TrialStatus::kExecuted) {
-    std::cout << "  result "
-              << (t->pick.result ? core::PickResultName(*t->pick.result) : "unknown")
+    std::cout << "  result " << (t->pick.result ? core::PickResultName(*t->pick.result) : "unknown")
               << "; first cause: " << t->pick.cause_text << " ("
               << core::PickCauseName(t->pick.cause) << ")\n";
-    const std::string arm = ArmText(t->pick.hand_force, t->pick.approach_shortfall, t->pick.stop_phase);
+    const std::string arm =
+        ArmText(t->pick.hand_force, t->pick.approach_shortfall, t->pick.stop_phase);
     if (!arm.empty()) std::cout << "  the arm: " << arm << "\n";
   }
   if (t->mode) {
@@ -466,10 +468,13 @@ void RunShow(const std::string& path, int64_t id, bool json) {
             << t->candidates.size() << " candidate(s)";
   for (const auto& [fate, n] : fates) std::cout << ", " << n << " " << fate;
   std::cout << ", " << t->contacts.size() << " contact(s)\n";
-  for (size_t i = 0; i < t->poses.size(); ++i) std::cout << "    pose " << i << ": " << PoseText(t->poses[i]) << "\n";
+  for (size_t i = 0; i < t->poses.size(); ++i)
+    std::cout << "    pose " << i << ": " << PoseText(t->poses[i]) << "\n";
   for (const auto& c : t->contacts) {
     std::cout << "    " << (c.finger == 0 ? "palm" : "finger " + core::FingerName(c.finger))
-              << " on " << (c.part_index >= 0 ? "part " + std::to_string(c.part_index) : "an unestimated part")
+              << " on "
+              << (c.part_index >= 0 ? "part " + std::to_string(c.part_index)
+                                    : "an unestimated part")
               << " during " << c.phase << " at " << c.time << " s";
     if (c.peak_force) std::cout << ", peak " << *c.peak_force << " N";
     if (c.part_moved) std::cout << ", moved it " << *c.part_moved * 1000 << " mm";
@@ -546,8 +551,8 @@ void RunHistory(const std::string& path, int64_t id, bool json) {
 std::string LetThrough(const nlohmann::json& cv) {
   if (!cv.contains("confusion")) return "n/a";
   const auto& c = cv["confusion"];
-  const int predicted = c["succeeded_identified_success"].get<int>() +
-                        c["failed_identified_success"].get<int>();
+  const int predicted =
+      c["succeeded_identified_success"].get<int>() + c["failed_identified_success"].get<int>();
   const int total = predicted + c["succeeded_identified_failure"].get<int>() +
                     c["failed_identified_failure"].get<int>();
   return Percent(total > 0 ? std::optional<double>(double(predicted) / total) : std::nullopt);
@@ -596,8 +601,9 @@ void RunCheck(const std::string& path) {
   auto store = OpenStore(path);
   const auto ok = store->CheckIntegrity();
   if (!ok) throw std::runtime_error(path + " has problems: " + ok.error());
-  std::cout << storage::ShownLocation(path) << ": ok (" << store->TrialCount() << " trials, " << store->ListModels().size()
-            << " models, schema version " << storage::kSchemaVersion << ")\n";
+  std::cout << storage::ShownLocation(path) << ": ok (" << store->TrialCount() << " trials, "
+            << store->ListModels().size() << " models, schema version " << storage::kSchemaVersion
+            << ")\n";
 }
 
 }  // namespace
@@ -606,17 +612,22 @@ void RegisterStoreCommands(CLI::App& app) {
   auto check_path = std::make_shared<std::string>();
   CLI::App* check = app.add_subcommand(
       "check", "Check a store: SQLite's integrity and foreign keys, and every trial complete");
-  check->add_option("store", *check_path, "Store: a file (SQLite) or a postgresql:// URL")->required();
+  check->add_option("store", *check_path, "Store: a file (SQLite) or a postgresql:// URL")
+      ->required();
   check->callback([check_path] { RunCheck(*check_path); });
 
   auto init_path = std::make_shared<std::string>();
   CLI::App* init = app.add_subcommand("init", "Create an empty trial store");
-  init->add_option("store", *init_path, "Store to create: a file (SQLite) or an empty PostgreSQL database (postgresql:// URL)")->required();
+  init->add_option(
+          "store", *init_path,
+          "Store to create: a file (SQLite) or an empty PostgreSQL database (postgresql:// URL)")
+      ->required();
   init->callback([init_path] { RunInit(*init_path); });
 
   auto im = std::make_shared<ImportOptions>();
   CLI::App* import = app.add_subcommand("import", "Import a point cloud (PCD or PLY) as a trial");
-  import->add_option("store", im->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
+  import->add_option("store", im->store, "Store: a file (SQLite) or a postgresql:// URL")
+      ->required();
   import
       ->add_option("--cloud", im->cloud,
                    "Cloud file (.pcd ascii/binary/binary_compressed, or .ply), world frame")
@@ -673,17 +684,20 @@ show->callback([sh] { RunShow(sh->store, sh->id, sh->json); });
 
 auto rl = std::make_shared<TrialArgs>();
 CLI::App* relabel = app.add_subcommand("relabel", "Change a trial's label (kept in its history)");
-relabel->add_option("store", rl->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
+relabel->add_option("store", rl->store, "Store: a file (SQLite) or a postgresql:// URL")
+    ->required();
 relabel->add_option("trial", rl->id, "Trial id")->required();
 relabel->add_option("label", rl->label, "success, failure or unlabelled")->required();
 relabel->add_option("--reason", rl->reason, "Why");
 relabel->add_option("--by", rl->by, "Who (default $USER)");
-relabel->add_option("--if-version", rl->if_version,
-                    "Only if the label is still at this version (as 'show' printed it): otherwise "
-                    "exit 1 with the label someone else set, and change nothing")
+relabel
+    ->add_option("--if-version", rl->if_version,
+                 "Only if the label is still at this version (as 'show' printed it): otherwise "
+                 "exit 1 with the label someone else set, and change nothing")
     ->check(CLI::NonNegativeNumber);
-relabel->callback(
-    [rl] { RunRelabel(rl->store, rl->id, rl->label, rl->reason, rl->by, rl->if_version); });
+relabel->callback([rl] {
+  RunRelabel(rl->store, rl->id, rl->label, rl->reason, rl->by, rl->if_version);
+});
 
 for (const bool redo : {false, true}) {
   auto un = std::make_shared<TrialArgs>();
@@ -698,7 +712,8 @@ for (const bool redo : {false, true}) {
 
 auto hi = std::make_shared<TrialArgs>();
 CLI::App* history = app.add_subcommand("history", "A trial's label history");
-history->add_option("store", hi->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
+history->add_option("store", hi->store, "Store: a file (SQLite) or a postgresql:// URL")
+    ->required();
 history->add_option("trial", hi->id, "Trial id")->required();
 history->add_flag("--json", hi->json, "Print JSON");
 history->callback([hi] { RunHistory(hi->store, hi->id, hi->json); });

@@ -12,10 +12,10 @@
 #include "app/learning.h"
 #include "app/progress.h"
 #include "app/store_util.h"
+#include "core/file_io.h"
 #include "core/synthetic_scenes.h"
 #include "core/target_surface.h"
 #include "storage/cloud_io.h"
-#include "core/file_io.h"
 #include "storage/formats.h"
 
 namespace binpick::app {
@@ -107,7 +107,6 @@ void RegisterSynthCommands(CLI::App& app) {
   synth->add_option("--scene-dir", s->scene_dir,
                     "Also write the first scene's cloud, grasp and target here");
   synth->callback([s] { RunSynth(*s); });
-
 }
 
 }  // namespace binpick::app

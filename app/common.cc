@@ -60,8 +60,8 @@ void ResolveCellOptions(const CLI::App* c, const std::string& cell, int& workers
 }
 
 void AddWorkersOption(CLI::App* c, int& workers, const std::string& help) {
-  c->add_option("--workers", workers, help + " (default: the machine's cores, here " +
-                                          std::to_string(workers) + ")")
+  c->add_option("--workers", workers,
+                help + " (default: the machine's cores, here " + std::to_string(workers) + ")")
       ->check(CLI::PositiveNumber);
 }
 
@@ -133,9 +133,8 @@ std::string RateText(int k, int n) {
 std::string DifferenceText(int k1, int n1, int k2, int n2) {
   const core::ProportionComparison c = core::CompareProportions(k1, n1, k2, n2);
   std::ostringstream s;
-  s << std::showpos << std::fixed << std::setprecision(1) << 100 * c.difference
-    << std::noshowpos << " points, p = " << std::setprecision(c.p_value < 0.001 ? 4 : 3)
-    << c.p_value;
+  s << std::showpos << std::fixed << std::setprecision(1) << 100 * c.difference << std::noshowpos
+    << " points, p = " << std::setprecision(c.p_value < 0.001 ? 4 : 3) << c.p_value;
   return s.str();
 }
 
@@ -149,8 +148,8 @@ std::string FormatConfusion(const core::ConfusionMatrix& cm, const std::string& 
   s << in << "picking failed      " << std::setw(21) << fp << "   " << std::setw(21) << tn << "\n";
   s << in << "success rate when stopping on predicted failure: " << RateText(tp, tp + fp) << "\n";
   s << in << "rate of predicting successful cases: " << RateText(tp, n) << "\n";
-  s << in << "accuracy: " << RateText(tp + tn, n) << "   picking success rate: "
-    << RateText(tp + fn, n) << "\n";
+  s << in << "accuracy: " << RateText(tp + tn, n)
+    << "   picking success rate: " << RateText(tp + fn, n) << "\n";
   s << in << "(rates with their Wilson 95 % intervals)\n";
   return s.str();
 }

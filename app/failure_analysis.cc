@@ -99,11 +99,11 @@ FailureBreakdown BreakDownPicks(const storage::Store& store, std::optional<int64
     c.trials.push_back(r.trial);
   }
   for (auto& [key, cell] : cells) b.cells.push_back(std::move(cell));
-  std::stable_sort(b.cells.begin(), b.cells.end(), [](const auto& x, const auto& y) {
-    return x.trials.size() > y.trials.size();
-  });
+  std::stable_sort(b.cells.begin(), b.cells.end(),
+                   [](const auto& x, const auto& y) { return x.trials.size() > y.trials.size(); });
   for (core::PickCause c : core::AllPickCauses()) {
-    if (auto it = by_cause.find(c); it != by_cause.end()) b.failures_by_cause.emplace_back(c, it->second);
+    if (auto it = by_cause.find(c); it != by_cause.end())
+      b.failures_by_cause.emplace_back(c, it->second);
   }
   return b;
 }
@@ -202,7 +202,8 @@ nlohmann::ordered_json PickJson(const storage::PickRecord& p) {
       p.stop_phase ? nlohmann::json(core::PickPhaseName(*p.stop_phase)) : nlohmann::json(nullptr);
   j["held_part"] = opt(p.held_part);
   j["target_part"] = opt(p.target_part);
-  j["cell_digest"] = p.cell_digest.empty() ? nlohmann::json(nullptr) : nlohmann::json(p.cell_digest);
+  j["cell_digest"] =
+      p.cell_digest.empty() ? nlohmann::json(nullptr) : nlohmann::json(p.cell_digest);
   return j;
 }
 

@@ -49,8 +49,8 @@ struct BreakdownCell {
 
 /// The breakdown of a store's executed picks.
 struct FailureBreakdown {
-  std::optional<int64_t> model;  ///< whose predictions are counted (empty: none)
-  std::vector<PickRow> picks;    ///< every executed pick, in id order
+  std::optional<int64_t> model;      ///< whose predictions are counted (empty: none)
+  std::vector<PickRow> picks;        ///< every executed pick, in id order
   std::vector<BreakdownCell> cells;  ///< largest first, then in the causes' order
   int executed = 0, failures = 0;
   /// Failures by first cause, in core::AllPickCauses order (causes with none left out).

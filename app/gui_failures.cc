@@ -24,7 +24,8 @@ std::string CellName(const BreakdownCell& c) {
 // first of them unless the selection is one
 void ShowTrials(Workbench& wb, std::vector<int64_t> trials, const std::string& what) {
   std::sort(trials.begin(), trials.end());
-  const bool keep = wb.selected() && std::binary_search(trials.begin(), trials.end(), *wb.selected());
+  const bool keep =
+      wb.selected() && std::binary_search(trials.begin(), trials.end(), *wb.selected());
   if (!keep && !trials.empty()) wb.Select(trials.front());
   RowFilter f;
   f.trials = std::move(trials);
@@ -60,11 +61,13 @@ core::Result<core::Unit> ShowConfusionCell(Workbench& wb, FailuresView& view, bo
   if (!b.model) return R::Error("no model predicted the executed picks");
   std::vector<int64_t> trials;
   for (const PickRow& r : b.picks) {
-    if (r.success == succeeded && r.predicted_success == predicted_success) trials.push_back(r.trial);
+    if (r.success == succeeded && r.predicted_success == predicted_success)
+      trials.push_back(r.trial);
   }
   ShowTrials(wb, trials,
-             std::string(succeeded ? "succeeded" : "failed") + ", model " + std::to_string(*b.model) +
-                 " predicted " + (predicted_success ? "success" : "failure"));
+             std::string(succeeded ? "succeeded" : "failed") + ", model " +
+                 std::to_string(*b.model) + " predicted " +
+                 (predicted_success ? "success" : "failure"));
   return R::Ok({});
 }
 
@@ -75,7 +78,8 @@ void FailuresWindow(Workbench& wb, ViewState& v) {
   const FailureBreakdown& b = EnsureBreakdown(wb, v.failures);
   // over the 3D view, clear of the browser it filters
   const ImVec2 display = ImGui::GetIO().DisplaySize;
-  ImGui::SetNextWindowPos(ImVec2(std::max(300.0f, display.x * 0.26f) + 8, 60), ImGuiCond_FirstUseEver);
+  ImGui::SetNextWindowPos(ImVec2(std::max(300.0f, display.x * 0.26f) + 8, 60),
+                          ImGuiCond_FirstUseEver);
   ImGui::SetNextWindowSize(ImVec2(560, 520), ImGuiCond_FirstUseEver);
   ImGui::Begin("Why picks failed", &v.failures.open, ImGuiWindowFlags_NoCollapse);
   ImGui::Text("%d executed pick(s), %d failure(s)%s", b.executed, b.failures,
@@ -94,8 +98,10 @@ void FailuresWindow(Workbench& wb, ViewState& v) {
     int n[2][2] = {{0, 0}, {0, 0}};  // [succeeded][predicted success]
     for (const PickRow& r : b.picks)
       if (r.predicted_success) ++n[r.success ? 1 : 0][*r.predicted_success ? 1 : 0];
-    ImGui::Text("model %lld on the executed picks (click a cell):", static_cast<long long>(*b.model));
-    if (ImGui::BeginTable("confusion", 3, ImGuiTableFlags_Borders | ImGuiTableFlags_SizingFixedFit)) {
+    ImGui::Text("model %lld on the executed picks (click a cell):",
+                static_cast<long long>(*b.model));
+    if (ImGui::BeginTable("confusion", 3,
+                          ImGuiTableFlags_Borders | ImGuiTableFlags_SizingFixedFit)) {
       ImGui::TableSetupColumn("");
       ImGui::TableSetupColumn("predicted success");
       ImGui::TableSetupColumn("predicted failure");
@@ -107,25 +113,30 @@ void FailuresWindow(Workbench& wb, ViewState& v) {
         for (const bool predicted : {true, false}) {
           ImGui::TableNextColumn();
           char label[48];
-          std::snprintf(label, sizeof label, "%d##c%d%d", n[succeeded][predicted], succeeded, predicted);
-          if (ImGui::Selectable(label)) (void)ShowConfusionCell(wb, v.failures, succeeded, predicted);
+          std::snprintf(label, sizeof label, "%d##c%d%d", n[succeeded][predicted], succeeded,
+                        predicted);
+          if (ImGui::Selectable(label))
+            (void)ShowConfusionCell(wb, v.failures, succeeded, predicted);
         }
       }
       ImGui::EndTable();
     }
   }
   ImGui::TextDisabled("click a row to show its trials in the browser");
-  if (ImGui::BeginTable("breakdown", 5,
-                        ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY | ImGuiTableFlags_BordersInnerV)) {
+  if (ImGui::BeginTable(
+          "breakdown", 5,
+          ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY | ImGuiTableFlags_BordersInnerV)) {
     ImGui::TableSetupScrollFreeze(0, 1);
-    for (const char* c : {"result", "first cause", "pose", "predicted", "picks"}) ImGui::TableSetupColumn(c);
+    for (const char* c : {"result", "first cause", "pose", "predicted", "picks"})
+      ImGui::TableSetupColumn(c);
     ImGui::TableHeadersRow();
     for (size_t k = 0; k < b.cells.size(); ++k) {
       const BreakdownCell& c = b.cells[k];
       ImGui::TableNextRow();
       ImGui::TableNextColumn();
       const std::string label =
-          std::string(c.result ? core::PickResultName(*c.result) : "unknown") + "##cell" + std::to_string(k);
+          std::string(c.result ? core::PickResultName(*c.result) : "unknown") + "##cell" +
+          std::to_string(k);
       const bool shown = wb.filter().trials && wb.filter().trials_what == CellName(c);
       if (ImGui::Selectable(label.c_str(), shown, ImGuiSelectableFlags_SpanAllColumns))
         (void)ShowBreakdownCell(wb, v.failures, k);

@@ -92,8 +92,10 @@ void ReplayWindow(Workbench& wb, ViewState& v) {
     // play at the cell's own pace
     if (r.playing) {
       r.played += ImGui::GetIO().DeltaTime;
-      while (r.frame < last && r.played >= frames[static_cast<size_t>(r.frame) + 1].time - frames[static_cast<size_t>(r.frame)].time) {
-        r.played -= frames[static_cast<size_t>(r.frame) + 1].time - frames[static_cast<size_t>(r.frame)].time;
+      while (r.frame < last && r.played >= frames[static_cast<size_t>(r.frame) + 1].time -
+                                               frames[static_cast<size_t>(r.frame)].time) {
+        r.played -= frames[static_cast<size_t>(r.frame) + 1].time -
+                    frames[static_cast<size_t>(r.frame)].time;
         ++r.frame;
       }
       if (r.frame == last) r.playing = false;
@@ -114,12 +116,15 @@ void ReplayWindow(Workbench& wb, ViewState& v) {
     const ImVec2 lo = ImGui::GetItemRectMin(), hi = ImGui::GetItemRectMax();
     ImDrawList* dl = ImGui::GetWindowDrawList();
     const float grab = ImGui::GetStyle().GrabMinSize;
-    auto x_of = [&](int k) { return lo.x + grab / 2 + (hi.x - lo.x - grab) * static_cast<float>(k) / std::max(1, last); };
+    auto x_of = [&](int k) {
+      return lo.x + grab / 2 + (hi.x - lo.x - grab) * static_cast<float>(k) / std::max(1, last);
+    };
     for (int k = 0; k <= last; ++k) {
       if (!frames[static_cast<size_t>(k)].new_contacts.empty())
-        dl->AddTriangleFilled(ImVec2(x_of(k), hi.y), ImVec2(x_of(k) - 4, hi.y + 7), ImVec2(x_of(k) + 4, hi.y + 7),
-                              IM_COL32(250, 140, 50, 255));
-      if (k < last && frames[static_cast<size_t>(k) + 1].phase != frames[static_cast<size_t>(k)].phase)
+        dl->AddTriangleFilled(ImVec2(x_of(k), hi.y), ImVec2(x_of(k) - 4, hi.y + 7),
+                              ImVec2(x_of(k) + 4, hi.y + 7), IM_COL32(250, 140, 50, 255));
+      if (k < last &&
+          frames[static_cast<size_t>(k) + 1].phase != frames[static_cast<size_t>(k)].phase)
         dl->AddLine(ImVec2(x_of(k), lo.y), ImVec2(x_of(k), hi.y), IM_COL32(200, 200, 200, 160), 2);
     }
     ImGui::Dummy(ImVec2(0, 8));

@@ -1,8 +1,8 @@
 // The workbench's headless scripts: one line a call, the same actions as the window's.
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <optional>
-#include <chrono>
 #include <sstream>
 #include <thread>
 
@@ -72,7 +72,8 @@ std::optional<R> FilterAction(Line& l) {
         f.outcome = storage::ParseOutcome(val);
         if (!f.outcome) return l.bad("bad outcome " + val);
       } else if (k == "predicted") {
-        if (val != "success" && val != "failure") return l.bad("predicted must be success or failure");
+        if (val != "success" && val != "failure")
+          return l.bad("predicted must be success or failure");
         f.predicted_success = val == "success";
       } else if (k == "source") {
         f.source = storage::ParseSource(val);
@@ -117,12 +118,18 @@ std::optional<R> ViewAction(Line& l) {
   if (l.cmd == "order") {
     std::string o;
     l.in >> o;
-    if (o == "id") l.wb.SetOrder(RowOrder::kId);
-    else if (o == "newest") l.wb.SetOrder(RowOrder::kIdDescending);
-    else if (o == "review") l.wb.SetOrder(RowOrder::kReview);
-    else if (o == "date") l.wb.SetOrder(RowOrder::kDate);
-    else if (o == "uncertainty") l.wb.SetOrder(RowOrder::kUncertainty);
-    else return l.bad("order must be id, newest, review, date or uncertainty");
+    if (o == "id")
+      l.wb.SetOrder(RowOrder::kId);
+    else if (o == "newest")
+      l.wb.SetOrder(RowOrder::kIdDescending);
+    else if (o == "review")
+      l.wb.SetOrder(RowOrder::kReview);
+    else if (o == "date")
+      l.wb.SetOrder(RowOrder::kDate);
+    else if (o == "uncertainty")
+      l.wb.SetOrder(RowOrder::kUncertainty);
+    else
+      return l.bad("order must be id, newest, review, date or uncertainty");
     return R::Ok({});
   }
   if (l.cmd == "view") {
@@ -139,20 +146,28 @@ std::optional<R> ViewAction(Line& l) {
     l.in >> name >> state;
     if (state != "on" && state != "off") return l.bad("say on or off");
     const bool on = state == "on";
-    if (l.cmd == "panel" && name == "help") l.v.show_help = on;
-    else if (l.cmd == "panel" && name == "candidates") l.v.show_candidates = on;
-    else if (l.cmd == "panel" && name == "history") l.v.show_history = on;
-    else if (l.cmd == "panel" && name == "poses") l.v.open_poses = on;
-    else if (l.cmd == "panel" && name == "retrain") l.v.retrain.open = on;
-    else if (l.cmd == "panel" && name == "run") l.v.run.open = on;
-    else if (l.cmd == "panel" && name == "failures") l.v.failures.open = on;
+    if (l.cmd == "panel" && name == "help")
+      l.v.show_help = on;
+    else if (l.cmd == "panel" && name == "candidates")
+      l.v.show_candidates = on;
+    else if (l.cmd == "panel" && name == "history")
+      l.v.show_history = on;
+    else if (l.cmd == "panel" && name == "poses")
+      l.v.open_poses = on;
+    else if (l.cmd == "panel" && name == "retrain")
+      l.v.retrain.open = on;
+    else if (l.cmd == "panel" && name == "run")
+      l.v.run.open = on;
+    else if (l.cmd == "panel" && name == "failures")
+      l.v.failures.open = on;
     else if (l.cmd == "layer" && std::any_of(std::begin(kLayerToggles), std::end(kLayerToggles),
-                                           [&](const auto& t) { return name == t.first; })) {
+                                             [&](const auto& t) { return name == t.first; })) {
       for (const auto& [toggle, member] : kLayerToggles)
         if (name == toggle) l.v.layers.*member = on;
     } else if (l.cmd == "layer" && name == "segments")
       l.v.layers.coloring = on ? render::CloudColoring::kSegment : render::CloudColoring::kClass;
-    else return l.bad("unknown " + l.cmd + " " + name);
+    else
+      return l.bad("unknown " + l.cmd + " " + name);
     return R::Ok({});
   }
   return std::nullopt;
@@ -179,7 +194,8 @@ std::optional<R> ReplayAction(Line& l) {
     l.in >> n;
     const auto index = WholeNumber(n);
     if (!index) return l.bad("frame takes a frame number");
-    return ShowReplayFrame(l.v.replay, static_cast<int>(*index)) ? R::Ok({}) : l.bad("no replay is shown");
+    return ShowReplayFrame(l.v.replay, static_cast<int>(*index)) ? R::Ok({})
+                                                                 : l.bad("no replay is shown");
   }
   if (l.cmd == "breakdown") {
     std::string n;
@@ -195,7 +211,8 @@ std::optional<R> ReplayAction(Line& l) {
     const bool ok = (outcome == "success" || outcome == "failure") &&
                     (predicted == "success" || predicted == "failure");
     if (!ok) return l.bad("confusion success|failure success|failure (outcome, then prediction)");
-    const auto r = ShowConfusionCell(l.wb, l.v.failures, outcome == "success", predicted == "success");
+    const auto r =
+        ShowConfusionCell(l.wb, l.v.failures, outcome == "success", predicted == "success");
     return r ? R::Ok({}) : l.bad(r.error());
   }
   return std::nullopt;
@@ -276,8 +293,8 @@ std::optional<R> RunAction(Line& l) {
 core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::string& line) {
   Line l{wb, v, line, "", std::istringstream(line)};
   if (!(l.in >> l.cmd) || l.cmd[0] == '#') return R::Ok({});
-  for (auto action : {SelectionAction, FilterAction, ViewAction, ReplayAction, LearningAction,
-                      RunAction}) {
+  for (auto action :
+       {SelectionAction, FilterAction, ViewAction, ReplayAction, LearningAction, RunAction}) {
     if (std::optional<R> r = action(l)) return *r;
   }
   return l.bad("unknown action " + l.cmd);

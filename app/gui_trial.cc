@@ -26,9 +26,41 @@ void LoadPlane(Workbench& wb, ViewState& v) {
     const TrialRow* r = labelled[k * labelled.size() / std::max<size_t>(n, 1)];
     const auto t = wb.store().LoadTrial(r->id, false);
     if (t && t->features)
-      pts.push_back({t->features->sum_h, t->features->sum_d, r->label == storage::Label::kSuccess ? 1 : -1});
+      pts.push_back(
+          {t->features->sum_h, t->features->sum_d, r->label == storage::Label::kSuccess ? 1 : -1});
   }
   v.plane = std::move(pts);
+}
+
+// The trial's grasp candidates: fate, subset, stability and prediction, one row each.
+void CandidatesTable(const storage::TrialRecord& t) {
+  if (ImGui::BeginTable("candidates", 5, ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY,
+                        ImVec2(0, 220))) {
+    ImGui::TableSetupScrollFreeze(0, 1);
+    for (const char* c : {"#", "fate", "subset", "stability", "prediction"})
+      ImGui::TableSetupColumn(c);
+    ImGui::TableHeadersRow();
+    ImGuiListClipper clip;
+    clip.Begin(static_cast<int>(t.candidates.size()));
+    while (clip.Step())
+      for (int i = clip.DisplayStart; i < clip.DisplayEnd; ++i) {
+        const auto& c = t.candidates[static_cast<size_t>(i)];
+        ImGui::TableNextRow();
+        ImGui::TableNextColumn();
+        ImGui::Text("%d", i);
+        ImGui::TableNextColumn();
+        const render::Rgba col = render::FateColor(c.fate);
+        ImGui::TextColored(ImVec4(col.r, col.g, col.b, 1), "%s",
+                           core::CandidateFateName(c.fate).data());
+        ImGui::TableNextColumn();
+        ImGui::Text("%d", c.subset);
+        ImGui::TableNextColumn();
+        ImGui::Text("%.3f", c.stability);
+        ImGui::TableNextColumn();
+        ImGui::TextUnformatted(PredictionText(c.prediction).c_str());
+      }
+    ImGui::EndTable();
+  }
 }
 
 }  // namespace
@@ -50,11 +82,13 @@ void TrialPanel(Workbench& wb, ViewState& v) {
   ImGui::TextDisabled("(version %d)", t->label_version);
   if (t->status == storage::TrialStatus::kExecuted) {
     // what the cell saw, and the first cause in words (wrapped: it can be long)
-    ImGui::Text("result %s:", t->pick.result ? core::PickResultName(*t->pick.result).data() : "unknown");
+    ImGui::Text("result %s:",
+                t->pick.result ? core::PickResultName(*t->pick.result).data() : "unknown");
     ImGui::SameLine();
     ImGui::PushTextWrapPos(0);
     ImGui::TextUnformatted(t->pick.cause_text.c_str());
-    const std::string arm = ArmText(t->pick.hand_force, t->pick.approach_shortfall, t->pick.stop_phase);
+    const std::string arm =
+        ArmText(t->pick.hand_force, t->pick.approach_shortfall, t->pick.stop_phase);
     if (!arm.empty()) ImGui::TextDisabled("%s", arm.c_str());
     ImGui::PopTextWrapPos();
     if (t->source == storage::TrialSource::kSimulated && ImGui::SmallButton("replay the pick")) {
@@ -62,21 +96,26 @@ void TrialPanel(Workbench& wb, ViewState& v) {
     }
   }
   // relabel
-  if (ImGui::Button("S success")) SetStatus(v, wb.Relabel(storage::Label::kSuccess, v.reason), "relabel");
+  if (ImGui::Button("S success"))
+    SetStatus(v, wb.Relabel(storage::Label::kSuccess, v.reason), "relabel");
   ImGui::SameLine();
-  if (ImGui::Button("F failure")) SetStatus(v, wb.Relabel(storage::Label::kFailure, v.reason), "relabel");
+  if (ImGui::Button("F failure"))
+    SetStatus(v, wb.Relabel(storage::Label::kFailure, v.reason), "relabel");
   ImGui::SameLine();
-  if (ImGui::Button("U unlabelled")) SetStatus(v, wb.Relabel(storage::Label::kUnlabelled, v.reason), "relabel");
+  if (ImGui::Button("U unlabelled"))
+    SetStatus(v, wb.Relabel(storage::Label::kUnlabelled, v.reason), "relabel");
   char reason[160];
   std::snprintf(reason, sizeof reason, "%s", v.reason.c_str());
   ImGui::SetNextItemWidth(-1);
-  if (ImGui::InputTextWithHint("##reason", "reason for the next relabel (optional)", reason, sizeof reason))
+  if (ImGui::InputTextWithHint("##reason", "reason for the next relabel (optional)", reason,
+                               sizeof reason))
     v.reason = reason;
   t = wb.SelectedTrial();  // a relabel reloads it
   if (!t) return;
   ImGui::Separator();
   if (t->features) {
-    ImGui::Text("n %d   sum h %.4f m   sum d %.4f m", t->features->n, t->features->sum_h, t->features->sum_d);
+    ImGui::Text("n %d   sum h %.4f m   sum d %.4f m", t->features->n, t->features->sum_h,
+                t->features->sum_d);
     if (v.prepared) ImGui::TextDisabled("%d target points removed", v.prepared->scene.target);
   } else {
     ImGui::TextDisabled("no features (nothing executed)");
@@ -85,7 +124,8 @@ void TrialPanel(Workbench& wb, ViewState& v) {
     ImGui::Text("model %lld: %s (score %.3f)", static_cast<long long>(p.model_id),
                 p.prediction.success ? "success" : "failure", p.prediction.score);
   const float w = ImGui::GetContentRegionAvail().x;
-  if (t->features && ImGui::CollapsingHeader("histogram and SVM plane", ImGuiTreeNodeFlags_DefaultOpen)) {
+  if (t->features &&
+      ImGui::CollapsingHeader("histogram and SVM plane", ImGuiTreeNodeFlags_DefaultOpen)) {
     const core::FeatureConfig fc = wb.store().layout().Config();
     if (static_cast<int>(t->features->histogram.size()) == fc.histogram_size()) {
       const ImVec2 p = ImGui::GetCursorScreenPos();
@@ -128,8 +168,8 @@ void TrialPanel(Workbench& wb, ViewState& v) {
     for (const auto& c : v.history) {
       ImGui::Text("v%d %s -> %s  %s  %s%s%s", c.version,
                   c.old_label ? storage::LabelName(*c.old_label).data() : "(ingest)",
-                  storage::LabelName(c.new_label).data(), c.changed_by.c_str(), c.changed_at.c_str(),
-                  c.reason.empty() ? "" : "  ", c.reason.c_str());
+                  storage::LabelName(c.new_label).data(), c.changed_by.c_str(),
+                  c.changed_at.c_str(), c.reason.empty() ? "" : "  ", c.reason.c_str());
     }
   }
   if (v.open_poses) {
@@ -141,40 +181,15 @@ void TrialPanel(Workbench& wb, ViewState& v) {
     ImGui::PushTextWrapPos(0);
     for (size_t i = 0; i < t->poses.size(); ++i) {
       const storage::PartPoseRecord& p = t->poses[i];
-      const ImVec4 col = p.accepted ? ImVec4(0.35f, 0.85f, 0.45f, 1) : ImVec4(0.95f, 0.55f, 0.35f, 1);
+      const ImVec4 col =
+          p.accepted ? ImVec4(0.35f, 0.85f, 0.45f, 1) : ImVec4(0.95f, 0.55f, 0.35f, 1);
       ImGui::TextColored(col, "%zu", i);
       ImGui::SameLine();
       ImGui::TextUnformatted(PoseText(p).c_str());
     }
     ImGui::PopTextWrapPos();
   }
-  if (v.show_candidates && ImGui::CollapsingHeader("candidates")) {
-    if (ImGui::BeginTable("candidates", 5, ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY,
-                          ImVec2(0, 220))) {
-      ImGui::TableSetupScrollFreeze(0, 1);
-      for (const char* c : {"#", "fate", "subset", "stability", "prediction"}) ImGui::TableSetupColumn(c);
-      ImGui::TableHeadersRow();
-      ImGuiListClipper clip;
-      clip.Begin(static_cast<int>(t->candidates.size()));
-      while (clip.Step())
-        for (int i = clip.DisplayStart; i < clip.DisplayEnd; ++i) {
-          const auto& c = t->candidates[static_cast<size_t>(i)];
-          ImGui::TableNextRow();
-          ImGui::TableNextColumn();
-          ImGui::Text("%d", i);
-          ImGui::TableNextColumn();
-          const render::Rgba col = render::FateColor(c.fate);
-          ImGui::TextColored(ImVec4(col.r, col.g, col.b, 1), "%s", core::CandidateFateName(c.fate).data());
-          ImGui::TableNextColumn();
-          ImGui::Text("%d", c.subset);
-          ImGui::TableNextColumn();
-          ImGui::Text("%.3f", c.stability);
-          ImGui::TableNextColumn();
-          ImGui::TextUnformatted(PredictionText(c.prediction).c_str());
-        }
-      ImGui::EndTable();
-    }
-  }
+  if (v.show_candidates && ImGui::CollapsingHeader("candidates")) CandidatesTable(*t);
 }
 
 }  // namespace binpick::app::internal

@@ -16,15 +16,14 @@ namespace binpick::app {
 namespace internal {
 
 // the 3D view's layer checkboxes, by the name the view and scripts use
-const LayerToggle kLayerToggles[8] = {
-    {"volume-points", &render::TrialSceneOptions::volume_points},
-    {"other-points", &render::TrialSceneOptions::other_points},
-    {"bin", &render::TrialSceneOptions::bin},
-    {"poses", &render::TrialSceneOptions::estimated_poses},
-    {"truth", &render::TrialSceneOptions::true_poses},
-    {"gripper", &render::TrialSceneOptions::gripper},
-    {"volumes", &render::TrialSceneOptions::swept_volumes},
-    {"candidates", &render::TrialSceneOptions::candidates}};
+const LayerToggle kLayerToggles[8] = {{"volume-points", &render::TrialSceneOptions::volume_points},
+                                      {"other-points", &render::TrialSceneOptions::other_points},
+                                      {"bin", &render::TrialSceneOptions::bin},
+                                      {"poses", &render::TrialSceneOptions::estimated_poses},
+                                      {"truth", &render::TrialSceneOptions::true_poses},
+                                      {"gripper", &render::TrialSceneOptions::gripper},
+                                      {"volumes", &render::TrialSceneOptions::swept_volumes},
+                                      {"candidates", &render::TrialSceneOptions::candidates}};
 // The whole text as a number, or empty (std::stod alone reads "12abc" as 12).
 std::optional<double> Number(const std::string& text) {
   size_t used = 0;
@@ -63,9 +62,12 @@ std::string Pct(double v) {
 
 ImVec4 LabelColor(storage::Label l) {
   switch (l) {
-    case storage::Label::kSuccess: return {0.35f, 0.85f, 0.45f, 1};
-    case storage::Label::kFailure: return {0.95f, 0.40f, 0.35f, 1};
-    case storage::Label::kUnlabelled: return {0.65f, 0.65f, 0.68f, 1};
+    case storage::Label::kSuccess:
+      return {0.35f, 0.85f, 0.45f, 1};
+    case storage::Label::kFailure:
+      return {0.95f, 0.40f, 0.35f, 1};
+    case storage::Label::kUnlabelled:
+      return {0.65f, 0.65f, 0.68f, 1};
   }
   return {1, 1, 1, 1};
 }
@@ -123,7 +125,8 @@ bool PickAndModelCombos(Workbench& wb, RowFilter& f) {
     if (ImGui::BeginCombo("result", current.c_str())) {
       if (ImGui::Selectable("any", !f.result)) f.result.reset(), changed = true;
       for (const auto r : core::AllPickResults())
-        if (ImGui::Selectable(core::PickResultName(r).data(), f.result == r)) f.result = r, changed = true;
+        if (ImGui::Selectable(core::PickResultName(r).data(), f.result == r))
+          f.result = r, changed = true;
       ImGui::EndCombo();
     }
     ImGui::SameLine();
@@ -131,28 +134,33 @@ bool PickAndModelCombos(Workbench& wb, RowFilter& f) {
     if (ImGui::BeginCombo("cause", current.c_str())) {
       if (ImGui::Selectable("any", !f.cause)) f.cause.reset(), changed = true;
       for (const auto c : core::AllPickCauses())
-        if (ImGui::Selectable(core::PickCauseName(c).data(), f.cause == c)) f.cause = c, changed = true;
+        if (ImGui::Selectable(core::PickCauseName(c).data(), f.cause == c))
+          f.cause = c, changed = true;
       ImGui::EndCombo();
     }
-    if (ImGui::IsItemHovered()) ImGui::SetTooltip("the first cause of an executed pick (docs/failures.md)");
+    if (ImGui::IsItemHovered())
+      ImGui::SetTooltip("the first cause of an executed pick (docs/failures.md)");
   }
   // the model that chose the grasp, and the parts when the store holds trials of more than one
   {
     auto model_name = [](const storage::ModelRecord& m) {
-      return "model " + std::to_string(m.id) + " (" + std::string(core::ModelKindName(m.kind)) + ")";
+      return "model " + std::to_string(m.id) + " (" + std::string(core::ModelKindName(m.kind)) +
+             ")";
     };
-    std::string current = !f.chosen_by       ? "any"
+    std::string current = !f.chosen_by        ? "any"
                           : *f.chosen_by == 0 ? "none (training)"
                                               : "model " + std::to_string(*f.chosen_by);
     if (ImGui::BeginCombo("chosen by", current.c_str())) {
       if (ImGui::Selectable("any", !f.chosen_by)) f.chosen_by.reset(), changed = true;
       if (ImGui::Selectable("none (training)", f.chosen_by == 0)) f.chosen_by = 0, changed = true;
       for (const auto& m : wb.models())
-        if (ImGui::Selectable(model_name(m).c_str(), f.chosen_by == m.id)) f.chosen_by = m.id, changed = true;
+        if (ImGui::Selectable(model_name(m).c_str(), f.chosen_by == m.id))
+          f.chosen_by = m.id, changed = true;
       ImGui::EndCombo();
     }
     if (ImGui::IsItemHovered())
-      ImGui::SetTooltip("the model whose prediction chose the grasp (pick); none: training mode or imported");
+      ImGui::SetTooltip(
+          "the model whose prediction chose the grasp (pick); none: training mode or imported");
   }
   std::vector<int64_t> parts;
   for (const auto& r : wb.rows())
@@ -237,9 +245,9 @@ void Browser(Workbench& wb, ViewState& v) {
   RowFilter f = wb.filter();
   int label = f.label ? 1 + static_cast<int>(*f.label == storage::Label::kSuccess   ? 0
                                              : *f.label == storage::Label::kFailure ? 1
-                                                                                   : 2)
+                                                                                    : 2)
                       : 0;
-  int outcome = !f.outcome                              ? 0
+  int outcome = !f.outcome                                 ? 0
                 : *f.outcome == storage::Outcome::kSuccess ? 1
                 : *f.outcome == storage::Outcome::kFailure ? 2
                                                            : 3;
@@ -249,9 +257,10 @@ void Browser(Workbench& wb, ViewState& v) {
   // two filters a line, each a field and its name; the fields share what the names leave
   const ImGuiStyle& style = ImGui::GetStyle();
   const float names = ImGui::CalcTextSize("predicted").x + ImGui::CalcTextSize("chosen by").x;
-  const float field = std::clamp(
-      (ImGui::GetContentRegionAvail().x - names - 3 * style.ItemInnerSpacing.x - style.ItemSpacing.x) / 2,
-      60.0f, 140.0f);
+  const float field = std::clamp((ImGui::GetContentRegionAvail().x - names -
+                                  3 * style.ItemInnerSpacing.x - style.ItemSpacing.x) /
+                                     2,
+                                 60.0f, 140.0f);
   ImGui::PushItemWidth(field);
   changed |= ImGui::Combo("label", &label, kLabelNames, 4);
   ImGui::SameLine();
@@ -268,7 +277,8 @@ void Browser(Workbench& wb, ViewState& v) {
   ImGui::InputTextWithHint("days", "to", v.to_day.data(), v.to_day.size(),
                            ImGuiInputTextFlags_CharsDecimal);
   const bool to_done = ImGui::IsItemDeactivatedAfterEdit();
-  if (ImGui::IsItemHovered()) ImGui::SetTooltip("made on or after / on or before these days, YYYY-MM-DD (UTC); empty: open");
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("made on or after / on or before these days, YYYY-MM-DD (UTC); empty: open");
   if (from_done || to_done) {
     f.from_date = v.from_day.data();
     f.to_date = v.to_day.data();
@@ -286,7 +296,8 @@ void Browser(Workbench& wb, ViewState& v) {
     changed = true;
   }
   if (ImGui::IsItemHovered())
-    ImGui::SetTooltip("the models' uncertainty: the forest's 1 - |2p - 1|, else the SVM's exp(-|score|)");
+    ImGui::SetTooltip(
+        "the models' uncertainty: the forest's 1 - |2p - 1|, else the SVM's exp(-|score|)");
   int order = static_cast<int>(wb.order());
   if (ImGui::Combo("order", &order, kOrderNames, 5)) wb.SetOrder(static_cast<RowOrder>(order));
   ImGui::SameLine();
@@ -305,7 +316,8 @@ void Browser(Workbench& wb, ViewState& v) {
                                              : outcome == 2 ? storage::Outcome::kFailure
                                                             : storage::Outcome::kUnknown);
     f.predicted_success = predicted == 0 ? std::nullopt : std::optional(predicted == 1);
-    f.source = source == 0 ? std::nullopt : std::optional(static_cast<storage::TrialSource>(source - 1));
+    f.source =
+        source == 0 ? std::nullopt : std::optional(static_cast<storage::TrialSource>(source - 1));
     try {
       wb.SetFilter(f);  // label, outcome, prediction, source, part, model, days, review priority
     } catch (const std::invalid_argument& e) {
@@ -324,7 +336,8 @@ void Browser(Workbench& wb, ViewState& v) {
 
 void View3D(ViewState& v, render::Renderer& renderer) {
   // view presets and layers
-  for (const auto p : {render::ViewPreset::kTop, render::ViewPreset::kFront, render::ViewPreset::kGrasp}) {
+  for (const auto p :
+       {render::ViewPreset::kTop, render::ViewPreset::kFront, render::ViewPreset::kGrasp}) {
     if (ImGui::RadioButton(render::ViewPresetName(p).data(), v.preset == p)) {
       v.preset = p;
       v.camera_fitted = false;
@@ -335,7 +348,8 @@ void View3D(ViewState& v, render::Renderer& renderer) {
   // other layers on a second line
   bool by_segment = v.layers.coloring == render::CloudColoring::kSegment;
   if (ImGui::Checkbox("by segment", &by_segment))
-    v.layers.coloring = by_segment ? render::CloudColoring::kSegment : render::CloudColoring::kClass;
+    v.layers.coloring =
+        by_segment ? render::CloudColoring::kSegment : render::CloudColoring::kClass;
   ImGui::SameLine();
   ImGui::Checkbox(by_segment ? "segment points" : "volume points", &v.layers.volume_points);
   ImGui::SameLine();
@@ -384,7 +398,8 @@ void View3D(ViewState& v, render::Renderer& renderer) {
       last = {scene.revision, w, h, v.camera, false, interactive()};
       ++v.redraws;
     } else if (!last.full) {
-      if (const auto texture = renderer.DrawInSteps(scene, v.camera, w, h, ViewState::kPointsPerStep)) {
+      if (const auto texture =
+              renderer.DrawInSteps(scene, v.camera, w, h, ViewState::kPointsPerStep)) {
         last.texture = *texture;
         last.full = true;
         ++v.redraws;
@@ -392,7 +407,8 @@ void View3D(ViewState& v, render::Renderer& renderer) {
     }
   } else if (new_picture || moved || !last.full) {
     const bool full = new_picture || !moved;
-    last = {scene.revision, w, h, v.camera, full, full ? renderer.Draw(scene, v.camera, w, h) : interactive()};
+    last = {scene.revision, w,    h,
+            v.camera,       full, full ? renderer.Draw(scene, v.camera, w, h) : interactive()};
     ++v.redraws;
   }
   const unsigned tex = last.texture;
@@ -417,7 +433,7 @@ void View3D(ViewState& v, render::Renderer& renderer) {
     }
     if (!io.WantTextInput && ImGui::IsKeyPressed('F'))
       v.status = FocusGrasp(v, static_cast<double>(w) / h) ? "focused on the chosen grasp"
-                                                            : "this trial executed no grasp";
+                                                           : "this trial executed no grasp";
   }
   // legend in the corner
   ImDrawList* dl = ImGui::GetWindowDrawList();
@@ -439,15 +455,20 @@ void OperatingPointControls(RetrainJob& job, float w, float h) {
       job.point >= 0 ? std::optional(t.curve[static_cast<size_t>(std::min(job.point, last))])
                      : PointAt(t.curve, t.model->threshold());
   ImVec2 p = ImGui::GetCursorScreenPos();
-  render::Draw(ImGui::GetWindowDrawList(), {p.x, p.y, w, h}, PrecisionRateChart("new model: cross-validated precision by threshold", t.curve, at));
+  render::Draw(
+      ImGui::GetWindowDrawList(), {p.x, p.y, w, h},
+      PrecisionRateChart("new model: cross-validated precision by threshold", t.curve, at));
   ImGui::Dummy(ImVec2(w, h));
   ImGui::SameLine();
   ImGui::BeginGroup();
   ImGui::TextUnformatted("operating point (cross-validated)");
-  int point = at ? static_cast<int>(std::find(t.curve.begin(), t.curve.end(), *at) - t.curve.begin()) : last;
+  int point =
+      at ? static_cast<int>(std::find(t.curve.begin(), t.curve.end(), *at) - t.curve.begin())
+         : last;
   ImGui::PushItemWidth(w - 20);
   char label[64];
-  std::snprintf(label, sizeof label, "threshold %.4g", t.curve[static_cast<size_t>(point)].threshold);
+  std::snprintf(label, sizeof label, "threshold %.4g",
+                t.curve[static_cast<size_t>(point)].threshold);
   if (ImGui::SliderInt("##point", &point, 0, last, label)) job.point = point;
   ImGui::PopItemWidth();
   if (at) {
@@ -464,9 +485,11 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
   RetrainJob& job = v.retrain;
   if (!job.open) return;
   ImGui::SetNextWindowSize(ImVec2(820, 0), ImGuiCond_Always);
-  ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x * 0.5f, 60), ImGuiCond_Always, ImVec2(0.5f, 0));
+  ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x * 0.5f, 60), ImGuiCond_Always,
+                          ImVec2(0.5f, 0));
   ImGui::SetNextWindowBgAlpha(1.0f);
-  ImGui::Begin("Retrain", &job.open, ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_AlwaysAutoResize);
+  ImGui::Begin("Retrain", &job.open,
+               ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_AlwaysAutoResize);
   const bool busy = job.running() || job.result;
   int kind = static_cast<int>(job.kind) - 1;  // the kinds are numbered 1, 2, 3
   if (busy) ImGui::BeginDisabled();
@@ -503,7 +526,8 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
   job.folds = std::clamp(job.folds, 0, 20);
   ImGui::PopItemWidth();
   int labelled = 0;
-  for (const auto& r : wb.rows()) labelled += r.label != storage::Label::kUnlabelled && r.has_features;
+  for (const auto& r : wb.rows())
+    labelled += r.label != storage::Label::kUnlabelled && r.has_features;
   if (ImGui::Button(("Train on the " + std::to_string(labelled) + " labelled trials").c_str())) {
     const auto r = StartRetrain(wb, job);
     if (!r) job.message = r.error();
@@ -512,11 +536,13 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
   if (job.running() && job.progress) {
     // models trained of all: the final one, then one per cross-validation fold
     const int done = job.progress->done, total = job.progress->total;
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
     char text[96];
     std::snprintf(text, sizeof text, "%d of %d models, %.0f s", done, total, s);
     ImGui::SameLine();
-    ImGui::ProgressBar(static_cast<float>(done) / static_cast<float>(std::max(1, total)), ImVec2(220, 0), text);
+    ImGui::ProgressBar(static_cast<float>(done) / static_cast<float>(std::max(1, total)),
+                       ImVec2(220, 0), text);
   }
   ImGui::TextUnformatted(job.message.c_str());
   if (job.result) {
@@ -526,16 +552,21 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
     const bool has_point = job.point >= 0 && job.point < static_cast<int>(t.curve.size());
     core::ConfusionMatrix fresh = t.cv ? t.cv->pooled : t.training;
     if (has_point) {
-      fresh = core::ConfusionAt(*t.cv, job.prepared->data.y, t.curve[static_cast<size_t>(job.point)].threshold);
+      fresh = core::ConfusionAt(*t.cv, job.prepared->data.y,
+                                t.curve[static_cast<size_t>(job.point)].threshold);
     }
-    render::Draw(ImGui::GetWindowDrawList(), {p.x, p.y, w, h},
-                 render::ConfusionChart{t.cv ? "new model, cross-validated" : "new model, on its training set", fresh});
+    render::Draw(
+        ImGui::GetWindowDrawList(), {p.x, p.y, w, h},
+        render::ConfusionChart{
+            t.cv ? "new model, cross-validated" : "new model, on its training set", fresh});
     const auto current = wb.newest(job.kind);
     if (current) {
       if (const auto m = wb.store().LoadModel(*current)) {
         if (const auto old = CrossValidatedConfusion(m->cv_json))
-          render::Draw(ImGui::GetWindowDrawList(), {p.x + w + 10, p.y, w, h},
-                       render::ConfusionChart{"current model " + std::to_string(*current) + ", cross-validated", *old});
+          render::Draw(
+              ImGui::GetWindowDrawList(), {p.x + w + 10, p.y, w, h},
+              render::ConfusionChart{
+                  "current model " + std::to_string(*current) + ", cross-validated", *old});
       }
     }
     ImGui::Dummy(ImVec2(2 * w + 10, h));
@@ -553,9 +584,11 @@ void RetrainPanel(Workbench& wb, ViewState& v) {
 void RunPanel(Workbench& wb, ViewState& v) {
   RunJob& job = v.run;
   if (!job.open) return;
-  ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x * 0.5f, 80), ImGuiCond_Always, ImVec2(0.5f, 0));
+  ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x * 0.5f, 80), ImGuiCond_Always,
+                          ImVec2(0.5f, 0));
   ImGui::SetNextWindowBgAlpha(1.0f);
-  ImGui::Begin("Run a cell", &job.open, ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_AlwaysAutoResize);
+  ImGui::Begin("Run a cell", &job.open,
+               ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_AlwaysAutoResize);
   const bool running = job.running();
   if (running) ImGui::BeginDisabled();
   int mode = job.discriminator ? 1 : 0;
@@ -609,8 +642,9 @@ void RunPanel(Workbench& wb, ViewState& v) {
 
 void Help(ViewState& v) {
   if (!v.show_help) return;
-  ImGui::SetNextWindowPos(ImVec2(ImGui::GetIO().DisplaySize.x / 2, ImGui::GetIO().DisplaySize.y / 2),
-                          ImGuiCond_Always, ImVec2(0.5f, 0.5f));
+  ImGui::SetNextWindowPos(
+      ImVec2(ImGui::GetIO().DisplaySize.x / 2, ImGui::GetIO().DisplaySize.y / 2), ImGuiCond_Always,
+      ImVec2(0.5f, 0.5f));
   ImGui::Begin("Keys (H closes)", &v.show_help,
                ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoCollapse);
   const char* keys[][2] = {
@@ -644,7 +678,8 @@ void RunPanel(Workbench& wb, ViewState& v);
 
 core::Result<core::Unit> StartRetrain(Workbench& wb, RetrainJob& job) {
   using R = core::Result<core::Unit>;
-  if (job.running() || job.result) return R::Error("a training is running or waiting for keep or discard");
+  if (job.running() || job.result)
+    return R::Error("a training is running or waiting for keep or discard");
   try {
     job.prepared = PrepareTraining(wb.store(), job.kind);
     job.prepared->data.ValidateForTraining();
@@ -674,7 +709,8 @@ bool PollRetrain(RetrainJob& job, bool block) {
       return false;
     try {
       job.result = job.future.get();
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
+      const double s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
       char buf[64];
       std::snprintf(buf, sizeof buf, " in %.2f s", s);
       job.message = "trained" + std::string(buf) + ": keep or discard";
@@ -694,7 +730,8 @@ core::Result<int64_t> KeepRetrained(Workbench& wb, RetrainJob& job) {
                         job.result->curve[static_cast<size_t>(job.point)]);
   }
   job.point = -1;
-  const StoredTraining stored = KeepTraining(wb.store(), *job.prepared, job.params, std::move(*job.result));
+  const StoredTraining stored =
+      KeepTraining(wb.store(), *job.prepared, job.params, std::move(*job.result));
   job.result.reset();
   job.prepared.reset();
   job.message = "kept as model " + std::to_string(stored.model_id);
@@ -708,15 +745,16 @@ core::Result<core::Unit> ChooseOperatingPoint(RetrainJob& job, double target) {
   if (!(target > 0 && target <= 1)) return R::Error("target precision must be in (0, 1]");
   if (job.result->curve.empty()) return R::Error("the model was not cross-validated");
   if (!job.prepared) return R::Error("the waiting model's training set is not at hand");
-  const auto point = core::PointForPrecision(ReachableCurve(*job.result, job.prepared->data), target,
-                                             kMinOperatingPointSupport);
+  const auto point = core::PointForPrecision(ReachableCurve(*job.result, job.prepared->data),
+                                             target, kMinOperatingPointSupport);
   if (!point) {
     return R::Error("no threshold reaches precision " + std::to_string(target) +
                     " in cross-validation with at least " +
                     std::to_string(kMinOperatingPointSupport) + " picks predicted to succeed");
   }
-  job.point = static_cast<int>(std::find(job.result->curve.begin(), job.result->curve.end(), *point) -
-                               job.result->curve.begin());
+  job.point =
+      static_cast<int>(std::find(job.result->curve.begin(), job.result->curve.end(), *point) -
+                       job.result->curve.begin());
   return R::Ok({});
 }
 
@@ -764,7 +802,8 @@ std::optional<std::string> PollRun(Workbench& wb, RunJob& job, bool force) {
   const int trials = job.progress->trials;
   const auto now = std::chrono::steady_clock::now();
   const bool finished = job.progress->done;
-  if (trials != job.reloaded_at && (force || finished || now - job.last_reload > std::chrono::seconds(1))) {
+  if (trials != job.reloaded_at &&
+      (force || finished || now - job.last_reload > std::chrono::seconds(1))) {
     wb.Reload();
     job.reloaded_at = trials;
     job.last_reload = now;
@@ -790,22 +829,29 @@ bool FocusGrasp(ViewState& v, double aspect) {
   return true;
 }
 
-void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer, TrialAssetCache& assets) {
+void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer,
+                   TrialAssetCache& assets) {
   ImGuiIO& io = ImGui::GetIO();
   const float W = io.DisplaySize.x, H = io.DisplaySize.y;
   const float status_h = ImGui::GetFrameHeight() + 6;
   const float left = std::max(300.0f, W * 0.26f), right = std::max(320.0f, W * 0.28f);
-  const ImGuiWindowFlags fixed = ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize |
-                                 ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoBringToFrontOnFocus | ImGuiWindowFlags_NoBackground;
+  const ImGuiWindowFlags fixed =
+      ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse |
+      ImGuiWindowFlags_NoBringToFrontOnFocus | ImGuiWindowFlags_NoBackground;
   // keys, unless a text field has them
   if (!io.WantTextInput) {
     const bool ctrl = io.KeyCtrl, shift = io.KeyShift;
     // F and R over the 3D view are handled there
-    if (ctrl && ImGui::IsKeyPressed('Z')) SetStatus(v, shift ? wb.Redo() : wb.Undo(), shift ? "redo" : "undo");
-    if (!ctrl && ImGui::IsKeyPressed('S')) SetStatus(v, wb.Relabel(storage::Label::kSuccess, v.reason), "relabel");
-    if (!ctrl && ImGui::IsKeyPressed('U')) SetStatus(v, wb.Relabel(storage::Label::kUnlabelled, v.reason), "relabel");
-    if (ImGui::IsKeyPressed('J') || ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_RightArrow))) wb.Next();
-    if (ImGui::IsKeyPressed('K') || ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_LeftArrow))) wb.Previous();
+    if (ctrl && ImGui::IsKeyPressed('Z'))
+      SetStatus(v, shift ? wb.Redo() : wb.Undo(), shift ? "redo" : "undo");
+    if (!ctrl && ImGui::IsKeyPressed('S'))
+      SetStatus(v, wb.Relabel(storage::Label::kSuccess, v.reason), "relabel");
+    if (!ctrl && ImGui::IsKeyPressed('U'))
+      SetStatus(v, wb.Relabel(storage::Label::kUnlabelled, v.reason), "relabel");
+    if (ImGui::IsKeyPressed('J') || ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_RightArrow)))
+      wb.Next();
+    if (ImGui::IsKeyPressed('K') || ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_LeftArrow)))
+      wb.Previous();
     if (ImGui::IsKeyPressed('H')) v.show_help = !v.show_help;
     if (ImGui::IsKeyPressed('P')) v.screenshot_requested = true;
   }
@@ -838,7 +884,8 @@ void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer, Tria
 
   ImGui::SetNextWindowPos(ImVec2(0, H - status_h));
   ImGui::SetNextWindowSize(ImVec2(W, status_h));
-  ImGui::Begin("status", nullptr, fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar);
+  ImGui::Begin("status", nullptr,
+               fixed | ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_NoScrollbar);
   if (ImGui::SmallButton("Retrain")) v.retrain.open = !v.retrain.open;
   ImGui::SameLine();
   if (ImGui::SmallButton(v.run.running() ? "Run (running)" : "Run")) v.run.open = !v.run.open;

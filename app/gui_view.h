@@ -9,16 +9,16 @@
 #include <cstdint>
 #include <future>
 #include <memory>
-#include <thread>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "app/cell_run.h"
 #include "app/failure_analysis.h"
-#include "app/replay_frames.h"
 #include "app/learning.h"
 #include "app/render_util.h"
+#include "app/replay_frames.h"
 #include "app/store_util.h"
 #include "app/workbench.h"
 #include "render/camera.h"
@@ -69,7 +69,7 @@ struct RunJob {
   bool open = false;
   CellRunRequest request;
   std::array<char, 256> cell_url{};  ///< the panel's cell field: empty, or a grpc:// URL
-  bool discriminator = false;  ///< pick with the newest random forest (else the newest SVM)
+  bool discriminator = false;        ///< pick with the newest random forest (else the newest SVM)
   std::unique_ptr<CellRunProgress> progress;
   std::thread thread;
   int reloaded_at = 0;  ///< trials seen at the last reload
@@ -91,7 +91,7 @@ std::optional<std::string> PollRun(Workbench& wb, RunJob& job, bool force);
 struct FailuresView {
   bool open = false;
   std::optional<FailureBreakdown> breakdown;  ///< computed when opened, and after reloads
-  size_t computed_for = 0;  ///< the browser's row count it was computed for
+  size_t computed_for = 0;                    ///< the browser's row count it was computed for
 };
 /// The breakdown of the workbench's store, computed again when the trial list changed.
 const FailureBreakdown& EnsureBreakdown(Workbench& wb, FailuresView& view);
@@ -108,21 +108,21 @@ core::Result<core::Unit> ShowConfusionCell(Workbench& wb, FailuresView& view, bo
 /// animated in the 3D view (gripper, fingers, parts, the parts touched so far) on a timeline a
 /// person scrubs, the contacts' first touches marked on it.
 struct ReplayView {
-  int64_t trial = 0;                     ///< the trial replayed (0: none)
-  std::optional<ReplaySetup> setup;      ///< its cell, once the worker is done
+  int64_t trial = 0;                 ///< the trial replayed (0: none)
+  std::optional<ReplaySetup> setup;  ///< its cell, once the worker is done
   struct Done {
     ReplaySetup setup;
     RecordedReplay recorded;
   };
   std::future<Done> future;  ///< valid while the worker runs
   std::optional<RecordedReplay> recorded;
-  int frame = 0;                         ///< shown
+  int frame = 0;  ///< shown
   bool playing = false;
-  double played = 0;                     ///< seconds of cell time played since the last frame
-  std::string message;                   ///< why the last replay could not be made
-  render::Scene scene;                   ///< of the shown frame
-  int scene_frame = -1;                  ///< the frame `scene` shows
-  bool camera_fitted = false;            ///< the 3D view's camera was set to frame the pick
+  double played = 0;           ///< seconds of cell time played since the last frame
+  std::string message;         ///< why the last replay could not be made
+  render::Scene scene;         ///< of the shown frame
+  int scene_frame = -1;        ///< the frame `scene` shows
+  bool camera_fitted = false;  ///< the 3D view's camera was set to frame the pick
   bool running() const { return future.valid(); }
   bool ready() const { return recorded.has_value() && !recorded->frames.empty(); }
 };
@@ -151,11 +151,11 @@ struct ViewState {
   /// the Trial panel's poses section: opened or closed on the next frame (the script's `panel
   /// poses on|off`), then the user's to toggle
   std::optional<bool> open_poses;
-  std::string status;  ///< the last action's message (bottom line)
-  std::string reason;  ///< the reason typed for the next relabel
-  int jump_to = 0;     ///< the browser's "go to id" field
+  std::string status;                         ///< the last action's message (bottom line)
+  std::string reason;                         ///< the reason typed for the next relabel
+  int jump_to = 0;                            ///< the browser's "go to id" field
   std::array<char, 11> from_day{}, to_day{};  ///< the browser's day fields (YYYY-MM-DD)
-  std::optional<int64_t> scrolled_to;  ///< the selection the browser last scrolled to
+  std::optional<int64_t> scrolled_to;         ///< the selection the browser last scrolled to
   // the 3D scene of the selected trial, rebuilt when the trial or the layers change
   std::optional<PreparedTrial> prepared;
   int64_t prepared_for = 0;
@@ -204,8 +204,8 @@ bool FocusGrasp(ViewState& view, double aspect);
 /// Runs one line of a headless script (docs/gui.md): select N, next, prev, label
 /// success|failure|unlabelled [reason...], undo, redo, filter [label=L] [outcome=O]
 /// [predicted=P] [source=S] [part=ID] [model=ID|none] [from=YYYY-MM-DD] [to=YYYY-MM-DD]
-/// [priority=X] [uncertainty=X] [result=R] [cause=C], order id|newest|review|date|uncertainty, view top|front|grasp,
-/// layer NAME on|off, panel help|candidates|history|retrain|run|failures on|off,
+/// [priority=X] [uncertainty=X] [result=R] [cause=C], order id|newest|review|date|uncertainty, view
+/// top|front|grasp, layer NAME on|off, panel help|candidates|history|retrain|run|failures on|off,
 /// replay (the selected trial, waiting for it), frame N, replay off,
 /// breakdown N (show the trials of the breakdown's cell N, from 0), confusion
 /// success|failure success|failure (the trials of a confusion cell: outcome, prediction),

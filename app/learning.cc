@@ -55,8 +55,8 @@ int ModelsToTrain(const core::Dataset& data, int cv_folds) {
   return 1 + CappedFolds(data, cv_folds);
 }
 
-TrainedModel TrainAndValidate(const core::Dataset& data, const TrainingParams& params,
-                              int cv_folds, const std::function<void(int, int)>& progress) {
+TrainedModel TrainAndValidate(const core::Dataset& data, const TrainingParams& params, int cv_folds,
+                              const std::function<void(int, int)>& progress) {
   const core::Trainer trainer = MakeTrainer(data.kind, params);
   const int folds = CappedFolds(data, cv_folds), total = 1 + folds;
   TrainedModel out;
@@ -203,9 +203,9 @@ std::string DescribeModel(const core::Discriminator& model) {
       << " % subsets, seed " << rf->params().seed;
   } else if (const auto* gbt = dynamic_cast<const core::BoostedTrees*>(&model)) {
     const core::BoostParams& p = gbt->params();
-    s << "gradient-boosted trees (XGBoost), " << gbt->trees().size() << " rounds, depth <= "
-      << p.max_depth << ", learning rate " << p.learning_rate << ", " << 100 * p.subsample
-      << " % subsets, seed " << p.seed;
+    s << "gradient-boosted trees (XGBoost), " << gbt->trees().size()
+      << " rounds, depth <= " << p.max_depth << ", learning rate " << p.learning_rate << ", "
+      << 100 * p.subsample << " % subsets, seed " << p.seed;
   }
   if (model.extra_features()) {
     s << "; reads the paper's features and " << core::ExtraFeaturesName(*model.extra_features());
@@ -214,8 +214,7 @@ std::string DescribeModel(const core::Discriminator& model) {
     int seen = 0;
     for (const int k : r->picks) seen += k > 0 ? 1 : 0;
     s << "; reads the grasp's record (" << seen << " grasps executed in training, success "
-      << std::setprecision(3) << 100 * r->prior_mean << " %, " << r->prior_picks
-      << " prior picks)";
+      << std::setprecision(3) << 100 * r->prior_mean << " %, " << r->prior_picks << " prior picks)";
   }
   return s.str();
 }

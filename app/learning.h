@@ -43,8 +43,8 @@ int ModelsToTrain(const core::Dataset& data, int cv_folds);
 /// Trains on all of `data`, and cross-validates with `cv_folds` folds when > 0 (capped at the
 /// smaller class's count, and skipped below 2). `progress`, when given, is called on the calling
 /// thread with (models trained, ModelsToTrain) after each model.
-TrainedModel TrainAndValidate(const core::Dataset& data, const TrainingParams& params,
-                              int cv_folds, const std::function<void(int, int)>& progress = {});
+TrainedModel TrainAndValidate(const core::Dataset& data, const TrainingParams& params, int cv_folds,
+                              const std::function<void(int, int)>& progress = {});
 /// Picks predicted to succeed a cross-validated operating point must rest on to set a threshold
 /// by: 20 of 20 succeeding is a Wilson 95 % interval of [83.9, 100] %; fewer say too little.
 inline constexpr int kMinOperatingPointSupport = 20;

@@ -5,10 +5,10 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <csignal>
 #include <deque>
 #include <exception>
 #include <functional>
-#include <csignal>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -18,9 +18,9 @@
 #include <stdexcept>
 #include <thread>
 
+#include "app/cell_rpc/grpc_cell.h"
 #include "app/commands.h"
 #include "app/progress.h"
-#include "app/cell_rpc/grpc_cell.h"
 #include "app/view_cache.h"
 #include "core/file_io.h"
 
@@ -54,8 +54,7 @@ Rig MakeRemoteRig(const std::string& url, const std::string& perception,
   if (!rig.info.part_mesh_sha256.empty() && rig.info.part_mesh_sha256 != local) {
     throw std::runtime_error("cell " + url + ": its " + part + " mesh (SHA-256 " +
                              rig.info.part_mesh_sha256.substr(0, 12) + "…) is not " +
-                             mesh_file.string() + " (" +
-                             local.substr(0, 12) +
+                             mesh_file.string() + " (" + local.substr(0, 12) +
                              "…): the pipeline would plan for another part");
   }
   core::PipelineConfig config =
@@ -130,8 +129,7 @@ Rig MakeCellRig(const std::string& part, const ArmLimits& arm) {
   rig.config.physics.arm_force_limit = arm.force_limit;
   rig.config.physics.stop_force = arm.collision_stop;
   rig.db = LoadGraspDatabase(part);
-  auto mesh =
-      core::ReadBinaryFile(PartFile(part).parent_path() / (rig.config.part.name + ".stl"));
+  auto mesh = core::ReadBinaryFile(PartFile(part).parent_path() / (rig.config.part.name + ".stl"));
   if (!mesh) throw std::runtime_error(mesh.error());
   rig.mesh = std::move(mesh).value();
   rig.cell = MakeCell(rig.config);
@@ -143,8 +141,8 @@ Rig MakeRig(const std::string& part, const std::string& perception, const ArmLim
             const std::string& cell, std::shared_ptr<const core::PoseEstimator> estimator) {
   if (!cell.empty()) return MakeRemoteRig(cell, perception, part);
   Rig rig = MakeCellRig(part, arm);  // its cell is the simulated one
-  core::PipelineConfig config = SimPipelineConfig(
-      static_cast<const sim::SimulatedCell&>(*rig.cell), rig.db.grasps, perception == "frame");
+  core::PipelineConfig config = SimPipelineConfig(static_cast<const sim::SimulatedCell&>(*rig.cell),
+                                                  rig.db.grasps, perception == "frame");
   if (!estimator) estimator = CachedPoseEstimator(config.part_mesh, config.pose);
   rig.pipeline = std::make_unique<core::PickingPipeline>(std::move(config), std::move(estimator));
   return rig;
@@ -319,8 +317,8 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const std:
       std::unique_lock lock(q.mutex);
       auto ready = [&] {
         const auto it = q.piles.find(q.writing);
-        return q.error || (it != q.piles.end() && (it->second.trials.size() > taken ||
-                                                    it->second.done));
+        return q.error ||
+               (it != q.piles.end() && (it->second.trials.size() > taken || it->second.done));
       };
       // wake now and then to see Ctrl-C
       if (!q.changed.wait_for(lock, std::chrono::milliseconds(100), ready)) continue;
@@ -461,7 +459,8 @@ JobTally PickCrew::RunJob(const PickMode& mode, const JobSpec& job, const std::s
       continue;
     }
     ++out.piles_written;
-    for (std::size_t i = 0; i < f->trials.size(); ++i) CountTrial(out.tally, f->trials[i], (*ids)[i]);
+    for (std::size_t i = 0; i < f->trials.size(); ++i)
+      CountTrial(out.tally, f->trials[i], (*ids)[i]);
     std::ostringstream tally;
     tally << out.tally.successes << " of " << out.tally.executed << " picks succeeded";
     progress.Step(out.piles_written, tally.str());
@@ -488,8 +487,9 @@ JobTally PickCrew::RunJob(const PickMode& mode, const JobSpec& job, const std::s
 
 void PrintTally(const Tally& t, const std::string& what) {
   std::cout << what << ": " << t.trials << " trials, " << t.executed << " picks executed, "
-            << t.successes << " succeeded (" << RateText(t.successes, t.executed) << "), " << t.nothing << " found nothing to pick, " << t.skipped << " skipped; "
-            << std::fixed << std::setprecision(1) << t.seconds << " s (" << std::setprecision(0)
+            << t.successes << " succeeded (" << RateText(t.successes, t.executed) << "), "
+            << t.nothing << " found nothing to pick, " << t.skipped << " skipped; " << std::fixed
+            << std::setprecision(1) << t.seconds << " s (" << std::setprecision(0)
             << (t.seconds > 0 ? 3600 * t.trials / t.seconds : 0) << " trials/hour)\n";
   std::cout << "  median per trial: " << Median(t.accepted_poses) << " accepted poses, "
             << Median(t.candidates) << " candidates; stage times:";

@@ -86,18 +86,18 @@ int64_t StoreTrial(storage::Store& store, const PickTrial& trial);
 /// (docs/storage.md#many-writers).
 struct JobSpec {
   std::string name;
-  int piles = 0;               ///< piles 0 … piles − 1 of the crew's seed
-  std::string settings;        ///< JSON of what makes the piles' trials; equal for every collector
-  double lease_seconds = 60;   ///< a claim lapses this long after its last renewal [s]
-  std::string worker;          ///< this collector's name in the claims (host:pid)
+  int piles = 0;              ///< piles 0 … piles − 1 of the crew's seed
+  std::string settings;       ///< JSON of what makes the piles' trials; equal for every collector
+  double lease_seconds = 60;  ///< a claim lapses this long after its last renewal [s]
+  std::string worker;         ///< this collector's name in the claims (host:pid)
 };
 
 /// What a collector did for a job, and where the job stands.
 struct JobTally {
-  Tally tally;                 ///< the trials this collector wrote
+  Tally tally;  ///< the trials this collector wrote
   int piles_written = 0;
-  int lost_claims = 0;         ///< piles finished after their claim lapsed: not written
-  storage::JobStatus status;   ///< the whole job's, at the end
+  int lost_claims = 0;        ///< piles finished after their claim lapsed: not written
+  storage::JobStatus status;  ///< the whole job's, at the end
 };
 
 /// Adds one written trial (its id `id`) to the tally.

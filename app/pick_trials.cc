@@ -93,8 +93,8 @@ storage::PickRecord PickRecordOf(const core::PickOutcome& outcome, const storage
   core::PickFacts facts;
   facts.result = outcome.result;
   if (r.chosen_candidate) {
-    const storage::PartPoseRecord& pose =
-        r.poses.at(static_cast<size_t>(r.candidates.at(static_cast<size_t>(*r.chosen_candidate)).object));
+    const storage::PartPoseRecord& pose = r.poses.at(
+        static_cast<size_t>(r.candidates.at(static_cast<size_t>(*r.chosen_candidate)).object));
     if (pose.X_WO_true) facts.pose_error = core::ComparePoses(pose.X_WO, *pose.X_WO_true, symmetry);
   }
   for (core::FingerContact c : outcome.contacts) {
@@ -131,9 +131,8 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   // the simulator's ground truth (none from a real cell): every part's pose, each pixel's part
   const std::optional<core::CaptureTruth> truth = cell_->LastCaptureTruth();
 
-  const core::Decision d =
-      pipeline_->Decide(frame.value(), mode.training, mode.training ? nullptr : mode.discriminator,
-                        mode.rule);
+  const core::Decision d = pipeline_->Decide(
+      frame.value(), mode.training, mode.training ? nullptr : mode.discriminator, mode.rule);
 
   PickTrial trial;
   storage::TrialRecord& r = trial.record;
@@ -170,10 +169,10 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
     core::Segment g = d.segments[s];
     std::sort(g.indices.begin(), g.indices.end());
     if (labelled) {
-      segment_part[s] = core::MajorityLabel(g.indices, [&](int i) {
-                          return truth->pixel_part[static_cast<size_t>(
-                              pixel_of_point[static_cast<size_t>(i)])];
-                        }).value_or(-1);
+      segment_part[s] =
+          core::MajorityLabel(g.indices, [&](int i) {
+            return truth->pixel_part[static_cast<size_t>(pixel_of_point[static_cast<size_t>(i)])];
+          }).value_or(-1);
     }
     r.segments.push_back(std::move(g));
   }

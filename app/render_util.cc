@@ -14,8 +14,7 @@
 namespace binpick::app {
 
 TrialAssetCache::TrialAssetCache(const storage::Store& store)
-    : store_(store),
-      bin_(sim::BinModel{}.Pieces()) {}
+    : store_(store), bin_(sim::BinModel{}.Pieces()) {}
 
 render::TrialAssets TrialAssetCache::For(const storage::TrialRecord& trial) {
   render::TrialAssets a;
@@ -77,7 +76,8 @@ std::string Caption(const storage::TrialRecord& t, const render::TrialScene& sce
     << storage::OutcomeName(t.outcome) << ", label " << storage::LabelName(t.label);
   if (t.features) {
     char buf[160];
-    std::snprintf(buf, sizeof buf, "\nn = %d   sum h = %.4f m   sum d = %.4f m   (%d target points removed)",
+    std::snprintf(buf, sizeof buf,
+                  "\nn = %d   sum h = %.4f m   sum d = %.4f m   (%d target points removed)",
                   t.features->n, t.features->sum_h, t.features->sum_d, scene.target);
     o << buf;
   }
@@ -97,8 +97,10 @@ render::TrialView TrialViewOf(const storage::TrialRecord& trial) {
   render::TrialView v;
   v.id = trial.id;
   for (const core::Segment& g : trial.segments) v.segments.push_back({g.indices});
-  for (const storage::PartPoseRecord& p : trial.poses) v.poses.push_back({p.X_WO, p.X_WO_true, p.accepted});
-  for (const storage::CandidateRecord& c : trial.candidates) v.candidates.push_back({c.object, c.grasp_W, c.fate});
+  for (const storage::PartPoseRecord& p : trial.poses)
+    v.poses.push_back({p.X_WO, p.X_WO_true, p.accepted});
+  for (const storage::CandidateRecord& c : trial.candidates)
+    v.candidates.push_back({c.object, c.grasp_W, c.fate});
   v.chosen_candidate = trial.chosen_candidate;
   v.executed_grasp = trial.executed_grasp;
   return v;
@@ -113,14 +115,14 @@ PreparedTrial PrepareTrial(storage::Store& store, TrialAssetCache& assets, int64
   auto cloud = store.LoadCloud(trial_id);
   if (!cloud) throw std::runtime_error(cloud.error());
   PreparedTrial p;
-  p.scene = render::BuildTrialScene(TrialViewOf(*trial), cloud.value(), assets.For(*trial), options);
+  p.scene =
+      render::BuildTrialScene(TrialViewOf(*trial), cloud.value(), assets.For(*trial), options);
   p.trial = std::move(*trial);
   return p;
 }
 
-render::Image TrialSnapshot(render::HeadlessUi& ui, storage::Store& store,
-                            TrialAssetCache& assets, int64_t trial_id,
-                            const SnapshotOptions& o) {
+render::Image TrialSnapshot(render::HeadlessUi& ui, storage::Store& store, TrialAssetCache& assets,
+                            int64_t trial_id, const SnapshotOptions& o) {
   return DrawTrial(ui, PrepareTrial(store, assets, trial_id, o.scene), o);
 }
 
@@ -134,26 +136,31 @@ render::Image DrawTrial(render::HeadlessUi& ui, const PreparedTrial& prepared,
   const std::string caption = Caption(prepared.trial, scene);
   const auto legend = render::TrialLegend(o.scene);
   const float w = static_cast<float>(o.width), h = static_cast<float>(o.height);
-  return ui.Frame(o.width, o.height, [&] {
-    ImDrawList* dl = ImGui::GetBackgroundDrawList();
-    dl->AddImage(render::TextureId(texture), ImVec2(0, 0), ImVec2(w, h), ImVec2(0, 1),
-                 ImVec2(1, 0));
-    const ImVec2 size = ImGui::CalcTextSize(caption.c_str());
-    dl->AddRectFilled(ImVec2(6, 6), ImVec2(18 + size.x, 18 + size.y), IM_COL32(0, 0, 0, 150), 3);
-    dl->AddText(ImVec2(12, 12), IM_COL32(240, 240, 240, 255), caption.c_str());
-    const float fh = ImGui::GetFontSize();
-    float lw = 0;
-    for (const auto& e : legend) lw = std::max(lw, ImGui::CalcTextSize(e.name.c_str()).x);
-    const float x0 = w - lw - 40, y0 = h - 12 - fh * static_cast<float>(legend.size()) - 8;
-    dl->AddRectFilled(ImVec2(x0 - 6, y0 - 6), ImVec2(w - 6, h - 6), IM_COL32(0, 0, 0, 150), 3);
-    float y = y0;
-    for (const auto& e : legend) {
-      dl->AddRectFilled(ImVec2(x0, y + 3), ImVec2(x0 + 12, y + fh - 3),
-                        ImGui::ColorConvertFloat4ToU32(ImVec4(e.color.r, e.color.g, e.color.b, 1)));
-      dl->AddText(ImVec2(x0 + 20, y), IM_COL32(235, 235, 235, 255), e.name.c_str());
-      y += fh;
-    }
-  }, 1);
+  return ui.Frame(
+      o.width, o.height,
+      [&] {
+        ImDrawList* dl = ImGui::GetBackgroundDrawList();
+        dl->AddImage(render::TextureId(texture), ImVec2(0, 0), ImVec2(w, h), ImVec2(0, 1),
+                     ImVec2(1, 0));
+        const ImVec2 size = ImGui::CalcTextSize(caption.c_str());
+        dl->AddRectFilled(ImVec2(6, 6), ImVec2(18 + size.x, 18 + size.y), IM_COL32(0, 0, 0, 150),
+                          3);
+        dl->AddText(ImVec2(12, 12), IM_COL32(240, 240, 240, 255), caption.c_str());
+        const float fh = ImGui::GetFontSize();
+        float lw = 0;
+        for (const auto& e : legend) lw = std::max(lw, ImGui::CalcTextSize(e.name.c_str()).x);
+        const float x0 = w - lw - 40, y0 = h - 12 - fh * static_cast<float>(legend.size()) - 8;
+        dl->AddRectFilled(ImVec2(x0 - 6, y0 - 6), ImVec2(w - 6, h - 6), IM_COL32(0, 0, 0, 150), 3);
+        float y = y0;
+        for (const auto& e : legend) {
+          dl->AddRectFilled(
+              ImVec2(x0, y + 3), ImVec2(x0 + 12, y + fh - 3),
+              ImGui::ColorConvertFloat4ToU32(ImVec4(e.color.r, e.color.g, e.color.b, 1)));
+          dl->AddText(ImVec2(x0 + 20, y), IM_COL32(235, 235, 235, 255), e.name.c_str());
+          y += fh;
+        }
+      },
+      1);
 }
 
 render::LineChart PrecisionRateChart(const std::string& title,
@@ -175,8 +182,8 @@ render::LineChart PrecisionRateChart(const std::string& title,
     std::ostringstream name;
     name << std::fixed << std::setprecision(1) << "threshold: " << 100 * *at->precision()
          << " % at " << 100 * at->rate() << " %";
-    chart.series.push_back({name.str(), {100 * at->rate()}, {100 * *at->precision()},
-                            {0.35f, 0.85f, 0.45f, 1}});
+    chart.series.push_back(
+        {name.str(), {100 * at->rate()}, {100 * *at->precision()}, {0.35f, 0.85f, 0.45f, 1}});
   }
   return chart;
 }

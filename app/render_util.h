@@ -28,7 +28,7 @@ class TrialAssetCache {
   const storage::Store& store_;
   std::map<int64_t, std::shared_ptr<const core::TriangleMesh>> meshes_;
   std::map<int64_t, core::GripperModel> grippers_;
-  std::vector<core::Box> bin_;  // the default simulated cell's
+  std::vector<core::Box> bin_;                           // the default simulated cell's
   std::map<int64_t, std::vector<core::Box>> cell_bins_;  // of the stored cells, by id
 };
 
@@ -57,9 +57,8 @@ PreparedTrial PrepareTrial(storage::Store& store, TrialAssetCache& assets, int64
 render::Image DrawTrial(render::HeadlessUi& ui, const PreparedTrial& prepared,
                         const SnapshotOptions& options);
 /// PrepareTrial then DrawTrial.
-render::Image TrialSnapshot(render::HeadlessUi& ui, storage::Store& store,
-                            TrialAssetCache& assets, int64_t trial_id,
-                            const SnapshotOptions& options);
+render::Image TrialSnapshot(render::HeadlessUi& ui, storage::Store& store, TrialAssetCache& assets,
+                            int64_t trial_id, const SnapshotOptions& options);
 
 /// A model's cross-validated precision (y, %) against the share of picks it lets through
 /// (x, %), one point a threshold, with its operating point `at` marked (report and GUI).

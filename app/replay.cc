@@ -73,7 +73,8 @@ core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_
   }
   const auto part = store.PartName(*t.part_id);
   const auto gripper = store.LoadGripper(*t.gripper_id);
-  if (!part || !gripper) return R::Error(Trial(trial_id) + " names a part or gripper the store lacks");
+  if (!part || !gripper)
+    return R::Error(Trial(trial_id) + " names a part or gripper the store lacks");
   sim::CellConfig config = DefaultCellConfig(*part, 9);
   config.gripper = *gripper;
   // the cell with the arm's default limits, or with the unlimited arm (`--arm-force-limit 0
@@ -86,8 +87,10 @@ core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_
       return R::Error(Trial(trial_id) + " was recorded on another cell: the description of '" +
                       *part + "' with its stored gripper has digest " +
                       CellDigest(config).substr(0, 12) + " (" +
-                      CellDigest(unlimited).substr(0, 12) + " with the arm unlimited), the "
-                      "trial's is " + t.pick.cell_digest.substr(0, 12) +
+                      CellDigest(unlimited).substr(0, 12) +
+                      " with the arm unlimited), the "
+                      "trial's is " +
+                      t.pick.cell_digest.substr(0, 12) +
                       " (the part's assets or the cell's settings changed since)");
     }
     if (CellDigest(unlimited) == t.pick.cell_digest) config = unlimited;
@@ -125,7 +128,8 @@ core::Result<core::Unit> StartReplay(ReplaySetup& setup) {
   auto cell = sim::SimulatedCell::Create(setup.config);
   if (!cell) return U::Error(Trial(t.id) + ": " + cell.error());
   setup.cell = std::move(cell).value();
-  if (auto p = setup.cell->NewPile(*t.pile_seed); !p) return U::Error(Trial(t.id) + ": " + p.error());
+  if (auto p = setup.cell->NewPile(*t.pile_seed); !p)
+    return U::Error(Trial(t.id) + ": " + p.error());
   for (const storage::TrialRecord& e : setup.earlier) {
     auto done = setup.cell->Execute(RequestOf(e));
     if (!done) return U::Error(Trial(t.id) + ": replaying " + Trial(e.id) + ": " + done.error());
@@ -175,7 +179,8 @@ ReplayComparison ReplayPick(ReplaySetup& setup,
     const core::FingerContact& b = o.contacts[k];
     const std::string which = "contact " + std::to_string(k);
     if (a.finger != b.finger) differ(which + " finger", a.finger, b.finger);
-    if (a.cell_part.value_or(-1) != b.part) differ(which + " part", a.cell_part.value_or(-1), b.part);
+    if (a.cell_part.value_or(-1) != b.part)
+      differ(which + " part", a.cell_part.value_or(-1), b.part);
     if (a.phase != core::PickPhaseName(b.phase))
       differ(which + " phase", a.phase, core::PickPhaseName(b.phase));
     if (!Near(a.time, b.time, 1e-9)) differ(which + " time [s]", a.time, b.time);
@@ -194,13 +199,14 @@ double RepeatPick(ReplaySetup& setup, const RepeatSettings& s) {
   const int target = *t.pick.target_part;
   int successes = 0;
   for (int r = 0; r < s.repeats; ++r) {
-    core::Rng rng(core::SplitMix64(s.seed ^ core::SplitMix64(static_cast<uint64_t>(t.id) * 1000003u +
-                                                             static_cast<uint64_t>(r))));
+    core::Rng rng(core::SplitMix64(
+        s.seed ^
+        core::SplitMix64(static_cast<uint64_t>(t.id) * 1000003u + static_cast<uint64_t>(r))));
     std::vector<core::Pose> poses = start;
     for (size_t i = 0; i < poses.size(); ++i) {
       if (!in_bin[i]) continue;  // set aside: stays where it is
-      poses[i] = Perturbation(rng, s.pile_noise_m, s.pile_noise_rad, poses[i].translation()) *
-                 poses[i];
+      poses[i] =
+          Perturbation(rng, s.pile_noise_m, s.pile_noise_rad, poses[i].translation()) * poses[i];
     }
     if (auto p = cell.SetPile(poses, *t.pile_seed, true); !p) throw std::runtime_error(p.error());
     core::PickRequest request = RequestOf(t);
@@ -210,7 +216,8 @@ double RepeatPick(ReplaySetup& setup, const RepeatSettings& s) {
       if (!cell.PartsInBin()[static_cast<size_t>(target)]) continue;  // settled out: a failure
       centre = cell.PartPoses()[static_cast<size_t>(target)].translation();
     }
-    request.grasp.X_WG = Perturbation(rng, s.pose_noise_m, s.pose_noise_rad, centre) * request.grasp.X_WG;
+    request.grasp.X_WG =
+        Perturbation(rng, s.pose_noise_m, s.pose_noise_rad, centre) * request.grasp.X_WG;
     auto done = cell.Execute(request);
     if (!done) throw std::runtime_error(done.error());
     if (done.value().success) ++successes;
@@ -232,8 +239,9 @@ Ceiling CeilingOf(const std::vector<double>& p) {
   double sum = 0;
   for (size_t k = 0; k < sorted.size(); ++k) {
     sum += sorted[k];
-    c.precision_at_rate.emplace_back(static_cast<double>(k + 1) / static_cast<double>(sorted.size()),
-                                     sum / static_cast<double>(k + 1));
+    c.precision_at_rate.emplace_back(
+        static_cast<double>(k + 1) / static_cast<double>(sorted.size()),
+        sum / static_cast<double>(k + 1));
   }
   return c;
 }

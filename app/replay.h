@@ -20,8 +20,8 @@ namespace binpick::app {
 
 /// A cell brought to the moment right before a stored trial's pick.
 struct ReplaySetup {
-  storage::TrialRecord trial;  ///< the trial, without sensor data
-  sim::CellConfig config;      ///< its cell, from the store's part and gripper
+  storage::TrialRecord trial;                 ///< the trial, without sensor data
+  sim::CellConfig config;                     ///< its cell, from the store's part and gripper
   std::vector<storage::TrialRecord> earlier;  ///< the pile's earlier picks, in order
   std::unique_ptr<sim::SimulatedCell> cell;   ///< made by StartReplay
 };

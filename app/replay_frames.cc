@@ -8,7 +8,6 @@
 #include <set>
 #include <sstream>
 
-
 namespace binpick::app {
 namespace {
 
@@ -35,8 +34,8 @@ render::TrialAssets ReplayAssets(const ReplaySetup& setup) {
 
 RecordedReplay RecordReplay(ReplaySetup& setup, int every_steps) {
   RecordedReplay r;
-  r.comparison =
-      ReplayPick(setup, [&](const sim::PickFrame& f) { r.frames.push_back(f); }, every_steps);
+  r.comparison = ReplayPick(
+      setup, [&](const sim::PickFrame& f) { r.frames.push_back(f); }, every_steps);
   return r;
 }
 
@@ -73,8 +72,9 @@ std::pair<render::PickMoment, std::string> MomentAt(const ReplaySetup& setup,
   const std::map<int, int> pose_of = PoseOfPart(setup.trial);
   std::ostringstream caption;
   char line[160];
-  std::snprintf(line, sizeof line, "trial %lld  t = %.3f s  %s", static_cast<long long>(setup.trial.id),
-                f.time, std::string(core::PickPhaseName(f.phase)).c_str());
+  std::snprintf(line, sizeof line, "trial %lld  t = %.3f s  %s",
+                static_cast<long long>(setup.trial.id), f.time,
+                std::string(core::PickPhaseName(f.phase)).c_str());
   caption << line;
   // every contact begun so far marks its part; the caption names those begun in this frame
   int so_far = 0, fresh_count = 0;
@@ -105,18 +105,23 @@ render::Image DrawReplayFrame(render::HeadlessUi& ui, const ReplaySetup& setup,
   const auto [m, text] = MomentAt(setup, replay, index);
   const render::TrialAssets assets = ReplayAssets(setup);
   const render::Scene scene = render::PickMomentScene(assets, m);
-  const render::OrbitCamera camera =
-      render::PickCamera(assets, setup.config.motion.lift_height, setup.config.motion.transfer_distance,
-                         static_cast<double>(width) / height);
+  const render::OrbitCamera camera = render::PickCamera(assets, setup.config.motion.lift_height,
+                                                        setup.config.motion.transfer_distance,
+                                                        static_cast<double>(width) / height);
   const unsigned texture = ui.renderer().Draw(scene, camera, width, height);
   const float w = static_cast<float>(width), h = static_cast<float>(height);
-  return ui.Frame(width, height, [&] {
-    ImDrawList* dl = ImGui::GetBackgroundDrawList();
-    dl->AddImage(render::TextureId(texture), ImVec2(0, 0), ImVec2(w, h), ImVec2(0, 1), ImVec2(1, 0));
-    const ImVec2 size = ImGui::CalcTextSize(text.c_str());
-    dl->AddRectFilled(ImVec2(6, 6), ImVec2(18 + size.x, 18 + size.y), IM_COL32(0, 0, 0, 150), 3);
-    dl->AddText(ImVec2(12, 12), IM_COL32(240, 240, 240, 255), text.c_str());
-  }, 1);
+  return ui.Frame(
+      width, height,
+      [&] {
+        ImDrawList* dl = ImGui::GetBackgroundDrawList();
+        dl->AddImage(render::TextureId(texture), ImVec2(0, 0), ImVec2(w, h), ImVec2(0, 1),
+                     ImVec2(1, 0));
+        const ImVec2 size = ImGui::CalcTextSize(text.c_str());
+        dl->AddRectFilled(ImVec2(6, 6), ImVec2(18 + size.x, 18 + size.y), IM_COL32(0, 0, 0, 150),
+                          3);
+        dl->AddText(ImVec2(12, 12), IM_COL32(240, 240, 240, 255), text.c_str());
+      },
+      1);
 }
 
 render::Image SideBySide(const std::vector<render::Image>& images, int gap) {
@@ -147,13 +152,16 @@ int WriteReplayFrames(render::HeadlessUi& ui, const ReplaySetup& setup,
   for (size_t k = 0; k < replay.frames.size(); ++k) {
     char name[32];
     std::snprintf(name, sizeof name, "frame_%03zu.png", k);
-    if (auto w = render::WritePng(dir / name, DrawReplayFrame(ui, setup, replay, k, width, height)); !w)
+    if (auto w = render::WritePng(dir / name, DrawReplayFrame(ui, setup, replay, k, width, height));
+        !w)
       throw std::runtime_error(w.error());
   }
   std::vector<render::Image> strip;
-  for (size_t k : KeyFrames(replay)) strip.push_back(DrawReplayFrame(ui, setup, replay, k, width * 3 / 5, height * 3 / 5));
+  for (size_t k : KeyFrames(replay))
+    strip.push_back(DrawReplayFrame(ui, setup, replay, k, width * 3 / 5, height * 3 / 5));
   if (!strip.empty()) {
-    if (auto w = render::WritePng(dir / "strip.png", SideBySide(strip)); !w) throw std::runtime_error(w.error());
+    if (auto w = render::WritePng(dir / "strip.png", SideBySide(strip)); !w)
+      throw std::runtime_error(w.error());
   }
   return static_cast<int>(replay.frames.size());
 }

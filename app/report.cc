@@ -15,15 +15,15 @@
 
 #include "app/commands.h"
 #include "app/failure_analysis.h"
+#include "app/render_util.h"
 #include "app/replay.h"
 #include "app/replay_frames.h"
-#include "app/render_util.h"
 #include "app/store_util.h"
 #include "app/stored_features.h"
+#include "core/file_io.h"
 #include "core/linear_svm.h"
 #include "core/version.h"
 #include "render/charts.h"
-#include "core/file_io.h"
 
 namespace binpick::app {
 namespace {
@@ -32,11 +32,20 @@ std::string Html(const std::string& s) {
   std::string o;
   for (const char c : s) {
     switch (c) {
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '&': o += "&amp;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '&':
+        o += "&amp;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
     }
   }
   return o;
@@ -88,11 +97,16 @@ struct Labelled {
 enum class Category { kFalsePositive, kFalseNegative, kTruePositive, kTrueNegative, kOther };
 const char* CategoryName(Category c) {
   switch (c) {
-    case Category::kFalsePositive: return "false positive (failed, predicted success)";
-    case Category::kFalseNegative: return "false negative (succeeded, predicted failure)";
-    case Category::kTruePositive: return "true positive";
-    case Category::kTrueNegative: return "true negative";
-    case Category::kOther: return "unlabelled or without features";
+    case Category::kFalsePositive:
+      return "false positive (failed, predicted success)";
+    case Category::kFalseNegative:
+      return "false negative (succeeded, predicted failure)";
+    case Category::kTruePositive:
+      return "true positive";
+    case Category::kTrueNegative:
+      return "true negative";
+    case Category::kOther:
+      return "unlabelled or without features";
   }
   return "";
 }
@@ -169,9 +183,11 @@ std::string ReplayStrip(const storage::Store& store, render::HeadlessUi& ui, Ima
     frames.push_back(DrawReplayFrame(ui, s, recorded, k, frame_width, frame_height));
   ++*replayed;
   const std::string note = recorded.comparison.reproduced() ? "" : " (NOT reproduced)";
-  return "<div><img src=\"" + images.Write("trial_" + std::to_string(id) + "_replay", SideBySide(frames)) +
-         "\" alt=\"trial " + std::to_string(id) + " replayed\"><span class=\"muted\">the pick replayed" +
-         note + ": the first touch of a neighbour and the end of each phase</span></div>";
+  return "<div><img src=\"" +
+         images.Write("trial_" + std::to_string(id) + "_replay", SideBySide(frames)) +
+         "\" alt=\"trial " + std::to_string(id) +
+         " replayed\"><span class=\"muted\">the pick replayed" + note +
+         ": the first touch of a neighbour and the end of each phase</span></div>";
 }
 
 // What the store's summary counts, and the covered trials without their sensor data.
@@ -215,10 +231,9 @@ struct CardViews {
 // One model's section: provenance, operating point, confusion matrices, its predicted values,
 // precision by threshold and, for an SVM, the (sum h, sum d) plane; its verdict on each labelled
 // trial into `verdicts`.
-void ModelSection(std::ostringstream& h, const storage::Store& store,
-                  const storage::ModelRecord& m, const std::vector<Labelled>& labelled,
-                  render::HeadlessUi& ui, ImageWriter& images,
-                  std::map<int64_t, core::Prediction>& verdicts) {
+void ModelSection(std::ostringstream& h, const storage::Store& store, const storage::ModelRecord& m,
+                  const std::vector<Labelled>& labelled, render::HeadlessUi& ui,
+                  ImageWriter& images, std::map<int64_t, core::Prediction>& verdicts) {
   const auto model = core::DeserializeModel(m.bytes);
   // a model on an extra feature set reads counts recomputed from each trial's cloud
   StoredFeatures extra(store, model->extra_features());
@@ -279,31 +294,39 @@ void ModelSection(std::ostringstream& h, const storage::Store& store,
   if (const auto pooled = CrossValidatedConfusion(m.cv_json)) {
     render::ConfusionChart c{"model " + std::to_string(m.id) + ": cross-validated (at training)",
                              *pooled};
-    h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_cv", ChartImage(ui, c, 420, 260))
+    h << "<img src=\""
+      << images.Write("model_" + std::to_string(m.id) + "_cv", ChartImage(ui, c, 420, 260))
       << "\" alt=\"cross-validated confusion matrix\">";
   }
   render::ConfusionChart cnow{"model " + std::to_string(m.id) + ": on today's " +
-                                  std::to_string(now_cm.total()) + " labels (training set included)",
+                                  std::to_string(now_cm.total()) +
+                                  " labels (training set included)",
                               now_cm};
-  h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_now", ChartImage(ui, cnow, 420, 260))
+  h << "<img src=\""
+    << images.Write("model_" + std::to_string(m.id) + "_now", ChartImage(ui, cnow, 420, 260))
     << "\" alt=\"confusion matrix on the current labels\">";
-  h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_values", ChartImage(ui, vh, 420, 260))
+  h << "<img src=\""
+    << images.Write("model_" + std::to_string(m.id) + "_values", ChartImage(ui, vh, 420, 260))
     << "\" alt=\"histogram of predicted values\">";
   if (!curve.empty()) {
-    h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_pr",
-                                      ChartImage(ui, PrecisionRateChart("model " + std::to_string(m.id) +
-                                                                        ": cross-validated precision by threshold",
-                                                                    curve, op),
-                                                 420, 260))
+    h << "<img src=\""
+      << images.Write("model_" + std::to_string(m.id) + "_pr",
+                      ChartImage(ui,
+                                 PrecisionRateChart("model " + std::to_string(m.id) +
+                                                        ": cross-validated precision by threshold",
+                                                    curve, op),
+                                 420, 260))
       << "\" alt=\"cross-validated precision against the share of picks let through\">";
   }
   if (const auto* svm = dynamic_cast<const core::LinearSvm*>(model.get())) {
     const auto [a, c] = svm->RawHyperplane();
     render::FeaturePlaneChart plane;
     plane.title = "model " + std::to_string(m.id) + ": the (sum h, sum d) plane";
-    for (const auto& l : labelled) plane.points.push_back({l.features.sum_h, l.features.sum_d, l.label});
+    for (const auto& l : labelled)
+      plane.points.push_back({l.features.sum_h, l.features.sum_d, l.label});
     plane.line = std::array<double, 3>{a[0], a[1], c - model->threshold()};
-    h << "<img src=\"" << images.Write("model_" + std::to_string(m.id) + "_plane", ChartImage(ui, plane, 520, 400))
+    h << "<img src=\""
+      << images.Write("model_" + std::to_string(m.id) + "_plane", ChartImage(ui, plane, 520, 400))
       << "\" alt=\"SVM feature plane\">";
   }
   h << "</div>\n";
@@ -314,8 +337,7 @@ void ModelSection(std::ostringstream& h, const storage::Store& store,
 // model's verdict.
 void TrialCard(std::ostringstream& h, storage::Store& store, TrialAssetCache& assets,
                render::HeadlessUi& ui, ImageWriter& images, const ReportOptions& o,
-               const CardViews& views, Category category, int64_t id,
-               const storage::TrialRecord& t,
+               const CardViews& views, Category category, int64_t id, const storage::TrialRecord& t,
                const std::map<int64_t, std::map<int64_t, core::Prediction>>& predicted,
                const core::FeatureConfig& fc, ReportResult& result) {
   const SnapshotOptions& front = views.front;
@@ -334,7 +356,8 @@ void TrialCard(std::ostringstream& h, storage::Store& store, TrialAssetCache& as
   if (t.executed_grasp) {
     // the close-up without the bin's walls, which would stand between camera and grasp: a
     // changed scene, so a new revision (the renderer keeps buffers per revision)
-    std::erase_if(prepared.scene.scene.boxes, [](const render::BoxItem& b) { return b.name == "bin"; });
+    std::erase_if(prepared.scene.scene.boxes,
+                  [](const render::BoxItem& b) { return b.name == "bin"; });
     prepared.scene.scene.revision = render::NewSceneRevision();
     h << "<img src=\"" << images.Write("trial_" + tag + "_grasp", DrawTrial(ui, prepared, grasp))
       << "\" width=\"" << o.snapshot_width << "\" alt=\"trial " << id << " grasp\">";
@@ -362,16 +385,50 @@ void TrialCard(std::ostringstream& h, storage::Store& store, TrialAssetCache& as
       << " m</td></tr>";
   for (const auto& [model_id, v] : predicted)
     if (const auto it = v.find(id); it != v.end())
-      h << "<tr><td>model " << model_id << "</td><td>" << (it->second.success ? "success" : "failure")
-        << "</td><td>score</td><td>" << Fixed(it->second.score, 3) << "</td><td></td><td></td></tr>";
+      h << "<tr><td>model " << model_id << "</td><td>"
+        << (it->second.success ? "success" : "failure") << "</td><td>score</td><td>"
+        << Fixed(it->second.score, 3) << "</td><td></td><td></td></tr>";
   h << "</table></div>\n";
 }
 
 }  // namespace
 
+// The mean histograms of the labelled successes and failures, side by side.
+void MeanHistogramSection(std::ostringstream& h, const std::vector<Labelled>& labelled,
+                          const core::FeatureConfig& fc, render::HeadlessUi& ui,
+                          ImageWriter& images) {
+  if (labelled.empty()) return;
+  h << "<h3>Features of the labelled trials</h3>\n<div class=\"row\">";
+  for (const int label : {1, -1}) {
+    render::HeatMapChart c;
+    c.bins_y = fc.bins_y;
+    c.bins_z = fc.bins_z;
+    c.bin_width_y = fc.bin_width_y;
+    c.bin_width_z = fc.bin_width_z;
+    c.values.assign(static_cast<size_t>(fc.histogram_size()), 0.0);
+    c.decimals = 1;
+    int n = 0;
+    for (const auto& l : labelled) {
+      if (l.label != label || static_cast<int>(l.features.histogram.size()) != fc.histogram_size())
+        continue;
+      ++n;
+      for (size_t i = 0; i < c.values.size(); ++i) c.values[i] += l.features.histogram[i];
+    }
+    for (double& v : c.values) v = n > 0 ? v / n : 0;
+    c.title = std::string("mean histogram of ") + (label > 0 ? "successes" : "failures") + " (" +
+              std::to_string(n) + ")";
+    h << "<img src=\""
+      << images.Write(label > 0 ? "mean_hist_success" : "mean_hist_failure",
+                      ChartImage(ui, c, 420, 380))
+      << "\" alt=\"" << Html(c.title) << "\">";
+  }
+  h << "</div>\n";
+}
+
 ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
                          const std::function<void(int, int)>& progress) {
-  if (o.gallery < 0) throw std::invalid_argument("gallery size must be >= 0, got " + std::to_string(o.gallery));
+  if (o.gallery < 0)
+    throw std::invalid_argument("gallery size must be >= 0, got " + std::to_string(o.gallery));
   std::error_code ec;
   std::filesystem::create_directories(o.out_dir, ec);
   if (ec) throw std::runtime_error("cannot create " + o.out_dir.string() + ": " + ec.message());
@@ -405,8 +462,8 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
   h << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>binpick report: "
     << Html(store.path().filename().string()) << "</title>\n<style>" << kStyle
     << "</style></head><body>\n<h1>binpick report: <code>" << Html(store.path().string())
-    << "</code></h1>\n<p class=\"muted\">written " << stamp << " by " << core::VersionString() << "; "
-    << result.trials << " trial(s) covered";
+    << "</code></h1>\n<p class=\"muted\">written " << stamp << " by " << core::VersionString()
+    << "; " << result.trials << " trial(s) covered";
   if (!first_date.empty()) h << ", recorded " << Html(first_date) << " to " << Html(last_date);
   h << ".</p>\n";
 
@@ -420,34 +477,9 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
   h << "</div>\n<p>" << labelled.size() << " labelled trial(s) with features; " << relabelled
     << " labelled otherwise than their observed outcome.</p>\n";
 
-  // store-level charts: the (Σh, Σd) plane and the mean histograms by label
+  // store-level charts: the mean histograms by label
   const core::FeatureConfig fc = store.layout().Config();
-  if (!labelled.empty()) {
-    h << "<h3>Features of the labelled trials</h3>\n<div class=\"row\">";
-    for (const int label : {1, -1}) {
-      render::HeatMapChart c;
-      c.bins_y = fc.bins_y;
-      c.bins_z = fc.bins_z;
-      c.bin_width_y = fc.bin_width_y;
-      c.bin_width_z = fc.bin_width_z;
-      c.values.assign(static_cast<size_t>(fc.histogram_size()), 0.0);
-      c.decimals = 1;
-      int n = 0;
-      for (const auto& l : labelled) {
-        if (l.label != label || static_cast<int>(l.features.histogram.size()) != fc.histogram_size())
-          continue;
-        ++n;
-        for (size_t i = 0; i < c.values.size(); ++i) c.values[i] += l.features.histogram[i];
-      }
-      for (double& v : c.values) v = n > 0 ? v / n : 0;
-      c.title = std::string("mean histogram of ") + (label > 0 ? "successes" : "failures") + " (" +
-                std::to_string(n) + ")";
-      h << "<img src=\"" << images.Write(label > 0 ? "mean_hist_success" : "mean_hist_failure",
-                                          ChartImage(*ui, c, 420, 380))
-        << "\" alt=\"" << Html(c.title) << "\">";
-    }
-    h << "</div>\n";
-  }
+  MeanHistogramSection(h, labelled, fc, *ui, images);
 
   // --- models -------------------------------------------------------------------------------
   h << "<h2>Models</h2>\n";
@@ -475,8 +507,8 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
     if (e.first == Category::kFalsePositive || e.first == Category::kFalseNegative)
       return static_cast<int>(e.first);
     const storage::TrialRecord& t = light.at(e.second);
-    const bool failed = t.status == storage::TrialStatus::kExecuted &&
-                        t.outcome == storage::Outcome::kFailure;
+    const bool failed =
+        t.status == storage::TrialStatus::kExecuted && t.outcome == storage::Outcome::kFailure;
     return failed ? 2 : 3 + static_cast<int>(e.first);
   };
   std::stable_sort(order.begin(), order.end(),
@@ -487,13 +519,15 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
   for (const auto& e : order) in_gallery.insert(e.second);
   std::vector<int64_t> covered;  // the report's trials, in id order as listed
   for (const auto& r : rows) covered.push_back(r.id);
-  FailureSection(h,
-                 BreakDownPicks(store, gallery_model ? std::optional(gallery_model->id) : std::nullopt,
-                                &covered),
-                 *ui, images, in_gallery);
+  FailureSection(
+      h,
+      BreakDownPicks(store, gallery_model ? std::optional(gallery_model->id) : std::nullopt,
+                     &covered),
+      *ui, images, in_gallery);
   h << "<h2>Gallery</h2>\n<p>" << order.size() << " of " << rows.size() << " trial(s)";
   if (gallery_model)
-    h << ", ordered by model " << gallery_model->id << " (" << core::ModelKindName(gallery_model->kind)
+    h << ", ordered by model " << gallery_model->id << " ("
+      << core::ModelKindName(gallery_model->kind)
       << "): false positives, then false negatives, then the other failed picks, then the rest";
   h << ". Left: the pile from the front; middle: the grasp close up (orange: points in the swept "
        "volume; green: the target's own points, removed); right: the 5 &times; 5 histogram.</p>\n"

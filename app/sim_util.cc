@@ -3,8 +3,8 @@
 #include <stdexcept>
 
 #include "app/commands.h"
-#include "storage/cloud_io.h"
 #include "core/file_io.h"
+#include "storage/cloud_io.h"
 
 namespace binpick::app {
 

@@ -62,10 +62,10 @@ StoredTraining KeepTraining(storage::Store& store, const PreparedTraining& prepa
 /// the model with its training set, digest and cross-validation metrics, and stores its
 /// predictions for every trial with features.
 /// @throws std::invalid_argument for an unusable training set (e.g. a single class).
-StoredTraining TrainIntoStore(
-    storage::Store& store, core::ModelKind kind, const TrainingParams& params, int cv_folds,
-    const std::optional<std::vector<int64_t>>& only_trials = std::nullopt,
-    std::optional<core::ExtraFeatures> extra = std::nullopt,
-    std::optional<core::GraspSuccessOptions> grasp_record = std::nullopt);
+StoredTraining TrainIntoStore(storage::Store& store, core::ModelKind kind,
+                              const TrainingParams& params, int cv_folds,
+                              const std::optional<std::vector<int64_t>>& only_trials = std::nullopt,
+                              std::optional<core::ExtraFeatures> extra = std::nullopt,
+                              std::optional<core::GraspSuccessOptions> grasp_record = std::nullopt);
 
 }  // namespace binpick::app

@@ -14,7 +14,8 @@ struct StoredFeatures::Part {
   std::unique_ptr<core::TargetSurface> surface;
 };
 
-StoredFeatures::StoredFeatures(const storage::Store& store, std::optional<core::ExtraFeatures> extra)
+StoredFeatures::StoredFeatures(const storage::Store& store,
+                               std::optional<core::ExtraFeatures> extra)
     : store_(store), extra_(extra) {
   if (extra_) core::AppendedFeaturesSize(*extra_);  // throws for a set a model cannot read
 }
@@ -25,7 +26,8 @@ const StoredFeatures::Part& StoredFeatures::PartOf(int64_t part_id) {
   auto it = parts_.find(part_id);
   if (it != parts_.end()) return *it->second;
   const auto stored = store_.PartMesh(part_id);
-  if (!stored) throw std::runtime_error("part " + std::to_string(part_id) + " has no mesh in the store");
+  if (!stored)
+    throw std::runtime_error("part " + std::to_string(part_id) + " has no mesh in the store");
   auto mesh = storage::ParseMesh(stored->first, stored->second);
   if (!mesh) throw std::runtime_error("part " + std::to_string(part_id) + ": " + mesh.error());
   auto part = std::make_unique<Part>();
@@ -48,7 +50,8 @@ std::optional<core::SweptVolumeFeatures> StoredFeatures::Of(const storage::Trial
   if (!t.features) return std::nullopt;
   if (!extra_) {
     core::SweptVolumeFeatures f = *t.features;
-    if (t.chosen_candidate) f.grasp = t.candidates.at(static_cast<size_t>(*t.chosen_candidate)).grasp;
+    if (t.chosen_candidate)
+      f.grasp = t.candidates.at(static_cast<size_t>(*t.chosen_candidate)).grasp;
     return f;
   }
   if (!t.executed_grasp || !t.chosen_candidate) return std::nullopt;

@@ -21,9 +21,10 @@ std::optional<std::filesystem::path> ViewCacheFolder();
 /// cache folder when a file written by this same executable (its size and modification time)
 /// for this mesh and these database settings is there and reads back whole; otherwise they are
 /// built and written there (atomically) for the next process, and the folder keeps the 8 files
-/// written last. Nothing is kept when /proc/self/exe cannot be read. The cache only saves time: a file that is unreadable, corrupt or for other
-/// settings is built again, and a folder that cannot be written is left alone; the estimator is
-/// the same either way (PoseEstimator(mesh, config, saved)).
+/// written last. Nothing is kept when /proc/self/exe cannot be read. The cache only saves time: a
+/// file that is unreadable, corrupt or for other settings is built again, and a folder that cannot
+/// be written is left alone; the estimator is the same either way (PoseEstimator(mesh, config,
+/// saved)).
 /// @throws std::invalid_argument as PoseEstimator(mesh, config) does.
 std::shared_ptr<const core::PoseEstimator> CachedPoseEstimator(
     const core::TriangleMesh& mesh, const core::PoseEstimationConfig& config);

@@ -93,10 +93,9 @@ bool IsDay(const std::string& t) {
 void Workbench::SetFilter(const RowFilter& filter) {
   for (const std::string* d : {&filter.from_date, &filter.to_date})
     BINPICK_THROW_UNLESS(d->empty() || IsDay(*d), "a date must be YYYY-MM-DD, got '" << *d << "'");
-  BINPICK_THROW_UNLESS(filter.from_date.empty() || filter.to_date.empty() ||
-                           filter.from_date <= filter.to_date,
-                       "the from date " << filter.from_date << " is after the to date "
-                                        << filter.to_date);
+  BINPICK_THROW_UNLESS(
+      filter.from_date.empty() || filter.to_date.empty() || filter.from_date <= filter.to_date,
+      "the from date " << filter.from_date << " is after the to date " << filter.to_date);
   BINPICK_THROW_UNLESS(!filter.chosen_by || *filter.chosen_by >= 0,
                        "a model id must be >= 0, got " << *filter.chosen_by);
   BINPICK_THROW_UNLESS(
@@ -122,8 +121,7 @@ void Workbench::Refilter() {
     if (filter_.chosen_by && r.chosen_by.value_or(0) != *filter_.chosen_by) continue;
     if (filter_.result && r.result != filter_.result) continue;
     if (filter_.cause && (!r.result || r.cause != *filter_.cause)) continue;
-    if (filter_.trials &&
-        !std::binary_search(filter_.trials->begin(), filter_.trials->end(), r.id))
+    if (filter_.trials && !std::binary_search(filter_.trials->begin(), filter_.trials->end(), r.id))
       continue;
     // the day is the time's first ten characters, and days compare as text
     const std::string_view day = std::string_view(r.created_at).substr(0, 10);
@@ -138,8 +136,11 @@ void Workbench::Refilter() {
     visible_.push_back(i);
   }
   switch (order_) {
-    case RowOrder::kId: break;
-    case RowOrder::kIdDescending: std::reverse(visible_.begin(), visible_.end()); break;
+    case RowOrder::kId:
+      break;
+    case RowOrder::kIdDescending:
+      std::reverse(visible_.begin(), visible_.end());
+      break;
     case RowOrder::kDate:
       // ISO 8601 UTC times compare as text; the same time, the newer id first
       std::stable_sort(visible_.begin(), visible_.end(), [&](size_t a, size_t b) {

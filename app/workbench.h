@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "core/result.h"
 #include "core/pick_analysis.h"
+#include "core/result.h"
 #include "storage/store.h"
 
 namespace binpick::app {
@@ -19,17 +19,17 @@ namespace binpick::app {
 /// One row of the trial browser.
 struct TrialRow {
   int64_t id = 0;
-  std::string created_at;  ///< ISO 8601 UTC
+  std::string created_at;            ///< ISO 8601 UTC
   std::optional<int64_t> chosen_by;  ///< the model that chose the grasp (discriminator mode)
   storage::TrialSource source = storage::TrialSource::kImported;
   std::optional<int64_t> part_id;
   storage::Outcome outcome = storage::Outcome::kUnknown;
   storage::Label label = storage::Label::kUnlabelled;
   bool has_features = false;
-  std::optional<core::PickResult> result;  ///< of an executed pick, when known
+  std::optional<core::PickResult> result;             ///< of an executed pick, when known
   core::PickCause cause = core::PickCause::kUnknown;  ///< its first cause (docs/failures.md)
-  std::optional<core::Prediction> svm;  ///< by the newest SVM model
-  std::optional<core::Prediction> rf;   ///< by the newest random forest
+  std::optional<core::Prediction> svm;                ///< by the newest SVM model
+  std::optional<core::Prediction> rf;                 ///< by the newest random forest
   /// How much a relabel would matter, for the review queue: the forest's uncertainty
   /// 1 − |2p − 1| in [0, 1], + 1 when the SVM and the forest disagree, + 1 when the label
   /// differs from the observed outcome. 0 without predictions.

@@ -98,8 +98,10 @@ std::unique_ptr<app::Workbench> OpenTimed(const std::string& path) {
     wb = std::move(opened).value();
     open.push_back(Ms(Clock::now() - a));
   }
-  std::printf("open the %zu-trial store in the workbench (list, predictions, filter): median %.0f ms of 5\n",
-              wb->rows().size(), Median(open));
+  std::printf(
+      "open the %zu-trial store in the workbench (list, predictions, filter): median %.0f ms of "
+      "5\n",
+      wb->rows().size(), Median(open));
   return wb;
 }
 
@@ -155,26 +157,38 @@ void MeasureFrames(app::Workbench& wb, app::ViewState& view, render::HeadlessUi&
     settle.push_back(Ms(Clock::now() - b));
   }
   const int redraws = view.redraws - before;
-  std::printf("still frame, 1600x1000, %zu trials in the browser, %d-point cloud in the 3D view: median %.1f ms, max %.1f ms (%d frames, drawn to the end as a window would, not read back)\n",
-              wb.rows().size(), kCloud, Median(frame), *std::max_element(frame.begin(), frame.end()),
-              frames);
+  std::printf(
+      "still frame, 1600x1000, %zu trials in the browser, %d-point cloud in the 3D view: median "
+      "%.1f ms, max %.1f ms (%d frames, drawn to the end as a window would, not read back)\n",
+      wb.rows().size(), kCloud, Median(frame), *std::max_element(frame.begin(), frame.end()),
+      frames);
   {
     const ImDrawData* dd = ImGui::GetDrawData();
     int cmds = 0;
     for (int i = 0; i < dd->CmdListsCount; ++i) cmds += dd->CmdLists[i]->CmdBuffer.Size;
-    std::printf("  ImGui draw data: %d vertices, %d indices, %d lists, %d commands\n", dd->TotalVtxCount, dd->TotalIdxCount, dd->CmdListsCount, cmds);
+    std::printf("  ImGui draw data: %d vertices, %d indices, %d lists, %d commands\n",
+                dd->TotalVtxCount, dd->TotalIdxCount, dd->CmdListsCount, cmds);
   }
-  std::printf("  of which building the widgets (DrawWorkbench, CPU): median %.1f ms; the rest is ImGui's draw data on the GL context\n",
-              Median(build));
+  std::printf(
+      "  of which building the widgets (DrawWorkbench, CPU): median %.1f ms; the rest is ImGui's "
+      "draw data on the GL context\n",
+      Median(build));
   const render::DrawOptions moving = render::DrawOptions::Interactive();
-  std::printf("frame while orbiting (3D view drawn with %d points, no multisampling): median %.1f ms, max %.1f ms (%d frames)\n",
-              moving.point_budget, Median(orbit), *std::max_element(orbit.begin(), orbit.end()), frames);
-  std::printf("frames after letting go, the full picture drawn in steps of %d points: median %.1f ms, max %.1f ms (%zu frames; %d to %d frames to the full picture; %d 3D redraws in all)\n",
-              app::ViewState::kPointsPerStep, Median(stepped), *std::max_element(stepped.begin(), stepped.end()),
-              stepped.size(), *std::min_element(steps.begin(), steps.end()),
-              *std::max_element(steps.begin(), steps.end()), redraws);
-  std::printf("the full picture at once instead (headless snapshots): the first frame at rest %.1f ms (median of %zu)\n",
-              Median(settle), settle.size());
+  std::printf(
+      "frame while orbiting (3D view drawn with %d points, no multisampling): median %.1f ms, max "
+      "%.1f ms (%d frames)\n",
+      moving.point_budget, Median(orbit), *std::max_element(orbit.begin(), orbit.end()), frames);
+  std::printf(
+      "frames after letting go, the full picture drawn in steps of %d points: median %.1f ms, max "
+      "%.1f ms (%zu frames; %d to %d frames to the full picture; %d 3D redraws in all)\n",
+      app::ViewState::kPointsPerStep, Median(stepped),
+      *std::max_element(stepped.begin(), stepped.end()), stepped.size(),
+      *std::min_element(steps.begin(), steps.end()), *std::max_element(steps.begin(), steps.end()),
+      redraws);
+  std::printf(
+      "the full picture at once instead (headless snapshots): the first frame at rest %.1f ms "
+      "(median of %zu)\n",
+      Median(settle), settle.size());
 }
 
 // The 3D view's parts, drawn and read back at the size the window gives it.

@@ -166,8 +166,9 @@ void PrintEstimate(const PileView& v, size_t s, int part, const core::Segment& s
       "pile %d segment %zu: part %d (%d of %zu points, %.0f %% visible): error norm "
       "%.2f mm, inliers %.2f, violations %.2f, %s%s -> %.1f mm %.1f deg from truth\n",
       v.pile, s, part,
-      static_cast<int>(std::count_if(segment.indices.begin(), segment.indices.end(),
-                                     [&](int i) { return (*v.truth)[static_cast<size_t>(i)] == part; })),
+      static_cast<int>(
+          std::count_if(segment.indices.begin(), segment.indices.end(),
+                        [&](int i) { return (*v.truth)[static_cast<size_t>(i)] == part; })),
       segment.indices.size(), 100 * (*v.visible)[static_cast<size_t>(part)], 1000 * estimate.error,
       estimate.inlier_fraction, estimate.violations, estimate.accepted ? "accepted" : "rejected",
       estimate.ambiguous ? " (ambiguous)" : "", 1000 * err.translation, err.rotation * 180 / M_PI);
@@ -234,12 +235,13 @@ void ScorePile(const PileView& v, const std::vector<core::Segment>& segments,
     const bool right = right_part >= 0;
     if (right && right_part != part) ++t.right_other;
     if (right && estimated[s]->accepted) {
-      const core::PoseError err = core::ComparePoses(
-          estimated[s]->X_WO, poses[static_cast<size_t>(right_part)], symmetry);
+      const core::PoseError err =
+          core::ComparePoses(estimated[s]->X_WO, poses[static_cast<size_t>(right_part)], symmetry);
       t.t_err.push_back(err.translation);
       t.r_err.push_back(err.rotation);
     }
-    if (verbose && part >= 0) PrintEstimate(v, s, part, segments[s], *estimated[s], estimator, symmetry);
+    if (verbose && part >= 0)
+      PrintEstimate(v, s, part, segments[s], *estimated[s], estimator, symmetry);
     t.ambiguous += estimated[s]->ambiguous;
     if (estimated[s]->accepted) {
       ++t.accepted;
@@ -255,7 +257,8 @@ void ScorePile(const PileView& v, const std::vector<core::Segment>& segments,
     ++t.half_visible;
     t.found += right_for_part.count(static_cast<int>(i)) > 0;
     if (verbose && right_for_part.count(static_cast<int>(i)) == 0) {
-      std::printf("pile %d part %zu (%.0f %% visible): missed%s\n", v.pile, i, 100 * (*v.visible)[i],
+      std::printf("pile %d part %zu (%.0f %% visible): missed%s\n", v.pile, i,
+                  100 * (*v.visible)[i],
                   segmented.count(static_cast<int>(i)) ? "" : " (no part-sized segment of it)");
     }
     t.with_segment += segmented.count(static_cast<int>(i)) > 0;

@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
       if (!t || !cloud) throw std::runtime_error("cannot load trial " + std::to_string(trial));
       const auto b = Clock::now();
       app::PreparedTrial p;
-      p.scene = render::BuildTrialScene(app::TrialViewOf(*t), cloud.value(), assets.For(*t), o.scene);
+      p.scene =
+          render::BuildTrialScene(app::TrialViewOf(*t), cloud.value(), assets.For(*t), o.scene);
       p.trial = std::move(*t);
       // the overlaid snapshot first, on the new scene (its points uploaded), then the plain 3D
       // draw of the same scene (points already on the GPU)

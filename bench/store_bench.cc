@@ -221,7 +221,8 @@ void Run(const Where& where, int count) {
     for (int w = 0; w < 4; ++w) {
       const pid_t child = ::fork();
       if (child == 0) {
-        auto store = binpick::storage::Store::Open(path, binpick::storage::Store::Mode::kOpenExisting);
+        auto store =
+            binpick::storage::Store::Open(path, binpick::storage::Store::Mode::kOpenExisting);
         if (!store) ::_exit(3);
         for (const auto& t : trials) store.value()->AddTrial(t);
         ::_exit(0);
@@ -236,10 +237,11 @@ void Run(const Where& where, int count) {
     }
     const double ms = Ms(Clock::now() - start);
     auto store = binpick::storage::Store::Open(path, binpick::storage::Store::Mode::kOpenExisting);
-    std::printf("write %d trials from 4 writer processes at once (%d each): %.2f s, %.1f ms/trial%s "
-                "(%lld trials stored)\n",
-                4 * (count / 4), count / 4, ms / 1000, ms / (4 * (count / 4)),
-                ok ? "" : ", A WRITER FAILED", static_cast<long long>(store.value()->TrialCount()));
+    std::printf(
+        "write %d trials from 4 writer processes at once (%d each): %.2f s, %.1f ms/trial%s "
+        "(%lld trials stored)\n",
+        4 * (count / 4), count / 4, ms / 1000, ms / (4 * (count / 4)),
+        ok ? "" : ", A WRITER FAILED", static_cast<long long>(store.value()->TrialCount()));
   }
 
   // 3. listing and filtering 100,000 trials

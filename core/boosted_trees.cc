@@ -4,8 +4,8 @@
 #include <stdexcept>
 #include <string>
 
-#include <nlohmann/json.hpp>
 #include <xgboost/c_api.h>
+#include <nlohmann/json.hpp>
 
 #include "core/byte_io.h"
 #include "core/error.h"
@@ -31,7 +31,8 @@ struct Owned {
 // One tree of XGBoost's JSON dump, nodes by their id.
 void ReadTree(const nlohmann::json& node, std::vector<BoostNode>& nodes) {
   const int id = node.at("nodeid").get<int>();
-  if (id < 0 || id > 1 << 20) throw std::runtime_error("XGBoost dump: node id " + std::to_string(id));
+  if (id < 0 || id > 1 << 20)
+    throw std::runtime_error("XGBoost dump: node id " + std::to_string(id));
   if (static_cast<int>(nodes.size()) <= id) nodes.resize(static_cast<std::size_t>(id) + 1);
   BoostNode& n = nodes[static_cast<std::size_t>(id)];
   if (node.contains("leaf")) {
@@ -48,11 +49,14 @@ void ReadTree(const nlohmann::json& node, std::vector<BoostNode>& nodes) {
 }  // namespace
 
 void BoostParams::Validate() const {
-  BINPICK_THROW_UNLESS(rounds >= 1 && rounds <= 100000, "boosting rounds must be in [1, 100000], got " << rounds);
-  BINPICK_THROW_UNLESS(max_depth >= 1 && max_depth <= 16, "boosted tree depth must be in [1, 16], got " << max_depth);
+  BINPICK_THROW_UNLESS(rounds >= 1 && rounds <= 100000,
+                       "boosting rounds must be in [1, 100000], got " << rounds);
+  BINPICK_THROW_UNLESS(max_depth >= 1 && max_depth <= 16,
+                       "boosted tree depth must be in [1, 16], got " << max_depth);
   BINPICK_THROW_UNLESS(learning_rate > 0 && learning_rate <= 1,
                        "learning rate must be in (0, 1], got " << learning_rate);
-  BINPICK_THROW_UNLESS(subsample > 0 && subsample <= 1, "subsample must be in (0, 1], got " << subsample);
+  BINPICK_THROW_UNLESS(subsample > 0 && subsample <= 1,
+                       "subsample must be in (0, 1], got " << subsample);
   BINPICK_THROW_UNLESS(min_child_weight >= 0 && std::isfinite(min_child_weight),
                        "min child weight must be >= 0, got " << min_child_weight);
   BINPICK_THROW_UNLESS(l2 >= 0 && std::isfinite(l2), "L2 penalty must be >= 0, got " << l2);
@@ -65,7 +69,8 @@ BoostedTrees::BoostedTrees(FeatureLayout layout, BoostParams params, int input_d
       params_(params),
       input_dim_(input_dim),
       trees_(std::move(trees)) {
-  BINPICK_THROW_UNLESS(input_dim_ > 0, "boosted trees' input dimension must be > 0, got " << input_dim_);
+  BINPICK_THROW_UNLESS(input_dim_ > 0,
+                       "boosted trees' input dimension must be > 0, got " << input_dim_);
   BINPICK_THROW_UNLESS(!trees_.empty(), "boosted trees need at least one tree");
   for (std::size_t t = 0; t < trees_.size(); ++t) {
     const auto& nodes = trees_[t];
@@ -76,7 +81,9 @@ BoostedTrees::BoostedTrees(FeatureLayout layout, BoostParams params, int input_d
                            "boosted tree " << t << " node " << i << " is not finite");
       if (n.feature < 0) continue;
       // children point forward inside the tree, so every walk ends on a leaf
-      const auto inside = [&](int32_t c) { return c > static_cast<int32_t>(i) && c < static_cast<int32_t>(nodes.size()); };
+      const auto inside = [&](int32_t c) {
+        return c > static_cast<int32_t>(i) && c < static_cast<int32_t>(nodes.size());
+      };
       BINPICK_THROW_UNLESS(n.feature < input_dim_ && inside(n.yes) && inside(n.no),
                            "boosted tree " << t << " node " << i << " points outside the tree");
     }
@@ -139,13 +146,15 @@ std::unique_ptr<BoostedTrees> BoostedTrees::FromPayload(std::span<const uint8_t>
   const uint32_t num_trees = r.Get<uint32_t>("tree count");
   constexpr std::size_t kNodeBytes = 4 + 4 + 4 + 4 + 8;
   if (num_trees == 0 || num_trees > r.remaining() / (4 + kNodeBytes)) {
-    throw ModelFormatError("boosted tree count " + std::to_string(num_trees) + " does not fit the payload");
+    throw ModelFormatError("boosted tree count " + std::to_string(num_trees) +
+                           " does not fit the payload");
   }
   std::vector<std::vector<BoostNode>> trees(num_trees);
   for (auto& nodes : trees) {
     const uint32_t n = r.Get<uint32_t>("node count");
     if (n == 0 || n > r.remaining() / kNodeBytes) {
-      throw ModelFormatError("boosted tree node count " + std::to_string(n) + " does not fit the payload");
+      throw ModelFormatError("boosted tree node count " + std::to_string(n) +
+                             " does not fit the payload");
     }
     nodes.resize(n);
     for (BoostNode& node : nodes) {
@@ -175,7 +184,8 @@ std::unique_ptr<BoostedTrees> TrainBoostedTrees(const Dataset& data, const Boost
   std::vector<float> x(rows * cols), y(rows);
   for (bst_ulong i = 0; i < rows; ++i) {
     for (bst_ulong j = 0; j < cols; ++j) {
-      x[i * cols + j] = static_cast<float>(data.x(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)));
+      x[i * cols + j] =
+          static_cast<float>(data.x(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)));
     }
     y[i] = data.y[i] > 0 ? 1.0f : 0.0f;
   }
@@ -208,7 +218,8 @@ std::unique_ptr<BoostedTrees> TrainBoostedTrees(const Dataset& data, const Boost
   Check(XGBoosterDumpModelEx(booster.h, "", 0, "json", &count, &dump), "dump");
   std::vector<std::vector<BoostNode>> trees(count);
   for (bst_ulong t = 0; t < count; ++t) ReadTree(nlohmann::json::parse(dump[t]), trees[t]);
-  auto model = std::make_unique<BoostedTrees>(data.layout, params, static_cast<int>(cols), std::move(trees));
+  auto model =
+      std::make_unique<BoostedTrees>(data.layout, params, static_cast<int>(cols), std::move(trees));
   SetInputs(*model, data);
   return model;
 }

@@ -16,13 +16,13 @@ namespace binpick::core {
 
 /// Hyper-parameters of the boosted trees (XGBoost's names in parentheses).
 struct BoostParams {
-  int rounds = 200;              ///< trees, one a boosting round
-  int max_depth = 3;             ///< (max_depth)
-  double learning_rate = 0.1;    ///< shrinkage of each tree (eta)
-  double subsample = 0.8;        ///< fraction of the training set per round (subsample)
-  double min_child_weight = 1;   ///< smallest hessian sum of a child (min_child_weight)
-  double l2 = 1;                 ///< L2 penalty on leaf values (lambda)
-  uint64_t seed = 1;             ///< (seed)
+  int rounds = 200;             ///< trees, one a boosting round
+  int max_depth = 3;            ///< (max_depth)
+  double learning_rate = 0.1;   ///< shrinkage of each tree (eta)
+  double subsample = 0.8;       ///< fraction of the training set per round (subsample)
+  double min_child_weight = 1;  ///< smallest hessian sum of a child (min_child_weight)
+  double l2 = 1;                ///< L2 penalty on leaf values (lambda)
+  uint64_t seed = 1;            ///< (seed)
   /// @throws std::invalid_argument naming the first bad value.
   void Validate() const;
 };

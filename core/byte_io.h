@@ -19,7 +19,7 @@ namespace binpick::core::internal {
 /// user-provided but copy their coefficients only).
 template <typename T>
 inline constexpr bool kPlainBytes =
-    std::is_standard_layout_v<T> && std::is_trivially_destructible_v<T>;
+    std::is_standard_layout_v<T>&& std::is_trivially_destructible_v<T>;
 
 class ByteWriter {
  public:

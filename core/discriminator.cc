@@ -66,8 +66,8 @@ Eigen::VectorXd FeatureVector(ModelKind kind, const SweptVolumeFeatures& f) {
   return x;
 }
 
-int InputDimension(ModelKind kind, const FeatureLayout& layout,
-                   std::optional<ExtraFeatures> extra, bool grasp_record) {
+int InputDimension(ModelKind kind, const FeatureLayout& layout, std::optional<ExtraFeatures> extra,
+                   bool grasp_record) {
   const int base = kind == ModelKind::kLinearSvm ? 2 : layout.bins_y * layout.bins_z;
   return base + (extra ? AppendedFeaturesSize(*extra) : 0) + (grasp_record ? 1 : 0);
 }
@@ -144,8 +144,7 @@ Dataset MakeDataset(ModelKind kind, const FeatureLayout& layout,
         "row " << i << " has a histogram of " << features[i].histogram.size()
                << " bins; the layout has " << bins);
     BINPICK_THROW_UNLESS(static_cast<int>(features[i].extra.size()) == appended,
-                         "row " << i << " has " << features[i].extra.size()
-                                << " extra counts; "
+                         "row " << i << " has " << features[i].extra.size() << " extra counts; "
                                 << (extra ? ExtraFeaturesName(*extra) : "the paper's features")
                                 << " has " << appended);
     BINPICK_THROW_UNLESS(labels[i] == 1 || labels[i] == -1,
@@ -191,10 +190,10 @@ std::unique_ptr<Discriminator> Discriminator::WithThreshold(double t) const {
 Prediction Discriminator::Predict(const SweptVolumeFeatures& f) const {
   const int appended = extra_ ? AppendedFeaturesSize(*extra_) : 0;
   BINPICK_THROW_UNLESS(static_cast<int>(f.extra.size()) == appended,
-                       "features have " << f.extra.size() << " extra counts; the model reads "
-                                        << (extra_ ? ExtraFeaturesName(*extra_)
-                                                   : "the paper's features alone")
-                                        << ", " << appended);
+                       "features have "
+                           << f.extra.size() << " extra counts; the model reads "
+                           << (extra_ ? ExtraFeaturesName(*extra_) : "the paper's features alone")
+                           << ", " << appended);
   if (kind() != ModelKind::kLinearSvm) {
     const int own = appended + (grasp_record_ ? 1 : 0);
     BINPICK_THROW_UNLESS(static_cast<int>(f.histogram.size()) + own == input_dim(),
@@ -209,13 +208,13 @@ Prediction Discriminator::Predict(const SweptVolumeFeatures& f) const {
 }
 
 void SetInputs(Discriminator& model, const Dataset& data) {
-  BINPICK_THROW_UNLESS(model.input_dim() == InputDimension(model.kind(), model.layout(),
-                                                           data.extra,
-                                                           data.grasp_record.has_value()),
-                       "a " << ModelKindName(model.kind()) << " model of input dimension "
-                            << model.input_dim() << " cannot read "
-                            << (data.extra ? ExtraFeaturesName(*data.extra) : "the paper's features")
-                            << (data.grasp_record ? " and a grasp record" : ""));
+  BINPICK_THROW_UNLESS(
+      model.input_dim() ==
+          InputDimension(model.kind(), model.layout(), data.extra, data.grasp_record.has_value()),
+      "a " << ModelKindName(model.kind()) << " model of input dimension " << model.input_dim()
+           << " cannot read "
+           << (data.extra ? ExtraFeaturesName(*data.extra) : "the paper's features")
+           << (data.grasp_record ? " and a grasp record" : ""));
   model.extra_ = data.extra;
   model.grasp_record_ = data.grasp_record;
 }

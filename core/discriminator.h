@@ -58,8 +58,8 @@ struct FeatureLayout {
 /// paper's features) and, with `grasp_record`, the grasp's rate last.
 /// @throws std::invalid_argument for an extra set that replaces the histogram (see
 ///   AppendsToPaperHistogram).
-int InputDimension(ModelKind kind, const FeatureLayout& layout,
-                   std::optional<ExtraFeatures> extra, bool grasp_record = false);
+int InputDimension(ModelKind kind, const FeatureLayout& layout, std::optional<ExtraFeatures> extra,
+                   bool grasp_record = false);
 
 /// Labelled samples for one model kind: row i of x is sample i, y[i] is +1 or −1.
 struct Dataset {
@@ -86,9 +86,9 @@ struct Dataset {
 
 /// How a dataset's rows read their grasp's record (`binpick train --grasp-record`).
 struct GraspSuccessOptions {
-  int folds = 5;          ///< the out-of-fold split of the training rows' own rates
-  uint64_t seed = 0;      ///< deals the rows into those folds
-  double prior_picks = 4; ///< GraspSuccessRecord::prior_picks
+  int folds = 5;           ///< the out-of-fold split of the training rows' own rates
+  uint64_t seed = 0;       ///< deals the rows into those folds
+  double prior_picks = 4;  ///< GraspSuccessRecord::prior_picks
 };
 
 /// The dataset of `kind` built from per-trial features and labels (+1 / −1), with `extra`'s

@@ -40,9 +40,9 @@ RateInterval WilsonInterval(int k, int n, double z) {
 }
 
 ProportionComparison CompareProportions(int k1, int n1, int k2, int n2) {
-  BINPICK_THROW_UNLESS(n1 >= 0 && k1 >= 0 && k1 <= n1 && n2 >= 0 && k2 >= 0 && k2 <= n2,
-                       "CompareProportions: " << k1 << " of " << n1 << " against " << k2
-                                              << " of " << n2);
+  BINPICK_THROW_UNLESS(
+      n1 >= 0 && k1 >= 0 && k1 <= n1 && n2 >= 0 && k2 >= 0 && k2 <= n2,
+      "CompareProportions: " << k1 << " of " << n1 << " against " << k2 << " of " << n2);
   ProportionComparison c;
   if (n1 == 0 || n2 == 0) return c;
   c.difference = double(k1) / n1 - double(k2) / n2;
@@ -83,8 +83,8 @@ ConfusionMatrix Evaluate(const Discriminator& model, const Dataset& data) {
   return cm;
 }
 
-CrossValidationResult CrossValidate(const Dataset& data, int k, uint64_t seed,
-                                    const Trainer& train, const std::function<void(int)>& on_fold) {
+CrossValidationResult CrossValidate(const Dataset& data, int k, uint64_t seed, const Trainer& train,
+                                    const std::function<void(int)>& on_fold) {
   data.ValidateForTraining();
   const auto [pos, neg] = data.ClassCounts();
   BINPICK_THROW_UNLESS(k >= 2, "cross-validation needs at least 2 folds, got " << k);
@@ -136,9 +136,9 @@ std::optional<double> OperatingPoint::precision() const {
 
 std::vector<OperatingPoint> PrecisionRecallCurve(std::span<const double> scores,
                                                  std::span<const int> labels) {
-  BINPICK_THROW_UNLESS(scores.size() == labels.size(),
-                       "PrecisionRecallCurve: " << scores.size() << " scores for "
-                                                << labels.size() << " labels");
+  BINPICK_THROW_UNLESS(
+      scores.size() == labels.size(),
+      "PrecisionRecallCurve: " << scores.size() << " scores for " << labels.size() << " labels");
   std::vector<std::size_t> order(scores.size());
   int positives = 0;
   for (std::size_t i = 0; i < scores.size(); ++i) {

@@ -85,8 +85,7 @@ struct CrossValidationResult {
 ///   dataset is invalid for training.
 /// `on_fold`, when given, is called with the number of folds done after each one (1…k), on
 /// the calling thread.
-CrossValidationResult CrossValidate(const Dataset& data, int k, uint64_t seed,
-                                    const Trainer& train,
+CrossValidationResult CrossValidate(const Dataset& data, int k, uint64_t seed, const Trainer& train,
                                     const std::function<void(int)>& on_fold = {});
 
 /// One decision threshold on a model's scores and what it does to a labelled set: success is

@@ -261,8 +261,8 @@ std::vector<int> AppendedFeatures(ExtraFeatures set, const FeatureExtractor& pap
                              "classified point " << p.index << " is outside the cloud of "
                                                  << points_W.size() << " points");
         const double x = (X_GW * points_W[p.index].cast<double>()).x();
-        const int bin = std::clamp(static_cast<int>(std::floor((x + half) / (2 * half) * kWidthBins)),
-                                   0, kWidthBins - 1);
+        const int bin = std::clamp(
+            static_cast<int>(std::floor((x + half) / (2 * half) * kWidthBins)), 0, kWidthBins - 1);
         ++out[static_cast<size_t>(bin)];
       }
       return out;

@@ -8,7 +8,6 @@
 
 namespace binpick::core {
 
-
 Result<std::vector<uint8_t>> ReadBinaryFile(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in)

@@ -18,10 +18,8 @@ Result<std::vector<uint8_t>> ReadBinaryFile(const std::filesystem::path& path);
 Result<std::string> ReadTextFile(const std::filesystem::path& path);
 /// Writes `bytes` to a temporary file beside `path`, then renames it over `path`: a reader
 /// sees the old file or the new one, never half of one.
-Result<Unit> WriteFileAtomic(const std::filesystem::path& path,
-                                         std::span<const uint8_t> bytes);
+Result<Unit> WriteFileAtomic(const std::filesystem::path& path, std::span<const uint8_t> bytes);
 /// Text variant of WriteFileAtomic.
-Result<Unit> WriteTextFileAtomic(const std::filesystem::path& path,
-                                             const std::string& text);
+Result<Unit> WriteTextFileAtomic(const std::filesystem::path& path, const std::string& text);
 
 }  // namespace binpick::core

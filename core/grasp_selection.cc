@@ -101,9 +101,9 @@ std::string_view CandidateFateName(CandidateFate fate) {
 }
 
 std::optional<CandidateFate> ParseCandidateFate(std::string_view name) {
-  for (const CandidateFate f :
-       {CandidateFate::kChosen, CandidateFate::kUnreachable, CandidateFate::kCollidesWithBox,
-        CandidateFate::kPredictedFailure, CandidateFate::kLowerIndex, CandidateFate::kLaterSubset}) {
+  for (const CandidateFate f : {CandidateFate::kChosen, CandidateFate::kUnreachable,
+                                CandidateFate::kCollidesWithBox, CandidateFate::kPredictedFailure,
+                                CandidateFate::kLowerIndex, CandidateFate::kLaterSubset}) {
     if (CandidateFateName(f) == name) return f;
   }
   return std::nullopt;

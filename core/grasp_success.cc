@@ -25,16 +25,16 @@ void GraspSuccessRecord::Validate() const {
                        "grasp record: prior mean " << prior_mean << " is outside [0, 1]");
   for (std::size_t g = 0; g < picks.size(); ++g) {
     BINPICK_THROW_UNLESS(successes[g] >= 0 && successes[g] <= picks[g],
-                         "grasp record: grasp " << g << " has " << successes[g]
-                                                << " successes of " << picks[g] << " picks");
+                         "grasp record: grasp " << g << " has " << successes[g] << " successes of "
+                                                << picks[g] << " picks");
   }
 }
 
 GraspSuccessRecord GraspSuccessRecord::Of(std::span<const int> grasps, std::span<const int> labels,
-                            double prior_picks) {
-  BINPICK_THROW_UNLESS(grasps.size() == labels.size(),
-                       "grasp record: " << grasps.size() << " grasps but " << labels.size()
-                                        << " labels");
+                                          double prior_picks) {
+  BINPICK_THROW_UNLESS(
+      grasps.size() == labels.size(),
+      "grasp record: " << grasps.size() << " grasps but " << labels.size() << " labels");
   BINPICK_THROW_UNLESS(!grasps.empty(), "grasp record: no training rows");
   GraspSuccessRecord r;
   r.prior_picks = prior_picks;
@@ -45,8 +45,8 @@ GraspSuccessRecord GraspSuccessRecord::Of(std::span<const int> grasps, std::span
   for (std::size_t i = 0; i < grasps.size(); ++i) {
     BINPICK_THROW_UNLESS(labels[i] == 1 || labels[i] == -1,
                          "grasp record: row " << i << " has label " << labels[i]);
-    BINPICK_THROW_UNLESS(grasps[i] >= -1, "grasp record: row " << i << " has grasp index "
-                                                               << grasps[i]);
+    BINPICK_THROW_UNLESS(grasps[i] >= -1,
+                         "grasp record: row " << i << " has grasp index " << grasps[i]);
     const bool success = labels[i] == 1;
     wins += success ? 1 : 0;
     if (grasps[i] < 0) continue;
@@ -62,9 +62,9 @@ GraspSuccessRecord GraspSuccessRecord::Of(std::span<const int> grasps, std::span
 std::vector<double> OutOfFoldGraspRates(std::span<const int> grasps, std::span<const int> labels,
                                         int folds, uint64_t seed, double prior_picks) {
   const int n = static_cast<int>(grasps.size());
-  BINPICK_THROW_UNLESS(grasps.size() == labels.size(),
-                       "grasp record: " << grasps.size() << " grasps but " << labels.size()
-                                        << " labels");
+  BINPICK_THROW_UNLESS(
+      grasps.size() == labels.size(),
+      "grasp record: " << grasps.size() << " grasps but " << labels.size() << " labels");
   BINPICK_THROW_UNLESS(folds >= 2 && folds <= n,
                        "grasp record: " << folds << " folds for " << n << " rows");
   std::vector<int> order(static_cast<std::size_t>(n));
@@ -84,7 +84,8 @@ std::vector<double> OutOfFoldGraspRates(std::span<const int> grasps, std::span<c
     }
     const GraspSuccessRecord others = GraspSuccessRecord::Of(g, y, prior_picks);
     for (int i = 0; i < n; ++i) {
-      if (fold_of[static_cast<std::size_t>(i)] == f) out[static_cast<std::size_t>(i)] = others.Rate(grasps[static_cast<std::size_t>(i)]);
+      if (fold_of[static_cast<std::size_t>(i)] == f)
+        out[static_cast<std::size_t>(i)] = others.Rate(grasps[static_cast<std::size_t>(i)]);
     }
   }
   return out;

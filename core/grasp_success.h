@@ -31,7 +31,7 @@ struct GraspSuccessRecord {
   /// @throws std::invalid_argument if the sizes differ, there are no rows, a label is not ±1,
   ///   a grasp index is below −1, or prior_picks is not positive and finite.
   static GraspSuccessRecord Of(std::span<const int> grasps, std::span<const int> labels,
-                        double prior_picks = 4);
+                               double prior_picks = 4);
 
   /// Checks the invariants above. @throws std::invalid_argument naming the bad value.
   void Validate() const;
@@ -42,7 +42,8 @@ struct GraspSuccessRecord {
 /// `folds` folds (seeded by `seed`), and row i's value is the Rate of its grasp in the record
 /// of the other folds' rows. (A row's own label in its value would make the value anti-correlated
 /// with the label inside each grasp's rows, which trees learn.)
-/// @throws std::invalid_argument as GraspSuccessRecord::Of, or for folds < 2 or above the row count.
+/// @throws std::invalid_argument as GraspSuccessRecord::Of, or for folds < 2 or above the row
+/// count.
 std::vector<double> OutOfFoldGraspRates(std::span<const int> grasps, std::span<const int> labels,
                                         int folds, uint64_t seed, double prior_picks = 4);
 

@@ -85,8 +85,8 @@ FirstCause NameFirstCause(const PickFacts& f, const CauseThresholds& th) {
   if (!f.result) return {PickCause::kUnknown, "the cell reported no result"};
   if (*f.result == PickResult::kSuccess) return {PickCause::kNone, "success"};
   if (f.pose_error && !f.pose_error->Within(th.pose_translation, th.pose_rotation)) {
-    return {PickCause::kPoseOff, "pose " + Mm(f.pose_error->translation) + " / " +
-                                     Deg(f.pose_error->rotation) + " off"};
+    return {PickCause::kPoseOff,
+            "pose " + Mm(f.pose_error->translation) + " / " + Deg(f.pose_error->rotation) + " off"};
   }
   if (*f.result == PickResult::kBlocked) {
     std::string what = "the arm stopped";
@@ -122,8 +122,8 @@ FirstCause NameFirstCause(const PickFacts& f, const CauseThresholds& th) {
            c.part_moved.value_or(0) >= th.neighbour_moved;
   });
   if (pressed != nullptr) {
-    std::string what = Who(pressed->finger) + " landed on " + PartName(pressed->part) +
-                       " during approach";
+    std::string what =
+        Who(pressed->finger) + " landed on " + PartName(pressed->part) + " during approach";
     std::vector<std::string> how;
     if (pressed->peak_force) how.push_back(Newtons(*pressed->peak_force));
     if (pressed->part_moved && *pressed->part_moved >= 0.0005)

@@ -42,22 +42,22 @@ std::vector<PickCause> AllPickCauses();
 struct CauseThresholds {
   double pose_translation = 0.005;  ///< a pose estimate this far off is wrong [m]
   double pose_rotation = 5.0 * std::numbers::pi / 180;  ///< … or turned this far [rad]
-  double target_push = 0.002;     ///< the target moved at least this much on approach [m]
-  double approach_force = 5.0;    ///< a neighbour pressed this hard on approach [N]
+  double target_push = 0.002;      ///< the target moved at least this much on approach [m]
+  double approach_force = 5.0;     ///< a neighbour pressed this hard on approach [N]
   double neighbour_moved = 0.005;  ///< … or moved this far on approach [m]
 };
 
 /// What the rule reads of one executed pick. Contacts name parts by the index a reader sees
 /// (the trial's pose index in the store, −1 for a part no pose was estimated for).
 struct PickFacts {
-  std::optional<PickResult> result;  ///< empty: the cell did not say
+  std::optional<PickResult> result;     ///< empty: the cell did not say
   std::optional<PoseError> pose_error;  ///< of the target's estimate; empty when unknown
   std::vector<FingerContact> contacts;
   std::optional<double> target_push;  ///< [m]
   std::optional<PickPhase> lost_phase;
   std::optional<double> lost_slip;  ///< [m]
   int held_part = -1;  ///< the part in the hand instead of the target, as contacts name parts
-  std::optional<PickPhase> stop_phase;   ///< where the arm's collision stop tripped
+  std::optional<PickPhase> stop_phase;    ///< where the arm's collision stop tripped
   std::optional<double> peak_hand_force;  ///< the largest external force on the hand [N]
 };
 
@@ -69,10 +69,10 @@ struct FirstCause {
 };
 
 /// The first cause of the pick by the rule of docs/failures.md: the first of these that holds,
-/// in order: success; the pose off; the arm's collision stop; a neighbour touched on approach with the target moved; the
-/// target moved on approach; a neighbour pressed or moved on approach; then by the result:
-/// dropped → slipped, wrong part → other part, still in box, missed → a neighbour touched while
-/// closing, else no hold. Without a result, unknown.
+/// in order: success; the pose off; the arm's collision stop; a neighbour touched on approach with
+/// the target moved; the target moved on approach; a neighbour pressed or moved on approach; then
+/// by the result: dropped → slipped, wrong part → other part, still in box, missed → a neighbour
+/// touched while closing, else no hold. Without a result, unknown.
 FirstCause NameFirstCause(const PickFacts& facts, const CauseThresholds& thresholds = {});
 
 /// "+y", "−y" or "palm" for a contact's finger (+1, −1, 0).

@@ -65,7 +65,6 @@ std::vector<uint8_t> WritePngRows(const PngLayout& l, const std::vector<png_byte
   return out;
 }
 
-
 // libpng reads from this span; past its end is an error (a truncated file)
 struct PngSource {
   std::span<const uint8_t> bytes;
@@ -110,8 +109,7 @@ Result<Gray16Image> DecodeGray16Png(std::span<const uint8_t> png) {
     return R::Error("PNG does not decode: not a PNG");
   // libpng reports errors by longjmp (its default), which must not cross C++ frames: everything
   // that lives across the setjmp is made before it
-  png_structp reader =
-      png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, PngWarning);
+  png_structp reader = png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, PngWarning);
   if (reader == nullptr) throw std::runtime_error("libpng could not start");
   png_infop info = png_create_info_struct(reader);
   PngSource source{png, 0};
@@ -133,8 +131,8 @@ Result<Gray16Image> DecodeGray16Png(std::span<const uint8_t> png) {
     image.samples.resize(static_cast<std::size_t>(image.width) * image.height);
     rows.resize(static_cast<std::size_t>(image.height));
     for (int r = 0; r < image.height; ++r) {
-      rows[r] = reinterpret_cast<png_bytep>(
-          &image.samples[static_cast<std::size_t>(r) * image.width]);
+      rows[r] =
+          reinterpret_cast<png_bytep>(&image.samples[static_cast<std::size_t>(r) * image.width]);
     }
     png_set_swap(reader);  // PNG's big-endian samples to this machine's little-endian
     png_read_image(reader, rows.data());

@@ -97,7 +97,7 @@ struct PickOutcome {
 
 /// What the cell is asked to execute: the grasp and which part the pipeline means to pick.
 struct PickRequest {
-  Grasp grasp;      ///< wrist at the grasp, in W, with preshape and grasp openings
+  Grasp grasp;  ///< wrist at the grasp, in W, with preshape and grasp openings
   /// The intended part (the cell's index), −1 when unknown to the cell. The simulated cell needs
   /// it to judge success: with −1 the result is wrong-part when something is held, else missed.
   int target = -1;
@@ -163,9 +163,7 @@ class RobotCell {
   /// Calls `observer` with each phase of an Execute as it begins and its time since the
   /// approach started [s], on the thread that called Execute; an empty observer stops it. A
   /// cell that cannot tell its phases never calls it.
-  virtual void SetPhaseObserver(std::function<void(PickPhase, double)> observer) {
-    (void)observer;
-  }
+  virtual void SetPhaseObserver(std::function<void(PickPhase, double)> observer) { (void)observer; }
 };
 
 }  // namespace binpick::core

@@ -20,10 +20,10 @@ enum class ViewPreset {
 /// pitch). Angles in radians, lengths in metres, frame W.
 struct OrbitCamera {
   Eigen::Vector3d target = Eigen::Vector3d::Zero();  ///< the point looked at [m, W]
-  double distance = 0.5;  ///< eye to target [m], > 0
-  double yaw = 0;         ///< azimuth of the eye about W's z, from −y towards +x [rad]
-  double pitch = 0.6;     ///< elevation of the eye above the target's horizontal plane [rad]
-  double fov_y = 0.7;     ///< vertical field of view [rad]
+  double distance = 0.5;                             ///< eye to target [m], > 0
+  double yaw = 0;               ///< azimuth of the eye about W's z, from −y towards +x [rad]
+  double pitch = 0.6;           ///< elevation of the eye above the target's horizontal plane [rad]
+  double fov_y = 0.7;           ///< vertical field of view [rad]
   double near_fraction = 0.01;  ///< near plane = distance · near_fraction
 
   bool operator==(const OrbitCamera&) const = default;

@@ -14,9 +14,7 @@
 namespace binpick::render {
 namespace {
 
-ImU32 Col(const Rgba& c) {
-  return ImGui::ColorConvertFloat4ToU32(ImVec4(c.r, c.g, c.b, c.a));
-}
+ImU32 Col(const Rgba& c) { return ImGui::ColorConvertFloat4ToU32(ImVec4(c.r, c.g, c.b, c.a)); }
 ImU32 Col(int r, int g, int b, int a = 255) { return IM_COL32(r, g, b, a); }
 
 const ImU32 kText = IM_COL32(230, 232, 235, 255);
@@ -69,8 +67,14 @@ Frame Axes(ImDrawList* dl, const Rect& r, const std::string& title, const std::s
   const int ydec = yticks.size() > 1 ? DecimalsFor((yticks[1] - yticks[0]) * y_scale) : 0;
   float label_w = 0;
   for (double t : yticks) label_w = std::max(label_w, TextSize(Fmt(t * y_scale, ydec)).x);
-  Frame f{r.x + label_w + 14, r.y + 2.6f * fh + 6, r.x + r.w - 20, r.y + r.h - 2.4f * fh - 6,
-          xlo, xhi, ylo, yhi};
+  Frame f{r.x + label_w + 14,
+          r.y + 2.6f * fh + 6,
+          r.x + r.w - 20,
+          r.y + r.h - 2.4f * fh - 6,
+          xlo,
+          xhi,
+          ylo,
+          yhi};
   Text(dl, r.x + 8, r.y + 1.3f * fh + 4, kDim, y_label);
   for (double t : yticks) {
     const float y = f.Y(t);
@@ -124,9 +128,9 @@ Rgba Viridis(double t) {
 
 HeatMapChart HistogramChart(const core::SweptVolumeFeatures& f, const core::FeatureConfig& config,
                             const std::string& title) {
-  BINPICK_THROW_UNLESS(static_cast<int>(f.histogram.size()) == config.histogram_size(),
-                       "histogram has " << f.histogram.size() << " bins, the layout "
-                                        << config.histogram_size());
+  BINPICK_THROW_UNLESS(
+      static_cast<int>(f.histogram.size()) == config.histogram_size(),
+      "histogram has " << f.histogram.size() << " bins, the layout " << config.histogram_size());
   HeatMapChart c;
   c.title = title;
   c.bins_y = config.bins_y;
@@ -138,13 +142,13 @@ HeatMapChart HistogramChart(const core::SweptVolumeFeatures& f, const core::Feat
 }
 
 void Draw(ImDrawList* dl, const Rect& r, const HeatMapChart& c) {
-  BINPICK_THROW_UNLESS(c.bins_y > 0 && c.bins_z > 0 &&
-                           c.values.size() == static_cast<size_t>(c.bins_y * c.bins_z),
-                       "heat map of " << c.bins_y << " x " << c.bins_z << " bins has "
-                                      << c.values.size() << " values");
-  const Frame f = Axes(dl, r, c.title, "d [mm] (depth into the finger volume)",
-                       "h [mm] above the finger tips", 0, c.bins_y * c.bin_width_y, 0,
-                       c.bins_z * c.bin_width_z, 1000, 1000);
+  BINPICK_THROW_UNLESS(
+      c.bins_y > 0 && c.bins_z > 0 && c.values.size() == static_cast<size_t>(c.bins_y * c.bins_z),
+      "heat map of " << c.bins_y << " x " << c.bins_z << " bins has " << c.values.size()
+                     << " values");
+  const Frame f =
+      Axes(dl, r, c.title, "d [mm] (depth into the finger volume)", "h [mm] above the finger tips",
+           0, c.bins_y * c.bin_width_y, 0, c.bins_z * c.bin_width_z, 1000, 1000);
   const double vmax = std::max(1e-12, *std::max_element(c.values.begin(), c.values.end()));
   for (int jz = 0; jz < c.bins_z; ++jz)
     for (int jy = 0; jy < c.bins_y; ++jy) {
@@ -172,8 +176,7 @@ void Draw(ImDrawList* dl, const Rect& r, const FeaturePlaneChart& c) {
   }
   xmax *= 1.05;
   ymax *= 1.05;
-  const Frame f =
-      Axes(dl, r, c.title, "sum h [m]", "sum d [m]", 0, xmax, 0, ymax);
+  const Frame f = Axes(dl, r, c.title, "sum h [m]", "sum d [m]", 0, xmax, 0, ymax);
   dl->PushClipRect(ImVec2(f.x0, f.y0), ImVec2(f.x1, f.y1), true);
   // unlabelled first, then failures, then successes on top; square markers, 2 triangles each
   // (an anti-aliased dot is 22, which a software rasteriser feels with hundreds of points)
@@ -260,9 +263,8 @@ void Draw(ImDrawList* dl, const Rect& r, const ConfusionChart& c) {
 }
 
 void Draw(ImDrawList* dl, const Rect& r, const ValueHistogramChart& c) {
-  BINPICK_THROW_UNLESS(c.bins > 0 && c.hi > c.lo,
-                       "value histogram needs bins > 0 and hi > lo, got " << c.bins << ", "
-                                                                          << c.lo << ", " << c.hi);
+  BINPICK_THROW_UNLESS(c.bins > 0 && c.hi > c.lo, "value histogram needs bins > 0 and hi > lo, got "
+                                                      << c.bins << ", " << c.lo << ", " << c.hi);
   std::vector<int> s(static_cast<size_t>(c.bins), 0), f(static_cast<size_t>(c.bins), 0);
   auto bin = [&](double v) {
     const double u = (std::clamp(v, c.lo, c.hi) - c.lo) / (c.hi - c.lo);
@@ -271,7 +273,8 @@ void Draw(ImDrawList* dl, const Rect& r, const ValueHistogramChart& c) {
   for (double v : c.success_values) ++s[static_cast<size_t>(bin(v))];
   for (double v : c.failure_values) ++f[static_cast<size_t>(bin(v))];
   int top = 1;
-  for (int i = 0; i < c.bins; ++i) top = std::max(top, s[static_cast<size_t>(i)] + f[static_cast<size_t>(i)]);
+  for (int i = 0; i < c.bins; ++i)
+    top = std::max(top, s[static_cast<size_t>(i)] + f[static_cast<size_t>(i)]);
   const Frame fr = Axes(dl, r, c.title, c.x_label, "trials", c.lo, c.hi, 0, top * 1.1);
   const double w = (c.hi - c.lo) / c.bins;
   for (int i = 0; i < c.bins; ++i) {
@@ -301,7 +304,7 @@ void Draw(ImDrawList* dl, const Rect& r, const LineChart& c) {
   double xlo = std::numeric_limits<double>::infinity(), xhi = -xlo, ylo = xlo, yhi = -xlo;
   for (const LineSeries& s : c.series) {
     BINPICK_THROW_UNLESS(s.x.size() == s.y.size(), "series " << s.name << " has " << s.x.size()
-                                                              << " x and " << s.y.size() << " y");
+                                                             << " x and " << s.y.size() << " y");
     for (size_t i = 0; i < s.x.size(); ++i) {
       xlo = std::min(xlo, s.x[i]);
       xhi = std::max(xhi, s.x[i]);
@@ -350,8 +353,8 @@ void Draw(ImDrawList* dl, const Rect& r, const LineChart& c) {
 void Draw(ImDrawList* dl, const Rect& r, const BarChart& c) {
   for (const BarSeries& s : c.series) {
     BINPICK_THROW_UNLESS(s.values.size() == c.labels.size(),
-                         "bar series '" << s.name << "' has " << s.values.size()
-                                        << " values for " << c.labels.size() << " labels");
+                         "bar series '" << s.name << "' has " << s.values.size() << " values for "
+                                        << c.labels.size() << " labels");
   }
   const float fh = ImGui::GetFontSize();
   dl->AddRectFilled(ImVec2(r.x, r.y), ImVec2(r.x + r.w, r.y + r.h), kPanel);
@@ -369,7 +372,8 @@ void Draw(ImDrawList* dl, const Rect& r, const BarChart& c) {
   std::vector<double> totals(c.labels.size(), 0.0);
   for (const BarSeries& s : c.series)
     for (size_t i = 0; i < totals.size(); ++i) totals[i] += std::max(0.0, s.values[i]);
-  const double most = totals.empty() ? 1 : std::max(1e-12, *std::max_element(totals.begin(), totals.end()));
+  const double most =
+      totals.empty() ? 1 : std::max(1e-12, *std::max_element(totals.begin(), totals.end()));
   float label_w = 0;
   for (const std::string& l : c.labels) label_w = std::max(label_w, TextSize(l).x);
   const float x0 = r.x + label_w + 16, x1 = r.x + r.w - 8 - TextSize("0000").x;
@@ -383,7 +387,8 @@ void Draw(ImDrawList* dl, const Rect& r, const BarChart& c) {
       const double v = std::max(0.0, s.values[i]);
       const float a = x0 + static_cast<float>(at / most) * (x1 - x0);
       const float b = x0 + static_cast<float>((at + v) / most) * (x1 - x0);
-      if (b > a) dl->AddRectFilled(ImVec2(a, y + 0.15f * row), ImVec2(b, y + 0.85f * row), Col(s.color));
+      if (b > a)
+        dl->AddRectFilled(ImVec2(a, y + 0.15f * row), ImVec2(b, y + 0.85f * row), Col(s.color));
       at += v;
     }
     const float end = x0 + static_cast<float>(at / most) * (x1 - x0);

@@ -48,8 +48,15 @@ core::Result<std::unique_ptr<HeadlessContext>> HeadlessContext::Create() {
     return R::Error(message);
   };
   if (!eglBindAPI(EGL_OPENGL_API)) return fail(EglError("eglBindAPI(OpenGL)"));
-  const EGLint config_attribs[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_RED_SIZE, 8,
-                                   EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8, EGL_NONE};
+  const EGLint config_attribs[] = {EGL_RENDERABLE_TYPE,
+                                   EGL_OPENGL_BIT,
+                                   EGL_RED_SIZE,
+                                   8,
+                                   EGL_GREEN_SIZE,
+                                   8,
+                                   EGL_BLUE_SIZE,
+                                   8,
+                                   EGL_NONE};
   EGLConfig config = nullptr;
   EGLint n = 0;
   // surfaceless: any config will do, the context draws only into framebuffer objects
@@ -57,9 +64,13 @@ core::Result<std::unique_ptr<HeadlessContext>> HeadlessContext::Create() {
     if (!eglGetConfigs(impl->display, &config, 1, &n) || n < 1)
       return fail(EglError("eglChooseConfig"));
   }
-  const EGLint context_attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 3,
+  const EGLint context_attribs[] = {EGL_CONTEXT_MAJOR_VERSION,
+                                    3,
+                                    EGL_CONTEXT_MINOR_VERSION,
+                                    3,
                                     EGL_CONTEXT_OPENGL_PROFILE_MASK,
-                                    EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+                                    EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
+                                    EGL_NONE};
   impl->context = eglCreateContext(impl->display, config, EGL_NO_CONTEXT, context_attribs);
   if (impl->context == EGL_NO_CONTEXT) return fail(EglError("eglCreateContext(3.3 core)"));
   if (!eglMakeCurrent(impl->display, EGL_NO_SURFACE, EGL_NO_SURFACE, impl->context)) {

@@ -66,8 +66,8 @@ core::Result<Image> ReadPng(const std::filesystem::path& path) {
 ImageDifference CompareImages(const Image& a, const Image& b, int threshold) {
   if (a.width != b.width || a.height != b.height)
     throw std::invalid_argument("images differ in size: " + std::to_string(a.width) + "x" +
-                                std::to_string(a.height) + " and " + std::to_string(b.width) +
-                                "x" + std::to_string(b.height));
+                                std::to_string(a.height) + " and " + std::to_string(b.width) + "x" +
+                                std::to_string(b.height));
   ImageDifference d;
   if (a.rgba.empty()) return d;
   double sum = 0;

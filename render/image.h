@@ -32,9 +32,9 @@ core::Result<Image> ReadPng(const std::filesystem::path& path);
 
 /// How two images of one size differ, per channel value (0…255).
 struct ImageDifference {
-  double mean_abs = 0;           ///< mean absolute difference over all channels
-  int max_abs = 0;               ///< largest absolute difference
-  double fraction_over = 0;      ///< of pixels with a channel differing by more than threshold
+  double mean_abs = 0;       ///< mean absolute difference over all channels
+  int max_abs = 0;           ///< largest absolute difference
+  double fraction_over = 0;  ///< of pixels with a channel differing by more than threshold
 };
 /// @throws std::invalid_argument if the sizes differ (the message gives both).
 ImageDifference CompareImages(const Image& a, const Image& b, int threshold = 32);

@@ -23,12 +23,19 @@ Scene PickMomentScene(const TrialAssets& assets, const PickMoment& m) {
                                            << " touched flags");
   BINPICK_THROW_UNLESS(assets.part_mesh != nullptr, "a pick moment needs the part's mesh");
   Scene s;
-  for (const core::Box& b : assets.bin) s.boxes.push_back({"bin", b, core::Pose::Identity(), kBin, kBin});
+  for (const core::Box& b : assets.bin)
+    s.boxes.push_back({"bin", b, core::Pose::Identity(), kBin, kBin});
   for (size_t i = 0; i < m.X_WO.size(); ++i) {
     if (!m.shown[i]) continue;
     const bool target = static_cast<int>(i) == m.target;
-    s.meshes.push_back({target ? "target" : m.touched[i] ? "touched" : "part", assets.part_mesh,
-                        m.X_WO[i], target ? kTarget : m.touched[i] ? kTouched : kOther, true});
+    s.meshes.push_back({target         ? "target"
+                        : m.touched[i] ? "touched"
+                                       : "part",
+                        assets.part_mesh, m.X_WO[i],
+                        target         ? kTarget
+                        : m.touched[i] ? kTouched
+                                       : kOther,
+                        true});
   }
   for (const core::Box& b : core::GripperBoxes(assets.gripper, m.opening))
     s.meshes.push_back({"gripper", BoxMesh(b), m.X_WG, kGripper, false});
@@ -49,7 +56,9 @@ OrbitCamera PickCamera(const TrialAssets& assets, double lift, double transfer, 
 }
 
 std::vector<LegendEntry> PickLegend() {
-  return {{"the target", kTarget}, {"touched so far", kTouched}, {"other parts", kOther},
+  return {{"the target", kTarget},
+          {"touched so far", kTouched},
+          {"other parts", kOther},
           {"gripper", kGripper}};
 }
 

@@ -14,10 +14,10 @@ namespace binpick::render {
 
 /// The cell's state at one moment of a pick.
 struct PickMoment {
-  std::vector<core::Pose> X_WO;  ///< every part of the cell [W]
-  std::vector<bool> shown;       ///< per part: drawn (false for parts set aside)
-  int target = -1;               ///< the part the pick means to take (−1: none)
-  std::vector<bool> touched;     ///< per part: touched by a finger or the palm so far
+  std::vector<core::Pose> X_WO;              ///< every part of the cell [W]
+  std::vector<bool> shown;                   ///< per part: drawn (false for parts set aside)
+  int target = -1;                           ///< the part the pick means to take (−1: none)
+  std::vector<bool> touched;                 ///< per part: touched by a finger or the palm so far
   core::Pose X_WG = core::Pose::Identity();  ///< the palm (wrist frame G) [W]
   double opening = 0;                        ///< the fingers' inner-face distance [m]
 };

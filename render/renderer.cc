@@ -9,8 +9,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstring>
 #include <cstdint>
+#include <cstring>
 #include <map>
 #include <memory>
 #include <numeric>
@@ -105,8 +105,8 @@ class Batch {
     glGenBuffers(1, &vbo_);
     glBindVertexArray(vao_);
     glBindBuffer(GL_ARRAY_BUFFER, vbo_);
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(data.size() * sizeof(float)),
-                 data.data(), GL_STREAM_DRAW);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(data.size() * sizeof(float)), data.data(),
+                 GL_STREAM_DRAW);
     const int stride = std::accumulate(layout.begin(), layout.end(), 0);
     int offset = 0, index = 0;
     for (const int n : layout) {
@@ -145,9 +145,7 @@ Rgba ColorAt(const std::vector<Rgba>& colors, size_t i) {
   return colors.size() == 1 ? colors[0] : colors[std::min(i, colors.size() - 1)];
 }
 
-void PushColor(std::vector<float>& v, const Rgba& c) {
-  v.insert(v.end(), {c.r, c.g, c.b, c.a});
-}
+void PushColor(std::vector<float>& v, const Rgba& c) { v.insert(v.end(), {c.r, c.g, c.b, c.a}); }
 
 // Flat-shaded triangles: position and face normal per vertex, in the mesh frame.
 std::vector<float> MeshTriangles(const core::TriangleMesh& mesh) {
@@ -160,9 +158,9 @@ std::vector<float> MeshTriangles(const core::TriangleMesh& mesh) {
     Eigen::Vector3d n = (b - a).cross(c - a);
     n = n.norm() > 0 ? n.normalized() : Eigen::Vector3d::UnitZ();
     for (const Eigen::Vector3d* p : {&a, &b, &c}) {
-      v.insert(v.end(), {static_cast<float>(p->x()), static_cast<float>(p->y()),
-                         static_cast<float>(p->z()), static_cast<float>(n.x()),
-                         static_cast<float>(n.y()), static_cast<float>(n.z())});
+      v.insert(v.end(),
+               {static_cast<float>(p->x()), static_cast<float>(p->y()), static_cast<float>(p->z()),
+                static_cast<float>(n.x()), static_cast<float>(n.y()), static_cast<float>(n.z())});
     }
   }
   return v;
@@ -255,8 +253,9 @@ std::unique_ptr<SceneBuffers> Upload(const Scene& scene) {
     b->lines.push_back(std::make_unique<Batch>(LineVertices(layer.ends, layer.colors), colored));
   for (const MeshItem& item : scene.meshes) {
     b->mesh_triangles.push_back(
-        item.mesh ? std::make_unique<Batch>(MeshTriangles(*item.mesh), std::initializer_list<int>{3, 3})
-                  : nullptr);
+        item.mesh
+            ? std::make_unique<Batch>(MeshTriangles(*item.mesh), std::initializer_list<int>{3, 3})
+            : nullptr);
     if (!item.mesh || !item.edges) {
       b->mesh_edges.push_back(nullptr);
       continue;
@@ -283,7 +282,7 @@ std::unique_ptr<SceneBuffers> Upload(const Scene& scene) {
 // framebuffer when samples > 1 (resolved into the texture by a blit).
 struct Target {
   int samples = 1;
-  GLuint fbo = 0, texture = 0, depth = 0;           // single-sample, the texture's
+  GLuint fbo = 0, texture = 0, depth = 0;               // single-sample, the texture's
   GLuint msaa_fbo = 0, msaa_color = 0, msaa_depth = 0;  // samples > 1
   int width = 0, height = 0;
 
@@ -353,11 +352,11 @@ struct Target {
 // range of each point layer's buffer, the lines and outlines, a range of the translucent items
 // far to near, its end (box outlines, resolve). Draw runs all of it; DrawInSteps a piece a call.
 struct Pass {
-  bool begin = true;                                // clear, opaque meshes
-  std::vector<std::pair<GLsizei, GLsizei>> points;  // per layer: first, count
-  bool lines = true;                                // lines, mesh outlines
+  bool begin = true;                                       // clear, opaque meshes
+  std::vector<std::pair<GLsizei, GLsizei>> points;         // per layer: first, count
+  bool lines = true;                                       // lines, mesh outlines
   size_t translucent_from = 0, translucent_to = SIZE_MAX;  // of the far-to-near order
-  bool end = true;                                  // box outlines, resolve
+  bool end = true;                                         // box outlines, resolve
 };
 
 }  // namespace
@@ -387,9 +386,9 @@ struct Renderer::Impl {
 
 core::Result<std::unique_ptr<Renderer>> Renderer::Create(int msaa_samples) {
   using R = core::Result<std::unique_ptr<Renderer>>;
-  BINPICK_THROW_UNLESS(msaa_samples == 1 || msaa_samples == 2 || msaa_samples == 4 ||
-                           msaa_samples == 8,
-                       "msaa samples must be 1, 2, 4 or 8, got " << msaa_samples);
+  BINPICK_THROW_UNLESS(
+      msaa_samples == 1 || msaa_samples == 2 || msaa_samples == 4 || msaa_samples == 8,
+      "msaa samples must be 1, 2, 4 or 8, got " << msaa_samples);
   const auto* version = reinterpret_cast<const char*>(glGetString(GL_VERSION));
   if (version == nullptr) return R::Error("no current OpenGL context");
   GLint major = 0, minor = 0;
@@ -478,7 +477,8 @@ void Renderer::Impl::Run(const Scene& scene, const OrbitCamera& camera, Target& 
     buf.points[k]->DrawRange(GL_POINTS, first, count);
   }
   if (pass.lines) {
-    for (size_t k = 0; k < scene.lines.size(); ++k) draw_lines(*buf.lines[k], scene.lines[k].width_px);
+    for (size_t k = 0; k < scene.lines.size(); ++k)
+      draw_lines(*buf.lines[k], scene.lines[k].width_px);
     for (const auto& edges : buf.mesh_edges)
       if (edges) draw_lines(*edges, 1);
   }
@@ -500,7 +500,8 @@ void Renderer::Impl::Run(const Scene& scene, const OrbitCamera& camera, Target& 
   std::stable_sort(translucent.begin(), translucent.end(),
                    [](const Translucent& a, const Translucent& b) { return a.depth > b.depth; });
   glDepthMask(GL_FALSE);
-  for (size_t i = pass.translucent_from; i < std::min(pass.translucent_to, translucent.size()); ++i) {
+  for (size_t i = pass.translucent_from; i < std::min(pass.translucent_to, translucent.size());
+       ++i) {
     const Translucent& t = translucent[i];
     if (t.mesh != SIZE_MAX)
       draw_mesh(*buf.mesh_triangles[t.mesh], scene.meshes[t.mesh].X_WM, scene.meshes[t.mesh].color);

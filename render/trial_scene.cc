@@ -32,7 +32,8 @@ Rgba Shade(const Rgba& c, float k) { return {c.r * k, c.g * k, c.b * k, c.a}; }
 
 void Grow(std::optional<core::Box>& b, const core::Box& box_F, const core::Pose& X_WF) {
   for (int i = 0; i < 8; ++i) {
-    const Eigen::Vector3d c(i & 1 ? box_F.hi.x() : box_F.lo.x(), i & 2 ? box_F.hi.y() : box_F.lo.y(),
+    const Eigen::Vector3d c(i & 1 ? box_F.hi.x() : box_F.lo.x(),
+                            i & 2 ? box_F.hi.y() : box_F.lo.y(),
                             i & 4 ? box_F.hi.z() : box_F.lo.z());
     const Eigen::Vector3d p = X_WF * c;
     if (!b) b = core::Box{p, p};
@@ -45,12 +46,18 @@ void Grow(std::optional<core::Box>& b, const core::Box& box_F, const core::Pose&
 
 Rgba FateColor(core::CandidateFate fate) {
   switch (fate) {
-    case core::CandidateFate::kChosen: return {1, 1, 1, 1};
-    case core::CandidateFate::kUnreachable: return {0.75f, 0.45f, 0.15f, 1};
-    case core::CandidateFate::kCollidesWithBox: return {0.80f, 0.35f, 0.85f, 1};
-    case core::CandidateFate::kPredictedFailure: return {0.95f, 0.25f, 0.25f, 1};
-    case core::CandidateFate::kLowerIndex: return {0.40f, 0.75f, 1.00f, 1};
-    case core::CandidateFate::kLaterSubset: return {0.45f, 0.47f, 0.50f, 1};
+    case core::CandidateFate::kChosen:
+      return {1, 1, 1, 1};
+    case core::CandidateFate::kUnreachable:
+      return {0.75f, 0.45f, 0.15f, 1};
+    case core::CandidateFate::kCollidesWithBox:
+      return {0.80f, 0.35f, 0.85f, 1};
+    case core::CandidateFate::kPredictedFailure:
+      return {0.95f, 0.25f, 0.25f, 1};
+    case core::CandidateFate::kLowerIndex:
+      return {0.40f, 0.75f, 1.00f, 1};
+    case core::CandidateFate::kLaterSubset:
+      return {0.45f, 0.47f, 0.50f, 1};
   }
   return {};
 }
@@ -71,9 +78,12 @@ Rgba SegmentColor(int i) {
 
 std::string_view ViewPresetName(ViewPreset v) {
   switch (v) {
-    case ViewPreset::kTop: return "top";
-    case ViewPreset::kFront: return "front";
-    case ViewPreset::kGrasp: return "grasp";
+    case ViewPreset::kTop:
+      return "top";
+    case ViewPreset::kFront:
+      return "front";
+    case ViewPreset::kGrasp:
+      return "grasp";
   }
   return "?";
 }
@@ -166,9 +176,12 @@ void AddCloud(const TrialView& trial, std::span<const Eigen::Vector3f> cloud_W,
   for (size_t i = 0; i < cloud_W.size(); ++i) {
     if (!cloud_W[i].allFinite()) continue;
     const float t = zhi > zlo ? (cloud_W[i].z() - zlo) / (zhi - zlo) : 0.5f;
-    if (cls[i] == 1) ++out.inside;
-    else if (cls[i] == 2) ++out.target;
-    else ++out.other;
+    if (cls[i] == 1)
+      ++out.inside;
+    else if (cls[i] == 2)
+      ++out.target;
+    else
+      ++out.other;
     if (o.coloring == CloudColoring::kClass) {
       colors[i] = cls[i] == 1 ? kInside : cls[i] == 2 ? kTarget : Shade(kOther, 0.55f + 0.45f * t);
     }
@@ -216,7 +229,6 @@ void AddCloud(const TrialView& trial, std::span<const Eigen::Vector3f> cloud_W,
       }
     s.points.push_back(std::move(cloud));
   }
-
 }
 
 // The bin (or, without one, the cloud's bounds) as the overview the top and front views frame.
@@ -241,9 +253,9 @@ void AddBinAndOverview(std::span<const Eigen::Vector3f> cloud_W, const TrialAsse
       b.lo = b.lo.cwiseMin(q);
       b.hi = b.hi.cwiseMax(q);
     }
-    out.overview = any ? b : core::Box{Eigen::Vector3d::Constant(-0.1), Eigen::Vector3d::Constant(0.1)};
+    out.overview =
+        any ? b : core::Box{Eigen::Vector3d::Constant(-0.1), Eigen::Vector3d::Constant(0.1)};
   }
-
 }
 
 // The part at each estimated pose (the grasped one highlighted) and at its true pose.
@@ -257,11 +269,10 @@ void AddParts(const TrialView& trial, const TrialAssets& assets, const TrialScen
         s.meshes.push_back({"pose " + std::to_string(k), assets.part_mesh, pose.X_WO, c, false});
       }
       if (o.true_poses && pose.X_WO_true)
-        s.meshes.push_back({"true pose " + std::to_string(k), assets.part_mesh, *pose.X_WO_true,
-                            kTruth, true});
+        s.meshes.push_back(
+            {"true pose " + std::to_string(k), assets.part_mesh, *pose.X_WO_true, kTruth, true});
     }
   }
-
 }
 
 // The executed grasp: swept volumes, the gripper closed and at its approach, the grasp frame.
@@ -277,9 +288,15 @@ void AddGrasp(const TrialView& trial, const core::GripperModel& g, const TrialSc
     if (o.swept_volumes) {
       const core::SweptVolume volume(g, grasp.preshape_opening, grasp.grasp_opening);
       for (const core::Finger f : {core::Finger::kPlusY, core::Finger::kMinusY}) {
-        s.boxes.push_back({"approach sweep", volume.approach_box(f), grasp.X_WG, kApproachSweep,
+        s.boxes.push_back({"approach sweep",
+                           volume.approach_box(f),
+                           grasp.X_WG,
+                           kApproachSweep,
                            {kApproachSweep.r, kApproachSweep.g, kApproachSweep.b, 0.7f}});
-        s.boxes.push_back({"closing sweep", volume.closing_box(f), grasp.X_WG, kClosingSweep,
+        s.boxes.push_back({"closing sweep",
+                           volume.closing_box(f),
+                           grasp.X_WG,
+                           kClosingSweep,
                            {kClosingSweep.r, kClosingSweep.g, kClosingSweep.b, 0.9f}});
         Grow(out.grasp_region, volume.approach_box(f), grasp.X_WG);
       }
@@ -290,19 +307,19 @@ void AddGrasp(const TrialView& trial, const core::GripperModel& g, const TrialSc
       for (const core::Box& b : core::GripperBoxes(g, grasp.preshape_opening))
         s.meshes.push_back({"gripper at approach", BoxMesh(b), X_WA, kGhost, false});
     }
-    for (const core::Box& b : core::GripperBoxes(g, grasp.preshape_opening)) Grow(out.grasp_region, b, grasp.X_WG);
+    for (const core::Box& b : core::GripperBoxes(g, grasp.preshape_opening))
+      Grow(out.grasp_region, b, grasp.X_WG);
     if (o.grasp_axes) {
       core::Pose X_WT = grasp.X_WG;
       X_WT.translation() = grasp.X_WG * Eigen::Vector3d(0, 0, g.tip_z());
       s.lines.push_back(AxesLayer("grasp frame", X_WT, 0.03, 2.5f));
     }
   }
-
 }
 
 // Every candidate's finger-tip centre and approach, coloured by its fate.
-void AddCandidates(const TrialView& trial, const core::GripperModel& g,
-                   const TrialSceneOptions& o, Scene& s) {
+void AddCandidates(const TrialView& trial, const core::GripperModel& g, const TrialSceneOptions& o,
+                   Scene& s) {
   if (o.candidates && !trial.candidates.empty()) {
     LineLayer l{"candidates", {}, {}, 1.5f};
     // later-subset first so that the evaluated ones draw over them, the chosen one last
@@ -310,9 +327,12 @@ void AddCandidates(const TrialView& trial, const core::GripperModel& g,
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
     auto rank = [&](size_t i) {
       switch (trial.candidates[i].fate) {
-        case core::CandidateFate::kLaterSubset: return 0;
-        case core::CandidateFate::kChosen: return 2;
-        default: return 1;
+        case core::CandidateFate::kLaterSubset:
+          return 0;
+        case core::CandidateFate::kChosen:
+          return 2;
+        default:
+          return 1;
       }
     };
     std::stable_sort(order.begin(), order.end(),
@@ -337,9 +357,8 @@ void AddCandidates(const TrialView& trial, const core::GripperModel& g,
 
 }  // namespace
 
-TrialScene BuildTrialScene(const TrialView& trial,
-                           std::span<const Eigen::Vector3f> cloud_W, const TrialAssets& assets,
-                           const TrialSceneOptions& o) {
+TrialScene BuildTrialScene(const TrialView& trial, std::span<const Eigen::Vector3f> cloud_W,
+                           const TrialAssets& assets, const TrialSceneOptions& o) {
   TrialScene out;
   out.scene.revision = NewSceneRevision();
   const auto [target_pose, X_WO_target] = TargetOf(trial);

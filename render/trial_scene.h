@@ -50,16 +50,16 @@ struct TrialSceneOptions {
 struct TrialAssets {
   std::shared_ptr<const core::TriangleMesh> part_mesh;  ///< in the part frame O; may be null
   core::GripperModel gripper;
-  core::FeatureConfig features;                   ///< to classify the swept volume's points
-  std::vector<core::Box> bin;  ///< the bin's solid pieces in W; empty when unknown (imported)
+  core::FeatureConfig features;  ///< to classify the swept volume's points
+  std::vector<core::Box> bin;    ///< the bin's solid pieces in W; empty when unknown (imported)
 };
 
 /// A trial's scene with what the camera presets and legends need.
 struct TrialScene {
   Scene scene;
-  int inside = 0;  ///< points in the executed grasp's swept volume (the features' n)
-  int target = 0;  ///< points in the volume removed as the target's own
-  int other = 0;   ///< all other finite points
+  int inside = 0;      ///< points in the executed grasp's swept volume (the features' n)
+  int target = 0;      ///< points in the volume removed as the target's own
+  int other = 0;       ///< all other finite points
   core::Box overview;  ///< what the top and front views frame (bin, or the cloud)
   std::optional<core::Box> grasp_region;  ///< the swept volume and gripper, for the grasp view
   std::optional<core::Pose> X_WG;         ///< the executed grasp's wrist pose
@@ -75,26 +75,25 @@ struct TrialView {
   std::vector<Segment> segments;
   struct PartPose {
     core::Pose X_WO = core::Pose::Identity();  ///< estimated [W]
-    std::optional<core::Pose> X_WO_true;        ///< ground truth, where the source knows it
-    bool accepted = true;                       ///< passed the estimator's gates
+    std::optional<core::Pose> X_WO_true;       ///< ground truth, where the source knows it
+    bool accepted = true;                      ///< passed the estimator's gates
   };
   std::vector<PartPose> poses;
   struct Candidate {
-    int object = 0;   ///< index into `poses`
+    int object = 0;  ///< index into `poses`
     core::Grasp grasp_W;
     core::CandidateFate fate = core::CandidateFate::kLaterSubset;
   };
   std::vector<Candidate> candidates;
-  std::optional<int> chosen_candidate;     ///< index into `candidates`
+  std::optional<int> chosen_candidate;  ///< index into `candidates`
   std::optional<core::Grasp> executed_grasp;
 };
 
 /// Builds the scene of `trial` on `cloud_W` (its cloud in W, e.g. Store::LoadCloud's).
 /// @throws std::invalid_argument if a segment index lies outside the cloud or the trial's
 ///   chosen candidate refers to a missing pose.
-TrialScene BuildTrialScene(const TrialView& trial,
-                           std::span<const Eigen::Vector3f> cloud_W, const TrialAssets& assets,
-                           const TrialSceneOptions& options);
+TrialScene BuildTrialScene(const TrialView& trial, std::span<const Eigen::Vector3f> cloud_W,
+                           const TrialAssets& assets, const TrialSceneOptions& options);
 
 /// The camera of a preset view of the scene, for width / height `aspect`. The grasp view
 /// falls back to the front view when the trial executed no grasp.

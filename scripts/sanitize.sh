@@ -4,7 +4,8 @@
 # Any ASan, UBSan or LeakSanitizer report fails its test; tests/lsan.supp names the third-party
 # modules whose leaks LeakSanitizer may ignore (never binpick's). Extra arguments go to ctest
 # (e.g. -R RenderCli).
-#   bash scripts/sanitize.sh              # the build alone about 30 min on 2 cores; the Debug
+#   bash scripts/sanitize.sh              # the build about 30 min on 2 cores (minutes with
+#                                         # ccache), the tests about 75 min; the Debug
 #                                         # build runs the simulated cell ~14x slower
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

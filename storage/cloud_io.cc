@@ -1,7 +1,7 @@
 // The one translation unit of storage that includes PCL.
 #include "storage/cloud_io.h"
-#include "storage/file_checks.h"
 #include "core/file_io.h"
+#include "storage/file_checks.h"
 
 #include <algorithm>
 #include <cctype>
@@ -34,11 +34,12 @@ void QuietPcl() {
 }
 
 // what `check` says of the file's bytes; a file that cannot be read passes (PCL says so)
-std::string CheckedBytes(const std::filesystem::path& path, std::string (*check)(std::string_view)) {
+std::string CheckedBytes(const std::filesystem::path& path,
+                         std::string (*check)(std::string_view)) {
   auto bytes = core::ReadBinaryFile(path);
   if (!bytes) return "";
-  return check(std::string_view(reinterpret_cast<const char*>(bytes.value().data()),
-                                bytes.value().size()));
+  return check(
+      std::string_view(reinterpret_cast<const char*>(bytes.value().data()), bytes.value().size()));
 }
 
 }  // namespace

@@ -3,9 +3,9 @@
 #include "storage/ply_mesh.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
-#include <cctype>
 #include <map>
 #include <set>
 #include <sstream>
@@ -52,12 +52,12 @@ double Count(const std::string& word) {
 bool NextLine(std::string_view b, size_t& at, std::string& line) {
   if (at >= b.size()) return false;
   const size_t end = b.find('\n', at);
-  line = std::string(b.substr(at, end == std::string_view::npos ? std::string_view::npos : end - at));
+  line =
+      std::string(b.substr(at, end == std::string_view::npos ? std::string_view::npos : end - at));
   if (!line.empty() && line.back() == '\r') line.pop_back();
   at = end == std::string_view::npos ? b.size() : end + 1;
   return true;
 }
-
 
 std::string CheckPly(std::string_view b) {
   PlyHeader h;
@@ -83,7 +83,8 @@ std::string CheckPly(std::string_view b) {
       bytes += per * el.count;
     }
     if (bytes > static_cast<double>(body.size()))
-      return "a binary PLY body of " + std::to_string(body.size()) + " bytes, shorter than its header declares";
+      return "a binary PLY body of " + std::to_string(body.size()) +
+             " bytes, shorter than its header declares";
     return "";
   }
   std::istringstream in{std::string(body)};
@@ -98,7 +99,8 @@ std::string CheckPly(std::string_view b) {
     for (double i = 0; i < el.count; ++i) {
       for (const PlyProperty& p : el.properties) {
         double v = 0;
-        if (!number(&v)) return "an ASCII PLY body that ends or breaks before its header's elements do";
+        if (!number(&v))
+          return "an ASCII PLY body that ends or breaks before its header's elements do";
         if (!p.list) continue;
         if (!(v >= 0 && v <= 1000 && v == std::floor(v))) return "an ASCII PLY list of bad length";
         for (int k = 0; k < static_cast<int>(v); ++k) {
@@ -117,8 +119,8 @@ std::string CheckPcd(std::string_view b) {
   std::string line;
   // PCL matches a header line by its first letters ("DATA…" is DATA) and reads the values that
   // follow without checking they are there: each line must be one key, once, with values
-  static const std::set<std::string> kKeys = {"VERSION", "FIELDS", "COLUMNS", "SIZE",
-                                              "TYPE",    "COUNT",  "WIDTH",   "HEIGHT",
+  static const std::set<std::string> kKeys = {"VERSION",   "FIELDS", "COLUMNS", "SIZE",
+                                              "TYPE",      "COUNT",  "WIDTH",   "HEIGHT",
                                               "VIEWPOINT", "POINTS", "DATA"};
   while (NextLine(b, at, line)) {
     if (line.empty() || line[0] == '#') continue;
@@ -137,7 +139,8 @@ std::string CheckPcd(std::string_view b) {
     if (!h.count(key) || h[key].empty()) return std::string("a PCD header without ") + key;
   }
   const size_t n = h["FIELDS"].size();
-  if (h["SIZE"].size() != n || h["TYPE"].size() != n || (h.count("COUNT") && h["COUNT"].size() != n))
+  if (h["SIZE"].size() != n || h["TYPE"].size() != n ||
+      (h.count("COUNT") && h["COUNT"].size() != n))
     return "a PCD header whose FIELDS, SIZE, TYPE and COUNT differ in length";
   double point_bytes = 0, values = 0;
   for (size_t k = 0; k < n; ++k) {
@@ -156,15 +159,20 @@ std::string CheckPcd(std::string_view b) {
   const std::string& data = h["DATA"][0];
   const std::string_view body = b.substr(at);
   if (data == "ascii") {
-    if (!HoldsNumbers(body, p * values)) return "an ASCII PCD body that ends or breaks before its POINTS do";
+    if (!HoldsNumbers(body, p * values))
+      return "an ASCII PCD body that ends or breaks before its POINTS do";
   } else if (data == "binary") {
-    if (p * point_bytes > static_cast<double>(body.size())) return "a binary PCD body shorter than its POINTS";
+    if (p * point_bytes > static_cast<double>(body.size()))
+      return "a binary PCD body shorter than its POINTS";
   } else if (data == "binary_compressed") {
     if (body.size() < 8) return "a compressed PCD body without its sizes";
     uint32_t packed = 0, unpacked = 0;
     for (int k = 0; k < 4; ++k) {
-      packed |= static_cast<uint32_t>(static_cast<unsigned char>(body[static_cast<size_t>(k)])) << (8 * k);
-      unpacked |= static_cast<uint32_t>(static_cast<unsigned char>(body[static_cast<size_t>(4 + k)])) << (8 * k);
+      packed |= static_cast<uint32_t>(static_cast<unsigned char>(body[static_cast<size_t>(k)]))
+                << (8 * k);
+      unpacked |=
+          static_cast<uint32_t>(static_cast<unsigned char>(body[static_cast<size_t>(4 + k)]))
+          << (8 * k);
     }
     if (packed > body.size() - 8 || unpacked != p * point_bytes)
       return "a compressed PCD body whose sizes do not match its header";
@@ -177,17 +185,20 @@ std::string CheckPcd(std::string_view b) {
 std::string CheckStl(std::string_view b) {
   // VTK takes a file as binary when over 5 % of its first 256 bytes are not text
   const size_t head = std::min<size_t>(256, b.size());
-  const auto binary_bytes = std::count_if(b.begin(), b.begin() + static_cast<long>(head), [](char ch) {
-    const auto c = static_cast<unsigned char>(ch);
-    return c > 127 || (c < 32 && c != '\t' && c != '\n' && c != '\r' && c != '\f');
-  });
+  const auto binary_bytes =
+      std::count_if(b.begin(), b.begin() + static_cast<long>(head), [](char ch) {
+        const auto c = static_cast<unsigned char>(ch);
+        return c > 127 || (c < 32 && c != '\t' && c != '\n' && c != '\r' && c != '\f');
+      });
   const size_t start = b.find_first_not_of(" \t\r\n");
   const bool says_ascii = start != std::string_view::npos && b.substr(start, 5) == "solid";
-  if (says_ascii && static_cast<double>(binary_bytes) <= 0.05 * static_cast<double>(head)) return "";
+  if (says_ascii && static_cast<double>(binary_bytes) <= 0.05 * static_cast<double>(head))
+    return "";
   if (b.size() < 84) return "a binary STL of " + std::to_string(b.size()) + " bytes (at least 84)";
   uint32_t n = 0;
   for (int k = 0; k < 4; ++k)
-    n |= static_cast<uint32_t>(static_cast<unsigned char>(b[80 + static_cast<size_t>(k)])) << (8 * k);
+    n |= static_cast<uint32_t>(static_cast<unsigned char>(b[80 + static_cast<size_t>(k)]))
+         << (8 * k);
   if (84 + 50 * static_cast<uint64_t>(n) > b.size()) {
     return "a binary STL that declares " + std::to_string(n) + " triangles in " +
            std::to_string(b.size()) + " bytes";

@@ -268,8 +268,8 @@ FeatureTable ParseFeatureCsv(std::string_view text) {
     };
     auto sum = [&](int col) {
       const double v = ParseNumber(cells[col], line_no, header[col]);
-      BINPICK_THROW_UNLESS(v >= 0, "line " << line_no << ": " << header[col] << " is "
-                                           << cells[col] << "; a sum of distances is >= 0");
+      BINPICK_THROW_UNLESS(v >= 0, "line " << line_no << ": " << header[col] << " is " << cells[col]
+                                           << "; a sum of distances is >= 0");
       return v;
     };
     core::SweptVolumeFeatures f;
@@ -370,7 +370,8 @@ core::Pose PoseFromJson(const nlohmann::json& j, const char* what) {
   core::Pose X = core::Pose::Identity();
   for (int k = 0; k < 3; ++k) X.translation()[k] = t[static_cast<size_t>(k)].get<double>();
   for (int k = 0; k < 9; ++k) X.linear()(k / 3, k % 3) = r[static_cast<size_t>(k)].get<double>();
-  const double off = (X.linear() * X.linear().transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double off =
+      (X.linear() * X.linear().transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   if (!std::isfinite(off) || off > 1e-4 || X.linear().determinant() < 0)
     throw std::invalid_argument(std::string(what) + ": the rotation is not a rotation matrix");
   return X;
@@ -420,7 +421,7 @@ core::CellInfo ParseCellInfoJson(std::string_view text) {
     c.gripper = core::ParseGripperModelJson(j.at("gripper").dump());
     const auto& k = j.at("camera");
     c.camera = {k.at("width").get<int>(), k.at("height").get<int>(), k.at("fx").get<double>(),
-                k.at("fy").get<double>(), k.at("cx").get<double>(), k.at("cy").get<double>()};
+                k.at("fy").get<double>(), k.at("cx").get<double>(),  k.at("cy").get<double>()};
     c.X_WC = PoseFromJson(j.at("X_WC"), "X_WC");
     c.digest = j.value("digest", std::string());
   } catch (const nlohmann::json::exception& e) {

@@ -37,13 +37,13 @@ std::optional<core::PickPhase> PhaseOf(const nlohmann::json& j, const char* key,
 }
 
 PickRecord PickFrom(const nlohmann::json& j, Outcome outcome,
-                             const std::vector<ContactRecord>& contacts,
-                             const std::string& where) {
+                    const std::vector<ContactRecord>& contacts, const std::string& where) {
   PickRecord p;
   const std::string result = j["result"].get<std::string>();
   p.result = core::ParsePickResult(result);
   if (!p.result) {
-    throw std::invalid_argument(where + ": result '" + result + "' must be " + core::PickResultList());
+    throw std::invalid_argument(where + ": result '" + result + "' must be " +
+                                core::PickResultList());
   }
   if ((*p.result == core::PickResult::kSuccess) != (outcome == Outcome::kSuccess)) {
     throw std::invalid_argument(where + ": result " + result + " contradicts the outcome " +
@@ -91,7 +91,8 @@ ImportMeta Parse(const nlohmann::json& j, const std::string& where,
   if (j.contains("source")) {
     m.source = ParseSource(j["source"].get<std::string>());
     if (!m.source)
-      throw std::invalid_argument(where + ": source must be simulated, real, imported or synthetic");
+      throw std::invalid_argument(where +
+                                  ": source must be simulated, real, imported or synthetic");
   }
   if (j.contains("grasp")) {
     const nlohmann::json wrapped = {

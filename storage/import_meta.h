@@ -18,7 +18,7 @@ namespace binpick::storage {
 /// the store) or as a mesh file (relative to the meta file's folder).
 struct ImportTarget {
   core::Pose X_WO = core::Pose::Identity();
-  double error = 0;                ///< the pose's error when known [m]
+  double error = 0;                 ///< the pose's error when known [m]
   std::optional<std::string> part;  ///< "part": a part of the store, by name
   std::optional<std::string> mesh;  ///< "mesh": an STL or PLY file
 };

@@ -6,10 +6,10 @@
 #include <cctype>
 #include <cstdint>
 #include <sstream>
-#include <string_view>
-#include <vector>
 #include <string>
+#include <string_view>
 #include <system_error>
+#include <vector>
 
 #include <vtkCellArray.h>
 #include <vtkIdList.h>
@@ -22,10 +22,10 @@
 #include <vtkSmartPointer.h>
 #include <vtkTriangleFilter.h>
 
+#include "core/file_io.h"
 #include "storage/cloud_io.h"
 #include "storage/file_checks.h"
 #include "storage/ply_mesh.h"
-#include "core/file_io.h"
 
 namespace binpick::storage {
 
@@ -98,10 +98,9 @@ Result<core::TriangleMesh> ParseMesh(std::string_view format, std::span<const ui
   }
   // VTK 9.1's STL reader reads files only: go through a private temporary file
   static std::atomic<int> counter{0};
-  const std::filesystem::path tmp =
-      std::filesystem::temp_directory_path() /
-      ("binpick_mesh_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + "." +
-       std::string(format));
+  const std::filesystem::path tmp = std::filesystem::temp_directory_path() /
+                                    ("binpick_mesh_" + std::to_string(::getpid()) + "_" +
+                                     std::to_string(counter++) + "." + std::string(format));
   if (auto w = core::WriteFileAtomic(tmp, bytes); !w) return R::Error(w.error());
   auto mesh = ReadMesh(tmp);
   std::error_code ec;

@@ -25,11 +25,11 @@ constexpr double kMaxListLength = 1000;  // vertices of one face
 
 bool ParseType(const std::string& t, Type* out) {
   static const std::map<std::string, Type> types = {
-      {"char", Type::kInt8},     {"int8", Type::kInt8},       {"uchar", Type::kUint8},
-      {"uint8", Type::kUint8},   {"short", Type::kInt16},     {"int16", Type::kInt16},
-      {"ushort", Type::kUint16}, {"uint16", Type::kUint16},   {"int", Type::kInt32},
-      {"int32", Type::kInt32},   {"uint", Type::kUint32},     {"uint32", Type::kUint32},
-      {"float", Type::kFloat32}, {"float32", Type::kFloat32}, {"double", Type::kFloat64},
+      {"char", Type::kInt8},      {"int8", Type::kInt8},       {"uchar", Type::kUint8},
+      {"uint8", Type::kUint8},    {"short", Type::kInt16},     {"int16", Type::kInt16},
+      {"ushort", Type::kUint16},  {"uint16", Type::kUint16},   {"int", Type::kInt32},
+      {"int32", Type::kInt32},    {"uint", Type::kUint32},     {"uint32", Type::kUint32},
+      {"float", Type::kFloat32},  {"float32", Type::kFloat32}, {"double", Type::kFloat64},
       {"float64", Type::kFloat64}};
   const auto it = types.find(t);
   if (it == types.end()) return false;
@@ -42,13 +42,17 @@ bool ParseType(const std::string& t, Type* out) {
 size_t SizeOf(Type t) {
   switch (t) {
     case Type::kInt8:
-    case Type::kUint8: return 1;
+    case Type::kUint8:
+      return 1;
     case Type::kInt16:
-    case Type::kUint16: return 2;
+    case Type::kUint16:
+      return 2;
     case Type::kInt32:
     case Type::kUint32:
-    case Type::kFloat32: return 4;
-    case Type::kFloat64: return 8;
+    case Type::kFloat32:
+      return 4;
+    case Type::kFloat64:
+      return 8;
   }
   return 0;
 }
@@ -114,7 +118,9 @@ namespace {
 class BodyReader {
  public:
   BodyReader(std::string_view body, PlyHeader::Format format)
-      : body_(body), format_(format), ascii_(std::string(format == PlyHeader::Format::kAscii ? body : "")) {}
+      : body_(body),
+        format_(format),
+        ascii_(std::string(format == PlyHeader::Format::kAscii ? body : "")) {}
 
   // the next value as a double; false when the body ends or breaks first
   bool Next(Type t, double* v) {
@@ -130,19 +136,36 @@ class BodyReader {
     unsigned char raw[8];
     std::memcpy(raw, body_.data() + at_, n);
     at_ += n;
-    const bool swap = (format_ == PlyHeader::Format::kBig) != (std::endian::native == std::endian::big);
+    const bool swap =
+        (format_ == PlyHeader::Format::kBig) != (std::endian::native == std::endian::big);
     if (swap) {
       for (size_t k = 0; k < n / 2; ++k) std::swap(raw[k], raw[n - 1 - k]);
     }
     switch (t) {
-      case Type::kInt8: *v = static_cast<int8_t>(raw[0]); break;
-      case Type::kUint8: *v = raw[0]; break;
-      case Type::kInt16: *v = Load<int16_t>(raw); break;
-      case Type::kUint16: *v = Load<uint16_t>(raw); break;
-      case Type::kInt32: *v = Load<int32_t>(raw); break;
-      case Type::kUint32: *v = Load<uint32_t>(raw); break;
-      case Type::kFloat32: *v = Load<float>(raw); break;
-      case Type::kFloat64: *v = Load<double>(raw); break;
+      case Type::kInt8:
+        *v = static_cast<int8_t>(raw[0]);
+        break;
+      case Type::kUint8:
+        *v = raw[0];
+        break;
+      case Type::kInt16:
+        *v = Load<int16_t>(raw);
+        break;
+      case Type::kUint16:
+        *v = Load<uint16_t>(raw);
+        break;
+      case Type::kInt32:
+        *v = Load<int32_t>(raw);
+        break;
+      case Type::kUint32:
+        *v = Load<uint32_t>(raw);
+        break;
+      case Type::kFloat32:
+        *v = Load<float>(raw);
+        break;
+      case Type::kFloat64:
+        *v = Load<double>(raw);
+        break;
     }
     return std::isfinite(*v);
   }
@@ -178,7 +201,8 @@ core::Result<core::TriangleMesh> ParsePlyMesh(std::string_view bytes) {
     for (size_t k = 0; k < el.properties.size(); ++k) {
       const PlyProperty& p = el.properties[k];
       for (int c = 0; c < 3; ++c) {
-        if (!p.list && p.name == std::string(1, static_cast<char>('x' + c))) xyz[c] = static_cast<int>(k);
+        if (!p.list && p.name == std::string(1, static_cast<char>('x' + c)))
+          xyz[c] = static_cast<int>(k);
       }
     }
   }

@@ -6,9 +6,9 @@
 // bytea in PostgreSQL's hex form, decoded here.
 #include <libpq-fe.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cstdlib>
-#include <algorithm>
 #include <cstring>
 
 #include "storage/database.h"
@@ -89,8 +89,7 @@ using ResultHandle = std::unique_ptr<PGresult, ResultCloser>;
                  FirstLine(PQerrorMessage(conn)) + ")"
            : FirstLine(res ? PQresultErrorMessage(res) : PQerrorMessage(conn));
   // SQLSTATE class 23: integrity constraint violation
-  throw DbError(what + ": " + message, state != nullptr && std::strncmp(state, "23", 2) == 0,
-                lost);
+  throw DbError(what + ": " + message, state != nullptr && std::strncmp(state, "23", 2) == 0, lost);
 }
 
 // a result that is neither a command's nor a query's is an error
@@ -111,8 +110,7 @@ class PgStatement final : public StatementBackend {
   // the server keeps a prepared statement until the session ends: given back with its owner
   ~PgStatement() override {
     res_.reset();
-    if (PQstatus(conn_) == CONNECTION_OK &&
-        PQtransactionStatus(conn_) != PQTRANS_INERROR) {
+    if (PQstatus(conn_) == CONNECTION_OK && PQtransactionStatus(conn_) != PQTRANS_INERROR) {
       PQclear(PQexec(conn_, ("DEALLOCATE " + name_).c_str()));
     }
   }
@@ -237,7 +235,8 @@ class PgConnection final : public Connection {
  public:
   explicit PgConnection(PGconn* conn) : conn_(conn) {
     // the server's notices ("there is no transaction in progress") are not the user's business
-    PQsetNoticeProcessor(conn_, [](void*, const char*) {}, nullptr);
+    PQsetNoticeProcessor(
+        conn_, [](void*, const char*) {}, nullptr);
   }
   ~PgConnection() override { PQfinish(conn_); }
   PgConnection(const PgConnection&) = delete;

@@ -244,7 +244,8 @@ CREATE INDEX trials_listing ON trials(id, label, outcome, source, part_id, n, cr
 )sql",
     // 3 -> 4: why each pick ended as it did: the cell's result kind, the target's push, slip
     // and loss, the part held instead, the first cause named from them (docs/failures.md), and
-    // for replay the target's cell index, the cell's digest and the exact grasp; each contact's peak force and
+    // for replay the target's cell index, the cell's digest and the exact grasp; each contact's
+    // peak force and
     // how far it moved the touched part. Trials of older schemas keep what they had: a success
     // is a success, a failure's result and cause are unknown.
     R"sql(

@@ -129,8 +129,7 @@ core::Result<std::unique_ptr<Connection>> OpenSqlite(const std::string& file, bo
   using R = core::Result<std::unique_ptr<Connection>>;
   sqlite3* raw = nullptr;
   // a Store is used from one thread at a time: no per-call mutex (SQLite's multi-thread mode)
-  const int flags =
-      SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX | (create ? SQLITE_OPEN_CREATE : 0);
+  const int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX | (create ? SQLITE_OPEN_CREATE : 0);
   const int rc = sqlite3_open_v2(file.c_str(), &raw, flags, nullptr);
   DbHandle db(raw);
   if (rc != SQLITE_OK) return R::Error(raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc));

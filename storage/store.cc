@@ -49,9 +49,10 @@ constexpr NameEntry<TrialSource> kSourceNames[] = {{TrialSource::kSimulated, "si
                                                    {TrialSource::kSynthetic, "synthetic"}};
 constexpr NameEntry<TrialMode> kModeNames[] = {{TrialMode::kTraining, "training"},
                                                {TrialMode::kDiscriminator, "discriminator"}};
-constexpr NameEntry<TrialStatus> kStatusNames[] = {{TrialStatus::kExecuted, "executed"},
-                                                   {TrialStatus::kSkipped, "skipped"},
-                                                   {TrialStatus::kNothingToPick, "nothing-to-pick"}};
+constexpr NameEntry<TrialStatus> kStatusNames[] = {
+    {TrialStatus::kExecuted, "executed"},
+    {TrialStatus::kSkipped, "skipped"},
+    {TrialStatus::kNothingToPick, "nothing-to-pick"}};
 
 template <typename E, std::size_t N>
 std::string_view NameIn(const NameEntry<E> (&table)[N], E value) {
@@ -86,9 +87,7 @@ Label LabelOf(Outcome o) {
 std::string_view TrialModeName(TrialMode m) { return NameIn(kModeNames, m); }
 std::string_view TrialStatusName(TrialStatus s) { return NameIn(kStatusNames, s); }
 std::optional<TrialMode> ParseTrialMode(std::string_view s) { return ParseIn(kModeNames, s); }
-std::optional<TrialStatus> ParseTrialStatus(std::string_view s) {
-  return ParseIn(kStatusNames, s);
-}
+std::optional<TrialStatus> ParseTrialStatus(std::string_view s) { return ParseIn(kStatusNames, s); }
 
 namespace internal {
 
@@ -128,7 +127,6 @@ core::Pose ReadPose(const Statement& s, int first) {
   X.translation() = Eigen::Vector3d(s.Double(first), s.Double(first + 1), s.Double(first + 2));
   return X;
 }
-
 
 namespace {
 
@@ -207,7 +205,6 @@ std::string TrainingSetDigest(std::vector<TrainingItem> items) {
   }
   return Sha256Hex(text);
 }
-
 
 Store::Store(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Store::~Store() = default;
@@ -335,10 +332,11 @@ Result<LabelChange> Store::Relabel(int64_t trial_id, Label label, const std::str
   if (if_version && *if_version != version) {
     const std::vector<LabelChange> history = History(trial_id);
     const std::string who = history.empty() ? "" : " by " + history.back().changed_by;
-    return Result<LabelChange>::Error(
-        "conflict: trial " + std::to_string(trial_id) + " was relabelled" + who + " since version " +
-        std::to_string(*if_version) + "; it is now '" + std::string(LabelName(*current)) +
-        "' at version " + std::to_string(version) + ", and this change was not made");
+    return Result<LabelChange>::Error("conflict: trial " + std::to_string(trial_id) +
+                                      " was relabelled" + who + " since version " +
+                                      std::to_string(*if_version) + "; it is now '" +
+                                      std::string(LabelName(*current)) + "' at version " +
+                                      std::to_string(version) + ", and this change was not made");
   }
   LabelChange c = impl_->ApplyChange(trial_id, *current, version, label, by, reason, std::nullopt);
   tx.Commit();

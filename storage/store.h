@@ -17,11 +17,11 @@
 
 #include "core/camera.h"
 #include "core/discriminator.h"
-#include "core/segment.h"
 #include "core/features.h"
 #include "core/grasp_selection.h"
 #include "core/pick_analysis.h"
 #include "core/result.h"
+#include "core/segment.h"
 
 namespace binpick::storage {
 
@@ -93,10 +93,10 @@ struct CandidateRecord {
 
 /// A finger touching a part other than the target.
 struct ContactRecord {
-  int finger = 1;      ///< +1 or −1 (core::Finger), 0 for the palm
-  int part_index = 0;  ///< index into the trial's poses, −1 for a part without one
-  std::string phase;   ///< "approach", "closing", "lift" or "transfer"
-  double time = 0;     ///< since the approach started [s]
+  int finger = 1;                    ///< +1 or −1 (core::Finger), 0 for the palm
+  int part_index = 0;                ///< index into the trial's poses, −1 for a part without one
+  std::string phase;                 ///< "approach", "closing", "lift" or "transfer"
+  double time = 0;                   ///< since the approach started [s]
   std::optional<double> peak_force;  ///< largest normal force over the phase [N]
   std::optional<double> part_moved;  ///< the touched part's move, first touch to phase end [m]
   std::optional<int> cell_part;      ///< the cell's index of the touched part (simulation)
@@ -108,20 +108,20 @@ struct ContactRecord {
 struct PickRecord {
   std::optional<core::PickResult> result;  ///< empty: the cell did not say
   core::PickCause cause = core::PickCause::kUnknown;
-  std::string cause_text;              ///< the cause in words, for a person
-  std::optional<double> target_push;   ///< the target's move during the approach [m]
-  std::optional<double> slip;          ///< the target's slip in the hand, closing to end [m]
-  std::optional<double> slip_angle;    ///< … and its turn [rad]
+  std::string cause_text;                     ///< the cause in words, for a person
+  std::optional<double> target_push;          ///< the target's move during the approach [m]
+  std::optional<double> slip;                 ///< the target's slip in the hand, closing to end [m]
+  std::optional<double> slip_angle;           ///< … and its turn [rad]
   std::optional<core::PickPhase> lost_phase;  ///< when a dropped target was found lost
-  std::optional<double> lost_slip;     ///< its slip before that [m]
+  std::optional<double> lost_slip;            ///< its slip before that [m]
   /// The largest external force on the hand over the pick [N] (core::PickOutcome).
   std::optional<double> hand_force;
   std::optional<core::PickPhase> stop_phase;  ///< where the arm's collision stop tripped
   /// How far short of the grasp the hand stalled on the approach [m] (core::PickOutcome).
   std::optional<double> approach_shortfall;
-  std::optional<int> held_part;        ///< pose index of the part held instead of the target
-  std::optional<int> target_part;      ///< the cell's index of the target (simulation, replay)
-  std::string cell_digest;  ///< SHA-256 of the cell's description (simulation, replay)
+  std::optional<int> held_part;    ///< pose index of the part held instead of the target
+  std::optional<int> target_part;  ///< the cell's index of the target (simulation, replay)
+  std::string cell_digest;         ///< SHA-256 of the cell's description (simulation, replay)
 };
 
 /// A stored prediction of a trial's executed grasp by a model.
@@ -179,8 +179,8 @@ struct TrialSummary {
   bool has_features = false;
   /// The model whose prediction chose the grasp (discriminator-mode trials); empty otherwise.
   std::optional<int64_t> chosen_by;
-  std::optional<core::Prediction> prediction;  ///< by the filter's model (or the newest)
-  std::optional<core::PickResult> result;      ///< of an executed pick, when known
+  std::optional<core::Prediction> prediction;         ///< by the filter's model (or the newest)
+  std::optional<core::PickResult> result;             ///< of an executed pick, when known
   core::PickCause cause = core::PickCause::kUnknown;  ///< kUnknown also when not executed
 };
 
@@ -204,11 +204,11 @@ struct TrialFilter {
   std::optional<Label> label;
   std::optional<Outcome> outcome;
   std::optional<TrialSource> source;
-  std::optional<bool> predicted_success;  ///< needs a model: `model_id` or the newest one
-  std::optional<int64_t> model_id;        ///< whose predictions to report (default newest)
+  std::optional<bool> predicted_success;   ///< needs a model: `model_id` or the newest one
+  std::optional<int64_t> model_id;         ///< whose predictions to report (default newest)
   std::optional<core::PickResult> result;  ///< executed picks of this result kind
   std::optional<core::PickCause> cause;    ///< executed picks of this first cause
-  bool with_predictions = true;  ///< false: leave TrialSummary::prediction empty (faster)
+  bool with_predictions = true;            ///< false: leave TrialSummary::prediction empty (faster)
 };
 
 /// One entry of a trial's label history. Undo appends an entry; nothing is ever deleted.
@@ -397,8 +397,7 @@ class Store {
   /// makes a pile's trials), or finds it registered with the same: many collectors start one
   /// job. An error (as a value) when a job of that name has other settings or another number
   /// of piles, naming both. @throws std::invalid_argument for an empty name or piles < 1.
-  core::Result<JobStatus> StartJob(const std::string& name, const std::string& settings,
-                                   int piles);
+  core::Result<JobStatus> StartJob(const std::string& name, const std::string& settings, int piles);
   /// The job's piles by state; nullopt for an unknown job.
   std::optional<JobStatus> Job(const std::string& name) const;
   /// Claims for `worker` the lowest pile of the job that is pending or whose claim lapsed,

@@ -68,7 +68,8 @@ void ForEachRow(Connection* db, const TableSpec& t, F&& row) {
     while (s.Step()) row(s);
     return;
   }
-  Statement range(db, std::string("SELECT min(") + t.page + "), max(" + t.page + ") FROM " + t.name);
+  Statement range(db,
+                  std::string("SELECT min(") + t.page + "), max(" + t.page + ") FROM " + t.name);
   range.Step();
   if (range.IsNull(0)) return;
   const int64_t lo = range.Int(0);
@@ -181,8 +182,8 @@ int64_t CopyTable(Connection* from, Connection* to, const TableSpec& t,
         marks += marks.empty() ? "?" : ", ?";
         columns.push_back(c);
       }
-      insert.emplace(to, std::string("INSERT INTO ") + t.name + " (" + names + ") VALUES (" +
-                             marks + ")");
+      insert.emplace(
+          to, std::string("INSERT INTO ") + t.name + " (" + names + ") VALUES (" + marks + ")");
       if (!late_columns.empty()) {
         BINPICK_DEMAND(id_column >= 0);
         deferred.emplace(to, std::string("UPDATE ") + t.name + " SET " + sets + " WHERE id = ?");
@@ -200,7 +201,8 @@ int64_t CopyTable(Connection* from, Connection* to, const TableSpec& t,
     if (++rows % 1000 == 0 && progress) progress(t.name, rows);
   });
   for (const auto& [id, values] : late_values) {
-    for (std::size_t k = 0; k < values.size(); ++k) deferred->Bind(static_cast<int>(k) + 1, values[k]);
+    for (std::size_t k = 0; k < values.size(); ++k)
+      deferred->Bind(static_cast<int>(k) + 1, values[k]);
     deferred->Bind(static_cast<int>(values.size()) + 1, id);
     deferred->Run();
   }
@@ -230,14 +232,14 @@ Result<CopyReport> Store::CopyFrom(const Store& source,
   try {
     Transaction tx(to);
     // the new store's own description gives way to the source's (its time, its histogram layout)
-    internal::Exec(to,
-                   "DELETE FROM store_info WHERE key NOT IN ('application', 'schema_version')");
+    internal::Exec(to, "DELETE FROM store_info WHERE key NOT IN ('application', 'schema_version')");
     for (const TableSpec& t : kTables) {
       report.rows.emplace_back(t.name, CopyTable(source.impl_->raw(), to, t, progress));
     }
     if (impl_->dialect() == internal::Dialect::kPostgres) {
       // ids were copied as they were: each identity continues after the largest
-      for (const char* table : {"parts", "grippers", "cells", "models", "trials", "label_changes"}) {
+      for (const char* table :
+           {"parts", "grippers", "cells", "models", "trials", "label_changes"}) {
         internal::Exec(to, std::string("SELECT setval(pg_get_serial_sequence('") + table +
                                "', 'id'), coalesce((SELECT max(id) FROM " + table +
                                "), 1), (SELECT max(id) FROM " + table + ") IS NOT NULL)");
@@ -245,8 +247,8 @@ Result<CopyReport> Store::CopyFrom(const Store& source,
     }
     tx.Commit();
   } catch (const DbError& e) {
-    return R::Error("copy into " + impl_->path.string() + " failed, nothing was written: " +
-                    e.what());
+    return R::Error("copy into " + impl_->path.string() +
+                    " failed, nothing was written: " + e.what());
   }
   impl_->layout = source.impl_->layout;
   return R::Ok(std::move(report));

@@ -40,7 +40,7 @@ inline constexpr const char* kUpsertPrediction =
 
 struct Store::Impl {
   std::filesystem::path path;  // as shown: a URL's password masked
-  std::string location;         // as given to Open
+  std::string location;        // as given to Open
   std::unique_ptr<internal::Connection> db;
   core::FeatureLayout layout;
 
@@ -99,7 +99,9 @@ struct Store::Impl {
   internal::Lease Prepare(std::string_view sql) const {
     auto it = statements.find(sql);
     if (it == statements.end()) {
-      it = statements.emplace(std::string(sql), std::make_unique<internal::Statement>(db.get(), sql)).first;
+      it =
+          statements.emplace(std::string(sql), std::make_unique<internal::Statement>(db.get(), sql))
+              .first;
     }
     return internal::Lease(*it->second);
   }

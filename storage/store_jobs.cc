@@ -22,8 +22,7 @@ const char* NowSeconds(Dialect d) {
 
 }  // namespace
 
-Result<JobStatus> Store::StartJob(const std::string& name, const std::string& settings,
-                                  int piles) {
+Result<JobStatus> Store::StartJob(const std::string& name, const std::string& settings, int piles) {
   BINPICK_THROW_UNLESS(!name.empty(), "a job needs a name");
   BINPICK_THROW_UNLESS(piles >= 1, "job " << name << ": piles " << piles << " must be at least 1");
   {
@@ -51,8 +50,8 @@ Result<JobStatus> Store::StartJob(const std::string& name, const std::string& se
       find.Reset();
       if (had != settings || had_piles != piles) {
         return Result<JobStatus>::Error(
-            "job " + name + " was started with " + std::to_string(had_piles) + " piles and " +
-            had + "; this asks for " + std::to_string(piles) + " piles and " + settings +
+            "job " + name + " was started with " + std::to_string(had_piles) + " piles and " + had +
+            "; this asks for " + std::to_string(piles) + " piles and " + settings +
             ": use the same settings, or another --job name");
       }
     }
@@ -99,9 +98,10 @@ PileClaim Store::ClaimPile(const std::string& job, const std::string& worker,
     claim.kind = PileClaim::Kind::kClaimed;
     claim.pile = static_cast<int>(free.Int(0));
     free.Reset();
-    auto take = impl_->Prepare("UPDATE job_piles SET state = 'claimed', worker = ?, claims = "
-                               "claims + 1, expires_at = " +
-                               now + " + ? WHERE job = ? AND pile = ?");
+    auto take = impl_->Prepare(
+        "UPDATE job_piles SET state = 'claimed', worker = ?, claims = "
+        "claims + 1, expires_at = " +
+        now + " + ? WHERE job = ? AND pile = ?");
     take.Bind(1, worker).Bind(2, lease_seconds).Bind(3, job).Bind(4, claim.pile);
     take.Run();
   } else {

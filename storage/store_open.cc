@@ -1,7 +1,7 @@
 // Store::Open: a SQLite file or a PostgreSQL database, checked, created or migrated.
 #include <cstring>
-#include <iterator>
 #include <fstream>
+#include <iterator>
 
 #include "core/version.h"
 #include "storage/database.h"
@@ -155,7 +155,8 @@ PostgresState ReadPostgresState(Connection* c) {
   st.has_info = t.Int(0) != 0;
   st.tables = static_cast<int>(t.Int(1));
   if (!st.has_info) return st;
-  Statement info(c, "SELECT key, value FROM store_info WHERE key IN ('application', 'schema_version')");
+  Statement info(
+      c, "SELECT key, value FROM store_info WHERE key IN ('application', 'schema_version')");
   while (info.Step()) {
     if (info.TextView(0) == "application") st.application = info.Text(1);
     if (info.TextView(0) == "schema_version") st.version = std::atoi(info.Text(1).c_str());
@@ -224,9 +225,9 @@ Result<std::unique_ptr<Store>> Store::Open(const std::filesystem::path& path, Mo
   const bool postgres = internal::IsPostgresUrl(impl->location);
   impl->path = postgres ? std::filesystem::path(internal::MaskPassword(impl->location)) : path;
   try {
-    const std::optional<std::string> failed = postgres
-                                                  ? OpenPostgresStore(impl->location, mode, impl->db)
-                                                  : OpenSqliteStore(path, mode, impl->db);
+    const std::optional<std::string> failed =
+        postgres ? OpenPostgresStore(impl->location, mode, impl->db)
+                 : OpenSqliteStore(path, mode, impl->db);
     if (failed) return R::Error(*failed);
     Statement info(impl->raw(), "SELECT key, value FROM store_info");
     while (info.Step()) {

@@ -13,12 +13,12 @@ using core::Result;
 using internal::BindFeatures;
 using internal::BindNullPose;
 using internal::BindPose;
+using internal::DbError;
 using internal::LabelColumn;
 using internal::NowUtc;
 using internal::ParseFate;
 using internal::ReadFeatures;
 using internal::ReadPose;
-using internal::DbError;
 using internal::Statement;
 using internal::Transaction;
 
@@ -108,13 +108,13 @@ void Store::Impl::CheckTrial(const TrialRecord& t) const {
   const PickRecord& p = t.pick;
   BINPICK_THROW_UNLESS(!p.held_part || *p.held_part >= -1,
                        "held part " << *p.held_part << " must be a pose index or -1");
-  BINPICK_THROW_UNLESS(!p.result || t.status == TrialStatus::kExecuted,
-                       "a pick result for a trial that was not executed ("
-                           << TrialStatusName(t.status) << ")");
-  BINPICK_THROW_UNLESS(!p.result || (*p.result == core::PickResult::kSuccess) ==
-                                        (t.outcome == Outcome::kSuccess),
-                       "pick result " << core::PickResultName(*p.result)
-                                      << " contradicts the outcome " << OutcomeName(t.outcome));
+  BINPICK_THROW_UNLESS(
+      !p.result || t.status == TrialStatus::kExecuted,
+      "a pick result for a trial that was not executed (" << TrialStatusName(t.status) << ")");
+  BINPICK_THROW_UNLESS(
+      !p.result || (*p.result == core::PickResult::kSuccess) == (t.outcome == Outcome::kSuccess),
+      "pick result " << core::PickResultName(*p.result) << " contradicts the outcome "
+                     << OutcomeName(t.outcome));
   BINPICK_THROW_UNLESS(!p.stop_phase || p.result == core::PickResult::kBlocked,
                        "a collision stop in the "
                            << (p.stop_phase ? core::PickPhaseName(*p.stop_phase) : "")
@@ -148,9 +148,7 @@ void Store::Impl::WriteSensorData(int64_t id, const TrialRecord& t) {
         .Bind(11, d.depth_unit);
     BindPose(sd, 12, d.X_WC);
   } else {
-    sd.Bind(2, "cloud")
-        .Bind(3, EncodeCloud(t.cloud))
-        .Bind(4, static_cast<int64_t>(t.cloud.size()));
+    sd.Bind(2, "cloud").Bind(3, EncodeCloud(t.cloud)).Bind(4, static_cast<int64_t>(t.cloud.size()));
     for (int i = 5; i <= 18; ++i) sd.BindNull(i);
   }
   sd.Run();
@@ -350,7 +348,8 @@ void Store::Impl::WriteCandidates(int64_t id, const std::vector<CandidateRecord>
   if (candidates.size() >= kRows) {
     auto batch = Prepare(kBatch);
     for (; i + kRows <= candidates.size(); i += kRows) {
-      for (int r = 0; r < kRows; ++r) BindCandidate(batch, 1 + 26 * r, id, i + r, candidates[i + r]);
+      for (int r = 0; r < kRows; ++r)
+        BindCandidate(batch, 1 + 26 * r, id, i + r, candidates[i + r]);
       batch.Run();
     }
   }
@@ -428,7 +427,8 @@ void Store::Impl::ReadPick(int64_t id, TrialRecord& t) const {
   if (!s.Step()) return;
   PickRecord& p = t.pick;
   if (!s.IsNull(0)) p.result = core::ParsePickResult(s.TextView(0));
-  if (!s.IsNull(1)) p.cause = core::ParsePickCause(s.TextView(1)).value_or(core::PickCause::kUnknown);
+  if (!s.IsNull(1))
+    p.cause = core::ParsePickCause(s.TextView(1)).value_or(core::PickCause::kUnknown);
   if (!s.IsNull(2)) p.cause_text = s.Text(2);
   p.target_push = s.OptDouble(3);
   p.slip = s.OptDouble(4);

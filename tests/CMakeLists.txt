@@ -15,6 +15,9 @@ add_test(NAME postgres_cluster_stop
          COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/pg-cluster.sh stop ${BINPICK_TEST_PG_DIR})
 set_tests_properties(postgres_cluster_start PROPERTIES FIXTURES_SETUP postgres)
 set_tests_properties(postgres_cluster_stop PROPERTIES FIXTURES_CLEANUP postgres)
+# The sources as .clang-format lays them out (scripts/check-format.sh; clang-format is in
+# scripts/debian-packages.txt, so the test command installs it).
+add_test(NAME style_clang_format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-format.sh)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 
@@ -40,8 +43,9 @@ function(binpick_add_test name)
   if(ARG_ONE_PROCESS)
     set(filter TEST_FILTER "-${ARG_ONE_PROCESS}")
     add_test(NAME ${name}:${ARG_ONE_PROCESS} COMMAND ${name} --gtest_filter=${ARG_ONE_PROCESS})
-    # (an hour: the pose tests take 26 s in one process, about 31 min on the sanitizer build)
-    set_tests_properties(${name}:${ARG_ONE_PROCESS} PROPERTIES TIMEOUT 3600
+    # (90 min: the pose tests take 26 s in one process, 49 min on the sanitizer build beside the
+    # rest of the suite)
+    set_tests_properties(${name}:${ARG_ONE_PROCESS} PROPERTIES TIMEOUT 5400
                          ENVIRONMENT_MODIFICATION "${BINPICK_TEST_VIEW_CACHE}")
   endif()
   if(ARG_POSTGRES)

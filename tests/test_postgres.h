@@ -1,8 +1,9 @@
 #pragma once
-// A fresh PostgreSQL database per test, and one-column queries on either back end for checks, on the throw-away cluster that ctest starts
-// (scripts/pg-cluster.sh, the fixture 'postgres' in tests/CMakeLists.txt), dropped when the test
-// ends. The cluster's URL comes from $BINPICK_TEST_POSTGRES; a test run outside ctest without
-// it fails with a message saying how to start one.
+// A fresh PostgreSQL database per test, and one-column queries on either back end for checks, on
+// the throw-away cluster that ctest starts (scripts/pg-cluster.sh, the fixture 'postgres' in
+// tests/CMakeLists.txt), dropped when the test ends. The cluster's URL comes from
+// $BINPICK_TEST_POSTGRES; a test run outside ctest without it fails with a message saying how to
+// start one.
 #include <libpq-fe.h>
 #include <sqlite3.h>
 #include <unistd.h>
@@ -94,7 +95,8 @@ class TestDatabase {
     url_ = WithDatabase(admin, name_);
   }
   ~TestDatabase() {
-    if (!name_.empty()) PostgresExec(PostgresAdminUrl(), "DROP DATABASE IF EXISTS " + name_ + " WITH (FORCE)");
+    if (!name_.empty())
+      PostgresExec(PostgresAdminUrl(), "DROP DATABASE IF EXISTS " + name_ + " WITH (FORCE)");
   }
   TestDatabase(const TestDatabase&) = delete;
   TestDatabase& operator=(const TestDatabase&) = delete;

@@ -28,9 +28,9 @@ constexpr double kPlaneTurn = 12 * M_PI / 180;
 // moved by its radius against their normals land within kBandFit RMS of one line.
 constexpr double kAcross = 0.02, kSpread = 0.03, kBandFit = 0.002;  // kBandFit [m]
 // faces and bands: coplanar within kCoplanarTurn and kCoplanarOffset; one radius within kSameRadius
-constexpr double kCoplanarTurn = 0.02;     // [rad]
-constexpr double kCoplanarOffset = 2e-4;   // [m]
-constexpr double kSameRadius = 1e-4;       // [m]
+constexpr double kCoplanarTurn = 0.02;    // [rad]
+constexpr double kCoplanarOffset = 2e-4;  // [m]
+constexpr double kSameRadius = 1e-4;      // [m]
 
 }  // namespace
 
@@ -102,9 +102,7 @@ std::vector<std::vector<Vector3f>> PoseModel::Planes(const std::vector<Vector3f>
   std::vector<uint8_t> taken(points_C.size(), 0);
   static const std::vector<Vector3d> directions = TessellatedSphere(2);
   for (int plane = 0; plane < planes; ++plane) {
-    auto normal_of = [&](size_t i) {
-      return normals[i].cast<double>();
-    };
+    auto normal_of = [&](size_t i) { return normals[i].cast<double>(); };
     size_t best_count = 0;
     Vector3d best_direction = Vector3d::Zero();
     for (const Vector3d& d : directions) {
@@ -249,9 +247,8 @@ void PoseModel::FindBands() {
       band->z_lo = std::min(band->z_lo, z_lo), band->z_hi = std::max(band->z_hi, z_hi);
     }
   }
-  std::erase_if(bands, [](const Band& b) {
-    return 2 * M_PI * b.radius * (b.z_hi - b.z_lo) < kMinFaceArea;
-  });
+  std::erase_if(
+      bands, [](const Band& b) { return 2 * M_PI * b.radius * (b.z_hi - b.z_lo) < kMinFaceArea; });
 }
 
 // For each band whose radius fits, the part's axis along the points' line either way, slid so
@@ -261,9 +258,7 @@ std::vector<Pose> PoseModel::PlaceBands(const std::vector<Vector3f>& points_C,
                                         std::span<const Vector3f> normals_C) const {
   std::vector<Pose> out;
   if (bands.empty() || points_C.size() < 30 || normals_C.size() != points_C.size()) return out;
-  const auto normal = [&](size_t i) {
-    return normals_C[i].cast<double>().normalized();
-  };
+  const auto normal = [&](size_t i) { return normals_C[i].cast<double>().normalized(); };
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   for (size_t i = 0; i < points_C.size(); ++i) scatter += normal(i) * normal(i).transpose();
   scatter /= static_cast<double>(points_C.size());

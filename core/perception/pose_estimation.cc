@@ -156,8 +156,7 @@ struct JudgedPoses {
   size_t BestFrom(size_t first) const {
     size_t best_i = all.size();
     for (size_t i = first; i < all.size(); ++i) {
-      if (!Excluded(all[i]) && (best_i == all.size() || all[i].cost < all[best_i].cost))
-        best_i = i;
+      if (!Excluded(all[i]) && (best_i == all.size() || all[i].cost < all[best_i].cost)) best_i = i;
     }
     return best_i;
   }
@@ -254,9 +253,9 @@ std::vector<Hypothesis> SegmentEstimation::Hypotheses() const {
     }
     ranked.emplace_back(best, static_cast<int>(v));
   }
-  const size_t k =
-      std::min<size_t>(ranked.size(), static_cast<size_t>(by_frame_ ? cfg_.frame_nearest_views
-                                                                    : cfg_.nearest_views));
+  const size_t k = std::min<size_t>(
+      ranked.size(),
+      static_cast<size_t>(by_frame_ ? cfg_.frame_nearest_views : cfg_.nearest_views));
   std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(k), ranked.end());
 
   std::vector<Hypothesis> hypotheses;
@@ -279,8 +278,7 @@ std::vector<Hypothesis> SegmentEstimation::Hypotheses() const {
     }
     // a roll from the segments' principal axes too (both ways): CRH has nothing to go on where
     // the visible surface is one plane facing the camera
-    const double view_axis =
-        internal::PrincipalAngle(view.described.points, R_align, centroid);
+    const double view_axis = internal::PrincipalAngle(view.described.points, R_align, centroid);
     for (const double phi : {scene_axis - view_axis, scene_axis - view_axis + M_PI}) {
       Pose T = internal::RollAbout(centroid, phi) * R_align;  // about the camera's origin
       T.translation() = (centroid - (T * view.described.centroid.cast<double>()).cast<float>())
@@ -326,7 +324,8 @@ void SegmentEstimation::RankByFrame(std::vector<Hypothesis>& hypotheses) const {
   // part occluded or cut off by the segmentation)
   std::vector<Pose> placed = m_.PlaceFaces(scene_C_);
   // and onto the segment's planes, when it is not one
-  for (const std::vector<Vector3f>& plane : m_.Planes(scene_C_, scene_.normals, cfg_.frame_planes)) {
+  for (const std::vector<Vector3f>& plane :
+       m_.Planes(scene_C_, scene_.normals, cfg_.frame_planes)) {
     for (const Pose& X_CO : m_.PlaceFaces(plane)) placed.push_back(X_CO);
   }
   for (const Pose& X_CO : m_.PlaceBands(scene_C_, scene_.normals)) placed.push_back(X_CO);
@@ -402,8 +401,7 @@ Judged SegmentEstimation::Judge(const Pose& X_OC_start, int view) const {
     // (a part seen in several segments, across a depth step, is fitted to all of them), then
     // ranked by the pixels it explains less those the camera sees through
     ex = internal::Explain(m_.mesh, m_.bounds, cfg_, *frame_, X_WC_ * X_OC.inverse());
-    for (int round = 0; round < cfg_.scene_rounds && ex.points_W.size() >= kMinExplained;
-         ++round) {
+    for (int round = 0; round < cfg_.scene_rounds && ex.points_W.size() >= kMinExplained; ++round) {
       std::vector<Vector3f> explained_C;
       explained_C.reserve(ex.points_W.size());
       for (const Vector3f& p : ex.points_W) explained_C.push_back(X_CW_ * p);
@@ -423,8 +421,7 @@ Judged SegmentEstimation::Judge(const Pose& X_OC_start, int view) const {
     // the segment's fit, and with a frame its visibility (the model's pixels seen through)
     const double error = m_.Fit(scene_C_, X_OC.cast<float>()).first;
     if (frame_ != nullptr)
-      violations =
-          internal::Violations(m_.mesh, cfg_, *frame_, X_WC_ * X_OC.inverse(), points_W_);
+      violations = internal::Violations(m_.mesh, cfg_, *frame_, X_WC_ * X_OC.inverse(), points_W_);
     cost = error + cfg_.visibility_weight * violations;
   }
   return Judged{cost, X_OC, view, std::move(ex), violations, m_.Outside(X_WC_ * X_OC.inverse())};
@@ -452,8 +449,8 @@ void SegmentEstimation::PolishBest(JudgedPoses& judged) const {
     if (judged.Excluded(judged.all[i])) continue;
     bool distinct = true;
     for (const size_t j : polished) {
-      const PoseError d = ComparePoses(judged.all[i].X_OC.inverse(), judged.all[j].X_OC.inverse(),
-                                       cfg_.symmetry);
+      const PoseError d =
+          ComparePoses(judged.all[i].X_OC.inverse(), judged.all[j].X_OC.inverse(), cfg_.symmetry);
       if (!kDistinctPoses.Apart(d.rotation, d.translation)) distinct = false;
     }
     if (!distinct) continue;

@@ -131,7 +131,6 @@ struct PoseEstimationConfig {
   void Validate() const;
 };
 
-
 /// One segment's estimate.
 struct PoseEstimate {
   Pose X_WO = Pose::Identity();

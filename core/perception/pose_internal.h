@@ -69,8 +69,8 @@ std::vector<Eigen::Vector3f> EvenlySpread(const std::vector<Eigen::Vector3f>& po
 
 /// What matching needs of one cloud (a rendered view or a scene segment), in the camera frame.
 struct Described {
-  std::vector<Eigen::Vector3f> points;   ///< downsampled, each with a normal, in C
-  std::vector<Eigen::Vector3f> normals;  ///< towards the camera at C's origin
+  std::vector<Eigen::Vector3f> points;                 ///< downsampled, each with a normal, in C
+  std::vector<Eigen::Vector3f> normals;                ///< towards the camera at C's origin
   std::vector<std::array<float, 308>> cvfh;            ///< one per smooth cluster
   Eigen::Vector3f centroid = Eigen::Vector3f::Zero();  ///< in C
 };
@@ -101,8 +101,8 @@ inline constexpr int kRollBins = 90;
 /// The camera roll histogram of Aldoma et al. (CRH): the normals (after X) projected onto the
 /// plane perpendicular to the ray through `centroid`, binned by their angle from the reference
 /// of PrincipalAngle, weighted by their in-plane length.
-std::array<double, kRollBins> RollHistogram(std::span<const Eigen::Vector3f> normals,
-                                            const Pose& X, const Eigen::Vector3f& centroid);
+std::array<double, kRollBins> RollHistogram(std::span<const Eigen::Vector3f> normals, const Pose& X,
+                                            const Eigen::Vector3f& centroid);
 
 /// The rolls [rad] that carry `view` onto `scene`: the peaks of their circular correlation at
 /// least 0.8 of the highest, at most 5, at least 5 bins apart.
@@ -270,9 +270,9 @@ class PoseModel {
 
   const PoseEstimationConfig config;
   const TriangleMesh mesh;
-  const Box bounds;                            ///< of the mesh, in O
-  std::vector<Eigen::Vector3f> samples;        ///< of the model surface, area-weighted, in O
-  std::vector<Eigen::Vector3f> sample_normals; ///< the outward normal of each sample's face
+  const Box bounds;                             ///< of the mesh, in O
+  std::vector<Eigen::Vector3f> samples;         ///< of the model surface, area-weighted, in O
+  std::vector<Eigen::Vector3f> sample_normals;  ///< the outward normal of each sample's face
   std::vector<Face> faces;
   std::vector<Band> bands;
 

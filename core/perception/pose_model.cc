@@ -4,17 +4,17 @@
 #include <algorithm>
 #include <cmath>
 
-#include <flann/flann.hpp>
 #include <pcl/console/print.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <tbb/parallel_for.h>
+#include <flann/flann.hpp>
 
 #include "core/error.h"
-#include "core/ray_triangle.h"
 #include "core/perception/pose_internal.h"
 #include "core/random.h"
+#include "core/ray_triangle.h"
 
 namespace binpick::core::internal {
 
@@ -59,8 +59,8 @@ PoseModel::PoseModel(const TriangleMesh& mesh_O, const PoseEstimationConfig& cfg
     sample_normals.push_back((b - a).cross(c - a).normalized().cast<float>());
     samples.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
                          static_cast<float>(p.z()));
-    tree_->cloud->push_back(pcl::PointXYZ(samples.back().x(), samples.back().y(),
-                                          samples.back().z()));
+    tree_->cloud->push_back(
+        pcl::PointXYZ(samples.back().x(), samples.back().y(), samples.back().z()));
   }
   tree_->tree.setInputCloud(tree_->cloud);
   BuildGrid();
@@ -87,8 +87,7 @@ PoseModel::PoseModel(const PoseModel& built, const PoseEstimationConfig& cfg)
   tree_->tree.setInputCloud(tree_->cloud);
 }
 
-PoseModel::PoseModel(const TriangleMesh& mesh_O, const PoseEstimationConfig& cfg,
-                     ByteReader& saved)
+PoseModel::PoseModel(const TriangleMesh& mesh_O, const PoseEstimationConfig& cfg, ByteReader& saved)
     : config(cfg), mesh(mesh_O), bounds(mesh_O.Bounds()), tree_(std::make_unique<Tree>()) {
   samples = GetVector<Vector3f>(saved, "the model samples");
   sample_normals = GetVector<Vector3f>(saved, "the sample normals");
@@ -144,8 +143,7 @@ std::pair<int, float> PoseModel::NearestByTree(const Vector3f& p_O) const {
 
 void PoseModel::BuildGrid() {
   grid_lo_ = bounds.lo.cast<float>() - Vector3f::Constant(kGridMargin);
-  const Vector3f size =
-      (bounds.hi - bounds.lo).cast<float>() + Vector3f::Constant(2 * kGridMargin);
+  const Vector3f size = (bounds.hi - bounds.lo).cast<float>() + Vector3f::Constant(2 * kGridMargin);
   for (int a = 0; a < 3; ++a) grid_n_[a] = static_cast<int>(std::ceil(size[a] / kGridCell)) + 1;
   grid_.assign(static_cast<size_t>(grid_n_.prod()), -1);
   // each cell's nearest sample, a slice of cells to a query: the KD-tree PCL builds (leaf size
@@ -170,7 +168,8 @@ void PoseModel::BuildGrid() {
     flann::Matrix<size_t> nearest_m(nearest.data(), slice, 1);
     flann::Matrix<float> d2_m(d2.data(), slice, 1);
     index.knnSearch(flann::Matrix<float>(centres.data(), slice, 3), nearest_m, d2_m, 1, params);
-    for (size_t i = 0; i < slice; ++i) grid_[static_cast<size_t>(z) * slice + i] = static_cast<int32_t>(nearest[i]);
+    for (size_t i = 0; i < slice; ++i)
+      grid_[static_cast<size_t>(z) * slice + i] = static_cast<int32_t>(nearest[i]);
   });
   // per inner cell, the distinct samples of its cell and the 26 around it, in the order a
   // query met them when it looked at all 27
@@ -225,8 +224,8 @@ double PoseModel::Outside(const Pose& X_WO) const {
     const Vector3d w = X_WO * v;
     worst = std::max(worst, c.lo.z() - w.z());  // through the floor
     if (w.z() < c.hi.z()) {                     // through a wall (above them, anywhere)
-      worst = std::max(
-          {worst, c.lo.x() - w.x(), w.x() - c.hi.x(), c.lo.y() - w.y(), w.y() - c.hi.y()});
+      worst =
+          std::max({worst, c.lo.x() - w.x(), w.x() - c.hi.x(), c.lo.y() - w.y(), w.y() - c.hi.y()});
     }
   }
   return worst;

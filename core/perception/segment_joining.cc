@@ -132,8 +132,7 @@ class Claims {
   // Whether the candidate is ruled out: its segment has an accepted estimate, or its pixels
   // are mostly claimed. (Claims only grow: once ruled out, always.)
   bool Skipped(const Candidate& c) const {
-    return done_[static_cast<size_t>(c.segments[0])] ||
-           ClaimedFraction(PixelsOf(c)) >= kClaimed;
+    return done_[static_cast<size_t>(c.segments[0])] || ClaimedFraction(PixelsOf(c)) >= kClaimed;
   }
   // Candidate i's estimate, judged against the claims committed so far.
   void Commit(size_t i, const Candidate& c, std::optional<PoseEstimate>& e,
@@ -254,8 +253,8 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
     // every part-sized segment on its own, all in parallel
     tbb::parallel_for(size_t{0}, segments.size(), [&](size_t s) {
       if (segments[s].part_sized)
-        out[s] = Estimate(SegmentPoints(cloud_W, segments, {static_cast<int>(s)}), frame.X_WC,
-                          &frame);
+        out[s] =
+            Estimate(SegmentPoints(cloud_W, segments, {static_cast<int>(s)}), frame.X_WC, &frame);
     });
     return out;
   }

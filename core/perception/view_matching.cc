@@ -41,8 +41,7 @@ std::pair<Vector3d, Vector3d> RollReference(const Vector3f& centroid) {
 
 }  // namespace
 
-std::optional<Described> Describe(std::span<const Vector3f> points_W,
-                                  const Eigen::Isometry3f& X_CW,
+std::optional<Described> Describe(std::span<const Vector3f> points_W, const Eigen::Isometry3f& X_CW,
                                   const PoseEstimationConfig& config) {
   // a CVFH cluster needs this many points, and so does a descriptor
   constexpr int kMinPoints = 30, kMinClusterPoints = 20;
@@ -102,7 +101,8 @@ std::optional<Described> Describe(std::span<const Vector3f> points_W,
   out.points.reserve(points->size());
   out.normals.reserve(normals->size());
   for (const pcl::PointXYZ& p : *points) out.points.emplace_back(p.x, p.y, p.z);
-  for (const pcl::Normal& n : *normals) out.normals.emplace_back(n.normal_x, n.normal_y, n.normal_z);
+  for (const pcl::Normal& n : *normals)
+    out.normals.emplace_back(n.normal_x, n.normal_y, n.normal_z);
   return out;
 }
 

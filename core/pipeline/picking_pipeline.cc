@@ -134,8 +134,8 @@ Decision PickingPipeline::Decide(const DepthImage& frame, bool training_mode,
         // the model reads an extra feature set's counts after the paper's features
         std::vector<ClassifiedPoint> points;
         SweptVolumeFeatures f = impl_->extractor->Compute(index, cand.grasp_W, &target, &points);
-        f.extra =
-            AppendedFeatures(*extra, *impl_->extractor, d.cloud, index, cand.grasp_W, &target, points);
+        f.extra = AppendedFeatures(*extra, *impl_->extractor, d.cloud, index, cand.grasp_W, &target,
+                                   points);
         return f;
       },
       discriminator);

@@ -8,8 +8,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <numbers>
 #include <map>
+#include <numbers>
 #include <optional>
 #include <sstream>
 #include <tuple>
@@ -23,8 +23,8 @@ namespace {
 using core::Pose;
 using Eigen::Vector3d;
 
-constexpr int kFingerColumns = 1;    // finger boxes across the finger (x)
-constexpr int kFingerRows = 3;       // and along it (z)
+constexpr int kFingerColumns = 1;  // finger boxes across the finger (x)
+constexpr int kFingerRows = 3;     // and along it (z)
 // closing drives each finger's servo this far beyond fully closed [m]: far enough that the servo
 // force kp × (q + overdrive) reaches the force limit at every opening q >= 0, with 5 mm to spare
 double Overdrive(const PhysicsSettings& ph) { return ph.finger_force_limit / ph.finger_kp + 0.005; }
@@ -94,15 +94,16 @@ void CellConfig::Validate() const {
       "cell finger gain, force limit and weld time constant must be > 0");
   BINPICK_THROW_UNLESS(std::isfinite(physics.finger_speed) && physics.finger_speed > 0,
                        "cell finger speed " << physics.finger_speed << " m/s must be > 0");
-  BINPICK_THROW_UNLESS(std::isfinite(physics.arm_force_limit) && physics.arm_force_limit >= 0,
-                       "cell arm force limit " << physics.arm_force_limit
-                                               << " N must be >= 0 (0: no limit)");
-  BINPICK_THROW_UNLESS(std::isfinite(physics.stop_force) && physics.stop_force >= 0,
-                       "cell collision stop force " << physics.stop_force
-                                                    << " N must be >= 0 (0: no stop)");
+  BINPICK_THROW_UNLESS(
+      std::isfinite(physics.arm_force_limit) && physics.arm_force_limit >= 0,
+      "cell arm force limit " << physics.arm_force_limit << " N must be >= 0 (0: no limit)");
+  BINPICK_THROW_UNLESS(
+      std::isfinite(physics.stop_force) && physics.stop_force >= 0,
+      "cell collision stop force " << physics.stop_force << " N must be >= 0 (0: no stop)");
   BINPICK_THROW_UNLESS(
       physics.stop_filter_time >= physics.timestep && physics.stop_filter_time <= 1,
-      "cell collision stop filter time " << physics.stop_filter_time << " s must be in [timestep, 1]");
+      "cell collision stop filter time " << physics.stop_filter_time
+                                         << " s must be in [timestep, 1]");
   BINPICK_THROW_UNLESS(motion.approach_speed > 0 && motion.close_time > 0 && motion.lift_time > 0 &&
                            motion.transfer_time > 0 && motion.hold_time >= 0 &&
                            motion.lift_height >= 0,
@@ -867,8 +868,8 @@ std::string CellDescription(const CellConfig& config) {
           Num(m.lift_height) + " " + Num(m.lift_time) + " " + Num(m.transfer_distance) + " " +
           Num(m.transfer_time) + " " + Num(m.hold_time) + "; approach " +
           Num(config.gripper.approach_distance) + "; settle " + Num(config.settle_time_limit) +
-          " " + Num(config.settle_speed) + " " + Num(config.settle_angular_speed) + "; arm force limit " +
-          Num(config.physics.arm_force_limit) + "; collision stop " +
+          " " + Num(config.settle_speed) + " " + Num(config.settle_angular_speed) +
+          "; arm force limit " + Num(config.physics.arm_force_limit) + "; collision stop " +
           Num(config.physics.stop_force) + " " + Num(config.physics.stop_filter_time) + " -->\n";
   return text;
 }

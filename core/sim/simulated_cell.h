@@ -30,8 +30,8 @@ struct PhysicsSettings {
   double timestep = 0.001;  ///< [s]
   double impratio = 10;
   int noslip_iterations = 3;
-  double finger_kp = 300;            ///< finger position servo gain [N/m]
-  double finger_force_limit = 15;    ///< per finger [N]; closing drives each finger against it
+  double finger_kp = 300;          ///< finger position servo gain [N/m]
+  double finger_force_limit = 15;  ///< per finger [N]; closing drives each finger against it
   /// The fingers' free closing speed, each [m/s]: the finger joints' damping is
   /// finger_force_limit / finger_speed, so a finger driven with its full force moves at this
   /// speed until it meets something and then presses with the full force at once. An electric
@@ -52,10 +52,10 @@ struct PhysicsSettings {
 
 /// The motion of one pick (speeds and durations in cell time).
 struct PickMotion {
-  double approach_speed = 0.1;      ///< approach pose → grasp pose [m/s]
-  double close_time = 0.65;         ///< fingers closing [s]: 28 mm at finger_speed, then 0.09 s to settle
-  double lift_height = 0.15;        ///< straight up after closing [m]
-  double lift_time = 0.6;           ///< [s]
+  double approach_speed = 0.1;  ///< approach pose → grasp pose [m/s]
+  double close_time = 0.65;   ///< fingers closing [s]: 28 mm at finger_speed, then 0.09 s to settle
+  double lift_height = 0.15;  ///< straight up after closing [m]
+  double lift_time = 0.6;     ///< [s]
   double transfer_distance = 0.30;  ///< then along +x, out of the bin [m]
   double transfer_time = 0.8;       ///< [s]
   double hold_time = 0.2;           ///< still, before judging [s]

@@ -73,8 +73,9 @@ TEST_F(CliTest, TrainSetsTheOperatingPointForATargetPrecision) {
   ASSERT_EQ(Binpick("synth --trials 300 --seed 5 --out " + P("d.csv")).code, 0);
   for (const char* kind : {"svm", "rf", "gbt"}) {
     const std::string model = P(std::string(kind) + "-op.bpm");
-    const CliRun t = Binpick(std::string("train --kind ") + kind + " --data " + P("d.csv") +
-                             " --out " + model + " --trees 40 --rounds 40 --cv 5 --target-precision 0.8");
+    const CliRun t =
+        Binpick(std::string("train --kind ") + kind + " --data " + P("d.csv") + " --out " + model +
+                " --trees 40 --rounds 40 --cv 5 --target-precision 0.8");
     ASSERT_EQ(t.code, 0) << t.err;
     EXPECT_NE(t.out.find("(set for precision 0.8)"), std::string::npos) << t.out;
     // the cross-validated precision printed at the threshold reaches the target
@@ -112,8 +113,8 @@ TEST_F(CliTest, TrainSetsTheOperatingPointForATargetPrecision) {
   EXPECT_NE(none.err.find("no decision threshold reaches precision 0.9"), std::string::npos)
       << none.err;
   EXPECT_FALSE(std::filesystem::exists(P("none.bpm")));
-  const CliRun no_cv = Binpick("train --kind svm --data " + P("d.csv") + " --out " +
-                               P("none.bpm") + " --cv 0 --target-precision 0.9");
+  const CliRun no_cv = Binpick("train --kind svm --data " + P("d.csv") + " --out " + P("none.bpm") +
+                               " --cv 0 --target-precision 0.9");
   EXPECT_EQ(no_cv.code, 1);
   EXPECT_NE(no_cv.err.find("needs cross-validation"), std::string::npos) << no_cv.err;
   for (const char* bad : {"0", "1.5", "-0.2", "x"}) {
@@ -130,11 +131,13 @@ TEST_F(CliTest, TrainSetsTheOperatingPointForATargetPrecision) {
 // there are features.
 TEST_F(CliTest, TrainRefusesWhatItCannotDoInOneLine) {
   ASSERT_EQ(Binpick("synth --trials 12 --seed 2 --out " + P("few.csv")).code, 0);
-  const CliRun folds = Binpick("train --kind svm --data " + P("few.csv") + " --out " +
-                               P("x.bpm") + " --cv 11");
+  const CliRun folds =
+      Binpick("train --kind svm --data " + P("few.csv") + " --out " + P("x.bpm") + " --cv 11");
   EXPECT_EQ(folds.code, 1);
   EXPECT_NE(folds.err.find("--cv 11"), std::string::npos) << folds.err;
-  EXPECT_EQ(Binpick("train --kind svm --data " + P("few.csv") + " --out " + P("x.bpm") + " --cv 1").code, 1);
+  EXPECT_EQ(
+      Binpick("train --kind svm --data " + P("few.csv") + " --out " + P("x.bpm") + " --cv 1").code,
+      1);
   std::vector<std::string> lines;  // the layout comment, the header, then the rows
   {
     std::ifstream in(P("few.csv"));
@@ -152,7 +155,8 @@ TEST_F(CliTest, TrainRefusesWhatItCannotDoInOneLine) {
   const size_t h = row.find(',') + 1, d = row.find(',', h);
   with("sum.csv", row.substr(0, h) + "-0.1" + row.substr(d));
   for (const char* bad : {"negative.csv", "fraction.csv", "sum.csv"}) {
-    const CliRun r = Binpick(std::string("train --kind rf --data ") + P(bad) + " --out " + P("x.bpm"));
+    const CliRun r =
+        Binpick(std::string("train --kind rf --data ") + P(bad) + " --out " + P("x.bpm"));
     EXPECT_EQ(r.code, 1) << bad;
     EXPECT_NE(r.err.find("line 3"), std::string::npos) << bad << ": " << r.err;
   }

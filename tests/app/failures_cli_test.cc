@@ -136,7 +136,8 @@ TEST_F(FailuresCliTest, EveryExecutedPickHasAResultAndAFirstCauseAndTheBreakdown
     EXPECT_EQ(t["cause"] == "none", t["outcome"] == "success") << t.dump();
     EXPECT_NE(t["cause"], "unknown") << "a simulated pick always has a cause: " << t.dump();
     failures += t["outcome"] == "failure";
-    const nlohmann::json shown = Json("show --json " + *store_ + " " + std::to_string(t["id"].get<int>()));
+    const nlohmann::json shown =
+        Json("show --json " + *store_ + " " + std::to_string(t["id"].get<int>()));
     EXPECT_EQ(shown["pick"]["result"], t["result"]);
     EXPECT_FALSE(shown["pick"]["cause_text"].get<std::string>().empty());
     EXPECT_EQ(shown["pick"]["cell_digest"].get<std::string>().size(), 64u);
@@ -144,7 +145,8 @@ TEST_F(FailuresCliTest, EveryExecutedPickHasAResultAndAFirstCauseAndTheBreakdown
     // what the arm felt: always measured in simulation; a stop exactly when blocked
     EXPECT_GE(shown["pick"]["hand_force"].get<double>(), 0) << shown["pick"].dump();
     EXPECT_GE(shown["pick"]["approach_shortfall"].get<double>(), 0) << shown["pick"].dump();
-    EXPECT_EQ(shown["pick"]["stop_phase"].is_string(), t["result"] == "blocked") << shown["pick"].dump();
+    EXPECT_EQ(shown["pick"]["stop_phase"].is_string(), t["result"] == "blocked")
+        << shown["pick"].dump();
     if (first_executed == 0) first_executed = t["id"].get<int>();
   }
   const CliRun shown = Binpick("show " + *store_ + " " + std::to_string(first_executed));
@@ -186,8 +188,8 @@ TEST_F(FailuresCliTest, ReplayReproducesStoredPicksOfBothPartsAndBothPerceptions
     if (t["result"].is_null()) continue;
     const int id = t["id"].get<int>();
     const int run = id <= 8 ? 0 : id <= 12 ? 1 : 2;
-    const bool later =
-        later_picks == 0 && Json("show --json " + *store_ + " " + std::to_string(id))["pile_pick"] > 0;
+    const bool later = later_picks == 0 &&
+                       Json("show --json " + *store_ + " " + std::to_string(id))["pile_pick"] > 0;
     const bool first_of_run = runs.insert(run).second;
     const bool first_of_kind = kinds.insert(t["result"].get<std::string>()).second;
     if (!first_of_run && !first_of_kind && !later) continue;
@@ -206,9 +208,9 @@ TEST_F(FailuresCliTest, ReplayReproducesStoredPicksOfBothPartsAndBothPerceptions
   for (const auto& t : trials) {
     if (t["result"].is_null() || t["result"] == "success" || t["result"] == "blocked") continue;
     const fs::path frames = *dir_ / "frames";
-    const nlohmann::json r = Json("replay --json " + *store_ + " " +
-                                  std::to_string(t["id"].get<int>()) + " --frames " +
-                                  frames.string() + " --size 320x240");
+    const nlohmann::json r =
+        Json("replay --json " + *store_ + " " + std::to_string(t["id"].get<int>()) + " --frames " +
+             frames.string() + " --size 320x240");
     EXPECT_TRUE(r["reproduced"].get<bool>());
     const int n = r["frames"].get<int>();
     EXPECT_GT(n, 40);  // a pick lasts about 2.5 s
@@ -235,7 +237,8 @@ TEST(FailuresCli, ReplayRecognisesTrialsOfTheUnlimitedArm) {
   int replayed = 0;
   for (const auto& t : Json("trials --json " + store)) {
     if (t["result"].is_null()) continue;
-    const nlohmann::json back = Json("replay --json " + store + " " + std::to_string(t["id"].get<int>()));
+    const nlohmann::json back =
+        Json("replay --json " + store + " " + std::to_string(t["id"].get<int>()));
     EXPECT_TRUE(back["reproduced"].get<bool>()) << back.dump();
     EXPECT_EQ(back["result"], t["result"]);
     ++replayed;
@@ -291,7 +294,8 @@ TEST(FailuresCli, AnImportedTrialCarriesItsMetaFilesResultAndCause) {
   nlohmann::json shown = Json("show --json " + store + " 1");
   EXPECT_EQ(shown["pick"]["result"], "missed");
   EXPECT_EQ(shown["pick"]["cause"], "neighbour-on-closing");
-  EXPECT_EQ(shown["pick"]["cause_text"], "finger -y closed on part 0 (9.0 N) and the target was not held");
+  EXPECT_EQ(shown["pick"]["cause_text"],
+            "finger -y closed on part 0 (9.0 N) and the target was not held");
   // without a result, nothing is made up
   meta = write_meta({{"outcome", "failure"}});
   ASSERT_EQ(Binpick("import " + store + " --cloud " + cloud + " --meta " + meta).code, 0);

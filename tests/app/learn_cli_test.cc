@@ -84,13 +84,11 @@ TEST_F(LearnCliTest, AModelWithTheGraspRecordReadsTheGraspAndSaysSo) {
   EXPECT_EQ(nlohmann::json::parse(e.out)["samples"], 36);
 
   // a feature CSV names no trial's grasp: a usage error, nothing written
-  ASSERT_EQ(Binpick("export " + path() + " --features " +
-                    (test_dir_.path() / "f.csv").string())
-                .code,
-            0);
-  const CliRun csv = Binpick("train --kind svm --grasp-record --data " +
-                             (test_dir_.path() / "f.csv").string() + " --out " +
-                             (test_dir_.path() / "m.bpm").string());
+  ASSERT_EQ(
+      Binpick("export " + path() + " --features " + (test_dir_.path() / "f.csv").string()).code, 0);
+  const CliRun csv =
+      Binpick("train --kind svm --grasp-record --data " + (test_dir_.path() / "f.csv").string() +
+              " --out " + (test_dir_.path() / "m.bpm").string());
   EXPECT_EQ(csv.code, 2);
   EXPECT_NE(csv.err.find("--grasp-record"), std::string::npos) << csv.err;
   EXPECT_FALSE(std::filesystem::exists(test_dir_.path() / "m.bpm"));

@@ -243,8 +243,8 @@ TEST_F(ExperimentCliTest, AModelOnFeaturesRecomputedFromTheStoredCloudsTrainsAnd
   EXPECT_EQ(palm_trials, 1);
   // a set that replaces the histogram cannot feed a model; a CSV has no clouds to recompute from
   EXPECT_EQ(Binpick("train " + P("e.db") + " --kind rf --features per-finger").code, 2);
-  const CliRun csv_palm = Binpick("train --kind svm --data " + P("x.csv") + " --out " +
-                                  P("x.bpm") + " --features palm");
+  const CliRun csv_palm = Binpick("train --kind svm --data " + P("x.csv") + " --out " + P("x.bpm") +
+                                  " --features palm");
   EXPECT_EQ(csv_palm.code, 2);
   EXPECT_NE(csv_palm.err.find("--features"), std::string::npos) << csv_palm.err;
 }
@@ -265,8 +265,8 @@ TEST_F(ExperimentCliTest, PickUsesAStoredModelChoosingByIndexOrByScore) {
   int by_score_trials = 0;
   for (const auto& row : store->ListTrials({})) {
     const auto t = store->LoadTrial(row.id, false);
-    by_score_trials += t->source_detail.find("discriminator mode, choosing by score") !=
-                       std::string::npos;
+    by_score_trials +=
+        t->source_detail.find("discriminator mode, choosing by score") != std::string::npos;
   }
   EXPECT_EQ(by_score_trials, 2);
   const CliRun bad_rule =

@@ -78,8 +78,7 @@ TEST(PostgresCliTest, AWrongPasswordOrADownServerIsOneLineThatNeverShowsThePassw
   TestDatabase db;
   ASSERT_EQ(Binpick("init " + Q(db.url())).code, 0);
   std::string url = db.url();
-  url.replace(0, std::string("postgresql:///").size(),
-              "postgresql://binpick_pw:wrong-secret-7@/");
+  url.replace(0, std::string("postgresql:///").size(), "postgresql://binpick_pw:wrong-secret-7@/");
   url.erase(url.find("&user=binpick"), std::string("&user=binpick").size());
   const CliRun r = Binpick("trials " + Q(url));
   EXPECT_EQ(r.code, 1);
@@ -88,9 +87,8 @@ TEST(PostgresCliTest, AWrongPasswordOrADownServerIsOneLineThatNeverShowsThePassw
   EXPECT_EQ(r.err.find("wrong-secret-7"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("binpick_pw:***@"), std::string::npos) << r.err;
 
-  const CliRun down =
-      Binpick("collect " + Q("postgresql://u:hunter2@/x?host=/nonexistent-dir&port=5999") +
-              " --trials 1");
+  const CliRun down = Binpick(
+      "collect " + Q("postgresql://u:hunter2@/x?host=/nonexistent-dir&port=5999") + " --trials 1");
   EXPECT_EQ(down.code, 1);
   EXPECT_EQ(Lines(down.err), 1) << down.err;
   EXPECT_EQ(down.err.find("hunter2"), std::string::npos) << down.err;
@@ -133,9 +131,9 @@ TEST(PostgresCliTest, FourCollectorsOnOneJobTwoKilledAtRandomDoEveryPileExactlyO
   TestDatabase db;
   ASSERT_EQ(Binpick("init " + Q(db.url())).code, 0);
   constexpr int kPiles = 6;
-  const std::vector<std::string> args = {"collect", db.url(), "--job", "farm", "--piles",
-                                         std::to_string(kPiles), "--seed", "7", "--workers",
-                                         "1", "--claim-timeout", "2"};
+  const std::vector<std::string> args = {
+      "collect", db.url(), "--job",     "farm", "--piles",         std::to_string(kPiles),
+      "--seed",  "7",      "--workers", "1",    "--claim-timeout", "2"};
   std::vector<pid_t> collectors;
   auto log = [&](int k) { return dir.path() / ("collector" + std::to_string(k) + ".log"); };
   for (int k = 0; k < 4; ++k) collectors.push_back(Spawn(args, log(k)));
@@ -159,12 +157,13 @@ TEST(PostgresCliTest, FourCollectorsOnOneJobTwoKilledAtRandomDoEveryPileExactlyO
       EXPECT_EQ(WEXITSTATUS(status), 0) << "collector " << k << ": " << ReadText(log(k));
     }
   }
-  EXPECT_EQ(binpick::testing::PostgresValue(
-                db.url(), "SELECT count(*) FROM job_piles WHERE state = 'done'"),
+  EXPECT_EQ(binpick::testing::PostgresValue(db.url(),
+                                            "SELECT count(*) FROM job_piles WHERE state = 'done'"),
             std::to_string(kPiles));
-  EXPECT_EQ(binpick::testing::PostgresValue(
-                db.url(), "SELECT (SELECT sum(trials) FROM job_piles) - (SELECT count(*) FROM trials)"),
-            "0");
+  EXPECT_EQ(
+      binpick::testing::PostgresValue(
+          db.url(), "SELECT (SELECT sum(trials) FROM job_piles) - (SELECT count(*) FROM trials)"),
+      "0");
   // the killed collectors held claims (each always holds the pile it is picking): those piles
   // were picked again by the others once the claims lapsed
   EXPECT_GE(std::stoi(binpick::testing::PostgresValue(
@@ -206,7 +205,8 @@ TEST(PostgresCliTest, APasswordInTheUrlAppearsInNoOutputReportOrError) {
   ASSERT_EQ(binpick::testing::PostgresExec(binpick::testing::PostgresAdminUrl(),
                                            "ALTER DATABASE " + db.name() + " OWNER TO binpick_pw"),
             "");
-  ASSERT_EQ(binpick::testing::PostgresExec(db.url(), "ALTER SCHEMA public OWNER TO binpick_pw"), "");
+  ASSERT_EQ(binpick::testing::PostgresExec(db.url(), "ALTER SCHEMA public OWNER TO binpick_pw"),
+            "");
   std::string url = db.url();
   url.replace(0, std::string("postgresql:///").size(),
               "postgresql://binpick_pw:binpick-test-secret@/");
@@ -261,8 +261,8 @@ TEST(PostgresCliTest, AServerRestartedMidCollectIsOneLineAndLeavesEveryTrialWhol
   }
   const std::string bindir = "$(pg_config --bindir)";
   const std::string as_server = ::getuid() == 0 ? "runuser -u nobody -- " : "";
-  ASSERT_EQ(std::system((as_server + bindir + "/pg_ctl -D " + cluster + "/data -m fast -w restart " +
-                         "-l " + cluster + "/server.log > /dev/null")
+  ASSERT_EQ(std::system((as_server + bindir + "/pg_ctl -D " + cluster +
+                         "/data -m fast -w restart " + "-l " + cluster + "/server.log > /dev/null")
                             .c_str()),
             0);
   int status = 0;

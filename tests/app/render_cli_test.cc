@@ -159,7 +159,8 @@ TEST_F(RenderCliTest, ReportIsAFolderABrowserReadsWithEveryImageItNames) {
     // the card's own table says whether the pick failed
     const size_t at = static_cast<size_t>(it->position());
     const size_t end = html.find("</div>\n", html.find("</table>", at));
-    const bool failed = html.substr(at, end - at).find("<td>outcome</td><td>failure</td>") != std::string::npos;
+    const bool failed =
+        html.substr(at, end - at).find("<td>outcome</td><td>failure</td>") != std::string::npos;
     const int at_rank = k < 2 ? k : failed ? 2 : k + 1;
     EXPECT_GE(at_rank, last) << name;
     last = at_rank;

@@ -9,9 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/file_io.h"
 #include "storage/cloud_io.h"
 #include "storage/codecs.h"
-#include "core/file_io.h"
 #include "tests/app/cli_runner.h"
 #include "tests/app/shared_fixture.h"
 #include "tests/test_dir.h"

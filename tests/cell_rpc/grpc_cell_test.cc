@@ -257,8 +257,11 @@ TEST(GrpcCell, ATokenIsRequiredOffTheLoopbackAndChecked) {
 TEST(GrpcCell, TlsWithTheServersCertificateAuthority) {
   // a self-signed certificate for the loopback, made for this test
   const std::string dir = ::testing::TempDir() + "binpick_tls_" + std::to_string(::getpid());
-  ASSERT_EQ(std::system(("mkdir -p " + dir + " && openssl req -x509 -newkey rsa:2048 -nodes "
-                         "-keyout " + dir + "/key.pem -out " + dir + "/cert.pem -days 1 "
+  ASSERT_EQ(std::system(("mkdir -p " + dir +
+                         " && openssl req -x509 -newkey rsa:2048 -nodes "
+                         "-keyout " +
+                         dir + "/key.pem -out " + dir +
+                         "/cert.pem -days 1 "
                          "-subj /CN=localhost -addext subjectAltName=IP:127.0.0.1 2>/dev/null")
                             .c_str()),
             0);

@@ -35,11 +35,13 @@ TEST(BoostedTrees, PredictsWhatXgboostPredicts) {
   const auto model = TrainBoostedTrees(data, p);
   ASSERT_EQ(model->trees().size(), 30u);
   // the same training through XGBoost's own API, then its own predictions
-  const auto rows = static_cast<bst_ulong>(data.x.rows()), cols = static_cast<bst_ulong>(data.x.cols());
+  const auto rows = static_cast<bst_ulong>(data.x.rows()),
+             cols = static_cast<bst_ulong>(data.x.cols());
   std::vector<float> x(rows * cols), y(rows);
   for (bst_ulong i = 0; i < rows; ++i) {
     for (bst_ulong j = 0; j < cols; ++j)
-      x[i * cols + j] = static_cast<float>(data.x(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)));
+      x[i * cols + j] =
+          static_cast<float>(data.x(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)));
     y[i] = data.y[i] > 0 ? 1.f : 0.f;
   }
   DMatrixHandle d = nullptr;
@@ -47,11 +49,18 @@ TEST(BoostedTrees, PredictsWhatXgboostPredicts) {
   ASSERT_EQ(XGDMatrixSetFloatInfo(d, "label", y.data(), rows), 0);
   BoosterHandle b = nullptr;
   ASSERT_EQ(XGBoosterCreate(&d, 1, &b), 0);
-  for (const auto& [k, v] : std::vector<std::pair<const char*, const char*>>{
-           {"objective", "binary:logistic"}, {"tree_method", "exact"}, {"nthread", "1"},
-           {"verbosity", "0"}, {"base_score", "0.5"}, {"max_depth", "3"}, {"eta", "0.100000"},
-           {"subsample", "0.800000"}, {"min_child_weight", "1.000000"}, {"lambda", "1.000000"},
-           {"seed", "9"}}) {
+  for (const auto& [k, v] :
+       std::vector<std::pair<const char*, const char*>>{{"objective", "binary:logistic"},
+                                                        {"tree_method", "exact"},
+                                                        {"nthread", "1"},
+                                                        {"verbosity", "0"},
+                                                        {"base_score", "0.5"},
+                                                        {"max_depth", "3"},
+                                                        {"eta", "0.100000"},
+                                                        {"subsample", "0.800000"},
+                                                        {"min_child_weight", "1.000000"},
+                                                        {"lambda", "1.000000"},
+                                                        {"seed", "9"}}) {
     ASSERT_EQ(XGBoosterSetParam(b, k, v), 0);
   }
   for (int r = 0; r < 30; ++r) ASSERT_EQ(XGBoosterUpdateOneIter(b, r, d), 0);
@@ -60,7 +69,8 @@ TEST(BoostedTrees, PredictsWhatXgboostPredicts) {
   ASSERT_EQ(XGBoosterPredict(b, d, 0, 0, 0, &n, &out), 0);
   ASSERT_EQ(n, rows);
   for (bst_ulong i = 0; i < rows; ++i) {
-    const Prediction ours = model->PredictVector(data.x.row(static_cast<Eigen::Index>(i)).transpose());
+    const Prediction ours =
+        model->PredictVector(data.x.row(static_cast<Eigen::Index>(i)).transpose());
     EXPECT_NEAR(ours.score, out[i], 2e-6) << "row " << i;  // XGBoost sums leaves in float
   }
   XGBoosterFree(b);

@@ -126,15 +126,15 @@ TEST_F(ModelFormatTest, ThresholdDecidesAndRoundTrips) {
 // Version 1 (no threshold field) still reads, with each kind's default threshold.
 TEST_F(ModelFormatTest, VersionOneReadsWithTheDefaultThreshold) {
   const std::unique_ptr<Discriminator> svm = svm_->WithThreshold(1.5);
-  for (const Discriminator* model :
-       {static_cast<const Discriminator*>(forest_.get()), static_cast<const Discriminator*>(svm.get())}) {
+  for (const Discriminator* model : {static_cast<const Discriminator*>(forest_.get()),
+                                     static_cast<const Discriminator*>(svm.get())}) {
     std::vector<uint8_t> v2 = model->Serialize();
     // v1: magic, version 1, kind, length, payload, CRC: drop v2's 8 threshold bytes at 16
     std::vector<uint8_t> v1(v2.begin(), v2.begin() + 16);
     v1.insert(v1.end(), v2.begin() + 24, v2.end() - 4);
     v1[8] = 1;
-    const uint32_t crc = static_cast<uint32_t>(
-        crc32(crc32(0L, Z_NULL, 0), v1.data(), static_cast<uInt>(v1.size())));
+    const uint32_t crc =
+        static_cast<uint32_t>(crc32(crc32(0L, Z_NULL, 0), v1.data(), static_cast<uInt>(v1.size())));
     v1.resize(v1.size() + 4);
     std::memcpy(v1.data() + v1.size() - 4, &crc, 4);
     const auto loaded = DeserializeModel(v1);
@@ -228,7 +228,8 @@ TEST(ExtraFeatureModels, LearnWhatOnlyTheExtraSetTellsAndKeepItThroughTheirBytes
     const auto loaded = DeserializeModel(bytes);
     EXPECT_EQ(loaded->extra_features(), ExtraFeatures::kPalm);
     EXPECT_EQ(loaded->WithThreshold(0.25)->extra_features(), ExtraFeatures::kPalm);
-    for (const SweptVolumeFeatures& f : rows) EXPECT_EQ(loaded->Predict(f).score, model->Predict(f).score);
+    for (const SweptVolumeFeatures& f : rows)
+      EXPECT_EQ(loaded->Predict(f).score, model->Predict(f).score);
     // the paper's features alone are not what it reads: refused by name
     try {
       model->Predict(paper_rows[0]);
@@ -262,10 +263,11 @@ TEST(ExtraFeatureModels, DatasetsRefuseRowsWithoutTheSetsCounts) {
   EXPECT_EQ(d.x.cols(), 27);
   EXPECT_EQ(d.x(0, 26), 2);
   EXPECT_EQ(d.Subset(std::vector{0}).extra, ExtraFeatures::kBelowTips);
-  EXPECT_THROW(MakeDataset(ModelKind::kLinearSvm, {}, std::vector{f}, labels), std::invalid_argument);
-  EXPECT_THROW(MakeDataset(ModelKind::kLinearSvm, {}, std::vector{f}, labels,
-                           ExtraFeatures::kPerFinger),
-               std::invalid_argument);  // replaces the histogram: no model reads it
+  EXPECT_THROW(MakeDataset(ModelKind::kLinearSvm, {}, std::vector{f}, labels),
+               std::invalid_argument);
+  EXPECT_THROW(
+      MakeDataset(ModelKind::kLinearSvm, {}, std::vector{f}, labels, ExtraFeatures::kPerFinger),
+      std::invalid_argument);  // replaces the histogram: no model reads it
 }
 
 }  // namespace

@@ -138,8 +138,8 @@ TEST(PrecisionRecallCurve, OnePointPerDistinctScoreWithMidpointThresholds) {
   EXPECT_THROW(PointForPrecision(curve, 0), std::invalid_argument);
   EXPECT_THROW(PointForPrecision(curve, 1.01), std::invalid_argument);
   // no point reaches a precision when the best score failed
-  const std::vector<OperatingPoint> worst = PrecisionRecallCurve(std::vector<double>{1, 0},
-                                                                 std::vector<int>{-1, 1});
+  const std::vector<OperatingPoint> worst =
+      PrecisionRecallCurve(std::vector<double>{1, 0}, std::vector<int>{-1, 1});
   EXPECT_FALSE(PointForPrecision(worst, 0.6));
   EXPECT_THROW(PrecisionRecallCurve(std::vector<double>{1}, std::vector<int>{0}),
                std::invalid_argument);
@@ -187,7 +187,8 @@ TEST(CrossValidate, SeedDecidesTheFolds) {
 TEST(CrossValidate, ReportsEachFoldAsItEnds) {
   const Dataset d = Noisy(60, 2);
   std::vector<int> calls;
-  const auto reported = CrossValidate(d, 4, 1, SvmTrainer(), [&](int done) { calls.push_back(done); });
+  const auto reported =
+      CrossValidate(d, 4, 1, SvmTrainer(), [&](int done) { calls.push_back(done); });
   EXPECT_EQ(calls, (std::vector<int>{1, 2, 3, 4}));
   // the callback changes nothing
   EXPECT_EQ(reported.pooled, CrossValidate(d, 4, 1, SvmTrainer()).pooled);

@@ -195,13 +195,13 @@ TEST(ExtraFeatures, HandMadeCloudGivesHandComputedExtraFeatures) {
   const FeatureExtractor extractor(RoundGripper(), FeatureConfig{});
   std::vector<Eigen::Vector3d> p_G;
   for (const auto& hp : kHandPoints) p_G.push_back(hp.p_G);
-  p_G.push_back({0.0, 0.02, 0.145});    // 5 mm beyond the +y tip
-  p_G.push_back({0.0, -0.03, 0.146});   // 6 mm beyond the -y tip (past the 2 mm margin)
-  p_G.push_back({0.0, 0.02, 0.155});    // 15 mm beyond: too far
-  p_G.push_back({0.0, 0.0, 0.145});     // between the fingers' tips
-  p_G.push_back({0.0, 0.0, 0.07});      // in the palm's approach sweep, between the fingers
-  p_G.push_back({0.0, 0.0, 0.02});      // below it (it starts at 0.08 - 0.05 - 0.002)
-  p_G.push_back({0.03, 0.0, 0.07});     // beside it (the palm is 30 mm wide)
+  p_G.push_back({0.0, 0.02, 0.145});   // 5 mm beyond the +y tip
+  p_G.push_back({0.0, -0.03, 0.146});  // 6 mm beyond the -y tip (past the 2 mm margin)
+  p_G.push_back({0.0, 0.02, 0.155});   // 15 mm beyond: too far
+  p_G.push_back({0.0, 0.0, 0.145});    // between the fingers' tips
+  p_G.push_back({0.0, 0.0, 0.07});     // in the palm's approach sweep, between the fingers
+  p_G.push_back({0.0, 0.0, 0.02});     // below it (it starts at 0.08 - 0.05 - 0.002)
+  p_G.push_back({0.03, 0.0, 0.07});    // beside it (the palm is 30 mm wide)
   const auto cloud = ToWorld(Pose::Identity(), p_G);
   const CloudIndex index(cloud);
   const Grasp grasp = GraspAt(Pose::Identity());
@@ -251,19 +251,18 @@ TEST(ExtraFeatures, HandMadeCloudGivesHandComputedExtraFeatures) {
   // what a model reads: the counts the appending sets add, alone
   std::vector<ClassifiedPoint> points;
   extractor.Compute(index, grasp, nullptr, &points);
-  EXPECT_EQ(AppendedFeatures(ExtraFeatures::kAlongWidth, extractor, cloud, index, grasp, nullptr,
-                             points),
-            (std::vector<int>{0, 0, 5, 1, 0}));
-  EXPECT_EQ(AppendedFeatures(ExtraFeatures::kBelowTips, extractor, cloud, index, grasp, nullptr,
-                             points),
-            (std::vector<int>{1, 1}));
   EXPECT_EQ(
-      AppendedFeatures(ExtraFeatures::kPalm, extractor, cloud, index, grasp, nullptr, points),
-      (std::vector<int>{2}));
+      AppendedFeatures(ExtraFeatures::kAlongWidth, extractor, cloud, index, grasp, nullptr, points),
+      (std::vector<int>{0, 0, 5, 1, 0}));
+  EXPECT_EQ(
+      AppendedFeatures(ExtraFeatures::kBelowTips, extractor, cloud, index, grasp, nullptr, points),
+      (std::vector<int>{1, 1}));
+  EXPECT_EQ(AppendedFeatures(ExtraFeatures::kPalm, extractor, cloud, index, grasp, nullptr, points),
+            (std::vector<int>{2}));
   EXPECT_EQ(AppendedFeaturesSize(ExtraFeatures::kAlongWidth), 5);
-  EXPECT_THROW(AppendedFeatures(ExtraFeatures::kPerFinger, extractor, cloud, index, grasp,
-                                nullptr, points),
-               std::invalid_argument);
+  EXPECT_THROW(
+      AppendedFeatures(ExtraFeatures::kPerFinger, extractor, cloud, index, grasp, nullptr, points),
+      std::invalid_argument);
   EXPECT_THROW(AppendedFeaturesSize(ExtraFeatures::kFittedBins), std::invalid_argument);
 }
 

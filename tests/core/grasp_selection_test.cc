@@ -205,22 +205,23 @@ TEST_F(SelectGraspTest, ParallelEvaluationGivesTheSameResult) {
 // By score: every subset is evaluated, and the surest prediction wins wherever it is.
 TEST_F(SelectGraspTest, ChoosingByScoreTakesTheSurestPredictionOfEverySubset) {
   // n and Σh per grasp: distinct n, so ScoreDiscriminator reads Σh back from n
-  features_ = {{0, Features(9, 0.5, 0.1)}, {1, Features(2, 0.3, 0.1)}, {2, Features(7, 0.1, 0.0)},
-               {3, Features(1, 0.2, 0.2)}, {4, Features(3, 0.0, 0.0)}, {5, Features(4, 0.1, 0.1)},
+  features_ = {{0, Features(9, 0.5, 0.1)},  {1, Features(2, 0.3, 0.1)}, {2, Features(7, 0.1, 0.0)},
+               {3, Features(1, 0.2, 0.2)},  {4, Features(3, 0.0, 0.0)}, {5, Features(4, 0.1, 0.1)},
                {6, Features(0, 0.05, 0.0)}, {7, Features(5, 0.0, 0.0)}, {8, Features(6, 0.0, 0.0)}};
   ScoreDiscriminator scorer;
   for (const auto& [grasp, f] : features_) scorer.sum_h_of_n_[f.n] = f.sum_h;
   // scores: 0: -4, 1: 5, 2: 2, 3: 7, 4: 7, 5: 5, 6: 9.5, 7: 5, 8: 4; successes from 5.5: 3, 4, 6
   SelectionConfig by_index;
-  const SelectionResult paper = SelectGrasp(candidates_, by_index, Reachable({}), FeaturesOf(),
-                                            &scorer);
+  const SelectionResult paper =
+      SelectGrasp(candidates_, by_index, Reachable({}), FeaturesOf(), &scorer);
   ASSERT_TRUE(paper.chosen);
   EXPECT_EQ(*paper.chosen, 4);  // subset 1 is the first with a success; 4 has I = 0
   EXPECT_EQ(feature_calls_, 6);
   SelectionConfig by_score;
   by_score.rule = ChoiceRule::kScore;
   feature_calls_ = 0;
-  const SelectionResult r = SelectGrasp(candidates_, by_score, Reachable({}), FeaturesOf(), &scorer);
+  const SelectionResult r =
+      SelectGrasp(candidates_, by_score, Reachable({}), FeaturesOf(), &scorer);
   ASSERT_TRUE(r.chosen);
   EXPECT_EQ(*r.chosen, 6);  // subset 2, score 9.5
   EXPECT_EQ(feature_calls_, 9);
@@ -229,8 +230,8 @@ TEST_F(SelectGraspTest, ChoosingByScoreTakesTheSurestPredictionOfEverySubset) {
   EXPECT_EQ(r.candidates[1].fate, CandidateFate::kPredictedFailure);
   for (const auto& c : r.candidates) EXPECT_NE(c.fate, CandidateFate::kLaterSubset);
   // equal scores (3 and 4: 7) go to the higher I: without 6, grasp 4 (I = 0) beats 3 (-0.4)
-  const SelectionResult tie = SelectGrasp(candidates_, by_score, Reachable({6}), FeaturesOf(),
-                                          &scorer);
+  const SelectionResult tie =
+      SelectGrasp(candidates_, by_score, Reachable({6}), FeaturesOf(), &scorer);
   ASSERT_TRUE(tie.chosen);
   EXPECT_EQ(*tie.chosen, 4);
   // training mode has no scores: the most stable, as ever

@@ -97,8 +97,8 @@ TEST(GraspSuccessRecord, AModelWithTheRecordRanksTheGraspThatAlwaysFailsLastAndK
   bp.rounds = 20;
   std::vector<std::unique_ptr<Discriminator>> models;
   models.push_back(TrainLinearSvm(svm_data, SvmParams{}));
-  models.push_back(TrainBoostedTrees(
-      MakeDataset(ModelKind::kBoostedTrees, {}, rows, labels, {}, options), bp));
+  models.push_back(
+      TrainBoostedTrees(MakeDataset(ModelKind::kBoostedTrees, {}, rows, labels, {}, options), bp));
   SweptVolumeFeatures bad = rows[0];
   bad.grasp = 7;
   SweptVolumeFeatures good = rows[0];
@@ -142,7 +142,8 @@ TEST(GraspSuccessRecord, AModelWithTheRecordRanksTheGraspThatAlwaysFailsLastAndK
 TEST(GraspSuccessRecord, ModelFilesWrittenByBinpickReadBack) {
   auto read = [](const std::string& name) {
     std::ifstream in(std::string(BINPICK_TEST_DATA_DIR) + "/" + name, std::ios::binary);
-    return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)),
+                                std::istreambuf_iterator<char>());
   };
   const auto with_record = DeserializeModel(read("model-svm-grasp-record.bpm"));
   EXPECT_EQ(with_record->kind(), ModelKind::kLinearSvm);

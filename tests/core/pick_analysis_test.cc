@@ -60,7 +60,8 @@ TEST(PickAnalysis, ACollisionStopComesAfterThePoseAndNamesTheHardestContactOfIts
                 Contact(1, 5, PickPhase::kClosing, 0.05, 90, 0)};
   const auto c = NameFirstCause(f);
   EXPECT_EQ(c.cause, PickCause::kBlocked);
-  EXPECT_EQ(c.text, "the arm stopped on 52.4 N during approach, finger +y pressing on part 4 (47.5 N)");
+  EXPECT_EQ(c.text,
+            "the arm stopped on 52.4 N during approach, finger +y pressing on part 4 (47.5 N)");
   f.pose_error = PoseError{0.009, 0};  // a wrong pose comes before the stop
   EXPECT_EQ(NameFirstCause(f).cause, PickCause::kPoseOff);
   // a cell that reports neither force nor phase still says the arm stopped

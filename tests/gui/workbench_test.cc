@@ -13,11 +13,11 @@
 #include <nlohmann/json.hpp>
 
 #include "app/cell_rpc/cell_server.h"
+#include "app/commands.h"
 #include "app/gui_internal.h"
+#include "app/gui_view.h"
 #include "app/pick_run.h"
 #include "app/render_util.h"
-#include "app/commands.h"
-#include "app/gui_view.h"
 #include "app/store_util.h"
 #include "app/workbench.h"
 #include "render/headless_ui.h"
@@ -41,7 +41,8 @@ std::vector<storage::TrialRecord> AnalyticTrials() {
   std::vector<storage::TrialRecord> out;
   for (int k = 0; k < 12; ++k) {
     storage::TrialRecord t;
-    t.created_at = "2026-01-02T03:04:" + std::string(k < 10 ? "0" : "") + std::to_string(k) + ".000Z";
+    t.created_at =
+        "2026-01-02T03:04:" + std::string(k < 10 ? "0" : "") + std::to_string(k) + ".000Z";
     t.source = k % 3 == 0 ? storage::TrialSource::kImported : storage::TrialSource::kSimulated;
     const bool success = k % 2 == 0;
     t.outcome = success ? Outcome::kSuccess : Outcome::kFailure;
@@ -54,7 +55,8 @@ std::vector<storage::TrialRecord> AnalyticTrials() {
     f.sum_d = 0.001 * f.n;
     t.features = f;
     core::Pose X_WG = core::Pose::Identity();
-    X_WG.linear() = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    X_WG.linear() =
+        Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
     X_WG.translation() = Eigen::Vector3d(0.01 * k, 0, 0.145);
     storage::CandidateRecord c;
     c.grasp_W = {X_WG, 0.06, 0.03};
@@ -68,13 +70,13 @@ std::vector<storage::TrialRecord> AnalyticTrials() {
       // the failures' results and first causes: dropped (slipped) for ids 4 and 8, missed
       // for ids 2, 6 and 10 (no hold; a neighbour while closing for 6), wrong part for 12
       const int id = k + 1;
-      t.pick.result = id == 12     ? core::PickResult::kWrongPart
+      t.pick.result = id == 12      ? core::PickResult::kWrongPart
                       : id % 4 == 0 ? core::PickResult::kDropped
                                     : core::PickResult::kMissed;
-      t.pick.cause = id == 12     ? core::PickCause::kOtherPart
+      t.pick.cause = id == 12      ? core::PickCause::kOtherPart
                      : id % 4 == 0 ? core::PickCause::kSlipped
-                     : id == 6   ? core::PickCause::kNeighbourOnClosing
-                                 : core::PickCause::kNoHold;
+                     : id == 6     ? core::PickCause::kNeighbourOnClosing
+                                   : core::PickCause::kNoHold;
       t.pick.cause_text = std::string(core::PickCauseName(t.pick.cause));
     }
     for (int i = -12; i <= 12; ++i)
@@ -188,7 +190,7 @@ TEST_F(WorkbenchTest, ARelabelOverAnotherWindowsChangeIsAConflictAndShowsTheirLa
   const auto r = wb_->Relabel(Label::kSuccess);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().find("conflict"), std::string::npos) << r.error();
-  EXPECT_EQ(StoredLabel(4), Label::kUnlabelled);  // their change stands
+  EXPECT_EQ(StoredLabel(4), Label::kUnlabelled);      // their change stands
   EXPECT_EQ(wb_->Row(4)->label, Label::kUnlabelled);  // and this window shows it
   EXPECT_FALSE(wb_->CanUndo());
   // now shown, the same relabel goes through
@@ -233,7 +235,8 @@ TEST_F(WorkbenchTest, FilterOrderAndNavigation) {
 TEST_F(WorkbenchTest, FilterByModelAndDayAndOrderByDate) {
   // three more trials: two picked by model 2 (the forest) on other days, one imported trial made
   // before all the others
-  std::vector<storage::TrialRecord> more = {AnalyticTrials()[0], AnalyticTrials()[1], AnalyticTrials()[2]};
+  std::vector<storage::TrialRecord> more = {AnalyticTrials()[0], AnalyticTrials()[1],
+                                            AnalyticTrials()[2]};
   more[0].created_at = "2026-02-10T08:00:00.000Z";
   more[1].created_at = "2026-02-11T23:59:59.999Z";
   for (int k : {0, 1}) {
@@ -428,8 +431,9 @@ TEST(PoseText, SaysWhichGatesRejectedAPoseAndByWhatValues) {
   p.accepted = false;
   p.error = 0.0081;
   p.rejected_by = std::vector<std::string>{"error", "ambiguous"};
-  EXPECT_EQ(app::PoseText(p), "rejected by error, ambiguous: error 8.1 mm, inliers 96 %, seen "
-                              "through 1 %, 0.0 mm out of the bin");
+  EXPECT_EQ(app::PoseText(p),
+            "rejected by error, ambiguous: error 8.1 mm, inliers 96 %, seen "
+            "through 1 %, 0.0 mm out of the bin");
   // a pose stored before the gates were kept
   storage::PartPoseRecord old;
   old.accepted = false;
@@ -684,7 +688,8 @@ TEST_F(WorkbenchTest, TheRunPanelPicksOnACellServerAndSaysWhenItCannotReachOne) 
 
 // Draws the workbench after `script` and compares it with tests/data/golden/<name>.png
 // (BINPICK_UPDATE_GOLDEN=1 rewrites it); also checks that the same state gives the same pixels.
-void ExpectGoldenWindow(Workbench& wb, const std::vector<std::string>& script, const std::string& name) {
+void ExpectGoldenWindow(Workbench& wb, const std::vector<std::string>& script,
+                        const std::string& name) {
   auto ui = render::HeadlessUi::Create();
   ASSERT_TRUE(ui) << ui.error();
   app::TrialAssetCache assets(wb.store());
@@ -705,20 +710,22 @@ void ExpectGoldenWindow(Workbench& wb, const std::vector<std::string>& script, c
   const auto d = render::CompareImages(im, expected.value());
   EXPECT_LT(d.mean_abs, 0.5) << name;
   EXPECT_LT(d.fraction_over, 0.002) << name << ": " << d.fraction_over;
-  if (d.fraction_over >= 0.002) (void)render::WritePng(fs::temp_directory_path() / (name + "_actual.png"), im);
+  if (d.fraction_over >= 0.002)
+    (void)render::WritePng(fs::temp_directory_path() / (name + "_actual.png"), im);
 }
 
 TEST_F(WorkbenchTest, TheHeadlessWindowMatchesItsGoldenImages) {
   // the trial view with its grasp close-up, histogram and SVM plane
   ExpectGoldenWindow(*wb_, {"select 4", "view grasp", "panel history off"}, "gui_grasp");
   // the review queue from the top, by segment, with the help over it
-  ExpectGoldenWindow(*wb_, {"order review", "next", "view top", "layer segments on",
-                            "panel history off", "panel help on"},
+  ExpectGoldenWindow(*wb_,
+                     {"order review", "next", "view top", "layer segments on", "panel history off",
+                      "panel help on"},
                      "gui_review_help");
   // the failure breakdown beside the browser filtered to its dropped picks
-  ExpectGoldenWindow(*wb_, {"panel failures on", "filter result=dropped", "select 4",
-                            "panel history off"},
-                     "gui_failures");
+  ExpectGoldenWindow(
+      *wb_, {"panel failures on", "filter result=dropped", "select 4", "panel history off"},
+      "gui_failures");
 }
 
 // The 3D view is drawn again only when something changed; while the camera moves it is drawn
@@ -730,7 +737,8 @@ TEST_F(WorkbenchTest, TheViewIsDrawnCheaplyWhileItMovesAndInFullWhenItStops) {
   app::ViewState view;
   ASSERT_TRUE(app::RunScriptLine(*wb_, view, "select 4"));
   auto frame = [&] {
-    return ui.value()->Frame(1280, 800, [&] { app::DrawWorkbench(*wb_, view, ui.value()->renderer(), assets); }, 1);
+    return ui.value()->Frame(
+        1280, 800, [&] { app::DrawWorkbench(*wb_, view, ui.value()->renderer(), assets); }, 1);
   };
   frame();
   frame();
@@ -780,11 +788,12 @@ TEST_F(WorkbenchTest, TheViewIsDrawnCheaplyWhileItMovesAndInFullWhenItStops) {
 }
 
 TEST_F(WorkbenchTest, TheRealWindowOpensUnderXvfb) {
-  if (std::system("command -v xvfb-run > /dev/null") != 0) GTEST_FAIL() << "xvfb-run is missing (apt-get install xvfb)";
+  if (std::system("command -v xvfb-run > /dev/null") != 0)
+    GTEST_FAIL() << "xvfb-run is missing (apt-get install xvfb)";
   const fs::path shot = dir_.path() / "window.png";
   const std::string cmd = "xvfb-run -a -s '-screen 0 1400x900x24' " + std::string(BINPICK_EXE) +
-                          " gui " + path_ + " --frames 4 --size 1280x800 --snapshot " + shot.string() +
-                          " > " + (dir_.path() / "out.txt").string() + " 2>&1";
+                          " gui " + path_ + " --frames 4 --size 1280x800 --snapshot " +
+                          shot.string() + " > " + (dir_.path() / "out.txt").string() + " 2>&1";
   const int status = std::system(cmd.c_str());
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << cmd;
   const auto im = render::ReadPng(shot);
@@ -793,7 +802,8 @@ TEST_F(WorkbenchTest, TheRealWindowOpensUnderXvfb) {
   EXPECT_EQ(im.value().height, 800);
   // the window drew the workbench: the trial browser's title bar and a lit 3D view, not black
   size_t lit = 0;
-  for (size_t i = 0; i < im.value().rgba.size(); i += 4) lit += im.value().rgba[i] + im.value().rgba[i + 1] > 100;
+  for (size_t i = 0; i < im.value().rgba.size(); i += 4)
+    lit += im.value().rgba[i] + im.value().rgba[i + 1] > 100;
   EXPECT_GT(lit, im.value().rgba.size() / 4 / 20);
 }
 
@@ -801,8 +811,8 @@ TEST(GuiCliTest, WithoutADisplayTheWindowSaysWhatToDoInstead) {
   binpick::testing::TestDir dir("binpick_guicli_");
   const std::string store = (dir.path() / "e.db").string();
   ASSERT_TRUE(storage::Store::Open(store, storage::Store::Mode::kCreate));
-  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(BINPICK_EXE) + " gui " +
-                          store + " 2> " + (dir.path() / "err.txt").string();
+  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(BINPICK_EXE) +
+                          " gui " + store + " 2> " + (dir.path() / "err.txt").string();
   const int status = std::system(cmd.c_str());
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1);
   std::ifstream in(dir.path() / "err.txt");

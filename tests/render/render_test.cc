@@ -43,7 +43,8 @@ TEST(CameraTest, FitKeepsEveryCornerInViewForEachPreset) {
       const OrbitCamera c = OrbitCamera::Fit(box, v, aspect);
       double extreme = 0;
       for (int i = 0; i < 8; ++i) {
-        const Eigen::Vector3d corner(i & 1 ? box.hi.x() : box.lo.x(), i & 2 ? box.hi.y() : box.lo.y(),
+        const Eigen::Vector3d corner(i & 1 ? box.hi.x() : box.lo.x(),
+                                     i & 2 ? box.hi.y() : box.lo.y(),
                                      i & 4 ? box.hi.z() : box.lo.z());
         const Eigen::Vector3d n = Ndc(c, aspect, corner);
         EXPECT_LE(std::abs(n.x()), 1.0) << ViewPresetName(v) << " aspect " << aspect;
@@ -56,7 +57,8 @@ TEST(CameraTest, FitKeepsEveryCornerInViewForEachPreset) {
       EXPECT_GT(extreme, 0.9) << ViewPresetName(v) << " aspect " << aspect;
     }
   }
-  EXPECT_THROW(OrbitCamera::Fit(Box{{1, 0, 0}, {0, 0, 0}}, ViewPreset::kTop, 1), std::invalid_argument);
+  EXPECT_THROW(OrbitCamera::Fit(Box{{1, 0, 0}, {0, 0, 0}}, ViewPreset::kTop, 1),
+               std::invalid_argument);
   EXPECT_THROW(OrbitCamera::Fit(box, ViewPreset::kTop, 0), std::invalid_argument);
 }
 
@@ -147,7 +149,8 @@ TEST(SceneTest, APickMomentShowsTheBinThePartsInItAndTheGripper) {
   std::vector<std::string> names;
   for (const auto& mesh : s.meshes) names.push_back(mesh.name);
   // the two parts in the bin, then the palm and both fingers
-  EXPECT_EQ(names, (std::vector<std::string>{"target", "touched", "gripper", "gripper", "gripper"}));
+  EXPECT_EQ(names,
+            (std::vector<std::string>{"target", "touched", "gripper", "gripper", "gripper"}));
   EXPECT_EQ(s.meshes[1].X_WM.matrix(), m.X_WO[1].matrix());
   m.touched.pop_back();
   EXPECT_THROW((void)binpick::render::PickMomentScene(assets, m), std::invalid_argument);
@@ -206,15 +209,18 @@ void ExpectGolden(const Image& image, const std::string& name) {
   ASSERT_TRUE(expected) << expected.error() << " (BINPICK_UPDATE_GOLDEN=1 writes it)";
   const ImageDifference d = CompareImages(image, expected.value());
   EXPECT_LT(d.mean_abs, 0.5) << name;
-  EXPECT_LT(d.fraction_over, 0.002) << name << ": " << d.fraction_over * 100 << " % of pixels differ";
-  if (d.fraction_over >= 0.002) (void)WritePng(fs::temp_directory_path() / (name + "_actual.png"), image);
+  EXPECT_LT(d.fraction_over, 0.002)
+      << name << ": " << d.fraction_over * 100 << " % of pixels differ";
+  if (d.fraction_over >= 0.002)
+    (void)WritePng(fs::temp_directory_path() / (name + "_actual.png"), image);
 }
 
 // A red unit-ish cube on a grey floor of points, a translucent blue box beside it, axes.
 Scene AnalyticScene() {
   Scene s;
   s.background = {0, 0, 0, 1};
-  auto cube = std::make_shared<binpick::core::TriangleMesh>(binpick::core::MakeBoxMesh({0.1, 0.1, 0.1}));
+  auto cube =
+      std::make_shared<binpick::core::TriangleMesh>(binpick::core::MakeBoxMesh({0.1, 0.1, 0.1}));
   Pose X = Pose::Identity();
   X.translation() = Eigen::Vector3d(0, 0, 0.05);
   s.meshes.push_back({"cube", cube, X, {0.9f, 0.1f, 0.1f, 1}, true});
@@ -222,8 +228,11 @@ Scene AnalyticScene() {
   for (int i = -10; i <= 10; ++i)
     for (int j = -10; j <= 10; ++j) floor.points.emplace_back(0.02f * i, 0.02f * j, 0.f);
   s.points.push_back(floor);
-  s.boxes.push_back({"glass", Box{{0.08, -0.05, 0}, {0.18, 0.05, 0.1}}, Pose::Identity(),
-                     {0.2f, 0.4f, 1.0f, 0.4f}, {0.5f, 0.7f, 1.0f, 1}});
+  s.boxes.push_back({"glass",
+                     Box{{0.08, -0.05, 0}, {0.18, 0.05, 0.1}},
+                     Pose::Identity(),
+                     {0.2f, 0.4f, 1.0f, 0.4f},
+                     {0.5f, 0.7f, 1.0f, 1}});
   s.lines.push_back(AxesLayer("axes", Pose::Identity(), 0.15, 2));
   return s;
 }
@@ -238,14 +247,16 @@ TEST(RendererTest, DrawsTheAnalyticSceneWhereTheCameraSaysAndAlwaysTheSame) {
   // the cube's top face projects to the image where the camera maps it (off the axes drawn
   // through its centre)
   const Eigen::Vector3d n = Ndc(top, 160.0 / 120, {-0.03, -0.03, 0.1});
-  const int px = static_cast<int>((n.x() + 1) / 2 * 160), py = static_cast<int>((1 - n.y()) / 2 * 120);
+  const int px = static_cast<int>((n.x() + 1) / 2 * 160),
+            py = static_cast<int>((1 - n.y()) / 2 * 120);
   const uint8_t* c = a.at(px, py);
   EXPECT_GT(c[0], 120);
   EXPECT_LT(c[1], 60);
   EXPECT_LT(c[2], 60);
   // the translucent box tints what is behind it blue; a corner outside everything is background
   const Eigen::Vector3d g = Ndc(top, 160.0 / 120, {0.16, 0.04, 0.1});
-  const uint8_t* glass = a.at(static_cast<int>((g.x() + 1) / 2 * 160), static_cast<int>((1 - g.y()) / 2 * 120));
+  const uint8_t* glass =
+      a.at(static_cast<int>((g.x() + 1) / 2 * 160), static_cast<int>((1 - g.y()) / 2 * 120));
   EXPECT_GT(glass[2], glass[0]);
   EXPECT_EQ(a.at(0, 0)[0], 0);
   EXPECT_EQ(a.at(0, 0)[3], 255);
@@ -253,7 +264,8 @@ TEST(RendererTest, DrawsTheAnalyticSceneWhereTheCameraSaysAndAlwaysTheSame) {
   const Image b = ui.renderer().Render(s, top, 160, 120);
   EXPECT_EQ(a.rgba, b.rgba);
   ExpectGolden(a, "analytic_top");
-  ExpectGolden(ui.renderer().Render(s, OrbitCamera::Fit(s.Bounds(), ViewPreset::kFront, 160.0 / 120), 160, 120),
+  ExpectGolden(ui.renderer().Render(
+                   s, OrbitCamera::Fit(s.Bounds(), ViewPreset::kFront, 160.0 / 120), 160, 120),
                "analytic_front");
   EXPECT_THROW(ui.renderer().Render(s, top, 0, 10), std::invalid_argument);
 }
@@ -268,12 +280,15 @@ TEST(RendererTest, APointBudgetDrawsAnEvenSubsetOfEveryLayer) {
   // ones on its right half (no two on one pixel)
   PointLayer red{"red", {}, {{1, 0, 0, 1}}, 1}, green{"green", {}, {{0, 1, 0, 1}}, 1};
   for (int i = 0; i < 80; ++i)
-    for (int j = 0; j < 80; ++j) red.points.emplace_back(-0.5f + i / 79.f * 0.48f, -0.5f + j / 79.f, 0.f);
+    for (int j = 0; j < 80; ++j)
+      red.points.emplace_back(-0.5f + i / 79.f * 0.48f, -0.5f + j / 79.f, 0.f);
   for (int i = 0; i < 40; ++i)
-    for (int j = 0; j < 40; ++j) green.points.emplace_back(0.02f + i / 39.f * 0.48f, -0.5f + j / 39.f, 0.f);
+    for (int j = 0; j < 40; ++j)
+      green.points.emplace_back(0.02f + i / 39.f * 0.48f, -0.5f + j / 39.f, 0.f);
   s.points = {red, green};
   s.revision = NewSceneRevision();
-  const OrbitCamera top = OrbitCamera::Fit(Box{{-0.5, -0.5, 0}, {0.5, 0.5, 0.001}}, ViewPreset::kTop, 1);
+  const OrbitCamera top =
+      OrbitCamera::Fit(Box{{-0.5, -0.5, 0}, {0.5, 0.5, 0.001}}, ViewPreset::kTop, 1);
   // counts lit pixels by colour, in the top and the bottom half of the picture
   struct Count {
     std::array<int, 2> red{}, green{};
@@ -290,7 +305,8 @@ TEST(RendererTest, APointBudgetDrawsAnEvenSubsetOfEveryLayer) {
         if (p[0] >= 128) {
           ++c.red[half];
           if (x < im.width / 4) ++c.red_left;
-        } else if (p[1] >= 128) ++c.green[half];
+        } else if (p[1] >= 128)
+          ++c.green[half];
       }
     return c;
   };
@@ -396,14 +412,24 @@ TEST(ChartsTest, EveryChartMatchesItsGoldenImage) {
   HeatMapChart heat;
   heat.title = "analytic histogram";
   for (int i = 0; i < 25; ++i) heat.values.push_back(i % 7);
-  const Image h = ui.Frame(300, 260, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 300, 260}, heat); }, 1);
+  const Image h = ui.Frame(
+      300, 260,
+      [&] {
+        Draw(ImGui::GetBackgroundDrawList(), {0, 0, 300, 260}, heat);
+      },
+      1);
   ExpectGolden(h, "chart_heat_map");
   ConfusionChart conf{"Table I", {}};
   conf.matrix.succeeded_identified_success = 32;
   conf.matrix.succeeded_identified_failure = 1;
   conf.matrix.failed_identified_success = 13;
   conf.matrix.failed_identified_failure = 4;
-  const Image c = ui.Frame(360, 220, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 360, 220}, conf); }, 1);
+  const Image c = ui.Frame(
+      360, 220,
+      [&] {
+        Draw(ImGui::GetBackgroundDrawList(), {0, 0, 360, 220}, conf);
+      },
+      1);
   ExpectGolden(c, "chart_confusion");
   // the matrix's correct cells are green, the errors red
   EXPECT_GT(c.at(130, 80)[1], c.at(130, 80)[0]);
@@ -415,20 +441,36 @@ TEST(ChartsTest, EveryChartMatchesItsGoldenImage) {
   curve.y_label = "percent";
   curve.series = {{"rising", {25, 100, 400, 1000}, {60, 70, 76, 80}, {0.35f, 0.75f, 0.95f, 1}},
                   {"flat", {25, 100, 400, 1000}, {70, 70, 69, 69}, {0.95f, 0.75f, 0.25f, 1}}};
-  ExpectGolden(ui.Frame(420, 260, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 420, 260}, curve); }, 1),
+  ExpectGolden(ui.Frame(
+                   420, 260,
+                   [&] {
+                     Draw(ImGui::GetBackgroundDrawList(), {0, 0, 420, 260}, curve);
+                   },
+                   1),
                "chart_lines");
   ValueHistogramChart values;
   values.title = "analytic values";
   values.x_label = "p";
   values.success_values = {0.9, 0.8, 0.85, 0.6, 0.55};
   values.failure_values = {0.1, 0.2, 0.45, 0.6};
-  ExpectGolden(ui.Frame(360, 220, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 360, 220}, values); }, 1),
+  ExpectGolden(ui.Frame(
+                   360, 220,
+                   [&] {
+                     Draw(ImGui::GetBackgroundDrawList(), {0, 0, 360, 220}, values);
+                   },
+                   1),
                "chart_values");
   curve.series[0].y.pop_back();
-  EXPECT_THROW(ui.Frame(100, 100, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 100, 100}, curve); }),
+  EXPECT_THROW(ui.Frame(100, 100,
+                        [&] {
+                          Draw(ImGui::GetBackgroundDrawList(), {0, 0, 100, 100}, curve);
+                        }),
                std::invalid_argument);
   heat.values.pop_back();
-  EXPECT_THROW(ui.Frame(100, 100, [&] { Draw(ImGui::GetBackgroundDrawList(), {0, 0, 100, 100}, heat); }),
+  EXPECT_THROW(ui.Frame(100, 100,
+                        [&] {
+                          Draw(ImGui::GetBackgroundDrawList(), {0, 0, 100, 100}, heat);
+                        }),
                std::invalid_argument);
 }
 
@@ -528,7 +570,8 @@ TEST(TrialSceneTest, ClassifiesTheAnalyticCloudAndDrawsEveryLayer) {
 
   // with the bin: five pieces, and the overview frames the bin
   TrialAssets with_bin = a.assets;
-  with_bin.bin = {Box{{-0.1, -0.1, -0.01}, {0.1, 0.1, 0}}, Box{{-0.1, -0.1, 0}, {-0.09, 0.1, 0.08}}};
+  with_bin.bin = {Box{{-0.1, -0.1, -0.01}, {0.1, 0.1, 0}},
+                  Box{{-0.1, -0.1, 0}, {-0.09, 0.1, 0.08}}};
   const TrialScene b = BuildTrialScene(a.trial, a.cloud, with_bin, {});
   EXPECT_EQ(b.scene.boxes.size(), 6u);
   EXPECT_NEAR(b.overview.hi.z(), 0.08, 1e-12);
@@ -571,7 +614,8 @@ TEST(TrialSceneTest, TheAnalyticTrialSnapshotMatchesItsGoldenImage) {
   TrialSceneOptions o;
   o.point_size_px = 4;
   const TrialScene s = BuildTrialScene(a.trial, a.cloud, a.assets, o);
-  const Image im = Ui().renderer().Render(s.scene, TrialCamera(s, ViewPreset::kGrasp, 200.0 / 150), 200, 150);
+  const Image im =
+      Ui().renderer().Render(s.scene, TrialCamera(s, ViewPreset::kGrasp, 200.0 / 150), 200, 150);
   ExpectGolden(im, "analytic_trial_grasp");
 }
 

@@ -240,8 +240,7 @@ TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
   const std::vector<Pose> truths = IsolatedTruths();
   int k = 0, right = 0;
   for (const Pose& truth : truths) {
-    const auto [estimate, within] =
-        EstimateAlone(Frame(), Bracket().mesh, truth, 100 + k++);
+    const auto [estimate, within] = EstimateAlone(Frame(), Bracket().mesh, truth, 100 + k++);
     ASSERT_TRUE(estimate) << k;
     if (estimate->accepted) {
       EXPECT_TRUE(within) << "pose " << k;
@@ -494,11 +493,10 @@ std::pair<std::optional<PoseEstimate>, Pose> EstimatePartOfPile(
 // 179.6° off, and accepted, without them.)
 TEST_F(PoseEstimationTest, TheWinnerTurnedOverThroughItsPlateFindsABracketSeenByItsBase) {
   auto estimate_with = [&](int turns) {
-    return EstimatePartOfPile(Bracket(), Frame().config(), 7006, 6,
-                              [&](PoseEstimationConfig& c) {
-                                c.frame_winner_turns = turns;
-                                c.frame_planes = 0;
-                              });
+    return EstimatePartOfPile(Bracket(), Frame().config(), 7006, 6, [&](PoseEstimationConfig& c) {
+      c.frame_winner_turns = turns;
+      c.frame_planes = 0;
+    });
   };
   const auto [with_turns, X_WO] = estimate_with(1);
   ASSERT_TRUE(with_turns);
@@ -733,7 +731,6 @@ TEST(PoseEstimationConfig, RejectsBadValuesByName) {
   expect_named(c, "pair_fraction");
 }
 
-
 TEST(PoseEstimationConfig, TheDatabaseKeyChangesWithTheMeshAndEveryDatabaseSettingOnly) {
   TriangleMesh mesh;
   mesh.vertices = {{0, 0, 0}, {0.01, 0, 0}, {0, 0.01, 0}};
@@ -770,7 +767,6 @@ TEST(PoseEstimationConfig, TheDatabaseKeyChangesWithTheMeshAndEveryDatabaseSetti
   turned.faces = {{0, 2, 1}};
   EXPECT_NE(PoseEstimator::DatabaseKey(turned, base), key);
 }
-
 
 TEST(FailedPoseGates, NameEveryGateARejectedEstimateFailedByItsValues) {
   using Gates = std::vector<std::string_view>;

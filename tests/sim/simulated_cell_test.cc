@@ -262,8 +262,7 @@ TEST(SimulatedCell, AGraspWithNothingInTheWayStaysFarBelowTheArmsLimits) {
   const core::PickOutcome& o = out.value();
   EXPECT_TRUE(o.success);
   ASSERT_TRUE(o.peak_hand_force && o.approach_shortfall);
-  EXPECT_LT(*o.peak_hand_force,
-            config.physics.finger_force_limit + config.part.Mass() * 9.81);
+  EXPECT_LT(*o.peak_hand_force, config.physics.finger_force_limit + config.part.Mass() * 9.81);
   EXPECT_GT(*o.peak_hand_force, 0.5 * config.part.Mass() * 9.81);  // it carried the part
   EXPECT_EQ(*o.approach_shortfall, 0.0);
 }
@@ -285,8 +284,8 @@ TEST(SimulatedCell, TheFingersCloseAtTheGrippersSpeedNotInASlam) {
   double fastest = 0, closing_time = 0;
   for (size_t k = 1; k < frames.size(); ++k) {
     if (frames[k].phase != core::PickPhase::kClosing) continue;
-    const double rate = (frames[k - 1].opening - frames[k].opening) /
-                        (frames[k].time - frames[k - 1].time);
+    const double rate =
+        (frames[k - 1].opening - frames[k].opening) / (frames[k].time - frames[k - 1].time);
     fastest = std::max(fastest, rate);
     if (frames[k].opening > 0.031) closing_time = frames[k].time;
   }

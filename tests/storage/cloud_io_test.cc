@@ -104,7 +104,8 @@ TEST_F(CloudIoTest, MeshesThatDeclareMoreThanTheyHoldAreErrors) {
   std::string stl(80, 'x');
   stl += std::string("\xff\xff\xff\x0f", 4);  // 268 million triangles
   stl += std::string(50, '\0');
-  const auto big = ParseMesh("stl", std::span(reinterpret_cast<const uint8_t*>(stl.data()), stl.size()));
+  const auto big =
+      ParseMesh("stl", std::span(reinterpret_cast<const uint8_t*>(stl.data()), stl.size()));
   ASSERT_FALSE(big);
   EXPECT_NE(big.error().find("declares 268435455 triangles in 134 bytes"), std::string::npos)
       << big.error();
@@ -112,7 +113,8 @@ TEST_F(CloudIoTest, MeshesThatDeclareMoreThanTheyHoldAreErrors) {
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
       "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
       "0 0 0\n1 0 0\n00\nele3 0 1 2\n";
-  const auto cut = ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(ply.data()), ply.size()));
+  const auto cut =
+      ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(ply.data()), ply.size()));
   ASSERT_FALSE(cut);
   EXPECT_NE(cut.error().find("a PLY body that ends or breaks inside element 'vertex'"),
             std::string::npos)
@@ -122,7 +124,8 @@ TEST_F(CloudIoTest, MeshesThatDeclareMoreThanTheyHoldAreErrors) {
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
       "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
       "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
-  const auto tri = ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(good.data()), good.size()));
+  const auto tri =
+      ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(good.data()), good.size()));
   ASSERT_TRUE(tri) << tri.error();
   EXPECT_EQ(tri.value().faces.size(), 1u);
 }
@@ -142,19 +145,22 @@ TEST_F(CloudIoTest, MalformedHeadersAreErrorsNotCrashes) {
   const std::string ply =
       "ply\nformat ascii 1.0\nelement vertoat z\nelement face 1\n"
       "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
-  EXPECT_FALSE(ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(ply.data()), ply.size())));
+  EXPECT_FALSE(
+      ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(ply.data()), ply.size())));
   const std::string named =
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
       "property float z\nelement face 1\nproperty list uchar int 6ertex_indices\nend_header\n"
       "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
-  const auto list = ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(named.data()), named.size()));
+  const auto list =
+      ParseMesh("ply", std::span(reinterpret_cast<const uint8_t*>(named.data()), named.size()));
   ASSERT_FALSE(list);
   EXPECT_NE(list.error().find("without a vertex_indices (or vertex_index) list"), std::string::npos)
       << list.error();
   std::string stl = "solidViVsualization T";
   stl += std::string(64, '\0') + "ooation Tooli";
   stl.resize(96, '\xff');
-  EXPECT_FALSE(ParseMesh("stl", std::span(reinterpret_cast<const uint8_t*>(stl.data()), stl.size())));
+  EXPECT_FALSE(
+      ParseMesh("stl", std::span(reinterpret_cast<const uint8_t*>(stl.data()), stl.size())));
 }
 
 // The fuzzer's third round (cloud-pcd, cloud-ply): PCL takes "DATA…" for a DATA line and reads
@@ -217,8 +223,9 @@ TEST_F(CloudIoTest, PlyMeshesReadInEveryEncodingAndPolygonsBecomeFans) {
   const double square[4][3] = {{0, 0, 0}, {0.01, 0, 0}, {0.01, 0.02, 0}, {0, 0.02, 0.005}};
   // ASCII: one quad, split into the fan (0 1 2) (0 2 3)
   std::string ascii = PlyHeader("ascii", "float", "int", 1);
-  for (const auto& v : square) ascii += std::to_string(v[0]) + " " + std::to_string(v[1]) + " " +
-                                        std::to_string(v[2]) + " 255\n";
+  for (const auto& v : square)
+    ascii +=
+        std::to_string(v[0]) + " " + std::to_string(v[1]) + " " + std::to_string(v[2]) + " 255\n";
   ascii += "4 0 1 2 3\n";
   const auto a = PlyMesh(ascii);
   ASSERT_TRUE(a) << a.error();
@@ -229,8 +236,8 @@ TEST_F(CloudIoTest, PlyMeshesReadInEveryEncodingAndPolygonsBecomeFans) {
   EXPECT_NEAR(a.value().vertices[3].z(), 0.005, 1e-9);
   // binary, both byte orders, doubles and 16-bit indices: the same mesh
   for (const bool big : {false, true}) {
-    std::string bin = PlyHeader(big ? "binary_big_endian" : "binary_little_endian", "double",
-                                "ushort", 2);
+    std::string bin =
+        PlyHeader(big ? "binary_big_endian" : "binary_little_endian", "double", "ushort", 2);
     for (const auto& v : square) {
       for (double c : v) Put(&bin, c, big);
       Put<uint8_t>(&bin, 255, big);
@@ -261,9 +268,10 @@ TEST_F(CloudIoTest, BadPlyMeshesAreOneLineErrors) {
     EXPECT_NE(m.error().find(why), std::string::npos) << m.error();
   };
   // the fuzzer's input: a vertex element with x only
-  expect("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nelement face 1\n"
-         "property list uchar int vertex_indices\nend_header\n0\n1\n2\n3 0 1 2\n",
-         "without scalar x, y and z");
+  expect(
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n0\n1\n2\n3 0 1 2\n",
+      "without scalar x, y and z");
   const std::string header = PlyHeader("ascii", "float", "int", 1);
   const std::string vertices = "0 0 0 1\n1 0 0 1\n1 1 0 1\n0 1 0 1\n";
   expect(header + vertices + "3 0 1 4\n", "a PLY face naming vertex 4.000000 of 4");
@@ -272,9 +280,10 @@ TEST_F(CloudIoTest, BadPlyMeshesAreOneLineErrors) {
   expect(header + "0 0 nan 1\n", "ends or breaks inside element 'vertex'");
   expect(PlyHeader("ascii", "float", "int", 0) + vertices, "no triangles");
   expect("ply\nformat ascii 2.0\nend_header\n", "a PLY format line");
-  expect("ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n"
-         "end_header\n3 0 1 2\n",
-         "without a vertex element");
+  expect(
+      "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n"
+      "end_header\n3 0 1 2\n",
+      "without a vertex element");
   expect("ply\nformat ascii 1.0\nelement vertex 1\nproperty list float int x\nend_header\n",
          "a PLY list property line");
   // the fuzzer's second input: a list of another element holding an index beyond int (it was

@@ -139,8 +139,9 @@ namespace {
 // An input the fuzzer found (feature-csv): a bin count far beyond an int was cast to one.
 TEST(FeatureCsvFuzzFindings, BinCountsOutsideAnIntAreErrors) {
   try {
-    ParseFeatureCsv("#bins_z=6666666666666666666666666666666666666666666666666666666666666666666666"
-                    "666666666666666666666661110\nn,sum_h,sum_d,label\n");
+    ParseFeatureCsv(
+        "#bins_z=6666666666666666666666666666666666666666666666666666666666666666666666"
+        "666666666666666666666661110\nn,sum_h,sum_d,label\n");
     FAIL() << "accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("must be a whole number of bins, 1 to 1000"),

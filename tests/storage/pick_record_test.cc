@@ -58,7 +58,8 @@ TrialRecord ExecutedTrial(bool success) {
   t.chosen_candidate = 0;
   core::Grasp g;
   // a turn whose quaternion does not give back the same matrix bit for bit
-  g.X_WG.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -1, 0.2).normalized()).toRotationMatrix();
+  g.X_WG.linear() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -1, 0.2).normalized()).toRotationMatrix();
   g.X_WG.translation() = Eigen::Vector3d(0.1 / 3, -0.2 / 7, 0.1);
   g.preshape_opening = 0.08;
   g.grasp_opening = 0.03;
@@ -231,7 +232,10 @@ TEST_F(PickRecordTest, AStoreWrittenAtSchemaThreeUpgradesInPlaceWithNothingLost)
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
     sqlite3_stmt* s = nullptr;
-    sqlite3_prepare_v2(db, "SELECT (SELECT count(*) FROM contacts), (SELECT user_version FROM pragma_user_version)", -1, &s, nullptr);
+    sqlite3_prepare_v2(
+        db,
+        "SELECT (SELECT count(*) FROM contacts), (SELECT user_version FROM pragma_user_version)",
+        -1, &s, nullptr);
     ASSERT_EQ(sqlite3_step(s), SQLITE_ROW);
     contacts_before = sqlite3_column_int(s, 0);
     EXPECT_EQ(sqlite3_column_int(s, 1), 3);

@@ -74,7 +74,8 @@ void FillStore(Store& store) {
   m.cv_json = "{}";
   m.bytes = {9, 8, 7, 6, 0, 1};
   m.notes = "a note";
-  const int64_t model = store.AddModel(m, {{ids[0], 0, Label::kFailure}, {ids[1], 4, Label::kFailure}});
+  const int64_t model =
+      store.AddModel(m, {{ids[0], 0, Label::kFailure}, {ids[1], 4, Label::kFailure}});
   store.AddPredictions(model, {{ids[0], {true, 0.125}}, {ids[2], {false, -1.0 / 3.0}}});
 }
 
@@ -88,7 +89,8 @@ TEST(StoreCopyTest, SqliteToPostgresToSqliteKeepsEveryRowAndId) {
   auto sb = MustOpen(db.url(), Store::Mode::kCreate);
   auto sc = MustOpen(c, Store::Mode::kCreate);
   std::vector<std::string> tables;
-  const auto to_pg = sb->CopyFrom(*sa, [&](std::string_view t, int64_t) { tables.emplace_back(t); });
+  const auto to_pg =
+      sb->CopyFrom(*sa, [&](std::string_view t, int64_t) { tables.emplace_back(t); });
   ASSERT_TRUE(to_pg) << to_pg.error();
   ASSERT_TRUE(sc->CopyFrom(*sb));
   EXPECT_FALSE(tables.empty());
@@ -195,11 +197,12 @@ TEST(PostgresStoreTest, AVersionSixStoreIsMigratedToCollectionJobsWithItsTrialsK
   core::Rng rng(13);
   MustOpen(db.url(), Store::Mode::kCreate)->AddTrial(FullTrial(rng));
   // the store as schema 6 left it
-  ASSERT_EQ(PostgresExec(db.url(), "ALTER TABLE trials DROP COLUMN cell_id; DROP TABLE cells; "
-                                   "DROP TABLE job_piles; DROP TABLE jobs; ALTER TABLE part_poses "
-                                   "DROP COLUMN violations, DROP COLUMN outside, DROP COLUMN "
-                                   "rejected_by; UPDATE store_info SET value = '6' WHERE key = "
-                                   "'schema_version'"),
+  ASSERT_EQ(PostgresExec(db.url(),
+                         "ALTER TABLE trials DROP COLUMN cell_id; DROP TABLE cells; "
+                         "DROP TABLE job_piles; DROP TABLE jobs; ALTER TABLE part_poses "
+                         "DROP COLUMN violations, DROP COLUMN outside, DROP COLUMN "
+                         "rejected_by; UPDATE store_info SET value = '6' WHERE key = "
+                         "'schema_version'"),
             "");
   auto store = MustOpen(db.url(), Store::Mode::kOpenExisting);
   EXPECT_EQ(binpick::testing::PostgresValue(
@@ -226,7 +229,8 @@ TEST(PostgresStoreTest, AWrongPasswordOrAServerThatIsDownIsOneLineWithoutThePass
   r = Store::Open("postgresql://binpick:hunter2@/db?host=/nonexistent-socket-dir&port=5999",
                   Store::Mode::kOpenExisting);
   ASSERT_FALSE(r);
-  EXPECT_NE(r.error().find("cannot connect to store postgresql://binpick:***@/db"), std::string::npos)
+  EXPECT_NE(r.error().find("cannot connect to store postgresql://binpick:***@/db"),
+            std::string::npos)
       << r.error();
   EXPECT_EQ(r.error().find("hunter2"), std::string::npos) << r.error();
   EXPECT_EQ(r.error().find('\n'), std::string::npos) << r.error();
@@ -238,8 +242,10 @@ TEST(PostgresStoreTest, AConnectionLostMidWriteThrowsAndLeavesNoPartialTrial) {
   core::Rng rng(6);
   store->AddTrial(FullTrial(rng));
   // the server ends this store's session, as a restart would
-  ASSERT_EQ(PostgresExec(db.url(), "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE "
-                                   "datname = '" + db.name() + "' AND pid <> pg_backend_pid()"),
+  ASSERT_EQ(PostgresExec(db.url(),
+                         "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE "
+                         "datname = '" +
+                             db.name() + "' AND pid <> pg_backend_pid()"),
             "");
   try {
     store->AddTrial(FullTrial(rng));
@@ -334,7 +340,7 @@ TEST_P(AnyStoreTest, AJobsPilesAreClaimedOnceAndALapsedClaimIsTakenOverWithoutDu
   ASSERT_TRUE(ids);
   EXPECT_EQ(ids->size(), 2u);
   ASSERT_TRUE(a->CompletePile("j", 0, "a", {FullTrial(rng)}));
-  ASSERT_TRUE(b->CompletePile("j", 1, "b", {}));  // a pile with nothing to pick
+  ASSERT_TRUE(b->CompletePile("j", 1, "b", {}));   // a pile with nothing to pick
   EXPECT_FALSE(b->CompletePile("j", 1, "b", {}));  // done once only
   EXPECT_EQ(a->ClaimPile("j", "a", 60).kind, PileClaim::Kind::kDone);
   const JobStatus st = *a->Job("j");

@@ -142,7 +142,9 @@ inline TrialRecord FullTrial(core::Rng& rng) {
   t.features = t.candidates[0].features;
   t.outcome = Outcome::kFailure;
   t.label = Label::kFailure;
-  t.contacts = {{1, 1, "approach", 0.25, {}, {}, {}}, {-1, 1, "closing", 0.6, {}, {}, {}}, {0, 0, "lift", 0.9, {}, {}, {}}};
+  t.contacts = {{1, 1, "approach", 0.25, {}, {}, {}},
+                {-1, 1, "closing", 0.6, {}, {}, {}},
+                {0, 0, "lift", 0.9, {}, {}, {}}};
   return t;
 }
 

@@ -486,21 +486,25 @@ class OldStoreFile {
   OldStoreFile(const std::string& path, int version) {
     EXPECT_EQ(sqlite3_open(path.c_str(), &db_), SQLITE_OK);
     for (int v = 0; v < version; ++v) Exec(internal::kMigrations[v]);
-    Exec("INSERT INTO store_info VALUES ('bins_y', '5'), ('bins_z', '5'), ('bin_width_y', '0.01'), "
-         "('bin_width_z', '0.01')");
+    Exec(
+        "INSERT INTO store_info VALUES ('bins_y', '5'), ('bins_z', '5'), ('bin_width_y', '0.01'), "
+        "('bin_width_z', '0.01')");
     Exec("PRAGMA application_id = " + std::to_string(internal::kApplicationId));
     Exec("PRAGMA user_version = " + std::to_string(version));
   }
   void Exec(const std::string& sql) {
     char* err = nullptr;
-    EXPECT_EQ(sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK) << (err ? err : "");
+    EXPECT_EQ(sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK)
+        << (err ? err : "");
     sqlite3_free(err);
   }
   void Close() {
     sqlite3_close(db_);
     db_ = nullptr;
   }
-  ~OldStoreFile() { if (db_) sqlite3_close(db_); }
+  ~OldStoreFile() {
+    if (db_) sqlite3_close(db_);
+  }
 
  private:
   sqlite3* db_ = nullptr;
@@ -619,10 +623,12 @@ TEST_F(StoreTest, MigratesAVersionFourStoreToBoostedTreesWithNothingLost) {
   file.Exec(
       "INSERT INTO label_changes (trial_id, version, new_label, changed_by, changed_at) VALUES "
       "(1, 0, 'success', 'ingest', '2026-03-02T10:00:00.000Z')");
-  file.Exec("INSERT INTO model_training_set (model_id, trial_id, label_version, label) VALUES "
-            "(3, 1, 0, 'success')");
-  file.Exec("INSERT INTO predictions (model_id, trial_id, success, score, created_at) VALUES "
-            "(3, 1, 1, 0.75, '2026-03-02T10:00:00.000Z')");
+  file.Exec(
+      "INSERT INTO model_training_set (model_id, trial_id, label_version, label) VALUES "
+      "(3, 1, 0, 'success')");
+  file.Exec(
+      "INSERT INTO predictions (model_id, trial_id, success, score, created_at) VALUES "
+      "(3, 1, 1, 0.75, '2026-03-02T10:00:00.000Z')");
   file.Close();
   auto r = Store::Open(path_, Store::Mode::kOpenExisting);
   ASSERT_TRUE(r) << r.error();
@@ -712,14 +718,16 @@ TEST_F(StoreTest, MigratesAVersionTwoStoreToAListingWithTimesAndModels) {
   sqlite3* db = nullptr;
   ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
   sqlite3_stmt* s = nullptr;
-  ASSERT_EQ(sqlite3_prepare_v2(db,
-                               "EXPLAIN QUERY PLAN SELECT id, source, part_id, outcome, label, n IS "
-                               "NOT NULL, created_at, model_id FROM trials INDEXED BY trials_listing "
-                               "ORDER BY id",
-                               -1, &s, nullptr),
-            SQLITE_OK);
+  ASSERT_EQ(
+      sqlite3_prepare_v2(db,
+                         "EXPLAIN QUERY PLAN SELECT id, source, part_id, outcome, label, n IS "
+                         "NOT NULL, created_at, model_id FROM trials INDEXED BY trials_listing "
+                         "ORDER BY id",
+                         -1, &s, nullptr),
+      SQLITE_OK);
   std::string plan;
-  while (sqlite3_step(s) == SQLITE_ROW) plan += reinterpret_cast<const char*>(sqlite3_column_text(s, 3));
+  while (sqlite3_step(s) == SQLITE_ROW)
+    plan += reinterpret_cast<const char*>(sqlite3_column_text(s, 3));
   sqlite3_finalize(s);
   EXPECT_NE(plan.find("COVERING INDEX trials_listing"), std::string::npos) << plan;
   sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, nullptr);
