@@ -60,6 +60,15 @@ render::TrialAssets TrialAssetCache::For(const storage::TrialRecord& trial) {
   return a;
 }
 
+void DrawCaptionedImage(unsigned texture, float width, float height, const std::string& caption) {
+  ImDrawList* dl = ImGui::GetBackgroundDrawList();
+  dl->AddImage(render::TextureId(texture), ImVec2(0, 0), ImVec2(width, height), ImVec2(0, 1),
+               ImVec2(1, 0));
+  const ImVec2 size = ImGui::CalcTextSize(caption.c_str());
+  dl->AddRectFilled(ImVec2(6, 6), ImVec2(18 + size.x, 18 + size.y), IM_COL32(0, 0, 0, 150), 3);
+  dl->AddText(ImVec2(12, 12), IM_COL32(240, 240, 240, 255), caption.c_str());
+}
+
 std::unique_ptr<render::HeadlessUi> MakeHeadlessUi() {
   auto ui = render::HeadlessUi::Create();
   if (!ui) throw std::runtime_error("cannot render headless: " + ui.error());
@@ -139,13 +148,8 @@ render::Image DrawTrial(render::HeadlessUi& ui, const PreparedTrial& prepared,
   return ui.Frame(
       o.width, o.height,
       [&] {
+        DrawCaptionedImage(texture, w, h, caption);
         ImDrawList* dl = ImGui::GetBackgroundDrawList();
-        dl->AddImage(render::TextureId(texture), ImVec2(0, 0), ImVec2(w, h), ImVec2(0, 1),
-                     ImVec2(1, 0));
-        const ImVec2 size = ImGui::CalcTextSize(caption.c_str());
-        dl->AddRectFilled(ImVec2(6, 6), ImVec2(18 + size.x, 18 + size.y), IM_COL32(0, 0, 0, 150),
-                          3);
-        dl->AddText(ImVec2(12, 12), IM_COL32(240, 240, 240, 255), caption.c_str());
         const float fh = ImGui::GetFontSize();
         float lw = 0;
         for (const auto& e : legend) lw = std::max(lw, ImGui::CalcTextSize(e.name.c_str()).x);

@@ -66,6 +66,10 @@ render::LineChart PrecisionRateChart(const std::string& title,
                                      const std::vector<core::OperatingPoint>& curve,
                                      const std::optional<core::OperatingPoint>& at);
 
+/// Draws, inside a HeadlessUi frame, the renderer's `texture` (width × height px, rows bottom
+/// up) over the whole frame and `caption` in a dark box at its top left.
+void DrawCaptionedImage(unsigned texture, float width, float height, const std::string& caption);
+
 /// Creates the headless UI. @throws std::runtime_error with EGL's reason.
 std::unique_ptr<render::HeadlessUi> MakeHeadlessUi();
 

@@ -8,6 +8,8 @@
 #include <set>
 #include <sstream>
 
+#include "app/render_util.h"
+
 namespace binpick::app {
 namespace {
 
@@ -111,17 +113,7 @@ render::Image DrawReplayFrame(render::HeadlessUi& ui, const ReplaySetup& setup,
   const unsigned texture = ui.renderer().Draw(scene, camera, width, height);
   const float w = static_cast<float>(width), h = static_cast<float>(height);
   return ui.Frame(
-      width, height,
-      [&] {
-        ImDrawList* dl = ImGui::GetBackgroundDrawList();
-        dl->AddImage(render::TextureId(texture), ImVec2(0, 0), ImVec2(w, h), ImVec2(0, 1),
-                     ImVec2(1, 0));
-        const ImVec2 size = ImGui::CalcTextSize(text.c_str());
-        dl->AddRectFilled(ImVec2(6, 6), ImVec2(18 + size.x, 18 + size.y), IM_COL32(0, 0, 0, 150),
-                          3);
-        dl->AddText(ImVec2(12, 12), IM_COL32(240, 240, 240, 255), text.c_str());
-      },
-      1);
+      width, height, [&] { DrawCaptionedImage(texture, w, h, text); }, 1);
 }
 
 render::Image SideBySide(const std::vector<render::Image>& images, int gap) {
