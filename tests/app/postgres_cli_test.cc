@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <string>
 #include <vector>
 
@@ -196,6 +197,69 @@ bool AppearsAnywhere(const std::string& secret, const std::filesystem::path& dir
     if (bytes.find(secret) != std::string::npos) return true;
   }
   return false;
+}
+
+// the number of trials `binpick trials` lists (its last line: "N trial(s)"), -1 when it failed
+int ListedTrials(const std::string& url) {
+  const CliRun run = Binpick("trials " + Q(url));
+  if (run.code != 0) return -1;
+  const size_t end = run.out.rfind(" trial(s)");
+  if (end == std::string::npos) return -1;
+  const size_t begin = run.out.rfind('\n', end);
+  return std::stoi(run.out.substr(begin == std::string::npos ? 0 : begin + 1, end));
+}
+
+TEST(PostgresCliTest, TheListTheReportAndTheGuiReadAndRelabelWhileACollectorWrites) {
+  binpick::testing::TestDir dir("binpick_pg_readers_");
+  TestDatabase db;
+  ASSERT_EQ(Binpick("init " + Q(db.url())).code, 0);
+  constexpr int kTrials = 12;
+  const pid_t writer = Spawn({"collect", db.url(), "--trials", std::to_string(kTrials), "--seed",
+                              "12", "--workers", "1", "--fresh-pile"},
+                             dir.path() / "collect.log");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(180);
+  while (ListedTrials(db.url()) == 0 && std::chrono::steady_clock::now() < deadline) {
+    ::usleep(50000);
+  }
+  // rounds of readers while the writer runs: each lists, reports and relabels trial 1 in the GUI
+  int rounds = 0, rounds_mid_write = 0, last = 0;
+  int status = 0;
+  bool writing = true;
+  while (writing) {
+    const int before = ListedTrials(db.url());
+    ASSERT_GE(before, last) << "round " << rounds;  // a listing never loses trials
+    const std::string k = std::to_string(rounds);
+    const std::filesystem::path script = dir.path() / ("relabel" + k + ".txt");
+    std::ofstream(script) << "select 1\nlabel " << (rounds % 2 == 0 ? "success" : "failure")
+                          << " read while a collector writes\norder newest\n";
+    const CliRun report =
+        Binpick("report " + Q(db.url()) + " --out " + (dir.path() / ("report" + k)).string() +
+                " --gallery 2 --size 240x180 --no-replays");
+    EXPECT_EQ(report.code, 0) << report.err;
+    const CliRun gui =
+        Binpick("gui " + Q(db.url()) + " --headless --script " + script.string() + " --snapshot " +
+                (dir.path() / ("gui" + k + ".png")).string() + " --size 640x400 --by reader");
+    EXPECT_EQ(gui.code, 0) << gui.err;
+    ++rounds;
+    writing = ::waitpid(writer, &status, WNOHANG) == 0;
+    if (writing && before > 0 && before < kTrials) ++rounds_mid_write;
+    last = before;
+  }
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << ReadText(dir.path() / "collect.log");
+  EXPECT_GE(rounds_mid_write, 1) << "the readers did not overlap the writer";
+  std::cout << rounds << " rounds of readers, " << rounds_mid_write << " while the writer wrote\n";
+  EXPECT_EQ(ListedTrials(db.url()), kTrials);
+  // every relabel of the readers is in trial 1's history, none lost to the writer
+  EXPECT_EQ(
+      binpick::testing::PostgresValue(db.url(),
+                                      "SELECT count(*) FROM label_changes WHERE trial_id = 1 AND "
+                                      "changed_by = 'reader'"),
+      std::to_string(rounds));
+  const CliRun check = Binpick("check " + Q(db.url()));
+  EXPECT_EQ(check.code, 0) << check.err << check.out;
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "report0" / "index.html"));
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "gui0.png"));
 }
 
 TEST(PostgresCliTest, APasswordInTheUrlAppearsInNoOutputReportOrError) {
