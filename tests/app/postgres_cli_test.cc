@@ -217,6 +217,17 @@ TEST(PostgresCliTest, TheListTheReportAndTheGuiReadAndRelabelWhileACollectorWrit
   const pid_t writer = Spawn({"collect", db.url(), "--trials", std::to_string(kTrials), "--seed",
                               "12", "--workers", "1", "--fresh-pile"},
                              dir.path() / "collect.log");
+  // a failed assertion returns early: the writer is stopped then, before its database is dropped
+  bool reaped = false;
+  struct StopUnlessReaped {
+    pid_t pid;
+    const bool& reaped;
+    ~StopUnlessReaped() {
+      if (reaped) return;
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, nullptr, 0);
+    }
+  } stop{writer, reaped};
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(180);
   while (ListedTrials(db.url()) == 0 && std::chrono::steady_clock::now() < deadline) {
     ::usleep(50000);
@@ -242,6 +253,7 @@ TEST(PostgresCliTest, TheListTheReportAndTheGuiReadAndRelabelWhileACollectorWrit
     EXPECT_EQ(gui.code, 0) << gui.err;
     ++rounds;
     writing = ::waitpid(writer, &status, WNOHANG) == 0;
+    reaped = !writing;
     if (writing && before > 0 && before < kTrials) ++rounds_mid_write;
     last = before;
   }
