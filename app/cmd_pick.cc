@@ -91,8 +91,10 @@ void RunCollect(const RunOptions& o) {
                                 ": a recording is of one cell; use --workers 1");
   }
   PickCrew crew(o.part, o.perception, o.workers, o.arm, o.cell);
-  if (!o.record.empty())
+  if (!o.record.empty()) {
     crew.rig().cell = std::make_unique<RecordingCell>(std::move(crew.rig().cell), o.record);
+    crew.set_lockstep(true);  // the recording holds the trials stored, no more
+  }
   auto store = OpenOrCreateStore(o.store);
   crew.Begin(*store, o.seed);
   PickMode mode;

@@ -204,6 +204,11 @@ struct PileQueue {
   int lookahead = 1;      // piles a worker may start beyond the one being written
   bool stop = false;
   std::exception_ptr error;
+  // lockstep: a worker hands a trial over and waits until it is written and the writer wants
+  // another; `picking` says a trial is being made, `handed` and `written` count them
+  bool lockstep = false;
+  bool picking = false;
+  int64_t handed = 0, written = 0;
 };
 
 // A worker: takes the next pile, hands its trials over one by one, until told to stop.
@@ -216,24 +221,31 @@ void PickPiles(PileQueue& q, PickTrialRunner& runner, const PickMode& mode) {
       if (q.stop) return;
       k = q.next_to_start++;
       q.piles[k];
+      q.picking = true;
     }
     try {
       runner.PickPile(k, mode, [&](PickTrial trial) {
-        std::lock_guard lock(q.mutex);
-        if (q.stop) return false;
-        q.piles[k].trials.push_back(std::move(trial));
-        q.changed.notify_all();
-        return true;
+        std::unique_lock lock(q.mutex);
+        if (!q.stop) {
+          q.piles[k].trials.push_back(std::move(trial));
+          ++q.handed;
+          q.changed.notify_all();
+          if (q.lockstep) q.changed.wait(lock, [&] { return q.stop || q.written == q.handed; });
+        }
+        q.picking = !q.stop;
+        return !q.stop;
       });
     } catch (...) {
       std::lock_guard lock(q.mutex);
       if (!q.error) q.error = std::current_exception();
       q.stop = true;
+      q.picking = false;
       q.changed.notify_all();
       return;
     }
     std::lock_guard lock(q.mutex);
     q.piles[k].done = true;
+    q.picking = false;
     q.changed.notify_all();
   }
 }
@@ -249,6 +261,7 @@ PickCrew::PickCrew(const std::string& part, const std::string& perception, int w
     throw std::invalid_argument("--workers " + std::to_string(workers) + " with --cell " + cell +
                                 ": a remote cell is one cell, picked by one worker");
   }
+  lockstep_ = !cell.empty();
   rigs_.resize(static_cast<size_t>(workers));
   // bad input fails here, once; the other workers' pipelines share its pose estimator (1.5 s of
   // CPU to build, const once built)
@@ -297,7 +310,10 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const std:
   const auto start = std::chrono::steady_clock::now();
   PileQueue q;
   q.next_to_start = q.writing = next_pile_;
-  q.lookahead = 4 * workers();  // a worker rarely waits for a long pile to be written
+  q.lockstep = lockstep_;
+  // a worker rarely waits for a long pile to be written; in lockstep the next pile begins only
+  // once the run wants it
+  q.lookahead = lockstep_ ? 1 : 4 * workers();
   std::vector<std::thread> pool;
   JoinWorkers join(pool, [&q] {
     std::lock_guard lock(q.mutex);
@@ -310,11 +326,16 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const std:
   size_t taken = 0;  // trials of pile q.writing already written
   std::optional<int> last_pile;
   // a bound on trials that execute nothing, so a pile the pipeline cannot read ends the run
-  while ((count_executed ? t.executed : t.trials) < n && t.trials < 20 * n + 20 &&
-         !interrupt.interrupted()) {
+  auto wanted = [&] {
+    return (count_executed ? t.executed : t.trials) < n && t.trials < 20 * n + 20 &&
+           !interrupt.interrupted();
+  };
+  while (wanted() || interrupt.interrupted()) {
     PickTrial trial;
     {
       std::unique_lock lock(q.mutex);
+      // after Ctrl-C a lockstep run still writes the trial being made: the cell did it
+      if (interrupt.interrupted() && !(q.lockstep && (q.picking || q.handed > q.written))) break;
       auto ready = [&] {
         const auto it = q.piles.find(q.writing);
         return q.error ||
@@ -339,6 +360,14 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const std:
     std::ostringstream tally;
     tally << t.successes << " of " << t.executed << " picks succeeded";
     progress.Step(count_executed ? t.executed : t.trials, tally.str());
+    if (q.lockstep) {
+      const bool more = wanted();
+      std::lock_guard lock(q.mutex);
+      if (!more) q.stop = true;
+      ++q.written;
+      q.changed.notify_all();
+      if (!more) break;
+    }
   }
   {
     std::lock_guard lock(q.mutex);

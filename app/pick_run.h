@@ -124,13 +124,21 @@ class PickCrew {
   /// Adds the part and gripper rows to `store` (AddToStore) and starts the pile sequence of
   /// `seed` at its first pile.
   void Begin(storage::Store& store, uint64_t seed);
+  /// In lockstep a trial begins only once the one before is written and the run wants another,
+  /// so the cell makes no pick that is not stored, and after Ctrl-C the trial being made is
+  /// still written. A remote cell is always picked in lockstep; `collect --record` turns it on
+  /// for a recording to hold exactly the trials stored. Off, workers run up to 4 piles ahead of
+  /// the writer and what they made beyond the run's end is dropped.
+  void set_lockstep(bool on) { lockstep_ = on; }
+  bool lockstep() const { return lockstep_; }
   /// Runs trials into the store given to Begin until `n` picks were executed
   /// (`count_executed`) or `n` trials were made, Ctrl-C (the trials written so far are
   /// complete, nothing lost), or 20 n + 20 trials (a pile the pipeline cannot read ends the
   /// run). Each call starts on the pile after the last one it wrote a trial of; trials of a
-  /// pile after the n-th pick are not written. `on_trial`, when given, sees each trial and its
-  /// id on the calling thread. After Ctrl-C the tally says `interrupted`. Shows a progress bar
-  /// named `what` on a terminal. @throws std::logic_error before Begin; what a worker threw.
+  /// pile after the n-th pick are not written (in lockstep, not made). `on_trial`, when given, sees
+  /// each trial and its id on the calling thread. After Ctrl-C the tally says `interrupted`. Shows
+  /// a progress bar named `what` on a terminal. @throws std::logic_error before Begin; what a
+  /// worker threw.
   Tally Run(const PickMode& mode, int n, bool count_executed, const std::string& what,
             const std::function<void(const PickTrial&, int64_t)>& on_trial = {});
   /// Picks piles of `job` as the store hands them out, until every pile of the job is done
@@ -148,6 +156,7 @@ class PickCrew {
   std::vector<std::unique_ptr<PickTrialRunner>> runners_;
   storage::Store* store_ = nullptr;
   int next_pile_ = 0;
+  bool lockstep_ = false;
 };
 
 /// One line of counts and rate, one of median sizes and stage times.

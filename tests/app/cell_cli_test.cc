@@ -242,6 +242,22 @@ TEST_F(CellCliTest, ThePythonTemplateServesARecordingBackToCollect) {
   ASSERT_EQ(made.code, 0) << made.err;
   ASSERT_TRUE(fs::exists(rec + "/piles/0000/capture-0.png"));
   ASSERT_TRUE(fs::exists(rec + "/piles/0000/execute-0.json"));
+  {
+    // the recording holds the trials stored and no more (collect --record runs in lockstep)
+    int captures = 0, executes = 0;
+    for (const auto& f : fs::recursive_directory_iterator(rec + "/piles")) {
+      const std::string name = f.path().filename().string();
+      captures += name.starts_with("capture-") && name.ends_with(".png");
+      executes += name.starts_with("execute-");
+    }
+    auto a = Open(P("a.db"));
+    int executed = 0;
+    for (int64_t id = 1; id <= a->TrialCount(); ++id)
+      executed += a->LoadTrial(id)->status == binpick::storage::TrialStatus::kExecuted;
+    EXPECT_EQ(a->TrialCount(), 3);
+    EXPECT_EQ(captures, 3);
+    EXPECT_EQ(executes, executed);
+  }
   // a lab's recording: a real cell
   nlohmann::json cell = nlohmann::json::parse(std::ifstream(rec + "/cell.json"));
   cell["simulated"] = false;
