@@ -22,6 +22,7 @@ add_library(binpick_app_lib STATIC
   cmd_sim.cc
   cmd_store.cc
   cmd_synth.cc
+  cmd_unpicked.cc
   common.cc
   failure_analysis.cc
   gui_failures.cc

@@ -165,33 +165,12 @@ void RunRepeatability(const RepeatArgs& a) {
                              " has no simulated pick that can be replayed (executed on "
                              "the simulated cell and recorded with schema 4 or later)");
   }
-  const int workers = a.workers;
   std::vector<double> p(setups.size(), 0.0);
-  std::atomic<size_t> next{0};
-  std::atomic<int> done{0};
-  std::mutex mutex;
-  std::string failure;
-  Progress progress("repeatability", static_cast<int>(setups.size()));
-  auto work = [&] {
-    for (size_t i = next++; i < setups.size(); i = next++) {
-      try {
-        if (auto started = StartReplay(setups[i]); !started)
-          throw std::runtime_error(started.error());
-        p[i] = RepeatPick(setups[i], settings);
-        setups[i].cell.reset();
-      } catch (const std::exception& e) {
-        std::lock_guard lock(mutex);
-        if (failure.empty()) failure = e.what();
-        next = setups.size();
-      }
-      std::lock_guard lock(mutex);
-      progress.Step(++done);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int w = 0; w < workers; ++w) pool.emplace_back(work);
-  for (std::thread& t : pool) t.join();
-  if (!failure.empty()) throw std::runtime_error(failure);
+  ForEachInParallel(setups.size(), a.workers, "repeatability", [&](size_t i) {
+    if (auto started = StartReplay(setups[i]); !started) throw std::runtime_error(started.error());
+    p[i] = RepeatPick(setups[i], settings);
+    setups[i].cell.reset();
+  });
   const Ceiling c = CeilingOf(p);
   int stored_successes = 0;
   for (const ReplaySetup& s : setups)

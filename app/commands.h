@@ -4,6 +4,7 @@
 /// on failure (main turns that into one line on stderr and exit code 1).
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -29,6 +30,7 @@ void RegisterSynthCommands(CLI::App& app);
 void RegisterStoreCommands(CLI::App& app);
 void RegisterCopyCommand(CLI::App& app);
 void RegisterFailureCommands(CLI::App& app);
+void RegisterUnpickedCommand(CLI::App& app);
 void RegisterSimCommands(CLI::App& app);
 void RegisterDemoCommand(CLI::App& app);
 void RegisterPickCommands(CLI::App& app);
@@ -56,6 +58,11 @@ void ResolveCellOptions(const CLI::App* c, const std::string& cell, int& workers
                         std::string& part);
 /// The machine's cores (at least 1): the default number of workers.
 int DefaultWorkers();
+/// Runs `fn(i)` for i = 0 … n − 1 on `workers` threads, with a progress bar named `what` on a
+/// terminal. The first exception stops the items not yet begun; its message is rethrown as
+/// std::runtime_error once every thread has ended.
+void ForEachInParallel(size_t n, int workers, const std::string& what,
+                       const std::function<void(size_t)>& fn);
 /// Adds `--workers N` (at least 1; default: the machine's cores) to a command that runs trials
 /// or repeats in parallel.
 void AddWorkersOption(CLI::App* c, int& workers, const std::string& help);

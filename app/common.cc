@@ -1,7 +1,9 @@
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <iomanip>
+#include <mutex>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -10,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "app/progress.h"
 #include "core/file_io.h"
 #include "storage/store.h"
 
@@ -33,6 +36,32 @@ core::GripperModel LoadGripper(const std::string& path) {
 }
 
 int DefaultWorkers() { return std::max(1, static_cast<int>(std::thread::hardware_concurrency())); }
+
+void ForEachInParallel(size_t n, int workers, const std::string& what,
+                       const std::function<void(size_t)>& fn) {
+  std::atomic<size_t> next{0};
+  int done = 0;
+  std::mutex mutex;
+  std::string failure;
+  Progress progress(what, static_cast<int>(n));
+  auto work = [&] {
+    for (size_t i = next++; i < n; i = next++) {
+      try {
+        fn(i);
+      } catch (const std::exception& e) {
+        std::lock_guard lock(mutex);
+        if (failure.empty()) failure = e.what();
+        next = n;
+      }
+      std::lock_guard lock(mutex);
+      progress.Step(++done);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int w = 0; w < std::max(1, workers); ++w) pool.emplace_back(work);
+  for (std::thread& t : pool) t.join();
+  if (!failure.empty()) throw std::runtime_error(failure);
+}
 
 void AddCellOption(CLI::App* c, std::string& cell) {
   c->add_option("--cell", cell,

@@ -22,6 +22,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterStoreCommands(app);
   binpick::app::RegisterCopyCommand(app);
   binpick::app::RegisterFailureCommands(app);
+  binpick::app::RegisterUnpickedCommand(app);
   binpick::app::RegisterSimCommands(app);
   binpick::app::RegisterDemoCommand(app);
   binpick::app::RegisterPickCommands(app);

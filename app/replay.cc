@@ -52,6 +52,15 @@ core::Result<ReplaySetup> PrepareReplay(const storage::Store& store, int64_t tri
 
 core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_id,
                                      bool on_current_cell) {
+  return LoadPile(store, trial_id, on_current_cell, true);
+}
+
+core::Result<ReplaySetup> LoadCapture(const storage::Store& store, int64_t trial_id) {
+  return LoadPile(store, trial_id, false, false);
+}
+
+core::Result<ReplaySetup> LoadPile(const storage::Store& store, int64_t trial_id,
+                                   bool on_current_cell, bool executed) {
   auto loaded = store.LoadTrial(trial_id, false);
   if (!loaded) return R::Error("no " + Trial(trial_id) + " in " + store.path().string());
   ReplaySetup setup;
@@ -61,11 +70,16 @@ core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_
     return R::Error(Trial(trial_id) + " is " + std::string(storage::SourceName(t.source)) +
                     ", not simulated: only the simulated cell's picks can be replayed");
   }
-  if (t.status != storage::TrialStatus::kExecuted || !t.executed_grasp) {
+  if (executed && (t.status != storage::TrialStatus::kExecuted || !t.executed_grasp)) {
     return R::Error(Trial(trial_id) + " was not executed (" +
                     std::string(storage::TrialStatusName(t.status)) + "): nothing to replay");
   }
-  if (!t.pile_seed || !t.pile_pick || !t.pick.target_part || t.pick.cell_digest.empty() ||
+  // the cell's digest: the pick's, or for a trial that executed nothing its cell row's
+  std::string digest = t.pick.cell_digest;
+  if (digest.empty() && !executed && t.cell_id) {
+    if (const auto cell = store.LoadCell(*t.cell_id)) digest = cell->digest;
+  }
+  if (!t.pile_seed || !t.pile_pick || (executed && !t.pick.target_part) || digest.empty() ||
       !t.part_id || !t.gripper_id) {
     return R::Error(Trial(trial_id) +
                     " was recorded without its pile, target or cell digest (a store older "
@@ -82,18 +96,17 @@ core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_
   sim::CellConfig unlimited = config;
   unlimited.physics.arm_force_limit = 0;
   unlimited.physics.stop_force = 0;
-  if (CellDigest(config) != t.pick.cell_digest) {
-    if (CellDigest(unlimited) != t.pick.cell_digest && !on_current_cell) {
-      return R::Error(Trial(trial_id) + " was recorded on another cell: the description of '" +
-                      *part + "' with its stored gripper has digest " +
-                      CellDigest(config).substr(0, 12) + " (" +
-                      CellDigest(unlimited).substr(0, 12) +
-                      " with the arm unlimited), the "
-                      "trial's is " +
-                      t.pick.cell_digest.substr(0, 12) +
-                      " (the part's assets or the cell's settings changed since)");
+  if (CellDigest(config) != digest) {
+    if (CellDigest(unlimited) != digest && !on_current_cell) {
+      return R::Error(
+          Trial(trial_id) + " was recorded on another cell: the description of '" + *part +
+          "' with its stored gripper has digest " + CellDigest(config).substr(0, 12) + " (" +
+          CellDigest(unlimited).substr(0, 12) +
+          " with the arm unlimited), the "
+          "trial's is " +
+          digest.substr(0, 12) + " (the part's assets or the cell's settings changed since)");
     }
-    if (CellDigest(unlimited) == t.pick.cell_digest) config = unlimited;
+    if (CellDigest(unlimited) == digest) config = unlimited;
   }
   // the pile's earlier picks, from pick 0 up to this one's, each before the next
   std::vector<storage::TrialRecord> earlier;

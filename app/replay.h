@@ -40,6 +40,14 @@ core::Result<ReplaySetup> PrepareReplay(const storage::Store& store, int64_t tri
 /// another thread afterwards.
 core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_id,
                                      bool on_current_cell = false);
+/// LoadReplay's reading for a trial whose pile is rebuilt up to its capture only: any status
+/// (a trial that found nothing to pick, a skipped one), the cell judged by the store's row of
+/// it when the trial executed nothing. StartReplay then brings the cell to the moment before
+/// the trial's capture.
+core::Result<ReplaySetup> LoadCapture(const storage::Store& store, int64_t trial_id);
+/// What LoadReplay (`executed`) and LoadCapture (not) share.
+core::Result<ReplaySetup> LoadPile(const storage::Store& store, int64_t trial_id,
+                                   bool on_current_cell, bool executed);
 /// Makes the cell of a loaded setup, a new pile from the trial's seed, and executes the pile's
 /// earlier picks. An error value when the cell fails.
 core::Result<core::Unit> StartReplay(ReplaySetup& setup);

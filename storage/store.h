@@ -355,6 +355,8 @@ class Store {
   int64_t TrialCount() const;
   /// The ids of the trials picked from the simulated pile of `pile_seed`, in id order.
   std::vector<int64_t> PileTrials(uint64_t pile_seed) const;
+  /// The ids of the trials of `status`, in id order.
+  std::vector<int64_t> TrialsWithStatus(TrialStatus status) const;
   /// Every executed trial, in id order, with its result, cause and the chosen target's pose.
   std::vector<PickSummary> ListPicks() const;
   /// SQLite's integrity check plus binpick's own: every trial has as many poses, candidates and

@@ -618,6 +618,14 @@ std::vector<int64_t> Store::PileTrials(uint64_t pile_seed) const {
   return out;
 }
 
+std::vector<int64_t> Store::TrialsWithStatus(TrialStatus status) const {
+  auto s = impl_->Prepare("SELECT id FROM trials WHERE status = ? ORDER BY id");
+  s.Bind(1, TrialStatusName(status));
+  std::vector<int64_t> out;
+  while (s.Step()) out.push_back(s.Int(0));
+  return out;
+}
+
 std::vector<PickSummary> Store::ListPicks() const {
   auto s = impl_->Prepare(
       "SELECT t.id, t.source, t.source_detail, t.part_id, t.outcome, t.mode, t.result, t.cause, "

@@ -226,6 +226,64 @@ TEST_F(FailuresCliTest, ReplayReproducesStoredPicksOfBothPartsAndBothPerceptions
   CheckRefusals(store_, dir_);
 }
 
+// Each trial that found nothing to pick has its pile rebuilt to its capture (the earlier picks
+// of the pile executed again): the rebuilt frame is the stored one, pixel for pixel, and the
+// parts it shows at least half are counted.
+TEST_F(FailuresCliTest, NothingToPickRebuildsEachSuchPileAndCountsThePartsItShows) {
+  auto opened = Store::Open(*store_, Store::Mode::kOpenExisting);
+  ASSERT_TRUE(opened) << opened.error();
+  const std::vector<int64_t> ids =
+      opened.value()->TrialsWithStatus(binpick::storage::TrialStatus::kNothingToPick);
+  const int64_t trials = opened.value()->TrialCount();
+  ASSERT_FALSE(ids.empty()) << "the shared store has no trial that found nothing to pick";
+  for (const int64_t id : ids) {
+    EXPECT_EQ(opened.value()->LoadTrial(id, false)->status,
+              binpick::storage::TrialStatus::kNothingToPick);
+  }
+  const nlohmann::json j = Json("nothing-to-pick --json " + *store_);
+  EXPECT_EQ(j["trials"], trials);
+  EXPECT_EQ(j["nothing_to_pick"], ids.size());
+  EXPECT_EQ(j["rebuilt_equal_to_stored"], ids.size());
+  ASSERT_EQ(j["list"].size(), ids.size());
+  int seen = 0, later = 0;
+  for (size_t k = 0; k < ids.size(); ++k) {
+    const nlohmann::json& x = j["list"][k];
+    EXPECT_EQ(x["trial"], ids[k]);
+    EXPECT_TRUE(x["same_capture"].get<bool>()) << x.dump();
+    EXPECT_GE(x["visible_parts"].get<int>(), 0);
+    EXPECT_LE(x["visible_parts"].get<int>(), 9);
+    seen += x["visible_parts"].get<int>() >= 3;
+    const std::string stage = x["stage"];
+    EXPECT_EQ(stage, x["part_sized_segments"] == 0 ? "no part-sized segment"
+                     : x["accepted"] == 0          ? "no pose accepted"
+                                                   : "no grasp reachable and clear of the box");
+    later += Json("show --json " + *store_ + " " + std::to_string(ids[k]))["pile_pick"] > 0;
+  }
+  EXPECT_GT(later, 0) << "no trial after the first of a pile was rebuilt";
+  EXPECT_EQ(j["nothing_to_pick_while_visible"], seen);
+  // every part counts at a visible fraction of 0; none when 10 must be
+  const nlohmann::json all =
+      Json("nothing-to-pick --json --min-visible 0 --min-parts 1 " + *store_);
+  for (const auto& x : all["list"]) EXPECT_EQ(x["visible_parts"], 9) << x.dump();
+  EXPECT_EQ(
+      Json("nothing-to-pick --json --min-parts 10 " + *store_)["nothing_to_pick_while_visible"], 0);
+  // the text form says the same, with the interval
+  const CliRun text = Binpick("nothing-to-pick " + *store_);
+  ASSERT_EQ(text.code, 0) << text.err;
+  EXPECT_NE(text.out.find(std::to_string(trials) + " trials, " + std::to_string(ids.size()) +
+                          " found nothing to pick ("),
+            std::string::npos)
+      << text.out;
+  EXPECT_NE(text.out.find("with at least 3 parts at least 50.0 % visible in the capture: " +
+                          std::to_string(seen) + " ("),
+            std::string::npos)
+      << text.out;
+  // bad input: one line, exit 2
+  const CliRun bad = Binpick("nothing-to-pick " + *store_ + " --min-visible 1.5");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--min-visible"), std::string::npos) << bad.err;
+}
+
 // Trials recorded with the arm unlimited (as stores made before the arm had limits) replay on
 // the unlimited arm, not on today's default.
 TEST(FailuresCli, ReplayRecognisesTrialsOfTheUnlimitedArm) {

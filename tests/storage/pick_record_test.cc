@@ -188,7 +188,10 @@ TEST_P(AnyPickRecordTest, ListingsFilterByResultAndCauseAndPicksCarryTheTargetsP
   EXPECT_NEAR((picks[0].X_WO->translation() - picks[0].X_WO_true->translation()).norm(), 0.0005,
               1e-12);
   EXPECT_EQ(store->PileTrials(5).size(), 0u);
-  (void)none;
+  EXPECT_EQ(store->TrialsWithStatus(TrialStatus::kNothingToPick), std::vector<int64_t>{none});
+  EXPECT_EQ(store->TrialsWithStatus(TrialStatus::kExecuted),
+            (std::vector<int64_t>{failed, worked}));
+  EXPECT_TRUE(store->TrialsWithStatus(TrialStatus::kSkipped).empty());
 }
 
 TEST_P(AnyPickRecordTest, AnExecutedTrialWithoutAResultIsUnknownUnlessItSucceeded) {
