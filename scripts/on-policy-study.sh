@@ -38,25 +38,28 @@ kept() {
   n="$(sed -n 's/.* of \([0-9]*\) succeeded$/\1/p' "$1" | tail -1)"
   echo "${n:-0}"
 }
-chosen=0 best=0 model=1
+# the model id a command stored: "trained gbt model 3 on …", "stored as model 4 (…)"
+stored_id() { sed -n 's/^trained [a-z]* model \([0-9]*\) .*/\1/p; s/^stored as model \([0-9]*\) .*/\1/p' "$1"; }
+chosen=0 best=0
 for r in "${!val_seeds[@]}"; do
   round=$((r + 1))
-  echo "round $round: model $model" >&2
   if ((round == 1)); then
     "$binpick" train "$db" --kind svm --grasp-record > "$out/round$round.train.txt"
   else
     "$binpick" train "$db" --kind gbt --grasp-record --features palm --target-precision "$target" \
       > "$out/round$round.train.txt"
   fi
+  model="$(stored_id "$out/round$round.train.txt")"
+  echo "round $round: model $model" >&2
   "$binpick" pick "$db" --model "$model" --trials "$val" --seed "${val_seeds[$r]}" \
     --choose-by score "${common[@]}" > "$out/round$round.validation.txt"
-  # (no threshold reaching TARGET is a line and exit 1: this round's model keeps nothing)
+  # (no threshold reaching TARGET is a line and exit 1, and no model: this round keeps nothing)
   "$binpick" operating-point "$db" --model "$model" --target-precision "$target" \
     > "$out/round$round.operating-point.txt" || true
   if (($(kept "$out/round$round.operating-point.txt") > best)); then
-    best="$(kept "$out/round$round.operating-point.txt")" chosen=$((model + 1))
+    best="$(kept "$out/round$round.operating-point.txt")"
+    chosen="$(stored_id "$out/round$round.operating-point.txt")"
   fi
-  model=$((model + 2))
 done
 if ((chosen == 0)); then
   echo "on-policy-study: no round's model reaches precision $target on its validation picks" >&2
