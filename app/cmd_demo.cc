@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 struct DemoOptions {
   std::string out = "out/demo";
   std::string part = "l_bracket";
-  std::string perception = "cloud";
+  std::string perception = kDefaultPerception;
   int trials = 200;
   int test_trials = 50;
   uint64_t seed = 1;

@@ -33,7 +33,7 @@ struct RunOptions {
   int64_t model = 0;
   bool stop_on_predicted_failure = false;
   std::string choose_by = "index";
-  std::string perception = "cloud";
+  std::string perception = kDefaultPerception;
   int workers = DefaultWorkers();
   ArmLimits arm;
   std::string job;  // collect --job: piles claimed through the store, shared with other collectors
@@ -131,7 +131,7 @@ struct ExperimentOptions {
   uint64_t seed = 1;
   int baseline = 20, svm_train = 50, rf_train = 98, test = 50;
   int scale = 1;
-  std::string perception = "cloud";
+  std::string perception = kDefaultPerception;
   int workers = DefaultWorkers();
   ArmLimits arm;
   std::string cell;
@@ -267,7 +267,7 @@ void AddArmOptions(CLI::App* c, ArmLimits& arm) {
 
 void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
   try {
-    Rig rig = MakeRig(request.part, "cloud", {}, request.cell);
+    Rig rig = MakeRig(request.part, kDefaultPerception, {}, request.cell);
     auto store = OpenOrCreateStore(request.store);
     std::unique_ptr<core::Discriminator> model;
     if (request.model) model = LoadStoredModel(*store, *request.model);
