@@ -52,7 +52,7 @@ Rig MakeCellRig(const std::string& part, const ArmLimits& arm = {});
 
 /// The perception `collect`, `pick`, `experiment`, `demo` and the GUI's Run panel use unless
 /// told otherwise: "cloud" or "frame" (docs/perception.md).
-inline constexpr const char* kDefaultPerception = "cloud";
+inline constexpr const char* kDefaultPerception = "frame";
 
 /// Reads the part and its grasp database and builds the cell and the pipeline (`perception`:
 /// "cloud" or "frame"; the arm's limits `arm`): everything that can fail on bad input, before

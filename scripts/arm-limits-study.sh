@@ -7,6 +7,7 @@
 # runs, so the two differ only in what the arm does. About 10 min on 2 cores.
 # Usage: bash scripts/arm-limits-study.sh [OUT_DIR]
 #   (OUT_DIR default out/arm-limits; BINPICK_EXE names another binpick than build/app/binpick)
+# PERCEPTION (default cloud: the perception its documented figures were measured with).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 binpick="${BINPICK_EXE:-$root/build/app/binpick}"
@@ -20,7 +21,7 @@ for part in l_bracket:9300 flanged_shaft:9310; do
     limits=()
     [[ "$arm" == unlimited ]] && limits=(--arm-force-limit 0 --collision-stop 0)
     store="$out/$name-$arm.db"
-    "$binpick" collect "$store" --part-type "$name" --trials "$trials" --fresh-pile \
+    "$binpick" collect --perception "${PERCEPTION:-cloud}" "$store" --part-type "$name" --trials "$trials" --fresh-pile \
       --seed "$seed" "${limits[@]}" > "$out/$name-$arm.collect.txt"
     "$binpick" failures "$store" > "$out/$name-$arm.failures.txt"
     "$binpick" failures "$store" --json > "$out/$name-$arm.failures.json"

@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # How long the store commands take to start and finish on a small store: the best of 5 runs of
 # each (figures in docs/performance.md). Usage: scripts/bench-startup.sh [BINPICK]
+# PERCEPTION (default cloud: the perception its documented figures were measured with).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 binpick="${1:-$root/build/app/binpick}"
 dir="$(mktemp -d)"
 trap 'rm -rf "$dir"' EXIT
-"$binpick" collect "$dir/s.db" --trials 4 --seed 1 --workers 1 >/dev/null
+"$binpick" collect --perception "${PERCEPTION:-cloud}" "$dir/s.db" --trials 4 --seed 1 --workers 1 >/dev/null
 echo "shared libraries loaded: $(ldd "$binpick" | wc -l)"
 best() {  # best of 5 wall times of "$@", in milliseconds
   local b=999999999

@@ -2,6 +2,7 @@
 # The cost of the cell protocol: the same training-mode trials (one worker, a fresh pile each)
 # in process and through `binpick cell serve` on the loopback, alternating, ROUNDS times each.
 # Usage: scripts/cell-bench.sh [TRIALS] [ROUNDS]   (docs/performance.md)
+# PERCEPTION (default cloud: the perception its documented figures were measured with).
 set -euo pipefail
 trials=${1:-12}
 rounds=${2:-3}
@@ -15,7 +16,7 @@ url="grpc://$(grep -o '127.0.0.1:[0-9]*' "$dir/serve.log")"
 seconds() {  # wall time of one collect [s]
   local start end
   start=$(date +%s.%N)
-  "$bin" collect "$dir/$1.db" --trials "$trials" --seed 80000 --fresh-pile --workers 1 "${@:2}" >/dev/null
+  "$bin" collect --perception "${PERCEPTION:-cloud}" "$dir/$1.db" --trials "$trials" --seed 80000 --fresh-pile --workers 1 "${@:2}" >/dev/null
   end=$(date +%s.%N)
   echo "$end - $start" | bc
 }

@@ -10,6 +10,7 @@
 #   PART, default l_bracket, the part of the piles; SEED, default 8100, their first seed; ARM,
 #   e.g. "--arm-force-limit 0 --collision-stop 0", the simulated arm's limits; TARGET, default
 #   0.85, the cross-validated precision each model is set for)
+# PERCEPTION (default cloud: the perception its documented figures were measured with).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 binpick="${BINPICK_EXE:-$root/build/app/binpick}"
@@ -22,18 +23,18 @@ part="${PART:-l_bracket}"
 target="${TARGET:-0.85}"
 read -r -a arm <<< "${ARM:-}"
 rm -f "$out"/*.db "$out"/*.db-wal "$out"/*.db-shm
-"$binpick" collect "$out/baseline.db" --trials "$trials" --fresh-pile --seed "$seed" \
+"$binpick" collect --perception "${PERCEPTION:-cloud}" "$out/baseline.db" --trials "$trials" --fresh-pile --seed "$seed" \
   --part-type "$part" "${arm[@]}" \
   > "$out/baseline.txt"
 for kind in svm rf; do
   cp "$train_store" "$out/$kind.db"
   "$binpick" train "$out/$kind.db" --kind "$kind" --target-precision "$target" > "$out/$kind.train.txt"
-  "$binpick" pick "$out/$kind.db" --model 1 --trials "$trials" --fresh-pile --seed "$seed" \
+  "$binpick" pick --perception "${PERCEPTION:-cloud}" "$out/$kind.db" --model 1 --trials "$trials" --fresh-pile --seed "$seed" \
     --part-type "$part" "${arm[@]}" > "$out/$kind.pick.txt"
 done
 cp "$train_store" "$out/svm-stop.db"
 "$binpick" train "$out/svm-stop.db" --kind svm --target-precision "$target" > /dev/null
-"$binpick" pick "$out/svm-stop.db" --model 1 --trials "$trials" --fresh-pile --seed "$seed" \
+"$binpick" pick --perception "${PERCEPTION:-cloud}" "$out/svm-stop.db" --model 1 --trials "$trials" --fresh-pile --seed "$seed" \
   --part-type "$part" "${arm[@]}" --stop-on-predicted-failure > "$out/svm-stop.pick.txt"
 for f in baseline svm.pick rf.pick svm-stop.pick; do
   echo "== $f"

@@ -8,6 +8,7 @@
 # Usage: bash scripts/features-study.sh TRAINING_STORE [OUT_DIR]
 #   (OUT_DIR default out/features; BINPICK_EXE names another binpick than build/app/binpick;
 #   PART, default l_bracket; FEATURES, default "paper palm", the sets compared)
+# PERCEPTION (default cloud: the perception its documented figures were measured with).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 binpick="${BINPICK_EXE:-$root/build/app/binpick}"
@@ -20,13 +21,13 @@ part="${PART:-l_bracket}"
 target="${TARGET:-0.85}"
 read -r -a sets <<< "${FEATURES:-paper palm}"
 rm -f "$out"/*.db "$out"/*.db-wal "$out"/*.db-shm
-"$binpick" collect "$out/baseline.db" --trials "$trials" --fresh-pile --seed "$seed" \
+"$binpick" collect --perception "${PERCEPTION:-cloud}" "$out/baseline.db" --trials "$trials" --fresh-pile --seed "$seed" \
   --part-type "$part" > "$out/baseline.txt"
 for set in "${sets[@]}"; do
   cp "$train_store" "$out/$set.db"
   "$binpick" train "$out/$set.db" --kind svm --features "$set" --target-precision "$target" \
     > "$out/$set.train.txt"
-  "$binpick" pick "$out/$set.db" --model 1 --trials "$trials" --fresh-pile --seed "$seed" \
+  "$binpick" pick --perception "${PERCEPTION:-cloud}" "$out/$set.db" --model 1 --trials "$trials" --fresh-pile --seed "$seed" \
     --part-type "$part" --stop-on-predicted-failure --choose-by score > "$out/$set.pick.txt"
 done
 echo "== baseline"

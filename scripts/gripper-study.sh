@@ -8,6 +8,7 @@
 # predicted to succeed. Defaults: l_bracket 82000 / 83000, flanged_shaft 84000 / 85000.
 # Usage: bash scripts/gripper-study.sh [PART] [OUT_DIR]
 #   (OUT_DIR default out/gripper-PART; BINPICK_EXE names another binpick than build/app/binpick)
+# PERCEPTION (default cloud: the perception its documented figures were measured with).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 binpick="${BINPICK_EXE:-$root/build/app/binpick}"
@@ -22,7 +23,7 @@ train="${TRAIN:-1500}"
 trials="${TRIALS:-720}"
 mkdir -p "$out"
 rm -f "$out"/*.db "$out"/*.db-wal "$out"/*.db-shm
-"$binpick" collect "$out/train.db" --part-type "$part" --trials "$train" --fresh-pile \
+"$binpick" collect --perception "${PERCEPTION:-cloud}" "$out/train.db" --part-type "$part" --trials "$train" --fresh-pile \
   --seed "$train_seed" > "$out/train.txt"
 "$binpick" failures "$out/train.db" > "$out/train.failures.txt"
 # the operating point, chosen on the training store's cross-validation alone
@@ -35,9 +36,9 @@ for p in 0.85 0.8 0.75 0.7; do
   fi
 done
 [ -n "$target" ] || { cat "$out/svm.train.txt"; exit 1; }
-"$binpick" collect "$out/baseline.db" --part-type "$part" --trials "$trials" --fresh-pile \
+"$binpick" collect --perception "${PERCEPTION:-cloud}" "$out/baseline.db" --part-type "$part" --trials "$trials" --fresh-pile \
   --seed "$test_seed" > "$out/baseline.txt"
-"$binpick" pick "$out/svm.db" --part-type "$part" --model 1 --trials "$trials" --fresh-pile \
+"$binpick" pick --perception "${PERCEPTION:-cloud}" "$out/svm.db" --part-type "$part" --model 1 --trials "$trials" --fresh-pile \
   --seed "$test_seed" --stop-on-predicted-failure --choose-by score > "$out/svm.pick.txt"
 "$binpick" failures "$out/svm.db" --model 1 > "$out/svm.failures.txt"
 echo "== $part: training store"; cat "$out/train.txt"

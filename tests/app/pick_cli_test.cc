@@ -39,8 +39,9 @@ class PickCliTest : public ::testing::Test {
   const fs::path& dir_ = test_dir_.path();
 };
 
+// (cloud perception: its gates' limits are the ones checked below)
 TEST_F(PickCliTest, CollectRecordsEveryTrialWithWhatTheGuiNeeds) {
-  const CliRun r = Binpick("collect " + P("s.db") + " --trials 4 --seed 3");
+  const CliRun r = Binpick("collect " + P("s.db") + " --trials 4 --seed 3 --perception cloud");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("4 trials"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("trials/hour"), std::string::npos) << r.out;
@@ -124,7 +125,8 @@ TEST_F(PickCliTest, FreshPileStartsANewPileEveryTrial) {
   EXPECT_NE(a->pile_seed, b->pile_seed);
   EXPECT_NE(b->pile_seed, c->pile_seed);
   EXPECT_EQ(*c->pile_pick, 0);
-  EXPECT_NE(a->source_detail.find("cloud perception"), std::string::npos) << a->source_detail;
+  // the default perception
+  EXPECT_NE(a->source_detail.find("frame perception"), std::string::npos) << a->source_detail;
 }
 
 TEST_F(PickCliTest, EachTrialRecordsWhichPerceptionMadeIt) {

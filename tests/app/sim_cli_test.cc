@@ -174,7 +174,7 @@ TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
   EXPECT_GE(std::stoi(m[2]), 1);
   EXPECT_LE(std::stoi(m[2]), std::stoi(m[1]));
   EXPECT_EQ(std::stoi(m[3]), 170 * std::stoi(m[2]));
-  EXPECT_NE(show.out.find("cloud perception"), std::string::npos) << show.out;
+  EXPECT_NE(show.out.find("frame perception"), std::string::npos) << show.out;  // the default
 }
 
 TEST_F(SimCliTest, BadArgumentsAreNamed) {
