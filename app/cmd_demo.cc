@@ -176,7 +176,7 @@ void RegisterDemoCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   demo->add_option("--perception", d->perception,
-                   "cloud (the paper's way) or frame (docs/perception.md)")
+                   "frame or cloud (the paper's way; docs/perception.md)")
       ->check(CLI::IsMember({"cloud", "frame"}))
       ->capture_default_str();
   demo->add_option("--test-trials", d->test_trials, "Held-out picks executed (into held-out.db)")

@@ -212,10 +212,10 @@ constexpr const char* kWorkersHelp =
 
 void AddPerceptionOption(CLI::App* c, std::string& perception) {
   c->add_option("--perception", perception,
-                "cloud: Euclidean clusters, poses judged by their segment alone (the paper's "
-                "way); frame: the depth frame segmented by its pixel grid, poses judged by the "
-                "whole frame (far more parts found right and fewer wrong, about 10x slower: "
-                "docs/perception.md)")
+                "frame: the depth frame segmented by its pixel grid, poses judged by the whole "
+                "frame (far more parts found right and fewer wrong; its decision takes about 5x "
+                "as long); cloud: Euclidean clusters, poses judged by their segment alone (the "
+                "paper's way; docs/perception.md)")
       ->check(CLI::IsMember({"cloud", "frame"}))
       ->capture_default_str();
 }

@@ -28,7 +28,7 @@ struct UnpickedArgs {
   std::string store;
   int min_parts = 3;
   double min_visible = 0.5;
-  int workers = 1;
+  int workers = DefaultWorkers();
   bool list = false;
   bool json = false;
 };
