@@ -39,6 +39,10 @@ core::Pose Perturbation(core::Rng& rng, double m, double rad, const Eigen::Vecto
   return X;
 }
 
+// What LoadReplay (`executed`) and LoadCapture (not) share.
+core::Result<ReplaySetup> LoadPile(const storage::Store& store, int64_t trial_id,
+                                   bool on_current_cell, bool executed);
+
 }  // namespace
 
 core::Result<ReplaySetup> PrepareReplay(const storage::Store& store, int64_t trial_id,
@@ -58,6 +62,8 @@ core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_
 core::Result<ReplaySetup> LoadCapture(const storage::Store& store, int64_t trial_id) {
   return LoadPile(store, trial_id, false, false);
 }
+
+namespace {
 
 core::Result<ReplaySetup> LoadPile(const storage::Store& store, int64_t trial_id,
                                    bool on_current_cell, bool executed) {
@@ -134,6 +140,8 @@ core::Result<ReplaySetup> LoadPile(const storage::Store& store, int64_t trial_id
   setup.config = std::move(config);
   return R::Ok(std::move(setup));
 }
+
+}  // namespace
 
 core::Result<core::Unit> StartReplay(ReplaySetup& setup) {
   using U = core::Result<core::Unit>;

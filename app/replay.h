@@ -45,9 +45,6 @@ core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_
 /// it when the trial executed nothing. StartReplay then brings the cell to the moment before
 /// the trial's capture.
 core::Result<ReplaySetup> LoadCapture(const storage::Store& store, int64_t trial_id);
-/// What LoadReplay (`executed`) and LoadCapture (not) share.
-core::Result<ReplaySetup> LoadPile(const storage::Store& store, int64_t trial_id,
-                                   bool on_current_cell, bool executed);
 /// Makes the cell of a loaded setup, a new pile from the trial's seed, and executes the pile's
 /// earlier picks. An error value when the cell fails.
 core::Result<core::Unit> StartReplay(ReplaySetup& setup);
