@@ -1,21 +1,17 @@
 // binpick failures / replay / repeatability: why picks failed, each stored simulated pick run
 // again, and how repeatable a pick is (docs/failures.md).
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
-#include <mutex>
 #include <numbers>
 #include <sstream>
-#include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
 #include "app/failure_analysis.h"
 #include "app/pick_trials.h"
-#include "app/progress.h"
 #include "app/render_util.h"
 #include "app/replay.h"
 #include "app/replay_frames.h"

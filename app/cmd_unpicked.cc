@@ -2,22 +2,18 @@
 // simulator to the moment of its capture: how many parts the camera saw at least half, and
 // where the pipeline lost them (no part-sized segment, no pose accepted, no grasp qualified).
 #include <algorithm>
-#include <atomic>
 #include <iomanip>
 #include <iostream>
 #include <map>
 #include <memory>
-#include <mutex>
-#include <sstream>
+#include <optional>
 #include <stdexcept>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "app/commands.h"
-#include "app/progress.h"
 #include "app/replay.h"
 #include "app/store_util.h"
 
@@ -72,15 +68,11 @@ std::vector<Unpicked> Measure(const storage::Store& store, const std::vector<int
                               const UnpickedArgs& a) {
   std::vector<ReplaySetup> setups;
   std::vector<Unpicked> out;
-  std::vector<std::vector<uint16_t>> stored;  // each trial's stored depth frame
   for (const int64_t id : ids) {
     auto s = LoadCapture(store, id);
     if (!s) throw std::runtime_error(s.error());
     out.push_back(Describe(s.value().trial));
     setups.push_back(std::move(s).value());
-    const auto with_data = store.LoadTrial(id, true);
-    stored.push_back(with_data && with_data->depth ? with_data->depth->depth
-                                                   : std::vector<uint16_t>{});
   }
   ForEachInParallel(setups.size(), a.workers, "nothing-to-pick", [&](size_t i) {
     if (auto started = StartReplay(setups[i]); !started) throw std::runtime_error(started.error());
@@ -88,7 +80,8 @@ std::vector<Unpicked> Measure(const storage::Store& store, const std::vector<int
     for (size_t k = 0; k < setups[i].earlier.size(); ++k) (void)setups[i].cell->Capture();
     auto frame = setups[i].cell->Capture();
     if (!frame) throw std::runtime_error("trial " + std::to_string(ids[i]) + ": " + frame.error());
-    out[i].same_capture = frame.value().depth == stored[i];
+    const std::optional<core::DepthImage>& stored = setups[i].trial.depth;
+    out[i].same_capture = stored && frame.value().depth == stored->depth;
     const std::vector<double> visible = setups[i].cell->VisibleFractions();
     out[i].visible_parts = static_cast<int>(std::count_if(
         visible.begin(), visible.end(), [&](double v) { return v >= a.min_visible; }));

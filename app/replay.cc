@@ -39,35 +39,10 @@ core::Pose Perturbation(core::Rng& rng, double m, double rad, const Eigen::Vecto
   return X;
 }
 
-// What LoadReplay (`executed`) and LoadCapture (not) share.
-core::Result<ReplaySetup> LoadPile(const storage::Store& store, int64_t trial_id,
-                                   bool on_current_cell, bool executed);
-
-}  // namespace
-
-core::Result<ReplaySetup> PrepareReplay(const storage::Store& store, int64_t trial_id,
-                                        bool on_current_cell) {
-  auto setup = LoadReplay(store, trial_id, on_current_cell);
-  if (!setup) return setup;
-  ReplaySetup s = std::move(setup).value();
-  if (auto started = StartReplay(s); !started) return R::Error(started.error());
-  return R::Ok(std::move(s));
-}
-
-core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_id,
-                                     bool on_current_cell) {
-  return LoadPile(store, trial_id, on_current_cell, true);
-}
-
-core::Result<ReplaySetup> LoadCapture(const storage::Store& store, int64_t trial_id) {
-  return LoadPile(store, trial_id, false, false);
-}
-
-namespace {
-
+// What LoadReplay (`executed`) and LoadCapture (not, and with the trial's depth frame) share.
 core::Result<ReplaySetup> LoadPile(const storage::Store& store, int64_t trial_id,
                                    bool on_current_cell, bool executed) {
-  auto loaded = store.LoadTrial(trial_id, false);
+  auto loaded = store.LoadTrial(trial_id, /*sensor_data=*/!executed);
   if (!loaded) return R::Error("no " + Trial(trial_id) + " in " + store.path().string());
   ReplaySetup setup;
   setup.trial = std::move(*loaded);
@@ -142,6 +117,24 @@ core::Result<ReplaySetup> LoadPile(const storage::Store& store, int64_t trial_id
 }
 
 }  // namespace
+
+core::Result<ReplaySetup> PrepareReplay(const storage::Store& store, int64_t trial_id,
+                                        bool on_current_cell) {
+  auto setup = LoadReplay(store, trial_id, on_current_cell);
+  if (!setup) return setup;
+  ReplaySetup s = std::move(setup).value();
+  if (auto started = StartReplay(s); !started) return R::Error(started.error());
+  return R::Ok(std::move(s));
+}
+
+core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_id,
+                                     bool on_current_cell) {
+  return LoadPile(store, trial_id, on_current_cell, true);
+}
+
+core::Result<ReplaySetup> LoadCapture(const storage::Store& store, int64_t trial_id) {
+  return LoadPile(store, trial_id, false, false);
+}
 
 core::Result<core::Unit> StartReplay(ReplaySetup& setup) {
   using U = core::Result<core::Unit>;

@@ -20,8 +20,8 @@ namespace binpick::app {
 
 /// A cell brought to the moment right before a stored trial's pick.
 struct ReplaySetup {
-  storage::TrialRecord trial;                 ///< the trial, without sensor data
-  sim::CellConfig config;                     ///< its cell, from the store's part and gripper
+  storage::TrialRecord trial;  ///< the trial, without sensor data (LoadCapture: with its depth)
+  sim::CellConfig config;      ///< its cell, from the store's part and gripper
   std::vector<storage::TrialRecord> earlier;  ///< the pile's earlier picks, in order
   std::unique_ptr<sim::SimulatedCell> cell;   ///< made by StartReplay
 };
@@ -42,8 +42,8 @@ core::Result<ReplaySetup> LoadReplay(const storage::Store& store, int64_t trial_
                                      bool on_current_cell = false);
 /// LoadReplay's reading for a trial whose pile is rebuilt up to its capture only: any status
 /// (a trial that found nothing to pick, a skipped one), the cell judged by the store's row of
-/// it when the trial executed nothing. StartReplay then brings the cell to the moment before
-/// the trial's capture.
+/// it when the trial executed nothing; the trial is read with its stored depth frame. StartReplay
+/// then brings the cell to the moment before the trial's capture.
 core::Result<ReplaySetup> LoadCapture(const storage::Store& store, int64_t trial_id);
 /// Makes the cell of a loaded setup, a new pile from the trial's seed, and executes the pile's
 /// earlier picks. An error value when the cell fails.
