@@ -296,17 +296,23 @@ void RegisterSimCommands(CLI::App& app) {
     struct Opts {
       std::string part, out, gripper;
       uint64_t seed = 1;
-      int count = 170;
+      int count = 0;  // 0: the part's default
     };
     auto o = std::make_shared<Opts>();
     cmd->add_option("PART", o->part, "a part name in assets/parts or a part JSON")->required();
     cmd->add_option("--out", o->out, "output file (default: PART.grasps.json beside the part)");
     cmd->add_option("--seed", o->seed, "planner seed")->capture_default_str();
-    cmd->add_option("--count", o->count, "grasps wanted")
-        ->capture_default_str()
+    cmd->add_option(
+           "--count", o->count,
+           "grasps wanted (default: 1000 for l_bracket, which lies flat in the bin so most "
+           "grasps meet its floor or walls; 170, the paper's d = 172, for other parts)")
         ->check(CLI::Range(1, 100000));
     cmd->add_option("--gripper", o->gripper, "gripper JSON (default assets/grippers/hironx.json)");
-    cmd->callback([o] { PlanGraspsCommand(o->part, o->out, o->seed, o->count, o->gripper); });
+    cmd->callback([o] {
+      const int count =
+          o->count > 0 ? o->count : core::DefaultGraspCount(PartFile(o->part).stem().string());
+      PlanGraspsCommand(o->part, o->out, o->seed, count, o->gripper);
+    });
   }
   {
     auto* cmd = app.add_subcommand(

@@ -184,6 +184,8 @@ void PartModel::Validate() const {
 
 std::vector<std::string> BuiltInPartNames() { return {"l_bracket", "flanged_shaft"}; }
 
+int DefaultGraspCount(std::string_view name) { return name == "l_bracket" ? 1000 : 170; }
+
 PartModel MakeBuiltInPart(std::string_view name) {
   if (name == "l_bracket") return MakeLBracket();
   if (name == "flanged_shaft") return MakeFlangedShaft();

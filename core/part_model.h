@@ -54,6 +54,13 @@ std::vector<std::string> BuiltInPartNames();
 /// One built-in part. @throws std::invalid_argument for an unknown name (the message lists the
 ///   known ones).
 PartModel MakeBuiltInPart(std::string_view name);
+/// The size of the grasp database `binpick plan-grasps` plans for a part by default: 170 (the
+/// paper's d = 172), and 1,000 for "l_bracket". A bracket lies flat in the bin, so most of its
+/// grasps put a finger into the floor or a wall: with 170, 8.5 % of 200 training-mode trials on
+/// fresh piles (seeds 110000…) found no grasp clear of the bin though every one of them had
+/// poses accepted; with 1,000, 5.5 % (docs/robot-cell.md#the-grasp-database-coregrasp_plannerh).
+/// Names that are not built-in parts get 170.
+int DefaultGraspCount(std::string_view name);
 
 /// A closed cylinder mesh of `segments` sides around z, centred at the origin.
 TriangleMesh MakeCylinderMesh(double radius, double length, int segments);

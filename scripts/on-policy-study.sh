@@ -45,9 +45,12 @@ for r in "${!val_seeds[@]}"; do
   round=$((r + 1))
   if ((round == 1)); then
     "$binpick" train "$db" --kind svm --grasp-record > "$out/round$round.train.txt"
-  else
-    "$binpick" train "$db" --kind gbt --grasp-record --features palm --target-precision "$target" \
-      > "$out/round$round.train.txt"
+  elif ! "$binpick" train "$db" --kind gbt --grasp-record --features palm \
+    --target-precision "$target" > "$out/round$round.train.txt"; then
+    # no cross-validated threshold reaches TARGET (the line above says so): the default
+    # threshold, which changes none of the validation picks (choosing by score, the round
+    # executes its best candidate whatever the threshold)
+    "$binpick" train "$db" --kind gbt --grasp-record --features palm > "$out/round$round.train.txt"
   fi
   model="$(stored_id "$out/round$round.train.txt")"
   echo "round $round: model $model" >&2

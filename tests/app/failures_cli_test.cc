@@ -33,9 +33,9 @@ nlohmann::json Json(const std::string& args) {
 // to dir_
 class FailuresCliTest : public ::testing::Test {
  protected:
+  // (the store is made in SetUp: a failure in SetUpTestSuite would make googletest skip the
+  // tests, and ctest count them as skipped, not failed)
   static void SetUpTestSuite() {
-    const fs::path shared = binpick::testing::FailureStoreFixture();
-    store_ = new std::string(shared.empty() ? "" : (shared / "s.db").string());
     dir_ = new fs::path(fs::temp_directory_path() /
                         ("binpick_failures_cli_" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
@@ -45,8 +45,15 @@ class FailuresCliTest : public ::testing::Test {
     fs::remove_all(*dir_);
     delete dir_;
     delete store_;
+    store_ = nullptr;
   }
-  void SetUp() override { ASSERT_FALSE(store_->empty()) << "the shared store could not be made"; }
+  void SetUp() override {
+    if (store_ == nullptr) {
+      const fs::path shared = binpick::testing::FailureStoreFixture();
+      store_ = new std::string(shared.empty() ? "" : (shared / "s.db").string());
+    }
+    ASSERT_FALSE(store_->empty()) << "the shared store could not be made";
+  }
   static fs::path* dir_;
   static std::string* store_;
 };

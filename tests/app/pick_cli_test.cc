@@ -156,11 +156,14 @@ TEST_F(PickCliTest, EachTrialRecordsWhichPerceptionMadeIt) {
 // in out-0.txt.
 class ExperimentCliTest : public PickCliTest {
  protected:
-  static void SetUpTestSuite() {
-    experiment_ = new fs::path(binpick::testing::ExperimentFixture());
+  // made in SetUp, not SetUpTestSuite: a failure there is each test's failure, while one in
+  // SetUpTestSuite makes googletest skip the tests and ctest count them as skipped
+  static void TearDownTestSuite() {
+    delete experiment_;
+    experiment_ = nullptr;
   }
-  static void TearDownTestSuite() { delete experiment_; }
   void SetUp() override {
+    if (experiment_ == nullptr) experiment_ = new fs::path(binpick::testing::ExperimentFixture());
     ASSERT_FALSE(experiment_->empty()) << "the experiment's store could not be made";
     fs::copy_file(*experiment_ / "e.db", dir_ / "e.db");
   }

@@ -23,10 +23,11 @@ class RenderCliTest : public ::testing::Test {
  protected:
   // one small demo store (simulated trials, an SVM and a random forest) read by every test here,
   // made once per build (tests/app/shared_fixture.h); what the tests write goes to dir_
+  // (the demo is made in SetUp: a failure in SetUpTestSuite would make googletest skip the
+  // tests, and ctest count them as skipped, not failed)
   static void SetUpTestSuite() {
     ::unsetenv("DISPLAY");
     ::unsetenv("WAYLAND_DISPLAY");
-    demo_ = new fs::path(binpick::testing::DemoFixture());
     dir_ = new fs::path(fs::temp_directory_path() /
                         ("binpick_rendercli_" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
@@ -36,8 +37,12 @@ class RenderCliTest : public ::testing::Test {
     fs::remove_all(*dir_);
     delete dir_;
     delete demo_;
+    demo_ = nullptr;
   }
-  void SetUp() override { ASSERT_FALSE(demo_->empty()) << "the demo store could not be made"; }
+  void SetUp() override {
+    if (demo_ == nullptr) demo_ = new fs::path(binpick::testing::DemoFixture());
+    ASSERT_FALSE(demo_->empty()) << "the demo store could not be made";
+  }
   static std::string Store() { return (*demo_ / "demo" / "store.db").string(); }
   static std::string P(const std::string& name) { return (*dir_ / name).string(); }
   static fs::path* dir_;

@@ -105,7 +105,7 @@ inline std::filesystem::path FailureStoreFixture() {
 /// e.db: one experiment, every phase doubled by --scale 2 (2 baseline picks, 8 and 8 training
 /// picks, 2 test picks each); its output in out-0.txt.
 inline std::filesystem::path ExperimentFixture() {
-  return SharedFixture("experiment-store", {"experiment {dir}/e.db --seed 2 --baseline 1 "
+  return SharedFixture("experiment-store", {"experiment {dir}/e.db --seed 9 --baseline 1 "
                                             "--svm-train 4 --rf-train 4 --test 1 --scale 2"});
 }
 

@@ -44,14 +44,20 @@ TEST_F(SimCliTest, CommittedAssetsAreWhatTheGeneratorMakes) {
        {"l_bracket.json", "l_bracket.stl", "flanged_shaft.json", "flanged_shaft.stl"}) {
     EXPECT_EQ(Slurp(dir_ / "parts" / f), Slurp(committed / f)) << f;
   }
-  // and the grasp databases are the planner's with the default seed
-  for (const char* part : {"l_bracket", "flanged_shaft"}) {
+  // and the grasp databases are the planner's with the default seed and the part's default size
+  for (const auto& [part, size] : {std::pair{"l_bracket", 1000}, std::pair{"flanged_shaft", 170}}) {
     const std::string out = P(std::string(part) + ".grasps.json");
     const CliRun g = Binpick(std::string("plan-grasps ") + part + " --out " + out);
     ASSERT_EQ(g.code, 0) << g.err;
-    EXPECT_NE(g.out.find("planned 170 grasps"), std::string::npos) << g.out;
+    EXPECT_NE(g.out.find("planned " + std::to_string(size) + " grasps"), std::string::npos)
+        << g.out;
     EXPECT_EQ(Slurp(out), Slurp(committed / (std::string(part) + ".grasps.json"))) << part;
   }
+  // --count overrides the part's default
+  const CliRun small = Binpick("plan-grasps l_bracket --count 40 --out " + P("small.json"));
+  ASSERT_EQ(small.code, 0) << small.err;
+  EXPECT_NE(small.out.find("planned 40 grasps"), std::string::npos) << small.out;
+  EXPECT_EQ(nlohmann::json::parse(Slurp(dir_ / "small.json"))["grasps"].size(), 40u);
 }
 
 TEST_F(SimCliTest, SimSceneWritesConsistentFilesDeterministically) {
@@ -159,8 +165,8 @@ TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
     EXPECT_EQ(executed, std::string(store_name) == "demo/store.db" ? 14 : 3) << store_name;
     EXPECT_GE(static_cast<int>(list.size()), executed);
   }
-  // an executed trial: its estimated poses, and the 170 grasps of the database on each accepted
-  // one
+  // an executed trial: its estimated poses, and the 1,000 grasps of the bracket's database on
+  // each accepted one
   const std::string store = (demo / "demo/store.db").string();
   const CliRun executed = Binpick("trials " + store + " --json --outcome success");
   ASSERT_EQ(executed.code, 0) << executed.err;
@@ -173,14 +179,14 @@ TEST_F(SimCliTest, DemoWritesSimulatedTrialsAndTrainsBothModels) {
       << show.out;
   EXPECT_GE(std::stoi(m[2]), 1);
   EXPECT_LE(std::stoi(m[2]), std::stoi(m[1]));
-  EXPECT_EQ(std::stoi(m[3]), 170 * std::stoi(m[2]));
+  EXPECT_EQ(std::stoi(m[3]), 1000 * std::stoi(m[2]));
   EXPECT_NE(show.out.find("frame perception"), std::string::npos) << show.out;  // the default
 }
 
 TEST_F(SimCliTest, BadArgumentsAreNamed) {
   const CliRun g = Binpick("sim-grasp --seed 1 --part 0 --grasp 9999");
   EXPECT_EQ(g.code, 1);
-  EXPECT_NE(g.err.find("--grasp 9999 is not in 0..169"), std::string::npos) << g.err;
+  EXPECT_NE(g.err.find("--grasp 9999 is not in 0..999"), std::string::npos) << g.err;
   const CliRun p = Binpick("sim-grasp --seed 1 --part 9 --grasp 0");
   EXPECT_EQ(p.code, 1);
   EXPECT_NE(p.err.find("--part 9"), std::string::npos) << p.err;

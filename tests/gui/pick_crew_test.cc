@@ -86,14 +86,14 @@ class PickCrewTest : public ::testing::Test {
   std::unique_ptr<storage::Store> store_;
 };
 
-// Seed 31: trials 1 and 2 are picks of the first pile, trial 3 finds nothing to pick there and
+// Seed 35: trials 1 and 2 are picks of the first pile, trial 3 finds nothing to pick there and
 // drops it, trials 4 and 5 are of the second pile.
 TEST_F(PickCrewTest, InLockstepEachTrialBeginsOnceTheOneBeforeIsStoredAndNoneBeyondTheRun) {
   PickCrew crew("l_bracket", "cloud", 1);
   EXPECT_FALSE(crew.lockstep());
   crew.set_lockstep(true);
   WatchedCell* cell = Watch(crew);
-  crew.Begin(*store_, 31);
+  crew.Begin(*store_, 35);
   const Tally t = crew.Run(PickMode{}, 5, false, "collect");
   EXPECT_EQ(t.trials, 5);
   EXPECT_FALSE(t.interrupted);
@@ -115,7 +115,7 @@ TEST_F(PickCrewTest, InLockstepCtrlCDuringAPickWritesThatPickAndEndsTheRun) {
   PickCrew crew("l_bracket", "cloud", 1);
   crew.set_lockstep(true);
   WatchedCell* cell = Watch(crew, /*interrupt_at=*/2);
-  crew.Begin(*store_, 31);
+  crew.Begin(*store_, 35);
   const Tally t = crew.Run(PickMode{}, 10, false, "collect");
   EXPECT_TRUE(t.interrupted);
   EXPECT_EQ(cell->executes, 2);
