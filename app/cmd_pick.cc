@@ -40,9 +40,30 @@ struct RunOptions {
   int piles = 0;
   double claim_timeout = 60;
   bool trials_given = false;
-  std::string cell;    // empty: the simulated cell in process
-  std::string record;  // collect --record DIR: what the cell says, into DIR
+  std::string cell;      // empty: the simulated cell in process
+  std::string record;    // collect --record DIR: what the cell says, into DIR
+  std::string baseline;  // pick --baseline B: compare with B's training-mode picks
 };
+
+// The training-mode picks of a baseline store: executed, and of them successful.
+struct BaselineCount {
+  int picks = 0, successes = 0;
+};
+
+BaselineCount CountBaseline(const std::string& location) {
+  auto store = OpenStore(location);
+  BaselineCount c;
+  for (const storage::PickSummary& p : store->ListPicks()) {
+    if (p.mode != storage::TrialMode::kTraining) continue;
+    ++c.picks;
+    c.successes += p.outcome == storage::Outcome::kSuccess;
+  }
+  if (c.picks == 0) {
+    throw std::invalid_argument("--baseline " + storage::ShownLocation(location) +
+                                " holds no training-mode picks to compare with");
+  }
+  return c;
+}
 
 // collect --job NAME --piles P: this process's share of a job many collectors run at once
 void RunCollectJob(const RunOptions& o) {
@@ -104,6 +125,8 @@ void RunCollect(const RunOptions& o) {
 }
 
 void RunPick(const RunOptions& o) {
+  // the baseline is read first: a bad one costs no picks
+  const BaselineCount baseline = o.baseline.empty() ? BaselineCount{} : CountBaseline(o.baseline);
   auto store = OpenStore(o.store);
   const std::unique_ptr<core::Discriminator> model = LoadStoredModel(*store, o.model);
   PickCrew crew(o.part, o.perception, o.workers, o.arm, o.cell);
@@ -123,6 +146,20 @@ void RunPick(const RunOptions& o) {
   PrintTally(t, what.str());
   std::cout << "  predictions of the executed grasps against their outcomes:\n"
             << FormatConfusion(t.confusion, "    ");
+  if (o.stop_on_predicted_failure) {
+    // the goal's predicted-success rate: trials picked among those with something to pick
+    std::cout << "  predicted success in " << RateText(t.executed, t.trials - t.nothing)
+              << " trials with something to pick\n";
+  }
+  if (baseline.picks > 0) {
+    std::cout << "  against the " << baseline.picks << " training-mode picks of "
+              << storage::ShownLocation(o.baseline) << " ("
+              << RateText(baseline.successes, baseline.picks) << " succeeded): "
+              << (t.executed > 0
+                      ? DifferenceText(t.successes, t.executed, baseline.successes, baseline.picks)
+                      : std::string("no pick executed"))
+              << "\n";
+  }
 }
 
 struct ExperimentOptions {
@@ -355,6 +392,10 @@ void RegisterPickCommands(CLI::App& app) {
   pick->add_flag("--stop-on-predicted-failure", p->stop_on_predicted_failure,
                  "Record a trial whose best candidate is predicted to fail as skipped instead of "
                  "executing it");
+  pick->add_option("--baseline", p->baseline,
+                   "A store of training-mode picks on the same piles (collect with the same "
+                   "--seed and --trials): their success rate against this run's, with the "
+                   "two-proportion test");
   pick->add_option("--choose-by", p->choose_by,
                    "Among the candidates predicted to succeed: index, the paper's (the first "
                    "subset by stability with any, then the highest I = -(sum h + sum d)); score, "

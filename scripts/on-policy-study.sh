@@ -72,7 +72,8 @@ echo "held out: the baseline, then model $chosen (keeps $best validation picks)"
 "$binpick" collect "$out/baseline.db" --trials "$trials" --seed "$test_seed" "${common[@]}" \
   > "$out/baseline.txt"
 "$binpick" pick "$db" --model "$chosen" --trials "$trials" --seed "$test_seed" \
-  --stop-on-predicted-failure --choose-by score "${common[@]}" > "$out/held-out.pick.txt"
+  --stop-on-predicted-failure --choose-by score --baseline "$out/baseline.db" "${common[@]}" \
+  > "$out/held-out.pick.txt"
 "$binpick" failures "$db" --model "$chosen" > "$out/held-out.failures.txt"
 for f in "$out"/round*.txt "$out/baseline.txt" "$out/held-out.pick.txt"; do
   echo "== $(basename "$f" .txt)"

@@ -4,9 +4,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <set>
 #include <string>
 #include <thread>
@@ -255,13 +258,82 @@ TEST_F(ExperimentCliTest, AModelOnFeaturesRecomputedFromTheStoredCloudsTrainsAnd
 }
 
 TEST_F(ExperimentCliTest, PickUsesAStoredModelChoosingByIndexOrByScore) {
+  fs::copy_file(P("e.db"), P("baseline.db"));  // the baseline below, copied while e.db is closed
   auto store = Open(P("e.db"));
   const std::string id = std::to_string(store->ListModels()[0].id);
-  const CliRun pick = Binpick("pick " + P("e.db") + " --model " + id +
-                              " --trials 2 --seed 9 --stop-on-predicted-failure");
+  // the experiment's own training-mode picks serve as the baseline to compare with
+  int baseline_picks = 0, baseline_successes = 0;
+  int64_t before = 0;
+  {
+    auto b = Open(P("baseline.db"));
+    for (const auto& p : b->ListPicks()) {
+      if (p.mode != binpick::storage::TrialMode::kTraining) continue;
+      ++baseline_picks;
+      baseline_successes += p.outcome == binpick::storage::Outcome::kSuccess;
+    }
+    before = b->TrialCount();
+  }
+  ASSERT_GT(baseline_picks, 0);
+  const CliRun pick =
+      Binpick("pick " + P("e.db") + " --model " + id +
+              " --trials 2 --seed 9 --stop-on-predicted-failure --baseline " + P("baseline.db"));
   ASSERT_EQ(pick.code, 0) << pick.err;
   EXPECT_NE(pick.out.find("pick with model " + id), std::string::npos) << pick.out;
   EXPECT_NE(pick.out.find("choosing by index"), std::string::npos) << pick.out;
+  // the goal's rate: picks among the trials with something to pick, with its interval
+  const std::smatch tally = [&] {
+    std::smatch m;
+    std::regex_search(
+        pick.out, m,
+        std::regex(
+            R"(2 trials, (\d+) picks executed, (\d+) succeeded \([^)]*\), (\d+) found nothing)"));
+    return m;
+  }();
+  ASSERT_EQ(tally.size(), 4u) << pick.out;
+  const int executed = std::stoi(tally[1]), succeeded = std::stoi(tally[2]),
+            nothing = std::stoi(tally[3]);
+  const auto percent = [](int k, int n) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.1f %% [", 100.0 * k / n);
+    return std::string(buf);
+  };
+  if (nothing < 2) {
+    EXPECT_NE(pick.out.find("predicted success in " + percent(executed, 2 - nothing)),
+              std::string::npos)
+        << pick.out;
+    EXPECT_NE(
+        pick.out.find("] of " + std::to_string(2 - nothing) + " trials with something to pick"),
+        std::string::npos)
+        << pick.out;
+  }
+  const std::string against = "against the " + std::to_string(baseline_picks) +
+                              " training-mode picks of " + P("baseline.db") + " (" +
+                              percent(baseline_successes, baseline_picks);
+  const size_t at = pick.out.find(against);
+  ASSERT_NE(at, std::string::npos) << pick.out;
+  const std::string line = pick.out.substr(at, pick.out.find('\n', at) - at);
+  if (executed > 0) {
+    char diff[32];
+    std::snprintf(diff, sizeof diff, "succeeded): %+.1f points, p = ",
+                  100.0 * succeeded / executed - 100.0 * baseline_successes / baseline_picks);
+    EXPECT_NE(line.find(diff), std::string::npos) << line;
+  } else {
+    EXPECT_NE(line.find("succeeded): no pick executed"), std::string::npos) << line;
+  }
+  EXPECT_EQ(Open(P("e.db"))->TrialCount(), before + 2);
+  // a baseline that is missing or holds no training-mode picks: one line, exit 1, no pick made
+  for (const std::string& b : {P("missing.db"), P("empty.db")}) {
+    if (b == P("empty.db")) {
+      ASSERT_EQ(Binpick("init " + b).code, 0);
+    }
+    const CliRun bad_baseline =
+        Binpick("pick " + P("e.db") + " --model " + id + " --trials 1 --baseline " + b);
+    EXPECT_EQ(bad_baseline.code, 1) << b;
+    EXPECT_NE(bad_baseline.err.find(b), std::string::npos) << bad_baseline.err;
+    EXPECT_EQ(std::count(bad_baseline.err.begin(), bad_baseline.err.end(), '\n'), 1)
+        << bad_baseline.err;
+    EXPECT_EQ(Open(P("e.db"))->TrialCount(), before + 2) << b;
+  }
   // by score: the tally and each trial say so
   const CliRun by_score =
       Binpick("pick " + P("e.db") + " --model " + id + " --trials 2 --seed 9 --choose-by score");
