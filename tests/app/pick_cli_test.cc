@@ -281,45 +281,36 @@ TEST_F(ExperimentCliTest, PickUsesAStoredModelChoosingByIndexOrByScore) {
   EXPECT_NE(pick.out.find("pick with model " + id), std::string::npos) << pick.out;
   EXPECT_NE(pick.out.find("choosing by index"), std::string::npos) << pick.out;
   // the goal's rate: picks among the trials with something to pick, with its interval
-  const std::smatch tally = [&] {
-    std::smatch m;
-    std::regex_search(
-        pick.out, m,
-        std::regex(
-            R"(2 trials, (\d+) picks executed, (\d+) succeeded \([^)]*\), (\d+) found nothing)"));
-    return m;
-  }();
-  ASSERT_EQ(tally.size(), 4u) << pick.out;
+  std::smatch tally;
+  ASSERT_TRUE(std::regex_search(
+      pick.out, tally,
+      std::regex(
+          R"(2 trials, (\d+) picks executed, (\d+) succeeded \([^)]*\), (\d+) found nothing)")))
+      << pick.out;
   const int executed = std::stoi(tally[1]), succeeded = std::stoi(tally[2]),
             nothing = std::stoi(tally[3]);
+  ASSERT_GT(executed, 0) << pick.out;  // seed 9: both trials find something, so both lines print
   const auto percent = [](int k, int n) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.1f %% [", 100.0 * k / n);
     return std::string(buf);
   };
-  if (nothing < 2) {
-    EXPECT_NE(pick.out.find("predicted success in " + percent(executed, 2 - nothing)),
-              std::string::npos)
-        << pick.out;
-    EXPECT_NE(
-        pick.out.find("] of " + std::to_string(2 - nothing) + " trials with something to pick"),
-        std::string::npos)
-        << pick.out;
-  }
+  EXPECT_NE(pick.out.find("predicted success in " + percent(executed, 2 - nothing)),
+            std::string::npos)
+      << pick.out;
+  EXPECT_NE(pick.out.find("] of " + std::to_string(2 - nothing) + " trials with something to pick"),
+            std::string::npos)
+      << pick.out;
   const std::string against = "against the " + std::to_string(baseline_picks) +
                               " training-mode picks of " + P("baseline.db") + " (" +
                               percent(baseline_successes, baseline_picks);
   const size_t at = pick.out.find(against);
   ASSERT_NE(at, std::string::npos) << pick.out;
   const std::string line = pick.out.substr(at, pick.out.find('\n', at) - at);
-  if (executed > 0) {
-    char diff[32];
-    std::snprintf(diff, sizeof diff, "succeeded): %+.1f points, p = ",
-                  100.0 * succeeded / executed - 100.0 * baseline_successes / baseline_picks);
-    EXPECT_NE(line.find(diff), std::string::npos) << line;
-  } else {
-    EXPECT_NE(line.find("succeeded): no pick executed"), std::string::npos) << line;
-  }
+  char diff[32];
+  std::snprintf(diff, sizeof diff, "succeeded): %+.1f points, p = ",
+                100.0 * succeeded / executed - 100.0 * baseline_successes / baseline_picks);
+  EXPECT_NE(line.find(diff), std::string::npos) << line;
   EXPECT_EQ(Open(P("e.db"))->TrialCount(), before + 2);
   // a baseline that is missing or holds no training-mode picks: one line, exit 1, no pick made
   for (const std::string& b : {P("missing.db"), P("empty.db")}) {
