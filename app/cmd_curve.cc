@@ -54,6 +54,39 @@ struct Column {
   int extra = -1;  // index into Item::extra, -1 for the store's or the fine features
 };
 
+// One draw's mean counts: k of n summed over `draws` draws, divided by their number and rounded.
+// The table prints them and the chart plots their rate, so the two agree point for point.
+struct MeanCounts {
+  int k = 0;
+  int n = 0;
+};
+MeanCounts MeanOf(long k, long n, int draws) {
+  if (draws <= 0) return {};
+  const int mn = static_cast<int>(std::lround(double(n) / draws));
+  return {std::min(static_cast<int>(std::lround(double(k) / draws)), mn), mn};
+}
+
+// Draws `series` (precision and accuracy of each column, in percent) into the PNG `o.plot`.
+void WriteCurveChart(const CurveOptions& o, size_t held_out,
+                     const std::vector<render::LineSeries>& series) {
+  render::LineChart chart;
+  chart.title = "learning curves on " + std::filesystem::path(o.store).filename().string() + ": " +
+                std::to_string(held_out) + " held-out picks, mean of " + std::to_string(o.repeats) +
+                " draws";
+  chart.x_label = "training picks";
+  chart.y_label = "held-out precision (bright) and accuracy (dim) [%]";
+  chart.series = series;
+  auto ui = MakeHeadlessUi();
+  const render::Image im = ui->Frame(
+      900, 560,
+      [&] {
+        render::Draw(ImGui::GetBackgroundDrawList(), render::Rect{0, 0, 900, 560}, chart);
+      },
+      1);
+  if (auto w = render::WritePng(o.plot, im); !w) throw std::runtime_error(w.error());
+  std::cout << "\nwrote " << o.plot << "\n";
+}
+
 // Every labelled executed pick of the store with its stored, finer and (with --beyond-paper)
 // extra features; throws when fewer than 20 or when the recomputed features contradict the
 // stored ones (another part or gripper).
@@ -166,7 +199,9 @@ void RunCurve(const CurveOptions& o) {
             << " success), training sets drawn from " << pool.size() << "; mean of " << o.repeats
             << " draws (seed " << o.seed << ")\n"
             << "precision = success among the held-out picks predicted to succeed; accuracy over "
-               "all held-out picks;\n[lo, hi] = Wilson 95 % interval of one draw's counts\n\n";
+               "all held-out picks;\neach rate is of one draw's mean counts (the draws' counts "
+               "averaged and rounded), [lo, hi] its Wilson 95 % interval; the chart plots the "
+               "same rates\n\n";
   std::cout << "| training trials |";
   for (const Column& c : columns) std::cout << " " << c.name << " precision | accuracy |";
   std::cout << "\n| --- |";
@@ -213,45 +248,26 @@ void RunCurve(const CurveOptions& o) {
         judged += cm.total();
         ++n;
       }
-      auto mean_rate = [&](long k, long total) {
-        const int mk = static_cast<int>(std::lround(double(k) / n));
-        const int mt = static_cast<int>(std::lround(double(total) / n));
-        return RateText(std::min(mk, mt), mt);
-      };
       std::ostringstream cell;
       const size_t k = static_cast<size_t>(&c - columns.data());
-      if (n > 0 && predicted > 0) {
+      const MeanCounts shown_precision = MeanOf(tp, predicted, n);
+      const MeanCounts shown_accuracy = MeanOf(correct, judged, n);
+      if (shown_precision.n > 0) {
         series[2 * k].x.push_back(size);
-        series[2 * k].y.push_back(100.0 * tp / predicted);
+        series[2 * k].y.push_back(100.0 * shown_precision.k / shown_precision.n);
       }
-      if (n > 0) {
+      if (shown_accuracy.n > 0) {
         series[2 * k + 1].x.push_back(size);
-        series[2 * k + 1].y.push_back(100.0 * correct / judged);
+        series[2 * k + 1].y.push_back(100.0 * shown_accuracy.k / shown_accuracy.n);
       }
-      cell << (n > 0 && predicted > 0 ? mean_rate(tp, predicted) : "n/a") << " | "
-           << (n > 0 ? mean_rate(correct, judged) : "n/a");
+      cell << (shown_precision.n > 0 ? RateText(shown_precision.k, shown_precision.n) : "n/a")
+           << " | "
+           << (shown_accuracy.n > 0 ? RateText(shown_accuracy.k, shown_accuracy.n) : "n/a");
       std::cout << " " << cell.str() << " |";
     }
     std::cout << "\n" << std::flush;
   }
-  if (!o.plot.empty()) {
-    render::LineChart chart;
-    chart.title = "learning curves on " + std::filesystem::path(o.store).filename().string() +
-                  ": " + std::to_string(test.size()) + " held-out picks, mean of " +
-                  std::to_string(o.repeats) + " draws";
-    chart.x_label = "training picks";
-    chart.y_label = "held-out precision (bright) and accuracy (dim) [%]";
-    chart.series = series;
-    auto ui = MakeHeadlessUi();
-    const render::Image im = ui->Frame(
-        900, 560,
-        [&] {
-          render::Draw(ImGui::GetBackgroundDrawList(), render::Rect{0, 0, 900, 560}, chart);
-        },
-        1);
-    if (auto w = render::WritePng(o.plot, im); !w) throw std::runtime_error(w.error());
-    std::cout << "\nwrote " << o.plot << "\n";
-  }
+  if (!o.plot.empty()) WriteCurveChart(o, test.size(), series);
 }
 
 }  // namespace
