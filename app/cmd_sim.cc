@@ -49,12 +49,13 @@ void MakeAssets(const std::string& out_dir) {
   }
 }
 
+// `count` 0: the part file's grasp_count.
 void PlanGraspsCommand(const std::string& part_name, const std::string& out, uint64_t seed,
                        int count, const std::string& gripper_path) {
   const core::PartModel part = LoadPart(part_name);
   const core::GripperModel gripper = LoadGripper(gripper_path);
   core::GraspPlannerConfig config;
-  config.target_count = count;
+  config.target_count = count > 0 ? count : part.grasp_count;
   config.grip_force = sim::PhysicsSettings{}.finger_force_limit;
   core::Rng rng(seed);
   const auto start = std::chrono::steady_clock::now();
@@ -304,15 +305,12 @@ void RegisterSimCommands(CLI::App& app) {
     cmd->add_option("--seed", o->seed, "planner seed")->capture_default_str();
     cmd->add_option(
            "--count", o->count,
-           "grasps wanted (default: 1000 for l_bracket, which lies flat in the bin so most "
-           "grasps meet its floor or walls; 170, the paper's d = 172, for other parts)")
+           "grasps wanted (default: the part file's grasp_count: 1000 for l_bracket, which lies "
+           "flat in the bin so most grasps meet its floor or walls; 170, the paper's d = 172, "
+           "for flanged_shaft and for parts whose file has none)")
         ->check(CLI::Range(1, 100000));
     cmd->add_option("--gripper", o->gripper, "gripper JSON (default assets/grippers/hironx.json)");
-    cmd->callback([o] {
-      const int count =
-          o->count > 0 ? o->count : core::DefaultGraspCount(PartFile(o->part).stem().string());
-      PlanGraspsCommand(o->part, o->out, o->seed, count, o->gripper);
-    });
+    cmd->callback([o] { PlanGraspsCommand(o->part, o->out, o->seed, o->count, o->gripper); });
   }
   {
     auto* cmd = app.add_subcommand(

@@ -105,6 +105,7 @@ PartModel MakeLBracket() {
   part.pieces.push_back(BoxPiece({length, width, t}, {0, 0, -height / 2 + t / 2}));
   part.pieces.push_back(BoxPiece({t, width, height - t},
                                  {-length / 2 + t / 2, 0, -height / 2 + t + (height - t) / 2}));
+  part.grasp_count = 1000;  // it lies flat: most grasps meet the bin (PartModel::grasp_count)
   return part;
 }
 
@@ -179,12 +180,13 @@ void PartModel::Validate() const {
     BINPICK_THROW_UNLESS(p.X_OP.matrix().allFinite(),
                          "part '" << name << "': piece " << i << " pose is not finite");
   }
+  BINPICK_THROW_UNLESS(
+      grasp_count >= 1 && grasp_count <= 100000,
+      "part '" << name << "': grasp_count " << grasp_count << " must be in [1, 100000]");
   if (!mesh.faces.empty()) mesh.Validate();
 }
 
 std::vector<std::string> BuiltInPartNames() { return {"l_bracket", "flanged_shaft"}; }
-
-int DefaultGraspCount(std::string_view name) { return name == "l_bracket" ? 1000 : 170; }
 
 PartModel MakeBuiltInPart(std::string_view name) {
   if (name == "l_bracket") return MakeLBracket();
@@ -214,6 +216,7 @@ std::string PartModelToJson(const PartModel& part, std::string_view mesh_file) {
   j["density"] = part.density;
   j["friction"] = part.friction;
   j["mass"] = part.Mass();
+  j["grasp_count"] = part.grasp_count;
   nlohmann::json pieces = nlohmann::json::array();
   for (const PartPiece& p : part.pieces) {
     nlohmann::json jp = PoseJson(p.X_OP);
@@ -252,6 +255,12 @@ PartModel ParsePartModelJson(std::string_view json_text, std::string* mesh_file)
     part.description = j.value("description", "");
     part.density = j.at("density").get<double>();
     part.friction = j.at("friction").get<double>();
+    if (j.contains("grasp_count")) {
+      const nlohmann::json& n = j.at("grasp_count");
+      BINPICK_THROW_UNLESS(n.is_number_integer(),
+                           "part field 'grasp_count' must be an integer, got " << n.dump());
+      part.grasp_count = n.get<int>();
+    }
     if (mesh_file != nullptr) *mesh_file = j.at("mesh").get<std::string>();
     for (const nlohmann::json& jp : j.at("pieces")) {
       PartPiece p;

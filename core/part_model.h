@@ -39,6 +39,13 @@ struct PartModel {
   /// For a part of revolution: the unit axis in O, through O's origin, about which any rotation
   /// maps the part onto itself (poses are compared modulo it). Empty: no symmetry.
   std::optional<Eigen::Vector3d> symmetry_axis;
+  /// The size of the grasp database `binpick plan-grasps` plans for the part unless told
+  /// otherwise [grasps], in [1, 100000]: 170 (the paper's d = 172) by default, 1,000 for the
+  /// L-bracket. A bracket lies flat in the bin, so most of its grasps put a finger into the floor
+  /// or a wall: with 170, 8.5 % of 200 training-mode trials on fresh piles (seeds 110000…) found
+  /// no grasp clear of the bin though every one of them had poses accepted; with 1,000, 5.5 %
+  /// (docs/robot-cell.md#the-grasp-database-coregrasp_plannerh).
+  int grasp_count = 170;
 
   /// density × Σ piece volumes [kg].
   double Mass() const;
@@ -54,13 +61,6 @@ std::vector<std::string> BuiltInPartNames();
 /// One built-in part. @throws std::invalid_argument for an unknown name (the message lists the
 ///   known ones).
 PartModel MakeBuiltInPart(std::string_view name);
-/// The size of the grasp database `binpick plan-grasps` plans for a part by default: 170 (the
-/// paper's d = 172), and 1,000 for "l_bracket". A bracket lies flat in the bin, so most of its
-/// grasps put a finger into the floor or a wall: with 170, 8.5 % of 200 training-mode trials on
-/// fresh piles (seeds 110000…) found no grasp clear of the bin though every one of them had
-/// poses accepted; with 1,000, 5.5 % (docs/robot-cell.md#the-grasp-database-coregrasp_plannerh).
-/// Names that are not built-in parts get 170.
-int DefaultGraspCount(std::string_view name);
 
 /// A closed cylinder mesh of `segments` sides around z, centred at the origin.
 TriangleMesh MakeCylinderMesh(double radius, double length, int segments);

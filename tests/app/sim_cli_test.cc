@@ -58,6 +58,14 @@ TEST_F(SimCliTest, CommittedAssetsAreWhatTheGeneratorMakes) {
   ASSERT_EQ(small.code, 0) << small.err;
   EXPECT_NE(small.out.find("planned 40 grasps"), std::string::npos) << small.out;
   EXPECT_EQ(nlohmann::json::parse(Slurp(dir_ / "small.json"))["grasps"].size(), 40u);
+  // a part that is not built in: its file says how many grasps its database holds
+  nlohmann::json custom = nlohmann::json::parse(Slurp(dir_ / "parts" / "l_bracket.json"));
+  custom["grasp_count"] = 60;
+  { std::ofstream(dir_ / "parts" / "custom.json") << custom.dump(2); }
+  const CliRun own = Binpick("plan-grasps " + P("parts/custom.json") + " --out " + P("c.json"));
+  ASSERT_EQ(own.code, 0) << own.err;
+  EXPECT_NE(own.out.find("planned 60 grasps"), std::string::npos) << own.out;
+  EXPECT_EQ(nlohmann::json::parse(Slurp(dir_ / "c.json"))["grasps"].size(), 60u);
 }
 
 TEST_F(SimCliTest, SimSceneWritesConsistentFilesDeterministically) {

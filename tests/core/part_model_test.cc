@@ -4,6 +4,7 @@
 #include <numbers>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 namespace binpick::core {
 namespace {
@@ -89,6 +90,31 @@ TEST(PartModel, JsonRoundTripsAndBadFieldsAreNamed) {
     EXPECT_NE(std::string(e.what()).find("cone"), std::string::npos) << e.what();
   }
   EXPECT_THROW((void)MakeBuiltInPart("teapot"), std::invalid_argument);
+}
+
+TEST(PartModel, TheGraspCountIsThePartFilesWith170WhereItHasNone) {
+  // the bracket lies flat, so its database is larger; the shaft keeps the paper's size
+  EXPECT_EQ(MakeBuiltInPart("l_bracket").grasp_count, 1000);
+  EXPECT_EQ(MakeBuiltInPart("flanged_shaft").grasp_count, 170);
+  const std::string text = PartModelToJson(MakeBuiltInPart("l_bracket"), "x.stl");
+  EXPECT_EQ(ParsePartModelJson(text, nullptr).grasp_count, 1000);
+  // a part file written before the field, or by hand without it
+  nlohmann::json j = nlohmann::json::parse(text);
+  j.erase("grasp_count");
+  EXPECT_EQ(ParsePartModelJson(j.dump(), nullptr).grasp_count, 170);
+  for (const auto& [bad, named] :
+       std::vector<std::pair<nlohmann::json, std::string>>{{0, "grasp_count 0"},
+                                                           {100001, "grasp_count 100001"},
+                                                           {12.5, "12.5"},
+                                                           {"many", "many"}}) {
+    j["grasp_count"] = bad;
+    try {
+      (void)ParsePartModelJson(j.dump(), nullptr);
+      FAIL() << "grasp_count " << bad.dump() << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(named), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace
