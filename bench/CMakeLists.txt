@@ -21,9 +21,9 @@ target_link_libraries(binpick_pose_bench PRIVATE binpick_core binpick_perception
 binpick_set_warnings(binpick_pose_bench)
 
 add_executable(binpick_render_bench render_bench.cc)
-target_link_libraries(binpick_render_bench PRIVATE binpick_app_lib)
+target_link_libraries(binpick_render_bench PRIVATE binpick_gui)
 binpick_set_warnings(binpick_render_bench)
 
 add_executable(binpick_gui_bench gui_bench.cc)
-target_link_libraries(binpick_gui_bench PRIVATE binpick_app_lib)
+target_link_libraries(binpick_gui_bench PRIVATE binpick_gui)
 binpick_set_warnings(binpick_gui_bench)

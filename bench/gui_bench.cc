@@ -13,9 +13,10 @@
 
 #include <imgui.h>
 
-#include "app/gui_view.h"
-#include "app/store_util.h"
-#include "app/workbench.h"
+#include "app/gui/view.h"
+#include "app/gui/workbench.h"
+#include "app/workflows/stores.h"
+#include "app/workflows/training.h"
 #include "core/random.h"
 #include "render/headless_ui.h"
 #include "render/renderer.h"

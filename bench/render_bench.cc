@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "app/render_util.h"
-#include "app/store_util.h"
+#include "app/report/trial_pictures.h"
+#include "app/workflows/stores.h"
 #include "render/image.h"
 
 namespace {

@@ -22,6 +22,7 @@ add_library(binpick_core
   discriminator.cc
   error.cc
   evaluation.cc
+  numbers.cc
   features.cc
   file_io.cc
   geometry.cc

@@ -32,23 +32,10 @@ uint32_t Crc32(std::span<const uint8_t> bytes) {
 }
 }  // namespace
 
-std::string_view ModelKindName(ModelKind kind) {
-  switch (kind) {
-    case ModelKind::kLinearSvm:
-      return "svm";
-    case ModelKind::kRandomForest:
-      return "rf";
-    case ModelKind::kBoostedTrees:
-      return "gbt";
-  }
-  return "unknown";
-}
+std::string_view ModelKindName(ModelKind kind) { return kModelKindNames.Name(kind); }
 
 std::optional<ModelKind> ParseModelKind(std::string_view name) {
-  if (name == "svm") return ModelKind::kLinearSvm;
-  if (name == "rf") return ModelKind::kRandomForest;
-  if (name == "gbt") return ModelKind::kBoostedTrees;
-  return std::nullopt;
+  return kModelKindNames.Parse(name);
 }
 
 Eigen::VectorXd FeatureVector(ModelKind kind, const SweptVolumeFeatures& f) {

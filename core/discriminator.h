@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include "core/enum_names.h"
 #include "core/features.h"
 #include "core/grasp_success.h"
 
@@ -25,6 +26,10 @@ enum class ModelKind : uint32_t {
   kBoostedTrees = 3,  ///< gradient-boosted trees on the histogram f_r (beyond the paper)
 };
 
+/// The kinds' names: "svm", "rf", "gbt".
+inline constexpr EnumNames<ModelKind, 3> kModelKindNames{{{{ModelKind::kLinearSvm, "svm"},
+                                                           {ModelKind::kRandomForest, "rf"},
+                                                           {ModelKind::kBoostedTrees, "gbt"}}}};
 /// "svm", "rf" or "gbt".
 std::string_view ModelKindName(ModelKind kind);
 /// The kind named "svm", "rf" or "gbt"; nullopt for anything else.

@@ -109,21 +109,12 @@ std::optional<CandidateFate> ParseCandidateFate(std::string_view name) {
   return std::nullopt;
 }
 
-std::string_view ChoiceRuleName(ChoiceRule rule) {
-  switch (rule) {
-    case ChoiceRule::kIndex:
-      return "index";
-    case ChoiceRule::kScore:
-      return "score";
-  }
-  return "unknown";
-}
+std::string_view ChoiceRuleName(ChoiceRule rule) { return kChoiceRuleNames.Name(rule); }
 
 ChoiceRule ParseChoiceRule(std::string_view name) {
-  for (const ChoiceRule r : {ChoiceRule::kIndex, ChoiceRule::kScore}) {
-    if (name == ChoiceRuleName(r)) return r;
-  }
-  throw std::invalid_argument("choice rule '" + std::string(name) + "' is not one of index, score");
+  if (const auto rule = kChoiceRuleNames.Parse(name)) return *rule;
+  throw std::invalid_argument("choice rule '" + std::string(name) + "' is not one of " +
+                              kChoiceRuleNames.Alternatives());
 }
 
 SelectionResult SelectGrasp(

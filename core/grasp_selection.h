@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/discriminator.h"
+#include "core/enum_names.h"
 #include "core/features.h"
 #include "core/gripper_model.h"
 
@@ -97,6 +98,8 @@ enum class ChoiceRule {
 };
 
 /// "index" or "score".
+inline constexpr EnumNames<ChoiceRule, 2> kChoiceRuleNames{
+    {{{ChoiceRule::kIndex, "index"}, {ChoiceRule::kScore, "score"}}}};
 std::string_view ChoiceRuleName(ChoiceRule rule);
 
 /// The rule named `name` (ChoiceRuleName). @throws std::invalid_argument naming it otherwise.

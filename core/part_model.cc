@@ -196,15 +196,6 @@ PartModel MakeBuiltInPart(std::string_view name) {
   return {};
 }
 
-TriangleMesh MakeCylinderMesh(double radius, double length, int segments) {
-  BINPICK_THROW_UNLESS(radius > 0 && length > 0, "cylinder radius " << radius << " and length "
-                                                                    << length
-                                                                    << " must be positive");
-  BINPICK_THROW_UNLESS(segments >= 3, "cylinder needs at least 3 segments, got " << segments);
-  return Revolve({{0, -length / 2}, {radius, -length / 2}, {radius, length / 2}, {0, length / 2}},
-                 segments);
-}
-
 std::string PartModelToJson(const PartModel& part, std::string_view mesh_file) {
   nlohmann::ordered_json j;
   j["format"] = "binpick-part";

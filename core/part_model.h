@@ -62,9 +62,6 @@ std::vector<std::string> BuiltInPartNames();
 ///   known ones).
 PartModel MakeBuiltInPart(std::string_view name);
 
-/// A closed cylinder mesh of `segments` sides around z, centred at the origin.
-TriangleMesh MakeCylinderMesh(double radius, double length, int segments);
-
 /// The JSON text of a part without its mesh (format "binpick-part", docs/formats.md); the mesh
 /// lives in the file named by `mesh_file`.
 std::string PartModelToJson(const PartModel& part, std::string_view mesh_file);

@@ -14,6 +14,7 @@
 
 #include "core/bin_model.h"
 #include "core/camera.h"
+#include "core/enum_names.h"
 #include "core/gripper_model.h"
 #include "core/result.h"
 
@@ -21,6 +22,10 @@ namespace binpick::core {
 
 /// The phases of one pick, in order. Contacts are reported with the phase they began in.
 enum class PickPhase { kApproach, kClosing, kLift, kTransfer };
+inline constexpr EnumNames<PickPhase, 4> kPickPhaseNames{{{{PickPhase::kApproach, "approach"},
+                                                           {PickPhase::kClosing, "closing"},
+                                                           {PickPhase::kLift, "lift"},
+                                                           {PickPhase::kTransfer, "transfer"}}}};
 std::string_view PickPhaseName(PickPhase p);  ///< "approach", "closing", "lift", "transfer"
 
 /// A finger (or the palm) touching a part other than the target.
@@ -48,6 +53,14 @@ enum class PickResult {
   kBlocked,     ///< the arm's collision stop tripped: the hand met more force than the arm
                 ///< may push or pull with, and the pick was abandoned where it stood
 };
+/// The results' names, success first.
+inline constexpr EnumNames<PickResult, 6> kPickResultNames{
+    {{{PickResult::kSuccess, "success"},
+      {PickResult::kMissed, "missed"},
+      {PickResult::kDropped, "dropped"},
+      {PickResult::kStillInBox, "still-in-box"},
+      {PickResult::kWrongPart, "wrong-part"},
+      {PickResult::kBlocked, "blocked"}}}};
 std::string_view PickResultName(PickResult r);  ///< "success", "missed", "dropped", …
 std::optional<PickResult> ParsePickResult(std::string_view s);
 /// Every result kind, success first.
@@ -123,6 +136,9 @@ struct CellInfo {
   /// sim::CellDescription): stored with each trial, so that a replay can tell the cell changed.
   /// Empty when the cell cannot say.
   std::string digest;
+  /// A simulated cell's settings (sim::CellSettingsJson): with the part, gripper and bin, what
+  /// rebuilds the cell exactly for a replay. Empty for other cells and in older stores.
+  std::string settings_json;
 };
 
 /// What a simulated cell knows of its last capture and a sensor cannot.

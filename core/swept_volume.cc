@@ -34,12 +34,6 @@ SweptVolume::SweptVolume(const GripperModel& g, double preshape_opening, double 
   }
 }
 
-Box SweptVolume::InflatedBounds(Finger f) const {
-  const int k = Index(f);
-  return Box{approach_inflated_[k].lo.cwiseMin(closing_inflated_[k].lo),
-             approach_inflated_[k].hi.cwiseMax(closing_inflated_[k].hi)};
-}
-
 std::optional<VolumePoint> SweptVolume::ClassifyFinger(int k, const Eigen::Vector3d& p) const {
   const Box& a = approach_inflated_[k];
   const Box& c = closing_inflated_[k];

@@ -48,8 +48,6 @@ class SweptVolume {
   double margin() const { return margin_; }
   /// z of the volume's bottom face (the finger tips at the grasp) [m].
   double bottom_z() const { return bottom_z_; }
-  /// The bounds in G of finger `f`'s inflated volume.
-  Box InflatedBounds(Finger f) const;
 
   /// Classifies a point given in G: nullopt when it is in neither finger's inflated volume.
   /// A point in both (possible only when the grasp opening is below 2 m) goes to the finger

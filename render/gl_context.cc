@@ -94,10 +94,4 @@ void HeadlessContext::MakeCurrent() {
   BINPICK_DEMAND(eglMakeCurrent(impl_->display, EGL_NO_SURFACE, EGL_NO_SURFACE, impl_->context));
 }
 
-std::string HeadlessContext::Description() const {
-  const auto* renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-  const auto* version = reinterpret_cast<const char*>(glGetString(GL_VERSION));
-  return std::string(renderer ? renderer : "?") + ", " + (version ? version : "?");
-}
-
 }  // namespace binpick::render

@@ -23,8 +23,6 @@ class HeadlessContext {
 
   /// Makes the context current on the calling thread again.
   void MakeCurrent();
-  /// GL_RENDERER and GL_VERSION, e.g. "llvmpipe (LLVM 15.0.6, 256 bits), 4.5 (Core Profile)".
-  std::string Description() const;
 
  private:
   struct Impl;

@@ -402,7 +402,10 @@ std::string CellInfoToJson(const core::CellInfo& cell) {
         {"cy", cell.camera.cy}}},
       {"X_WC", PoseToJson(cell.X_WC)},
       {"digest", cell.digest}};
-  return j.dump(2, ' ', false, nlohmann::json::error_handler_t::strict);
+  nlohmann::ordered_json out = j;
+  if (!cell.settings_json.empty())
+    out["settings"] = nlohmann::ordered_json::parse(cell.settings_json);
+  return out.dump(2, ' ', false, nlohmann::json::error_handler_t::strict);
 }
 
 core::CellInfo ParseCellInfoJson(std::string_view text) {
@@ -424,6 +427,7 @@ core::CellInfo ParseCellInfoJson(std::string_view text) {
                 k.at("fy").get<double>(), k.at("cx").get<double>(),  k.at("cy").get<double>()};
     c.X_WC = PoseFromJson(j.at("X_WC"), "X_WC");
     c.digest = j.value("digest", std::string());
+    if (j.contains("settings")) c.settings_json = j.at("settings").dump();
   } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("cell description: ") + e.what());
   }

@@ -34,60 +34,24 @@ using internal::Transaction;
 
 // --- names -------------------------------------------------------------------------------
 
-namespace {
-
-// each enum's names, in one table that serves both directions
-template <typename E>
-using NameEntry = std::pair<E, std::string_view>;
-constexpr NameEntry<Label> kLabelNames[] = {
-    {Label::kSuccess, "success"}, {Label::kFailure, "failure"}, {Label::kUnlabelled, "unlabelled"}};
-constexpr NameEntry<Outcome> kOutcomeNames[] = {
-    {Outcome::kSuccess, "success"}, {Outcome::kFailure, "failure"}, {Outcome::kUnknown, "unknown"}};
-constexpr NameEntry<TrialSource> kSourceNames[] = {{TrialSource::kSimulated, "simulated"},
-                                                   {TrialSource::kReal, "real"},
-                                                   {TrialSource::kImported, "imported"},
-                                                   {TrialSource::kSynthetic, "synthetic"}};
-constexpr NameEntry<TrialMode> kModeNames[] = {{TrialMode::kTraining, "training"},
-                                               {TrialMode::kDiscriminator, "discriminator"}};
-constexpr NameEntry<TrialStatus> kStatusNames[] = {
-    {TrialStatus::kExecuted, "executed"},
-    {TrialStatus::kSkipped, "skipped"},
-    {TrialStatus::kNothingToPick, "nothing-to-pick"}};
-
-template <typename E, std::size_t N>
-std::string_view NameIn(const NameEntry<E> (&table)[N], E value) {
-  for (const auto& [e, name] : table) {
-    if (e == value) return name;
-  }
-  BINPICK_DEMAND(false);
-  return {};
-}
-template <typename E, std::size_t N>
-std::optional<E> ParseIn(const NameEntry<E> (&table)[N], std::string_view text) {
-  for (const auto& [e, name] : table) {
-    if (name == text) return e;
-  }
-  return std::nullopt;
-}
-
-}  // namespace
-
-std::string_view LabelName(Label l) { return NameIn(kLabelNames, l); }
-std::string_view OutcomeName(Outcome o) { return NameIn(kOutcomeNames, o); }
-std::string_view SourceName(TrialSource s) { return NameIn(kSourceNames, s); }
-std::optional<Label> ParseLabel(std::string_view s) { return ParseIn(kLabelNames, s); }
-std::optional<Outcome> ParseOutcome(std::string_view s) { return ParseIn(kOutcomeNames, s); }
-std::optional<TrialSource> ParseSource(std::string_view s) { return ParseIn(kSourceNames, s); }
+std::string_view LabelName(Label l) { return kLabelNames.Name(l); }
+std::string_view OutcomeName(Outcome o) { return kOutcomeNames.Name(o); }
+std::string_view SourceName(TrialSource s) { return kSourceNames.Name(s); }
+std::optional<Label> ParseLabel(std::string_view s) { return kLabelNames.Parse(s); }
+std::optional<Outcome> ParseOutcome(std::string_view s) { return kOutcomeNames.Parse(s); }
+std::optional<TrialSource> ParseSource(std::string_view s) { return kSourceNames.Parse(s); }
 Label LabelOf(Outcome o) {
   return o == Outcome::kSuccess   ? Label::kSuccess
          : o == Outcome::kFailure ? Label::kFailure
                                   : Label::kUnlabelled;
 }
 
-std::string_view TrialModeName(TrialMode m) { return NameIn(kModeNames, m); }
-std::string_view TrialStatusName(TrialStatus s) { return NameIn(kStatusNames, s); }
-std::optional<TrialMode> ParseTrialMode(std::string_view s) { return ParseIn(kModeNames, s); }
-std::optional<TrialStatus> ParseTrialStatus(std::string_view s) { return ParseIn(kStatusNames, s); }
+std::string_view TrialModeName(TrialMode m) { return kTrialModeNames.Name(m); }
+std::string_view TrialStatusName(TrialStatus s) { return kTrialStatusNames.Name(s); }
+std::optional<TrialMode> ParseTrialMode(std::string_view s) { return kTrialModeNames.Parse(s); }
+std::optional<TrialStatus> ParseTrialStatus(std::string_view s) {
+  return kTrialStatusNames.Parse(s);
+}
 
 namespace internal {
 
@@ -456,35 +420,42 @@ int64_t Store::AddModel(const ModelRecord& m, const std::vector<TrainingItem>& t
   return id;
 }
 
+namespace {
+
+// The models' columns, the bytes last; ReadModel reads a row of them.
+constexpr const char* kModelColumns =
+    "SELECT id, kind, created_at, params_json, training_digest, training_size, cv_json, notes";
+
+template <typename Statement>
+ModelRecord ReadModel(Statement& s, bool with_bytes) {
+  ModelRecord m;
+  m.id = s.Int(0);
+  m.kind = core::ParseModelKind(s.Text(1)).value_or(core::ModelKind::kLinearSvm);
+  m.created_at = s.Text(2);
+  m.params_json = s.Text(3);
+  m.training_digest = s.Text(4);
+  m.training_size = static_cast<int>(s.Int(5));
+  m.cv_json = s.Text(6);
+  m.notes = s.Text(7);
+  if (with_bytes) m.bytes = s.Blob(8);
+  return m;
+}
+
+}  // namespace
+
 std::vector<ModelRecord> Store::ListModels(bool with_bytes) const {
-  auto s = impl_->Prepare(with_bytes ? "SELECT id, kind, created_at, params_json, training_digest, "
-                                       "training_size, cv_json, notes, bytes "
-                                       "FROM models ORDER BY id"
-                                     : "SELECT id, kind, created_at, params_json, training_digest, "
-                                       "training_size, cv_json, notes "
-                                       "FROM models ORDER BY id");
+  auto s = impl_->Prepare(std::string(kModelColumns) + (with_bytes ? ", bytes" : "") +
+                          " FROM models ORDER BY id");
   std::vector<ModelRecord> out;
-  while (s.Step()) {
-    ModelRecord m;
-    m.id = s.Int(0);
-    m.kind = core::ParseModelKind(s.Text(1)).value_or(core::ModelKind::kLinearSvm);
-    m.created_at = s.Text(2);
-    m.params_json = s.Text(3);
-    m.training_digest = s.Text(4);
-    m.training_size = static_cast<int>(s.Int(5));
-    m.cv_json = s.Text(6);
-    m.notes = s.Text(7);
-    if (with_bytes) m.bytes = s.Blob(8);
-    out.push_back(std::move(m));
-  }
+  while (s.Step()) out.push_back(ReadModel(s, with_bytes));
   return out;
 }
 
 std::optional<ModelRecord> Store::LoadModel(int64_t id) const {
-  for (ModelRecord& m : ListModels(true)) {
-    if (m.id == id) return std::move(m);
-  }
-  return std::nullopt;
+  auto s = impl_->Prepare(std::string(kModelColumns) + ", bytes FROM models WHERE id = ?");
+  s.Bind(1, id);
+  if (!s.Step()) return std::nullopt;
+  return ReadModel(s, true);
 }
 
 std::vector<TrainingItem> Store::TrainingSet(int64_t model_id) const {

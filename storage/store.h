@@ -17,6 +17,7 @@
 
 #include "core/camera.h"
 #include "core/discriminator.h"
+#include "core/enum_names.h"
 #include "core/features.h"
 #include "core/grasp_selection.h"
 #include "core/pick_analysis.h"
@@ -36,6 +37,19 @@ enum class Outcome { kUnknown, kSuccess, kFailure };
 /// rule-labelled synthetic scenes (a stand-in, docs/learning.md).
 enum class TrialSource { kSimulated, kReal, kImported, kSynthetic };
 
+/// The names of labels, outcomes and sources (core::EnumNames), as the store, the command
+/// line and the GUI write them.
+inline constexpr core::EnumNames<Label, 3> kLabelNames{{{{Label::kSuccess, "success"},
+                                                         {Label::kFailure, "failure"},
+                                                         {Label::kUnlabelled, "unlabelled"}}}};
+inline constexpr core::EnumNames<Outcome, 3> kOutcomeNames{{{{Outcome::kSuccess, "success"},
+                                                             {Outcome::kFailure, "failure"},
+                                                             {Outcome::kUnknown, "unknown"}}}};
+inline constexpr core::EnumNames<TrialSource, 4> kSourceNames{
+    {{{TrialSource::kSimulated, "simulated"},
+      {TrialSource::kReal, "real"},
+      {TrialSource::kImported, "imported"},
+      {TrialSource::kSynthetic, "synthetic"}}}};
 std::string_view LabelName(Label l);         ///< "success", "failure", "unlabelled"
 std::string_view OutcomeName(Outcome o);     ///< "success", "failure", "unknown"
 std::string_view SourceName(TrialSource s);  ///< "simulated", "real", "imported", "synthetic"
@@ -71,6 +85,12 @@ enum class TrialStatus {
   kSkipped,        ///< the best candidate was predicted to fail (pick --stop-on-predicted-failure)
   kNothingToPick,  ///< no accepted pose, or no candidate was reachable
 };
+inline constexpr core::EnumNames<TrialMode, 2> kTrialModeNames{
+    {{{TrialMode::kTraining, "training"}, {TrialMode::kDiscriminator, "discriminator"}}}};
+inline constexpr core::EnumNames<TrialStatus, 3> kTrialStatusNames{
+    {{{TrialStatus::kExecuted, "executed"},
+      {TrialStatus::kSkipped, "skipped"},
+      {TrialStatus::kNothingToPick, "nothing-to-pick"}}}};
 std::string_view TrialModeName(TrialMode m);      ///< "training", "discriminator"
 std::string_view TrialStatusName(TrialStatus s);  ///< "executed", "skipped", "nothing-to-pick"
 std::optional<TrialMode> ParseTrialMode(std::string_view s);

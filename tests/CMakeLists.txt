@@ -66,6 +66,7 @@ binpick_add_test(core_tests
   core/cloud_index_test.cc
   core/depth_sensor_test.cc
   core/discriminator_test.cc
+  core/enum_names_test.cc
   core/evaluation_test.cc
   core/features_test.cc
   core/grasp_planner_test.cc
@@ -74,6 +75,7 @@ binpick_add_test(core_tests
   core/gripper_model_test.cc
   core/random_forest_test.cc
   core/linear_svm_test.cc
+  core/numbers_test.cc
   core/part_model_test.cc
   core/pick_analysis_test.cc
   core/swept_volume_test.cc
@@ -94,18 +96,22 @@ binpick_add_test(storage_tests POSTGRES
 find_package(SQLite3 REQUIRED)
 target_link_libraries(storage_tests PRIVATE SQLite::SQLite3)
 binpick_add_test(sim_tests ONE_PROCESS PoseEstimation*
-                 sim/pose_estimation_test.cc sim/segmentation_test.cc sim/simulated_cell_test.cc)
+                 core/perception/pose_estimation_test.cc core/perception/segmentation_test.cc
+                 core/sim/simulated_cell_test.cc)
 find_package(mujoco REQUIRED)
 target_link_libraries(sim_tests PRIVATE binpick_sim binpick_perception mujoco::mujoco TBB::tbb)
 binpick_add_test(render_tests render/render_test.cc)
 target_link_libraries(render_tests PRIVATE binpick_render)
-binpick_add_test(gui_tests gui/workbench_test.cc gui/learning_test.cc gui/view_cache_test.cc
-                 gui/pick_crew_test.cc)
-target_link_libraries(gui_tests PRIVATE binpick_app_lib nlohmann_json::nlohmann_json)
+binpick_add_test(gui_tests app/gui/workbench_test.cc app/gui/run_engine_test.cc
+                 app/workflows/learning_test.cc app/workflows/view_cache_test.cc
+                 app/workflows/pick_crew_test.cc app/workflows/decide_test.cc)
+target_link_libraries(gui_tests PRIVATE binpick_cli nlohmann_json::nlohmann_json)
 target_compile_definitions(gui_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(gui_tests binpick)
-binpick_add_test(app_tests POSTGRES app/shared_stores_test.cc app/cli_test.cc app/failures_cli_test.cc app/pick_cli_test.cc app/postgres_cli_test.cc app/sim_cli_test.cc
-                 app/store_cli_test.cc app/render_cli_test.cc app/cell_cli_test.cc app/learn_cli_test.cc)
+binpick_add_test(app_tests POSTGRES app/cli/shared_stores_test.cc app/cli/cli_test.cc
+                 app/cli/failures_cli_test.cc app/cli/pick_cli_test.cc app/cli/postgres_cli_test.cc
+                 app/cli/sim_cli_test.cc app/cli/store_cli_test.cc app/cli/render_cli_test.cc
+                 app/cli/cell_cli_test.cc app/cli/learn_cli_test.cc)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>"
   BINPICK_TEST_FIXTURE_DIR="${CMAKE_BINARY_DIR}/test-fixtures"
@@ -116,5 +122,26 @@ target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>
   BINPICK_PYTHON_STUBS="${PROJECT_BINARY_DIR}/gen/python")
 add_dependencies(app_tests binpick binpick_cell_python)
 find_package(gRPC CONFIG REQUIRED)
-binpick_add_test(cell_rpc_tests cell_rpc/messages_test.cc cell_rpc/grpc_cell_test.cc)
+binpick_add_test(cell_rpc_tests app/cell_rpc/messages_test.cc app/cell_rpc/grpc_cell_test.cc)
 target_link_libraries(cell_rpc_tests PRIVATE binpick_cell_rpc gRPC::grpc++)
+
+# Fault injection into the store (scripts/store-faults.sh): the shim that makes the store's
+# I/O fail at random under libfiu's POSIX wrappers (Debian libfiu-dev, fiu-utils), and the
+# run of collect, relabel, copy and train under it on SQLite and PostgreSQL.
+find_library(BINPICK_FIU_LIB fiu)
+find_path(BINPICK_FIU_INCLUDE fiu-control.h)
+if(BINPICK_FIU_LIB AND BINPICK_FIU_INCLUDE AND EXISTS /usr/lib/fiu/fiu_posix_preload.so)
+  add_library(binpick_fault_shim SHARED faults/fault_shim.cc)
+  target_include_directories(binpick_fault_shim PRIVATE ${BINPICK_FIU_INCLUDE})
+  target_link_libraries(binpick_fault_shim PRIVATE ${BINPICK_FIU_LIB} ${CMAKE_DL_LIBS})
+  set_target_properties(binpick_fault_shim PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  binpick_set_warnings(binpick_fault_shim)
+  add_dependencies(binpick_fault_shim binpick)
+  add_test(NAME store_faults
+           COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/store-faults.sh ${CMAKE_BINARY_DIR}
+                   ${CMAKE_BINARY_DIR}/test-fixtures/store-faults 3 0.02 ${BINPICK_TEST_PG_URL})
+  set_tests_properties(store_faults PROPERTIES FIXTURES_REQUIRED postgres TIMEOUT 1800
+                       ENVIRONMENT_MODIFICATION "${BINPICK_TEST_VIEW_CACHE}")
+else()
+  message(WARNING "libfiu (libfiu-dev, fiu-utils) not found: the store's fault-injection test is not built")
+endif()

@@ -11,6 +11,7 @@
 
 #include "app/cell_rpc/binpick_cell.grpc.pb.h"
 #include "app/cell_rpc/messages.h"
+#include "core/numbers.h"
 
 namespace binpick::cell_rpc {
 namespace {
@@ -53,10 +54,6 @@ std::string Why(const grpc::Status& s, double deadline) {
 
 }  // namespace
 
-bool IsCellUrl(std::string_view url) {
-  return url.starts_with("grpc://") || url.starts_with("grpcs://");
-}
-
 Result<Endpoint> ParseCellUrl(std::string_view url) {
   using R = Result<Endpoint>;
   Endpoint e;
@@ -80,9 +77,8 @@ Result<Endpoint> ParseCellUrl(std::string_view url) {
     return R::Error("cell " + std::string(url) + ": needs HOST:PORT, e.g. grpc://127.0.0.1:50051");
   }
   const std::string port(rest.substr(colon + 1));
-  char* end = nullptr;
-  const long p = std::strtol(port.c_str(), &end, 10);
-  if (*end != '\0' || p < 1 || p > 65535)
+  const std::optional<int64_t> p = core::ParseWholeNumber(port);
+  if (!p || *p < 1 || *p > 65535)
     return R::Error("cell " + std::string(url) + ": port " + port + " is not 1 to 65535");
   e.target = std::string(rest);
   while (!query.empty()) {
@@ -91,8 +87,9 @@ Result<Endpoint> ParseCellUrl(std::string_view url) {
     query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
     if (item.starts_with("timeout=")) {
       const std::string v(item.substr(8));
-      const double s = std::strtod(v.c_str(), &end);
-      if (*end != '\0' || !std::isfinite(s) || !(s > 0) || s > 86400) {
+      const std::optional<double> seconds = core::ParseNumber(v);
+      const double s = seconds.value_or(0);
+      if (!seconds || !(s > 0) || s > 86400) {
         return R::Error("cell " + std::string(url) + ": timeout=" + v +
                         " must be seconds in (0, 86400]");
       }

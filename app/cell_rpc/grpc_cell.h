@@ -39,8 +39,6 @@ struct Endpoint {
   std::string ca_file;
 };
 
-/// True for a URL of the protocol's schemes.
-bool IsCellUrl(std::string_view url);
 /// Parses the URL and reads BINPICK_CELL_TOKEN and BINPICK_CELL_CA from the environment.
 /// @returns an error naming the URL when it is not of the form above.
 core::Result<Endpoint> ParseCellUrl(std::string_view url);

@@ -154,6 +154,7 @@ pb::DescribeReply ToProto(const core::CellInfo& info) {
   ToProto(info.camera, r.mutable_intrinsics());
   ToProto(info.X_WC, r.mutable_camera_pose());
   r.set_digest(info.digest);
+  r.set_settings_json(info.settings_json);
   return r;
 }
 
@@ -190,6 +191,7 @@ Result<core::CellInfo> FromProto(const pb::DescribeReply& r) {
   if (!X_WC) return R::Error(X_WC.error());
   info.X_WC = X_WC.value();
   info.digest = r.digest();
+  info.settings_json = r.settings_json();
   return R::Ok(std::move(info));
 }
 

@@ -21,6 +21,7 @@
 #include "render/renderer.h"
 #include "render/scene.h"
 #include "render/trial_scene.h"
+#include "tests/golden.h"
 #include "tests/test_dir.h"
 
 namespace {
@@ -198,22 +199,7 @@ HeadlessUi& Ui() {
   return *ui;
 }
 
-// Compares `image` with tests/data/golden/<name>.png; BINPICK_UPDATE_GOLDEN=1 rewrites it.
-void ExpectGolden(const Image& image, const std::string& name) {
-  const fs::path golden = fs::path(BINPICK_TEST_DATA_DIR) / "golden" / (name + ".png");
-  if (std::getenv("BINPICK_UPDATE_GOLDEN") != nullptr) {
-    ASSERT_TRUE(WritePng(golden, image));
-    return;
-  }
-  const auto expected = ReadPng(golden);
-  ASSERT_TRUE(expected) << expected.error() << " (BINPICK_UPDATE_GOLDEN=1 writes it)";
-  const ImageDifference d = CompareImages(image, expected.value());
-  EXPECT_LT(d.mean_abs, 0.5) << name;
-  EXPECT_LT(d.fraction_over, 0.002)
-      << name << ": " << d.fraction_over * 100 << " % of pixels differ";
-  if (d.fraction_over >= 0.002)
-    (void)WritePng(fs::temp_directory_path() / (name + "_actual.png"), image);
-}
+using binpick::testing::ExpectGolden;
 
 // A red unit-ish cube on a grey floor of points, a translucent blue box beside it, axes.
 Scene AnalyticScene() {

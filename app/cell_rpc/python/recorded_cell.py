@@ -120,7 +120,8 @@ class RecordedCell(pb_grpc.CellServicer):
             part_mesh_sha256=c.get("part_mesh_sha256", ""), num_parts=c["num_parts"],
             bin=pb.Bin(**c["bin"]), gripper_json=json.dumps(c["gripper"]),
             intrinsics=pb.Intrinsics(**cam), camera_pose=pose(c["X_WC"]),
-            digest=c.get("digest", ""))
+            digest=c.get("digest", ""),
+            settings_json=json.dumps(c["settings"]) if "settings" in c else "")
 
     def NewPile(self, request, context):
         self.admit(context, request.protocol)

@@ -1,0 +1,42 @@
+#pragma once
+/// @file
+/// The assets a run reads: the assets folder, grippers, parts and their grasp databases, and the
+/// default simulated cell of a part.
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "core/gripper_model.h"
+#include "core/part_model.h"
+#include "core/sim/simulated_cell.h"
+#include "storage/formats.h"
+
+namespace binpick::app {
+
+/// The assets folder: $BINPICK_ASSETS if set, else the source tree's assets/.
+std::filesystem::path AssetsDir();
+/// The gripper at `path`, or assets/grippers/hironx.json when `path` is empty.
+/// @throws std::runtime_error if the file cannot be read; std::invalid_argument if it is bad.
+core::GripperModel LoadGripper(const std::string& path);
+
+/// The part file of `name_or_path`: a path to a part JSON, or the name of one in assets/parts.
+std::filesystem::path PartFile(const std::string& name_or_path);
+/// A part with its mesh, read from its JSON and the mesh file next to it.
+/// @throws std::runtime_error when a file cannot be read; std::invalid_argument when bad.
+core::PartModel LoadPart(const std::string& name_or_path);
+/// The grasp database file of a part: NAME.grasps.json beside its part file.
+std::filesystem::path GraspDatabaseFileOf(const std::string& name_or_path);
+/// The part's grasp database. @throws std::runtime_error when missing (the message says how to
+///   make it), std::invalid_argument when bad or planned for another part.
+storage::GraspDatabaseFile LoadGraspDatabase(const std::string& name_or_path);
+/// The parts dropped into a simulated pile: the piles of every run, replay and benchmark.
+inline constexpr int kPartsPerPile = 9;
+
+/// The default simulated cell for a part type with `num_parts` parts per pile.
+sim::CellConfig DefaultCellConfig(const std::string& part, int num_parts,
+                                  const std::string& gripper_path = "");
+/// Makes the cell. @throws std::runtime_error with MuJoCo's message if it refuses the model.
+std::unique_ptr<sim::SimulatedCell> MakeCell(const sim::CellConfig& config);
+
+}  // namespace binpick::app

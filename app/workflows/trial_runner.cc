@@ -1,0 +1,304 @@
+#include "app/workflows/trial_runner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <stdexcept>
+
+#include "core/random.h"
+#include "core/sim/cell_settings.h"
+
+namespace binpick::app {
+
+core::PipelineConfig SimPipelineConfig(const sim::SimulatedCell& cell,
+                                       const std::vector<core::GraspRecord>& grasps,
+                                       bool frame_perception) {
+  return PipelineConfigFor(cell.Describe(), cell.config().part, grasps, frame_perception);
+}
+
+core::PipelineConfig PipelineConfigFor(const core::CellInfo& cell, const core::PartModel& part,
+                                       const std::vector<core::GraspRecord>& grasps,
+                                       bool frame_perception) {
+  core::PipelineConfig p;
+  p.part_mesh = part.mesh;
+  p.grasps = grasps;
+  p.gripper = cell.gripper;
+  p.bin_mesh = cell.bin.Mesh();
+  p.segmentation.box_inside = {{-cell.bin.inner_x / 2, -cell.bin.inner_y / 2, 0},
+                               {cell.bin.inner_x / 2, cell.bin.inner_y / 2, 1}};
+  Eigen::Vector3d e = part.mesh.Bounds().Size();
+  std::sort(e.data(), e.data() + 3, std::greater<>());
+  p.segmentation.part_extents = e;
+  // the bin's inside up to its walls' top: no part can be through its floor or walls
+  p.pose.container_W = p.segmentation.box_inside;
+  p.pose.container_W->hi.z() = cell.bin.wall_height;
+  p.pose.symmetry.axis_O = part.symmetry_axis;
+  p.pose.frame_ranking = frame_perception;
+  return p;
+}
+
+PickTrialRunner::PickTrialRunner(core::RobotCell* cell, const core::PickingPipeline* pipeline,
+                                 std::optional<int64_t> part_id, std::optional<int64_t> gripper_id,
+                                 uint64_t seed, std::optional<int64_t> cell_id)
+    : cell_(cell),
+      pipeline_(pipeline),
+      part_id_(part_id),
+      gripper_id_(gripper_id),
+      cell_id_(cell_id),
+      seed_(seed) {
+  if (cell_ == nullptr || pipeline_ == nullptr) {
+    throw std::invalid_argument("PickTrialRunner: no cell or no pipeline");
+  }
+  info_ = DescribeWithDigest(*cell_);
+}
+
+std::string CellDigest(const sim::CellConfig& config) {
+  return storage::Sha256Hex(sim::CellDescription(config));
+}
+
+core::CellInfo DescribeWithDigest(const core::RobotCell& cell) {
+  core::CellInfo info = cell.Describe();
+  if (const auto* sim = dynamic_cast<const sim::SimulatedCell*>(&cell)) {
+    if (info.digest.empty()) info.digest = CellDigest(sim->config());
+    if (info.settings_json.empty()) info.settings_json = sim::CellSettingsJson(sim->config());
+  }
+  return info;
+}
+
+namespace {
+bool BinEmpty(const core::RobotCell& cell) {
+  const auto in_bin = cell.KnownPartsInBin();
+  return in_bin && std::none_of(in_bin->begin(), in_bin->end(), [](bool b) { return b; });
+}
+}  // namespace
+
+storage::PickRecord PickRecordOf(const core::PickOutcome& outcome, const storage::TrialRecord& r,
+                                 const std::vector<int>& part_of_pose, int target,
+                                 const core::PartSymmetry& symmetry) {
+  auto pose_of = [&](int part) {
+    for (size_t o = 0; o < part_of_pose.size(); ++o) {
+      if (part >= 0 && part_of_pose[o] == part) return static_cast<int>(o);
+    }
+    return -1;
+  };
+  storage::PickRecord p;
+  p.result = outcome.result;
+  p.target_push = outcome.target_push;
+  p.slip = outcome.slip;
+  p.slip_angle = outcome.slip_angle;
+  p.lost_phase = outcome.lost_phase;
+  p.lost_slip = outcome.lost_slip;
+  p.hand_force = outcome.peak_hand_force;
+  p.stop_phase = outcome.stop_phase;
+  p.approach_shortfall = outcome.approach_shortfall;
+  if (outcome.held_part >= 0) p.held_part = pose_of(outcome.held_part);
+  p.target_part = target;
+  core::PickFacts facts;
+  facts.result = outcome.result;
+  if (r.chosen_candidate) {
+    const storage::PartPoseRecord& pose = r.poses.at(
+        static_cast<size_t>(r.candidates.at(static_cast<size_t>(*r.chosen_candidate)).object));
+    if (pose.X_WO_true) facts.pose_error = core::ComparePoses(pose.X_WO, *pose.X_WO_true, symmetry);
+  }
+  for (core::FingerContact c : outcome.contacts) {
+    c.part = pose_of(c.part);
+    facts.contacts.push_back(c);
+  }
+  facts.target_push = outcome.target_push;
+  facts.lost_phase = outcome.lost_phase;
+  facts.lost_slip = outcome.lost_slip;
+  facts.stop_phase = outcome.stop_phase;
+  facts.peak_hand_force = outcome.peak_hand_force;
+  facts.held_part = p.held_part.value_or(-1);
+  const core::FirstCause cause = core::NameFirstCause(facts);
+  p.cause = cause.cause;
+  p.cause_text = cause.text;
+  return p;
+}
+
+PickTrial PickTrialRunner::Next(const PickMode& mode) {
+  using Clock = std::chrono::steady_clock;
+  const auto started = Clock::now();
+  std::optional<double> new_pile_seconds;
+  if (!pile_seed_ || mode.fresh_pile || BinEmpty(*cell_)) {
+    pile_seed_ = core::SplitMix64(seed_ + static_cast<uint64_t>(piles_++));
+    pile_pick_ = 0;
+    if (auto pile = cell_->NewPile(*pile_seed_); !pile) throw std::runtime_error(pile.error());
+    new_pile_seconds = std::chrono::duration<double>(Clock::now() - started).count();
+  }
+  const auto capture_started = Clock::now();
+  auto frame = cell_->Capture();
+  if (!frame) throw std::runtime_error(frame.error());
+  const double capture_seconds =
+      std::chrono::duration<double>(Clock::now() - capture_started).count();
+  // the simulator's ground truth (none from a real cell): every part's pose, each pixel's part
+  const std::optional<core::CaptureTruth> truth = cell_->LastCaptureTruth();
+
+  const core::Decision d = pipeline_->Decide(
+      frame.value(), mode.training, mode.training ? nullptr : mode.discriminator, mode.rule);
+
+  PickTrial trial;
+  storage::TrialRecord& r = trial.record;
+  r.source = info_.simulated ? storage::TrialSource::kSimulated : storage::TrialSource::kReal;
+  r.source_detail = info_.name + ", " +
+                    (mode.training ? std::string("training mode")
+                     : mode.rule == core::ChoiceRule::kScore
+                         ? std::string("discriminator mode, choosing by score")
+                         : std::string("discriminator mode")) +
+                    (pipeline_->config().pose.frame_ranking
+                         ? "; frame perception: SegmentFrame, poses judged by the frame"
+                         : "; cloud perception: SegmentCloud, poses judged by their segment") +
+                    "; CVFH/CRH + ICP estimates, gated (docs/perception.md)";
+  r.seed = *pile_seed_;
+  r.pile_seed = *pile_seed_;
+  r.pile_pick = pile_pick_++;
+  r.part_id = part_id_;
+  r.gripper_id = gripper_id_;
+  r.cell_id = cell_id_;
+  r.mode = mode.training ? storage::TrialMode::kTraining : storage::TrialMode::kDiscriminator;
+  if (!mode.training) r.model_id = mode.model_id;
+  r.depth = frame.value();
+  r.timings = d.timings;
+  // the cell's own stages, after the pipeline's
+  r.timings.emplace_back("capture", capture_seconds);
+  if (new_pile_seconds) r.timings.emplace_back("new pile", *new_pile_seconds);
+
+  // ground truth of each segment: the part most of its points belong to (cloud order = the
+  // frame's valid pixels in row order)
+  const std::vector<int> pixel_of_point = core::CloudPixels(frame.value());
+  std::vector<int> segment_part(d.segments.size(), -1);
+  const bool labelled = truth && truth->pixel_part.size() == frame.value().depth.size();
+  for (size_t s = 0; s < d.segments.size(); ++s) {
+    core::Segment g = d.segments[s];
+    std::sort(g.indices.begin(), g.indices.end());
+    if (labelled) {
+      segment_part[s] =
+          core::MajorityLabel(g.indices, [&](int i) {
+            return truth->pixel_part[static_cast<size_t>(pixel_of_point[static_cast<size_t>(i)])];
+          }).value_or(-1);
+    }
+    r.segments.push_back(std::move(g));
+  }
+  std::vector<int> pose_part;  // the cell's part index of each pose (−1: none)
+  for (const auto& [segment, estimate] : d.poses) {
+    storage::PartPoseRecord p;
+    p.part_id = part_id_;
+    p.X_WO = estimate.X_WO;
+    p.error = estimate.error;
+    p.segment = segment;
+    p.accepted = estimate.accepted;
+    p.inlier_fraction = estimate.inlier_fraction;
+    p.violations = estimate.violations;
+    p.outside = estimate.outside;
+    p.rejected_by.emplace();
+    for (const std::string_view gate : core::FailedPoseGates(estimate, pipeline_->config().pose))
+      p.rejected_by->emplace_back(gate);
+    const int part = segment_part[static_cast<size_t>(segment)];
+    if (part >= 0 && static_cast<size_t>(part) < truth->X_WO.size())
+      p.X_WO_true = truth->X_WO[static_cast<size_t>(part)];
+    pose_part.push_back(part >= 0 ? part : -1);
+    r.poses.push_back(p);
+  }
+  r.candidates = CandidateRecords(d.candidates, d.selection.candidates, d.joints, mode.model_id);
+  if (!d.chosen) {
+    r.status = storage::TrialStatus::kNothingToPick;
+    pile_seed_.reset();  // the pile is stuck for the pipeline: start a new one next time
+    return trial;
+  }
+  const core::GraspCandidate& pick = d.candidates[static_cast<size_t>(*d.chosen)];
+  r.chosen_candidate = *d.chosen;
+  r.features = d.selection.candidates[static_cast<size_t>(*d.chosen)].features;
+  if (const auto& p = d.selection.candidates[static_cast<size_t>(*d.chosen)].prediction;
+      p && mode.model_id) {
+    r.predictions.push_back({*mode.model_id, *p});
+  }
+  if (d.chosen_predicted_failure && mode.stop_on_predicted_failure) {
+    r.status = storage::TrialStatus::kSkipped;
+    pile_seed_.reset();
+    return trial;
+  }
+  r.executed_grasp = pick.grasp_W;
+  const auto t = Clock::now();
+  core::PickRequest request{pick.grasp_W, pose_part[static_cast<size_t>(pick.object)], {}};
+  if (!d.joints.empty()) request.joints = d.joints[static_cast<size_t>(*d.chosen)];
+  auto outcome = cell_->Execute(request);
+  if (!outcome) throw std::runtime_error(outcome.error());
+  r.timings.emplace_back("execute", std::chrono::duration<double>(Clock::now() - t).count());
+  trial.executed = true;
+  trial.success = outcome.value().success;
+  r.outcome = trial.success ? storage::Outcome::kSuccess : storage::Outcome::kFailure;
+  r.label = storage::LabelOf(r.outcome);
+  r.contacts = ContactRecords(outcome.value().contacts, pose_part);
+  r.pick = PickRecordOf(outcome.value(), r, pose_part, pose_part[static_cast<size_t>(pick.object)],
+                        pipeline_->config().pose.symmetry);
+  r.pick.cell_digest = info_.digest;
+  return trial;
+}
+
+void PickTrialRunner::PickPile(int index, const PickMode& mode,
+                               const std::function<bool(PickTrial)>& sink) {
+  BINPICK_DEMAND(index >= 0);
+  piles_ = index;
+  pile_seed_.reset();
+  // a cell that does not say how many parts its piles hold: the paper's 9
+  const int limit = kPicksPerPartLimit * (info_.num_parts > 0 ? info_.num_parts : 9);
+  for (int made = 1;; ++made) {
+    PickTrial trial = Next(mode);
+    // Next drops the pile (nothing to pick, skipped) by forgetting its seed
+    const bool ended = mode.fresh_pile || !pile_seed_ || made >= limit;
+    if (!sink(std::move(trial)) || ended || BinEmpty(*cell_)) return;
+  }
+}
+
+std::vector<storage::CandidateRecord> CandidateRecords(
+    const std::vector<core::GraspCandidate>& candidates,
+    const std::vector<core::CandidateEvaluation>& evaluations,
+    const std::vector<std::vector<double>>& joints, std::optional<int64_t> model_id) {
+  BINPICK_DEMAND(evaluations.size() == candidates.size());
+  BINPICK_DEMAND(joints.empty() || joints.size() == candidates.size());
+  std::vector<storage::CandidateRecord> out;
+  out.reserve(candidates.size());
+  for (size_t k = 0; k < candidates.size(); ++k) {
+    const core::GraspCandidate& c = candidates[k];
+    const core::CandidateEvaluation& e = evaluations[k];
+    storage::CandidateRecord cr;
+    cr.object = c.object;
+    cr.grasp = c.grasp;
+    cr.grasp_W = c.grasp_W;
+    cr.stability = c.stability;
+    cr.subset = e.subset;
+    cr.fate = e.fate;
+    cr.reachable = e.fate != core::CandidateFate::kUnreachable &&
+                   e.fate != core::CandidateFate::kCollidesWithBox &&
+                   e.fate != core::CandidateFate::kLaterSubset;
+    cr.features = e.features;
+    cr.prediction = e.prediction;
+    if (e.prediction) cr.model_id = model_id;
+    if (!joints.empty()) cr.joints = joints[k];
+    out.push_back(std::move(cr));
+  }
+  return out;
+}
+
+std::vector<storage::ContactRecord> ContactRecords(const std::vector<core::FingerContact>& contacts,
+                                                   const std::vector<int>& part_of_pose) {
+  std::vector<storage::ContactRecord> out;
+  for (const core::FingerContact& c : contacts) {
+    int object = -1;  // a part not among the poses (hidden, or not estimated)
+    for (size_t o = 0; o < part_of_pose.size(); ++o) {
+      if (part_of_pose[o] == c.part) object = static_cast<int>(o);
+    }
+    storage::ContactRecord r;
+    r.finger = c.finger;
+    r.part_index = object;
+    r.phase = std::string(core::PickPhaseName(c.phase));
+    r.time = c.time;
+    r.peak_force = c.peak_force;
+    r.part_moved = c.part_moved;
+    if (c.part >= 0) r.cell_part = c.part;
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace binpick::app

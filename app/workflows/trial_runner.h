@@ -1,0 +1,111 @@
+#pragma once
+/// @file
+/// Picking trials on the simulated cell through the live pipeline (core/pipeline): capture,
+/// decide, execute, and one store record per trial with everything the GUI needs. Piles are
+/// picked until the bin is empty (or, with `fresh_pile`, one pile per trial). The simulator's
+/// ground truth is attached to the record (true poses, the target's identity for judging the
+/// pick) but never seen by the pipeline.
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/discriminator.h"
+#include "core/pipeline/picking_pipeline.h"
+#include "core/sim/simulated_cell.h"
+#include "storage/store.h"
+
+namespace binpick::app {
+
+/// How trials choose.
+struct PickMode {
+  bool training = true;                                ///< α = β = 0, by stability index
+  const core::Discriminator* discriminator = nullptr;  ///< discriminator mode; not owned
+  std::optional<int64_t> model_id;                     ///< the discriminator's id in the store
+  bool stop_on_predicted_failure = false;              ///< record as skipped instead of executing
+  core::ChoiceRule rule = core::ChoiceRule::kIndex;    ///< discriminator mode: how it chooses
+  bool fresh_pile = false;                             ///< a new pile for every trial
+};
+
+/// One trial's record and what happened.
+struct PickTrial {
+  storage::TrialRecord record;
+  bool executed = false;
+  bool success = false;
+};
+
+/// Runs trials one after the other. Not thread-safe (the cell is not).
+class PickTrialRunner {
+ public:
+  /// @throws std::invalid_argument for null pointers.
+  /// `cell_id`: the store's row of the cell's description, kept with every trial.
+  PickTrialRunner(core::RobotCell* cell, const core::PickingPipeline* pipeline,
+                  std::optional<int64_t> part_id, std::optional<int64_t> gripper_id, uint64_t seed,
+                  std::optional<int64_t> cell_id = std::nullopt);
+  /// The next trial: on the current pile, or on a new one (from the runner's seed sequence)
+  /// when there is none, the bin is empty, the last trial found nothing to pick or skipped, or
+  /// `mode.fresh_pile`. @throws std::runtime_error when the cell fails.
+  PickTrial Next(const PickMode& mode);
+  /// Picks pile `index` of the runner's sequence (dropped from SplitMix64(seed + index)) from
+  /// its drop: trials until the bin is empty, the pipeline finds nothing to pick or skips,
+  /// kMaxPicksPerPile trials were made, or after one trial with `mode.fresh_pile`. Each trial
+  /// goes to `sink` as it is made; a false return ends the pile there. What the pile's trials
+  /// are depends on the seed, the index and the mode only. @throws like Next.
+  void PickPile(int index, const PickMode& mode, const std::function<bool(PickTrial)>& sink);
+
+  /// Trials of one pile at most: 4 per part a pile holds, so a pile whose parts the pipeline
+  /// keeps failing to lift cannot hold a run forever.
+  static constexpr int kPicksPerPartLimit = 4;
+
+ private:
+  core::RobotCell* cell_;
+  core::CellInfo info_;  // with its digest
+  const core::PickingPipeline* pipeline_;
+  std::optional<int64_t> part_id_, gripper_id_, cell_id_;
+  uint64_t seed_;
+  int piles_ = 0;
+  std::optional<uint64_t> pile_seed_;
+  int pile_pick_ = 0;
+};
+
+/// The SHA-256 of the cell's description (sim::CellDescription), stored with each trial.
+std::string CellDigest(const sim::CellConfig& config);
+/// The cell's description with its digest: the cell's own, or CellDigest for an in-process
+/// simulated cell, which also gives its settings (sim::CellSettingsJson).
+core::CellInfo DescribeWithDigest(const core::RobotCell& cell);
+
+/// What the cell measured of an executed pick as a store record, with the first cause named
+/// by core::NameFirstCause from the trial's poses (the chosen target's error against the
+/// truth, modulo the part's `symmetry`) and contacts. `part_of_pose` is the cell's part index
+/// of each of the trial's poses; `target` the cell's index of the part the pick meant to take.
+/// The digest is left empty.
+storage::PickRecord PickRecordOf(const core::PickOutcome& outcome, const storage::TrialRecord& r,
+                                 const std::vector<int>& part_of_pose, int target,
+                                 const core::PartSymmetry& symmetry);
+
+/// Selection's verdict on every candidate as store records (fate, subset, features,
+/// prediction by `model_id`, IK joints when `joints` is not empty).
+std::vector<storage::CandidateRecord> CandidateRecords(
+    const std::vector<core::GraspCandidate>& candidates,
+    const std::vector<core::CandidateEvaluation>& evaluations,
+    const std::vector<std::vector<double>>& joints, std::optional<int64_t> model_id);
+
+/// The cell's contacts as store records: each names the trial's pose whose part (the cell's
+/// index, `part_of_pose`) it touched, or −1. The palm's contacts are kept (finger 0).
+std::vector<storage::ContactRecord> ContactRecords(const std::vector<core::FingerContact>& contacts,
+                                                   const std::vector<int>& part_of_pose);
+
+/// The pipeline's configuration for the simulated cell `cell` and a grasp database. With
+/// `frame_perception`, the depth frame is segmented by its pixel grid (core::SegmentFrame) and
+/// poses are ranked by the whole frame (PoseEstimationConfig::frame_ranking).
+core::PipelineConfig PipelineConfigFor(const core::CellInfo& cell, const core::PartModel& part,
+                                       const std::vector<core::GraspRecord>& grasps,
+                                       bool frame_perception = false);
+/// PipelineConfigFor the simulated cell's description and part.
+core::PipelineConfig SimPipelineConfig(const sim::SimulatedCell& cell,
+                                       const std::vector<core::GraspRecord>& grasps,
+                                       bool frame_perception = false);
+
+}  // namespace binpick::app
