@@ -60,7 +60,8 @@ fresh() {
     echo "$work/$name.db"
   else
     local db="faults_${name}_$$"
-    psql -q "$pg" -c "DROP DATABASE IF EXISTS $db" -c "CREATE DATABASE $db" >/dev/null || fail "createdb $db"
+    PGOPTIONS="-c client_min_messages=warning" psql -q "$pg" -c "DROP DATABASE IF EXISTS $db" \
+      -c "CREATE DATABASE $db" >/dev/null || fail "createdb $db"
     local url="${pg/\/\/\/postgres/\/\/\/$db}"
     "$binpick" copy "$work/base.db" "$url" >/dev/null || fail "copy the base store to $db"
     echo "$url"
@@ -72,7 +73,8 @@ empty() {  # a location with no store yet
     echo "$work/$name.db"
   else
     local db="faults_${name}_$$"
-    psql -q "$pg" -c "DROP DATABASE IF EXISTS $db" -c "CREATE DATABASE $db" >/dev/null || fail "createdb $db"
+    PGOPTIONS="-c client_min_messages=warning" psql -q "$pg" -c "DROP DATABASE IF EXISTS $db" \
+      -c "CREATE DATABASE $db" >/dev/null || fail "createdb $db"
     echo "${pg/\/\/\/postgres/\/\/\/$db}"
   fi
 }
