@@ -34,6 +34,7 @@ add_library(binpick_core
   part_model.cc
   random.cc
   random_forest.cc
+  outcome_sensor.cc
   pick_analysis.cc
   png.cc
   pose_error.cc

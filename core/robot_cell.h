@@ -16,6 +16,7 @@
 #include "core/camera.h"
 #include "core/enum_names.h"
 #include "core/gripper_model.h"
+#include "core/outcome_sensor.h"
 #include "core/result.h"
 
 namespace binpick::core {
@@ -106,6 +107,11 @@ struct PickOutcome {
   /// The phase in which the arm's collision stop tripped; set exactly when the result is
   /// blocked.
   std::optional<PickPhase> stop_phase;
+  /// What the cell's outcome sensors read: the fingers' opening after the lift, the mass in the
+  /// hand at the end of the transfer. The simulated cell reports the exact physical values
+  /// (core::SenseOutcome adds each sensor's noise); a real cell its sensors' readings, with
+  /// `success` its own verdict from them.
+  SensorReadings readings;
 };
 
 /// What the cell is asked to execute: the grasp and which part the pipeline means to pick.

@@ -279,6 +279,18 @@ CREATE TABLE cells (
 );
 ALTER TABLE trials ADD COLUMN cell_id BIGINT;  -- a cells(id); checked on write
 )sql",
+    // 9 -> 10: labels as a cell's outcome sensor records them
+    R"sql(
+ALTER TABLE trials ADD COLUMN true_outcome TEXT
+  CHECK (true_outcome IN ('success', 'failure', 'unknown'));
+ALTER TABLE trials ADD COLUMN outcome_sensor TEXT
+  CHECK (outcome_sensor IN ('truth', 'width', 'width+weight'));
+ALTER TABLE trials ADD COLUMN sensed_opening DOUBLE PRECISION;
+ALTER TABLE trials ADD COLUMN sensed_mass DOUBLE PRECISION;
+ALTER TABLE trials ADD COLUMN sensor_margin DOUBLE PRECISION;
+UPDATE trials SET true_outcome = outcome, outcome_sensor = 'truth'
+  WHERE source = 'simulated' AND status = 'executed';
+)sql",
 };
 
 }  // namespace binpick::storage::internal

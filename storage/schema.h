@@ -373,6 +373,19 @@ CREATE TABLE cells (
 );
 ALTER TABLE trials ADD COLUMN cell_id INTEGER;  -- a cells(id); checked on write
 )sql",
+    // 9 -> 10: labels as a cell's outcome sensor records them; the simulator's judgement in a
+    // column of its own. A simulated trial stored before was labelled by the simulator.
+    R"sql(
+ALTER TABLE trials ADD COLUMN true_outcome TEXT
+  CHECK (true_outcome IN ('success', 'failure', 'unknown'));
+ALTER TABLE trials ADD COLUMN outcome_sensor TEXT
+  CHECK (outcome_sensor IN ('truth', 'width', 'width+weight'));
+ALTER TABLE trials ADD COLUMN sensed_opening REAL;
+ALTER TABLE trials ADD COLUMN sensed_mass REAL;
+ALTER TABLE trials ADD COLUMN sensor_margin REAL;
+UPDATE trials SET true_outcome = outcome, outcome_sensor = 'truth'
+  WHERE source = 'simulated' AND status = 'executed';
+)sql",
 };
 
 }  // namespace binpick::storage::internal

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -20,6 +21,7 @@
 #include "core/enum_names.h"
 #include "core/features.h"
 #include "core/grasp_selection.h"
+#include "core/outcome_sensor.h"
 #include "core/pick_analysis.h"
 #include "core/result.h"
 #include "core/segment.h"
@@ -27,7 +29,7 @@
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 9;
+inline constexpr int kSchemaVersion = 10;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -144,6 +146,18 @@ struct PickRecord {
   std::string cell_digest;         ///< SHA-256 of the cell's description (simulation, replay)
 };
 
+/// What the cell's outcome sensor read of an executed pick (schema 10;
+/// docs/robot-cell.md#the-outcome-sensor): the readings its label came from.
+struct SensorRecord {
+  /// The simulated sensor that labelled the pick; empty for a real cell's own verdict and for
+  /// trials stored before schema 10.
+  std::optional<core::OutcomeSensor> sensor;
+  core::SensorReadings readings;  ///< with the sensors' noise
+  /// The deciding reading's distance from its threshold in standard deviations, positive on
+  /// the success side (core::SensedOutcome::margin); empty when no reading decided.
+  std::optional<double> margin;
+};
+
 /// A stored prediction of a trial's executed grasp by a model.
 struct PredictionRecord {
   int64_t model_id = 0;
@@ -173,7 +187,13 @@ struct TrialRecord {
   /// Stored exactly (schema 4): a loaded grasp is the executed one bit for bit.
   std::optional<core::Grasp> executed_grasp;
   std::optional<core::SweptVolumeFeatures> features;  ///< of the executed grasp
+  /// What the cell reported: for a simulated trial, what its outcome sensor sensed (`sensed`).
   Outcome outcome = Outcome::kUnknown;
+  /// The simulator's judgement of an executed pick (schema 10; simulated trials stored before
+  /// it: their outcome, which was judged by the simulator). Evaluation may read it where asked;
+  /// no command trains on it.
+  std::optional<Outcome> true_outcome;
+  SensorRecord sensed;  ///< of an executed grasp
   std::vector<ContactRecord> contacts;
   PickRecord pick;                   ///< of an executed grasp
   Label label = Label::kUnlabelled;  ///< at ingest; later changes go through Relabel
@@ -210,7 +230,10 @@ struct PickSummary {
   TrialSource source = TrialSource::kImported;
   std::string source_detail;
   std::optional<int64_t> part_id;
+  /// How the pick ended: the simulator's judgement where it judged (TrialRecord::true_outcome),
+  /// else what the cell reported. Breakdowns and baselines are of what happened.
   Outcome outcome = Outcome::kUnknown;
+  Outcome reported = Outcome::kUnknown;  ///< what the cell reported (TrialRecord::outcome)
   std::optional<TrialMode> mode;
   std::optional<core::PickResult> result;
   core::PickCause cause = core::PickCause::kUnknown;
@@ -379,6 +402,12 @@ class Store {
   std::vector<int64_t> TrialsWithStatus(TrialStatus status) const;
   /// Every executed trial, in id order, with its result, cause and the chosen target's pose.
   std::vector<PickSummary> ListPicks() const;
+  /// The outcome sensor's record of every executed trial with the opening its grasp planned
+  /// (Grasp::grasp_opening), by trial id; trials stored before schema 10 have an empty record.
+  std::map<int64_t, std::pair<SensorRecord, std::optional<double>>> SensorRecords() const;
+  /// The simulator's judgement of every executed trial that has one (TrialRecord::true_outcome),
+  /// by trial id. For evaluation where asked; nothing trains on it.
+  std::map<int64_t, Outcome> TrueOutcomes() const;
   /// SQLite's integrity check plus binpick's own: every trial has as many poses, candidates and
   /// contacts as it declares. An error lists the problems.
   core::Result<core::Unit> CheckIntegrity() const;

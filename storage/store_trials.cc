@@ -111,10 +111,19 @@ void Store::Impl::CheckTrial(const TrialRecord& t) const {
   BINPICK_THROW_UNLESS(
       !p.result || t.status == TrialStatus::kExecuted,
       "a pick result for a trial that was not executed (" << TrialStatusName(t.status) << ")");
+  // the result is the cell's account of what happened: the simulator's truth where it judged
+  const Outcome judged = t.true_outcome.value_or(t.outcome);
   BINPICK_THROW_UNLESS(
-      !p.result || (*p.result == core::PickResult::kSuccess) == (t.outcome == Outcome::kSuccess),
-      "pick result " << core::PickResultName(*p.result) << " contradicts the outcome "
-                     << OutcomeName(t.outcome));
+      !p.result || (*p.result == core::PickResult::kSuccess) == (judged == Outcome::kSuccess),
+      "pick result " << core::PickResultName(*p.result) << " contradicts the "
+                     << (t.true_outcome ? "true outcome " : "outcome ") << OutcomeName(judged));
+  BINPICK_THROW_UNLESS(
+      !t.true_outcome || t.status == TrialStatus::kExecuted,
+      "a true outcome for a trial that was not executed (" << TrialStatusName(t.status) << ")");
+  for (const std::optional<double>& v :
+       {t.sensed.readings.opening_after_lift, t.sensed.readings.held_mass, t.sensed.margin}) {
+    BINPICK_THROW_UNLESS(!v || std::isfinite(*v), "sensor reading " << *v << " is not finite");
+  }
   BINPICK_THROW_UNLESS(!p.stop_phase || p.result == core::PickResult::kBlocked,
                        "a collision stop in the "
                            << (p.stop_phase ? core::PickPhaseName(*p.stop_phase) : "")
@@ -415,6 +424,24 @@ void Store::Impl::WritePick(int64_t id, const TrialRecord& t) {
   s.Bind(15, p.approach_shortfall);
   s.Bind(16, id);
   s.Run();
+  auto sensed = Prepare(
+      "UPDATE trials SET true_outcome = ?, outcome_sensor = ?, sensed_opening = ?, "
+      "sensed_mass = ?, sensor_margin = ? WHERE id = ?");
+  if (t.true_outcome) {
+    sensed.Bind(1, OutcomeName(*t.true_outcome));
+  } else {
+    sensed.BindNull(1);
+  }
+  if (t.sensed.sensor) {
+    sensed.Bind(2, core::kOutcomeSensorNames.Name(*t.sensed.sensor));
+  } else {
+    sensed.BindNull(2);
+  }
+  sensed.Bind(3, t.sensed.readings.opening_after_lift)
+      .Bind(4, t.sensed.readings.held_mass)
+      .Bind(5, t.sensed.margin)
+      .Bind(6, id);
+  sensed.Run();
 }
 
 void Store::Impl::ReadPick(int64_t id, TrialRecord& t) const {
@@ -441,6 +468,17 @@ void Store::Impl::ReadPick(int64_t id, TrialRecord& t) const {
   p.hand_force = s.OptDouble(12);
   if (!s.IsNull(13)) p.stop_phase = core::ParsePickPhase(s.TextView(13));
   p.approach_shortfall = s.OptDouble(14);
+  auto sensed = Prepare(
+      "SELECT true_outcome, outcome_sensor, sensed_opening, sensed_mass, sensor_margin FROM "
+      "trials WHERE id = ?");
+  sensed.Bind(1, id);
+  if (sensed.Step()) {
+    if (!sensed.IsNull(0)) t.true_outcome = ParseOutcome(sensed.TextView(0));
+    if (!sensed.IsNull(1)) t.sensed.sensor = core::kOutcomeSensorNames.Parse(sensed.TextView(1));
+    t.sensed.readings.opening_after_lift = sensed.OptDouble(2);
+    t.sensed.readings.held_mass = sensed.OptDouble(3);
+    t.sensed.margin = sensed.OptDouble(4);
+  }
   if (!s.IsNull(11) && t.executed_grasp) {
     const std::vector<uint8_t> bytes = s.Blob(11);
     double v[14];
@@ -628,9 +666,10 @@ std::vector<int64_t> Store::TrialsWithStatus(TrialStatus status) const {
 
 std::vector<PickSummary> Store::ListPicks() const {
   auto s = impl_->Prepare(
-      "SELECT t.id, t.source, t.source_detail, t.part_id, t.outcome, t.mode, t.result, t.cause, "
+      "SELECT t.id, t.source, t.source_detail, t.part_id, COALESCE(t.true_outcome, t.outcome), "
+      "t.mode, t.result, t.cause, "
       "t.cause_text, p.px, p.py, p.pz, p.qw, p.qx, p.qy, p.qz, p.true_px, p.true_py, p.true_pz, "
-      "p.true_qw, p.true_qx, p.true_qy, p.true_qz FROM trials t "
+      "p.true_qw, p.true_qx, p.true_qy, p.true_qz, t.outcome FROM trials t "
       "LEFT JOIN candidates c ON c.trial_id = t.id AND c.idx = t.chosen_candidate "
       "LEFT JOIN part_poses p ON p.trial_id = t.id AND p.idx = c.object_idx "
       "WHERE t.status = 'executed' ORDER BY t.id");
@@ -649,8 +688,34 @@ std::vector<PickSummary> Store::ListPicks() const {
     if (!s.IsNull(8)) r.cause_text = s.Text(8);
     if (!s.IsNull(9)) r.X_WO = ReadPose(s, 9);
     if (!s.IsNull(16)) r.X_WO_true = ReadPose(s, 16);
+    r.reported = ParseOutcome(s.TextView(23)).value_or(Outcome::kUnknown);
     out.push_back(std::move(r));
   }
+  return out;
+}
+
+std::map<int64_t, std::pair<SensorRecord, std::optional<double>>> Store::SensorRecords() const {
+  auto s = impl_->Prepare(
+      "SELECT id, outcome_sensor, sensed_opening, sensed_mass, sensor_margin, grasp_opening "
+      "FROM trials WHERE status = 'executed' ORDER BY id");
+  std::map<int64_t, std::pair<SensorRecord, std::optional<double>>> out;
+  while (s.Step()) {
+    SensorRecord r;
+    if (!s.IsNull(1)) r.sensor = core::kOutcomeSensorNames.Parse(s.TextView(1));
+    r.readings.opening_after_lift = s.OptDouble(2);
+    r.readings.held_mass = s.OptDouble(3);
+    r.margin = s.OptDouble(4);
+    out.emplace_hint(out.end(), s.Int(0), std::pair{r, s.OptDouble(5)});
+  }
+  return out;
+}
+
+std::map<int64_t, Outcome> Store::TrueOutcomes() const {
+  auto s = impl_->Prepare(
+      "SELECT id, true_outcome FROM trials WHERE true_outcome IS NOT NULL ORDER BY id");
+  std::map<int64_t, Outcome> out;
+  while (s.Step())
+    out.emplace_hint(out.end(), s.Int(0), ParseOutcome(s.TextView(1)).value_or(Outcome::kUnknown));
   return out;
 }
 

@@ -76,6 +76,7 @@ binpick_add_test(core_tests
   core/random_forest_test.cc
   core/linear_svm_test.cc
   core/numbers_test.cc
+  core/outcome_sensor_test.cc
   core/part_model_test.cc
   core/pick_analysis_test.cc
   core/swept_volume_test.cc
@@ -104,7 +105,8 @@ binpick_add_test(render_tests render/render_test.cc)
 target_link_libraries(render_tests PRIVATE binpick_render)
 binpick_add_test(gui_tests app/gui/workbench_test.cc app/gui/run_engine_test.cc
                  app/workflows/learning_test.cc app/workflows/view_cache_test.cc
-                 app/workflows/pick_crew_test.cc app/workflows/decide_test.cc)
+                 app/workflows/pick_crew_test.cc app/workflows/decide_test.cc
+                 app/workflows/suspects_test.cc)
 target_link_libraries(gui_tests PRIVATE binpick_cli nlohmann_json::nlohmann_json)
 target_compile_definitions(gui_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(gui_tests binpick)

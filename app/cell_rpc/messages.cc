@@ -388,6 +388,8 @@ pb::Outcome ToProto(const core::PickOutcome& o) {
   if (o.peak_hand_force) r.set_peak_hand_force(*o.peak_hand_force);
   if (o.approach_shortfall) r.set_approach_shortfall(*o.approach_shortfall);
   if (o.stop_phase) r.set_stop_phase(PhaseToProto(*o.stop_phase));
+  if (o.readings.opening_after_lift) r.set_opening_after_lift(*o.readings.opening_after_lift);
+  if (o.readings.held_mass) r.set_held_mass(*o.readings.held_mass);
   return r;
 }
 
@@ -456,6 +458,10 @@ Result<core::PickOutcome> FromProto(const pb::Outcome& r) {
   }
   if (o.stop_phase.has_value() != (o.result == core::PickResult::kBlocked))
     return R::Error("outcome: a stop_phase is given exactly when the result is blocked");
+  if (r.has_opening_after_lift()) o.readings.opening_after_lift = r.opening_after_lift();
+  if (r.has_held_mass()) o.readings.held_mass = r.held_mass();
+  if (!Finite({o.readings.opening_after_lift.value_or(0), o.readings.held_mass.value_or(0)}))
+    return R::Error("outcome: a non-finite sensor reading");
   const Eigen::Vector3d slip_G = o.slip_G.value_or(Eigen::Vector3d::Zero());
   if (!Finite({o.final_opening, o.duration, o.slip.value_or(0), o.slip_angle.value_or(0),
                o.target_push.value_or(0), o.lost_slip.value_or(0), o.peak_hand_force.value_or(0),

@@ -26,6 +26,7 @@ struct DemoOptions {
   std::string out = "out/demo";
   std::string part = "l_bracket";
   Perception perception = kDefaultPerception;
+  core::OutcomeSensor outcome_sensor = core::kDefaultOutcomeSensor;
   int trials = 200;
   int test_trials = 50;
   uint64_t seed = 1;
@@ -35,16 +36,19 @@ struct DemoOptions {
 };
 
 // `n` executed training-mode picks on fresh piles into `store`, every trial recorded (those
-// that found nothing to pick too); the executed ones' features and outcomes into `table`.
+// that found nothing to pick too); the executed ones' features and labels into `table`: the
+// sensor's labels for training, the simulator's judgement with `by_truth` (held-out evaluation).
 Tally RunPicks(PickCrew& crew, storage::Store& store, uint64_t seed, int n,
-               const RunControl& control, storage::FeatureTable& table) {
+               core::OutcomeSensor sensor, bool by_truth, const RunControl& control,
+               storage::FeatureTable& table) {
   crew.Begin(store, seed);
   PickMode mode;
   mode.fresh_pile = true;
+  mode.outcome_sensor = sensor;
   const Tally t = crew.Run(mode, n, true, control, [&](const PickTrial& trial, int64_t id) {
     if (!trial.executed || !trial.record.features) return;
     table.rows.push_back(*trial.record.features);
-    table.labels.push_back(trial.success ? 1 : -1);
+    table.labels.push_back((by_truth ? trial.success : trial.sensed_success) ? 1 : -1);
     table.trial_ids.push_back(id);
   });
   if (t.interrupted)
@@ -85,8 +89,8 @@ void RunDemo(const DemoOptions& o) {
   storage::FeatureTable train, test;
   train.layout = test.layout = core::FeatureLayout::Of(core::FeatureConfig{});
   const InterruptToken interrupt;
-  const Tally train_tally =
-      RunPicks(crew, *store, o.seed, o.trials, TerminalControl(interrupt, "training picks"), train);
+  const Tally train_tally = RunPicks(crew, *store, o.seed, o.trials, o.outcome_sensor, false,
+                                     TerminalControl(interrupt, "training picks"), train);
   std::cout << TallyText(train_tally, "training picks into " + store_path.string());
   if (stopped(train_tally, store_path)) return;
   if (o.test_trials > 0) {
@@ -94,7 +98,7 @@ void RunDemo(const DemoOptions& o) {
         OpenOrCreateStore(held_out_path.string(), true);
     const Tally test_tally =
         RunPicks(crew, *held_out, core::SplitMix64(o.seed) ^ 0x7e57ull, o.test_trials,
-                 TerminalControl(interrupt, "held-out picks"), test);
+                 o.outcome_sensor, true, TerminalControl(interrupt, "held-out picks"), test);
     std::cout << TallyText(test_tally, "held-out picks into " + held_out_path.string());
     if (stopped(test_tally, held_out_path)) return;
   }
@@ -111,7 +115,8 @@ void RunDemo(const DemoOptions& o) {
             << " trials found nothing to pick)\n";
   if (o.test_trials > 0) {
     std::cout << "held-out set: " << test.rows.size() << " picks in " << held_out_path.string()
-              << " (" << sp << " success, " << sn << " failure)\n";
+              << " (" << sp << " success, " << sn
+              << " failure by the simulator's judgement, which the models are scored against)\n";
   }
   std::cout << "picking success rate in training mode (stability index only): "
             << RateText(tp, static_cast<int>(train.rows.size())) << "\n";
@@ -183,6 +188,7 @@ void RegisterDemoCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   AddPerceptionOption(demo, d->perception);
+  AddOutcomeSensorOption(demo, d->outcome_sensor);
   demo->add_option("--test-trials", d->test_trials, "Held-out picks executed (into held-out.db)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);

@@ -175,7 +175,8 @@ void RunRepeatability(const RepeatArgs& a) {
   const Ceiling c = CeilingOf(p);
   int stored_successes = 0;
   for (const ReplaySetup& s : setups)
-    stored_successes += s.trial.outcome == storage::Outcome::kSuccess;
+    stored_successes +=
+        s.trial.true_outcome.value_or(s.trial.outcome) == storage::Outcome::kSuccess;
   // precision at rates 10 %, 20 %, … 100 %
   std::vector<std::pair<double, double>> at_rates;
   for (int k = 1; k <= 10; ++k) {
@@ -200,9 +201,11 @@ void RunRepeatability(const RepeatArgs& a) {
       j["precision_at_rate"].push_back({{"rate", rate}, {"precision", precision}});
     j["picks"] = nlohmann::ordered_json::array();
     for (size_t i = 0; i < setups.size(); ++i) {
-      j["picks"].push_back({{"trial", setups[i].trial.id},
-                            {"p", p[i]},
-                            {"stored", setups[i].trial.outcome == storage::Outcome::kSuccess}});
+      j["picks"].push_back(
+          {{"trial", setups[i].trial.id},
+           {"p", p[i]},
+           {"stored", setups[i].trial.true_outcome.value_or(setups[i].trial.outcome) ==
+                          storage::Outcome::kSuccess}});
     }
     std::cout << j.dump(2) << "\n";
     return;

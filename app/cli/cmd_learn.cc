@@ -44,17 +44,6 @@ struct TrainOptions {
   bool grasp_record = false;
 };
 
-// --features: nullopt for the paper's, else the extra set a model can read
-std::optional<core::ExtraFeatures> ParseModelFeatures(const std::string& name) {
-  if (name == "paper") return std::nullopt;
-  const auto set = core::ParseExtraFeatures(name);
-  if (!set || !core::AppendsToPaperHistogram(*set)) {
-    throw std::invalid_argument("--features '" + name +
-                                "' is not one of paper, along-width, below-tips, palm");
-  }
-  return set;
-}
-
 // The decision threshold and what it does in cross-validation, as a line.
 std::string OperatingPointLine(const TrainedModel& t) {
   std::ostringstream s;

@@ -38,6 +38,7 @@ struct RunOptions {
   bool stop_on_predicted_failure = false;
   std::string choose_by = "index";
   Perception perception = kDefaultPerception;
+  core::OutcomeSensor outcome_sensor = core::kDefaultOutcomeSensor;
   int workers = DefaultWorkers();
   ArmLimits arm;
   std::string job;  // collect --job: piles claimed through the store, shared with other collectors
@@ -79,11 +80,13 @@ void RunCollectJob(const RunOptions& o) {
   crew.Begin(*store, o.seed);
   PickMode mode;
   mode.fresh_pile = o.fresh_pile;
+  mode.outcome_sensor = o.outcome_sensor;
   // what makes a pile's trials: every collector of the job agrees on it
   const nlohmann::ordered_json settings = {
       {"mode", "training"},
       {"part", crew.rig().info.part},
       {"perception", std::string(PerceptionName(o.perception))},
+      {"outcome_sensor", std::string(core::kOutcomeSensorNames.Name(o.outcome_sensor))},
       {"seed", o.seed},
       {"fresh_pile", o.fresh_pile},
       {"arm_force_limit", o.arm.force_limit},
@@ -130,6 +133,7 @@ void RunCollect(const RunOptions& o) {
   crew.Begin(*store, o.seed);
   PickMode mode;
   mode.fresh_pile = o.fresh_pile;
+  mode.outcome_sensor = o.outcome_sensor;
   const InterruptToken interrupt;
   const Tally t = crew.Run(mode, o.trials, false, TerminalControl(interrupt, "collect"));
   PrintInterrupted(t);
@@ -150,6 +154,7 @@ void RunPick(const RunOptions& o) {
   mode.stop_on_predicted_failure = o.stop_on_predicted_failure;
   mode.rule = core::ParseChoiceRule(o.choose_by);
   mode.fresh_pile = o.fresh_pile;
+  mode.outcome_sensor = o.outcome_sensor;
   const InterruptToken interrupt;
   const Tally t = crew.Run(mode, o.trials, false, TerminalControl(interrupt, "pick"));
   PrintInterrupted(t);
@@ -183,6 +188,7 @@ struct ExperimentOptions {
   int baseline = 20, svm_train = 50, rf_train = 98, test = 50;
   int scale = 1;
   Perception perception = kDefaultPerception;
+  core::OutcomeSensor outcome_sensor = core::kDefaultOutcomeSensor;
   int workers = DefaultWorkers();
   ArmLimits arm;
   std::string cell;
@@ -218,6 +224,7 @@ void RunExperiment(ExperimentOptions o) {
     return t;
   };
   PickMode training;
+  training.outcome_sensor = o.outcome_sensor;
   const Tally baseline = run(training, o.baseline, "baseline");
   std::cout << TallyText(baseline, "baseline without discriminator");
   if (stopped(baseline, "baseline")) return;
@@ -243,6 +250,7 @@ void RunExperiment(ExperimentOptions o) {
     mode.training = false;
     mode.discriminator = trained.trained.model.get();
     mode.model_id = trained.model_id;
+    mode.outcome_sensor = o.outcome_sensor;
     const Tally test = run(mode, o.test, std::string(core::ModelKindName(kind)) + " test picks");
     std::cout << TallyText(test, "test picks with the " + std::string(core::ModelKindName(kind)));
     if (stopped(test, std::string(core::ModelKindName(kind)) + " test picks")) return;
@@ -274,6 +282,7 @@ void AddRunOptions(CLI::App* c, RunOptions& o) {
   c->add_option("--seed", o.seed, "Seed of the piles")->capture_default_str();
   c->add_option("--part-type", o.part, "Part of the piles (assets/parts)")->capture_default_str();
   AddPerceptionOption(c, o.perception);
+  AddOutcomeSensorOption(c, o.outcome_sensor);
   AddArmOptions(c, o.arm);
   AddWorkersOption(c, o.workers, kWorkersHelp);
   AddCellOption(c, o.cell);
@@ -352,6 +361,7 @@ void RegisterPickCommands(CLI::App& app) {
   experiment->add_option("--seed", e->seed, "Seed")->capture_default_str();
   experiment->add_option("--part-type", e->part, "Part of the piles")->capture_default_str();
   AddPerceptionOption(experiment, e->perception);
+  AddOutcomeSensorOption(experiment, e->outcome_sensor);
   AddArmOptions(experiment, e->arm);
   AddWorkersOption(experiment, e->workers, kWorkersHelp);
   AddCellOption(experiment, e->cell);

@@ -35,6 +35,7 @@ void RegisterCurveCommand(CLI::App& app);
 void RegisterRenderCommands(CLI::App& app);
 void RegisterGuiCommand(CLI::App& app);
 void RegisterCellCommands(CLI::App& app);
+void RegisterSuspectsCommand(CLI::App& app);
 
 /// A --size value "WxH" in pixels, each side within [min_w, 8192] × [min_h, 8192].
 /// @throws std::invalid_argument naming the value otherwise.
@@ -55,5 +56,10 @@ void AddWorkersOption(CLI::App* c, int& workers, const std::string& help);
 void AddArmOptions(CLI::App* c, ArmLimits& arm);
 /// Adds --perception cloud|frame (default: kDefaultPerception).
 void AddPerceptionOption(CLI::App* c, Perception& perception);
+/// A --features value: nullopt for "paper", else the extra set a model reads after the paper's.
+/// @throws std::invalid_argument naming the value for any other.
+std::optional<core::ExtraFeatures> ParseModelFeatures(const std::string& name);
+/// --outcome-sensor truth|width|width+weight (core::kOutcomeSensorNames).
+void AddOutcomeSensorOption(CLI::App* c, core::OutcomeSensor& sensor);
 
 }  // namespace binpick::app

@@ -30,6 +30,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterRenderCommands(app);
   binpick::app::RegisterGuiCommand(app);
   binpick::app::RegisterCellCommands(app);
+  binpick::app::RegisterSuspectsCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

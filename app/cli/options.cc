@@ -90,4 +90,26 @@ void AddPerceptionOption(CLI::App* c, Perception& perception) {
       ->default_str(std::string(PerceptionName(perception)));
 }
 
+std::optional<core::ExtraFeatures> ParseModelFeatures(const std::string& name) {
+  if (name == "paper") return std::nullopt;
+  const auto set = core::ParseExtraFeatures(name);
+  if (!set || !core::AppendsToPaperHistogram(*set)) {
+    throw std::invalid_argument("--features '" + name +
+                                "' is not one of paper, along-width, below-tips, palm");
+  }
+  return set;
+}
+
+void AddOutcomeSensorOption(CLI::App* c, core::OutcomeSensor& sensor) {
+  c->add_option_function<std::string>(
+       "--outcome-sensor",
+       [&sensor](const std::string& name) { sensor = *core::kOutcomeSensorNames.Parse(name); },
+       "How the simulated cell labels each pick: width, the fingers' opening after the lift "
+       "(what every electric gripper reports); width+weight, and the mass in the hand at the "
+       "end of the transfer; truth, the simulator's judgement, which no real cell has. The "
+       "simulator's judgement is stored apart either way (docs/robot-cell.md#the-outcome-sensor)")
+      ->check(CLI::IsMember(core::kOutcomeSensorNames.Names()))
+      ->default_str(std::string(core::kOutcomeSensorNames.Name(sensor)));
+}
+
 }  // namespace binpick::app

@@ -45,6 +45,21 @@ void CellOptions(RunJob& job) {
   ImGui::SameLine();
   ImGui::RadioButton("cloud (the paper's)", &perception, 1);
   r.perception = perception == 0 ? Perception::kFrame : Perception::kCloud;
+  ImGui::PushItemWidth(160);
+  if (ImGui::BeginCombo("outcome sensor",
+                        std::string(core::kOutcomeSensorNames.Name(r.outcome_sensor)).c_str())) {
+    for (const auto& [sensor, name] : core::kOutcomeSensorNames.entries) {
+      if (ImGui::Selectable(std::string(name).c_str(), sensor == r.outcome_sensor))
+        r.outcome_sensor = sensor;
+    }
+    ImGui::EndCombo();
+  }
+  if (ImGui::IsItemHovered()) {
+    ImGui::SetTooltip(
+        "how the simulated cell labels each pick: width (the fingers' opening after the lift), "
+        "width+weight, or truth (the simulator's judgement, which no real cell has)");
+  }
+  ImGui::PopItemWidth();
   ImGui::PushItemWidth(120);
   ImGui::InputInt("workers", &r.workers);
   r.workers = std::clamp(r.workers, 1, 64);

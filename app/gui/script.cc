@@ -265,8 +265,7 @@ std::optional<std::string> RunOptions(std::istringstream& in, RunJob& job) {
     const std::string key = word.substr(0, eq),
                       value = eq == std::string::npos ? "" : word.substr(eq + 1);
     CellRunRequest& r = job.request;
-    if (word.starts_with("grpc://") || word.starts_with("grpcs://") ||
-        word.find("://") != std::string::npos) {
+    if (word.find("://") != std::string::npos) {
       cell = word;
     } else if (word == "fresh-pile") {
       r.fresh_pile = true;
@@ -277,6 +276,8 @@ std::optional<std::string> RunOptions(std::istringstream& in, RunJob& job) {
       job.model = *internal::WholeNumber(value);
     } else if (key == "perception" && ParsePerception(value)) {
       r.perception = *ParsePerception(value);
+    } else if (key == "outcome-sensor" && core::kOutcomeSensorNames.Parse(value)) {
+      r.outcome_sensor = *core::kOutcomeSensorNames.Parse(value);
     } else if (key == "workers" && internal::WholeNumber(value) &&
                *internal::WholeNumber(value) >= 1 && *internal::WholeNumber(value) <= 64) {
       r.workers = static_cast<int>(*internal::WholeNumber(value));

@@ -216,10 +216,10 @@ bool FocusGrasp(ViewState& view, double aspect);
 /// breakdown N (show the trials of the breakdown's cell N, from 0), confusion
 /// success|failure success|failure (the trials of a confusion cell: outcome, prediction),
 /// retrain svm|rf [folds], keep, discard, run collect|pick TRIALS SEED [CELL-URL] [model=ID]
-/// [perception=cloud|frame] [workers=N] [fresh-pile] [stop-on-predicted-failure]
-/// [choose-by=index|score] [arm-force-limit=N] [collision-stop=N], cancel, wait (for
-/// training and runs to end). Blank lines and # comments do nothing.
-/// An error value names the bad line; the state is unchanged then.
+/// [perception=cloud|frame] [outcome-sensor=truth|width|width+weight] [workers=N] [fresh-pile]
+/// [stop-on-predicted-failure] [choose-by=index|score] [arm-force-limit=N] [collision-stop=N],
+/// cancel, wait (for training and runs to end). Blank lines and # comments do nothing. An error
+/// value names the bad line; the state is unchanged then.
 core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& view, const std::string& line);
 
 }  // namespace binpick::app

@@ -11,6 +11,7 @@ add_library(binpick_workflows STATIC
   recording_cell.cc
   replay.cc
   stored_features.cc
+  suspects.cc
   stores.cc
   text.cc
   training.cc

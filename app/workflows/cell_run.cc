@@ -19,6 +19,7 @@ void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
     crew.Begin(*store, request.seed);
     PickMode mode;
     mode.fresh_pile = request.fresh_pile;
+    mode.outcome_sensor = request.outcome_sensor;
     if (model) {
       mode.training = false;
       mode.discriminator = model.get();

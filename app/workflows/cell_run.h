@@ -26,6 +26,7 @@ struct CellRunRequest {
   core::ChoiceRule rule = core::ChoiceRule::kIndex;  ///< discriminator mode: how it chooses
   bool fresh_pile = false;
   Perception perception = kDefaultPerception;
+  core::OutcomeSensor outcome_sensor = core::kDefaultOutcomeSensor;  ///< a simulated cell's
   ArmLimits arm;    ///< the simulated arm's limits (a remote cell has its own)
   int workers = 1;  ///< piles picked in parallel (one for a remote cell)
   /// The cell: empty for the simulated cell in process, or a grpc:// URL (docs/robot-cell.md).

@@ -40,6 +40,7 @@ Rig MakeRemoteRig(const std::string& url, Perception perception, const std::stri
                                 " has piles of " + part);
   }
   const core::PartModel model = LoadPart(part);
+  rig.sensor_model = core::OutcomeSensorModel::For(rig.info.gripper, model);
   rig.db = LoadGraspDatabase(part);
   const std::filesystem::path mesh_file = PartFile(part).parent_path() / (model.name + ".stl");
   auto mesh = core::ReadBinaryFile(mesh_file);
@@ -109,6 +110,7 @@ Rig MakeCellRig(const std::string& part, const ArmLimits& arm) {
   rig.mesh = std::move(mesh).value();
   rig.cell = MakeCell(rig.config);
   rig.info = DescribeWithDigest(*rig.cell);
+  rig.sensor_model = core::OutcomeSensorModel::For(rig.config.gripper, rig.config.part);
   return rig;
 }
 
@@ -162,6 +164,9 @@ void CountTrial(Tally& t, const PickTrial& trial, int64_t id) {
   if (!trial.executed) return;
   ++t.executed;
   t.successes += trial.success;
+  t.sensed_successes += trial.sensed_success;
+  t.labels_wrong += trial.sensed_success != trial.success;
+  if (const auto& s = trial.record.sensed.sensor) t.sensor = *s;
   t.executed_ids.push_back(id);
   if (!trial.record.predictions.empty()) {
     t.confusion.Add(trial.success ? 1 : -1,
@@ -275,8 +280,9 @@ void PickCrew::Begin(storage::Store& store, uint64_t seed) {
     r->part_id = rig().part_id;
     r->gripper_id = rig().gripper_id;
     r->cell_id = rig().cell_id;
-    runners_.push_back(std::make_unique<PickTrialRunner>(
-        r->cell.get(), r->pipeline.get(), r->part_id, r->gripper_id, seed, r->cell_id));
+    runners_.push_back(std::make_unique<PickTrialRunner>(r->cell.get(), r->pipeline.get(),
+                                                         r->part_id, r->gripper_id, seed,
+                                                         r->cell_id, r->sensor_model));
   }
   store_ = &store;
   next_pile_ = 0;
@@ -491,6 +497,12 @@ std::string TallyText(const Tally& t, const std::string& what) {
       << " found nothing to pick, " << t.skipped << " skipped; " << std::fixed
       << std::setprecision(1) << t.seconds << " s (" << std::setprecision(0)
       << (t.seconds > 0 ? 3600 * t.trials / t.seconds : 0) << " trials/hour)\n";
+  if (t.sensor && *t.sensor != core::OutcomeSensor::kTruth) {
+    out << "  labelled by the " << core::kOutcomeSensorNames.Name(*t.sensor)
+        << " sensor: " << t.sensed_successes << " success, " << t.executed - t.sensed_successes
+        << " failure; " << t.labels_wrong << " of " << t.executed
+        << " labels differ from the simulator's (" << RateText(t.labels_wrong, t.executed) << ")\n";
+  }
   out << "  median per trial: " << Median(t.accepted_poses) << " accepted poses, "
       << Median(t.candidates) << " candidates; stage times:";
   for (const char* stage :

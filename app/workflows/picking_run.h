@@ -37,6 +37,8 @@ struct Rig {
   int64_t part_id = 0;
   int64_t gripper_id = 0;
   int64_t cell_id = 0;  ///< the store's row of `info`
+  /// The outcome sensor's noise and thresholds for the cell's gripper and part.
+  core::OutcomeSensorModel sensor_model;
 };
 
 /// The simulated arm's force limits [N] (sim::PhysicsSettings; 0: none).
@@ -85,7 +87,11 @@ void AddToStore(Rig& rig, storage::Store& store);
 
 /// What a run did, for its summary.
 struct Tally {
-  int trials = 0, executed = 0, successes = 0, nothing = 0, skipped = 0;
+  int trials = 0, executed = 0, nothing = 0, skipped = 0;
+  int successes = 0;         ///< by the simulator's judgement (a real cell's: its own verdict)
+  int sensed_successes = 0;  ///< labelled success by the cell's outcome sensor
+  int labels_wrong = 0;      ///< picks whose sensed label differs from the judgement
+  std::optional<core::OutcomeSensor> sensor;  ///< the simulated sensor that labelled
   std::vector<int64_t> executed_ids;
   core::ConfusionMatrix confusion;  ///< prediction of the executed grasp against the outcome
   std::map<std::string, std::vector<double>> timings;  ///< per stage, per trial [s]
@@ -178,8 +184,9 @@ class PickCrew {
   bool lockstep_ = false;
 };
 
-/// Two lines, each ending in a newline: the counts, the success rate with its interval, the
-/// time and the trials an hour; the median sizes and stage times.
+/// Lines ending in a newline: the counts, the success rate by the simulator's judgement with its
+/// interval, the time and the trials an hour; when a sensor other than `truth` labelled, its
+/// labels and how many differ from the judgement; the median sizes and stage times.
 std::string TallyText(const Tally& t, const std::string& what);
 
 }  // namespace binpick::app

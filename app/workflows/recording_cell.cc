@@ -115,7 +115,9 @@ core::Result<core::PickOutcome> RecordingCell::Execute(const core::PickRequest& 
                             {"held_part", o.held_part},
                             {"peak_hand_force", Opt(o.peak_hand_force)},
                             {"approach_shortfall", Opt(o.approach_shortfall)},
-                            {"stop_phase", Opt(stop)}}},
+                            {"stop_phase", Opt(stop)},
+                            {"opening_after_lift", Opt(o.readings.opening_after_lift)},
+                            {"held_mass", Opt(o.readings.held_mass)}}},
                           {"in_bin", Opt(inner_->KnownPartsInBin())}};
   Write(PileDir() / ("execute-" + std::to_string(executes_++) + ".json"), j.dump(2) + "\n");
   return r;

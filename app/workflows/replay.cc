@@ -194,8 +194,9 @@ ReplayComparison ReplayPick(ReplaySetup& setup,
       t.pick.result ? std::string(core::PickResultName(*t.pick.result)) : "unknown";
   if (stored_result != core::PickResultName(o.result))
     differ("result", stored_result, core::PickResultName(o.result));
-  if ((t.outcome == storage::Outcome::kSuccess) != o.success)
-    differ("success", t.outcome == storage::Outcome::kSuccess, o.success);
+  // the replayed cell judges as the simulator did: compare with its judgement, not the sensor's
+  const bool stored_success = t.true_outcome.value_or(t.outcome) == storage::Outcome::kSuccess;
+  if (stored_success != o.success) differ("success", stored_success, o.success);
   auto compare_opt = [&](const std::string& what, const std::optional<double>& a,
                          const std::optional<double>& b) {
     if (a.has_value() != b.has_value() || (a && !Near(*a, *b, 1e-6))) {

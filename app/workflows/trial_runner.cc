@@ -39,9 +39,11 @@ core::PipelineConfig PipelineConfigFor(const core::CellInfo& cell, const core::P
 
 PickTrialRunner::PickTrialRunner(core::RobotCell* cell, const core::PickingPipeline* pipeline,
                                  std::optional<int64_t> part_id, std::optional<int64_t> gripper_id,
-                                 uint64_t seed, std::optional<int64_t> cell_id)
+                                 uint64_t seed, std::optional<int64_t> cell_id,
+                                 const core::OutcomeSensorModel& sensor_model)
     : cell_(cell),
       pipeline_(pipeline),
+      sensor_model_(sensor_model),
       part_id_(part_id),
       gripper_id_(gripper_id),
       cell_id_(cell_id),
@@ -225,8 +227,31 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   if (!outcome) throw std::runtime_error(outcome.error());
   r.timings.emplace_back("execute", std::chrono::duration<double>(Clock::now() - t).count());
   trial.executed = true;
-  trial.success = outcome.value().success;
-  r.outcome = trial.success ? storage::Outcome::kSuccess : storage::Outcome::kFailure;
+  const core::PickOutcome& o = outcome.value();
+  trial.success = o.success;
+  const auto outcome_of = [](bool success) {
+    return success ? storage::Outcome::kSuccess : storage::Outcome::kFailure;
+  };
+  if (info_.simulated) {
+    // the simulator's judgement is kept apart; the label is what the sensor would report. Its
+    // noise is drawn from the pile and the pick, so that a pick is labelled alike whoever runs it
+    const uint64_t sensor_seed = core::SplitMix64(core::SplitMix64(*r.pile_seed) + *r.pile_pick);
+    const core::SensedOutcome sensed =
+        core::SenseOutcome(mode.outcome_sensor, o.readings, o.result == core::PickResult::kBlocked,
+                           o.success, sensor_model_, sensor_seed);
+    r.true_outcome = outcome_of(o.success);
+    r.sensed = {sensed.sensor, sensed.readings, sensed.margin};
+    trial.sensed_success = sensed.success;
+  } else {
+    // a real cell's verdict is its own, from readings it may send along
+    trial.sensed_success = o.success;
+    r.sensed.readings = o.readings;
+    const core::OutcomeSensor kind =
+        o.readings.held_mass ? core::OutcomeSensor::kWidthWeight : core::OutcomeSensor::kWidth;
+    if (const auto judged = core::JudgeReadings(kind, o.readings, sensor_model_))
+      r.sensed.margin = judged->margin;
+  }
+  r.outcome = outcome_of(trial.sensed_success);
   r.label = storage::LabelOf(r.outcome);
   r.contacts = ContactRecords(outcome.value().contacts, pose_part);
   r.pick = PickRecordOf(outcome.value(), r, pose_part, pose_part[static_cast<size_t>(pick.object)],

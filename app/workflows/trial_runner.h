@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "core/discriminator.h"
+#include "core/outcome_sensor.h"
 #include "core/pipeline/picking_pipeline.h"
 #include "core/sim/simulated_cell.h"
 #include "storage/store.h"
@@ -27,23 +28,28 @@ struct PickMode {
   bool stop_on_predicted_failure = false;              ///< record as skipped instead of executing
   core::ChoiceRule rule = core::ChoiceRule::kIndex;    ///< discriminator mode: how it chooses
   bool fresh_pile = false;                             ///< a new pile for every trial
+  /// How a simulated cell's picks are labelled (docs/robot-cell.md#the-outcome-sensor); a real
+  /// cell labels its own.
+  core::OutcomeSensor outcome_sensor = core::kDefaultOutcomeSensor;
 };
 
 /// One trial's record and what happened.
 struct PickTrial {
   storage::TrialRecord record;
   bool executed = false;
-  bool success = false;
+  bool success = false;         ///< the simulator's judgement; a real cell's own verdict
+  bool sensed_success = false;  ///< what the cell's outcome sensor reported (the label)
 };
 
 /// Runs trials one after the other. Not thread-safe (the cell is not).
 class PickTrialRunner {
  public:
   /// @throws std::invalid_argument for null pointers.
-  /// `cell_id`: the store's row of the cell's description, kept with every trial.
+  /// `cell_id`: the store's row of the cell's description, kept with every trial;
+  /// `sensor_model`: the outcome sensor's noise and thresholds for the cell's part.
   PickTrialRunner(core::RobotCell* cell, const core::PickingPipeline* pipeline,
                   std::optional<int64_t> part_id, std::optional<int64_t> gripper_id, uint64_t seed,
-                  std::optional<int64_t> cell_id = std::nullopt);
+                  std::optional<int64_t> cell_id, const core::OutcomeSensorModel& sensor_model);
   /// The next trial: on the current pile, or on a new one (from the runner's seed sequence)
   /// when there is none, the bin is empty, the last trial found nothing to pick or skipped, or
   /// `mode.fresh_pile`. @throws std::runtime_error when the cell fails.
@@ -63,6 +69,7 @@ class PickTrialRunner {
   core::RobotCell* cell_;
   core::CellInfo info_;  // with its digest
   const core::PickingPipeline* pipeline_;
+  core::OutcomeSensorModel sensor_model_;
   std::optional<int64_t> part_id_, gripper_id_, cell_id_;
   uint64_t seed_;
   int piles_ = 0;

@@ -731,6 +731,8 @@ bool SimulatedCell::PickRun::Motion() {
       return false;
     }
     CheckHold(core::PickPhase::kLift);
+    out.readings.opening_after_lift =
+        im_.d->qpos[im_.finger_qpos[0]] + im_.d->qpos[im_.finger_qpos[1]];
     if (!Run(core::PickPhase::kTransfer, mo_.transfer_time, [&](double s) {
           Pose X = X_W_lift;
           X.translation().x() += mo_.transfer_distance * s;
@@ -750,7 +752,9 @@ bool SimulatedCell::PickRun::Motion() {
 void SimulatedCell::PickRun::Classify(bool completed) {
   const bool held = target_ >= 0 && im_.Held(target_);
   bool other_held = false;
+  int parts_held = 0;
   for (int i = 0; i < cell_.config_.num_parts; ++i) {
+    if (im_.Held(i)) ++parts_held;
     if (i != target_ && im_.Held(i)) {
       if (!other_held) out.held_part = i;
       other_held = true;
@@ -788,6 +792,8 @@ void SimulatedCell::PickRun::Classify(bool completed) {
     out.slip_angle = Eigen::AngleAxisd(X_PT_closed_.linear().transpose() * X_PT.linear()).angle();
   }
   out.final_opening = im_.d->qpos[im_.finger_qpos[0]] + im_.d->qpos[im_.finger_qpos[1]];
+  // what a weight reading at the end of the transfer would see: every part in the hand
+  if (completed) out.readings.held_mass = parts_held * cell_.config_.part.Mass();
   out.duration = t;
 }
 

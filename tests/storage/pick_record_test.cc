@@ -264,17 +264,46 @@ TEST_F(PickRecordTest, AStoreWrittenAtSchemaThreeUpgradesInPlaceWithNothingLost)
       EXPECT_FALSE(t->contacts.empty());
       EXPECT_FALSE(t->contacts[0].peak_force);
       EXPECT_EQ(store->History(id).size(), 1u);
+      // schema 10: a simulated trial of before was labelled by the simulator's judgement
+      EXPECT_EQ(t->true_outcome, Outcome::kFailure);
+      EXPECT_EQ(t->sensed.sensor, core::OutcomeSensor::kTruth);
+      EXPECT_FALSE(t->sensed.readings.opening_after_lift);
+      EXPECT_FALSE(t->sensed.margin);
     } else {
       EXPECT_FALSE(t->pick.result);
+      EXPECT_FALSE(t->true_outcome);
+      EXPECT_FALSE(t->sensed.sensor);
     }
   }
   EXPECT_EQ(contacts, contacts_before);
   TrialFilter f;
   f.cause = core::PickCause::kUnknown;
   EXPECT_EQ(store->ListTrials(f).size(), 2u);
-  // the upgraded store takes new trials with their causes
-  const int64_t id = store->AddTrial(ExecutedTrial(false));
-  EXPECT_EQ(store->LoadTrial(id, false)->pick.cause, core::PickCause::kSlipped);
+  EXPECT_EQ(store->TrueOutcomes().size(), 2u);
+  // the upgraded store takes new trials with their causes, and sensed labels with their readings
+  TrialRecord sensed = ExecutedTrial(false);
+  sensed.true_outcome = Outcome::kFailure;
+  sensed.outcome = Outcome::kSuccess;  // a drop after the width check
+  sensed.label = Label::kSuccess;
+  sensed.sensed = {core::OutcomeSensor::kWidth, {0.0291, std::nullopt}, 50.2};
+  const int64_t id = store->AddTrial(sensed);
+  const auto back = store->LoadTrial(id, false);
+  EXPECT_EQ(back->pick.cause, core::PickCause::kSlipped);
+  EXPECT_EQ(back->outcome, Outcome::kSuccess);
+  EXPECT_EQ(back->true_outcome, Outcome::kFailure);
+  EXPECT_EQ(back->label, Label::kSuccess);
+  EXPECT_EQ(back->sensed.sensor, core::OutcomeSensor::kWidth);
+  EXPECT_EQ(back->sensed.readings.opening_after_lift, 0.0291);
+  EXPECT_FALSE(back->sensed.readings.held_mass);
+  EXPECT_EQ(back->sensed.margin, 50.2);
+  EXPECT_EQ(store->TrueOutcomes().at(id), Outcome::kFailure);
+  // breakdowns are of what happened: the simulator's judgement
+  EXPECT_EQ(store->ListPicks().back().outcome, Outcome::kFailure);
+  EXPECT_EQ(store->ListPicks().back().reported, Outcome::kSuccess);
+  // a result that contradicts the judgement is refused
+  TrialRecord contradicts = sensed;
+  contradicts.true_outcome = Outcome::kSuccess;
+  EXPECT_THROW(store->AddTrial(contradicts), std::invalid_argument);
 }
 
 }  // namespace

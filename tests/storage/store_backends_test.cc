@@ -198,7 +198,9 @@ TEST(PostgresStoreTest, AVersionSixStoreIsMigratedToCollectionJobsWithItsTrialsK
   MustOpen(db.url(), Store::Mode::kCreate)->AddTrial(FullTrial(rng));
   // the store as schema 6 left it
   ASSERT_EQ(PostgresExec(db.url(),
-                         "ALTER TABLE trials DROP COLUMN cell_id; DROP TABLE cells; "
+                         "ALTER TABLE trials DROP COLUMN cell_id, DROP COLUMN true_outcome, "
+                         "DROP COLUMN outcome_sensor, DROP COLUMN sensed_opening, DROP COLUMN "
+                         "sensed_mass, DROP COLUMN sensor_margin; DROP TABLE cells; "
                          "DROP TABLE job_piles; DROP TABLE jobs; ALTER TABLE part_poses "
                          "DROP COLUMN violations, DROP COLUMN outside, DROP COLUMN "
                          "rejected_by; UPDATE store_info SET value = '6' WHERE key = "

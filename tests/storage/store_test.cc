@@ -406,6 +406,10 @@ TEST_F(StoreTest, MigratesAVersionSixStoreToCollectionJobsWithItsTrialsKept) {
   sqlite3_open(path_.c_str(), &db);
   ASSERT_EQ(sqlite3_exec(db,
                          "ALTER TABLE trials DROP COLUMN cell_id; DROP TABLE cells; "
+                         "ALTER TABLE trials DROP COLUMN true_outcome; ALTER TABLE trials DROP "
+                         "COLUMN outcome_sensor; ALTER TABLE trials DROP COLUMN sensed_opening; "
+                         "ALTER TABLE trials DROP COLUMN sensed_mass; ALTER TABLE trials DROP "
+                         "COLUMN sensor_margin; "
                          "DROP TABLE job_piles; DROP TABLE jobs; ALTER TABLE part_poses DROP "
                          "COLUMN violations; ALTER TABLE part_poses DROP COLUMN outside; ALTER "
                          "TABLE part_poses DROP COLUMN rejected_by; PRAGMA user_version = 6",

@@ -207,7 +207,7 @@ class RecordedCell(pb_grpc.CellServicer):
                 if c.get(key) is not None:
                     setattr(contact, key, c[key])
         for key in ("slip", "slip_angle", "target_push", "lost_slip", "peak_hand_force",
-                    "approach_shortfall"):
+                    "approach_shortfall", "opening_after_lift", "held_mass"):
             if o.get(key) is not None:
                 setattr(out, key, o[key])
         for key in ("lost_phase", "stop_phase"):

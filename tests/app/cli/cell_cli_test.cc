@@ -140,7 +140,11 @@ TEST_F(CellCliTest, TheSameSeedsGiveTheSameTrialsThroughTheServerAsInProcess) {
     EXPECT_EQ(x->depth->depth, y->depth->depth) << id;  // the same frame, sample for sample
     EXPECT_EQ(x->candidates.size(), y->candidates.size()) << id;
     EXPECT_EQ(x->chosen_candidate, y->chosen_candidate) << id;
+    // the served cell is simulated too: its picks are sensed alike, reading for reading
     EXPECT_EQ(x->outcome, y->outcome) << id;
+    EXPECT_EQ(x->true_outcome, y->true_outcome) << id;
+    EXPECT_EQ(x->sensed.readings.opening_after_lift, y->sensed.readings.opening_after_lift) << id;
+    EXPECT_EQ(x->sensed.margin, y->sensed.margin) << id;
     EXPECT_EQ(x->pick.result, y->pick.result) << id;
     EXPECT_EQ(x->pick.cause, y->pick.cause) << id;
     EXPECT_EQ(x->pick.hand_force, y->pick.hand_force) << id;  // bit for bit
@@ -283,7 +287,18 @@ TEST_F(CellCliTest, ThePythonTemplateServesARecordingBackToCollect) {
     EXPECT_EQ(x->depth->depth, y->depth->depth) << id;  // the PNG, sample for sample
     EXPECT_EQ(x->status, y->status) << id;
     EXPECT_EQ(x->chosen_candidate, y->chosen_candidate) << id;
-    EXPECT_EQ(x->outcome, y->outcome) << id;
+    // the recording keeps what the simulated cell said: its judgement and its exact readings,
+    // which the template passes on as a real cell's
+    EXPECT_EQ(x->true_outcome.value_or(x->outcome), y->outcome) << id;
+    EXPECT_FALSE(y->true_outcome) << id;
+    if (x->status == binpick::storage::TrialStatus::kExecuted &&
+        x->pick.result != binpick::core::PickResult::kBlocked) {
+      ASSERT_TRUE(x->sensed.readings.opening_after_lift && y->sensed.readings.opening_after_lift)
+          << id;
+      EXPECT_NEAR(*x->sensed.readings.opening_after_lift, *y->sensed.readings.opening_after_lift,
+                  0.005)
+          << id;  // x's with the width sensor's noise
+    }
     EXPECT_EQ(x->pick.result, y->pick.result) << id;
     EXPECT_EQ(x->pick.hand_force, y->pick.hand_force) << id;
     EXPECT_EQ(x->contacts.size(), y->contacts.size()) << id;

@@ -1,5 +1,6 @@
 // train --grasp-record and operating-point through the binpick binary, on stores written
 // through the storage API with analytic trials (no simulation).
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -158,6 +159,52 @@ TEST_F(LearnCliTest, AnOperatingPointIsSetOnThePicksTheModelChoseAndStoredAsANew
   refused("--model 9", "no model with id 9", 1);
   refused("--model 2", "model 2 chose no executed, labelled pick", 1);
   refused("--model x", "--model", 2);
+}
+
+// suspects: the queue through the binary, and a one-line error with exit 1 and the store
+// unchanged for an unknown kind, fewer labelled trials than folds, and one class only
+TEST_F(LearnCliTest, SuspectsRanksTheQueueAndRefusesWhatItCannotRank) {
+  std::vector<st::TrialRecord> trials;
+  for (int k = 0; k < 3; ++k) trials.push_back(Trial(0, k == 0));
+  store_->AddTrials(trials);
+  const std::string before = store_->ContentDigest();
+  const CliRun kind = Binpick("suspects " + path() + " --kind knn");
+  EXPECT_EQ(kind.code, 1);
+  EXPECT_EQ(kind.err, "binpick: error: --kind 'knn' is not svm, rf or gbt\n");
+  const CliRun few = Binpick("suspects " + path());
+  EXPECT_EQ(few.code, 1);
+  EXPECT_EQ(few.err,
+            "binpick: error: the store has 3 labelled trials with features (1 success, 2 "
+            "failure), fewer than the 5 folds\n");
+  // one class only: 12 failures
+  auto other = st::Store::Open((test_dir_.path() / "one.db").string(), st::Store::Mode::kCreate);
+  ASSERT_TRUE(other) << other.error();
+  std::vector<st::TrialRecord> failures;
+  for (int k = 0; k < 12; ++k) failures.push_back(Trial(0, false));
+  other.value()->AddTrials(failures);
+  const std::string one_before = other.value()->ContentDigest();
+  const CliRun one = Binpick("suspects " + (test_dir_.path() / "one.db").string());
+  EXPECT_EQ(one.code, 1);
+  EXPECT_NE(one.err.find("one class only"), std::string::npos) << one.err;
+  EXPECT_EQ(std::count(one.err.begin(), one.err.end(), '\n'), 1) << one.err;
+  EXPECT_EQ(other.value()->ContentDigest(), one_before);
+  EXPECT_EQ(store_->ContentDigest(), before);
+  // enough of both: the queue, as a table and as JSON with every labelled trial
+  std::vector<st::TrialRecord> more;
+  for (int k = 0; k < 20; ++k) more.push_back(Trial(0, k % 2 == 0));
+  store_->AddTrials(more);
+  const CliRun table = Binpick("suspects " + path() + " --top 3 --evaluate");
+  ASSERT_EQ(table.code, 0) << table.err;
+  EXPECT_NE(table.out.find("23 labelled trials (11 success, 12 failure), rf"), std::string::npos)
+      << table.out;
+  EXPECT_NE(table.out.find("against the simulator's judgement"), std::string::npos) << table.out;
+  const CliRun json = Binpick("suspects " + path() + " --top 0 --json --kind svm");
+  ASSERT_EQ(json.code, 0) << json.err;
+  const auto j = nlohmann::json::parse(json.out);
+  ASSERT_EQ(j["suspects"].size(), 23u);
+  for (size_t i = 1; i < j["suspects"].size(); ++i)
+    EXPECT_GE(j["suspects"][i - 1]["score"].get<double>(), j["suspects"][i]["score"].get<double>());
+  EXPECT_FALSE(j["suspects"][0].contains("true_label"));  // the truth only where asked
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "render/image.h"
+#include "storage/store.h"
 #include "tests/app/cli/cli_runner.h"
 #include "tests/app/cli/shared_fixture.h"
 
@@ -184,7 +185,25 @@ TEST_F(RenderCliTest, ReportFiltersAndRejectsAnUnknownModel) {
   const std::string counts = html.substr(from, to - from);
   EXPECT_EQ(counts.find("<td>failure</td>"), std::string::npos);
   EXPECT_NE(counts.find("<td>success</td>"), std::string::npos);
-  EXPECT_NE(html.find("0 failure(s)"), std::string::npos);
+  // the failure section counts what happened to those picks: labels of success whose pick
+  // failed by the simulator's judgement are the sensor's errors
+  {
+    auto store =
+        binpick::storage::Store::Open(Store(), binpick::storage::Store::Mode::kOpenExisting);
+    ASSERT_TRUE(store) << store.error();
+    binpick::storage::TrialFilter f;
+    f.label = binpick::storage::Label::kSuccess;
+    f.with_predictions = false;
+    const auto truth = store.value()->TrueOutcomes();
+    int executed = 0, failed = 0;
+    for (const auto& r : store.value()->ListTrials(f)) {
+      ++executed;
+      failed += truth.at(r.id) == binpick::storage::Outcome::kFailure;
+    }
+    EXPECT_NE(html.find(std::to_string(executed) + " executed pick(s), " + std::to_string(failed) +
+                        " failure(s)"),
+              std::string::npos);
+  }
   const CliRun bad = Binpick("report " + Store() + " --out " + P("b") + " --model 99");
   EXPECT_EQ(bad.code, 1);
   EXPECT_NE(bad.err.find("no model 99"), std::string::npos) << bad.err;
