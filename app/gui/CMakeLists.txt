@@ -5,6 +5,8 @@ add_library(binpick_gui STATIC
   browser_panel.cc
   failures_panel.cc
   jobs.cc
+  review.cc
+  review_panel.cc
   replay_panel.cc
   retrain_panel.cc
   run_panel.cc

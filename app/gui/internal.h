@@ -37,6 +37,8 @@ void BrowserPanel(Workbench& wb, ViewState& v);
 void RetrainPanel(Workbench& wb, ViewState& v);
 /// The Run panel, when open.
 void RunPanel(Workbench& wb, ViewState& v);
+/// The Review suspects panel, when open.
+void ReviewPanel(Workbench& wb, ViewState& v);
 
 /// The selected trial's panel: what it is, relabel, its features, histogram and SVM plane,
 /// label history, estimated poses with their gates, and candidates.

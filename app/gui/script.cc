@@ -334,13 +334,50 @@ std::optional<R> RunAction(Line& l) {
   return std::nullopt;
 }
 
+// review [svm|rf|gbt] [N], review success|failure [REASON], review back, review off: the review
+// session, its ranking waited for
+std::optional<R> ReviewAction(Line& l) {
+  if (l.cmd != "review") return std::nullopt;
+  ReviewView& r = l.v.review;
+  std::string word;
+  l.in >> word;
+  if (word == "success" || word == "failure") {
+    PollReview(l.wb, r, true);
+    std::string reason;
+    std::getline(l.in >> std::ws, reason);
+    const auto done = ReviewVerdict(l.wb, r, *storage::ParseLabel(word), reason);
+    return done ? R::Ok({}) : l.bad(done.error());
+  }
+  if (word == "back") {
+    const auto done = ReviewUndo(l.wb, r);
+    return done ? R::Ok({}) : l.bad(done.error());
+  }
+  if (word == "off") {
+    PollReview(l.wb, r, true);
+    r.open = false;
+    return R::Ok({});
+  }
+  if (!word.empty()) {
+    const auto kind = core::ParseModelKind(word);
+    if (!kind) return l.bad("review svm|rf|gbt [N], review success|failure|back|off");
+    r.options.kind = *kind;
+    int n = 0;
+    if (l.in >> n) r.size = std::max(0, n);
+  }
+  r.open = true;
+  const auto started = StartReview(l.wb, r);
+  if (!started) return l.bad(started.error());
+  PollReview(l.wb, r, true);
+  return R::Ok({});
+}
+
 }  // namespace
 
 core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& v, const std::string& line) {
   Line l{wb, v, line, "", std::istringstream(line)};
   if (!(l.in >> l.cmd) || l.cmd[0] == '#') return R::Ok({});
-  for (auto action :
-       {SelectionAction, FilterAction, ViewAction, ReplayAction, LearningAction, RunAction}) {
+  for (auto action : {SelectionAction, FilterAction, ViewAction, ReplayAction, LearningAction,
+                      RunAction, ReviewAction}) {
     if (std::optional<R> r = action(l)) return *r;
   }
   return l.bad("unknown action " + l.cmd);

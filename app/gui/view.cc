@@ -264,10 +264,27 @@ void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer,
   if (!io.WantTextInput) {
     const bool ctrl = io.KeyCtrl, shift = io.KeyShift;
     // F and R over the 3D view are handled there
-    if (ctrl && ImGui::IsKeyPressed('Z'))
-      SetStatus(v, shift ? wb.Redo() : wb.Undo(), shift ? "redo" : "undo");
-    if (!ctrl && ImGui::IsKeyPressed('S'))
-      SetStatus(v, wb.Relabel(storage::Label::kSuccess, v.reason), "relabel");
+    // under review, S and F give the verdict on the queue's trial and Ctrl+Z takes it back
+    const bool reviewing = v.review.open && CurrentSuspect(v.review) != nullptr;
+    auto verdict = [&](storage::Label label) {
+      if (auto done = ReviewVerdict(wb, v.review, label, v.reason); !done)
+        v.review.message = done.error();
+    };
+    if (ctrl && ImGui::IsKeyPressed('Z')) {
+      if (v.review.open && !shift && !v.review.corrected.empty()) {
+        if (auto back = ReviewUndo(wb, v.review); !back) v.review.message = back.error();
+      } else {
+        SetStatus(v, shift ? wb.Redo() : wb.Undo(), shift ? "redo" : "undo");
+      }
+    }
+    if (!ctrl && ImGui::IsKeyPressed('S')) {
+      if (reviewing) {
+        verdict(storage::Label::kSuccess);
+      } else {
+        SetStatus(v, wb.Relabel(storage::Label::kSuccess, v.reason), "relabel");
+      }
+    }
+    if (reviewing && !ctrl && ImGui::IsKeyPressed('F')) verdict(storage::Label::kFailure);
     if (!ctrl && ImGui::IsKeyPressed('U'))
       SetStatus(v, wb.Relabel(storage::Label::kUnlabelled, v.reason), "relabel");
     if (ImGui::IsKeyPressed('J') || ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_RightArrow)))
@@ -293,7 +310,8 @@ void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer,
   View3D(v, renderer);
   // F over the view focuses; anywhere else it labels failure
   if (!io.WantTextInput && !io.KeyCtrl && ImGui::IsKeyPressed('F') &&
-      !ImGui::IsWindowHovered(ImGuiHoveredFlags_ChildWindows))
+      !ImGui::IsWindowHovered(ImGuiHoveredFlags_ChildWindows) &&
+      !(v.review.open && CurrentSuspect(v.review) != nullptr))
     SetStatus(v, wb.Relabel(storage::Label::kFailure, v.reason), "relabel");
   ImGui::End();
   ImGui::PopStyleVar();
@@ -314,15 +332,19 @@ void DrawWorkbench(Workbench& wb, ViewState& v, render::Renderer& renderer,
   ImGui::SameLine();
   if (ImGui::SmallButton("Failures")) v.failures.open = !v.failures.open;
   ImGui::SameLine();
+  if (ImGui::SmallButton("Review")) v.review.open = !v.review.open;
+  ImGui::SameLine();
   ImGui::TextUnformatted(v.status.empty() ? "H: keys" : v.status.c_str());
   ImGui::SameLine(W - 330);
   ImGui::TextDisabled("%s  |  undo %s  redo %s", wb.store_name().c_str(),
                       wb.CanUndo() ? "yes" : "no", wb.CanRedo() ? "yes" : "no");
   ImGui::End();
   PollRetrain(v.retrain, false);
+  PollReview(wb, v.review, false);
   if (const auto error = PollRun(wb, v.run, false)) v.status = "the run stopped: " + *error;
   internal::RetrainPanel(wb, v);
   internal::RunPanel(wb, v);
+  internal::ReviewPanel(wb, v);
   internal::FailuresWindow(wb, v);
   // another trial selected: its own view again, not the old replay
   if ((v.replay.ready() || !v.replay.message.empty()) && wb.selected() != v.replay.trial) {

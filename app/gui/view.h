@@ -21,6 +21,7 @@
 #include "app/workflows/failure_analysis.h"
 #include "app/workflows/learning.h"
 #include "app/workflows/stores.h"
+#include "app/workflows/suspects.h"
 #include "app/workflows/training.h"
 #include "render/camera.h"
 #include "render/charts.h"
@@ -142,8 +143,48 @@ bool ShowReplayFrame(ReplayView& view, int index);
 /// Ends the replay: the 3D view shows the trial again.
 void CloseReplayView(ReplayView& view);
 
+/// The review session: the store's suspect queue (RankSuspects, ranked on a worker thread),
+/// stepped through trial by trial, each confirmed or corrected (a correction is a relabel with
+/// the reviewer and reason, as any), with undo. The GUI, the report and `binpick suspects`
+/// rank alike.
+struct ReviewView {
+  bool open = false;
+  SuspectOptions options;
+  int size = 0;  ///< trials of the queue to review; 0: the first tenth (at least one)
+  std::future<SuspectQueue> future;
+  std::optional<SuspectQueue> queue;
+  /// The verdict of each reviewed position, in queue order: true corrected, false confirmed.
+  std::vector<bool> corrected;
+  std::string message;
+  bool running() const { return future.valid(); }
+  /// The trials under review: `size` of the queue, or its first tenth.
+  int length() const;
+  /// The queue position under review now (the next without a verdict); length() when done.
+  size_t position() const { return corrected.size(); }
+};
+/// Ranks the workbench's store (read here, the folds' models on a worker thread); an error
+/// value, naming the counts, for a store the queue cannot rank, or while one ranks.
+core::Result<core::Unit> StartReview(Workbench& wb, ReviewView& review);
+/// Takes a finished ranking (waits when `block`) and selects the first trial under review;
+/// true when a queue is ready.
+bool PollReview(Workbench& wb, ReviewView& review, bool block);
+/// The verdict on the trial under review: `label` is its label as the reviewer sees it. The
+/// same label confirms; another corrects it (Workbench::Relabel with `reason`). Selects the
+/// next trial. An error value without a queue, when every trial is reviewed, or for a relabel
+/// the store refused (nothing changes then).
+core::Result<core::Unit> ReviewVerdict(Workbench& wb, ReviewView& review, storage::Label label,
+                                       const std::string& reason);
+/// Steps back to the last reviewed trial and takes its verdict back (a correction is undone
+/// in the store); an error value when nothing is reviewed.
+core::Result<core::Unit> ReviewUndo(Workbench& wb, ReviewView& review);
+/// "12 of 40 reviewed, 9 confirmed, 3 corrected".
+std::string ReviewProgress(const ReviewView& review);
+/// The suspect under review, or nullptr.
+const Suspect* CurrentSuspect(const ReviewView& review);
+
 /// What the window shows besides the workbench's state: camera, layers, open panels.
 struct ViewState {
+  ReviewView review;
   RetrainJob retrain;
   RunJob run;
   FailuresView failures;
@@ -218,8 +259,10 @@ bool FocusGrasp(ViewState& view, double aspect);
 /// retrain svm|rf [folds], keep, discard, run collect|pick TRIALS SEED [CELL-URL] [model=ID]
 /// [perception=cloud|frame] [outcome-sensor=truth|width|width+weight] [workers=N] [fresh-pile]
 /// [stop-on-predicted-failure] [choose-by=index|score] [arm-force-limit=N] [collision-stop=N],
-/// cancel, wait (for training and runs to end). Blank lines and # comments do nothing. An error
-/// value names the bad line; the state is unchanged then.
+/// cancel, wait (for training and runs to end), review [svm|rf|gbt] [N] (rank the suspect queue
+/// and review its first N, default a tenth), review success|failure [REASON] (the verdict on
+/// the trial under review), review back, review off. Blank lines and # comments do nothing. An
+/// error value names the bad line; the state is unchanged then.
 core::Result<core::Unit> RunScriptLine(Workbench& wb, ViewState& view, const std::string& line);
 
 }  // namespace binpick::app

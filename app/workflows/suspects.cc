@@ -89,16 +89,30 @@ void CheckQueueable(int pos, int neg, int folds) {
 
 }  // namespace
 
+SuspectInputs ReadSuspectInputs(const storage::Store& store, const SuspectOptions& options) {
+  SuspectInputs in{PrepareTraining(store, options.kind, std::nullopt, options.extra, std::nullopt),
+                   store.SensorRecords(),
+                   {}};
+  const auto [pos, neg] = in.prepared.data.ClassCounts();
+  CheckQueueable(pos, neg, options.folds);
+  storage::TrialFilter f;
+  f.with_predictions = false;
+  for (const storage::TrialSummary& r : store.ListTrials(f)) in.results[r.id] = {r.result, r.cause};
+  return in;
+}
+
 SuspectQueue RankSuspects(const storage::Store& store, const SuspectOptions& options,
+                          const ProgressFn& progress) {
+  return RankSuspects(ReadSuspectInputs(store, options), options, progress);
+}
+
+SuspectQueue RankSuspects(const SuspectInputs& in, const SuspectOptions& options,
                           const ProgressFn& progress) {
   SuspectQueue q;
   q.options = options;
-  const PreparedTraining prepared =
-      PrepareTraining(store, options.kind, std::nullopt, options.extra, std::nullopt);
-  const auto [pos, neg] = prepared.data.ClassCounts();
-  CheckQueueable(pos, neg, options.folds);
-  q.successes = pos;
-  q.failures = neg;
+  const PreparedTraining& prepared = in.prepared;
+  std::tie(q.successes, q.failures) = prepared.data.ClassCounts();
+  CheckQueueable(q.successes, q.failures, options.folds);
   const core::CrossValidationResult cv =
       core::CrossValidate(prepared.data, options.folds, options.params.seed,
                           MakeTrainer(options.kind, options.params), [&](int done) {
@@ -109,14 +123,6 @@ SuspectQueue RankSuspects(const storage::Store& store, const SuspectOptions& opt
   if (options.kind == core::ModelKind::kLinearSvm) {
     std::tie(q.platt_a, q.platt_b) = FitPlattSigmoid(scores, prepared.data.y);
   }
-  const auto sensed = store.SensorRecords();
-  std::map<int64_t, const storage::TrialSummary*> rows;
-  const std::vector<storage::TrialSummary> listing = [&] {
-    storage::TrialFilter f;
-    f.with_predictions = false;
-    return store.ListTrials(f);
-  }();
-  for (const storage::TrialSummary& r : listing) rows[r.id] = &r;
   for (size_t i = 0; i < prepared.items.size(); ++i) {
     Suspect s;
     s.trial_id = prepared.items[i].trial_id;
@@ -127,7 +133,7 @@ SuspectQueue RankSuspects(const storage::Store& store, const SuspectOptions& opt
                       : std::clamp(score, 0.0, 1.0);
     const bool success = s.label == storage::Label::kSuccess;
     s.model_doubt = success ? 1 - s.p_success : s.p_success;
-    if (const auto it = sensed.find(s.trial_id); it != sensed.end()) {
+    if (const auto it = in.sensed.find(s.trial_id); it != in.sensed.end()) {
       s.sensed = it->second.first;
       s.planned_opening = it->second.second;
     }
@@ -138,9 +144,9 @@ SuspectQueue RankSuspects(const storage::Store& store, const SuspectOptions& opt
       s.width_doubt = 1 - std::exp(-0.5 * z * z);
     }
     s.score = 1 - (1 - s.model_doubt) * (1 - s.sensor_doubt) * (1 - s.width_doubt);
-    if (const auto it = rows.find(s.trial_id); it != rows.end()) {
-      s.result = it->second->result;
-      s.cause = it->second->cause;
+    if (const auto it = in.results.find(s.trial_id); it != in.results.end()) {
+      s.result = it->second.first;
+      s.cause = it->second.second;
     }
     // the collision stop is the controller's own event: the pick failed, whatever else says
     if (s.result == core::PickResult::kBlocked && !success) s.score = 0;

@@ -14,6 +14,7 @@
 
 #include "app/workflows/learning.h"
 #include "app/workflows/progress.h"
+#include "app/workflows/training.h"
 #include "core/discriminator.h"
 #include "core/pick_analysis.h"
 #include "storage/store.h"
@@ -62,9 +63,20 @@ struct SuspectQueue {
   double platt_a = 0, platt_b = 0;
 };
 
-/// Ranks every labelled trial with features of `store`. `progress` is called on the calling
-/// thread after each fold. @throws std::invalid_argument, naming the counts, for fewer labelled
-/// trials than folds, a single class, fewer of a class than folds, or folds < 2.
+/// What ranking reads of a store: its labelled trials with features, their sensor records and
+/// planned openings, and their results. Read on the store's thread; ranking may run on another.
+struct SuspectInputs {
+  PreparedTraining prepared;
+  std::map<int64_t, std::pair<storage::SensorRecord, std::optional<double>>> sensed;
+  std::map<int64_t, std::pair<std::optional<core::PickResult>, core::PickCause>> results;
+};
+/// @throws std::invalid_argument, naming the counts, for fewer labelled trials than folds, a
+/// single class, fewer of a class than folds, or folds < 2.
+SuspectInputs ReadSuspectInputs(const storage::Store& store, const SuspectOptions& options);
+/// Ranks the trials of `inputs`. `progress` is called on the calling thread after each fold.
+SuspectQueue RankSuspects(const SuspectInputs& inputs, const SuspectOptions& options,
+                          const ProgressFn& progress = {});
+/// Both, on `store`'s labelled trials with features.
 SuspectQueue RankSuspects(const storage::Store& store, const SuspectOptions& options,
                           const ProgressFn& progress = {});
 

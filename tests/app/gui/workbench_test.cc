@@ -713,10 +713,62 @@ TEST_F(WorkbenchTest, TheHeadlessWindowMatchesItsGoldenImages) {
                      {"order review", "next", "view top", "layer segments on", "panel history off",
                       "panel help on"},
                      "gui_review_help");
+  // the review session after one correction, the next suspect's evidence
+  ExpectGoldenWindow(*wb_, {"review rf 3", "review failure", "panel history off"},
+                     "gui_review_session");
   // the failure breakdown beside the browser filtered to its dropped picks
   ExpectGoldenWindow(
       *wb_, {"panel failures on", "filter result=dropped", "select 4", "panel history off"},
       "gui_failures");
+}
+
+// The review session: the suspect queue ranked out of fold, its first trial the one labelled
+// against its features (trial 4), verdicts that confirm or correct with the reviewer's name,
+// back steps that take them back (a correction undone in the store), the progress line, and
+// the window with the panel against its golden image.
+TEST_F(WorkbenchTest, TheReviewSessionStepsThroughTheSuspectQueue) {
+  app::ViewState view;
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "review knn"));
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "review success"));  // no queue yet
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "review rf 3"));
+  ASSERT_TRUE(view.review.queue);
+  EXPECT_EQ(view.review.length(), 3);
+  ASSERT_NE(app::CurrentSuspect(view.review), nullptr);
+  EXPECT_EQ(app::CurrentSuspect(view.review)->trial_id, 4);
+  EXPECT_EQ(wb_->selected(), 4);
+  EXPECT_GT(app::CurrentSuspect(view.review)->model_doubt, 0.5);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "review failure replay shows it dropped"));
+  EXPECT_EQ(StoredLabel(4), Label::kFailure);
+  const auto history = wb_->store().History(4);
+  EXPECT_EQ(history.back().changed_by, "tester");
+  EXPECT_EQ(history.back().reason, "replay shows it dropped");
+  EXPECT_EQ(app::ReviewProgress(view.review), "1 of 3 reviewed, 0 confirmed, 1 corrected");
+  // the next one confirmed as it is labelled
+  const int64_t second = app::CurrentSuspect(view.review)->trial_id;
+  EXPECT_EQ(wb_->selected(), second);
+  const Label as_is = StoredLabel(second);
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view,
+                                 std::string("review ") + std::string(storage::LabelName(as_is))));
+  EXPECT_EQ(StoredLabel(second), as_is);
+  EXPECT_EQ(app::ReviewProgress(view.review), "2 of 3 reviewed, 1 confirmed, 1 corrected");
+  // back twice: the confirmation taken back, then the correction undone in the store
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "review back"));
+  EXPECT_EQ(app::ReviewProgress(view.review), "1 of 3 reviewed, 0 confirmed, 1 corrected");
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "review back"));
+  EXPECT_EQ(StoredLabel(4), Label::kSuccess);
+  EXPECT_EQ(wb_->selected(), 4);
+  EXPECT_EQ(app::ReviewProgress(view.review), "0 of 3 reviewed, 0 confirmed, 0 corrected");
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "review back"));
+  // to the end: then a verdict is an error
+  ASSERT_TRUE(app::RunScriptLine(*wb_, view, "review failure"));
+  for (int k = 0; k < 2; ++k) {
+    const Label l = StoredLabel(app::CurrentSuspect(view.review)->trial_id);
+    ASSERT_TRUE(app::RunScriptLine(*wb_, view,
+                                   std::string("review ") + std::string(storage::LabelName(l))));
+  }
+  EXPECT_EQ(app::CurrentSuspect(view.review), nullptr);
+  EXPECT_FALSE(app::RunScriptLine(*wb_, view, "review success"));
+  EXPECT_EQ(StoredLabel(4), Label::kFailure);
 }
 
 // The 3D view is drawn again only when something changed; while the camera moves it is drawn
