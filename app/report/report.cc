@@ -21,6 +21,7 @@
 #include "app/workflows/replay.h"
 #include "app/workflows/stored_features.h"
 #include "app/workflows/stores.h"
+#include "app/workflows/suspects.h"
 #include "app/workflows/text.h"
 #include "core/file_io.h"
 #include "core/linear_svm.h"
@@ -233,6 +234,74 @@ struct CardViews {
 // One model's section: provenance, operating point, confusion matrices, its predicted values,
 // precision by threshold and, for an SVM, the (sum h, sum d) plane; its verdict on each labelled
 // trial into `verdicts`.
+// "Labels to review": the first of the store's suspect queue (RankSuspects, the paper's forest
+// out of fold, as binpick suspects and the GUI's Review panel rank), each with its evidence
+void ReviewSection(std::ostringstream& h, const storage::Store& store,
+                   const std::set<int64_t>& in_gallery) {
+  h << "<h2 id=\"review\">Labels to review</h2>\n";
+  // as many folds as the smaller class allows, at most 5
+  SuspectOptions options;
+  storage::TrialFilter f;
+  f.with_predictions = false;
+  int pos = 0, neg = 0;
+  for (const storage::TrialSummary& r : store.ListTrials(f)) {
+    if (!r.has_features) continue;
+    pos += r.label == storage::Label::kSuccess;
+    neg += r.label == storage::Label::kFailure;
+  }
+  options.folds = std::clamp(std::min(pos, neg), 2, 5);
+  SuspectQueue q;
+  try {
+    q = RankSuspects(store, options);
+  } catch (const std::invalid_argument& e) {
+    h << "<p>No review queue: " << Html(e.what()) << ".</p>\n";
+    return;
+  }
+  const size_t shown = std::min<size_t>(15, q.suspects.size());
+  h << "<p>The " << shown << " of " << q.suspects.size()
+    << " labelled trials whose labels are likeliest wrong, by the suspect score of "
+       "docs/learning.md#suspect-scores (the forest's out-of-fold probability of the label, the "
+       "outcome sensor's margin, the width read against the width planned; "
+    << options.folds
+    << " folds, seed 1); "
+       "<code>binpick suspects STORE</code> lists the whole queue, the GUI's Review panel steps "
+       "through it.</p>\n<table><tr><th>rank</th><th>trial</th><th>label</th><th>p(success)</th>"
+       "<th>opening read / planned [mm]</th><th>sensor margin [sd]</th><th>score</th>"
+       "<th>result / first cause</th></tr>";
+  char buf[64];
+  for (size_t i = 0; i < shown; ++i) {
+    const Suspect& s = q.suspects[i];
+    h << "<tr><td>" << i + 1 << "</td><td>";
+    if (in_gallery.contains(s.trial_id)) {
+      h << "<a href=\"#trial-" << s.trial_id << "\">" << s.trial_id << "</a>";
+    } else {
+      h << s.trial_id;
+    }
+    std::snprintf(buf, sizeof buf, "%.3f", s.p_success);
+    h << "</td><td>" << storage::LabelName(s.label) << "</td><td>" << buf << "</td><td>";
+    const auto& open = s.sensed.readings.opening_after_lift;
+    if (open) {
+      std::snprintf(buf, sizeof buf, "%.1f / %.1f", *open * 1000,
+                    s.planned_opening.value_or(0) * 1000);
+      h << buf;
+    } else {
+      h << "-";
+    }
+    h << "</td><td>";
+    if (s.sensed.margin) {
+      std::snprintf(buf, sizeof buf, "%+.1f", *s.sensed.margin);
+      h << buf;
+    } else {
+      h << "-";
+    }
+    std::snprintf(buf, sizeof buf, "%.3f", s.score);
+    h << "</td><td>" << buf << "</td><td>"
+      << (s.result ? core::PickResultName(*s.result) : std::string_view("unknown")) << " / "
+      << core::PickCauseName(s.cause) << "</td></tr>";
+  }
+  h << "</table>\n";
+}
+
 void ModelSection(std::ostringstream& h, const storage::Store& store, const storage::ModelRecord& m,
                   const std::vector<Labelled>& labelled, render::HeadlessUi& ui,
                   ImageWriter& images, std::map<int64_t, core::Prediction>& verdicts) {
@@ -526,6 +595,7 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
       BreakDownPicks(store, gallery_model ? std::optional(gallery_model->id) : std::nullopt,
                      &covered),
       *ui, images, in_gallery);
+  ReviewSection(h, store, in_gallery);
   h << "<h2>Gallery</h2>\n<p>" << order.size() << " of " << rows.size() << " trial(s)";
   if (gallery_model)
     h << ", ordered by model " << gallery_model->id << " ("

@@ -204,6 +204,14 @@ TEST_F(RenderCliTest, ReportFiltersAndRejectsAnUnknownModel) {
                         " failure(s)"),
               std::string::npos);
   }
+  // the review queue of the whole store, as binpick suspects ranks it (its 4 labelled
+  // successes allow 4 folds)
+  const CliRun queue = Binpick("suspects " + Store() + " --top 1 --json --folds 4");
+  ASSERT_EQ(queue.code, 0) << queue.err;
+  const auto first = nlohmann::json::parse(queue.out)["suspects"][0];
+  EXPECT_NE(html.find("<h2 id=\"review\">Labels to review</h2>"), std::string::npos);
+  EXPECT_NE(html.find("<tr><td>1</td><td>" + std::to_string(first["trial"].get<int64_t>())),
+            std::string::npos);
   const CliRun bad = Binpick("report " + Store() + " --out " + P("b") + " --model 99");
   EXPECT_EQ(bad.code, 1);
   EXPECT_NE(bad.err.find("no model 99"), std::string::npos) << bad.err;
