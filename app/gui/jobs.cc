@@ -100,7 +100,7 @@ void DiscardRetrained(RetrainJob& job) {
   job.message = "discarded";
 }
 
-RunJob::RunJob() { request.workers = DefaultWorkers(); }
+RunJob::RunJob() = default;
 
 RunJob::~RunJob() {
   if (thread.joinable()) {

@@ -309,7 +309,6 @@ std::optional<R> RunAction(Line& l) {
     // each run line starts from the command line's defaults
     RunJob& job = l.v.run;
     job.request = CellRunRequest{};
-    job.request.workers = DefaultWorkers();
     job.model.reset();
     if (const auto error = RunOptions(l.in, job)) return l.bad(*error);
     job.discriminator = what == "pick";

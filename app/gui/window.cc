@@ -69,6 +69,14 @@ std::pair<int, int> RenderImGuiFrame(GLFWwindow* window) {
   return {fw, fh};
 }
 
+// The back buffer as a picture for a PNG: the window's pixels, fully opaque (GL keeps the
+// alpha ImGui blended with, which an image viewer would show through)
+render::Image OpaqueFramebuffer(int width, int height) {
+  render::Image im = render::ReadFramebuffer(width, height);
+  for (size_t i = 3; i < im.rgba.size(); i += 4) im.rgba[i] = 255;
+  return im;
+}
+
 // Without a STORE: one window offering to create a demo store; the workbench on it, or null
 // when the window was closed.
 std::unique_ptr<Workbench> StartScreen(GLFWwindow* window, const WorkbenchOptions& a) {
@@ -175,16 +183,14 @@ std::optional<std::pair<int, int>> RunWorkbenchWindow(const WorkbenchOptions& a)
       const auto [fw, fh] = RenderImGuiFrame(window);
       if (view.screenshot_requested) {
         view.screenshot_requested = false;
-        render::Image im = render::ReadFramebuffer(fw, fh);
-        for (size_t i = 3; i < im.rgba.size(); i += 4) im.rgba[i] = 255;
+        const render::Image im = OpaqueFramebuffer(fw, fh);
         const std::string name = "binpick-screenshot-" + std::to_string(++shot) + ".png";
         const auto r = render::WritePng(name, im);
         view.status = r ? "saved " + name : r.error();
       }
       if (a.frames > 0 && frame >= a.frames) {
         if (!a.snapshot.empty()) {
-          render::Image im = render::ReadFramebuffer(fw, fh);
-          for (size_t i = 3; i < im.rgba.size(); i += 4) im.rgba[i] = 255;
+          const render::Image im = OpaqueFramebuffer(fw, fh);
           if (auto r = render::WritePng(a.snapshot, im); !r) throw std::runtime_error(r.error());
           written = std::pair{fw, fh};
         }

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 
+#include "app/workflows/parallel.h"
 #include "app/workflows/picking_run.h"
 
 namespace binpick::app {
@@ -27,8 +28,8 @@ struct CellRunRequest {
   bool fresh_pile = false;
   Perception perception = kDefaultPerception;
   core::OutcomeSensor outcome_sensor = core::kDefaultOutcomeSensor;  ///< a simulated cell's
-  ArmLimits arm;    ///< the simulated arm's limits (a remote cell has its own)
-  int workers = 1;  ///< piles picked in parallel (one for a remote cell)
+  ArmLimits arm;                   ///< the simulated arm's limits (a remote cell has its own)
+  int workers = DefaultWorkers();  ///< piles picked in parallel (one for a remote cell)
   /// The cell: empty for the simulated cell in process, or a grpc:// URL (docs/robot-cell.md).
   std::string cell;
 };
