@@ -82,31 +82,10 @@ QualitySplit SplitByQuality(std::span<const double> stability, int f) {
   return split;
 }
 
-std::string_view CandidateFateName(CandidateFate fate) {
-  switch (fate) {
-    case CandidateFate::kChosen:
-      return "chosen";
-    case CandidateFate::kUnreachable:
-      return "unreachable";
-    case CandidateFate::kCollidesWithBox:
-      return "collides-with-box";
-    case CandidateFate::kPredictedFailure:
-      return "predicted-failure";
-    case CandidateFate::kLowerIndex:
-      return "lower-index";
-    case CandidateFate::kLaterSubset:
-      return "later-subset";
-  }
-  return "unknown";
-}
+std::string_view CandidateFateName(CandidateFate fate) { return kCandidateFateNames.Name(fate); }
 
 std::optional<CandidateFate> ParseCandidateFate(std::string_view name) {
-  for (const CandidateFate f : {CandidateFate::kChosen, CandidateFate::kUnreachable,
-                                CandidateFate::kCollidesWithBox, CandidateFate::kPredictedFailure,
-                                CandidateFate::kLowerIndex, CandidateFate::kLaterSubset}) {
-    if (CandidateFateName(f) == name) return f;
-  }
-  return std::nullopt;
+  return kCandidateFateNames.Parse(name);
 }
 
 std::string_view ChoiceRuleName(ChoiceRule rule) { return kChoiceRuleNames.Name(rule); }

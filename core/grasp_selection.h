@@ -64,6 +64,14 @@ enum class CandidateFate {
   kLaterSubset,       ///< not evaluated: an earlier subset produced the choice
 };
 
+/// The fates' names, in the order selection decides them.
+inline constexpr EnumNames<CandidateFate, 6> kCandidateFateNames{
+    {{{CandidateFate::kChosen, "chosen"},
+      {CandidateFate::kUnreachable, "unreachable"},
+      {CandidateFate::kCollidesWithBox, "collides-with-box"},
+      {CandidateFate::kPredictedFailure, "predicted-failure"},
+      {CandidateFate::kLowerIndex, "lower-index"},
+      {CandidateFate::kLaterSubset, "later-subset"}}}};
 /// "chosen", "unreachable", "collides-with-box", "predicted-failure", "lower-index" or
 /// "later-subset".
 std::string_view CandidateFateName(CandidateFate fate);

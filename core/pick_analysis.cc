@@ -7,21 +7,6 @@
 namespace binpick::core {
 namespace {
 
-constexpr std::pair<PickCause, std::string_view> kCauseNames[] = {
-    {PickCause::kNone, "none"},
-    {PickCause::kPoseOff, "pose-off"},
-    {PickCause::kBlocked, "blocked"},
-    {PickCause::kPushedOnApproach, "pushed-on-approach"},
-    {PickCause::kTargetPushed, "target-pushed"},
-    {PickCause::kNeighbourOnApproach, "neighbour-on-approach"},
-    {PickCause::kNeighbourOnClosing, "neighbour-on-closing"},
-    {PickCause::kSlipped, "slipped"},
-    {PickCause::kNoHold, "no-hold"},
-    {PickCause::kOtherPart, "other-part"},
-    {PickCause::kStillInBox, "still-in-box"},
-    {PickCause::kUnknown, "unknown"},
-};
-
 std::string Mm(double metres) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.1f mm", metres * 1000);
@@ -55,26 +40,11 @@ const FingerContact* First(const std::vector<FingerContact>& contacts, PickPhase
 
 }  // namespace
 
-std::string_view PickCauseName(PickCause c) {
-  for (const auto& [cause, name] : kCauseNames) {
-    if (cause == c) return name;
-  }
-  BINPICK_DEMAND(false);
-  return {};
-}
+std::string_view PickCauseName(PickCause c) { return kPickCauseNames.Name(c); }
 
-std::optional<PickCause> ParsePickCause(std::string_view s) {
-  for (const auto& [cause, name] : kCauseNames) {
-    if (name == s) return cause;
-  }
-  return std::nullopt;
-}
+std::optional<PickCause> ParsePickCause(std::string_view s) { return kPickCauseNames.Parse(s); }
 
-std::vector<PickCause> AllPickCauses() {
-  std::vector<PickCause> out;
-  for (const auto& [cause, name] : kCauseNames) out.push_back(cause);
-  return out;
-}
+std::vector<PickCause> AllPickCauses() { return kPickCauseNames.Values(); }
 
 std::string FingerName(int finger) {
   if (finger == 0) return "palm";

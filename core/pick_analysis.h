@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/geometry.h"
 #include "core/pose_error.h"
 #include "core/robot_cell.h"
@@ -31,6 +32,20 @@ enum class PickCause {
   kStillInBox,           ///< held at the end but not out of the box
   kUnknown,              ///< the cell reported too little to tell
 };
+/// The causes' names, in the rule's order (kNone first, kUnknown last).
+inline constexpr EnumNames<PickCause, 12> kPickCauseNames{
+    {{{PickCause::kNone, "none"},
+      {PickCause::kPoseOff, "pose-off"},
+      {PickCause::kBlocked, "blocked"},
+      {PickCause::kPushedOnApproach, "pushed-on-approach"},
+      {PickCause::kTargetPushed, "target-pushed"},
+      {PickCause::kNeighbourOnApproach, "neighbour-on-approach"},
+      {PickCause::kNeighbourOnClosing, "neighbour-on-closing"},
+      {PickCause::kSlipped, "slipped"},
+      {PickCause::kNoHold, "no-hold"},
+      {PickCause::kOtherPart, "other-part"},
+      {PickCause::kStillInBox, "still-in-box"},
+      {PickCause::kUnknown, "unknown"}}}};
 /// "none", "pose-off", "blocked", "pushed-on-approach", "target-pushed", "neighbour-on-approach",
 /// "neighbour-on-closing", "slipped", "no-hold", "other-part", "still-in-box", "unknown".
 std::string_view PickCauseName(PickCause c);
