@@ -26,7 +26,10 @@ out="${2:-$root/out/on-policy-$part}"
 train="${TRAIN:-1000}" val="${VAL:-500}" trials="${TRIALS:-800}" target="${TARGET:-0.95}"
 train_seed="${TRAIN_SEED:-89300}" test_seed="${TEST_SEED:-91000}"
 read -r -a val_seeds <<< "${VAL_SEEDS:-90300 92000 92500}"
-common=(--part-type "$part" --fresh-pile --perception "${PERCEPTION:-frame}")
+# labelled by the simulator's judgement, as the study was measured (OUTCOME_SENSOR=width: as a
+# real cell's width check labels them)
+common=(--part-type "$part" --fresh-pile --perception "${PERCEPTION:-frame}"
+  --outcome-sensor "${OUTCOME_SENSOR:-truth}")
 mkdir -p "$out"
 rm -f "$out"/*.db "$out"/*.db-wal "$out"/*.db-shm "$out"/*.txt
 db="$out/model.db"
