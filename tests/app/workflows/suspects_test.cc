@@ -104,8 +104,12 @@ TEST_F(SuspectsTest, PlantedWrongLabelsLeadTheQueue) {
   }
   // the two labelled against their reading have the sensor's doubt too
   for (const Suspect& s : q.suspects) {
-    if (s.trial_id == 31 || s.trial_id == 46) EXPECT_GT(s.sensor_doubt, 0.999);
-    if (s.trial_id == 50) EXPECT_EQ(s.score, 0);
+    if (s.trial_id == 31 || s.trial_id == 46) {
+      EXPECT_GT(s.sensor_doubt, 0.999);
+    }
+    if (s.trial_id == 50) {
+      EXPECT_EQ(s.score, 0);
+    }
     if (s.label == Label::kSuccess && s.trial_id != 8 && s.trial_id != 17 && s.trial_id != 29) {
       EXPECT_LT(s.width_doubt, 0.01) << s.trial_id;  // read where planned
     }
