@@ -14,6 +14,7 @@ find_package(PNG REQUIRED)
 
 add_library(binpick_core
   arm_kinematics.cc
+  bin_clearing.cc
   bin_model.cc
   boosted_trees.cc
   camera.cc

@@ -100,7 +100,8 @@ SelectionResult SelectGrasp(
     std::span<const GraspCandidate> candidates, const SelectionConfig& config,
     const std::function<Reachability(const GraspCandidate&)>& is_reachable,
     const std::function<SweptVolumeFeatures(const GraspCandidate&)>& compute_features,
-    const Discriminator* discriminator) {
+    const Discriminator* discriminator,
+    const std::function<bool(const GraspCandidate&)>& is_excluded) {
   BINPICK_THROW_UNLESS(std::isfinite(config.alpha) && config.alpha >= 0,
                        "selection alpha must be >= 0, got " << config.alpha);
   BINPICK_THROW_UNLESS(std::isfinite(config.beta) && config.beta >= 0,
@@ -126,6 +127,10 @@ SelectionResult SelectGrasp(
     if (reach != Reachability::kReachable) {
       e.fate = reach == Reachability::kCollidesWithBox ? CandidateFate::kCollidesWithBox
                                                        : CandidateFate::kUnreachable;
+      return;
+    }
+    if (is_excluded && is_excluded(candidates[i])) {
+      e.fate = CandidateFate::kExcluded;
       return;
     }
     e.features = compute_features(candidates[i]);

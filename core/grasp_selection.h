@@ -56,8 +56,9 @@ QualitySplit SplitByQuality(std::span<const double> stability, int f);
 /// Why a candidate was or was not chosen.
 enum class CandidateFate {
   kChosen,
-  kUnreachable,       ///< IK found no arm configuration at the grasp or its approach
-  kCollidesWithBox,   ///< the fingers or the palm hit the box
+  kUnreachable,      ///< IK found no arm configuration at the grasp or its approach
+  kCollidesWithBox,  ///< the fingers or the palm hit the box
+  kExcluded,         ///< reachable, but near a grasp that failed on the pile as it still is (clear)
   kPredictedFailure,  ///< the discriminator predicted failure
   kLowerIndex,        ///< eligible, but another in its subset had a higher index (or, by
                       ///< ChoiceRule::kScore, another anywhere a higher score)
@@ -65,15 +66,16 @@ enum class CandidateFate {
 };
 
 /// The fates' names, in the order selection decides them.
-inline constexpr EnumNames<CandidateFate, 6> kCandidateFateNames{
+inline constexpr EnumNames<CandidateFate, 7> kCandidateFateNames{
     {{{CandidateFate::kChosen, "chosen"},
       {CandidateFate::kUnreachable, "unreachable"},
       {CandidateFate::kCollidesWithBox, "collides-with-box"},
+      {CandidateFate::kExcluded, "excluded"},
       {CandidateFate::kPredictedFailure, "predicted-failure"},
       {CandidateFate::kLowerIndex, "lower-index"},
       {CandidateFate::kLaterSubset, "later-subset"}}}};
-/// "chosen", "unreachable", "collides-with-box", "predicted-failure", "lower-index" or
-/// "later-subset".
+/// "chosen", "unreachable", "collides-with-box", "excluded", "predicted-failure",
+/// "lower-index" or "later-subset".
 std::string_view CandidateFateName(CandidateFate fate);
 /// The fate a CandidateFateName names, or nullopt for any other text.
 std::optional<CandidateFate> ParseCandidateFate(std::string_view name);
@@ -139,12 +141,15 @@ struct SelectionResult {
 /// training mode it is ignored; otherwise null means every reachable candidate is eligible.
 /// Ties in I go to the higher stability index, then to the lower candidate index. With
 /// config.rule kScore and a discriminator, every subset is evaluated and the highest score
-/// among the predicted successes chooses (ties: as above).
+/// among the predicted successes chooses (ties: as above). `is_excluded`, when given, is
+/// asked of each reachable candidate; an excluded one is neither featured nor predicted
+/// (CandidateFate::kExcluded).
 /// @throws std::invalid_argument for a bad config (f < 1, negative or non-finite α, β).
 SelectionResult SelectGrasp(
     std::span<const GraspCandidate> candidates, const SelectionConfig& config,
     const std::function<Reachability(const GraspCandidate&)>& is_reachable,
     const std::function<SweptVolumeFeatures(const GraspCandidate&)>& compute_features,
-    const Discriminator* discriminator);
+    const Discriminator* discriminator,
+    const std::function<bool(const GraspCandidate&)>& is_excluded = {});
 
 }  // namespace binpick::core

@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/bin_clearing.h"
 #include "core/bin_model.h"
 #include "core/camera.h"
 #include "core/enum_names.h"
@@ -112,6 +113,10 @@ struct PickOutcome {
   /// (core::SenseOutcome adds each sensor's noise); a real cell its sensors' readings, with
   /// `success` its own verdict from them.
   SensorReadings readings;
+  /// The pick's path and the cell time of its guarded phases, for its cycle time
+  /// (core::PickCycleTime); `stopped` set for a pick the collision stop ended. Empty when the
+  /// cell does not say.
+  std::optional<PickPath> path;
 };
 
 /// What the cell is asked to execute: the grasp and which part the pipeline means to pick.

@@ -52,6 +52,8 @@ Rgba FateColor(core::CandidateFate fate) {
       return {0.75f, 0.45f, 0.15f, 1};
     case core::CandidateFate::kCollidesWithBox:
       return {0.80f, 0.35f, 0.85f, 1};
+    case core::CandidateFate::kExcluded:
+      return {0.90f, 0.80f, 0.20f, 1};
     case core::CandidateFate::kPredictedFailure:
       return {0.95f, 0.25f, 0.25f, 1};
     case core::CandidateFate::kLowerIndex:

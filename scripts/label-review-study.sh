@@ -14,6 +14,9 @@
 # Defaults: l_bracket; seeds 120000 (stores), 120500 (flips), 122000 (held out).
 # Usage: bash scripts/label-review-study.sh [PART] [OUT_DIR]  (OUT_DIR default
 #   out/label-review-PART; BINPICK_EXE names another binpick than build/app/binpick)
+# An interrupted study resumes: each stage leaves OUT_DIR/NAME.done holding the study's
+# settings, and a stage whose marker holds the same settings is not run again. FRESH=1 starts
+# over.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 binpick="${BINPICK_EXE:-$root/build/app/binpick}"
@@ -23,11 +26,29 @@ out="${2:-$root/out/label-review-$part}"
 trials="${TRIALS:-1100}" picks="${PICKS:-300}"
 seed="${SEED:-120000}" flip_seed="${FLIP_SEED:-120500}" held_seed="${HELD_SEED:-122000}"
 common=(--part-type "$part" --fresh-pile)
+settings="$part trials=$trials picks=$picks seed=$seed flip=$flip_seed held=$held_seed"
 mkdir -p "$out"
-rm -f "$out"/*.db "$out"/*.db-wal "$out"/*.db-shm "$out"/*.txt "$out"/*.json
-echo "collect: $trials trials" >&2
-"$binpick" collect "$out/sensed.db" --trials "$trials" --seed "$seed" "${common[@]}" \
-  > "$out/collect.txt"
+if [[ "${FRESH:-0}" == 1 || "$(cat "$out/collect.done" 2>/dev/null)" != "$settings" ]]; then
+  rm -f "$out"/*.db "$out"/*.db-wal "$out"/*.db-shm "$out"/*.txt "$out"/*.json "$out"/*.done
+fi
+# stage NAME COMMAND…: runs COMMAND unless NAME is done with these settings
+stage() {
+  local name="$1"
+  shift
+  if [[ "$(cat "$out/$name.done" 2>/dev/null)" == "$settings" ]]; then
+    echo "$name: done before" >&2
+    return
+  fi
+  echo "$name" >&2
+  "$@"
+  echo "$settings" > "$out/$name.done"
+}
+collect() {
+  rm -f "$out/sensed.db"
+  "$binpick" collect "$out/sensed.db" --trials "$trials" --seed "$seed" "${common[@]}" \
+    > "$out/collect.txt"
+}
+stage collect collect
 
 # relabel the trials a JSON list names: [[id, label], …]
 relabel_all() {
@@ -46,9 +67,9 @@ queue() {  # the queue of $1 into $1.suspects.json, its evaluation into $1.suspe
     > "$out/$name.cl.json"
 }
 
-queue sensed
-for f in 5 15; do
-  echo "flip $f %" >&2
+flip() {  # flip $1 % of sensed.db's labels at random into flip$1.db, and rank its queue
+  local f="$1"
+  rm -f "$out/flip$f.db"
   "$binpick" copy "$out/sensed.db" "$out/flip$f.db" > /dev/null
   "$py" - "$out/sensed.suspects.json" "$f" "$flip_seed" > "$out/flip$f.list.json" <<'PY'
 import json, random, sys
@@ -61,27 +82,41 @@ print(json.dumps([[i, "failure" if label[i] == "success" else "success"] for i i
 PY
   relabel_all "$out/flip$f.db" "$out/flip$f.list.json" flip "flipped at random ($f %)"
   queue "flip$f"
-done
+}
+stage queue-sensed queue sensed
+stage flip5 flip 5
+stage flip15 flip 15
 
 # the effect on picking: three copies, three forests, the same held-out piles
 n="$("$py" -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["suspects"]))' \
   "$out/sensed.suspects.json")"
 tenth=$(((n + 9) / 10))
-"$binpick" copy "$out/sensed.db" "$out/reviewed.db" > /dev/null
-echo "review the first $tenth of the queue by replay" >&2
-"$binpick" suspects "$out/reviewed.db" --top 0 --review-top "$tenth" > "$out/review.txt"
-"$binpick" copy "$out/sensed.db" "$out/true.db" > /dev/null
-"$py" -c 'import json,sys
+review() {  # the first tenth of the queue reviewed by replay: reviewed.db
+  rm -f "$out/reviewed.db"
+  "$binpick" copy "$out/sensed.db" "$out/reviewed.db" > /dev/null
+  "$binpick" suspects "$out/reviewed.db" --top 0 --review-top "$tenth" > "$out/review.txt"
+}
+truth() {  # every label the simulator's judgement: true.db
+  rm -f "$out/true.db"
+  "$binpick" copy "$out/sensed.db" "$out/true.db" > /dev/null
+  "$py" -c 'import json,sys
 rows = json.load(open(sys.argv[1]))["suspects"]
 print(json.dumps([[r["trial"], r["true_label"]] for r in rows if r["label"] != r["true_label"]]))' \
-  "$out/sensed.suspects.json" > "$out/true.list.json"
-relabel_all "$out/true.db" "$out/true.list.json" truth "the simulator's judgement"
-for name in sensed reviewed true; do
-  echo "train and pick: $name labels" >&2
+    "$out/sensed.suspects.json" > "$out/true.list.json"
+  relabel_all "$out/true.db" "$out/true.list.json" truth "the simulator's judgement"
+}
+pick_with() {  # train the forest on $1.db's labels and pick the held-out piles with it
+  local name="$1"
+  rm -f "$out/$name-picks.db"
   "$binpick" copy "$out/$name.db" "$out/$name-picks.db" > /dev/null
   "$binpick" train "$out/$name-picks.db" --kind rf > "$out/$name.train.txt"
   model="$(sed -n 's/^trained [a-z]* model \([0-9]*\) .*/\1/p' "$out/$name.train.txt")"
   "$binpick" pick "$out/$name-picks.db" --model "$model" --trials "$picks" --seed "$held_seed" \
     --stop-on-predicted-failure "${common[@]}" > "$out/$name.pick.txt"
+}
+stage review review
+stage truth truth
+for name in sensed reviewed true; do
+  stage "pick-$name" pick_with "$name"
 done
 echo "done: $out" >&2

@@ -20,6 +20,7 @@ add_library(binpick_storage
   sqlite.cc
   store.cc
   store_copy.cc
+  store_bins.cc
   store_jobs.cc
   store_open.cc
   store_trials.cc

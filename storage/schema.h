@@ -386,6 +386,54 @@ ALTER TABLE trials ADD COLUMN sensor_margin REAL;
 UPDATE trials SET true_outcome = outcome, outcome_sensor = 'truth'
   WHERE source = 'simulated' AND status = 'executed';
 )sql",
+    // 10 -> 11: bins picked until they ended (binpick clear): each bin's figures, each trial's
+    // bin; a candidate may be excluded after failed picks on a pile they left as it was
+    R"sql(
+CREATE TABLE bins (
+  id            INTEGER PRIMARY KEY,
+  pile_seed     INTEGER,
+  part_id       INTEGER REFERENCES parts(id),
+  cell_id       INTEGER,  -- a cells(id); checked on write
+  mode          TEXT NOT NULL CHECK (mode IN ('training', 'discriminator')),
+  model_id      INTEGER REFERENCES models(id),
+  parts         INTEGER,
+  trials        INTEGER NOT NULL DEFAULT 0,
+  picks         INTEGER NOT NULL DEFAULT 0,
+  successes     INTEGER NOT NULL DEFAULT 0,
+  exclusions    INTEGER NOT NULL DEFAULT 0,
+  parts_left    INTEGER,
+  parts_visible INTEGER,
+  end_reason    TEXT CHECK (end_reason IN
+                  ('empty', 'nothing-pickable', 'needs-a-person', 'pick-limit', 'interrupted')),
+  cell_seconds  REAL NOT NULL DEFAULT 0,
+  created_at    TEXT NOT NULL
+);
+ALTER TABLE trials ADD COLUMN bin_id INTEGER;  -- a bins(id); checked on write
+CREATE INDEX trials_bin ON trials(bin_id, pile_pick) WHERE bin_id IS NOT NULL;
+CREATE TABLE candidates_v11 (
+  trial_id   INTEGER NOT NULL REFERENCES trials(id) ON DELETE CASCADE,
+  idx        INTEGER NOT NULL,
+  object_idx INTEGER NOT NULL,
+  grasp_idx  INTEGER NOT NULL,
+  px REAL NOT NULL, py REAL NOT NULL, pz REAL NOT NULL,
+  qw REAL NOT NULL, qx REAL NOT NULL, qy REAL NOT NULL, qz REAL NOT NULL,
+  preshape   REAL NOT NULL,
+  opening    REAL NOT NULL,
+  stability  REAL NOT NULL,
+  subset     INTEGER NOT NULL,
+  reachable  INTEGER NOT NULL,
+  fate       TEXT NOT NULL CHECK (fate IN ('chosen', 'unreachable', 'collides-with-box', 'excluded', 'predicted-failure', 'lower-index', 'later-subset')),
+  n INTEGER, sum_h REAL, sum_d REAL, histogram BLOB, removed_as_target INTEGER,
+  model_id   INTEGER REFERENCES models(id),
+  predicted  INTEGER,
+  score      REAL,
+  joints     BLOB,
+  PRIMARY KEY (trial_id, idx)
+) WITHOUT ROWID;
+INSERT INTO candidates_v11 SELECT * FROM candidates;
+DROP TABLE candidates;
+ALTER TABLE candidates_v11 RENAME TO candidates;
+)sql",
 };
 
 }  // namespace binpick::storage::internal

@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 
+#include "core/bin_clearing.h"
 #include "core/camera.h"
 #include "core/discriminator.h"
 #include "core/enum_names.h"
@@ -29,7 +30,7 @@
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 10;
+inline constexpr int kSchemaVersion = 11;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -203,6 +204,9 @@ struct TrialRecord {
   TrialStatus status = TrialStatus::kExecuted;
   std::optional<uint64_t> pile_seed;  ///< the simulated pile this trial picked from
   std::optional<int> pile_pick;       ///< 0 for a pile's first pick, then 1, 2, …
+  /// The bin this trial picked from (Store::AddBin; schema 11), with pile_pick its index in
+  /// the bin; empty for trials not of a bin picked until it ended.
+  std::optional<int64_t> bin_id;
   /// Stage times of the decision and the pick, in order ("segment", "pose", …) [s].
   std::vector<std::pair<std::string, double>> timings;
   std::vector<PredictionRecord> predictions;  ///< loaded; stored with AddPredictions
@@ -314,6 +318,34 @@ struct PileClaim {
   };
   Kind kind = Kind::kDone;
   int pile = -1;
+};
+
+/// A bin picked until it ended (`binpick clear`; schema 11): where it came from, what was
+/// done with it and what was left.
+struct BinRecord {
+  int64_t id = 0;                     ///< set by the store
+  std::string created_at;             ///< ISO 8601 UTC; set by the store when empty
+  std::optional<uint64_t> pile_seed;  ///< the simulated pile's seed
+  std::optional<int64_t> part_id;
+  std::optional<int64_t> cell_id;  ///< Store::AddCell's row
+  TrialMode mode = TrialMode::kTraining;
+  std::optional<int64_t> model_id;  ///< the discriminator that chose, in discriminator mode
+  std::optional<int> parts;         ///< in the bin at its first capture, where the cell knows
+  int trials = 0;                   ///< trials of the bin, executed or not
+  int picks = 0;                    ///< executed picks
+  int successes = 0;                ///< by the simulator's judgement (a real cell: its own verdict)
+  int exclusions = 0;               ///< failed grasps excluded on a pile they left as it was
+  std::optional<int> parts_left;    ///< in the bin at the end, where the cell knows
+  std::optional<int> parts_visible;  ///< of them, seen by the last capture (docs/robot-cell.md)
+  std::optional<core::BinEnd> end;   ///< empty while the bin is being picked
+  double cell_seconds = 0;           ///< the bin's picks in cell time (docs/robot-cell.md) [s]
+};
+
+/// A trial of a bin (Store::BinPicks).
+struct BinPick {
+  int64_t trial = 0;
+  int64_t bin = 0;
+  int pick = 0;  ///< 0 for the bin's first trial
 };
 
 /// What Store::CopyFrom wrote: each table's name and rows, in the order copied.
@@ -466,6 +498,19 @@ class Store {
   std::optional<std::vector<int64_t>> CompletePile(const std::string& job, int pile,
                                                    const std::string& worker,
                                                    const std::vector<TrialRecord>& trials);
+
+  // bins picked until they ended (binpick clear)
+  /// Adds a bin; returns its id. @throws std::invalid_argument for an unknown part, cell or model.
+  int64_t AddBin(const BinRecord& bin);
+  /// Writes the bin's figures and end (by bin.id). @throws std::invalid_argument for an
+  /// unknown id.
+  void UpdateBin(const BinRecord& bin);
+  /// Every bin, in id order.
+  std::vector<BinRecord> Bins() const;
+  /// The bin's trials, in the order they were picked.
+  std::vector<int64_t> BinTrials(int64_t bin_id) const;
+  /// Every trial of a bin: (trial, bin, its index in the bin), in trial id order.
+  std::vector<BinPick> BinPicks() const;
 
   // whole stores
   /// Copies every row of `source` (trials with their sensor data, label histories, models with

@@ -21,7 +21,7 @@ using internal::ValueType;
 
 namespace {
 
-// every table of schema 10, parents before children; `page` is the integer column a table is
+// every table of schema 11, parents before children; `page` is the integer column a table is
 // read in ranges of (so a table of millions of rows never sits in memory whole), `order` its
 // primary key
 struct TableSpec {
@@ -37,6 +37,7 @@ constexpr TableSpec kTables[] = {
     {"cells", "id", "id", 256},
     {"grasps", "part_id, idx", "part_id", 4},
     {"models", "id", "id", 16},
+    {"bins", "id", "id", 1000},
     {"trials", "id", "id", 1000},
     {"sensor_data", "trial_id", "trial_id", 200},
     {"segments", "trial_id, idx", "trial_id", 200},

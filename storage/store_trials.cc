@@ -291,6 +291,15 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
     cell.Bind(1, *t.cell_id).Bind(2, id);
     cell.Run();
   }
+  if (t.bin_id) {
+    auto known = Prepare("SELECT 1 FROM bins WHERE id = ?");
+    known.Bind(1, *t.bin_id);
+    if (!known.Step())
+      throw std::invalid_argument("trial refers to an unknown bin " + std::to_string(*t.bin_id));
+    auto bin = Prepare("UPDATE trials SET bin_id = ? WHERE id = ?");
+    bin.Bind(1, *t.bin_id).Bind(2, id);
+    bin.Run();
+  }
   // the ingest label is version 0 of the history
   auto hist = Prepare(
       "INSERT INTO label_changes (trial_id, version, old_label, new_label, changed_by, changed_at, "
@@ -621,9 +630,12 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
   }
   impl_->ReadPick(id, t);
   {
-    auto cell = impl_->Prepare("SELECT cell_id FROM trials WHERE id = ?");
+    auto cell = impl_->Prepare("SELECT cell_id, bin_id FROM trials WHERE id = ?");
     cell.Bind(1, id);
-    if (cell.Step()) t.cell_id = cell.OptInt(0);
+    if (cell.Step()) {
+      t.cell_id = cell.OptInt(0);
+      t.bin_id = cell.OptInt(1);
+    }
   }
   auto pred = impl_->Prepare(
       "SELECT model_id, success, score FROM predictions WHERE trial_id = ? ORDER BY model_id");

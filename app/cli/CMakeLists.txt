@@ -2,6 +2,7 @@
 # options they share (options.cc), the terminal's progress bar and Ctrl-C (terminal.h).
 add_library(binpick_cli STATIC
   cmd_cell.cc
+  cmd_clear.cc
   cmd_copy.cc
   cmd_demo.cc
   cmd_failures.cc

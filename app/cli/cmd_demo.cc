@@ -45,12 +45,13 @@ Tally RunPicks(PickCrew& crew, storage::Store& store, uint64_t seed, int n,
   PickMode mode;
   mode.fresh_pile = true;
   mode.outcome_sensor = sensor;
-  const Tally t = crew.Run(mode, n, true, control, [&](const PickTrial& trial, int64_t id) {
-    if (!trial.executed || !trial.record.features) return;
-    table.rows.push_back(*trial.record.features);
-    table.labels.push_back((by_truth ? trial.success : trial.sensed_success) ? 1 : -1);
-    table.trial_ids.push_back(id);
-  });
+  const Tally t =
+      crew.Run(mode, n, RunCount::kPicks, control, [&](const PickTrial& trial, int64_t id) {
+        if (!trial.executed || !trial.record.features) return;
+        table.rows.push_back(*trial.record.features);
+        table.labels.push_back((by_truth ? trial.success : trial.sensed_success) ? 1 : -1);
+        table.trial_ids.push_back(id);
+      });
   if (t.interrupted)
     std::cerr << "\ninterrupted: " << t.trials << " trials written, nothing lost\n";
   return t;

@@ -27,12 +27,17 @@ struct FailuresArgs {
   std::string store;
   int64_t model = 0;
   bool json = false;
+  bool bins = false;
 };
 
 void RunFailures(const FailuresArgs& a) {
   auto store = OpenStore(a.store);
-  const FailureBreakdown b =
-      BreakDownPicks(*store, a.model > 0 ? std::optional(a.model) : std::nullopt);
+  std::vector<int64_t> of_bins;
+  if (a.bins) {
+    for (const storage::BinPick& p : store->BinPicks()) of_bins.push_back(p.trial);
+  }
+  const FailureBreakdown b = BreakDownPicks(
+      *store, a.model > 0 ? std::optional(a.model) : std::nullopt, a.bins ? &of_bins : nullptr);
   if (a.json) {
     std::cout << BreakdownJson(b).dump(2) << "\n";
   } else {
@@ -234,6 +239,7 @@ void RegisterFailureCommands(CLI::App& app) {
   failures->add_option("--model", fa->model,
                        "Model whose predictions to count (default: the newest that predicted)");
   failures->add_flag("--json", fa->json, "Print JSON");
+  failures->add_flag("--bins", fa->bins, "Only the picks of bins (binpick clear)");
   failures->callback([fa] { RunFailures(*fa); });
 
   auto ra = std::make_shared<ReplayArgs>();

@@ -135,7 +135,8 @@ void RunCollect(const RunOptions& o) {
   mode.fresh_pile = o.fresh_pile;
   mode.outcome_sensor = o.outcome_sensor;
   const InterruptToken interrupt;
-  const Tally t = crew.Run(mode, o.trials, false, TerminalControl(interrupt, "collect"));
+  const Tally t =
+      crew.Run(mode, o.trials, RunCount::kTrials, TerminalControl(interrupt, "collect"));
   PrintInterrupted(t);
   std::cout << TallyText(t, "collect (training mode) into " + storage::ShownLocation(o.store));
 }
@@ -156,7 +157,7 @@ void RunPick(const RunOptions& o) {
   mode.fresh_pile = o.fresh_pile;
   mode.outcome_sensor = o.outcome_sensor;
   const InterruptToken interrupt;
-  const Tally t = crew.Run(mode, o.trials, false, TerminalControl(interrupt, "pick"));
+  const Tally t = crew.Run(mode, o.trials, RunCount::kTrials, TerminalControl(interrupt, "pick"));
   PrintInterrupted(t);
   std::ostringstream what;
   what << "pick with model " << o.model << " (" << core::ModelKindName(model->kind())
@@ -219,7 +220,7 @@ void RunExperiment(ExperimentOptions o) {
   };
   const InterruptToken interrupt;
   auto run = [&](const PickMode& mode, int n, const std::string& what) {
-    const Tally t = crew.Run(mode, n, true, TerminalControl(interrupt, what));
+    const Tally t = crew.Run(mode, n, RunCount::kPicks, TerminalControl(interrupt, what));
     PrintInterrupted(t);
     return t;
   };

@@ -31,6 +31,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterGuiCommand(app);
   binpick::app::RegisterCellCommands(app);
   binpick::app::RegisterSuspectsCommand(app);
+  binpick::app::RegisterClearCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

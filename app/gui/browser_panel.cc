@@ -13,8 +13,8 @@ namespace binpick::app::internal {
 namespace {
 
 const char* kPredictedNames[] = {"any", "success", "failure"};
-const char* kOrderNames[] = {"oldest first (id)", "newest first (id)", "review queue",
-                             "newest first (date)", "most uncertain first"};
+const char* kOrderNames[] = {"oldest first (id)",   "newest first (id)",    "review queue",
+                             "newest first (date)", "most uncertain first", "by bin"};
 
 // The browser's filters by the executed pick's result and first cause, by the model that chose
 // the grasp, and (in a store of several parts) by part; true when one changed `f`.
@@ -117,8 +117,10 @@ void TrialTable(Workbench& wb, ViewState& v) {
         if (ImGui::Selectable(id, wb.selected() == r.id, ImGuiSelectableFlags_SpanAllColumns))
           wb.Select(r.id);
         if (ImGui::IsItemHovered()) {
-          const std::string by = r.chosen_by ? "chosen by model " + std::to_string(*r.chosen_by)
-                                             : "chosen by no model";
+          std::string by = r.chosen_by ? "chosen by model " + std::to_string(*r.chosen_by)
+                                       : "chosen by no model";
+          if (r.bin)
+            by += ", bin " + std::to_string(*r.bin) + " pick " + std::to_string(r.bin_pick + 1);
           ImGui::SetTooltip("trial %s, %s, %s", id, r.created_at.c_str(), by.c_str());
         }
         if (k == selected_pos) ImGui::SetScrollHereY(0.5f);
@@ -156,6 +158,26 @@ bool EnumCombo(const char* label, std::optional<E>& value, const core::EnumNames
     ImGui::EndCombo();
   }
   return changed;
+}
+
+// The selected trial's bin: which pick it was, how the bin ended, and a button to show that
+// bin alone, its picks in order.
+void BinLine(Workbench& wb) {
+  const TrialRow* row = wb.selected() ? wb.Row(*wb.selected()) : nullptr;
+  if (row == nullptr || !row->bin) return;
+  const storage::BinRecord* bin = wb.Bin(*row->bin);
+  if (bin == nullptr) return;
+  ImGui::Text("bin %lld: pick %d of %d, %d of %s parts out; %s", static_cast<long long>(bin->id),
+              row->bin_pick + 1, bin->trials, bin->successes,
+              bin->parts ? std::to_string(*bin->parts).c_str() : "?",
+              bin->end ? std::string(core::kBinEndNames.Name(*bin->end)).c_str() : "picking");
+  ImGui::SameLine();
+  if (wb.filter().bin != bin->id && ImGui::SmallButton("this bin only")) {
+    RowFilter f;
+    f.bin = bin->id;
+    wb.SetFilter(f);
+    wb.SetOrder(RowOrder::kBin);
+  }
 }
 
 }  // namespace
@@ -209,7 +231,7 @@ void BrowserPanel(Workbench& wb, ViewState& v) {
     ImGui::SetTooltip(
         "the models' uncertainty: the forest's 1 - |2p - 1|, else the SVM's exp(-|score|)");
   int order = static_cast<int>(wb.order());
-  if (ImGui::Combo("order", &order, kOrderNames, 5)) wb.SetOrder(static_cast<RowOrder>(order));
+  if (ImGui::Combo("order", &order, kOrderNames, 6)) wb.SetOrder(static_cast<RowOrder>(order));
   ImGui::SameLine();
   if (ImGui::InputInt("go to id", &v.jump_to, 0, 0, ImGuiInputTextFlags_EnterReturnsTrue)) {
     v.status = wb.Select(v.jump_to) ? "trial " + std::to_string(v.jump_to)
@@ -225,12 +247,13 @@ void BrowserPanel(Workbench& wb, ViewState& v) {
     }
   }
   ImGui::Text("%zu of %zu trials", wb.visible().size(), wb.rows().size());
-  if (f.trials) {
-    // a cell clicked in the failure breakdown or a confusion matrix
+  if (f.trials || f.bin) {
+    // a cell clicked in the failure breakdown or a confusion matrix, or one bin
     ImGui::SameLine();
     if (ImGui::SmallButton("show all")) wb.SetFilter({});
-    ImGui::TextDisabled("only %s", wb.filter().trials_what.c_str());
+    if (f.trials) ImGui::TextDisabled("only %s", wb.filter().trials_what.c_str());
   }
+  BinLine(wb);
   TrialTable(wb, v);
 }
 

@@ -99,6 +99,9 @@ std::optional<R> FilterAction(Line& l) {
       } else if (k == "cause") {
         f.cause = core::ParsePickCause(val);
         if (!f.cause) return l.bad("bad cause " + val);
+      } else if (k == "bin") {
+        f.bin = WholeNumber(val);
+        if (!f.bin || *f.bin < 1) return l.bad("bin must be a bin id, got " + val);
       } else {
         return l.bad("unknown filter key " + k);
       }
@@ -129,8 +132,10 @@ std::optional<R> ViewAction(Line& l) {
       l.wb.SetOrder(RowOrder::kDate);
     else if (o == "uncertainty")
       l.wb.SetOrder(RowOrder::kUncertainty);
+    else if (o == "bin")
+      l.wb.SetOrder(RowOrder::kBin);
     else
-      return l.bad("order must be id, newest, review, date or uncertainty");
+      return l.bad("order must be id, newest, review, date, uncertainty or bin");
     return R::Ok({});
   }
   if (l.cmd == "view") {

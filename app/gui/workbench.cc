@@ -74,6 +74,18 @@ void Workbench::Reload() {
       if (rows_[i].id == trial) rows_[i].*member = prediction;
     }
   };
+  bins_ = store_->Bins();
+  {
+    size_t i = 0;  // both in id order
+    for (const storage::BinPick& p : store_->BinPicks()) {
+      while (i < rows_.size() && rows_[i].id < p.trial) ++i;
+      if (i == rows_.size()) break;
+      if (rows_[i].id == p.trial) {
+        rows_[i].bin = p.bin;
+        rows_[i].bin_pick = p.pick;
+      }
+    }
+  }
   predictions(newest_svm_, &TrialRow::svm);
   predictions(newest_rf_, &TrialRow::rf);
   for (auto& r : rows_) r.review_priority = ReviewPriority(r);
@@ -121,6 +133,7 @@ void Workbench::Refilter() {
     if (filter_.chosen_by && r.chosen_by.value_or(0) != *filter_.chosen_by) continue;
     if (filter_.result && r.result != filter_.result) continue;
     if (filter_.cause && (!r.result || r.cause != *filter_.cause)) continue;
+    if (filter_.bin && r.bin != filter_.bin) continue;
     if (filter_.trials && !std::binary_search(filter_.trials->begin(), filter_.trials->end(), r.id))
       continue;
     // the day is the time's first ten characters, and days compare as text
@@ -153,6 +166,14 @@ void Workbench::Refilter() {
         return Uncertainty(rows_[a]) > Uncertainty(rows_[b]);
       });
       break;
+    case RowOrder::kBin:
+      std::stable_sort(visible_.begin(), visible_.end(), [&](size_t a, size_t b) {
+        const TrialRow &x = rows_[a], &y = rows_[b];
+        if (x.bin.has_value() != y.bin.has_value()) return x.bin.has_value();
+        if (x.bin != y.bin) return *x.bin < *y.bin;
+        return x.bin_pick < y.bin_pick;
+      });
+      break;
     case RowOrder::kReview:
       std::stable_sort(visible_.begin(), visible_.end(), [&](size_t a, size_t b) {
         return rows_[a].review_priority > rows_[b].review_priority;
@@ -166,6 +187,12 @@ const TrialRow* Workbench::Row(int64_t id) const {
   const auto it = std::lower_bound(rows_.begin(), rows_.end(), id,
                                    [](const TrialRow& r, int64_t v) { return r.id < v; });
   return it != rows_.end() && it->id == id ? &*it : nullptr;
+}
+
+const storage::BinRecord* Workbench::Bin(int64_t id) const {
+  const auto it = std::lower_bound(bins_.begin(), bins_.end(), id,
+                                   [](const storage::BinRecord& b, int64_t v) { return b.id < v; });
+  return it != bins_.end() && it->id == id ? &*it : nullptr;
 }
 
 bool Workbench::Select(int64_t id) {

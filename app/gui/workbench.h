@@ -34,6 +34,8 @@ struct TrialRow {
   /// 1 − |2p − 1| in [0, 1], + 1 when the SVM and the forest disagree, + 1 when the label
   /// differs from the observed outcome. 0 without predictions.
   double review_priority = 0;
+  std::optional<int64_t> bin;  ///< the bin it picked from (binpick clear)
+  int bin_pick = 0;            ///< its index in the bin, 0 for the first
 };
 
 /// The browser's filter; empty fields do not filter.
@@ -53,6 +55,7 @@ struct RowFilter {
   double min_uncertainty = 0;
   std::optional<core::PickResult> result;  ///< executed picks that ended so
   std::optional<core::PickCause> cause;    ///< executed picks of this first cause
+  std::optional<int64_t> bin;              ///< the trials of this bin (binpick clear)
   /// Only these trials (increasing ids): a cell of the failure breakdown or of a confusion
   /// matrix clicked; `trials_what` says which, for the browser's line.
   std::optional<std::vector<int64_t>> trials;
@@ -64,8 +67,10 @@ bool IsDay(const std::string& text);
 
 /// The browser's order: by id (creation order), by id newest first, by the review queue, by
 /// creation time newest first (imported trials keep their own times, so this can differ from
-/// the id order), or by the models' uncertainty, most uncertain first (see Uncertainty).
-enum class RowOrder { kId, kIdDescending, kReview, kDate, kUncertainty };
+/// the id order), by the models' uncertainty, most uncertain first (see Uncertainty), or by
+/// bin: each bin's trials (binpick clear) in the order they were picked, bin by bin, then the
+/// others by id.
+enum class RowOrder { kId, kIdDescending, kReview, kDate, kUncertainty, kBin };
 
 /// The GUI's state over one open store. One thread uses it.
 class Workbench {
@@ -130,6 +135,10 @@ class Workbench {
 
   /// The row of trial `id`, or nullptr.
   const TrialRow* Row(int64_t id) const;
+  /// The store's bins (binpick clear) as of the last Reload, in id order.
+  const std::vector<storage::BinRecord>& bins() const { return bins_; }
+  /// The bin `id`, or nullptr.
+  const storage::BinRecord* Bin(int64_t id) const;
 
  private:
   void Refilter();
@@ -145,6 +154,7 @@ class Workbench {
   std::optional<int64_t> selected_;
   std::optional<storage::TrialRecord> selected_trial_;
   std::vector<storage::ModelRecord> models_;
+  std::vector<storage::BinRecord> bins_;
   std::optional<int64_t> newest_svm_, newest_rf_, newest_gbt_;
   std::vector<int64_t> undo_;  // trials whose newest session change can be undone, newest last
   std::vector<int64_t> redo_;

@@ -16,6 +16,7 @@
 #include "app/report/replay_frames.h"
 #include "app/report/trial_pictures.h"
 #include "app/workflows/assets.h"
+#include "app/workflows/bins.h"
 #include "app/workflows/failure_analysis.h"
 #include "app/workflows/learning.h"
 #include "app/workflows/replay.h"
@@ -300,6 +301,24 @@ void ReviewSection(std::ostringstream& h, const storage::Store& store,
       << core::PickCauseName(s.cause) << "</td></tr>";
   }
   h << "</table>\n";
+}
+
+// "Bins": the bins binpick clear picked until they ended, their figures with intervals and
+// each bin's row; nothing for a store without bins
+void BinSection(std::ostringstream& h, const storage::Store& store) {
+  const std::vector<storage::BinRecord> bins = store.Bins();
+  if (bins.empty()) return;
+  const BinFigures f = FigureBins(bins);
+  h << "<h2 id=\"bins\">Bins</h2>\n<p>Bins picked until each ended (<code>binpick clear</code>; "
+       "end reasons and cell time in docs/robot-cell.md#emptying-a-bin). Parts cleared and the "
+       "picks an hour have percentile-bootstrap intervals over the bins, the rates Wilson "
+       "intervals.</p>\n<pre>"
+    << Html(BinFiguresText(f)) << "</pre>\n";
+  const size_t shown = std::min<size_t>(30, bins.size());
+  h << "<p>The first " << shown << " of " << bins.size()
+    << " bins (<code>binpick bins STORE</code> lists them all):</p>\n<pre>";
+  h << Html(BinTableText(std::vector<storage::BinRecord>(bins.begin(), bins.begin() + shown)))
+    << "</pre>\n";
 }
 
 void ModelSection(std::ostringstream& h, const storage::Store& store, const storage::ModelRecord& m,
@@ -596,6 +615,7 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
                      &covered),
       *ui, images, in_gallery);
   ReviewSection(h, store, in_gallery);
+  BinSection(h, store);
   h << "<h2>Gallery</h2>\n<p>" << order.size() << " of " << rows.size() << " trial(s)";
   if (gallery_model)
     h << ", ordered by model " << gallery_model->id << " ("

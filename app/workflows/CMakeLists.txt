@@ -3,6 +3,7 @@
 # GL: what it does is reported through return values and callbacks (progress.h).
 add_library(binpick_workflows STATIC
   assets.cc
+  bins.cc
   cell_run.cc
   failure_analysis.cc
   learning.cc

@@ -46,13 +46,14 @@ void RunCellTrials(const CellRunRequest& request, CellRunProgress& progress) {
       }
     } join{running, watch};
     RunControl control{&progress.cancel, {}};
-    crew.Run(mode, request.trials, false, control, [&](const PickTrial& trial, int64_t) {
-      if (trial.executed) {
-        ++progress.executed;
-        progress.successes += trial.success ? 1 : 0;
-      }
-      ++progress.trials;
-    });
+    crew.Run(mode, request.trials, RunCount::kTrials, control,
+             [&](const PickTrial& trial, int64_t) {
+               if (trial.executed) {
+                 ++progress.executed;
+                 progress.successes += trial.success ? 1 : 0;
+               }
+               ++progress.trials;
+             });
   } catch (const std::exception& e) {
     std::lock_guard lock(progress.mutex);
     progress.error = e.what();

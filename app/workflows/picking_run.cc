@@ -181,6 +181,7 @@ struct PileQueue {
   struct Pile {
     std::vector<PickTrial> trials;
     bool done = false;
+    BinSummary bin;  // how the pile ended, once done
   };
   std::mutex mutex;
   std::condition_variable changed;
@@ -209,8 +210,9 @@ void PickPiles(PileQueue& q, PickTrialRunner& runner, const PickMode& mode) {
       q.piles[k];
       q.picking = true;
     }
+    BinSummary bin;
     try {
-      runner.PickPile(k, mode, [&](PickTrial trial) {
+      bin = runner.PickPile(k, mode, [&](PickTrial trial) {
         std::unique_lock lock(q.mutex);
         if (!q.stop) {
           q.piles[k].trials.push_back(std::move(trial));
@@ -231,6 +233,7 @@ void PickPiles(PileQueue& q, PickTrialRunner& runner, const PickMode& mode) {
     }
     std::lock_guard lock(q.mutex);
     q.piles[k].done = true;
+    q.piles[k].bin = bin;
     q.picking = false;
     q.changed.notify_all();
   }
@@ -288,10 +291,46 @@ void PickCrew::Begin(storage::Store& store, uint64_t seed) {
   next_pile_ = 0;
 }
 
-Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const RunControl& control,
+namespace {
+
+double TrialCycleSeconds(const PickTrial& trial) {
+  for (const auto& [stage, s] : trial.record.timings) {
+    if (stage == "cycle") return s;
+  }
+  return 0;
+}
+
+}  // namespace
+
+Tally PickCrew::Run(const PickMode& mode, int n, RunCount count, const RunControl& control,
                     const std::function<void(const PickTrial&, int64_t)>& on_trial) {
   if (store_ == nullptr) throw std::logic_error("PickCrew::Run before Begin");
+  if (count == RunCount::kBins && !mode.clear) {
+    throw std::invalid_argument("a run of bins picks each pile as a bin (PickMode::clear)");
+  }
   Tally t;
+  std::optional<storage::BinRecord> bin;  // the bin being written (mode.clear)
+  const auto counted = [&] {
+    switch (count) {
+      case RunCount::kTrials:
+        return t.trials;
+      case RunCount::kPicks:
+        return t.executed;
+      case RunCount::kBins:
+        break;
+    }
+    return static_cast<int>(t.bins.size());
+  };
+  const auto end_bin = [&](const BinSummary& summary) {
+    bin->end = summary.end;
+    if (summary.parts) bin->parts = summary.parts;
+    bin->parts_left = summary.parts_left;
+    bin->parts_visible = summary.parts_visible;
+    bin->exclusions = summary.exclusions;
+    store_->UpdateBin(*bin);
+    t.bins.push_back(*bin);
+    bin.reset();
+  };
   const auto start = std::chrono::steady_clock::now();
   PileQueue q;
   q.next_to_start = q.writing = next_pile_;
@@ -312,7 +351,7 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const RunC
   std::optional<int> last_pile;
   // a bound on trials that execute nothing, so a pile the pipeline cannot read ends the run
   auto wanted = [&] {
-    return (count_executed ? t.executed : t.trials) < n && t.trials < 20 * n + 20 &&
+    return counted() < n && (count == RunCount::kBins || t.trials < 20 * n + 20) &&
            !control.cancelled();
   };
   while (wanted() || control.cancelled()) {
@@ -331,6 +370,11 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const RunC
       if (q.error) break;
       PileQueue::Pile& pile = q.piles[q.writing];
       if (pile.trials.size() == taken) {  // done: on to the next pile
+        if (bin) {
+          end_bin(pile.bin);
+          // the run's last bin: no worker starts another (in lockstep, no pick is made)
+          if (!wanted()) q.stop = true;
+        }
         q.piles.erase(q.writing++);
         taken = 0;
         q.changed.notify_all();
@@ -338,12 +382,30 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const RunC
       }
       trial = std::move(pile.trials[taken++]);
     }
+    if (mode.clear) {
+      if (!bin) {
+        bin.emplace();
+        bin->pile_seed = trial.record.pile_seed;
+        bin->part_id = trial.record.part_id;
+        bin->cell_id = trial.record.cell_id;
+        bin->mode =
+            mode.training ? storage::TrialMode::kTraining : storage::TrialMode::kDiscriminator;
+        if (!mode.training) bin->model_id = mode.model_id;
+        bin->id = store_->AddBin(*bin);
+      }
+      trial.record.bin_id = bin->id;
+      ++bin->trials;
+      bin->picks += trial.executed;
+      bin->successes += trial.success;
+      bin->cell_seconds += TrialCycleSeconds(trial);
+      store_->UpdateBin(*bin);
+    }
     const int64_t id = StoreTrial(*store_, trial);
     last_pile = q.writing;
     if (on_trial) on_trial(trial, id);
     CountTrial(t, trial, id);
     control.Report(
-        count_executed ? t.executed : t.trials, n,
+        counted(), n,
         std::to_string(t.successes) + " of " + std::to_string(t.executed) + " picks succeeded");
     if (q.lockstep) {
       const bool more = wanted();
@@ -360,6 +422,7 @@ Tally PickCrew::Run(const PickMode& mode, int n, bool count_executed, const RunC
     q.changed.notify_all();
   }
   for (std::thread& w : pool) w.join();
+  if (bin) end_bin(BinSummary{});  // the run ended within the bin: interrupted
   if (q.error) std::rethrow_exception(q.error);
   if (last_pile) next_pile_ = *last_pile + 1;
   t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -505,8 +568,8 @@ std::string TallyText(const Tally& t, const std::string& what) {
   }
   out << "  median per trial: " << Median(t.accepted_poses) << " accepted poses, "
       << Median(t.candidates) << " candidates; stage times:";
-  for (const char* stage :
-       {"new pile", "capture", "segment", "pose", "candidates", "select", "decide", "execute"}) {
+  for (const char* stage : {"new pile", "capture", "segment", "pose", "candidates", "select",
+                            "decide", "execute", "cycle"}) {
     const auto it = t.timings.find(stage);
     if (it == t.timings.end()) continue;
     out << " " << stage << " " << std::setprecision(3) << Median(it->second) << " s";

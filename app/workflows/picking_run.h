@@ -85,6 +85,13 @@ Rig MakeRig(const std::string& part, Perception perception, const ArmLimits& arm
 /// cell row (the cell's description).
 void AddToStore(Rig& rig, storage::Store& store);
 
+/// What a run counts to its end.
+enum class RunCount {
+  kTrials,  ///< trials made, executed or not
+  kPicks,   ///< executed picks
+  kBins,    ///< bins picked until they ended (PickMode::clear)
+};
+
 /// What a run did, for its summary.
 struct Tally {
   int trials = 0, executed = 0, nothing = 0, skipped = 0;
@@ -96,7 +103,8 @@ struct Tally {
   core::ConfusionMatrix confusion;  ///< prediction of the executed grasp against the outcome
   std::map<std::string, std::vector<double>> timings;  ///< per stage, per trial [s]
   std::vector<double> candidates, accepted_poses;      ///< per trial
-  double seconds = 0;                                  ///< wall time of the run
+  std::vector<storage::BinRecord> bins;  ///< PickMode::clear: the bins written, in order
+  double seconds = 0;                    ///< wall time of the run
   bool interrupted = false;  ///< the cancel token ended the run; a caller with more runs stops
 };
 
@@ -154,16 +162,19 @@ class PickCrew {
   /// the writer and what they made beyond the run's end is dropped.
   void set_lockstep(bool on) { lockstep_ = on; }
   bool lockstep() const { return lockstep_; }
-  /// Runs trials into the store given to Begin until `n` picks were executed
-  /// (`count_executed`) or `n` trials were made, Ctrl-C (the trials written so far are
-  /// complete, nothing lost), or 20 n + 20 trials (a pile the pipeline cannot read ends the
-  /// run). Each call starts on the pile after the last one it wrote a trial of; trials of a
-  /// pile after the n-th pick are not written (in lockstep, not made). `control`'s token ends
-  /// the run after the trial being written (the trials written so far are complete, nothing
-  /// lost; the tally says `interrupted`), and its progress hears (picks or trials, n, tally)
-  /// after each trial on the calling thread. `on_trial`, when given, sees each trial and its
-  /// id on the calling thread. @throws std::logic_error before Begin; what a worker threw.
-  Tally Run(const PickMode& mode, int n, bool count_executed, const RunControl& control = {},
+  /// Runs trials into the store given to Begin until `n` trials were made, `n` picks were
+  /// executed or `n` bins ended (`count`), or 20 n + 20 trials (counting trials or picks: a
+  /// pile the pipeline cannot read ends the run). Each call starts on the pile after the last
+  /// one it wrote a trial of; trials of a pile after the n-th pick are not written (in
+  /// lockstep, not made). With mode.clear each pile is a bin: a bin row (Store::AddBin) at its
+  /// first trial, its trials pointing at it, its end and figures written when it ends (a run
+  /// ended within a bin: `interrupted`). `control`'s token ends the run after the trial being
+  /// written (the trials written so far are complete, nothing lost; the tally says
+  /// `interrupted`), and its progress hears (trials, picks or bins, n, tally) after each trial
+  /// on the calling thread. `on_trial`, when given, sees each trial and its id on the calling
+  /// thread. @throws std::logic_error before Begin; std::invalid_argument for kBins without
+  /// mode.clear; what a worker threw.
+  Tally Run(const PickMode& mode, int n, RunCount count, const RunControl& control = {},
             const std::function<void(const PickTrial&, int64_t)>& on_trial = {});
   /// Picks piles of `job` as the store hands them out, until every pile of the job is done
   /// (waiting for claims of other collectors to end or lapse) or Ctrl-C. Each pile is written

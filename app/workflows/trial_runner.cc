@@ -127,6 +127,10 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
     pile_pick_ = 0;
     if (auto pile = cell_->NewPile(*pile_seed_); !pile) throw std::runtime_error(pile.error());
     new_pile_seconds = std::chrono::duration<double>(Clock::now() - started).count();
+    failed_.reset();
+    excluded_.clear();
+    exclusions_ = 0;
+    parts_at_drop_ = PartsInBin();
   }
   const auto capture_started = Clock::now();
   auto frame = cell_->Capture();
@@ -136,8 +140,12 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   // the simulator's ground truth (none from a real cell): every part's pose, each pixel's part
   const std::optional<core::CaptureTruth> truth = cell_->LastCaptureTruth();
 
-  const core::Decision d = pipeline_->Decide(
-      frame.value(), mode.training, mode.training ? nullptr : mode.discriminator, mode.rule);
+  if (mode.clear) UpdateExclusions(mode, frame.value());
+  std::vector<core::Grasp> excluded;
+  for (const FailedGrasp& f : excluded_) excluded.push_back(f.grasp_W);
+  const core::Decision d =
+      pipeline_->Decide(frame.value(), mode.training, mode.training ? nullptr : mode.discriminator,
+                        mode.rule, excluded, mode.near);
 
   PickTrial trial;
   storage::TrialRecord& r = trial.record;
@@ -202,7 +210,12 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
     r.poses.push_back(p);
   }
   r.candidates = CandidateRecords(d.candidates, d.selection.candidates, d.joints, mode.model_id);
+  const auto decided = std::find_if(d.timings.begin(), d.timings.end(),
+                                    [](const auto& st) { return st.first == "decide"; });
+  const double decide_seconds = decided != d.timings.end() ? decided->second : 0.0;
   if (!d.chosen) {
+    // the cell waits for the decision and captures once more
+    r.timings.emplace_back("cycle", decide_seconds + kArmClass.capture);
     r.status = storage::TrialStatus::kNothingToPick;
     pile_seed_.reset();  // the pile is stuck for the pipeline: start a new one next time
     return trial;
@@ -215,6 +228,7 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
     r.predictions.push_back({*mode.model_id, *p});
   }
   if (d.chosen_predicted_failure && mode.stop_on_predicted_failure) {
+    r.timings.emplace_back("cycle", decide_seconds + kArmClass.capture);
     r.status = storage::TrialStatus::kSkipped;
     pile_seed_.reset();
     return trial;
@@ -253,6 +267,18 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   }
   r.outcome = outcome_of(trial.sensed_success);
   r.label = storage::LabelOf(r.outcome);
+  if (o.path) {  // what a real arm would take: the cell acts on what its sensor read
+    core::PickPath path = *o.path;
+    path.empty_after_lift = !path.stopped && !trial.sensed_success;
+    const core::CycleTime c = core::PickCycleTime(kArmClass, path);
+    r.timings.emplace_back("arm approach", c.approach);
+    r.timings.emplace_back("arm close", c.close);
+    r.timings.emplace_back("arm lift", c.lift);
+    r.timings.emplace_back("arm transfer", c.transfer);
+    r.timings.emplace_back("arm back", c.back);
+    r.timings.emplace_back("cycle", decide_seconds + c.total());
+  }
+  if (mode.clear && !trial.sensed_success) failed_ = FailedGrasp{pick.grasp_W, frame.value()};
   r.contacts = ContactRecords(outcome.value().contacts, pose_part);
   r.pick = PickRecordOf(outcome.value(), r, pose_part, pose_part[static_cast<size_t>(pick.object)],
                         pipeline_->config().pose.symmetry);
@@ -260,18 +286,83 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   return trial;
 }
 
-void PickTrialRunner::PickPile(int index, const PickMode& mode,
-                               const std::function<bool(PickTrial)>& sink) {
+std::optional<int> PickTrialRunner::PartsInBin() const {
+  const auto in_bin = cell_->KnownPartsInBin();
+  if (!in_bin) return std::nullopt;
+  return static_cast<int>(std::count(in_bin->begin(), in_bin->end(), true));
+}
+
+std::optional<int> PickTrialRunner::VisibleParts() const {
+  const auto in_bin = cell_->KnownPartsInBin();
+  const auto truth = cell_->LastCaptureTruth();
+  if (!in_bin || !truth) return std::nullopt;
+  std::map<int, int> pixels;
+  for (const int part : truth->pixel_part) {
+    if (part >= 0) ++pixels[part];
+  }
+  int visible = 0;
+  for (const auto& [part, n] : pixels) {
+    visible += static_cast<size_t>(part) < in_bin->size() && (*in_bin)[static_cast<size_t>(part)] &&
+               n >= BinSummary::kVisiblePixels;
+  }
+  return visible;
+}
+
+// A failed pick is judged at the next capture: if the region around its grasp is as it was,
+// the grasp is excluded; an exclusion whose region has changed since is lifted.
+void PickTrialRunner::UpdateExclusions(const PickMode& mode, const core::DepthImage& frame) {
+  const auto unchanged = [&](const FailedGrasp& f) {
+    return core::RegionChange(f.frame, frame, f.grasp_W.X_WG.translation(), mode.pile_change)
+               .fraction() <= mode.pile_change.max_changed_fraction;
+  };
+  std::erase_if(excluded_, [&](const FailedGrasp& f) { return !unchanged(f); });
+  if (failed_ && unchanged(*failed_)) {
+    excluded_.push_back(std::move(*failed_));
+    ++exclusions_;
+  }
+  failed_.reset();
+}
+
+BinSummary PickTrialRunner::PickPile(int index, const PickMode& mode,
+                                     const std::function<bool(PickTrial)>& sink) {
   BINPICK_DEMAND(index >= 0);
+  BINPICK_DEMAND(!(mode.clear && mode.fresh_pile));
   piles_ = index;
   pile_seed_.reset();
   // a cell that does not say how many parts its piles hold: the paper's 9
   const int limit = kPicksPerPartLimit * (info_.num_parts > 0 ? info_.num_parts : 9);
+  BinSummary bin;
+  const auto finish = [&](core::BinEnd end, bool executed_last) {
+    bin.end = end;
+    bin.parts = parts_at_drop_;
+    bin.parts_left = PartsInBin();
+    bin.exclusions = exclusions_;
+    // what is left as the camera sees it now
+    if (mode.clear && executed_last && end != core::BinEnd::kEmpty && bin.parts_left) {
+      if (auto again = cell_->Capture(); !again) throw std::runtime_error(again.error());
+    }
+    bin.parts_visible = end == core::BinEnd::kEmpty ? std::optional<int>(0) : VisibleParts();
+    return bin;
+  };
   for (int made = 1;; ++made) {
     PickTrial trial = Next(mode);
+    const storage::TrialStatus status = trial.record.status;
+    const bool executed = trial.executed;
+    const bool excluded_all = std::any_of(
+        trial.record.candidates.begin(), trial.record.candidates.end(),
+        [](const storage::CandidateRecord& c) { return c.fate == core::CandidateFate::kExcluded; });
+    if (!sink(std::move(trial))) return finish(core::BinEnd::kInterrupted, executed);
+    if (mode.fresh_pile) return finish(core::BinEnd::kPickLimit, executed);
+    if (BinEmpty(*cell_)) return finish(core::BinEnd::kEmpty, executed);
     // Next drops the pile (nothing to pick, skipped) by forgetting its seed
-    const bool ended = mode.fresh_pile || !pile_seed_ || made >= limit;
-    if (!sink(std::move(trial)) || ended || BinEmpty(*cell_)) return;
+    if (status == storage::TrialStatus::kNothingToPick) {
+      return finish(excluded_all ? core::BinEnd::kNeedsPerson : core::BinEnd::kNothingPickable,
+                    false);
+    }
+    if (status == storage::TrialStatus::kSkipped) {
+      return finish(core::BinEnd::kNothingPickable, false);
+    }
+    if (made >= limit) return finish(core::BinEnd::kPickLimit, executed);
   }
 }
 

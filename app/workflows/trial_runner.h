@@ -28,9 +28,29 @@ struct PickMode {
   bool stop_on_predicted_failure = false;              ///< record as skipped instead of executing
   core::ChoiceRule rule = core::ChoiceRule::kIndex;    ///< discriminator mode: how it chooses
   bool fresh_pile = false;                             ///< a new pile for every trial
+  /// Each pile is a bin picked until it ends (binpick clear; docs/robot-cell.md#emptying-a-bin):
+  /// after a pick the outcome sensor read as failed on a region of the pile the pick left as it
+  /// was (core::RegionChange within `pile_change`), its grasp and those near it (`near`) are
+  /// not chosen again on that pile; the bin's end and what remains are recorded. Not with
+  /// fresh_pile.
+  bool clear = false;
+  core::PileChangeThresholds pile_change;
+  core::GraspNeighbourhood near;
   /// How a simulated cell's picks are labelled (docs/robot-cell.md#the-outcome-sensor); a real
   /// cell labels its own.
   core::OutcomeSensor outcome_sensor = core::kDefaultOutcomeSensor;
+};
+
+/// How a bin's picking ended and what was left (PickMode::clear).
+struct BinSummary {
+  core::BinEnd end = core::BinEnd::kInterrupted;
+  std::optional<int> parts;          ///< in the bin after the drop, where the cell knows
+  std::optional<int> parts_left;     ///< in the bin at the end, where the cell knows
+  std::optional<int> parts_visible;  ///< of them, with ≥ kVisiblePixels pixels in the last frame
+  int exclusions = 0;                ///< failed grasps excluded (PickMode::clear)
+  /// A part left in the bin is visible when the last capture shows at least this many of its
+  /// pixels (about 5 % of a part's footprint at the bin's floor).
+  static constexpr int kVisiblePixels = 50;
 };
 
 /// One trial's record and what happened.
@@ -56,10 +76,16 @@ class PickTrialRunner {
   PickTrial Next(const PickMode& mode);
   /// Picks pile `index` of the runner's sequence (dropped from SplitMix64(seed + index)) from
   /// its drop: trials until the bin is empty, the pipeline finds nothing to pick or skips,
-  /// kMaxPicksPerPile trials were made, or after one trial with `mode.fresh_pile`. Each trial
-  /// goes to `sink` as it is made; a false return ends the pile there. What the pile's trials
-  /// are depends on the seed, the index and the mode only. @throws like Next.
-  void PickPile(int index, const PickMode& mode, const std::function<bool(PickTrial)>& sink);
+  /// kPicksPerPartLimit trials per part were made, or after one trial with `mode.fresh_pile`.
+  /// Each trial goes to `sink` as it is made; a false return ends the pile there (the bin is
+  /// then `interrupted`). What the pile's trials are depends on the seed, the index and the
+  /// mode only. Returns how the bin ended and what was left (a cell that knows its parts is
+  /// captured once more at the end when the last trial executed a pick). @throws like Next.
+  BinSummary PickPile(int index, const PickMode& mode, const std::function<bool(PickTrial)>& sink);
+
+  /// The arm and gripper whose speeds give each pick's cell time (timings "arm approach", …,
+  /// "cycle"; docs/robot-cell.md#cycle-time).
+  static inline const core::ArmClass kArmClass{};
 
   /// Trials of one pile at most: 4 per part a pile holds, so a pile whose parts the pipeline
   /// keeps failing to lift cannot hold a run forever.
@@ -75,6 +101,18 @@ class PickTrialRunner {
   int piles_ = 0;
   std::optional<uint64_t> pile_seed_;
   int pile_pick_ = 0;
+  // PickMode::clear: a grasp the sensor read as failed, with the frame it was chosen on
+  struct FailedGrasp {
+    core::Grasp grasp_W;
+    core::DepthImage frame;
+  };
+  std::optional<FailedGrasp> failed_;  // the last pick's, judged at the next capture
+  std::vector<FailedGrasp> excluded_;  // on the pile as it still is
+  int exclusions_ = 0;                 // made on this pile
+  std::optional<int> parts_at_drop_;   // in the bin after the drop
+  void UpdateExclusions(const PickMode& mode, const core::DepthImage& frame);
+  std::optional<int> PartsInBin() const;
+  std::optional<int> VisibleParts() const;
 };
 
 /// The SHA-256 of the cell's description (sim::CellDescription), stored with each trial.

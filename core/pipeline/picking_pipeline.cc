@@ -76,7 +76,9 @@ std::pair<Reachability, std::vector<double>> PickingPipeline::Reach(const Grasp&
 }
 
 Decision PickingPipeline::Decide(const DepthImage& frame, bool training_mode,
-                                 const Discriminator* discriminator, ChoiceRule rule) const {
+                                 const Discriminator* discriminator, ChoiceRule rule,
+                                 std::span<const Grasp> excluded,
+                                 const GraspNeighbourhood& near) const {
   const PipelineConfig& c = impl_->config;
   Decision d;
   const auto start = Clock::now();
@@ -138,7 +140,10 @@ Decision PickingPipeline::Decide(const DepthImage& frame, bool training_mode,
                                    points);
         return f;
       },
-      discriminator);
+      discriminator,
+      excluded.empty()
+          ? std::function<bool(const GraspCandidate&)>{}
+          : [&](const GraspCandidate& cand) { return NearAnyGrasp(cand.grasp_W, excluded, near); });
   d.chosen = d.selection.chosen;
   if (!d.chosen && !training_mode && discriminator != nullptr) {
     // nothing predicted to succeed: the candidate predicted most likely to (paper VI executes

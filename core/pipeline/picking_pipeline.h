@@ -8,11 +8,13 @@
 
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "core/arm_kinematics.h"
+#include "core/bin_clearing.h"
 #include "core/camera.h"
 #include "core/discriminator.h"
 #include "core/features.h"
@@ -81,9 +83,12 @@ class PickingPipeline {
   /// Decides a grasp on `frame`. Training mode (paper IV-B): α = β = 0, no discriminator, choice
   /// by stability index. Otherwise `discriminator` (may be null: every reachable candidate is
   /// eligible) predicts each reachable candidate and `rule` chooses among the predicted
-  /// successes (the paper's: I = −(αΣh + βΣd) in the first subset with any).
+  /// successes (the paper's: I = −(αΣh + βΣd) in the first subset with any). Candidates near
+  /// one of `excluded` (NearGrasp with `near`) are not chosen (CandidateFate::kExcluded): grasps
+  /// that failed on the pile as it still is.
   Decision Decide(const DepthImage& frame, bool training_mode, const Discriminator* discriminator,
-                  ChoiceRule rule = ChoiceRule::kIndex) const;
+                  ChoiceRule rule = ChoiceRule::kIndex, std::span<const Grasp> excluded = {},
+                  const GraspNeighbourhood& near = {}) const;
 
   /// Whether the gripper at `grasp_W` misses the bin and the arm reaches it and its approach
   /// pose; the joints at the grasp when it does.

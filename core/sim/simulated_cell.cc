@@ -795,6 +795,20 @@ void SimulatedCell::PickRun::Classify(bool completed) {
   // what a weight reading at the end of the transfer would see: every part in the hand
   if (completed) out.readings.held_mass = parts_held * cell_.config_.part.Mass();
   out.duration = t;
+  // the path a real arm would take, for the pick's cycle time (core::PickCycleTime)
+  core::PickPath path;
+  path.approach_W = (X_WG_ * Eigen::Translation3d(0, 0, -g_.approach_distance)).translation();
+  path.lifted_W = X_WG_.translation() + Vector3d(0, 0, mo_.lift_height);
+  path.carried_W = path.lifted_W + Vector3d(mo_.transfer_distance, 0, 0);
+  path.approach = g_.approach_distance / mo_.approach_speed;
+  path.close = mo_.close_time;
+  path.lift = mo_.lift_time;
+  path.carry = mo_.transfer_time + mo_.hold_time;
+  if (!completed) {  // stopped: the time until the stop, approach and closing alike
+    path.stopped = true;
+    path.approach = std::min(t, path.approach + path.close);
+  }
+  out.path = path;
 }
 
 core::Result<core::PickOutcome> SimulatedCell::Execute(const core::PickRequest& request) {

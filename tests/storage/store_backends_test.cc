@@ -198,6 +198,8 @@ TEST(PostgresStoreTest, AVersionSixStoreIsMigratedToCollectionJobsWithItsTrialsK
   MustOpen(db.url(), Store::Mode::kCreate)->AddTrial(FullTrial(rng));
   // the store as schema 6 left it
   ASSERT_EQ(PostgresExec(db.url(),
+                         "DROP INDEX trials_bin; ALTER TABLE trials DROP COLUMN bin_id; "
+                         "DROP TABLE bins; "
                          "ALTER TABLE trials DROP COLUMN cell_id, DROP COLUMN true_outcome, "
                          "DROP COLUMN outcome_sensor, DROP COLUMN sensed_opening, DROP COLUMN "
                          "sensed_mass, DROP COLUMN sensor_margin; DROP TABLE cells; "

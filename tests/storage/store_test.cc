@@ -397,14 +397,17 @@ TEST_F(StoreTest, NewerSchemaIsRefusedAndTheFileLeftAlone) {
 
 TEST_F(StoreTest, MigratesAVersionSixStoreToCollectionJobsWithItsTrialsKept) {
   core::Rng rng(6);
+  const TrialRecord full = FullTrial(rng);
   {
     auto store = Create();
-    store->AddTrial(FullTrial(rng));
+    store->AddTrial(full);
   }
   // the store as schema 6 left it: no job tables
   sqlite3* db = nullptr;
   sqlite3_open(path_.c_str(), &db);
   ASSERT_EQ(sqlite3_exec(db,
+                         "DROP INDEX trials_bin; ALTER TABLE trials DROP COLUMN bin_id; "
+                         "DROP TABLE bins; "
                          "ALTER TABLE trials DROP COLUMN cell_id; DROP TABLE cells; "
                          "ALTER TABLE trials DROP COLUMN true_outcome; ALTER TABLE trials DROP "
                          "COLUMN outcome_sensor; ALTER TABLE trials DROP COLUMN sensed_opening; "
@@ -420,6 +423,16 @@ TEST_F(StoreTest, MigratesAVersionSixStoreToCollectionJobsWithItsTrialsKept) {
   ASSERT_TRUE(store) << store.error();
   EXPECT_EQ(store.value()->TrialCount(), 1);
   EXPECT_TRUE(store.value()->LoadTrial(1)->depth);
+  // schema 11 rebuilt the candidates row for row, and takes the fate `excluded` and bins
+  ASSERT_FALSE(full.candidates.empty());
+  EXPECT_EQ(store.value()->LoadTrial(1)->candidates.size(), full.candidates.size());
+  EXPECT_EQ(store.value()->LoadTrial(1)->candidates.front().fate, full.candidates.front().fate);
+  TrialRecord later = full;
+  later.candidates.front().fate = core::CandidateFate::kExcluded;
+  later.bin_id = store.value()->AddBin({});
+  const int64_t id = store.value()->AddTrial(later);
+  EXPECT_EQ(store.value()->LoadTrial(id)->candidates.front().fate, core::CandidateFate::kExcluded);
+  EXPECT_EQ(store.value()->BinTrials(*later.bin_id), std::vector<int64_t>{id});
   ASSERT_TRUE(store.value()->StartJob("after", "{}", 2));
   EXPECT_EQ(store.value()->ClaimPile("after", "me", 60).pile, 0);
   EXPECT_TRUE(store.value()->CheckIntegrity());

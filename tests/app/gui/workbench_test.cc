@@ -232,6 +232,59 @@ TEST_F(WorkbenchTest, FilterOrderAndNavigation) {
   EXPECT_EQ(*wb_->selected(), 12);
 }
 
+// The browser groups a store's bins: by bin, each bin's picks in the order they were made;
+// one bin alone; the selected trial's bin and pick.
+TEST_F(WorkbenchTest, TheBrowserStepsThroughABinsPicksInOrder) {
+  {
+    auto s = storage::Store::Open(path_, storage::Store::Mode::kOpenExisting);
+    ASSERT_TRUE(s) << s.error();
+    storage::Store& store = *s.value();
+    storage::BinRecord b;
+    b.parts = 9;
+    const int64_t first = store.AddBin(b);
+    const int64_t second = store.AddBin(b);
+    // trials 13 … 17 picked alternately from the two bins: 13 and 15 of the first, in the
+    // order 15 then 13; 14, 16, 17 of the second
+    const std::vector<std::pair<int64_t, int>> picks = {
+        {first, 1}, {second, 0}, {first, 0}, {second, 1}, {second, 2}};
+    for (const auto& [bin, pick] : picks) {
+      storage::TrialRecord t = AnalyticTrials().front();
+      t.bin_id = bin;
+      t.pile_pick = pick;
+      store.AddTrial(t);
+    }
+    b.id = first;
+    b.trials = 2;
+    b.end = core::BinEnd::kEmpty;
+    store.UpdateBin(b);
+  }
+  wb_->Reload();
+  ASSERT_EQ(wb_->bins().size(), 2u);
+  wb_->SetOrder(RowOrder::kBin);
+  std::vector<int64_t> order;
+  for (const size_t i : wb_->visible()) order.push_back(wb_->rows()[i].id);
+  ASSERT_EQ(order.size(), 17u);
+  EXPECT_EQ(std::vector<int64_t>(order.begin(), order.begin() + 6),
+            (std::vector<int64_t>{15, 13, 14, 16, 17, 1}));
+  RowFilter f;
+  f.bin = 2;
+  wb_->SetFilter(f);
+  ASSERT_TRUE(wb_->Next());
+  EXPECT_EQ(*wb_->selected(), 14);
+  ASSERT_TRUE(wb_->Next());
+  EXPECT_EQ(*wb_->selected(), 16);
+  ASSERT_TRUE(wb_->Next());
+  EXPECT_EQ(*wb_->selected(), 17);
+  EXPECT_FALSE(wb_->Next());
+  const TrialRow* row = wb_->Row(17);
+  ASSERT_NE(row, nullptr);
+  EXPECT_EQ(row->bin, 2);
+  EXPECT_EQ(row->bin_pick, 2);
+  ASSERT_NE(wb_->Bin(1), nullptr);
+  EXPECT_EQ(wb_->Bin(1)->end, core::BinEnd::kEmpty);
+  EXPECT_EQ(wb_->Bin(3), nullptr);
+}
+
 // Filters by the model that chose the grasp and by day, and the order by date; bad days are
 // refused with the filter unchanged.
 TEST_F(WorkbenchTest, FilterByModelAndDayAndOrderByDate) {

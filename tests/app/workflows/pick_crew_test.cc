@@ -99,7 +99,7 @@ TEST_F(PickCrewTest, InLockstepEachTrialBeginsOnceTheOneBeforeIsStoredAndNoneBey
   crew.set_lockstep(true);
   WatchedCell* cell = Watch(crew);
   crew.Begin(*store_, 35);
-  const Tally t = crew.Run(PickMode{}, 5, false, control_);
+  const Tally t = crew.Run(PickMode{}, 5, RunCount::kTrials, control_);
   EXPECT_EQ(t.trials, 5);
   EXPECT_FALSE(t.interrupted);
   EXPECT_EQ(store_->TrialCount(), 5);
@@ -108,7 +108,7 @@ TEST_F(PickCrewTest, InLockstepEachTrialBeginsOnceTheOneBeforeIsStoredAndNoneBey
   EXPECT_EQ(cell->piles, 2);
   EXPECT_EQ(t.nothing, 1);
   // a second run goes on from the next pile and again makes only what it stores
-  const Tally u = crew.Run(PickMode{}, 2, false, control_);
+  const Tally u = crew.Run(PickMode{}, 2, RunCount::kTrials, control_);
   EXPECT_EQ(u.trials, 2);
   EXPECT_EQ(store_->TrialCount(), 7);
   EXPECT_EQ(cell->stored_at_capture.size(), 7u);
@@ -121,7 +121,7 @@ TEST_F(PickCrewTest, InLockstepACancelDuringAPickWritesThatPickAndEndsTheRun) {
   crew.set_lockstep(true);
   WatchedCell* cell = Watch(crew, /*interrupt_at=*/2);
   crew.Begin(*store_, 35);
-  const Tally t = crew.Run(PickMode{}, 10, false, control_);
+  const Tally t = crew.Run(PickMode{}, 10, RunCount::kTrials, control_);
   EXPECT_TRUE(t.interrupted);
   EXPECT_EQ(cell->executes, 2);
   EXPECT_EQ(t.trials, 2);
