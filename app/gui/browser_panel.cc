@@ -167,17 +167,29 @@ void BinLine(Workbench& wb) {
   if (row == nullptr || !row->bin) return;
   const storage::BinRecord* bin = wb.Bin(*row->bin);
   if (bin == nullptr) return;
-  ImGui::Text("bin %lld: pick %d of %d, %d of %s parts out; %s", static_cast<long long>(bin->id),
+  ImGui::Text("bin %lld, pick %d of %d: %d of %s parts out", static_cast<long long>(bin->id),
               row->bin_pick + 1, bin->trials, bin->successes,
-              bin->parts ? std::to_string(*bin->parts).c_str() : "?",
-              bin->end ? std::string(core::kBinEndNames.Name(*bin->end)).c_str() : "picking");
-  ImGui::SameLine();
-  if (wb.filter().bin != bin->id && ImGui::SmallButton("this bin only")) {
-    RowFilter f;
-    f.bin = bin->id;
-    wb.SetFilter(f);
-    wb.SetOrder(RowOrder::kBin);
+              bin->parts ? std::to_string(*bin->parts).c_str() : "?");
+  if (ImGui::IsItemHovered()) {
+    ImGui::SetTooltip(
+        "%s left in the bin, %s of them seen; %d failed grasps excluded; %.1f s of "
+        "cell time",
+        bin->parts_left ? std::to_string(*bin->parts_left).c_str() : "?",
+        bin->parts_visible ? std::to_string(*bin->parts_visible).c_str() : "?", bin->exclusions,
+        bin->cell_seconds);
   }
+  if (wb.filter().bin != bin->id) {
+    ImGui::SameLine();
+    if (ImGui::SmallButton("only this bin")) {
+      RowFilter f;
+      f.bin = bin->id;
+      wb.SetFilter(f);
+      wb.SetOrder(RowOrder::kBin);
+    }
+  }
+  ImGui::TextDisabled(
+      "the bin ended %s",
+      bin->end ? std::string(core::kBinEndNames.Name(*bin->end)).c_str() : "(still being picked)");
 }
 
 }  // namespace

@@ -145,18 +145,23 @@ std::optional<std::pair<int, int>> RunWorkbenchWindow(const WorkbenchOptions& a)
   render::ApplyImGuiStyle(15);
   ImGui_ImplGlfw_InitForOpenGL(window, true);
   ImGui_ImplOpenGL3_Init("#version 330 core");
-  {
-    auto renderer = render::Renderer::Create();
-    if (!renderer) throw std::runtime_error(renderer.error());
-    if (!wb) wb = StartScreen(window, a);
-    if (!wb) {
+  // the backends, the context and the window end however the window's loop ends (a return, a
+  // throw), after the renderer of the block below has released its GL objects
+  struct Teardown {
+    GLFWwindow* window;
+    ~Teardown() {
       ImGui_ImplOpenGL3_Shutdown();
       ImGui_ImplGlfw_Shutdown();
       ImGui::DestroyContext();
       glfwDestroyWindow(window);
       glfwTerminate();
-      return written;
     }
+  } teardown{window};
+  {
+    auto renderer = render::Renderer::Create();
+    if (!renderer) throw std::runtime_error(renderer.error());
+    if (!wb) wb = StartScreen(window, a);
+    if (!wb) return written;
     TrialAssetCache assets(wb->store());
     ViewState view;
     view.draw_in_steps = true;
@@ -199,11 +204,6 @@ std::optional<std::pair<int, int>> RunWorkbenchWindow(const WorkbenchOptions& a)
       glfwSwapBuffers(window);
     }
   }
-  ImGui_ImplOpenGL3_Shutdown();
-  ImGui_ImplGlfw_Shutdown();
-  ImGui::DestroyContext();
-  glfwDestroyWindow(window);
-  glfwTerminate();
   return written;
 }
 
