@@ -248,9 +248,8 @@ std::optional<core::CellInfo> Store::LoadCell(int64_t cell_id) const {
   return ParseCellInfoJson(s.Text(0));
 }
 
-void Store::SetGraspDatabase(int64_t part_id, const std::vector<core::GraspRecord>& grasps) {
-  BINPICK_THROW_UNLESS(PartMesh(part_id).has_value(), "no part with id " << part_id);
-  Transaction tx(impl_->raw());
+// Replaces the part's grasps inside the caller's transaction.
+void Store::WriteGrasps(int64_t part_id, const std::vector<core::GraspRecord>& grasps) {
   auto del = impl_->Prepare("DELETE FROM grasps WHERE part_id = ?");
   del.Bind(1, part_id);
   del.Run();
@@ -266,7 +265,46 @@ void Store::SetGraspDatabase(int64_t part_id, const std::vector<core::GraspRecor
     ins.Bind(10, g.finger_joint_angles[0]).Bind(11, g.finger_joint_angles[1]).Bind(12, g.stability);
     ins.Run();
   }
+}
+
+void Store::SetGraspDatabase(int64_t part_id, const std::vector<core::GraspRecord>& grasps) {
+  BINPICK_THROW_UNLESS(PartMesh(part_id).has_value(), "no part with id " << part_id);
+  Transaction tx(impl_->raw());
+  WriteGrasps(part_id, grasps);
   tx.Commit();
+}
+
+int64_t Store::EnsurePart(const std::string& name, const std::string& mesh_format,
+                          std::span<const uint8_t> mesh,
+                          const std::vector<core::GraspRecord>& grasps, const std::string& units) {
+  BINPICK_THROW_UNLESS(!name.empty(), "part name is empty");
+  BINPICK_THROW_UNLESS(mesh_format == "stl" || mesh_format == "ply",
+                       "mesh format must be stl or ply, got " << mesh_format);
+  BINPICK_THROW_UNLESS(!mesh.empty(), "part " << name << " has an empty mesh");
+  if (auto found = FindPart(name)) return *found;
+  Transaction tx(impl_->raw());
+  // A concurrent adder's uncommitted row makes PostgreSQL wait here for its commit; the
+  // conflict then inserts nothing, and the SELECT below sees the committed row.
+  auto ins = impl_->Prepare(
+      "INSERT INTO parts (name, units, mesh_format, mesh, created_at) VALUES (?, ?, ?, ?, ?) "
+      "ON CONFLICT (name) DO NOTHING RETURNING id");
+  ins.Bind(1, name).Bind(2, units).Bind(3, mesh_format).Bind(4, mesh).Bind(5, NowUtc());
+  const bool made = ins.Step();
+  const std::optional<int64_t> id = made ? std::optional<int64_t>(ins.Int(0)) : std::nullopt;
+  ins.Reset();
+  if (id) WriteGrasps(*id, grasps);
+  tx.Commit();
+  if (id) return *id;
+  const std::optional<int64_t> found = FindPart(name);
+  BINPICK_DEMAND(found.has_value());  // the conflicting row is committed and stays
+  return *found;
+}
+
+std::vector<std::pair<int64_t, std::string>> Store::Parts() const {
+  auto s = impl_->Prepare("SELECT id, name FROM parts ORDER BY id");
+  std::vector<std::pair<int64_t, std::string>> parts;
+  while (s.Step()) parts.emplace_back(s.Int(0), s.Text(1));
+  return parts;
 }
 
 std::vector<core::GraspRecord> Store::LoadGraspDatabase(int64_t part_id) const {

@@ -391,9 +391,19 @@ class Store {
   core::FeatureLayout layout() const;
 
   // parts, grippers, grasp databases
+  /// Adds a part (`mesh_format` "stl" or "ply", `units` of the mesh's coordinates); returns its
+  /// id. @throws std::invalid_argument for an empty name or mesh, another format, or a name in use.
   int64_t AddPart(const std::string& name, const std::string& mesh_format,
                   std::span<const uint8_t> mesh, const std::string& units = "m");
+  /// The id of the part named `name`, adding it with its grasp database first when the store has
+  /// none of that name. One transaction: of processes that add the same part at once, one adds it
+  /// and the others get its id, with the grasp database already in place.
+  int64_t EnsurePart(const std::string& name, const std::string& mesh_format,
+                     std::span<const uint8_t> mesh, const std::vector<core::GraspRecord>& grasps,
+                     const std::string& units = "m");
   std::optional<int64_t> FindPart(const std::string& name) const;
+  /// Every part's id and name, by id.
+  std::vector<std::pair<int64_t, std::string>> Parts() const;
   /// The part's name; nullopt for an unknown id.
   std::optional<std::string> PartName(int64_t part_id) const;
   /// The part's mesh bytes and format; nullopt for an unknown id.
@@ -533,6 +543,8 @@ class Store {
  private:
   struct Impl;
   explicit Store(std::unique_ptr<Impl> impl);
+  // Replaces the part's grasps inside the caller's transaction.
+  void WriteGrasps(int64_t part_id, const std::vector<core::GraspRecord>& grasps);
   std::unique_ptr<Impl> impl_;
 };
 

@@ -32,9 +32,7 @@ struct ClearOptions {
 void CheckPartType(const storage::Store& store, const std::string& part) {
   if (part.empty() || store.TrialCount() == 0 || store.FindPart(part)) return;
   std::string held;
-  for (int64_t id = 1; id <= 64 && held.empty(); ++id) {
-    if (auto name = store.PartName(id)) held = *name;
-  }
+  for (const auto& [id, name] : store.Parts()) held += (held.empty() ? "" : ", ") + name;
   throw std::invalid_argument(storage::ShownLocation(store.path().string()) + " holds trials of " +
                               (held.empty() ? "another part" : held) + ", not of --part-type " +
                               part + ": clear into a store of that part, or a new one");
@@ -44,13 +42,14 @@ void RunClear(const ClearOptions& o) {
   if (o.bins < 1) {
     throw std::invalid_argument("--bins " + std::to_string(o.bins) + ": must be at least 1");
   }
-  // everything that can fail on bad input fails before the store is touched
+  // everything that can fail on bad input fails before the store is touched: the crew (a bad
+  // part or cell) before a store is created
+  const core::ChoiceRule rule = core::ParseChoiceRule(o.choose_by);
+  PickCrew crew(o.part, o.perception, o.workers, o.arm, o.cell);
   auto store = o.model > 0 ? OpenStore(o.store) : OpenOrCreateStore(o.store);
   std::unique_ptr<core::Discriminator> model;
   if (o.model > 0) model = LoadStoredModel(*store, o.model);
   CheckPartType(*store, o.part);
-  const core::ChoiceRule rule = core::ParseChoiceRule(o.choose_by);
-  PickCrew crew(o.part, o.perception, o.workers, o.arm, o.cell);
   crew.Begin(*store, o.seed);
   PickMode mode;
   mode.clear = true;

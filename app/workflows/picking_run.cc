@@ -133,12 +133,7 @@ Rig MakeRig(const std::string& part, Perception perception, const ArmLimits& arm
 
 // The part (once per store) and the gripper rows of the run.
 void AddToStore(Rig& rig, storage::Store& store) {
-  if (auto found = store.FindPart(rig.info.part)) {
-    rig.part_id = *found;
-  } else {
-    rig.part_id = store.AddPart(rig.info.part, "stl", rig.mesh);
-    store.SetGraspDatabase(rig.part_id, rig.db.grasps);
-  }
+  rig.part_id = store.EnsurePart(rig.info.part, "stl", rig.mesh, rig.db.grasps);
   rig.gripper_id = store.AddGripper(rig.info.gripper);
   rig.cell_id = store.AddCell(rig.info);
 }

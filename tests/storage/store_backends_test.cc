@@ -386,6 +386,35 @@ TEST_P(AnyStoreTest, CollectorsStartingOneJobAtTheSameMomentAllJoinIt) {
   EXPECT_EQ(st.pending, kPiles);
 }
 
+TEST_P(AnyStoreTest, CollectorsAddingOnePartAtTheSameMomentGetOneRowWithItsGrasps) {
+  Create();
+  constexpr int kCollectors = 6;
+  core::GraspRecord g;
+  g.X_OG = SomePose(0.2);
+  g.finger_joint_angles = {0.1, 0.2};
+  g.stability = 0.5;
+  const std::vector<core::GraspRecord> grasps(3, g);
+  const std::vector<uint8_t> mesh = {4, 5, 6};
+  const auto go = std::chrono::steady_clock::now() + std::chrono::milliseconds(800);
+  RunInChildren(kCollectors, [&](int) {
+    auto s = Store::Open(path_, Store::Mode::kOpenExisting);
+    if (!s) return 3;
+    std::this_thread::sleep_until(go);
+    try {
+      const int64_t id = s.value()->EnsurePart("bracket", "stl", mesh, grasps);
+      // whoever added it, the part is there with its whole grasp database
+      return s.value()->LoadGraspDatabase(id).size() == grasps.size() ? 0 : 4;
+    } catch (const std::exception&) {
+      return 6;  // a collector that lost the race to add the part must get its id instead
+    }
+  });
+  auto s = MustOpen(path_.string(), Store::Mode::kOpenExisting);
+  const auto parts = s->Parts();
+  ASSERT_EQ(parts.size(), 1u);
+  EXPECT_EQ(parts[0].second, "bracket");
+  EXPECT_EQ(s->LoadGraspDatabase(parts[0].first).size(), grasps.size());
+}
+
 TEST_P(AnyStoreTest, FourProcessesClaimingAtOnceDoEveryPileExactlyOnce) {
   constexpr int kPiles = 24;
   ASSERT_TRUE(Create()->StartJob("many", "{}", kPiles));

@@ -164,6 +164,18 @@ TEST_P(AnyStoreTest, PartsGrippersAndGraspDatabases) {
   EXPECT_EQ(back[100].stability, db[100].stability);
   EXPECT_EQ(back[100].finger_joint_angles, db[100].finger_joint_angles);
   EXPECT_THROW(store->SetGraspDatabase(part + 5, db), std::invalid_argument);
+  // EnsurePart: a part of that name is kept as it is; a new one comes with its grasps
+  EXPECT_EQ(store->EnsurePart("bracket", "stl", std::vector<uint8_t>{9}, {}), part);
+  EXPECT_EQ(store->LoadGraspDatabase(part).size(), 172u);
+  EXPECT_EQ(store->PartMesh(part)->second, mesh);
+  const int64_t tee = store->EnsurePart("tee", "ply", std::vector<uint8_t>{7, 8}, {db[0], db[1]});
+  EXPECT_NE(tee, part);
+  EXPECT_EQ(store->LoadGraspDatabase(tee).size(), 2u);
+  EXPECT_THROW(store->EnsurePart("", "stl", mesh, {}), std::invalid_argument);
+  EXPECT_THROW(store->EnsurePart("nut", "obj", mesh, {}), std::invalid_argument);
+  EXPECT_FALSE(store->FindPart("nut"));
+  const std::vector<std::pair<int64_t, std::string>> parts = {{part, "bracket"}, {tee, "tee"}};
+  EXPECT_EQ(store->Parts(), parts);
   // a cell's description comes back field for field
   core::CellInfo cell;
   cell.name = "hironx@192.168.0.10";

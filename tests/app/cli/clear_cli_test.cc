@@ -82,6 +82,9 @@ TEST_F(ClearCliTest, ABinIsPickedUntilItEndsAndListedWithItsFigures) {
 TEST_F(ClearCliTest, BadInputIsOneLineAndExitOneWithTheStoreUnchanged) {
   ExpectOneLine(Binpick("clear " + P("new.db") + " --bins 0"), "--bins 0");
   EXPECT_FALSE(fs::exists(P("new.db")));
+  ExpectOneLine(Binpick("clear " + P("new.db") + " --bins 1 --part-type no_such_part"),
+                "no_such_part");
+  EXPECT_FALSE(fs::exists(P("new.db")));
   { auto store = Make("empty.db"); }
   const std::string before = Open("empty.db")->ContentDigest();
   ExpectOneLine(Binpick("clear " + P("empty.db") + " --bins 1 --model 9"), "no model with id 9");
