@@ -17,7 +17,7 @@ target_link_libraries(binpick_sim_bench PRIVATE binpick_core binpick_perception 
 binpick_set_warnings(binpick_sim_bench)
 
 add_executable(binpick_pose_bench pose_bench.cc)
-target_link_libraries(binpick_pose_bench PRIVATE binpick_core binpick_perception binpick_sim binpick_render)
+target_link_libraries(binpick_pose_bench PRIVATE binpick_workflows binpick_perception binpick_sim binpick_render)
 binpick_set_warnings(binpick_pose_bench)
 
 add_executable(binpick_render_bench render_bench.cc)

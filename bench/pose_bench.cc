@@ -28,6 +28,7 @@
 
 #include <Eigen/Geometry>
 
+#include "app/workflows/assets.h"
 #include "core/camera.h"
 #include "core/part_model.h"
 #include "core/perception/pose_estimation.h"
@@ -306,7 +307,13 @@ int main(int argc_in, char** argv_in) {
   const int piles = argc > 1 ? std::atoi(argv[1]) : 20;
   const std::string part_name = argc > 2 ? argv[2] : "l_bracket";
   sim::CellConfig config;
-  config.part = core::MakeBuiltInPart(part_name);
+  // a built-in part by name, or any part file by path (a part of one's own: docs/parts.md)
+  try {
+    config.part = app::LoadPart(part_name);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "binpick_pose_bench: %s\n", e.what());
+    return 1;
+  }
   core::PoseEstimationConfig pose_config;
   if (argc > 3) pose_config.sphere_subdivisions = std::atoi(argv[3]);
   pose_config.frame_ranking = by_frame;
@@ -315,8 +322,7 @@ int main(int argc_in, char** argv_in) {
       std::getenv("BP_FIRST_SEED") ? std::atoi(std::getenv("BP_FIRST_SEED")) : 5000;
   const bool verbose = argc > 4 && std::string(argv[4]) == "-v";
   const std::string dump = argc > 5 ? argv[5] : "";
-  core::PartSymmetry symmetry;
-  symmetry.axis_O = config.part.symmetry_axis;
+  const core::PartSymmetry symmetry = config.part.Symmetry();
   pose_config.symmetry = symmetry;
 
   const core::Box box_inside{{-config.bin.inner_x / 2, -config.bin.inner_y / 2, 0},

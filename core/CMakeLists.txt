@@ -32,6 +32,8 @@ add_library(binpick_core
   grasp_selection.cc
   gripper_model.cc
   linear_svm.cc
+  mesh_analysis.cc
+  part_check.cc
   part_model.cc
   random.cc
   random_forest.cc

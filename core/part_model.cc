@@ -183,6 +183,8 @@ void PartModel::Validate() const {
   BINPICK_THROW_UNLESS(
       grasp_count >= 1 && grasp_count <= 100000,
       "part '" << name << "': grasp_count " << grasp_count << " must be in [1, 100000]");
+  BINPICK_THROW_UNLESS(!symmetry_flip || symmetry_axis,
+                       "part '" << name << "': symmetry_flip needs a symmetry_axis");
   if (!mesh.faces.empty()) mesh.Validate();
 }
 
@@ -224,6 +226,7 @@ std::string PartModelToJson(const PartModel& part, std::string_view mesh_file) {
   if (part.symmetry_axis) {
     const Vector3d& a = *part.symmetry_axis;
     j["symmetry_axis"] = {a.x(), a.y(), a.z()};
+    if (part.symmetry_flip) j["symmetry_flip"] = true;
   }
   return j.dump(2) + "\n";
 }
@@ -243,6 +246,12 @@ PartModel ParsePartModelJson(std::string_view json_text, std::string* mesh_file)
   PartModel part;
   try {
     part.name = j.at("name").get<std::string>();
+    const std::string units = j.value("units", "m");
+    BINPICK_THROW_UNLESS(units == "m", "part field 'units' is '"
+                                           << units
+                                           << "': a part file's lengths and mesh are in metres "
+                                              "('binpick part new MESH --units "
+                                           << units << "' converts a mesh)");
     part.description = j.value("description", "");
     part.density = j.at("density").get<double>();
     part.friction = j.at("friction").get<double>();
@@ -280,6 +289,14 @@ PartModel ParsePartModelJson(std::string_view json_text, std::string* mesh_file)
           std::abs(a.norm() - 1) < 1e-6,
           "part field 'symmetry_axis' must be a unit vector, got norm " << a.norm());
       part.symmetry_axis = a;
+    }
+    if (j.contains("symmetry_flip")) {
+      BINPICK_THROW_UNLESS(
+          j.at("symmetry_flip").is_boolean(),
+          "part field 'symmetry_flip' must be true or false, got " << j.at("symmetry_flip").dump());
+      part.symmetry_flip = j.at("symmetry_flip").get<bool>();
+      BINPICK_THROW_UNLESS(!part.symmetry_flip || part.symmetry_axis,
+                           "part field 'symmetry_flip' needs a 'symmetry_axis'");
     }
   } catch (const nlohmann::json::exception& e) {
     BINPICK_THROW_UNLESS(false, "part file field: " << e.what());

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/geometry.h"
+#include "core/pose_error.h"
 
 namespace binpick::core {
 
@@ -39,6 +40,9 @@ struct PartModel {
   /// For a part of revolution: the unit axis in O, through O's origin, about which any rotation
   /// maps the part onto itself (poses are compared modulo it). Empty: no symmetry.
   std::optional<Eigen::Vector3d> symmetry_axis;
+  /// With symmetry_axis: a half turn about an axis through O perpendicular to it maps the part
+  /// onto itself too (a plain cylinder or a ring turned end over end; not a flanged shaft).
+  bool symmetry_flip = false;
   /// The size of the grasp database `binpick plan-grasps` plans for the part unless told
   /// otherwise [grasps], in [1, 100000]: 170 (the paper's d = 172) by default, 1,000 for the
   /// L-bracket. A bracket lies flat in the bin, so most of its grasps put a finger into the floor
@@ -47,6 +51,13 @@ struct PartModel {
   /// (docs/robot-cell.md#the-grasp-database-coregrasp_plannerh).
   int grasp_count = 170;
 
+  /// The symmetry poses are compared modulo (pose_error.h).
+  PartSymmetry Symmetry() const {
+    PartSymmetry s;
+    s.axis_O = symmetry_axis;
+    s.end_flip = symmetry_axis.has_value() && symmetry_flip;
+    return s;
+  }
   /// density × Σ piece volumes [kg].
   double Mass() const;
   /// The centre of mass in O [m], from the pieces.

@@ -13,7 +13,8 @@ PoseError ComparePoses(const Pose& X_WO_estimate, const Pose& X_WO_true,
     const Eigen::Vector3d p_est = X_WO_estimate * symmetry.point_O;
     const Eigen::Vector3d p_true = X_WO_true * symmetry.point_O;
     e.translation = (p_est - p_true).norm();
-    const double c = (X_WO_estimate.linear() * a).dot(X_WO_true.linear() * a);
+    double c = (X_WO_estimate.linear() * a).dot(X_WO_true.linear() * a);
+    if (symmetry.end_flip) c = std::abs(c);
     e.rotation = std::acos(std::clamp(c, -1.0, 1.0));
   } else {
     e.translation = (X_WO_estimate.translation() - X_WO_true.translation()).norm();

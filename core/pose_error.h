@@ -15,6 +15,9 @@ namespace binpick::core {
 struct PartSymmetry {
   std::optional<Eigen::Vector3d> axis_O;  ///< unit axis in O
   Eigen::Vector3d point_O = Eigen::Vector3d::Zero();
+  /// With axis_O: a half turn about an axis through point_O perpendicular to axis_O maps the
+  /// part onto itself too (a plain cylinder, a ring), so the axis is compared up to its sign.
+  bool end_flip = false;
 };
 
 /// The difference between an estimate and the truth, modulo the part's symmetry.

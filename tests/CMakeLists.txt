@@ -78,6 +78,7 @@ binpick_add_test(core_tests
   core/numbers_test.cc
   core/outcome_sensor_test.cc
   core/bin_clearing_test.cc
+  core/part_check_test.cc
   core/part_model_test.cc
   core/pick_analysis_test.cc
   core/swept_volume_test.cc
@@ -115,7 +116,8 @@ add_dependencies(gui_tests binpick)
 binpick_add_test(app_tests POSTGRES app/cli/shared_stores_test.cc app/cli/cli_test.cc
                  app/cli/failures_cli_test.cc app/cli/pick_cli_test.cc app/cli/postgres_cli_test.cc
                  app/cli/sim_cli_test.cc app/cli/store_cli_test.cc app/cli/render_cli_test.cc
-                 app/cli/cell_cli_test.cc app/cli/learn_cli_test.cc app/cli/clear_cli_test.cc)
+                 app/cli/cell_cli_test.cc app/cli/learn_cli_test.cc app/cli/clear_cli_test.cc
+                 app/cli/part_cli_test.cc)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>"
   BINPICK_TEST_FIXTURE_DIR="${CMAKE_BINARY_DIR}/test-fixtures"

@@ -12,6 +12,7 @@ add_library(binpick_cli STATIC
   cmd_learning_curve.cc
   cmd_nothing_to_pick.cc
   cmd_operating_point.cc
+  cmd_part.cc
   cmd_pick.cc
   cmd_suspects.cc
   cmd_render.cc

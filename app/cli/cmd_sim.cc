@@ -54,30 +54,17 @@ void PlanGraspsCommand(const std::string& part_name, const std::string& out, uin
                        int count, const std::string& gripper_path) {
   const core::PartModel part = LoadPart(part_name);
   const core::GripperModel gripper = LoadGripper(gripper_path);
-  core::GraspPlannerConfig config;
-  config.target_count = count > 0 ? count : part.grasp_count;
-  config.grip_force = sim::PhysicsSettings{}.finger_force_limit;
-  core::Rng rng(seed);
   const auto start = std::chrono::steady_clock::now();
-  const std::vector<core::PlannedGrasp> planned = core::PlanGrasps(part, gripper, config, rng);
+  const storage::GraspDatabaseFile db = PlanGraspDatabase(part, gripper, count, seed);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (planned.empty()) throw std::runtime_error("no collision-free antipodal grasp found");
-  storage::GraspDatabaseFile db;
-  db.part = part.name;
-  db.gripper = gripper.name;
-  db.seed = seed;
-  for (const core::PlannedGrasp& g : planned) {
-    db.grasps.push_back(g.record);
-    db.widths.push_back(g.width);
-  }
   const fs::path file = out.empty() ? GraspDatabaseFileOf(part_name) : fs::path(out);
   Check(core::WriteTextFileAtomic(file, storage::GraspDatabaseToJson(db)));
-  std::cout << "planned " << planned.size() << " grasps for " << part.name << " in " << std::fixed
+  std::cout << "planned " << db.grasps.size() << " grasps for " << part.name << " in " << std::fixed
             << std::setprecision(2) << seconds << " s; stability index from "
-            << planned.back().record.stability << " to " << planned.front().record.stability
-            << "; wrote " << file.string() << "\n";
-  if (static_cast<int>(planned.size()) < count) {
+            << db.grasps.back().stability << " to " << db.grasps.front().stability << "; wrote "
+            << file.string() << "\n";
+  if (static_cast<int>(db.grasps.size()) < count) {
     std::cout << "note: fewer than the " << count << " asked for: the samples ran out\n";
   }
 }

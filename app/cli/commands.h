@@ -37,6 +37,7 @@ void RegisterGuiCommand(CLI::App& app);
 void RegisterCellCommands(CLI::App& app);
 void RegisterSuspectsCommand(CLI::App& app);
 void RegisterClearCommands(CLI::App& app);
+void RegisterPartCommands(CLI::App& app);
 
 /// A --size value "WxH" in pixels, each side within [min_w, 8192] × [min_h, 8192].
 /// @throws std::invalid_argument naming the value otherwise.

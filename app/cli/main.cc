@@ -32,6 +32,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterCellCommands(app);
   binpick::app::RegisterSuspectsCommand(app);
   binpick::app::RegisterClearCommands(app);
+  binpick::app::RegisterPartCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,8 +1,11 @@
 #include "app/workflows/assets.h"
 
+#include <algorithm>
+#include <cctype>
 #include <stdexcept>
 
 #include "core/file_io.h"
+#include "core/grasp_planner.h"
 #include "storage/cloud_io.h"
 
 namespace binpick::app {
@@ -30,21 +33,47 @@ std::filesystem::path PartFile(const std::string& name_or_path) {
   return AssetsDir() / "parts" / (name_or_path + ".json");
 }
 
-core::PartModel LoadPart(const std::string& name_or_path) {
+namespace {
+
+// The part file without its mesh, and the mesh file's path.
+core::PartModel ReadPartFile(const std::string& name_or_path, std::filesystem::path* mesh_path) {
   const std::filesystem::path file = PartFile(name_or_path);
   auto text = core::ReadTextFile(file);
   if (!text) {
     throw std::runtime_error(text.error() + " (built-in parts: l_bracket, flanged_shaft; " +
-                             "'binpick make-assets' writes them)");
+                             "'binpick make-assets' writes them; a part of your own: " +
+                             "'binpick part new MESH --name NAME', docs/parts.md)");
   }
   std::string mesh_file;
-  core::PartModel part;
   try {
-    part = core::ParsePartModelJson(text.value(), &mesh_file);
+    core::PartModel part = core::ParsePartModelJson(text.value(), &mesh_file);
+    *mesh_path = file.parent_path() / mesh_file;
+    return part;
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(file.string() + ": " + e.what());
   }
-  auto mesh = storage::ReadMesh(file.parent_path() / mesh_file);
+}
+
+}  // namespace
+
+std::filesystem::path PartMeshFile(const std::string& name_or_path) {
+  std::filesystem::path mesh;
+  ReadPartFile(name_or_path, &mesh);
+  return mesh;
+}
+
+std::string MeshFormatOf(const std::filesystem::path& mesh_file) {
+  std::string ext = mesh_file.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".stl" || ext == ".ply") return ext.substr(1);
+  throw std::invalid_argument("mesh file " + mesh_file.string() + " must end in .stl or .ply");
+}
+
+core::PartModel LoadPart(const std::string& name_or_path) {
+  std::filesystem::path mesh_file;
+  core::PartModel part = ReadPartFile(name_or_path, &mesh_file);
+  auto mesh = storage::ReadMesh(mesh_file);
   if (!mesh) throw std::runtime_error(mesh.error());
   part.mesh = std::move(mesh).value();
   part.Validate();
@@ -69,10 +98,37 @@ storage::GraspDatabaseFile LoadGraspDatabase(const std::string& name_or_path) {
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(file.string() + ": " + e.what());
   }
-  const std::string expected = PartFile(name_or_path).stem().string();
+  std::filesystem::path mesh_file;
+  const std::string expected = ReadPartFile(name_or_path, &mesh_file).name;
   if (db.part != expected) {
     throw std::invalid_argument(file.string() + " was planned for part '" + db.part + "', not '" +
                                 expected + "'");
+  }
+  return db;
+}
+
+storage::GraspDatabaseFile PlanGraspDatabase(const core::PartModel& part,
+                                             const core::GripperModel& gripper, int count,
+                                             uint64_t seed) {
+  core::GraspPlannerConfig config;
+  config.target_count = count > 0 ? count : part.grasp_count;
+  config.grip_force = sim::PhysicsSettings{}.finger_force_limit;
+  core::Rng rng(seed);
+  const std::vector<core::PlannedGrasp> planned = core::PlanGrasps(part, gripper, config, rng);
+  if (planned.empty()) {
+    throw std::runtime_error("no collision-free antipodal grasp found for " + part.name +
+                             " with the " + gripper.name + " (its narrowest section grasped is " +
+                             std::to_string(config.min_width * 1000).substr(0, 3) +
+                             " mm, its widest the gripper's opening; binpick part check " +
+                             "tells whether the part's size is plausible)");
+  }
+  storage::GraspDatabaseFile db;
+  db.part = part.name;
+  db.gripper = gripper.name;
+  db.seed = seed;
+  for (const core::PlannedGrasp& g : planned) {
+    db.grasps.push_back(g.record);
+    db.widths.push_back(g.width);
   }
   return db;
 }

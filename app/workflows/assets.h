@@ -25,11 +25,24 @@ std::filesystem::path PartFile(const std::string& name_or_path);
 /// A part with its mesh, read from its JSON and the mesh file next to it.
 /// @throws std::runtime_error when a file cannot be read; std::invalid_argument when bad.
 core::PartModel LoadPart(const std::string& name_or_path);
-/// The grasp database file of a part: NAME.grasps.json beside its part file.
+/// The mesh file a part file names in its `mesh` field (STL or PLY), beside the part file.
+/// @throws std::runtime_error when the part file cannot be read; std::invalid_argument when bad.
+std::filesystem::path PartMeshFile(const std::string& name_or_path);
+/// "stl" or "ply", as the mesh file's extension says (any case).
+/// @throws std::invalid_argument for another extension.
+std::string MeshFormatOf(const std::filesystem::path& mesh_file);
+/// The grasp database file of a part: STEM.grasps.json beside its part file STEM.json.
 std::filesystem::path GraspDatabaseFileOf(const std::string& name_or_path);
 /// The part's grasp database. @throws std::runtime_error when missing (the message says how to
-///   make it), std::invalid_argument when bad or planned for another part.
+///   make it), std::invalid_argument when bad or planned for a part of another name than the
+///   part file's `name`.
 storage::GraspDatabaseFile LoadGraspDatabase(const std::string& name_or_path);
+/// Plans the part's grasp database for the gripper (core::PlanGrasps at the simulated cell's
+/// finger force), `count` grasps (0: the part's grasp_count) from `seed`, most stable first.
+/// @throws std::runtime_error when no collision-free antipodal grasp is found.
+storage::GraspDatabaseFile PlanGraspDatabase(const core::PartModel& part,
+                                             const core::GripperModel& gripper, int count,
+                                             uint64_t seed);
 /// The parts dropped into a simulated pile: the piles of every run, replay and benchmark.
 inline constexpr int kPartsPerPile = 9;
 

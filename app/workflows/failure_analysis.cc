@@ -55,7 +55,7 @@ FailureBreakdown BreakDownPicks(const storage::Store& store, std::optional<int64
     if (fresh) {
       if (const auto name = store.PartName(*part_id)) {
         try {
-          it->second.axis_O = LoadPart(*name).symmetry_axis;
+          it->second = LoadPart(*name).Symmetry();
         } catch (const std::exception&) {
           // a part binpick has no asset for: compared without symmetry
         }

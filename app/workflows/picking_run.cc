@@ -42,7 +42,8 @@ Rig MakeRemoteRig(const std::string& url, Perception perception, const std::stri
   const core::PartModel model = LoadPart(part);
   rig.sensor_model = core::OutcomeSensorModel::For(rig.info.gripper, model);
   rig.db = LoadGraspDatabase(part);
-  const std::filesystem::path mesh_file = PartFile(part).parent_path() / (model.name + ".stl");
+  const std::filesystem::path mesh_file = PartMeshFile(part);
+  rig.mesh_format = MeshFormatOf(mesh_file);
   auto mesh = core::ReadBinaryFile(mesh_file);
   if (!mesh) throw std::runtime_error(mesh.error());
   rig.mesh = std::move(mesh).value();
@@ -105,7 +106,9 @@ Rig MakeCellRig(const std::string& part, const ArmLimits& arm) {
   rig.config.physics.arm_force_limit = arm.force_limit;
   rig.config.physics.stop_force = arm.collision_stop;
   rig.db = LoadGraspDatabase(part);
-  auto mesh = core::ReadBinaryFile(PartFile(part).parent_path() / (rig.config.part.name + ".stl"));
+  const std::filesystem::path mesh_file = PartMeshFile(part);
+  rig.mesh_format = MeshFormatOf(mesh_file);
+  auto mesh = core::ReadBinaryFile(mesh_file);
   if (!mesh) throw std::runtime_error(mesh.error());
   rig.mesh = std::move(mesh).value();
   rig.cell = MakeCell(rig.config);
@@ -133,7 +136,7 @@ Rig MakeRig(const std::string& part, Perception perception, const ArmLimits& arm
 
 // The part (once per store) and the gripper rows of the run.
 void AddToStore(Rig& rig, storage::Store& store) {
-  rig.part_id = store.EnsurePart(rig.info.part, "stl", rig.mesh, rig.db.grasps);
+  rig.part_id = store.EnsurePart(rig.info.part, rig.mesh_format, rig.mesh, rig.db.grasps);
   rig.gripper_id = store.AddGripper(rig.info.gripper);
   rig.cell_id = store.AddCell(rig.info);
 }

@@ -32,6 +32,7 @@ struct Rig {
   core::CellInfo info;     ///< the cell's description, with its digest
   storage::GraspDatabaseFile db;
   std::vector<uint8_t> mesh;
+  std::string mesh_format = "stl";        ///< of `mesh`: "stl" or "ply"
   std::unique_ptr<core::RobotCell> cell;  ///< the simulated cell, or a remote one
   std::unique_ptr<core::PickingPipeline> pipeline;
   int64_t part_id = 0;

@@ -32,7 +32,7 @@ core::PipelineConfig PipelineConfigFor(const core::CellInfo& cell, const core::P
   // the bin's inside up to its walls' top: no part can be through its floor or walls
   p.pose.container_W = p.segmentation.box_inside;
   p.pose.container_W->hi.z() = cell.bin.wall_height;
-  p.pose.symmetry.axis_O = part.symmetry_axis;
+  p.pose.symmetry = part.Symmetry();
   p.pose.frame_ranking = frame_perception;
   return p;
 }
