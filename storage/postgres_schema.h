@@ -319,6 +319,10 @@ ALTER TABLE candidates ADD CONSTRAINT candidates_fate_check CHECK (fate IN
   ('chosen', 'unreachable', 'collides-with-box', 'excluded', 'predicted-failure', 'lower-index',
    'later-subset'));
 )sql",
+    // 11 -> 12: the part as its trials were picked
+    R"sql(
+ALTER TABLE parts ADD COLUMN model_json TEXT;
+)sql",
 };
 
 }  // namespace binpick::storage::internal

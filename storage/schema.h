@@ -434,6 +434,11 @@ INSERT INTO candidates_v11 SELECT * FROM candidates;
 DROP TABLE candidates;
 ALTER TABLE candidates_v11 RENAME TO candidates;
 )sql",
+    // 11 -> 12: the part as its trials were picked (the part file's JSON: pieces, symmetry,
+    // density), so that replays, failure analysis and reports need no part file
+    R"sql(
+ALTER TABLE parts ADD COLUMN model_json TEXT;
+)sql",
 };
 
 }  // namespace binpick::storage::internal

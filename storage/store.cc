@@ -276,12 +276,23 @@ void Store::SetGraspDatabase(int64_t part_id, const std::vector<core::GraspRecor
 
 int64_t Store::EnsurePart(const std::string& name, const std::string& mesh_format,
                           std::span<const uint8_t> mesh,
-                          const std::vector<core::GraspRecord>& grasps, const std::string& units) {
+                          const std::vector<core::GraspRecord>& grasps, const std::string& units,
+                          const std::string& model_json) {
   BINPICK_THROW_UNLESS(!name.empty(), "part name is empty");
   BINPICK_THROW_UNLESS(mesh_format == "stl" || mesh_format == "ply",
                        "mesh format must be stl or ply, got " << mesh_format);
   BINPICK_THROW_UNLESS(!mesh.empty(), "part " << name << " has an empty mesh");
-  if (auto found = FindPart(name)) return *found;
+  const auto keep_model = [&](int64_t id) {
+    if (model_json.empty()) return;
+    auto set =
+        impl_->Prepare("UPDATE parts SET model_json = ? WHERE id = ? AND model_json IS NULL");
+    set.Bind(1, model_json).Bind(2, id);
+    set.Run();
+  };
+  if (auto found = FindPart(name)) {
+    keep_model(*found);
+    return *found;
+  }
   Transaction tx(impl_->raw());
   // A concurrent adder's uncommitted row makes PostgreSQL wait here for its commit; the
   // conflict then inserts nothing, and the SELECT below sees the committed row.
@@ -292,12 +303,23 @@ int64_t Store::EnsurePart(const std::string& name, const std::string& mesh_forma
   const bool made = ins.Step();
   const std::optional<int64_t> id = made ? std::optional<int64_t>(ins.Int(0)) : std::nullopt;
   ins.Reset();
-  if (id) WriteGrasps(*id, grasps);
+  if (id) {
+    WriteGrasps(*id, grasps);
+    keep_model(*id);
+  }
   tx.Commit();
   if (id) return *id;
   const std::optional<int64_t> found = FindPart(name);
   BINPICK_DEMAND(found.has_value());  // the conflicting row is committed and stays
+  keep_model(*found);
   return *found;
+}
+
+std::optional<std::string> Store::PartModelJson(int64_t part_id) const {
+  auto s = impl_->Prepare("SELECT model_json FROM parts WHERE id = ?");
+  s.Bind(1, part_id);
+  if (!s.Step() || s.IsNull(0)) return std::nullopt;
+  return s.Text(0);
 }
 
 std::vector<std::pair<int64_t, std::string>> Store::Parts() const {

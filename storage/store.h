@@ -30,7 +30,7 @@
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 11;
+inline constexpr int kSchemaVersion = 12;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -398,9 +398,15 @@ class Store {
   /// The id of the part named `name`, adding it with its grasp database first when the store has
   /// none of that name. One transaction: of processes that add the same part at once, one adds it
   /// and the others get its id, with the grasp database already in place.
+  /// `model_json`: the part file's JSON (core::PartModelToJson), kept with the part (and set
+  /// on a part of that name that has none) so that what reads the store later needs no part
+  /// file; empty: none.
   int64_t EnsurePart(const std::string& name, const std::string& mesh_format,
                      std::span<const uint8_t> mesh, const std::vector<core::GraspRecord>& grasps,
-                     const std::string& units = "m");
+                     const std::string& units = "m", const std::string& model_json = "");
+  /// The part file's JSON kept with the part; nullopt for a part without (stores older than
+  /// schema 12, parts added by AddPart) or an unknown id.
+  std::optional<std::string> PartModelJson(int64_t part_id) const;
   std::optional<int64_t> FindPart(const std::string& name) const;
   /// Every part's id and name, by id.
   std::vector<std::pair<int64_t, std::string>> Parts() const;

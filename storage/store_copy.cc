@@ -21,7 +21,7 @@ using internal::ValueType;
 
 namespace {
 
-// every table of schema 11, parents before children; `page` is the integer column a table is
+// every table of schema 12, parents before children; `page` is the integer column a table is
 // read in ranges of (so a table of millions of rows never sits in memory whole), `order` its
 // primary key
 struct TableSpec {

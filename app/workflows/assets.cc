@@ -4,6 +4,7 @@
 #include <cctype>
 #include <stdexcept>
 
+#include "core/error.h"
 #include "core/file_io.h"
 #include "core/grasp_planner.h"
 #include "storage/cloud_io.h"
@@ -80,6 +81,27 @@ core::PartModel LoadPart(const std::string& name_or_path) {
   return part;
 }
 
+core::PartModel StoredPart(const storage::Store& store, int64_t part_id) {
+  const std::optional<std::string> name = store.PartName(part_id);
+  if (!name) throw std::invalid_argument("no part with id " + std::to_string(part_id));
+  const std::optional<std::string> json = store.PartModelJson(part_id);
+  if (!json) return LoadPart(*name);  // a store older than schema 12
+  const auto stored_mesh = store.PartMesh(part_id);
+  BINPICK_DEMAND(stored_mesh.has_value());  // the row named above has its mesh
+  std::string mesh_file;
+  core::PartModel part;
+  try {
+    part = core::ParsePartModelJson(*json, &mesh_file);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument("the stored part " + *name + ": " + e.what());
+  }
+  auto mesh = storage::ParseMesh(stored_mesh->first, stored_mesh->second);
+  if (!mesh) throw std::invalid_argument("the stored part " + *name + ": " + mesh.error());
+  part.mesh = std::move(mesh).value();
+  part.Validate();
+  return part;
+}
+
 std::filesystem::path GraspDatabaseFileOf(const std::string& name_or_path) {
   std::filesystem::path file = PartFile(name_or_path);
   return file.parent_path() / (file.stem().string() + ".grasps.json");
@@ -135,9 +157,14 @@ storage::GraspDatabaseFile PlanGraspDatabase(const core::PartModel& part,
 
 sim::CellConfig DefaultCellConfig(const std::string& part, int num_parts,
                                   const std::string& gripper_path) {
+  return CellConfigFor(LoadPart(part), num_parts, gripper_path);
+}
+
+sim::CellConfig CellConfigFor(core::PartModel part, int num_parts,
+                              const std::string& gripper_path) {
   sim::CellConfig config;
   config.gripper = LoadGripper(gripper_path);
-  config.part = LoadPart(part);
+  config.part = std::move(part);
   config.num_parts = num_parts;
   return config;
 }

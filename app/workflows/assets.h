@@ -11,6 +11,7 @@
 #include "core/part_model.h"
 #include "core/sim/simulated_cell.h"
 #include "storage/formats.h"
+#include "storage/store.h"
 
 namespace binpick::app {
 
@@ -31,6 +32,11 @@ std::filesystem::path PartMeshFile(const std::string& name_or_path);
 /// "stl" or "ply", as the mesh file's extension says (any case).
 /// @throws std::invalid_argument for another extension.
 std::string MeshFormatOf(const std::filesystem::path& mesh_file);
+/// The part a store's trials were picked with: as the store keeps it (its part file's JSON and
+/// its mesh, schema 12 on), or, for a store older than that, the part file of its name
+/// (LoadPart). @throws std::invalid_argument for an unknown id or a damaged stored part;
+///   std::runtime_error when an older store's part has no part file here.
+core::PartModel StoredPart(const storage::Store& store, int64_t part_id);
 /// The grasp database file of a part: STEM.grasps.json beside its part file STEM.json.
 std::filesystem::path GraspDatabaseFileOf(const std::string& name_or_path);
 /// The part's grasp database. @throws std::runtime_error when missing (the message says how to
@@ -49,6 +55,9 @@ inline constexpr int kPartsPerPile = 9;
 /// The default simulated cell for a part type with `num_parts` parts per pile.
 sim::CellConfig DefaultCellConfig(const std::string& part, int num_parts,
                                   const std::string& gripper_path = "");
+/// The default simulated cell for `part` with `num_parts` parts per pile.
+sim::CellConfig CellConfigFor(core::PartModel part, int num_parts,
+                              const std::string& gripper_path = "");
 /// Makes the cell. @throws std::runtime_error with MuJoCo's message if it refuses the model.
 std::unique_ptr<sim::SimulatedCell> MakeCell(const sim::CellConfig& config);
 

@@ -53,12 +53,10 @@ FailureBreakdown BreakDownPicks(const storage::Store& store, std::optional<int64
     if (!part_id) return core::PartSymmetry{};
     auto [it, fresh] = symmetry.try_emplace(*part_id);
     if (fresh) {
-      if (const auto name = store.PartName(*part_id)) {
-        try {
-          it->second = LoadPart(*name).Symmetry();
-        } catch (const std::exception&) {
-          // a part binpick has no asset for: compared without symmetry
-        }
+      try {
+        it->second = StoredPart(store, *part_id).Symmetry();
+      } catch (const std::exception&) {
+        // an older store's part with no part file here: compared without symmetry
       }
     }
     return it->second;

@@ -44,6 +44,7 @@ Rig MakeRemoteRig(const std::string& url, Perception perception, const std::stri
   rig.db = LoadGraspDatabase(part);
   const std::filesystem::path mesh_file = PartMeshFile(part);
   rig.mesh_format = MeshFormatOf(mesh_file);
+  rig.part_json = core::PartModelToJson(model, mesh_file.filename().string());
   auto mesh = core::ReadBinaryFile(mesh_file);
   if (!mesh) throw std::runtime_error(mesh.error());
   rig.mesh = std::move(mesh).value();
@@ -108,6 +109,7 @@ Rig MakeCellRig(const std::string& part, const ArmLimits& arm) {
   rig.db = LoadGraspDatabase(part);
   const std::filesystem::path mesh_file = PartMeshFile(part);
   rig.mesh_format = MeshFormatOf(mesh_file);
+  rig.part_json = core::PartModelToJson(rig.config.part, mesh_file.filename().string());
   auto mesh = core::ReadBinaryFile(mesh_file);
   if (!mesh) throw std::runtime_error(mesh.error());
   rig.mesh = std::move(mesh).value();
@@ -136,7 +138,8 @@ Rig MakeRig(const std::string& part, Perception perception, const ArmLimits& arm
 
 // The part (once per store) and the gripper rows of the run.
 void AddToStore(Rig& rig, storage::Store& store) {
-  rig.part_id = store.EnsurePart(rig.info.part, rig.mesh_format, rig.mesh, rig.db.grasps);
+  rig.part_id =
+      store.EnsurePart(rig.info.part, rig.mesh_format, rig.mesh, rig.db.grasps, "m", rig.part_json);
   rig.gripper_id = store.AddGripper(rig.info.gripper);
   rig.cell_id = store.AddCell(rig.info);
 }

@@ -33,6 +33,7 @@ struct Rig {
   storage::GraspDatabaseFile db;
   std::vector<uint8_t> mesh;
   std::string mesh_format = "stl";        ///< of `mesh`: "stl" or "ply"
+  std::string part_json;                  ///< the part file's JSON, as the store keeps it
   std::unique_ptr<core::RobotCell> cell;  ///< the simulated cell, or a remote one
   std::unique_ptr<core::PickingPipeline> pipeline;
   int64_t part_id = 0;

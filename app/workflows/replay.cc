@@ -46,12 +46,15 @@ core::Pose Perturbation(core::Rng& rng, double m, double rad, const Eigen::Vecto
 // stores), the cell with the arm's default limits or with the arm unlimited, whichever has the
 // digest. When none has it: with `on_current_cell` the cell as it is now (the part's default
 // cell, the arm's default limits), else an error value (", ..." to follow the trial's name).
-core::Result<sim::CellConfig> CellOf(const std::string& part, const core::GripperModel& gripper,
-                                     const std::string& settings, const std::string& digest,
-                                     bool on_current_cell) {
+core::Result<sim::CellConfig> CellOf(const core::PartModel& model,
+                                     const core::GripperModel& gripper, const std::string& settings,
+                                     const std::string& digest, bool on_current_cell) {
   using C = core::Result<sim::CellConfig>;
-  sim::CellConfig config = DefaultCellConfig(part, kPartsPerPile);
+  const std::string& part = model.name;
+  sim::CellConfig config;  // the part and gripper as the store keeps them: no asset read
+  config.part = model;
   config.gripper = gripper;
+  config.num_parts = kPartsPerPile;
   if (!settings.empty()) {
     sim::CellConfig stored = config;
     try {
@@ -108,8 +111,8 @@ core::Result<ReplaySetup> LoadPile(const storage::Store& store, int64_t trial_id
   const auto gripper = store.LoadGripper(*t.gripper_id);
   if (!part || !gripper)
     return R::Error(Trial(trial_id) + " names a part or gripper the store lacks");
-  auto rebuilt =
-      CellOf(*part, *gripper, cell_row ? cell_row->settings_json : "", digest, on_current_cell);
+  auto rebuilt = CellOf(StoredPart(store, *t.part_id), *gripper,
+                        cell_row ? cell_row->settings_json : "", digest, on_current_cell);
   if (!rebuilt) return R::Error(Trial(trial_id) + rebuilt.error());
   sim::CellConfig config = std::move(rebuilt).value();
   // the pile's earlier picks, from pick 0 up to this one's, each before the next

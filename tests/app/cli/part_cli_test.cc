@@ -72,8 +72,36 @@ TEST_F(PartCliTest, AMeshInMillimetresBecomesAPartThatCheckAndCollectAccept) {
   auto store =
       binpick::storage::Store::Open(P("s.db"), binpick::storage::Store::Mode::kOpenExisting);
   ASSERT_TRUE(store);
-  EXPECT_TRUE(store.value()->FindPart("my_bracket"));
+  const auto part_id = store.value()->FindPart("my_bracket");
+  ASSERT_TRUE(part_id);
   EXPECT_EQ(store.value()->TrialCount(), 2);
+  ASSERT_TRUE(store.value()->PartModelJson(*part_id));
+  std::optional<int64_t> executed;
+  for (int64_t id : {1, 2}) {
+    if (store.value()->LoadTrial(id, false)->status == binpick::storage::TrialStatus::kExecuted)
+      executed = id;
+  }
+  ASSERT_TRUE(executed) << collected.out;
+  // with the part file gone and the source tree's assets hidden, everything that reads the
+  // store still has the part: its mesh, pieces and symmetry are in the store
+  fs::rename(dir_ / "parts", dir_ / "gone");
+  fs::create_directories(dir_ / "no-assets");
+  ::setenv("BINPICK_ASSETS", P("no-assets").c_str(), 1);
+  const CliRun replayed =
+      Binpick("replay " + P("s.db") + " " + std::to_string(*executed) + " --json");
+  const CliRun failures = Binpick("failures " + P("s.db") + " --json");
+  const CliRun report = Binpick("report " + P("s.db") + " --out " + P("rep") + " --gallery 2");
+  const CliRun copied = Binpick("copy " + P("s.db") + " " + P("copy.db"));
+  ::unsetenv("BINPICK_ASSETS");
+  EXPECT_EQ(replayed.code, 0) << replayed.err;
+  EXPECT_EQ(failures.code, 0) << failures.err;
+  EXPECT_EQ(report.code, 0) << report.err;
+  EXPECT_TRUE(fs::exists(dir_ / "rep" / "index.html"));
+  EXPECT_EQ(copied.code, 0) << copied.err;
+  auto copy =
+      binpick::storage::Store::Open(P("copy.db"), binpick::storage::Store::Mode::kOpenExisting);
+  ASSERT_TRUE(copy);
+  EXPECT_EQ(copy.value()->PartModelJson(*part_id), store.value()->PartModelJson(*part_id));
 }
 
 TEST_F(PartCliTest, APlyMeshNamedByTheMeshFieldIsReadAndStoredAsPly) {
