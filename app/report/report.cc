@@ -515,8 +515,10 @@ void MeanHistogramSection(std::ostringstream& h, const std::vector<Labelled>& la
   h << "</div>\n";
 }
 
-ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
-                         const std::function<void(int, int)>& progress) {
+namespace {
+
+ReportResult WriteReportInto(storage::Store& store, const ReportOptions& o,
+                             const std::function<void(int, int)>& progress) {
   if (o.gallery < 0)
     throw std::invalid_argument("gallery size must be >= 0, got " + std::to_string(o.gallery));
   std::error_code ec;
@@ -644,6 +646,26 @@ ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
   if (auto w = core::WriteTextFileAtomic(result.index, h.str()); !w)
     throw std::runtime_error(w.error());
   return result;
+}
+
+}  // namespace
+
+ReportResult WriteReport(storage::Store& store, const ReportOptions& o,
+                         const std::function<void(int, int)>& progress) {
+  // a report that fails leaves no folder behind that it made (an interrupted one its pictures)
+  std::error_code ec;
+  const bool had_dir = std::filesystem::exists(o.out_dir, ec);
+  const bool had_img = std::filesystem::exists(o.out_dir / "img", ec);
+  try {
+    return WriteReportInto(store, o, progress);
+  } catch (...) {
+    if (!had_dir) {
+      std::filesystem::remove_all(o.out_dir, ec);
+    } else if (!had_img) {
+      std::filesystem::remove_all(o.out_dir / "img", ec);
+    }
+    throw;
+  }
 }
 
 }  // namespace binpick::app

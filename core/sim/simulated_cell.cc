@@ -119,6 +119,11 @@ std::string CellMjcf(const CellConfig& config, const std::vector<Pose>& X_WO,
                      const std::string& mesh_file) {
   const core::GripperModel& g = config.gripper;
   const PhysicsSettings& ph = config.physics;
+  // MuJoCo's contact and constraint buffers: 300 contacts for up to 40 part pieces in a pile
+  // (the built-in parts have 18), 300 more for each 40 more (a pile of nine rings of 24 boxes
+  // overflows 300 and the cell refuses it)
+  const int pile_pieces = config.num_parts * static_cast<int>(config.part.pieces.size());
+  const int contacts = 300 * std::max(1, (pile_pieces + 39) / 40);
   std::ostringstream x;
   x << "<mujoco model=\"binpick-cell\">\n"
     << "  <!-- written by binpick; physics settings explained in docs/robot-cell.md -->\n"
@@ -126,7 +131,8 @@ std::string CellMjcf(const CellConfig& config, const std::vector<Pose>& X_WO,
     << "  <option timestep=\"" << Num(ph.timestep) << "\" cone=\"elliptic\" impratio=\""
     << Num(ph.impratio) << "\" noslip_iterations=\"" << ph.noslip_iterations
     << "\" gravity=\"0 0 -9.81\"/>\n"
-    << "  <size njmax=\"1200\" nconmax=\"300\" nstack=\"800000\"/>\n"
+    << "  <size njmax=\"" << 4 * contacts << "\" nconmax=\"" << contacts << "\" nstack=\""
+    << 800000 * (contacts / 300) << "\"/>\n"
     << "  <default>\n    <geom friction=\"" << Num(config.part.friction)
     << " 0.02 0.001\" condim=\"4\" solref=\"0.005 1\"/>\n  </default>\n";
   if (!mesh_file.empty()) {

@@ -98,6 +98,10 @@ TEST_F(PartCliTest, AMeshInMillimetresBecomesAPartThatCheckAndCollectAccept) {
   EXPECT_EQ(report.code, 0) << report.err;
   EXPECT_TRUE(fs::exists(dir_ / "rep" / "index.html"));
   EXPECT_EQ(copied.code, 0) << copied.err;
+  // a report that fails leaves no folder behind
+  ExpectOneLine(Binpick("report " + P("s.db") + " --out " + P("bad") + " --model 99"),
+                "no model 99");
+  EXPECT_FALSE(fs::exists(dir_ / "bad"));
   auto copy =
       binpick::storage::Store::Open(P("copy.db"), binpick::storage::Store::Mode::kOpenExisting);
   ASSERT_TRUE(copy);

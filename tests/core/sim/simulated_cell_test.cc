@@ -54,6 +54,16 @@ core::PickRequest AcrossPlate(const core::GripperModel& g, double x, double y, i
   return r;
 }
 
+TEST(SimulatedCell, ContactBuffersGrowWithThePilesPieces) {
+  // the built-in parts' piles keep MuJoCo's 300 contacts; a pile of nine parts of 24 boxes
+  // (216 pieces) gets 300 for each 40 pieces
+  CellConfig config = BracketCell(9);
+  EXPECT_NE(CellMjcf(config, {}, "").find("njmax=\"1200\" nconmax=\"300\""), std::string::npos);
+  const core::PartPiece piece = config.part.pieces[0];
+  config.part.pieces.assign(24, piece);
+  EXPECT_NE(CellMjcf(config, {}, "").find("njmax=\"7200\" nconmax=\"1800\""), std::string::npos);
+}
+
 TEST(SimulatedCell, SameSeedSamePileFrameAndOutcome) {
   const CellConfig config = BracketCell(9);
   auto a = Make(config);
