@@ -42,9 +42,11 @@ render::Scene PartScene(const core::PartModel& part) {
     const core::PartPiece& p = part.pieces[i];
     render::MeshItem item;
     item.name = "piece " + std::to_string(i);
-    item.mesh = p.shape == core::PartPiece::Shape::kBox
-                    ? render::BoxMesh({-0.5 * p.size, 0.5 * p.size})
-                    : CylinderMesh(p.size.x(), p.size.z(), 48);
+    // 1 % smaller than the piece, so that a face it shares with the mesh does not flicker
+    // between the two
+    const Eigen::Vector3d size = 0.99 * p.size;
+    item.mesh = p.shape == core::PartPiece::Shape::kBox ? render::BoxMesh({-0.5 * size, 0.5 * size})
+                                                        : CylinderMesh(size.x(), size.z(), 48);
     item.X_WM = p.X_OP;
     const float* c = kColours[i % 8];
     item.color = {c[0], c[1], c[2], 1};
@@ -54,7 +56,9 @@ render::Scene PartScene(const core::PartModel& part) {
   mesh.name = part.name;
   mesh.mesh = std::make_shared<const core::TriangleMesh>(part.mesh);
   mesh.color = {0.85f, 0.85f, 0.88f, 0.35f};
-  mesh.edges = part.mesh.faces.size() <= 4000;  // a dense CAD mesh's outlines would be a grey fog
+  // outlines for a mesh of a few large faces; a tessellated one's (a fan of triangles on every
+  // round cap) would hide the pieces behind a fog of lines
+  mesh.edges = part.mesh.faces.size() <= 200;
   scene.meshes.push_back(mesh);
   return scene;
 }
