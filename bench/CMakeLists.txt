@@ -27,3 +27,7 @@ binpick_set_warnings(binpick_render_bench)
 add_executable(binpick_gui_bench gui_bench.cc)
 target_link_libraries(binpick_gui_bench PRIVATE binpick_gui)
 binpick_set_warnings(binpick_gui_bench)
+
+add_executable(binpick_incremental_bench incremental_bench.cc)
+target_link_libraries(binpick_incremental_bench PRIVATE binpick_workflows binpick_perception binpick_sim TBB::tbb)
+binpick_set_warnings(binpick_incremental_bench)

@@ -33,11 +33,7 @@ DepthChange RegionChange(const DepthImage& before, const DepthImage& after,
                          const Eigen::Vector3d& centre_W, const PileChangeThresholds& t) {
   before.Validate();
   after.Validate();
-  const PinholeCamera& c = before.camera;
-  const PinholeCamera& d = after.camera;
-  BINPICK_THROW_UNLESS(c.width == d.width && c.height == d.height && c.fx == d.fx && c.fy == d.fy &&
-                           c.cx == d.cx && c.cy == d.cy && before.depth_unit == after.depth_unit &&
-                           before.X_WC.isApprox(after.X_WC, 1e-12),
+  BINPICK_THROW_UNLESS(SameCamera(before, after),
                        "RegionChange: the two frames are not of the same camera");
   BINPICK_THROW_UNLESS(std::isfinite(t.radius) && t.radius >= 0,
                        "region radius must be >= 0 m, got " << t.radius);

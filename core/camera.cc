@@ -25,6 +25,14 @@ void DepthImage::Validate() const {
                                           << camera.width * camera.height);
 }
 
+bool SameCamera(const DepthImage& a, const DepthImage& b) {
+  const PinholeCamera& c = a.camera;
+  const PinholeCamera& d = b.camera;
+  return c.width == d.width && c.height == d.height && c.fx == d.fx && c.fy == d.fy &&
+         c.cx == d.cx && c.cy == d.cy && a.depth_unit == b.depth_unit &&
+         a.X_WC.isApprox(b.X_WC, 1e-12);
+}
+
 std::vector<Eigen::Vector3f> DepthImageToCloud(const DepthImage& image) {
   image.Validate();
   std::vector<Eigen::Vector3f> out;

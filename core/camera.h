@@ -36,6 +36,10 @@ struct DepthImage {
   void Validate() const;
 };
 
+/// Whether two depth images are of the same camera: intrinsics, size, depth unit and pose
+/// (within 1e-12).
+bool SameCamera(const DepthImage& a, const DepthImage& b);
+
 /// The world-frame points of every pixel with a return (depth > 0), row by row.
 /// @throws std::invalid_argument if the image is invalid.
 std::vector<Eigen::Vector3f> DepthImageToCloud(const DepthImage& image);

@@ -100,6 +100,7 @@ find_package(SQLite3 REQUIRED)
 target_link_libraries(storage_tests PRIVATE SQLite::SQLite3)
 binpick_add_test(sim_tests ONE_PROCESS PoseEstimation*
                  core/perception/pose_estimation_test.cc core/perception/segmentation_test.cc
+                 core/perception/incremental_perception_test.cc
                  core/sim/simulated_cell_test.cc)
 find_package(mujoco REQUIRED)
 target_link_libraries(sim_tests PRIVATE binpick_sim binpick_perception mujoco::mujoco TBB::tbb)

@@ -26,6 +26,7 @@ struct ClearOptions {
   int workers = DefaultWorkers();
   ArmLimits arm;
   std::string cell;
+  bool incremental = false;
 };
 
 // A store that holds trials of another part type is refused before anything is written.
@@ -54,6 +55,7 @@ void RunClear(const ClearOptions& o) {
   PickMode mode;
   mode.clear = true;
   mode.outcome_sensor = o.outcome_sensor;
+  mode.incremental = o.incremental;
   if (model) {
     mode.training = false;
     mode.discriminator = model.get();
@@ -106,6 +108,10 @@ void RegisterClearCommands(CLI::App& app) {
       ->check(CLI::IsMember({"index", "score"}))
       ->capture_default_str();
   AddPerceptionOption(clear, o->perception);
+  clear->add_flag("--incremental", o->incremental,
+                  "After a bin's first pick, estimate only the segments the pick changed; the "
+                  "others keep their poses, judged again on the new frame by the same gates "
+                  "(docs/perception.md#incremental-perception)");
   AddOutcomeSensorOption(clear, o->outcome_sensor);
   AddArmOptions(clear, o->arm);
   AddWorkersOption(clear, o->workers,

@@ -131,6 +131,7 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
     excluded_.clear();
     exclusions_ = 0;
     parts_at_drop_ = PartsInBin();
+    perceived_.reset();
   }
   const auto capture_started = Clock::now();
   auto frame = cell_->Capture();
@@ -143,22 +144,32 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   if (mode.clear) UpdateExclusions(mode, frame.value());
   std::vector<core::Grasp> excluded;
   for (const FailedGrasp& f : excluded_) excluded.push_back(f.grasp_W);
+  std::optional<core::PriorPerception> prior;
+  if (mode.incremental && perceived_) {
+    prior.emplace();
+    prior->frame = &perceived_->frame;
+    prior->segments = perceived_->segments;
+    prior->estimates = perceived_->estimates;
+  }
   const core::Decision d =
       pipeline_->Decide(frame.value(), mode.training, mode.training ? nullptr : mode.discriminator,
-                        mode.rule, excluded, mode.near);
+                        mode.rule, excluded, mode.near, prior ? &*prior : nullptr);
+  if (mode.incremental) perceived_ = Perceived{frame.value(), d.segments, d.estimates};
 
   PickTrial trial;
   storage::TrialRecord& r = trial.record;
   r.source = info_.simulated ? storage::TrialSource::kSimulated : storage::TrialSource::kReal;
-  r.source_detail = info_.name + ", " +
-                    (mode.training ? std::string("training mode")
-                     : mode.rule == core::ChoiceRule::kScore
-                         ? std::string("discriminator mode, choosing by score")
-                         : std::string("discriminator mode")) +
-                    (pipeline_->config().pose.frame_ranking
-                         ? "; frame perception: SegmentFrame, poses judged by the frame"
-                         : "; cloud perception: SegmentCloud, poses judged by their segment") +
-                    "; CVFH/CRH + ICP estimates, gated (docs/perception.md)";
+  r.source_detail =
+      info_.name + ", " +
+      (mode.training ? std::string("training mode")
+       : mode.rule == core::ChoiceRule::kScore
+           ? std::string("discriminator mode, choosing by score")
+           : std::string("discriminator mode")) +
+      (pipeline_->config().pose.frame_ranking
+           ? "; frame perception: SegmentFrame, poses judged by the frame"
+           : "; cloud perception: SegmentCloud, poses judged by their segment") +
+      (mode.incremental ? "; incremental: poses kept or tracked from the pile's last frame" : "") +
+      "; CVFH/CRH + ICP estimates, gated (docs/perception.md)";
   r.seed = *pile_seed_;
   r.pile_seed = *pile_seed_;
   r.pile_pick = pile_pick_++;

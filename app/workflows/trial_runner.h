@@ -39,6 +39,10 @@ struct PickMode {
   /// How a simulated cell's picks are labelled (docs/robot-cell.md#the-outcome-sensor); a real
   /// cell labels its own.
   core::OutcomeSensor outcome_sensor = core::kDefaultOutcomeSensor;
+  /// Incremental perception (docs/perception.md#incremental-perception): after a pick from the
+  /// same pile, only the segments the pick changed are estimated; the others keep their poses,
+  /// judged again on the new frame. The first capture of a pile runs the whole pipeline.
+  bool incremental = false;
 };
 
 /// How a bin's picking ended and what was left (PickMode::clear).
@@ -110,6 +114,13 @@ class PickTrialRunner {
   std::vector<FailedGrasp> excluded_;  // on the pile as it still is
   int exclusions_ = 0;                 // made on this pile
   std::optional<int> parts_at_drop_;   // in the bin after the drop
+  // PickMode::incremental: the pile's last frame, segments and estimates
+  struct Perceived {
+    core::DepthImage frame;
+    std::vector<core::Segment> segments;
+    std::vector<std::optional<core::PoseEstimate>> estimates;
+  };
+  std::optional<Perceived> perceived_;
   void UpdateExclusions(const PickMode& mode, const core::DepthImage& frame);
   std::optional<int> PartsInBin() const;
   std::optional<int> VisibleParts() const;

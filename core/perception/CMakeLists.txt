@@ -8,6 +8,7 @@ add_library(binpick_perception
   frame_explanation.cc
   pose_estimation.cc
   pose_gates.cc
+  prior_keeping.cc
   pose_model.cc
   segment_joining.cc
   segmentation.cc

@@ -635,13 +635,18 @@ std::optional<PoseEstimate> PoseEstimator::Estimate(std::span<const Vector3f> po
 
 PoseEstimate PoseEstimator::Evaluate(std::span<const Vector3f> points_W, const Pose& X_WO,
                                      const DepthImage* frame) const {
+  return Evaluate(points_W, X_WO, frame, nullptr);
+}
+
+PoseEstimate PoseEstimator::Evaluate(std::span<const Vector3f> points_W, const Pose& X_WO,
+                                     const DepthImage* frame, std::vector<int>* pixels) const {
   const Impl& m = *impl_;
   PoseEstimate e;
   e.X_WO = X_WO;
   if (points_W.empty()) return e;
   std::tie(e.error, e.inlier_fraction) = m.Fit(points_W, X_WO.inverse().cast<float>());
   if (frame != nullptr) {
-    const Explanation ex = internal::Explain(m.mesh, m.bounds, m.config, *frame, X_WO);
+    Explanation ex = internal::Explain(m.mesh, m.bounds, m.config, *frame, X_WO);
     if (m.config.frame_ranking) {
       e.violations = ex.Violations();
     } else {
@@ -650,9 +655,49 @@ PoseEstimate PoseEstimator::Evaluate(std::span<const Vector3f> points_W, const P
     e.explained = ex.footprint > 0 ? ex.pixels.size() / static_cast<double>(ex.footprint) : 0.0;
     e.explained_pixels = static_cast<int>(ex.pixels.size());
     e.through_pixels = ex.through;
+    if (pixels != nullptr) *pixels = std::move(ex.pixels);
   }
   e.outside = m.Outside(X_WO);
   e.accepted = m.PassesAllButInliers(e, m.config.frame_ranking);  // (no violations without a frame)
+  return e;
+}
+
+}  // namespace binpick::core
+
+namespace binpick::core {
+
+PoseEstimate PoseEstimator::Track(std::span<const Vector3f> points_W, const Pose& X_WO,
+                                  const DepthImage& frame, std::vector<int>* pixels) const {
+  const Impl& m = *impl_;
+  const Pose& X_WC = frame.X_WC;
+  const Eigen::Isometry3f X_CW = X_WC.inverse().cast<float>();
+  std::vector<Vector3f> points_C;
+  points_C.reserve(points_W.size());
+  for (const Vector3f& p : points_W) points_C.push_back(X_CW * p);
+  // ICP on the segment from the earlier pose, both stages (a part the pick moved by up to a
+  // centimetre comes back within the coarse stage's correspondences)
+  Pose X_OC = m.Align(X_WO.inverse() * X_WC, internal::EvenlySpread(points_C, m.config.icp_points),
+                      kIcpStages);
+  PoseEstimate e;
+  if (m.config.frame_ranking) {
+    // as Estimate's last stages: aligned to every point of the frame it explains, polished
+    internal::Explanation ex =
+        internal::Explain(m.mesh, m.bounds, m.config, frame, X_WC * X_OC.inverse());
+    for (int round = 0; round < m.config.scene_rounds && ex.points_W.size() >= 30; ++round) {
+      std::vector<Vector3f> explained_C;
+      explained_C.reserve(ex.points_W.size());
+      for (const Vector3f& p : ex.points_W) explained_C.push_back(X_CW * p);
+      X_OC = m.Align(X_OC, internal::EvenlySpread(explained_C, m.config.icp_points), kIcpFineStage);
+      ex = internal::Explain(m.mesh, m.bounds, m.config, frame, X_WC * X_OC.inverse());
+    }
+    const Pose polished = m.config.frame_polished > 0 ? m.Polish(frame, X_WC * X_OC.inverse())
+                                                      : Pose(X_WC * X_OC.inverse());
+    e = Evaluate(points_W, polished, &frame, pixels);
+  } else {
+    e = Evaluate(points_W, X_WC * X_OC.inverse(), &frame, pixels);
+  }
+  e.accepted = m.PassesAllButInliers(e, m.config.frame_ranking) &&
+               (!m.config.frame_ranking || e.inlier_fraction >= m.config.frame_min_inliers);
   return e;
 }
 

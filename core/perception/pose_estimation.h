@@ -165,8 +165,47 @@ struct PoseEstimate {
   /// error <= max_error, violations <= max_violations, outside <= container_margin, not
   /// ambiguous and not claimed.
   bool accepted = false;
+  /// EstimateSegments with a PriorPerception: the earlier frame's pose of this segment, judged
+  /// again on this frame and its points by the same gates, not estimated again.
+  bool kept = false;
+  /// EstimateSegments with a PriorPerception: the segment changed a little (the part moved
+  /// with the pick), and this is the earlier pose refined on it (ICP, the frame's alignment
+  /// and polish: Estimate's last stages), not estimated from the database's views.
+  bool tracked = false;
   int view = -1;       ///< the database view that gave the coarse pose (-1: a model face laid on)
   int hypotheses = 0;  ///< view × roll hypotheses scored
+};
+
+/// What EstimateSegments found on the frame before a pick from the same pile, for it to keep
+/// (incremental perception, docs/perception.md#incremental-perception). A segment that is
+/// mostly an earlier one keeps the earlier pose, judged again on the new frame by the same
+/// gates, when the pick did not change its pixels; when it changed them, the earlier accepted
+/// pose is tracked (refined on the new points) and judged. A pose that fails a gate, a new
+/// segment, and a changed one whose earlier estimate was rejected are estimated from scratch.
+struct PriorPerception {
+  const DepthImage* frame = nullptr;  ///< the earlier frame, of the same camera
+  std::span<const Segment> segments;  ///< its segments (indices into its cloud)
+  /// EstimateSegments' result on it, one per segment.
+  std::span<const std::optional<PoseEstimate>> estimates;
+  /// A pixel changed when its depth moved by more than this, or its return appeared or
+  /// vanished [m]: 6σ of the difference of two captures at 0.6 m (PileChangeThresholds).
+  double depth_tolerance = 0.003;
+  int grow = 2;  ///< the changed pixels are grown by this many pixels
+  /// A segment with at most this fraction of its pixels changed keeps its earlier pose, judged
+  /// again; one with more is tracked: its earlier pose refined on its new points.
+  double max_changed = 0.02;
+  /// The earlier segment (with the one it was joined with) and the new one share at least
+  /// this fraction of each one's pixels, or the segment is estimated from scratch.
+  double min_overlap = 0.6;
+  /// Whether a changed segment's earlier accepted pose is tracked (otherwise it is estimated
+  /// from scratch).
+  bool track = true;
+  /// Whether an unchanged segment whose earlier estimate was rejected (but not claimed) is
+  /// estimated again; otherwise its earlier pose is judged again, and kept, accepted or not.
+  bool reestimate_rejected = false;
+  /// @throws std::invalid_argument naming the bad field, or when the frame is missing, of
+  ///   another camera, or its segments and estimates do not fit it.
+  void Validate() const;
 };
 
 /// The gates `estimate` failed when judged under `config`, in the order PoseEstimate::accepted
@@ -234,16 +273,26 @@ class PoseEstimator {
   /// found), and a later estimate mostly on claimed pixels is not accepted (`claimed`).
   /// Entries of other segments, and of segments without a descriptor, are nullopt.
   /// Deterministic: the result does not depend on the number of threads.
-  /// @throws std::invalid_argument if the cloud does not match the frame, or a segment's index
-  ///   lies outside it.
+  /// With `prior` (the same pile before a pick), a candidate whose pixels did not change keeps
+  /// its earlier pose (PoseEstimate::kept) when that passes the gates again on this frame.
+  /// @throws std::invalid_argument if the cloud does not match the frame, a segment's index
+  ///   lies outside it, or `prior` is invalid (PriorPerception::Validate).
   std::vector<std::optional<PoseEstimate>> EstimateSegments(
       const DepthImage& frame, const std::vector<Eigen::Vector3f>& cloud_W,
-      std::span<const Segment> segments) const;
+      std::span<const Segment> segments, const PriorPerception* prior = nullptr) const;
 
  private:
   // Estimate, and the frame pixels the estimate explains (with a frame).
   std::optional<PoseEstimate> Estimate(std::span<const Eigen::Vector3f> points_W, const Pose& X_WC,
                                        const DepthImage* frame, std::vector<int>* pixels) const;
+  // Evaluate, and the frame pixels the pose explains.
+  PoseEstimate Evaluate(std::span<const Eigen::Vector3f> points_W, const Pose& X_WO,
+                        const DepthImage* frame, std::vector<int>* pixels) const;
+  // The part near X_WO refined on the points (seen by a camera at frame.X_WC): ICP from X_WO,
+  // then with frame ranking aligned to the frame's points it explains and polished; judged by
+  // the gates (not ambiguous); the frame pixels it explains into `pixels`.
+  PoseEstimate Track(std::span<const Eigen::Vector3f> points_W, const Pose& X_WO,
+                     const DepthImage& frame, std::vector<int>* pixels) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

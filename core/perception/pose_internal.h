@@ -320,6 +320,45 @@ struct View {
   Described described;
 };
 
+// ---------------------------------------------------------------------------------------------
+// prior_keeping.cc
+
+/// Which pixels a pick changed between a PriorPerception's frame and the new one, and which
+/// earlier segment each pixel was: what EstimateSegments asks to keep an earlier estimate.
+class PriorMatch {
+ public:
+  /// `prior` is valid and of `frame`'s camera; both outlive this.
+  PriorMatch(const PriorPerception& prior, const DepthImage& frame);
+  /// The earlier candidate that a candidate of the new frame (a segment, or a pair of them) is.
+  struct Match {
+    size_t estimate;  ///< index into prior.estimates
+    double changed;   ///< the fraction of the candidate's pixels that changed
+  };
+  /// Given the candidate's pixels (row-major indices into the frame): the earlier candidate (a
+  /// segment, with the one it was joined with) with an estimate that shares the most of them,
+  /// when the two share at least prior.min_overlap of each one's pixels; nullopt otherwise. A
+  /// pair may be an earlier segment and a sliver the pick uncovered, and a segment may be an
+  /// earlier pair's larger piece: the gates judge the earlier pose on it.
+  std::optional<Match> Find(const std::vector<int>& pixels) const;
+  /// Whether a pair candidate of two segments (their pixels) is two earlier segments that the
+  /// earlier perception did not join: each shares at least prior.min_overlap of its pixels
+  /// with an earlier segment and the earlier one with it, the two are distinct, and no earlier
+  /// estimate joined them. Such a pair was judged not one part before.
+  bool SeparateBefore(const std::vector<int>& first, const std::vector<int>& second) const;
+  /// The frame's changed pixels (grown), row-major.
+  const std::vector<uint8_t>& changed() const { return changed_; }
+
+ private:
+  const PriorPerception& prior_;
+  std::vector<uint8_t> changed_;        // per pixel of the frame, grown by prior.grow
+  std::vector<int> label_;              // per pixel: the earlier segment it was, or -1
+  std::vector<int> owner_;              // per earlier segment: the estimate it is part of, or -1
+  std::vector<size_t> owner_pixels_;    // per earlier estimate: the pixels of its candidate
+  std::vector<size_t> segment_pixels_;  // per earlier segment
+  // The earlier segment that shares at least prior.min_overlap of the pixels, and of its own.
+  std::optional<int> EarlierSegment(const std::vector<int>& pixels) const;
+};
+
 }  // namespace binpick::core::internal
 
 namespace binpick::core {

@@ -234,7 +234,7 @@ void Claims::JudgeDeferred(const std::vector<Candidate>& candidates) {
 
 std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
     const DepthImage& frame, const std::vector<Vector3f>& cloud_W,
-    std::span<const Segment> segments) const {
+    std::span<const Segment> segments, const PriorPerception* prior) const {
   const Impl& m = *impl_;
   std::vector<std::optional<PoseEstimate>> out(segments.size());
   const std::vector<int> pixel_of = CloudPixels(frame);  // cloud index -> pixel
@@ -249,12 +249,66 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
                                                         << cloud_W.size());
     }
   }
+  std::optional<internal::PriorMatch> match;
+  if (prior != nullptr) {
+    prior->Validate();
+    BINPICK_THROW_UNLESS(SameCamera(*prior->frame, frame),
+                         "EstimateSegments: the prior frame is not of this frame's camera");
+    match.emplace(*prior, frame);
+  }
+  // With a prior: the earlier estimate of a candidate the pick did not change, judged again on
+  // this frame by the same gates (and the pixels it explains), or of one it changed a little,
+  // refined from its earlier pose; nullopt when it is to be estimated from scratch: new, much
+  // changed, claimed before, or a pose accepted before that fails a gate now.
+  const auto pixels_of = [&](const std::vector<int>& segs) {
+    std::vector<int> pixels;
+    for (const int seg : segs) {
+      for (const int i : segments[static_cast<size_t>(seg)].indices)
+        pixels.push_back(pixel_of[static_cast<size_t>(i)]);
+    }
+    return pixels;
+  };
+  // With a prior: a pair of segments that are two earlier segments the earlier perception did
+  // not join (it judged them two parts, or not one) is not estimated again.
+  const auto separate_before = [&](const std::vector<int>& segs) {
+    return match && segs.size() == 2 &&
+           match->SeparateBefore(pixels_of({segs[0]}), pixels_of({segs[1]}));
+  };
+  const auto keep = [&](const std::vector<int>& segs, const std::vector<Vector3f>& points,
+                        std::vector<int>* explained) -> std::optional<PoseEstimate> {
+    if (!match) return std::nullopt;
+    const std::vector<int> pixels = pixels_of(segs);
+    const std::optional<internal::PriorMatch::Match> found = match->Find(pixels);
+    if (!found) return std::nullopt;
+    const PoseEstimate& before = *prior->estimates[found->estimate];
+    if (before.claimed) return std::nullopt;
+    const bool unchanged = found->changed <= prior->max_changed;
+    if (!unchanged && !(before.accepted && prior->track)) return std::nullopt;
+    if (unchanged && !before.accepted && prior->reestimate_rejected) return std::nullopt;
+    const bool by_frame = m.config.frame_ranking;
+    PoseEstimate e = unchanged ? Evaluate(points, before.X_WO, &frame, explained)
+                               : Track(points, before.X_WO, frame, explained);
+    if (unchanged) {
+      e.ambiguous = before.ambiguous;
+      e.accepted = m.PassesAllButInliers(e, by_frame) &&
+                   (!by_frame || e.inlier_fraction >= m.config.frame_min_inliers);
+    }
+    e.view = before.view;
+    e.hypotheses = before.hypotheses;
+    e.joined = segs.size() > 1 ? segs[1] : -1;
+    e.kept = unchanged;
+    e.tracked = !unchanged;
+    if (before.accepted && !e.accepted) return std::nullopt;
+    return e;
+  };
   if (!m.config.frame_ranking) {
     // every part-sized segment on its own, all in parallel
     tbb::parallel_for(size_t{0}, segments.size(), [&](size_t s) {
-      if (segments[s].part_sized)
-        out[s] =
-            Estimate(SegmentPoints(cloud_W, segments, {static_cast<int>(s)}), frame.X_WC, &frame);
+      if (!segments[s].part_sized) return;
+      const std::vector<int> segs{static_cast<int>(s)};
+      const std::vector<Vector3f> points = SegmentPoints(cloud_W, segments, segs);
+      out[s] = keep(segs, points, nullptr);
+      if (!out[s]) out[s] = Estimate(points, frame.X_WC, &frame);
     });
     return out;
   }
@@ -286,8 +340,14 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
         const std::lock_guard<std::mutex> lock(mutex);
         r.estimated = !claims.Skipped(c);
       }
+      if (r.estimated && separate_before(c.segments)) r.estimated = false;
       if (r.estimated) {
-        r.estimate = Estimate(claims.PointsOf(c.segments), frame.X_WC, &frame, &r.explained);
+        const std::vector<Vector3f> points = claims.PointsOf(c.segments);
+        r.estimate = keep(c.segments, points, &r.explained);
+        if (!r.estimate) {
+          r.explained.clear();
+          r.estimate = Estimate(points, frame.X_WC, &frame, &r.explained);
+        }
         if (r.estimate && c.segments.size() > 1) r.estimate->joined = c.segments[1];
       }
       const std::lock_guard<std::mutex> lock(mutex);

@@ -77,8 +77,8 @@ std::pair<Reachability, std::vector<double>> PickingPipeline::Reach(const Grasp&
 
 Decision PickingPipeline::Decide(const DepthImage& frame, bool training_mode,
                                  const Discriminator* discriminator, ChoiceRule rule,
-                                 std::span<const Grasp> excluded,
-                                 const GraspNeighbourhood& near) const {
+                                 std::span<const Grasp> excluded, const GraspNeighbourhood& near,
+                                 const PriorPerception* prior) const {
   const PipelineConfig& c = impl_->config;
   Decision d;
   const auto start = Clock::now();
@@ -92,7 +92,7 @@ Decision PickingPipeline::Decide(const DepthImage& frame, bool training_mode,
   d.timings.emplace_back("segment", Since(t));
 
   t = Clock::now();
-  d.estimates = impl_->estimator->EstimateSegments(frame, d.cloud, d.segments);
+  d.estimates = impl_->estimator->EstimateSegments(frame, d.cloud, d.segments, prior);
   d.timings.emplace_back("pose", Since(t));
 
   t = Clock::now();

@@ -85,10 +85,13 @@ class PickingPipeline {
   /// eligible) predicts each reachable candidate and `rule` chooses among the predicted
   /// successes (the paper's: I = −(αΣh + βΣd) in the first subset with any). Candidates near
   /// one of `excluded` (NearGrasp with `near`) are not chosen (CandidateFate::kExcluded): grasps
-  /// that failed on the pile as it still is.
+  /// that failed on the pile as it still is. With `prior` (the same pile's frame, segments and
+  /// estimates before the last pick), a segment the pick did not change keeps its pose when it
+  /// passes the gates again (incremental perception: PoseEstimator::EstimateSegments).
   Decision Decide(const DepthImage& frame, bool training_mode, const Discriminator* discriminator,
                   ChoiceRule rule = ChoiceRule::kIndex, std::span<const Grasp> excluded = {},
-                  const GraspNeighbourhood& near = {}) const;
+                  const GraspNeighbourhood& near = {},
+                  const PriorPerception* prior = nullptr) const;
 
   /// Whether the gripper at `grasp_W` misses the bin and the arm reaches it and its approach
   /// pose; the joints at the grasp when it does.

@@ -226,7 +226,10 @@ TEST_F(ClearTest, TheSameSeedGivesTheSameBinsWhateverTheWorkers) {
     auto store = OpenNew("w" + std::to_string(workers) + ".db");
     PickCrew crew("l_bracket", Perception::kCloud, workers);
     crew.Begin(*store, 11);
-    const Tally t = crew.Run(Clear(), 2, RunCount::kBins, control_);
+    // with incremental perception, which keeps each bin's last frame and poses
+    PickMode mode = Clear();
+    mode.incremental = true;
+    const Tally t = crew.Run(mode, 2, RunCount::kBins, control_);
     ASSERT_EQ(t.bins.size(), 2u);
     runs.push_back(store->Bins());
     // and the trials, pick by pick
@@ -241,6 +244,7 @@ TEST_F(ClearTest, TheSameSeedGivesTheSameBinsWhateverTheWorkers) {
         ASSERT_TRUE(a && b);
         EXPECT_EQ(a->bin_id, b->bin_id);
         EXPECT_EQ(a->pile_pick, b->pile_pick);
+        EXPECT_NE(a->source_detail.find("incremental"), std::string::npos) << a->source_detail;
         EXPECT_EQ(a->outcome, b->outcome);
         ASSERT_EQ(a->executed_grasp.has_value(), b->executed_grasp.has_value());
         if (a->executed_grasp) {

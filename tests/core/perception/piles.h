@@ -21,6 +21,12 @@ inline SegmentationConfig BinSegmentation(const sim::BinModel& bin,
   return c;
 }
 
+/// The L-bracket's bounding box [m], largest extent first.
+inline const Eigen::Vector3d kBracketExtents(0.060, 0.040, 0.030);
+
+/// The bin of the simulated cell: 170 × 140 mm inside, walls 80 mm high, floor at z = 0.
+inline Box BinInside() { return {{-0.085, -0.07, 0}, {0.085, 0.07, 0.08}}; }
+
 /// The ground-truth part id of each point of DepthImageToCloud(image): the cloud holds the
 /// pixels with a return, in row order.
 inline std::vector<int> TruthOfEachPoint(const sim::SimulatedCell& cell, const DepthImage& image) {

@@ -259,14 +259,10 @@ TEST_F(PoseEstimationTest, FrameRankingFindsAnIsolatedBracket) {
   EXPECT_EQ(right, 6);
 }
 
+using testing::BinInside;
 using testing::BinSegmentation;
+using testing::kBracketExtents;
 using testing::TruthOfEachPoint;
-
-// the L-bracket's bounding box [m], largest extent first
-const Eigen::Vector3d kBracketExtents(0.060, 0.040, 0.030);
-
-// The bin of the simulated cell: 170 × 140 mm inside, walls 80 mm high, floor at z = 0.
-Box BinInside() { return {{-0.085, -0.07, 0}, {0.085, 0.07, 0.08}}; }
 
 TEST_F(PoseEstimationTest, APoseThroughTheFloorOrAWallIsImpossible) {
   PoseEstimationConfig config;
