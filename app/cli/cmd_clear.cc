@@ -109,8 +109,9 @@ void RegisterClearCommands(CLI::App& app) {
       ->capture_default_str();
   AddPerceptionOption(clear, o->perception);
   clear->add_flag("--incremental", o->incremental,
-                  "After a bin's first pick, estimate only the segments the pick changed; the "
-                  "others keep their poses, judged again on the new frame by the same gates "
+                  "After a bin's first pick, a segment that is mostly an earlier one keeps its "
+                  "earlier pose, or tracks it where the pick moved it, judged again on the new "
+                  "frame by the same gates; the rest is estimated from scratch "
                   "(docs/perception.md#incremental-perception)");
   AddOutcomeSensorOption(clear, o->outcome_sensor);
   AddArmOptions(clear, o->arm);

@@ -40,8 +40,9 @@ struct PickMode {
   /// cell labels its own.
   core::OutcomeSensor outcome_sensor = core::kDefaultOutcomeSensor;
   /// Incremental perception (docs/perception.md#incremental-perception): after a pick from the
-  /// same pile, only the segments the pick changed are estimated; the others keep their poses,
-  /// judged again on the new frame. The first capture of a pile runs the whole pipeline.
+  /// same pile, a segment that is mostly an earlier one keeps its earlier pose (or, when the
+  /// pick changed it, tracks it), judged again on the new frame; the rest is estimated from
+  /// scratch. The first capture of a pile runs the whole pipeline.
   bool incremental = false;
 };
 

@@ -538,8 +538,7 @@ PoseEstimate SegmentEstimation::Decide(JudgedPoses& judged, int hypotheses,
       best.ambiguous = true;
     }
   }
-  best.accepted = m_.PassesAllButInliers(best, by_frame_) &&
-                  (!by_frame_ || best.inlier_fraction >= cfg_.frame_min_inliers);
+  best.accepted = m_.Accepts(best, by_frame_);
   if (pixels != nullptr) *pixels = std::move(best_explained.pixels);
   return best;
 }
@@ -662,10 +661,6 @@ PoseEstimate PoseEstimator::Evaluate(std::span<const Vector3f> points_W, const P
   return e;
 }
 
-}  // namespace binpick::core
-
-namespace binpick::core {
-
 PoseEstimate PoseEstimator::Track(std::span<const Vector3f> points_W, const Pose& X_WO,
                                   const DepthImage& frame, std::vector<int>* pixels) const {
   const Impl& m = *impl_;
@@ -696,8 +691,7 @@ PoseEstimate PoseEstimator::Track(std::span<const Vector3f> points_W, const Pose
   } else {
     e = Evaluate(points_W, X_WC * X_OC.inverse(), &frame, pixels);
   }
-  e.accepted = m.PassesAllButInliers(e, m.config.frame_ranking) &&
-               (!m.config.frame_ranking || e.inlier_fraction >= m.config.frame_min_inliers);
+  e.accepted = m.Accepts(e, m.config.frame_ranking);
   return e;
 }
 

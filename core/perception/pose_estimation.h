@@ -273,8 +273,9 @@ class PoseEstimator {
   /// found), and a later estimate mostly on claimed pixels is not accepted (`claimed`).
   /// Entries of other segments, and of segments without a descriptor, are nullopt.
   /// Deterministic: the result does not depend on the number of threads.
-  /// With `prior` (the same pile before a pick), a candidate whose pixels did not change keeps
-  /// its earlier pose (PoseEstimate::kept) when that passes the gates again on this frame.
+  /// With `prior` (the same pile before a pick), a candidate that is mostly an earlier one keeps
+  /// its earlier pose when the pick did not change its pixels (PoseEstimate::kept), or tracks
+  /// it when it did (PoseEstimate::tracked), if that passes the gates again on this frame.
   /// @throws std::invalid_argument if the cloud does not match the frame, a segment's index
   ///   lies outside it, or `prior` is invalid (PriorPerception::Validate).
   std::vector<std::optional<PoseEstimate>> EstimateSegments(

@@ -226,6 +226,12 @@ class PoseModel {
            e.violations <= (by_frame ? config.frame_max_violations : config.max_violations) &&
            !e.ambiguous;
   }
+  /// Whether an estimate (not claimed) is accepted: PassesAllButInliers and, with frame
+  /// ranking, at least frame_min_inliers of the segment's points on the model.
+  bool Accepts(const PoseEstimate& e, bool by_frame) const {
+    return PassesAllButInliers(e, by_frame) &&
+           (!by_frame || e.inlier_fraction >= config.frame_min_inliers);
+  }
 
   /// The planes of points_C when they are not one: up to `planes` sets of points, largest
   /// first, each within kPlanar of one plane and with normals within kPlaneTurn of its normal
@@ -345,8 +351,6 @@ class PriorMatch {
   /// with an earlier segment and the earlier one with it, the two are distinct, and no earlier
   /// estimate joined them. Such a pair was judged not one part before.
   bool SeparateBefore(const std::vector<int>& first, const std::vector<int>& second) const;
-  /// The frame's changed pixels (grown), row-major.
-  const std::vector<uint8_t>& changed() const { return changed_; }
 
  private:
   const PriorPerception& prior_;

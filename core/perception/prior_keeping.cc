@@ -77,12 +77,11 @@ PriorMatch::PriorMatch(const PriorPerception& prior, const DepthImage& frame) : 
   // pair's it was joined into)
   const std::vector<int> pixel_of = CloudPixels(before);
   label_.assign(n, -1);
-  std::vector<size_t>& segment_pixels = segment_pixels_;
-  segment_pixels.assign(prior.segments.size(), 0);
+  segment_pixels_.assign(prior.segments.size(), 0);
   for (size_t s = 0; s < prior.segments.size(); ++s) {
     for (const int i : prior.segments[s].indices)
       label_[static_cast<size_t>(pixel_of[static_cast<size_t>(i)])] = static_cast<int>(s);
-    segment_pixels[s] = prior.segments[s].indices.size();
+    segment_pixels_[s] = prior.segments[s].indices.size();
   }
   owner_.assign(prior.segments.size(), -1);
   owner_pixels_.assign(prior.estimates.size(), 0);
@@ -90,8 +89,8 @@ PriorMatch::PriorMatch(const PriorPerception& prior, const DepthImage& frame) : 
     const auto& e = prior.estimates[s];
     if (!e) continue;
     owner_[s] = static_cast<int>(s);
-    owner_pixels_[s] = segment_pixels[s];
-    if (e->joined >= 0) owner_pixels_[s] += segment_pixels[static_cast<size_t>(e->joined)];
+    owner_pixels_[s] = segment_pixels_[s];
+    if (e->joined >= 0) owner_pixels_[s] += segment_pixels_[static_cast<size_t>(e->joined)];
   }
   for (size_t s = 0; s < prior.estimates.size(); ++s) {
     const auto& e = prior.estimates[s];

@@ -290,8 +290,7 @@ std::vector<std::optional<PoseEstimate>> PoseEstimator::EstimateSegments(
                                : Track(points, before.X_WO, frame, explained);
     if (unchanged) {
       e.ambiguous = before.ambiguous;
-      e.accepted = m.PassesAllButInliers(e, by_frame) &&
-                   (!by_frame || e.inlier_fraction >= m.config.frame_min_inliers);
+      e.accepted = m.Accepts(e, by_frame);
     }
     e.view = before.view;
     e.hypotheses = before.hypotheses;
