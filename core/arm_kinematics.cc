@@ -122,7 +122,11 @@ std::optional<std::vector<double>> ArmKinematics::Solve(const Pose& X_WG,
   const size_t n = model_.joints.size();
   BINPICK_THROW_UNLESS(seed.empty() || seed.size() == n,
                        "Solve: seed has " << seed.size() << " angles for " << n << " joints");
-  const KDL::Frame target = ToKdl(model_.X_WB.inverse() * X_WG);
+  // the target's rotation made orthonormal: a pose estimated in floats is off by ~1e-5, and
+  // the solver, asked to match it to 1e-10, would never converge on a rotation no arm reaches
+  Pose X_WG_target = X_WG;
+  X_WG_target.linear() = Eigen::Quaterniond(X_WG.linear()).normalized().toRotationMatrix();
+  const KDL::Frame target = ToKdl(model_.X_WB.inverse() * X_WG_target);
   // weights: metres and radians alike (0.1 rad ~ 10 cm would favour position)
   Eigen::Matrix<double, 6, 1> weights;
   weights << 1, 1, 1, 0.1, 0.1, 0.1;
@@ -153,8 +157,9 @@ std::optional<std::vector<double>> ArmKinematics::Solve(const Pose& X_WG,
     }
     if (!within) continue;
     const Pose reached = Forward(q);
-    const double dp = (reached.translation() - X_WG.translation()).norm();
-    const double dr = Eigen::AngleAxisd(reached.linear().transpose() * X_WG.linear()).angle();
+    const double dp = (reached.translation() - X_WG_target.translation()).norm();
+    const double dr =
+        Eigen::AngleAxisd(reached.linear().transpose() * X_WG_target.linear()).angle();
     if (dp < 5e-4 && dr < 5e-4) return q;
   }
   return std::nullopt;

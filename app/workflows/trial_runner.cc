@@ -141,7 +141,10 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
   // the simulator's ground truth (none from a real cell): every part's pose, each pixel's part
   const std::optional<core::CaptureTruth> truth = cell_->LastCaptureTruth();
 
-  if (mode.clear) UpdateExclusions(mode, frame.value());
+  // on the same pile (clear, and collect's piles picked until empty), a grasp that failed on
+  // a region the pick left as it was is not chosen again there
+  const bool same_pile = mode.clear || !mode.fresh_pile;
+  if (same_pile) UpdateExclusions(mode, frame.value());
   std::vector<core::Grasp> excluded;
   for (const FailedGrasp& f : excluded_) excluded.push_back(f.grasp_W);
   std::optional<core::PriorPerception> prior;
@@ -289,7 +292,7 @@ PickTrial PickTrialRunner::Next(const PickMode& mode) {
     r.timings.emplace_back("arm back", c.back);
     r.timings.emplace_back("cycle", decide_seconds + c.total());
   }
-  if (mode.clear && !trial.sensed_success) failed_ = FailedGrasp{pick.grasp_W, frame.value()};
+  if (same_pile && !trial.sensed_success) failed_ = FailedGrasp{pick.grasp_W, frame.value()};
   r.contacts = ContactRecords(outcome.value().contacts, pose_part);
   r.pick = PickRecordOf(outcome.value(), r, pose_part, pose_part[static_cast<size_t>(pick.object)],
                         pipeline_->config().pose.symmetry);

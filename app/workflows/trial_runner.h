@@ -29,10 +29,10 @@ struct PickMode {
   core::ChoiceRule rule = core::ChoiceRule::kIndex;    ///< discriminator mode: how it chooses
   bool fresh_pile = false;                             ///< a new pile for every trial
   /// Each pile is a bin picked until it ends (binpick clear; docs/robot-cell.md#emptying-a-bin):
-  /// after a pick the outcome sensor read as failed on a region of the pile the pick left as it
-  /// was (core::RegionChange within `pile_change`), its grasp and those near it (`near`) are
-  /// not chosen again on that pile; the bin's end and what remains are recorded. Not with
-  /// fresh_pile.
+  /// the bin's end and what remains are recorded. Not with fresh_pile. On the same pile (clear,
+  /// or without fresh_pile), after a pick the outcome sensor read as failed on a region of the
+  /// pile the pick left as it was (core::RegionChange within `pile_change`), its grasp and those
+  /// near it (`near`) are not chosen again on that pile.
   bool clear = false;
   core::PileChangeThresholds pile_change;
   core::GraspNeighbourhood near;

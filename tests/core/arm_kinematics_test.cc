@@ -111,5 +111,25 @@ TEST(ArmKinematics, TopDownOverTheBinIsReachableAndFarAwayIsNot) {
   EXPECT_THROW((void)arm.Forward(std::vector<double>(5, 0.0)), std::invalid_argument);
 }
 
+TEST(ArmKinematics, SolveReachesATargetWhoseRotationIsSlightlyOffOrthonormal) {
+  // a grasp on a pose estimated in single precision: its rotation is off orthonormal by ~1e-5
+  const ArmKinematics arm(ArmModel::HiroNxLeftArm());
+  Pose down = Pose::Identity();
+  down.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).matrix() *
+                  Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).matrix();
+  down.translation() = Eigen::Vector3d(0.01, -0.02, 0.16);
+  ASSERT_TRUE(arm.Solve(down).has_value());
+  Pose drifted = down;
+  drifted.linear()(0, 1) += 3e-5;
+  drifted.linear()(2, 0) -= 2e-5;
+  ASSERT_GT((drifted.linear() * drifted.linear().transpose() - Eigen::Matrix3d::Identity()).norm(),
+            2e-5);
+  const auto q = arm.Solve(drifted);
+  ASSERT_TRUE(q.has_value());
+  const Pose reached = arm.Forward(*q);
+  EXPECT_LT((reached.translation() - down.translation()).norm(), 5e-4);
+  EXPECT_LT(Eigen::AngleAxisd(reached.linear().transpose() * down.linear()).angle(), 1e-3);
+}
+
 }  // namespace
 }  // namespace binpick::core

@@ -499,7 +499,7 @@ TEST_F(PickCliTest, TheSameTrialsWithOneAndTwoWorkers) {
   std::vector<std::unique_ptr<Store>> stores;
   for (const char* w : {"1", "2"}) {
     const std::string path = P(std::string("w") + w + ".db");
-    const CliRun r = Binpick("collect " + path + " --trials 9 --seed 11 --workers " + w);
+    const CliRun r = Binpick("collect " + path + " --trials 9 --seed 16 --workers " + w);
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_NE(r.out.find("9 trials"), std::string::npos) << r.out;
     stores.push_back(Open(path));

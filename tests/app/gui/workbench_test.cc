@@ -563,7 +563,7 @@ TEST(WorkbenchReplayTest, ASimulatedPickIsReplayedAndShownFrameByFrame) {
   binpick::testing::TestDir dir("binpick_workbench_replay_");
   const std::string store = (dir.path() / "s.db").string();
   ASSERT_EQ(std::system((std::string(BINPICK_EXE) + " collect " + store +
-                         " --trials 2 --seed 11 --fresh-pile > /dev/null 2>&1")
+                         " --trials 4 --seed 11 --fresh-pile > /dev/null 2>&1")
                             .c_str()),
             0);
   auto opened = Workbench::Open(store, "tester");
@@ -574,9 +574,10 @@ TEST(WorkbenchReplayTest, ASimulatedPickIsReplayedAndShownFrameByFrame) {
     const auto r = app::RunScriptLine(wb, view, line);
     EXPECT_TRUE(r) << r.error();
   };
+  // a pick that ran its course (a blocked one stops at the collision stop, early)
   int64_t executed = 0;
   for (const TrialRow& r : wb.rows())
-    if (r.result && executed == 0) executed = r.id;
+    if (r.result && *r.result != core::PickResult::kBlocked && executed == 0) executed = r.id;
   ASSERT_GT(executed, 0);
   run("select " + std::to_string(executed));
   run("replay");

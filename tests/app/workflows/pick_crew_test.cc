@@ -91,28 +91,28 @@ class PickCrewTest : public ::testing::Test {
   RunControl control_{&cancel_, {}};
 };
 
-// Seed 35: trials 1 and 2 are picks of the first pile, trial 3 finds nothing to pick there and
-// drops it, trials 4 and 5 are of the second pile.
+// Seed 35: trials 1 to 5 are picks of the first pile, trial 6 finds nothing to pick there and
+// drops it, trial 7 is of the second pile.
 TEST_F(PickCrewTest, InLockstepEachTrialBeginsOnceTheOneBeforeIsStoredAndNoneBeyondTheRun) {
   PickCrew crew("l_bracket", Perception::kCloud, 1);
   EXPECT_FALSE(crew.lockstep());
   crew.set_lockstep(true);
   WatchedCell* cell = Watch(crew);
   crew.Begin(*store_, 35);
-  const Tally t = crew.Run(PickMode{}, 5, RunCount::kTrials, control_);
-  EXPECT_EQ(t.trials, 5);
+  const Tally t = crew.Run(PickMode{}, 7, RunCount::kTrials, control_);
+  EXPECT_EQ(t.trials, 7);
   EXPECT_FALSE(t.interrupted);
-  EXPECT_EQ(store_->TrialCount(), 5);
-  EXPECT_EQ(cell->stored_at_capture, (std::vector<int64_t>{0, 1, 2, 3, 4}));
+  EXPECT_EQ(store_->TrialCount(), 7);
+  EXPECT_EQ(cell->stored_at_capture, (std::vector<int64_t>{0, 1, 2, 3, 4, 5, 6}));
   EXPECT_EQ(cell->executes, t.executed);
   EXPECT_EQ(cell->piles, 2);
   EXPECT_EQ(t.nothing, 1);
-  // a second run goes on from the next pile and again makes only what it stores
+  // a second run goes on from where the first ended and again makes only what it stores
   const Tally u = crew.Run(PickMode{}, 2, RunCount::kTrials, control_);
   EXPECT_EQ(u.trials, 2);
-  EXPECT_EQ(store_->TrialCount(), 7);
-  EXPECT_EQ(cell->stored_at_capture.size(), 7u);
-  EXPECT_EQ(cell->stored_at_capture.back(), 6);
+  EXPECT_EQ(store_->TrialCount(), 9);
+  EXPECT_EQ(cell->stored_at_capture.size(), 9u);
+  EXPECT_EQ(cell->stored_at_capture.back(), 8);
   EXPECT_EQ(cell->executes, t.executed + u.executed);
 }
 
