@@ -97,7 +97,7 @@ inline std::filesystem::path DemoFixture() {
 /// 9-12 and 13-15), read by the failure-analysis tests.
 inline std::filesystem::path FailureStoreFixture() {
   return SharedFixture("failures-store",
-                       {"collect {dir}/s.db --trials 8 --seed 36 --perception cloud",
+                       {"collect {dir}/s.db --trials 8 --seed 36 --perception cloud --outcome-sensor truth",
                         "collect {dir}/s.db --trials 4 --seed 3 --part-type flanged_shaft",
                         "collect {dir}/s.db --trials 3 --seed 21 --perception frame --fresh-pile"});
 }
