@@ -96,10 +96,11 @@ inline std::filesystem::path DemoFixture() {
 /// s.db: brackets and shafts, piles picked until empty, cloud and frame perception (trials 1-8,
 /// 9-12 and 13-15), read by the failure-analysis tests.
 inline std::filesystem::path FailureStoreFixture() {
-  return SharedFixture("failures-store",
-                       {"collect {dir}/s.db --trials 8 --seed 36 --perception cloud --outcome-sensor truth",
-                        "collect {dir}/s.db --trials 4 --seed 3 --part-type flanged_shaft",
-                        "collect {dir}/s.db --trials 3 --seed 21 --perception frame --fresh-pile"});
+  return SharedFixture(
+      "failures-store",
+      {"collect {dir}/s.db --trials 8 --seed 36 --perception cloud --outcome-sensor truth",
+       "collect {dir}/s.db --trials 4 --seed 3 --part-type flanged_shaft",
+       "collect {dir}/s.db --trials 3 --seed 21 --perception frame --fresh-pile"});
 }
 
 /// e.db: one experiment, every phase doubled by --scale 2 (2 baseline picks, 8 and 8 training
