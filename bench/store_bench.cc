@@ -9,10 +9,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <vector>
 
+#include "core/grasp_selection.h"
+#include "core/gripper_model.h"
 #include "core/random.h"
 #include "core/synthetic_scenes.h"
 #include "storage/codecs.h"
@@ -64,29 +67,69 @@ binpick::core::DepthImage BinDepth(Rng& rng) {
   return d;
 }
 
-binpick::storage::TrialRecord PickTrial(Rng& rng, bool with_depth) {
+// The bench part's grasp database: 1,000 grasps (the bracket's size) at analytic poses.
+std::vector<binpick::core::GraspRecord> BenchGrasps() {
+  std::vector<binpick::core::GraspRecord> db;
+  for (int i = 0; i < 1000; ++i) {
+    binpick::core::GraspRecord g;
+    g.X_OG.linear() =
+        Eigen::AngleAxisd(0.0061 * i, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    g.X_OG.translation() = Eigen::Vector3d(0.01 * std::sin(i), 0.01 * std::cos(i), 0.02);
+    g.finger_joint_angles = {0.2 + 0.0002 * i, 0.2 + 0.0002 * i};
+    g.stability = 1.0 / (1 + i % 97);
+    db.push_back(g);
+  }
+  return db;
+}
+
+// the bench part in `store`, with its grasps; its id
+int64_t AddBenchPart(binpick::storage::Store& store) {
+  const int64_t part = store.AddPart("bench_part", "stl", std::vector<uint8_t>{1, 2, 3});
+  store.SetGraspDatabase(part, BenchGrasps());
+  return part;
+}
+
+// A trial as the cell writes it for a bracket pile: 9 poses, 7 of them accepted, and the
+// 7,000 candidates of the 1,000-grasp database at them (core::MakeCandidates) with the fates
+// of the bin-clearing study's training-mode trials: one chosen, 15 that reached the
+// discriminator (features and joints), about 1.6 % unreachable, the rest colliding with the
+// box or in a later subset. `part`: the trial's part (0: none, so no candidate is packed).
+binpick::storage::TrialRecord PickTrial(Rng& rng, bool with_depth, int64_t part) {
   using namespace binpick;
+  static const std::vector<core::GraspRecord> kGrasps = BenchGrasps();
   storage::TrialRecord t;
   t.source = storage::TrialSource::kSimulated;
   t.seed = rng();
+  if (part != 0) t.part_id = part;
   if (with_depth) t.depth = BinDepth(rng);
+  std::vector<core::Pose> accepted;
   for (int i = 0; i < 9; ++i) {
     storage::PartPoseRecord pose;
+    if (part != 0) pose.part_id = part;
     pose.error = 0.003;
-    pose.X_WO_true = core::Pose::Identity();
+    pose.X_WO.linear() = Eigen::AngleAxisd(core::UniformReal(rng, 0, 6.28),
+                                           Eigen::Vector3d(0.3, 0.2, 1).normalized())
+                             .toRotationMatrix();
+    pose.X_WO.translation() = Eigen::Vector3d(core::UniformReal(rng, -0.08, 0.08),
+                                              core::UniformReal(rng, -0.05, 0.05), 0.02);
+    pose.X_WO_true = pose.X_WO;
+    pose.accepted = i < 7;
+    if (pose.accepted) accepted.push_back(pose.X_WO);
     t.poses.push_back(pose);
   }
-  // 450 candidates (the paper's d e / f), a third of them featurised
-  for (int i = 0; i < 450; ++i) {
+  const std::vector<core::GraspCandidate> made =
+      core::MakeCandidates(kGrasps, accepted, core::GripperModel{});
+  for (std::size_t i = 0; i < made.size(); ++i) {
     storage::CandidateRecord c;
-    c.object = i % 9;
-    c.grasp = i / 9;
-    c.grasp_W = {core::Pose::Identity(), 0.06, 0.03};
-    c.stability = core::UniformUnit(rng);
-    c.subset = i % 3;
-    c.reachable = i % 3 == 0;
-    c.fate = c.reachable ? core::CandidateFate::kLowerIndex : core::CandidateFate::kUnreachable;
-    if (c.reachable) {
+    c.object = made[i].object;
+    c.grasp = made[i].grasp;
+    c.grasp_W = made[i].grasp_W;
+    c.stability = made[i].stability;
+    c.subset = static_cast<int>(core::UniformIndex(rng, 8));
+    const double u = core::UniformUnit(rng);
+    if (i <= 15) {
+      c.fate = i == 0 ? core::CandidateFate::kChosen : core::CandidateFate::kLowerIndex;
+      c.reachable = true;
       core::SweptVolumeFeatures f;
       f.histogram.assign(25, 0);
       for (int& h : f.histogram) h = static_cast<int>(core::UniformIndex(rng, 12));
@@ -95,11 +138,18 @@ binpick::storage::TrialRecord PickTrial(Rng& rng, bool with_depth) {
       f.sum_h = 0.02 * f.n;
       f.sum_d = 0.004 * f.n;
       c.features = f;
+      for (int k = 0; k < 6; ++k) c.joints.push_back(core::UniformReal(rng, -3, 3));
+    } else if (u < 0.016) {
+      c.fate = core::CandidateFate::kUnreachable;
+    } else if (u < 0.46) {
+      c.fate = core::CandidateFate::kCollidesWithBox;
+      c.reachable = true;
+    } else {
+      c.fate = core::CandidateFate::kLaterSubset;
     }
     t.candidates.push_back(std::move(c));
   }
   t.chosen_candidate = 0;
-  t.candidates[0].fate = core::CandidateFate::kChosen;
   t.executed_grasp = t.candidates[0].grasp_W;
   t.features = t.candidates[0].features;
   t.outcome =
@@ -129,6 +179,16 @@ void Admin(const std::string& url, const std::string& sql) {
   }
   PQclear(r);
   PQfinish(c);
+}
+
+// the bytes of the bench database `name` on the cluster (pg_database_size)
+double PostgresBytes(const Where& w, const std::string& name) {
+  PGconn* c = PQconnectdb(w.postgres.c_str());
+  PGresult* r = PQexec(c, ("SELECT pg_database_size('binpick_bench_" + name + "')").c_str());
+  const double bytes = PQresultStatus(r) == PGRES_TUPLES_OK ? std::atof(PQgetvalue(r, 0, 0)) : 0.0;
+  PQclear(r);
+  PQfinish(c);
+  return bytes;
 }
 
 std::unique_ptr<binpick::storage::Store> Fresh(const Where& w, const std::string& name) {
@@ -164,9 +224,10 @@ void Run(const Where& where, int count) {
   {
     const std::string path = where.Of("depth");
     auto store = Fresh(where, "depth");
+    const int64_t part = AddBenchPart(*store);
     // the scenes are made beforehand: only the store's work is timed
     std::vector<binpick::storage::TrialRecord> trials;
-    for (int i = 0; i < count; ++i) trials.push_back(PickTrial(rng, true));
+    for (int i = 0; i < count; ++i) trials.push_back(PickTrial(rng, true, part));
     // the parts of the cost: the PNG encoding alone, and the rows alone
     {
       const auto t0 = Clock::now();
@@ -175,6 +236,7 @@ void Run(const Where& where, int count) {
       std::printf("  encode one 640x480 depth PNG: %.2f ms (mean of %d)\n",
                   Ms(Clock::now() - t0) / sample, sample);
       auto rows_only = Fresh(where, "rows");
+      AddBenchPart(*rows_only);
       const auto t1 = Clock::now();
       for (int i = 0; i < sample; ++i) {
         binpick::storage::TrialRecord t = trials[i];
@@ -183,18 +245,35 @@ void Run(const Where& where, int count) {
       }
       std::printf("  write one trial's rows without sensor data: %.2f ms (mean of %d)\n",
                   Ms(Clock::now() - t1) / sample, sample);
+      // the same trials with every candidate a row, as stores before schema 13 held them (a
+      // trial without a part has no grasps to rebuild candidates from)
+      const std::string unpacked_path = where.Of("unpacked");
+      auto unpacked = Fresh(where, "unpacked");
+      const double empty_bytes = where.postgres.empty() ? 0 : PostgresBytes(where, "unpacked");
+      const auto t2 = Clock::now();
+      for (int i = 0; i < sample; ++i) {
+        binpick::storage::TrialRecord t = trials[i];
+        t.part_id.reset();
+        for (auto& p : t.poses) p.part_id.reset();
+        unpacked->AddTrial(t);
+      }
+      const double unpacked_ms = Ms(Clock::now() - t2) / sample;
+      unpacked.reset();
+      std::printf("  the same trials with every candidate a row: %.1f ms/trial", unpacked_ms);
+      const double bytes = where.postgres.empty() ? static_cast<double>(SizeOnDisk(unpacked_path))
+                                                  : PostgresBytes(where, "unpacked") - empty_bytes;
+      std::printf(", %.0f KB/trial on disk (mean of %d)\n", bytes / sample / 1024.0, sample);
     }
+    const double empty_bytes = where.postgres.empty() ? 0 : PostgresBytes(where, "depth");
     const auto start = Clock::now();
     for (const auto& t : trials) store->AddTrial(t);
     const double ms = Ms(Clock::now() - start);
     store.reset();  // checkpoints the WAL into the file
-    std::printf("write %d trials (640x480 depth, 450 candidates each): %.2f s, %.1f ms/trial",
+    std::printf("write %d trials (640x480 depth, 7,000 candidates each): %.2f s, %.1f ms/trial",
                 count, ms / 1000, ms / count);
-    if (where.postgres.empty()) {
-      std::printf(", %.0f KB/trial on disk",
-                  SizeOnDisk(path) / static_cast<double>(count) / 1024.0);
-    }
-    std::printf("\n");
+    const double bytes = where.postgres.empty() ? static_cast<double>(SizeOnDisk(path))
+                                                : PostgresBytes(where, "depth") - empty_bytes;
+    std::printf(", %.0f KB/trial on disk\n", bytes / count / 1024.0);
     store =
         std::move(binpick::storage::Store::Open(path, binpick::storage::Store::Mode::kOpenExisting))
             .value();
@@ -212,10 +291,10 @@ void Run(const Where& where, int count) {
 
   // 2. the same trials from 4 writer processes at once into one store, a quarter each
   {
-    Fresh(where, "writers");
+    const int64_t part = AddBenchPart(*Fresh(where, "writers"));
     const std::string path = where.Of("writers");
     std::vector<binpick::storage::TrialRecord> trials;
-    for (int i = 0; i < count / 4; ++i) trials.push_back(PickTrial(rng, true));
+    for (int i = 0; i < count / 4; ++i) trials.push_back(PickTrial(rng, true, part));
     const auto start = Clock::now();
     std::vector<pid_t> children;
     for (int w = 0; w < 4; ++w) {

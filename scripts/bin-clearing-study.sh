@@ -5,7 +5,8 @@
 # bin seeds SEED… (default 130000) used for nothing else. Prints each run's figures
 # (binpick bins) and its failures by first cause (binpick failures).
 # Usage: bash scripts/bin-clearing-study.sh [PART] [OUT_DIR]  (BINPICK_EXE names another
-#   binpick than build/app/binpick; MODES="training model" the runs to make)
+#   binpick than build/app/binpick; MODES="training model" the runs to make; CLEAR_ARGS the
+#   options clear takes besides, default --incremental)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 binpick="${BINPICK_EXE:-$root/build/app/binpick}"
@@ -13,6 +14,7 @@ part="${1:-l_bracket}"
 out="${2:-$root/out/bin-clearing-$part}"
 bins="${BINS:-100}" seed="${SEED:-130000}"
 model_store="${MODEL_STORE:-$root/out/label-review-$part/true-picks.db}" model="${MODEL:-1}"
+read -r -a clear_args <<< "${CLEAR_ARGS---incremental}"
 mkdir -p "$out"
 for m in ${MODES:-training model}; do
   rm -f "$out/$m.db" "$out/$m.db-wal" "$out/$m.db-shm"
@@ -24,6 +26,7 @@ for m in ${MODES:-training model}; do
   fi
   echo "clear: $bins bins, $m" >&2
   "$binpick" clear "$out/$m.db" --bins "$bins" --seed "$seed" --part-type "$part" "${args[@]}" \
+    "${clear_args[@]}" \
     > "$out/$m.clear.txt"
   "$binpick" bins "$out/$m.db" > "$out/$m.bins.txt"
   "$binpick" bins "$out/$m.db" --json > "$out/$m.bins.json"

@@ -9,6 +9,7 @@ find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(ZLIB REQUIRED)
 
 add_library(binpick_storage
+  candidate_pack.cc
   cloud_io.cc
   codecs.cc
   file_checks.cc
@@ -21,6 +22,7 @@ add_library(binpick_storage
   store.cc
   store_copy.cc
   store_bins.cc
+  store_candidates.cc
   store_jobs.cc
   store_open.cc
   store_trials.cc

@@ -323,6 +323,15 @@ ALTER TABLE candidates ADD CONSTRAINT candidates_fate_check CHECK (fate IN
     R"sql(
 ALTER TABLE parts ADD COLUMN model_json TEXT;
 )sql",
+    // 12 -> 13: a trial's candidates that never reached the discriminator in one compact pack
+    R"sql(
+CREATE TABLE candidate_packs (
+  trial_id BIGINT PRIMARY KEY REFERENCES trials(id) ON DELETE CASCADE,
+  packed   BIGINT NOT NULL CHECK (packed > 0),
+  fates    TEXT NOT NULL,   -- {"later-subset": 5120, ...}: the packed candidates by fate
+  data     BYTEA NOT NULL
+);
+)sql",
 };
 
 }  // namespace binpick::storage::internal

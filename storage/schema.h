@@ -439,6 +439,16 @@ ALTER TABLE candidates_v11 RENAME TO candidates;
     R"sql(
 ALTER TABLE parts ADD COLUMN model_json TEXT;
 )sql",
+    // 12 -> 13: a trial's candidates that never reached the discriminator in one compact pack
+    // (storage/candidate_pack.h; docs/storage.md#candidates); the rest stay rows of candidates
+    R"sql(
+CREATE TABLE candidate_packs (
+  trial_id INTEGER PRIMARY KEY REFERENCES trials(id) ON DELETE CASCADE,
+  packed   INTEGER NOT NULL CHECK (packed > 0),
+  fates    TEXT NOT NULL,   -- {"later-subset": 5120, ...}: the packed candidates by fate
+  data     BLOB NOT NULL
+);
+)sql",
 };
 
 }  // namespace binpick::storage::internal

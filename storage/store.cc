@@ -270,6 +270,20 @@ void Store::WriteGrasps(int64_t part_id, const std::vector<core::GraspRecord>& g
 void Store::SetGraspDatabase(int64_t part_id, const std::vector<core::GraspRecord>& grasps) {
   BINPICK_THROW_UNLESS(PartMesh(part_id).has_value(), "no part with id " << part_id);
   Transaction tx(impl_->raw());
+  if (impl_->dialect() == internal::Dialect::kPostgres) {
+    // waits for any writer of a trial of the part (its foreign key holds the part's row)
+    auto lock = impl_->Prepare("SELECT id FROM parts WHERE id = ? FOR UPDATE");
+    lock.Bind(1, part_id);
+    lock.Step();
+  }
+  {
+    auto used = impl_->Prepare("SELECT count(*) FROM trials WHERE part_id = ?");
+    used.Bind(1, part_id);
+    used.Step();
+    BINPICK_THROW_UNLESS(used.Int(0) == 0, "part " << part_id << " has " << used.Int(0)
+                                                   << " trials: its grasp database stays as "
+                                                      "they were picked with");
+  }
   WriteGrasps(part_id, grasps);
   tx.Commit();
 }

@@ -30,7 +30,7 @@
 namespace binpick::storage {
 
 /// The schema version this binpick writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 12;
+inline constexpr int kSchemaVersion = 13;
 
 /// A trial's label: what the trial is taken to be for training. Kept apart from the outcome.
 enum class Label { kUnlabelled, kSuccess, kFailure };
@@ -422,7 +422,9 @@ class Store {
   int64_t AddCell(const core::CellInfo& cell);
   /// The cell's description; empty for an unknown id.
   std::optional<core::CellInfo> LoadCell(int64_t cell_id) const;
-  /// Replaces the part's grasp database. @throws std::invalid_argument for an unknown part.
+  /// Replaces the part's grasp database, while no trial refers to the part: a trial's packed
+  /// candidates are read through it (docs/storage.md#candidates).
+  /// @throws std::invalid_argument for an unknown part or one that trials refer to.
   void SetGraspDatabase(int64_t part_id, const std::vector<core::GraspRecord>& grasps);
   std::vector<core::GraspRecord> LoadGraspDatabase(int64_t part_id) const;
 

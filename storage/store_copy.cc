@@ -21,7 +21,7 @@ using internal::ValueType;
 
 namespace {
 
-// every table of schema 12, parents before children; `page` is the integer column a table is
+// every table of schema 13, parents before children; `page` is the integer column a table is
 // read in ranges of (so a table of millions of rows never sits in memory whole), `order` its
 // primary key
 struct TableSpec {
@@ -43,6 +43,7 @@ constexpr TableSpec kTables[] = {
     {"segments", "trial_id, idx", "trial_id", 200},
     {"part_poses", "trial_id, idx", "trial_id", 500},
     {"candidates", "trial_id, idx", "trial_id", 50},
+    {"candidate_packs", "trial_id", "trial_id", 200},
     {"contacts", "trial_id, idx", "trial_id", 1000},
     {"label_changes", "id", "id", 5000},
     {"model_training_set", "model_id, trial_id", "model_id", 1},

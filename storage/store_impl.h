@@ -36,6 +36,13 @@ inline constexpr const char* kUpsertPrediction =
     "(?, ?, ?, ?, ?) ON CONFLICT (model_id, trial_id) DO UPDATE SET success = excluded.success, "
     "score = excluded.score, created_at = excluded.created_at";
 
+/// A part's grasp as the store reads it back, for packing and unpacking candidates.
+struct PackGrasp {
+  core::Pose X_OG;
+  double stability = 0;
+};
+using PackGrasps = std::shared_ptr<const std::vector<PackGrasp>>;
+
 }  // namespace internal
 
 struct Store::Impl {
@@ -52,8 +59,30 @@ struct Store::Impl {
   int64_t WriteTrial(const TrialRecord& t);
   // the trial's depth image (as PNG) or imported cloud, when it has one
   void WriteSensorData(int64_t id, const TrialRecord& t);
-  // the trial's candidates; the caller holds the transaction
-  void WriteCandidates(int64_t id, const std::vector<CandidateRecord>& candidates);
+  // the trial's candidates: those that never reached the discriminator and are rebuilt from
+  // the part's grasps as one pack, the rest as rows (store_candidates.cc); the caller holds
+  // the transaction
+  void WriteCandidates(int64_t id, const TrialRecord& t);
+  // the trial's candidates, rows and pack in index order, into t.candidates (t.poses read)
+  void ReadCandidates(int64_t id, TrialRecord& t) const;
+  // a pack's problems, for CheckIntegrity: "" when every pack decodes to its count and fits
+  // its trial
+  std::string CheckPacks() const;
+
+  using PackGrasps = internal::PackGrasps;
+  // a part's grasps as the store reads them back, for packing and unpacking candidates; read from
+  // the grasps table; kept once a committed trial refers to the part, after which they cannot
+  // change (SetGraspDatabase refuses)
+  PackGrasps PartGrasps(int64_t part_id, bool writing) const;
+  // the grasps of parts whose trials the current transaction wrote: kept once it commits
+  void GraspsCommitted() const {
+    for (auto& [part, grasps] : pending_grasps) grasp_cache.emplace(part, std::move(grasps));
+    pending_grasps.clear();
+  }
+  // false: every candidate a row, as before schema 13 (BINPICK_STORE_CANDIDATE_ROWS=1)
+  bool pack_candidates = true;
+  mutable std::map<int64_t, PackGrasps> grasp_cache;
+  mutable std::map<int64_t, PackGrasps> pending_grasps;
   // the pick columns of an executed trial (schema 4); the caller holds the transaction
   void WritePick(int64_t id, const TrialRecord& t);
   void ReadPick(int64_t id, TrialRecord& t) const;

@@ -139,6 +139,7 @@ std::optional<std::vector<int64_t>> Store::CompletePile(const std::string& job, 
                                                         const std::string& worker,
                                                         const std::vector<TrialRecord>& trials) {
   for (const TrialRecord& t : trials) impl_->CheckTrial(t);
+  impl_->pending_grasps.clear();
   Transaction tx(impl_->raw());
   // the claim is still this worker's, or the pile is someone else's now and nothing is written
   auto done = impl_->Prepare(
@@ -164,6 +165,7 @@ std::optional<std::vector<int64_t>> Store::CompletePile(const std::string& job, 
     }
   }
   tx.Commit();
+  impl_->GraspsCommitted();
   return ids;
 }
 

@@ -1,4 +1,5 @@
 // Store::Open: a SQLite file or a PostgreSQL database, checked, created or migrated.
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -222,6 +223,10 @@ Result<std::unique_ptr<Store>> Store::Open(const std::filesystem::path& path, Mo
   using R = Result<std::unique_ptr<Store>>;
   auto impl = std::make_unique<Impl>();
   impl->location = path.string();
+  // a store written with every candidate a row reads the same as one with packs: the switch
+  // for comparing the two (docs/storage.md#candidates)
+  if (const char* rows = std::getenv("BINPICK_STORE_CANDIDATE_ROWS"))
+    impl->pack_candidates = std::string_view(rows) != "1";
   const bool postgres = internal::IsPostgresUrl(impl->location);
   impl->path = postgres ? std::filesystem::path(internal::MaskPassword(impl->location)) : path;
   try {

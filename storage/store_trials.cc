@@ -49,11 +49,13 @@ int64_t Store::AddTrial(const TrialRecord& t) { return AddTrials({t}).at(0); }
 std::vector<int64_t> Store::AddTrials(const std::vector<TrialRecord>& trials) {
   // check everything before writing anything
   for (const TrialRecord& t : trials) impl_->CheckTrial(t);
+  impl_->pending_grasps.clear();
   Transaction tx(impl_->raw());
   std::vector<int64_t> ids;
   ids.reserve(trials.size());
   for (const TrialRecord& t : trials) ids.push_back(impl_->WriteTrial(t));
   tx.Commit();
+  impl_->GraspsCommitted();
   return ids;
 }
 
@@ -265,7 +267,7 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
     }
     pose.Run();
   }
-  WriteCandidates(id, t.candidates);
+  WriteCandidates(id, t);
   auto contact = Prepare(
       "INSERT INTO contacts (trial_id, idx, finger, part_idx, phase, time, peak_force, "
       "part_moved, cell_part) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
@@ -308,74 +310,6 @@ int64_t Store::Impl::WriteTrial(const TrialRecord& t) {
   hist.Bind(1, id).Bind(2, LabelName(t.label)).Bind(3, NowUtc());
   hist.Run();
   return id;
-}
-
-namespace {
-
-// the candidate's 26 columns from parameter `first` on
-void BindCandidate(Statement& s, int first, int64_t trial_id, std::size_t i,
-                   const CandidateRecord& c) {
-  const int o = first - 1;
-  s.Bind(o + 1, trial_id).Bind(o + 2, static_cast<int64_t>(i)).Bind(o + 3, c.object);
-  s.Bind(o + 4, c.grasp);
-  BindPose(s, o + 5, c.grasp_W.X_WG);
-  s.Bind(o + 12, c.grasp_W.preshape_opening)
-      .Bind(o + 13, c.grasp_W.grasp_opening)
-      .Bind(o + 14, c.stability);
-  s.Bind(o + 15, c.subset).Bind(o + 16, c.reachable ? 1 : 0);
-  s.Bind(o + 17, core::CandidateFateName(c.fate));
-  BindFeatures(s, o + 18, c.features);
-  s.Bind(o + 23, c.model_id);
-  if (c.prediction) {
-    s.Bind(o + 24, c.prediction->success ? 1 : 0).Bind(o + 25, c.prediction->score);
-  } else {
-    s.BindNull(o + 24).BindNull(o + 25);
-  }
-  if (c.joints.empty()) {
-    s.BindNull(o + 26);
-  } else {
-    std::vector<uint8_t> bytes(c.joints.size() * sizeof(double));
-    std::memcpy(bytes.data(), c.joints.data(), bytes.size());
-    s.Bind(o + 26, std::span<const uint8_t>(bytes));
-  }
-}
-
-// INSERT INTO candidates of `rows` rows in one statement
-std::string CandidateInsert(int rows) {
-  std::string sql =
-      "INSERT INTO candidates (trial_id, idx, object_idx, grasp_idx, px, py, pz, qw, qx, qy, qz, "
-      "preshape, opening, stability, subset, reachable, fate, n, sum_h, sum_d, histogram, "
-      "removed_as_target, model_id, predicted, score, joints) VALUES ";
-  for (int r = 0; r < rows; ++r) {
-    sql += r == 0 ? "(" : ", (";
-    for (int k = 0; k < 26; ++k) sql += k == 0 ? "?" : ", ?";
-    sql += ")";
-  }
-  return sql;
-}
-
-}  // namespace
-
-void Store::Impl::WriteCandidates(int64_t id, const std::vector<CandidateRecord>& candidates) {
-  // a trial has hundreds of candidates: 32 rows a statement (a round trip each on PostgreSQL),
-  // the remainder one by one
-  constexpr int kRows = 32;
-  static const std::string kBatch = CandidateInsert(kRows);
-  static const std::string kOne = CandidateInsert(1);
-  std::size_t i = 0;
-  if (candidates.size() >= kRows) {
-    auto batch = Prepare(kBatch);
-    for (; i + kRows <= candidates.size(); i += kRows) {
-      for (int r = 0; r < kRows; ++r)
-        BindCandidate(batch, 1 + 26 * r, id, i + r, candidates[i + r]);
-      batch.Run();
-    }
-  }
-  auto one = Prepare(kOne);
-  for (; i < candidates.size(); ++i) {
-    BindCandidate(one, 1, id, i, candidates[i]);
-    one.Run();
-  }
 }
 
 void Store::Impl::WritePick(int64_t id, const TrialRecord& t) {
@@ -586,33 +520,7 @@ std::optional<TrialRecord> Store::LoadTrial(int64_t id, bool sensor_data) const 
     if (!pose.IsNull(21)) p.rejected_by = SplitGates(pose.Text(21));
     t.poses.push_back(p);
   }
-  auto cand = impl_->Prepare(
-      "SELECT object_idx, grasp_idx, px, py, pz, qw, qx, qy, qz, preshape, opening, stability, "
-      "subset, reachable, fate, "
-      "n, sum_h, sum_d, histogram, removed_as_target, model_id, predicted, score, joints FROM "
-      "candidates "
-      "WHERE trial_id = ? "
-      "ORDER BY idx");
-  cand.Bind(1, id);
-  while (cand.Step()) {
-    CandidateRecord c;
-    c.object = static_cast<int>(cand.Int(0));
-    c.grasp = static_cast<int>(cand.Int(1));
-    c.grasp_W = core::Grasp{ReadPose(cand, 2), cand.Double(9), cand.Double(10)};
-    c.stability = cand.Double(11);
-    c.subset = static_cast<int>(cand.Int(12));
-    c.reachable = cand.Int(13) != 0;
-    c.fate = ParseFate(cand.Text(14)).value_or(core::CandidateFate::kLaterSubset);
-    c.features = ReadFeatures(cand, 15);
-    c.model_id = cand.OptInt(20);
-    if (!cand.IsNull(21)) c.prediction = core::Prediction{cand.Int(21) != 0, cand.Double(22)};
-    if (!cand.IsNull(23)) {
-      const std::vector<uint8_t> bytes = cand.Blob(23);
-      c.joints.resize(bytes.size() / sizeof(double));
-      std::memcpy(c.joints.data(), bytes.data(), c.joints.size() * sizeof(double));
-    }
-    t.candidates.push_back(std::move(c));
-  }
+  impl_->ReadCandidates(id, t);
   auto contact = impl_->Prepare(
       "SELECT finger, part_idx, phase, time, peak_force, part_moved, cell_part FROM contacts "
       "WHERE trial_id = ? ORDER BY idx");
@@ -751,10 +659,12 @@ Result<core::Unit> Store::CheckIntegrity() const {
   auto counts = impl_->Prepare(
       "SELECT t.id FROM trials t WHERE "
       "t.pose_count != (SELECT count(*) FROM part_poses p WHERE p.trial_id = t.id) OR "
-      "t.candidate_count != (SELECT count(*) FROM candidates c WHERE c.trial_id = t.id) OR "
+      "t.candidate_count != (SELECT count(*) FROM candidates c WHERE c.trial_id = t.id) + "
+      "coalesce((SELECT packed FROM candidate_packs k WHERE k.trial_id = t.id), 0) OR "
       "t.contact_count != (SELECT count(*) FROM contacts k WHERE k.trial_id = t.id) OR "
       "NOT EXISTS (SELECT 1 FROM label_changes l WHERE l.trial_id = t.id AND l.version = 0)");
   while (counts.Step()) problems += "trial " + std::to_string(counts.Int(0)) + " is incomplete; ";
+  problems += impl_->CheckPacks();
   if (!problems.empty()) return Result<core::Unit>::Error(problems);
   return Result<core::Unit>::Ok({});
 }

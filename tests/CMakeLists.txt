@@ -89,6 +89,7 @@ find_package(ZLIB REQUIRED)
 find_library(BINPICK_XGBOOST_LIB xgboost REQUIRED)
 target_link_libraries(core_tests PRIVATE ZLIB::ZLIB ${BINPICK_XGBOOST_LIB})
 binpick_add_test(storage_tests POSTGRES
+  storage/candidate_pack_test.cc
   storage/cloud_io_test.cc
   storage/formats_test.cc
   storage/import_meta_test.cc

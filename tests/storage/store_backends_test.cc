@@ -198,7 +198,7 @@ TEST(PostgresStoreTest, AVersionSixStoreIsMigratedToCollectionJobsWithItsTrialsK
   MustOpen(db.url(), Store::Mode::kCreate)->AddTrial(FullTrial(rng));
   // the store as schema 6 left it
   ASSERT_EQ(PostgresExec(db.url(),
-                         "ALTER TABLE parts DROP COLUMN model_json; "
+                         "DROP TABLE candidate_packs; ALTER TABLE parts DROP COLUMN model_json; "
                          "DROP INDEX trials_bin; ALTER TABLE trials DROP COLUMN bin_id; "
                          "DROP TABLE bins; "
                          "ALTER TABLE trials DROP COLUMN cell_id, DROP COLUMN true_outcome, "

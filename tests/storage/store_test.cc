@@ -418,7 +418,7 @@ TEST_F(StoreTest, MigratesAVersionSixStoreToCollectionJobsWithItsTrialsKept) {
   sqlite3* db = nullptr;
   sqlite3_open(path_.c_str(), &db);
   ASSERT_EQ(sqlite3_exec(db,
-                         "ALTER TABLE parts DROP COLUMN model_json; "
+                         "DROP TABLE candidate_packs; ALTER TABLE parts DROP COLUMN model_json; "
                          "DROP INDEX trials_bin; ALTER TABLE trials DROP COLUMN bin_id; "
                          "DROP TABLE bins; "
                          "ALTER TABLE trials DROP COLUMN cell_id; DROP TABLE cells; "

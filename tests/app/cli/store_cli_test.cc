@@ -4,10 +4,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -252,6 +256,103 @@ TEST_F(StoreCliTest, TrainModelsEvaluateAndPredictedFilter) {
   EXPECT_EQ(single.code, 1);
   EXPECT_NE(single.err.find("single class"), std::string::npos);
   EXPECT_EQ(nlohmann::json::parse(Binpick("models --json " + store_).out).size(), 3u);
+}
+
+// `v` and `w` equal, numbers to 1e-9 relative, without the keys that differ between two runs
+// of the same seed (when the trial was written, how long its stages took, where its store is)
+void ExpectSameAnswers(const nlohmann::json& v, const nlohmann::json& w, const std::string& at) {
+  static const std::set<std::string> kRunKeys = {"created_at", "times", "timings", "store", "path"};
+  if (v.is_number() && w.is_number()) {
+    const double a = v.get<double>();
+    const double b = w.get<double>();
+    EXPECT_LE(std::abs(a - b), 1e-9 * std::max(1.0, std::abs(a))) << at << ": " << a << " " << b;
+    return;
+  }
+  ASSERT_EQ(v.type(), w.type()) << at;
+  if (v.is_object()) {
+    ASSERT_EQ(v.size(), w.size()) << at;
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      if (kRunKeys.count(it.key()) != 0) continue;
+      ASSERT_TRUE(w.contains(it.key())) << at << "." << it.key();
+      ExpectSameAnswers(it.value(), w[it.key()], at + "." + it.key());
+    }
+  } else if (v.is_array()) {
+    ASSERT_EQ(v.size(), w.size()) << at;
+    for (std::size_t i = 0; i < v.size(); ++i)
+      ExpectSameAnswers(v[i], w[i], at + "[" + std::to_string(i) + "]");
+  } else {
+    EXPECT_EQ(v, w) << at;
+  }
+}
+
+TEST(CandidatePackCliTest, AStoreOfPacksAnswersAsOneOfRowsDoes) {
+  binpick::testing::TestDir dir("binpick_packs_");
+  const std::string packed = (dir.path() / "packed.db").string();
+  const std::string rows = (dir.path() / "rows.db").string();
+  const std::string collect = " --trials 4 --seed 3 --workers 1";
+  ASSERT_EQ(Binpick("collect " + packed + collect).code, 0);
+  ::setenv("BINPICK_STORE_CANDIDATE_ROWS", "1", 1);
+  const CliRun made = Binpick("collect " + rows + collect);
+  ::unsetenv("BINPICK_STORE_CANDIDATE_ROWS");
+  ASSERT_EQ(made.code, 0) << made.err;
+  // the same trials: thousands of candidates each, all but a few dozen in one pack
+  const auto value = [](const std::string& store, const std::string& sql) {
+    sqlite3* db = nullptr;
+    sqlite3_open_v2(store.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+    sqlite3_stmt* s = nullptr;
+    sqlite3_prepare_v2(db, sql.c_str(), -1, &s, nullptr);
+    const int64_t v = sqlite3_step(s) == SQLITE_ROW ? sqlite3_column_int64(s, 0) : -1;
+    sqlite3_finalize(s);
+    sqlite3_close(db);
+    return v;
+  };
+  const int64_t candidates = value(packed, "SELECT sum(candidate_count) FROM trials");
+  EXPECT_EQ(value(rows, "SELECT sum(candidate_count) FROM trials"), candidates);
+  EXPECT_GT(candidates, 4000);
+  EXPECT_EQ(value(rows, "SELECT count(*) FROM candidate_packs"), 0);
+  EXPECT_EQ(value(rows, "SELECT count(*) FROM candidates"), candidates);
+  EXPECT_GT(value(packed, "SELECT sum(packed) FROM candidate_packs"), candidates * 9 / 10);
+  const std::string copied = (dir.path() / "copy.db").string();
+  ASSERT_EQ(Binpick("copy " + packed + " " + copied).code, 0);
+  for (const std::string& store : {packed, rows, copied})
+    EXPECT_EQ(Binpick("check " + store).code, 0) << store;
+  const auto json = [](const std::string& args) {
+    const CliRun r = Binpick(args);
+    EXPECT_EQ(r.code, 0) << args << ": " << r.err;
+    return nlohmann::json::parse(r.out);
+  };
+  for (int id = 1; id <= 4; ++id) {
+    const std::string show = "show --json ";
+    const nlohmann::json want = json(show + rows + " " + std::to_string(id));
+    ExpectSameAnswers(json(show + packed + " " + std::to_string(id)), want,
+                      "trial " + std::to_string(id));
+    ExpectSameAnswers(json(show + copied + " " + std::to_string(id)), want,
+                      "copied trial " + std::to_string(id));
+  }
+  for (const std::string cmd : {"failures --json ", "nothing-to-pick --json "})
+    ExpectSameAnswers(json(cmd + packed), json(cmd + rows), cmd);
+  // and candidate by candidate, as the GUI's list and the trial pictures read them
+  using binpick::storage::Store;
+  auto a = Store::Open(packed, Store::Mode::kOpenExisting);
+  auto b = Store::Open(rows, Store::Mode::kOpenExisting);
+  ASSERT_TRUE(a && b);
+  for (int64_t id = 1; id <= 4; ++id) {
+    const auto p = a.value()->LoadTrial(id, false);
+    const auto r = b.value()->LoadTrial(id, false);
+    ASSERT_TRUE(p && r);
+    ASSERT_EQ(p->candidates.size(), r->candidates.size());
+    for (std::size_t i = 0; i < p->candidates.size(); ++i) {
+      const auto& x = p->candidates[i];
+      const auto& y = r->candidates[i];
+      ASSERT_EQ(x.fate, y.fate) << id << "/" << i;
+      ASSERT_EQ(x.subset, y.subset) << id << "/" << i;
+      ASSERT_EQ(x.stability, y.stability) << id << "/" << i;
+      ASSERT_EQ(x.grasp, y.grasp) << id << "/" << i;
+      ASSERT_EQ(x.grasp_W.grasp_opening, y.grasp_W.grasp_opening) << id << "/" << i;
+      ASSERT_LE((x.grasp_W.X_WG.matrix() - y.grasp_W.X_WG.matrix()).cwiseAbs().maxCoeff(), 1e-12)
+          << id << "/" << i;
+    }
+  }
 }
 
 }  // namespace
