@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "core/grasp_selection.h"
+#include "core/gripper_model.h"
 #include "core/random.h"
 #include "storage/store.h"
 #include "tests/storage/store_fixtures.h"
@@ -86,6 +88,32 @@ TEST(StoreCopyTest, SqliteToPostgresToSqliteKeepsEveryRowAndId) {
   const std::string c = (dir.path() / "c.db").string();
   auto sa = MustOpen(a, Store::Mode::kCreate);
   FillStore(*sa);
+  // and a trial whose candidates the part's grasps rebuild: one pack (docs/storage.md#candidates)
+  core::Rng rng(5);
+  TrialRecord packed = FullTrial(rng);
+  packed.part_id = 1;
+  std::vector<core::Pose> poses;
+  for (PartPoseRecord& p : packed.poses) {
+    p.part_id = 1;
+    poses.push_back(p.X_WO);
+  }
+  packed.candidates.clear();
+  for (const core::GraspCandidate& m :
+       core::MakeCandidates(sa->LoadGraspDatabase(1), poses, core::GripperModel{})) {
+    CandidateRecord k;
+    k.object = m.object;
+    k.grasp = m.grasp;
+    k.grasp_W = m.grasp_W;
+    k.stability = m.stability;
+    k.fate = core::CandidateFate::kLaterSubset;
+    packed.candidates.push_back(k);
+  }
+  packed.candidates[0].fate = core::CandidateFate::kChosen;
+  packed.candidates[0].features = SomeFeatures(4);
+  packed.chosen_candidate = 0;
+  packed.executed_grasp = packed.candidates[0].grasp_W;
+  packed.features = packed.candidates[0].features;
+  const int64_t packed_id = sa->AddTrial(packed);
   auto sb = MustOpen(db.url(), Store::Mode::kCreate);
   auto sc = MustOpen(c, Store::Mode::kCreate);
   std::vector<std::string> tables;
@@ -97,8 +125,19 @@ TEST(StoreCopyTest, SqliteToPostgresToSqliteKeepsEveryRowAndId) {
   EXPECT_EQ(sa->ContentDigest(), sb->ContentDigest());
   EXPECT_EQ(sa->ContentDigest(), sc->ContentDigest());
   // what the digest stands for, read back through the store on each side
+  const auto want = sa->LoadTrial(packed_id, false);
+  ASSERT_TRUE(want);
+  ASSERT_EQ(want->candidates.size(), 4u);
   for (Store* s : {sb.get(), sc.get()}) {
-    EXPECT_EQ(s->TrialCount(), 3);
+    EXPECT_EQ(s->TrialCount(), 4);
+    const auto got = s->LoadTrial(packed_id, false);
+    ASSERT_TRUE(got);
+    ASSERT_EQ(got->candidates.size(), want->candidates.size());
+    for (std::size_t i = 0; i < want->candidates.size(); ++i) {
+      EXPECT_EQ(got->candidates[i].fate, want->candidates[i].fate);
+      EXPECT_EQ(got->candidates[i].grasp_W.X_WG.matrix(),
+                want->candidates[i].grasp_W.X_WG.matrix());
+    }
     const auto h = s->History(2);
     ASSERT_EQ(h.size(), 5u);
     EXPECT_EQ(h[1].changed_by, "ana");
@@ -118,9 +157,8 @@ TEST(StoreCopyTest, SqliteToPostgresToSqliteKeepsEveryRowAndId) {
     EXPECT_TRUE(s->CheckIntegrity());
   }
   // ids continue after the copied ones on both back ends
-  core::Rng rng(4);
-  EXPECT_EQ(sb->AddTrial(FullTrial(rng)), 4);
-  EXPECT_EQ(sc->AddTrial(FullTrial(rng)), 4);
+  EXPECT_EQ(sb->AddTrial(FullTrial(rng)), 5);
+  EXPECT_EQ(sc->AddTrial(FullTrial(rng)), 5);
   EXPECT_NE(sb->ContentDigest(), sa->ContentDigest());
 }
 
