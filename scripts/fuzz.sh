@@ -4,14 +4,14 @@
 # build-fuzz/crashes/TARGET/ and the script exits 1 (make it a regression test).
 # Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
 #   targets: cell-client cell-server mesh-stl mesh-ply cloud-pcd cloud-ply feature-csv model
-#            grasps-json cell-json import-meta (default: all)
+#            grasps-json cell-json import-meta mcap (default: all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-600}
 shift || true
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(cell-client cell-server mesh-stl mesh-ply cloud-pcd cloud-ply
-                                     feature-csv model grasps-json cell-json import-meta)
+                                     feature-csv model grasps-json cell-json import-meta mcap)
 out=build-fuzz
 if [ ! -f "$out/build.ninja" ]; then
   CC=clang CXX=clang++ cmake -S . -B "$out" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
@@ -21,7 +21,7 @@ fi
 ninja -C "$out" fuzzers
 # seeds: what binpick writes itself
 seeds="$out/seeds"
-mkdir -p "$seeds"/{mesh-stl,mesh-ply,cloud-pcd,cloud-ply,feature-csv,model,grasps-json,cell-json,import-meta,cell-client,cell-server}
+mkdir -p "$seeds"/{mesh-stl,mesh-ply,cloud-pcd,cloud-ply,feature-csv,model,grasps-json,cell-json,import-meta,mcap,cell-client,cell-server}
 cp assets/parts/*.stl "$seeds/mesh-stl/"
 printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n' >"$seeds/mesh-ply/tri.ply"
 printf '# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n0 0 0\n0.1 0.2 0.3\n' >"$seeds/cloud-pcd/two.pcd"
@@ -33,6 +33,7 @@ printf '\1' >"$seeds/model/empty"
 cp tests/data/model-svm.bpm tests/data/model-svm-grasp-record.bpm "$seeds/model/"
 [ -f "$seeds/cell-json/cell.json" ] || printf '{"name":"c","simulated":true,"part":"l_bracket","num_parts":9,"bin":{"inner_x":0.17,"inner_y":0.14,"wall_height":0.08,"wall_thickness":0.01,"floor_thickness":0.01},"gripper":{},"camera":{"width":640,"height":480,"fx":570,"fy":570,"cx":319.5,"cy":239.5},"X_WC":{"translation":[0,0,0.6],"rotation":[1,0,0,0,-1,0,0,0,-1]},"digest":""}' >"$seeds/cell-json/cell.json"
 cp tests/data/import-meta.json "$seeds/import-meta/"
+cp tests/data/sample.mcap "$seeds/mcap/"
 printf '\1' >"$seeds/cell-client/empty"
 printf '' >"$seeds/cell-server/empty"
 status=0

@@ -7,9 +7,13 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(ZLIB REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 
 add_library(binpick_storage
   candidate_pack.cc
+  mcap.cc
+  mcap_frames.cc
+  mcap_read.cc
   cloud_io.cc
   codecs.cc
   file_checks.cc
@@ -31,6 +35,6 @@ target_include_directories(binpick_storage PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(binpick_storage SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_link_libraries(binpick_storage
   PUBLIC binpick_core
-  PRIVATE ${PCL_LIBRARIES} nlohmann_json::nlohmann_json SQLite::SQLite3 PkgConfig::LIBPQ OpenSSL::Crypto ZLIB::ZLIB
+  PRIVATE ${PCL_LIBRARIES} nlohmann_json::nlohmann_json SQLite::SQLite3 PkgConfig::LIBPQ OpenSSL::Crypto ZLIB::ZLIB PkgConfig::ZSTD
           VTK::CommonCore VTK::CommonDataModel VTK::FiltersCore VTK::IOGeometry)
 binpick_set_warnings(binpick_storage)

@@ -93,6 +93,7 @@ binpick_add_test(storage_tests POSTGRES
   storage/cloud_io_test.cc
   storage/formats_test.cc
   storage/import_meta_test.cc
+  storage/mcap_test.cc
   storage/pick_record_test.cc
   storage/store_backends_test.cc
   storage/store_test.cc
@@ -111,7 +112,7 @@ binpick_add_test(gui_tests app/gui/workbench_test.cc app/gui/run_engine_test.cc
                  app/workflows/learning_test.cc app/workflows/view_cache_test.cc
                  app/workflows/pick_crew_test.cc app/workflows/decide_test.cc
                  app/workflows/clear_test.cc
-                 app/workflows/suspects_test.cc)
+                 app/workflows/suspects_test.cc app/report/foxglove_test.cc)
 target_link_libraries(gui_tests PRIVATE binpick_cli nlohmann_json::nlohmann_json)
 target_compile_definitions(gui_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>")
 add_dependencies(gui_tests binpick)
@@ -119,7 +120,7 @@ binpick_add_test(app_tests POSTGRES app/cli/shared_stores_test.cc app/cli/cli_te
                  app/cli/failures_cli_test.cc app/cli/pick_cli_test.cc app/cli/postgres_cli_test.cc
                  app/cli/sim_cli_test.cc app/cli/store_cli_test.cc app/cli/render_cli_test.cc
                  app/cli/cell_cli_test.cc app/cli/learn_cli_test.cc app/cli/clear_cli_test.cc
-                 app/cli/part_cli_test.cc)
+                 app/cli/part_cli_test.cc app/cli/export_cli_test.cc)
 target_link_libraries(app_tests PRIVATE nlohmann_json::nlohmann_json SQLite::SQLite3 binpick_render)
 target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>"
   BINPICK_TEST_FIXTURE_DIR="${CMAKE_BINARY_DIR}/test-fixtures"
@@ -127,7 +128,13 @@ target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>
   BINPICK_PROJECT_VERSION="${PROJECT_VERSION}"
   BINPICK_PYTHON="/usr/bin/python3"
   BINPICK_RECORDED_CELL="${PROJECT_SOURCE_DIR}/app/cell_rpc/python/recorded_cell.py"
-  BINPICK_PYTHON_STUBS="${PROJECT_BINARY_DIR}/gen/python")
+  BINPICK_PYTHON_STUBS="${PROJECT_BINARY_DIR}/gen/python"
+  BINPICK_INTEROP_DIR="${CMAKE_BINARY_DIR}/interop")
+# The independent readers of what binpick writes (Foxglove's @mcap/core), copied into the build
+# with their lock file; scripts/test.sh installs them there (npm ci). binpick never uses them.
+foreach(f package.json package-lock.json read_mcap.mjs write_mcap.mjs)
+  configure_file(interop/${f} ${CMAKE_BINARY_DIR}/interop/${f} COPYONLY)
+endforeach()
 add_dependencies(app_tests binpick binpick_cell_python)
 find_package(gRPC CONFIG REQUIRED)
 binpick_add_test(cell_rpc_tests app/cell_rpc/messages_test.cc app/cell_rpc/grpc_cell_test.cc)

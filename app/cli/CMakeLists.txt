@@ -5,6 +5,7 @@ add_library(binpick_cli STATIC
   cmd_clear.cc
   cmd_copy.cc
   cmd_demo.cc
+  cmd_export.cc
   cmd_failures.cc
   cmd_features.cc
   cmd_gui.cc

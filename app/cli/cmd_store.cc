@@ -1,5 +1,5 @@
-// binpick init / import / export / trials / show / relabel / undo / redo / history / models:
-// the trial store from the command line.
+// binpick init / import (clouds; MCAP depth frames) / trials / show / relabel / undo / redo /
+// history / models: the trial store from the command line.
 #include <unistd.h>
 #include <cstdlib>
 #include <filesystem>
@@ -9,17 +9,21 @@
 #include <memory>
 #include <sstream>
 
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "app/cli/commands.h"
 #include "app/workflows/failure_analysis.h"
 #include "app/workflows/stored_features.h"
 #include "app/workflows/stores.h"
+#include "app/workflows/trial_json.h"
 #include "core/file_io.h"
+#include "core/numbers.h"
 #include "core/target_surface.h"
 #include "storage/cloud_io.h"
 #include "storage/formats.h"
 #include "storage/import_meta.h"
+#include "storage/mcap_frames.h"
 
 namespace binpick::app {
 
@@ -27,20 +31,6 @@ using storage::Label;
 using storage::Store;
 
 namespace {
-
-nlohmann::ordered_json PoseJson(const core::Pose& X) {
-  const Eigen::Quaterniond q(X.linear());
-  const Eigen::Vector3d p = X.translation();
-  return {{"position", {p.x(), p.y(), p.z()}}, {"quaternion", {q.w(), q.x(), q.y(), q.z()}}};
-}
-
-nlohmann::ordered_json FeaturesJson(const core::SweptVolumeFeatures& f) {
-  return {{"n", f.n},
-          {"sum_h", f.sum_h},
-          {"sum_d", f.sum_d},
-          {"removed_as_target", f.removed_as_target},
-          {"histogram", f.histogram}};
-}
 
 // --- init ----------------------------------------------------------------------------------
 
@@ -68,7 +58,61 @@ struct ImportOptions {
   std::string cloud;
   std::string meta;
   std::string gripper;
+  std::string mcap;
+  std::string depth_topic, info_topic, world_frame, camera_pose;
 };
+
+// "x,y,z,qw,qx,qy,qz" [m] as a pose. @throws std::invalid_argument naming the value.
+core::Pose ParsePoseText(const std::string& text) {
+  std::vector<double> v;
+  std::stringstream in(text);
+  std::string part;
+  while (std::getline(in, part, ',')) {
+    const auto x = core::ParseNumber(part);
+    if (!x)
+      throw std::invalid_argument("--camera-pose: '" + part + "' is not a number (in '" + text +
+                                  "')");
+    v.push_back(*x);
+  }
+  if (v.size() != 7)
+    throw std::invalid_argument("--camera-pose must be x,y,z,qw,qx,qy,qz, got '" + text + "'");
+  const Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
+  if (q.norm() < 1e-9)
+    throw std::invalid_argument("--camera-pose: the quaternion of '" + text + "' is zero");
+  core::Pose X = core::Pose::Identity();
+  X.linear() = q.normalized().toRotationMatrix();
+  X.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
+  return X;
+}
+
+// Every depth frame of an MCAP file (a ROS 2 bag or binpick's export) as a trial of source
+// real, all in one transaction: a file that fails anywhere leaves the store as it was.
+void RunImportMcap(const ImportOptions& o) {
+  storage::McapFrameOptions fo;
+  fo.depth_topic = o.depth_topic;
+  fo.info_topic = o.info_topic;
+  fo.world_frame = o.world_frame;
+  if (!o.camera_pose.empty()) fo.X_WC = ParsePoseText(o.camera_pose);
+  auto store = OpenStore(o.store);
+  const auto file = storage::ReadMcapFile(o.mcap);
+  if (!file) throw std::runtime_error(file.error());
+  const auto frames = storage::DepthFramesOf(file.value(), fo);
+  if (!frames) throw std::runtime_error(o.mcap + ": " + frames.error());
+  const std::string name = std::filesystem::path(o.mcap).filename().string();
+  std::vector<storage::TrialRecord> trials;
+  for (const auto& f : frames.value()) {
+    storage::TrialRecord t;
+    t.source = storage::TrialSource::kReal;
+    t.source_detail = name + " " + f.topic + " at " + std::to_string(f.log_time) + " ns, " +
+                      f.camera_frame + " in " + f.world_frame;
+    t.depth = f.image;
+    trials.push_back(std::move(t));
+  }
+  const auto ids = store->AddTrials(trials);
+  std::cout << "imported " << ids.size() << " depth frame(s) of " << frames.value().front().topic
+            << " as trials " << ids.front() << "-" << ids.back() << " (source real) into "
+            << store->path().string() << "\n";
+}
 
 int64_t GripperId(Store& store, const core::GripperModel& gripper) {
   // reuse an identical gripper row
@@ -166,57 +210,6 @@ void RunImport(const ImportOptions& o) {
   std::cout << "\n";
 }
 
-// --- export --------------------------------------------------------------------------------
-
-struct ExportOptions {
-  std::string store;
-  int64_t trial = 0;
-  std::string cloud;
-  std::string features;
-  int64_t model = 0;
-};
-
-void RunExport(const ExportOptions& o) {
-  auto store = OpenStore(o.store);
-  if (!o.cloud.empty()) {
-    if (o.trial <= 0) throw CLI::ValidationError("--cloud", "needs --trial N");
-    auto cloud = store->LoadCloud(o.trial);
-    if (!cloud) throw std::runtime_error(cloud.error());
-    if (auto w = storage::WriteCloudPcd(o.cloud, cloud.value()); !w)
-      throw std::runtime_error(w.error());
-    std::cout << "wrote trial " << o.trial << "'s cloud (" << cloud.value().size() << " points) to "
-              << o.cloud << "\n";
-  }
-  if (!o.features.empty()) {
-    std::unique_ptr<core::Discriminator> model;
-    if (o.model > 0) model = LoadStoredModel(*store, o.model);
-    // the CSV holds the paper's features; the model's verdict is on the features it reads
-    StoredFeatures model_features(*store, model ? model->extra_features() : std::nullopt);
-    storage::FeatureTable table;
-    table.layout = store->layout();
-    for (const auto& row : store->ListTrials({})) {
-      if (row.label == Label::kUnlabelled || !row.has_features) continue;
-      const auto trial = store->LoadTrial(row.id, false);
-      std::optional<core::SweptVolumeFeatures> read;
-      if (model) {
-        read = model_features.Of(*trial);
-        if (!read) continue;  // nothing to recompute the model's extra features for
-      }
-      table.rows.push_back(*trial->features);
-      table.labels.push_back(row.label == Label::kSuccess ? 1 : -1);
-      table.trial_ids.push_back(row.id);
-      if (model) table.predictions.emplace_back(model->Predict(*read));
-    }
-    if (auto w = core::WriteTextFileAtomic(o.features, storage::FeatureTableToCsv(table)); !w) {
-      throw std::runtime_error(w.error());
-    }
-    std::cout << "wrote " << table.rows.size() << " labelled trials' features to " << o.features
-              << "\n";
-  }
-  if (o.cloud.empty() && o.features.empty())
-    throw CLI::ValidationError("export", "needs --cloud or --features");
-}
-
 // --- trials, show -----------------------------------------------------------------------------
 
 struct TrialsOptions {
@@ -300,64 +293,7 @@ void RunShow(const std::string& path, int64_t id, bool json) {
   const auto t = store->LoadTrial(id, false);
   if (!t) throw std::runtime_error("no trial with id " + std::to_string(id) + " in " + path);
   const auto history = store->History(id);
-  std::map<std::string, int> fates;
-  for (const auto& c : t->candidates) ++fates[std::string(core::CandidateFateName(c.fate))];
-  nlohmann::ordered_json j;
-  j["id"] = t->id;
-  j["created_at"] = t->created_at;
-  j["source"] = storage::SourceName(t->source);
-  j["source_detail"] = t->source_detail;
-  j["seed"] = t->seed ? nlohmann::json(*t->seed) : nlohmann::json(nullptr);
-  j["outcome"] = storage::OutcomeName(t->outcome);
-  j["label"] = storage::LabelName(t->label);
-  j["label_version"] = t->label_version;
-  j["features"] = t->features ? FeaturesJson(*t->features) : nlohmann::ordered_json(nullptr);
-  j["executed_grasp"] =
-      t->executed_grasp ? PoseJson(t->executed_grasp->X_WG) : nlohmann::ordered_json(nullptr);
-  if (t->executed_grasp) {
-    j["executed_grasp"]["preshape_opening"] = t->executed_grasp->preshape_opening;
-    j["executed_grasp"]["grasp_opening"] = t->executed_grasp->grasp_opening;
-  }
-  j["poses"] = nlohmann::json::array();
-  for (const auto& p : t->poses) {
-    auto e = PoseJson(p.X_WO);
-    e["part_id"] = p.part_id ? nlohmann::json(*p.part_id) : nlohmann::json(nullptr);
-    e["error"] = p.error;
-    e["accepted"] = p.accepted;
-    e["segment"] = p.segment ? nlohmann::json(*p.segment) : nlohmann::json(nullptr);
-    e["inlier_fraction"] =
-        p.inlier_fraction ? nlohmann::json(*p.inlier_fraction) : nlohmann::json(nullptr);
-    e["violations"] = p.violations ? nlohmann::json(*p.violations) : nlohmann::json(nullptr);
-    e["outside"] = p.outside ? nlohmann::json(*p.outside) : nlohmann::json(nullptr);
-    e["rejected_by"] = p.rejected_by ? nlohmann::json(*p.rejected_by) : nlohmann::json(nullptr);
-    if (p.X_WO_true) e["true"] = PoseJson(*p.X_WO_true);
-    j["poses"].push_back(e);
-  }
-  j["status"] = storage::TrialStatusName(t->status);
-  j["mode"] = t->mode ? nlohmann::json(storage::TrialModeName(*t->mode)) : nlohmann::json(nullptr);
-  j["model_id"] = t->model_id ? nlohmann::json(*t->model_id) : nlohmann::json(nullptr);
-  j["pile_seed"] = t->pile_seed ? nlohmann::json(*t->pile_seed) : nlohmann::json(nullptr);
-  j["pile_pick"] = t->pile_pick ? nlohmann::json(*t->pile_pick) : nlohmann::json(nullptr);
-  j["segments"] = t->segments.size();
-  j["timings"] = nlohmann::ordered_json::object();
-  for (const auto& [stage, seconds] : t->timings) j["timings"][stage] = seconds;
-  j["candidates"] = t->candidates.size();
-  j["candidate_fates"] = fates;
-  j["contacts"] = nlohmann::json::array();
-  for (const auto& c : t->contacts) {
-    nlohmann::ordered_json e = {
-        {"finger", c.finger}, {"part_index", c.part_index}, {"phase", c.phase}, {"time", c.time}};
-    e["peak_force"] = c.peak_force ? nlohmann::json(*c.peak_force) : nlohmann::json(nullptr);
-    e["part_moved"] = c.part_moved ? nlohmann::json(*c.part_moved) : nlohmann::json(nullptr);
-    j["contacts"].push_back(e);
-  }
-  j["pick"] = PickJson(t->pick);
-  j["predictions"] = nlohmann::json::array();
-  for (const auto& p : t->predictions) {
-    j["predictions"].push_back(
-        {{"model", p.model_id}, {"success", p.prediction.success}, {"score", p.prediction.score}});
-  }
-  j["label_changes"] = history.size() - 1;
+  const nlohmann::ordered_json j = TrialJson(*t, history);
   if (json) {
     std::cout << j.dump(2) << "\n";
     return;
@@ -399,7 +335,8 @@ void RunShow(const std::string& path, int64_t id, bool json) {
                                       [](const storage::PartPoseRecord& p) { return p.accepted; });
   std::cout << "  " << t->poses.size() << " part pose(s) (" << accepted << " accepted), "
             << t->candidates.size() << " candidate(s)";
-  for (const auto& [fate, n] : fates) std::cout << ", " << n << " " << fate;
+  for (const auto& [fate, n] : j["candidate_fates"].items())
+    std::cout << ", " << n.get<int>() << " " << fate;
   std::cout << ", " << t->contacts.size() << " contact(s)\n";
   for (size_t i = 0; i < t->poses.size(); ++i)
     std::cout << "    pose " << i << ": " << PoseText(t->poses[i]) << "\n";
@@ -558,29 +495,37 @@ void RegisterStoreCommands(CLI::App& app) {
   init->callback([init_path] { RunInit(*init_path); });
 
   auto im = std::make_shared<ImportOptions>();
-  CLI::App* import = app.add_subcommand("import", "Import a point cloud (PCD or PLY) as a trial");
+  CLI::App* import = app.add_subcommand(
+      "import",
+      "Import a point cloud (PCD or PLY) as a trial, or an MCAP file's depth frames as trials");
   import->add_option("store", im->store, "Store: a file (SQLite) or a postgresql:// URL")
       ->required();
-  import
-      ->add_option("--cloud", im->cloud,
-                   "Cloud file (.pcd ascii/binary/binary_compressed, or .ply), world frame")
-      ->required();
+  import->add_option("--cloud", im->cloud,
+                     "Cloud file (.pcd ascii/binary/binary_compressed, or .ply), world frame");
+  import->add_option("--mcap", im->mcap,
+                     "MCAP file: a ROS 2 bag's depth images (sensor_msgs/msg/Image 16UC1 or 32FC1, "
+                     "with CameraInfo and /tf), or binpick's export; each frame a trial");
+  import->add_option("--depth-topic", im->depth_topic,
+                     "With --mcap: the image topic (default: the only one)");
+  import->add_option("--info-topic", im->info_topic,
+                     "With --mcap: the camera info topic (default: the only one)");
+  import->add_option(
+      "--world-frame", im->world_frame,
+      "With --mcap: the frame the camera's pose is taken in (default: the root of its tf tree)");
+  import->add_option(
+      "--camera-pose", im->camera_pose,
+      "With --mcap: x,y,z,qw,qx,qy,qz of the camera in the world, when the file has no tf");
   import->add_option("--meta", im->meta,
                      "Trial meta JSON: outcome, label, grasp, target (docs/storage.md)");
   import->add_option("--gripper", im->gripper,
                      "Gripper JSON (default assets/grippers/hironx.json)");
-  import->callback([im] { RunImport(*im);
+  import->callback([im] {
+    if (!im->mcap.empty() && !im->cloud.empty())
+      throw CLI::ValidationError("import", "takes --cloud or --mcap, not both");
+  if (!im->mcap.empty()) return RunImportMcap(*im);
+  if (im->cloud.empty()) throw CLI::ValidationError("import", "needs --cloud or --mcap");
+  RunImport(*im);
 });
-
-auto ex = std::make_shared<ExportOptions>();
-CLI::App* exp = app.add_subcommand(
-    "export", "Export a trial's cloud (PCD) or the labelled trials' features (CSV)");
-exp->add_option("store", ex->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
-exp->add_option("--trial", ex->trial, "Trial id (with --cloud)");
-exp->add_option("--cloud", ex->cloud, "PCD file to write the trial's cloud to");
-exp->add_option("--features", ex->features, "CSV file to write every labelled trial's features to");
-exp->add_option("--model", ex->model, "With --features: add this model's predictions");
-exp->callback([ex] { RunExport(*ex); });
 
 auto tr = std::make_shared<TrialsOptions>();
 CLI::App* trials = app.add_subcommand("trials", "List trials, filtered");

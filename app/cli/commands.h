@@ -25,6 +25,7 @@ void RegisterLearnCommands(CLI::App& app);
 void RegisterOperatingPointCommand(CLI::App& app);
 void RegisterSynthCommands(CLI::App& app);
 void RegisterStoreCommands(CLI::App& app);
+void RegisterExportCommand(CLI::App& app);
 void RegisterCopyCommand(CLI::App& app);
 void RegisterFailureCommands(CLI::App& app);
 void RegisterUnpickedCommand(CLI::App& app);

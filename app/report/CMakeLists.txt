@@ -1,6 +1,8 @@
-# binpick_report: a store's trials as pictures (off-screen, render/), replay frames, and the
-# headless HTML report. Depends on workflows and render.
+# binpick_report: a store's trials as pictures (off-screen, render/), replay frames, the headless
+# HTML report and the MCAP export. Depends on workflows and render.
 add_library(binpick_report STATIC
+  foxglove.cc
+  mcap_export.cc
   part_picture.cc
   replay_frames.cc
   report.cc

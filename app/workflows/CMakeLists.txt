@@ -16,6 +16,7 @@ add_library(binpick_workflows STATIC
   stores.cc
   text.cc
   training.cc
+  trial_json.cc
   trial_runner.cc
   view_cache.cc
 )

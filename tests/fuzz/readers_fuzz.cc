@@ -1,7 +1,7 @@
 // libFuzzer: binpick's readers of files a user hands it. BINPICK_FUZZ_READER (set by
 // scripts/fuzz.sh) names the reader: mesh-stl, mesh-ply, cloud-pcd, cloud-ply, feature-csv,
-// model, grasps-json, cell-json, import-meta. Every input must end in a value, an error value or
-// std::invalid_argument / std::runtime_error: never a crash.
+// model, grasps-json, cell-json, import-meta, mcap. Every input must end in a value, an error value
+// or std::invalid_argument / std::runtime_error: never a crash.
 #include <unistd.h>
 
 #include <cstddef>
@@ -18,6 +18,7 @@
 #include "storage/cloud_io.h"
 #include "storage/formats.h"
 #include "storage/import_meta.h"
+#include "storage/mcap.h"
 
 namespace {
 
@@ -55,6 +56,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       (void)binpick::storage::ParseGraspsJson(text, binpick::core::GripperModel{});
     } else if (reader == "import-meta") {
       (void)binpick::storage::ParseImportMeta(text, "meta.json", binpick::core::GripperModel{});
+    } else if (reader == "mcap") {
+      (void)binpick::storage::ReadMcap(bytes);
     } else if (reader == "cell-json") {
       (void)binpick::storage::ParseCellInfoJson(text);
     } else {
