@@ -7,6 +7,7 @@
 
 #include "app/cli/commands.h"
 #include "app/cli/terminal.h"
+#include "app/report/bop_export.h"
 #include "app/report/mcap_export.h"
 #include "app/workflows/stored_features.h"
 #include "app/workflows/stores.h"
@@ -35,6 +36,8 @@ struct ExportOptions {
   std::string label, outcome, source;
   std::string compression = "zstd";
   bool replay = false;
+  std::string bop;
+  int workers = DefaultWorkers();
 };
 
 // "3", "1-5,9,12-14" as trial ids in the order given. @throws std::invalid_argument naming
@@ -65,14 +68,8 @@ std::vector<int64_t> ParseTrialList(const std::string& text) {
   return ids;
 }
 
-void RunMcapExport(Store& store, const ExportOptions& o) {
-  McapExportOptions options;
-  if (o.compression == "none") {
-    options.compression = storage::McapCompression::kNone;
-  } else if (o.compression != "zstd") {
-    throw std::invalid_argument("--compression must be zstd or none, got " + o.compression);
-  }
-  options.replay = o.replay;
+// The trials --trials names, or those the filters match. @throws when none.
+std::vector<int64_t> SelectTrials(Store& store, const ExportOptions& o) {
   std::vector<int64_t> ids;
   if (!o.trials.empty()) {
     ids = ParseTrialList(o.trials);
@@ -82,6 +79,29 @@ void RunMcapExport(Store& store, const ExportOptions& o) {
     for (const auto& row : store.ListTrials(filter)) ids.push_back(row.id);
     if (ids.empty()) throw std::runtime_error("no trials in " + store.path().string() + " match");
   }
+  return ids;
+}
+
+void RunBopExport(Store& store, const ExportOptions& o) {
+  const std::vector<int64_t> ids = SelectTrials(store, o);
+  InterruptToken interrupt;
+  const BopExportReport r =
+      ExportBop(store, ids, o.bop, o.workers, TerminalControl(interrupt, "export --bop"));
+  std::cout << "wrote " << r.images << " frame(s) with " << r.objects
+            << " ground-truth pose(s) and " << r.estimates << " estimate(s) of " << r.parts.size()
+            << " part(s) to " << o.bop << " (BOP layout; estimates in binpick_binpick-test.csv)\n";
+  for (const auto& why : r.skipped) std::cout << "  skipped: " << why << "\n";
+}
+
+void RunMcapExport(Store& store, const ExportOptions& o) {
+  McapExportOptions options;
+  if (o.compression == "none") {
+    options.compression = storage::McapCompression::kNone;
+  } else if (o.compression != "zstd") {
+    throw std::invalid_argument("--compression must be zstd or none, got " + o.compression);
+  }
+  options.replay = o.replay;
+  const std::vector<int64_t> ids = SelectTrials(store, o);
   InterruptToken interrupt;
   const McapExportReport r =
       ExportMcap(store, ids, o.mcap, options, TerminalControl(interrupt, "export"));
@@ -96,6 +116,7 @@ void RunMcapExport(Store& store, const ExportOptions& o) {
 void RunExport(const ExportOptions& o) {
   auto store = OpenStore(o.store);
   if (!o.mcap.empty()) RunMcapExport(*store, o);
+  if (!o.bop.empty()) RunBopExport(*store, o);
   if (!o.cloud.empty()) {
     if (o.trial <= 0) throw CLI::ValidationError("--cloud", "needs --trial N");
     auto cloud = store->LoadCloud(o.trial);
@@ -131,8 +152,8 @@ void RunExport(const ExportOptions& o) {
     std::cout << "wrote " << table.rows.size() << " labelled trials' features to " << o.features
               << "\n";
   }
-  if (o.cloud.empty() && o.features.empty() && o.mcap.empty())
-    throw CLI::ValidationError("export", "needs --mcap, --cloud or --features");
+  if (o.cloud.empty() && o.features.empty() && o.mcap.empty() && o.bop.empty())
+    throw CLI::ValidationError("export", "needs --mcap, --bop, --cloud or --features");
 }
 
 }  // namespace
@@ -141,8 +162,8 @@ void RegisterExportCommand(CLI::App& app) {
   auto ex = std::make_shared<ExportOptions>();
   CLI::App* exp = app.add_subcommand(
       "export",
-      "Export trials for Foxglove, rerun and ROS 2 tools (MCAP), a trial's cloud (PCD) or the "
-      "labelled trials' features (CSV)");
+      "Export trials for Foxglove, rerun and ROS 2 tools (MCAP), simulated frames as a BOP "
+      "dataset, a trial's cloud (PCD) or the labelled trials' features (CSV)");
   exp->add_option("store", ex->store, "Store: a file (SQLite) or a postgresql:// URL")->required();
   exp->add_option("--trial", ex->trial, "Trial id (with --cloud)");
   exp->add_option("--cloud", ex->cloud, "PCD file to write the trial's cloud to");
@@ -152,15 +173,19 @@ void RegisterExportCommand(CLI::App& app) {
   exp->add_option(
       "--mcap", ex->mcap,
       "MCAP file to write the trials to (all, or --trials / --label / --outcome / --source)");
-  exp->add_option("--trials", ex->trials, "With --mcap: these trial ids, e.g. 1-5,9");
+  exp->add_option("--trials", ex->trials, "With --mcap or --bop: these trial ids, e.g. 1-5,9");
   exp->add_option("--label", ex->label,
-                  "With --mcap: trials labelled success, failure or unlabelled");
+                  "With --mcap or --bop: trials labelled success, failure or unlabelled");
   exp->add_option("--outcome", ex->outcome,
-                  "With --mcap: trials of outcome success, failure or unknown");
+                  "With --mcap or --bop: trials of outcome success, failure or unknown");
   exp->add_option("--source", ex->source,
-                  "With --mcap: simulated, real, imported or synthetic trials");
+                  "With --mcap or --bop: simulated, real, imported or synthetic trials");
   exp->add_option("--compression", ex->compression, "With --mcap: zstd or none")
       ->capture_default_str();
+  exp->add_option("--bop", ex->bop,
+                  "Folder to write the simulated frames to as a BOP dataset, with binpick's "
+                  "estimates as a BOP results CSV (a new or empty folder)");
+  AddWorkersOption(exp, ex->workers, "With --bop: piles rebuilt at once");
   exp->add_flag(
       "--replay", ex->replay,
       "With --mcap: replay each simulated pick and animate it on /replay (about 1 s a pick)");

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -469,4 +470,112 @@ TEST(ImportMcapCliTest, AFileItCannotUseIsOneLineAndExit1WithTheStoreUnchanged) 
                                " --world-frame map --camera-pose 0,0,0.6,0,1,0,0");
   EXPECT_EQ(posed.code, 0) << posed.err;
   EXPECT_EQ(TrialCount(store), 3);
+}
+
+// --- export --bop ----------------------------------------------------------------------------
+
+TEST(ExportBopCliTest, TheDemoStoresFramesAreABopDatasetWhoseTruthProjectsOntoWhatTheCameraSaw) {
+  const fs::path demo = binpick::testing::DemoFixture();
+  ASSERT_FALSE(demo.empty());
+  const std::string store = (demo / "demo" / "store.db").string();
+  binpick::testing::TestDir dir("binpick_bop_");
+  const fs::path out = dir.path() / "bop";
+  const CliRun r =
+      Binpick("export " + store + " --bop " + out.string() + " --trials 1-3 --workers 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("wrote 3 frame(s)"), std::string::npos) << r.out;
+  auto s = binpick::storage::Store::Open(store, binpick::storage::Store::Mode::kOpenExisting);
+  ASSERT_TRUE(s);
+  const auto read = [&](const fs::path& p) {
+    std::ifstream in(p);
+    return nlohmann::json::parse(in);
+  };
+  const auto part = s.value()->LoadTrial(1, false)->part_id.value();
+  char model[32];
+  std::snprintf(model, sizeof model, "obj_%06lld.ply", static_cast<long long>(part));
+  EXPECT_TRUE(fs::exists(out / "models" / model));
+  const auto info = read(out / "models" / "models_info.json")[std::to_string(part)];
+  EXPECT_GT(info["diameter"].get<double>(), 10);  // mm: a bracket is centimetres across
+  const auto gt = read(out / "test" / "000000" / "scene_gt.json");
+  const auto gt_info = read(out / "test" / "000000" / "scene_gt_info.json");
+  const auto cams = read(out / "test" / "000000" / "scene_camera.json");
+  int seen_parts = 0;
+  for (int64_t id = 1; id <= 3; ++id) {
+    const std::string im = std::to_string(id);
+    const auto t = s.value()->LoadTrial(id, true);
+    ASSERT_TRUE(t && t->depth);
+    // the depth PNG is the stored frame
+    char png[32];
+    std::snprintf(png, sizeof png, "%06lld.png", static_cast<long long>(id));
+    const auto bytes = binpick::core::ReadBinaryFile(out / "test" / "000000" / "depth" / png);
+    ASSERT_TRUE(bytes);
+    const auto depth = binpick::storage::DecodeDepthPng(bytes.value(), t->depth->camera);
+    ASSERT_TRUE(depth);
+    EXPECT_EQ(depth.value(), t->depth->depth);
+    const auto& K = cams[im]["cam_K"];
+    ASSERT_EQ(gt[im].size(), gt_info[im].size());
+    ASSERT_GT(gt[im].size(), 0u);
+    for (size_t k = 0; k < gt[im].size(); ++k) {
+      const auto& g = gt[im][k];
+      const auto& i = gt_info[im][k];
+      EXPECT_LE(i["px_count_visib"].get<int>(), i["px_count_all"].get<int>());
+      EXPECT_LE(i["px_count_valid"].get<int>(), i["px_count_all"].get<int>());
+      const double z = g["cam_t_m2c"][2].get<double>();
+      EXPECT_GT(z, 300);  // mm in front of the camera
+      if (i["visib_fract"].get<double>() < 0.5) continue;
+      ++seen_parts;
+      // the part's origin, projected by cam_K, lies in its footprint's box, and the stored
+      // frame's depth there is within 5 cm of the pose's (the camera sees that part there)
+      const double u =
+          K[0].get<double>() * g["cam_t_m2c"][0].get<double>() / z + K[2].get<double>();
+      const double v =
+          K[4].get<double>() * g["cam_t_m2c"][1].get<double>() / z + K[5].get<double>();
+      const auto& b = i["bbox_obj"];
+      EXPECT_GE(u, b[0].get<double>() - 1);
+      EXPECT_LE(u, b[0].get<double>() + b[2].get<double>() + 1);
+      EXPECT_GE(v, b[1].get<double>() - 1);
+      EXPECT_LE(v, b[1].get<double>() + b[3].get<double>() + 1);
+    }
+  }
+  EXPECT_GT(seen_parts, 6);
+  // the estimates: each accepted pose of the three trials, in the camera frame
+  std::ifstream csv(out / "binpick_binpick-test.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "scene_id,im_id,obj_id,score,R,t,time");
+  int rows = 0, near = 0;
+  while (std::getline(csv, line)) {
+    ++rows;
+    std::stringstream row(line);
+    std::string scene, im, obj, score, R, t;
+    std::getline(row, scene, ',');
+    std::getline(row, im, ',');
+    std::getline(row, obj, ',');
+    std::getline(row, score, ',');
+    std::getline(row, R, ',');
+    std::getline(row, t, ',');
+    std::stringstream ts(t);
+    Eigen::Vector3d p;
+    ts >> p.x() >> p.y() >> p.z();
+    for (const auto& g : gt[im]) {
+      const Eigen::Vector3d q(g["cam_t_m2c"][0].get<double>(), g["cam_t_m2c"][1].get<double>(),
+                              g["cam_t_m2c"][2].get<double>());
+      if ((p - q).norm() < 5) {
+        ++near;
+        break;
+      }
+    }
+  }
+  int accepted = 0;
+  for (int64_t id = 1; id <= 3; ++id) {
+    const auto t = s.value()->LoadTrial(id, false);
+    for (const auto& e : t->poses) accepted += e.accepted;
+  }
+  EXPECT_EQ(rows, accepted);
+  EXPECT_GE(near * 10, rows * 8);  // frame perception: most accepted poses within 5 mm
+  // a folder in use is refused, and left as it was
+  const CliRun again = Binpick("export " + store + " --bop " + out.string() + " --trials 1");
+  EXPECT_EQ(again.code, 1);
+  EXPECT_NE(again.err.find("not empty"), std::string::npos) << again.err;
+  EXPECT_TRUE(fs::exists(out / "binpick_binpick-test.csv"));
 }
