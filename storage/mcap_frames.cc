@@ -248,6 +248,22 @@ bool IsJson(const McapFile& f, const std::string& topic) {
   return ch && ch->message_encoding == "json";
 }
 
+// The pose of `camera_frame` in `world` (empty: the root of its tree) by the transforms so
+// far, with the frame it is in; nullopt when the tree has no chain there.
+std::optional<std::pair<core::Pose, std::string>> PoseIn(const std::map<std::string, Edge>& tree,
+                                                         const std::string& camera_frame,
+                                                         const std::string& world) {
+  core::Pose X = core::Pose::Identity();
+  std::string frame = camera_frame;
+  int hops = 0;
+  while (frame != world && tree.count(frame) && hops++ < 64) {
+    X = tree.at(frame).X_PC * X;
+    frame = tree.at(frame).parent;
+  }
+  if (hops == 0 || (!world.empty() && frame != world)) return std::nullopt;
+  return std::pair{X, frame};
+}
+
 }  // namespace
 
 core::Result<std::vector<McapDepthFrame>> DepthFramesOf(const McapFile& f,
@@ -274,7 +290,9 @@ core::Result<std::vector<McapDepthFrame>> DepthFramesOf(const McapFile& f,
     std::optional<core::PinholeCamera> camera;
     std::map<std::string, Edge> tree;
     std::vector<McapDepthFrame> frames;
-    std::vector<std::pair<size_t, bool>> waiting;  // images before any camera info
+    // per image: whether a camera info came before it, and its pose by the transforms so far
+    // (a camera on an arm moves: each image takes the tree at its moment)
+    std::vector<std::pair<bool, std::optional<std::pair<core::Pose, std::string>>>> state;
     int index = 0;
     for (const auto& m : f.messages) {
       const auto* ch = &f.channels[0];
@@ -297,33 +315,28 @@ core::Result<std::vector<McapDepthFrame>> DepthFramesOf(const McapFile& f,
         d.image.camera.width = static_cast<int>(raw.width);
         d.image.camera.height = static_cast<int>(raw.height);
         if (camera) d.image.camera = *camera;
-        waiting.emplace_back(frames.size(), camera.has_value());
+        state.emplace_back(camera.has_value(), PoseIn(tree, raw.frame, o.world_frame));
         frames.push_back(std::move(d));
       }
     }
     where.clear();
     if (frames.empty()) return R::Error("no messages on " + image_topic);
     if (!camera) return R::Error("no camera info on " + info_topic);
-    for (auto& [k, had] : waiting) {
+    for (size_t k = 0; k < frames.size(); ++k) {
       McapDepthFrame& d = frames[k];
-      if (!had) d.image.camera = *camera;  // the first camera info, for images before it
+      if (!state[k].first) d.image.camera = *camera;  // the first camera info, for images before it
       if (d.image.camera.width * d.image.camera.height != static_cast<int>(d.image.depth.size())) {
         return R::Error(image_topic + ": a " + std::to_string(d.image.depth.size()) +
                         "-pixel image for a " + std::to_string(d.image.camera.width) + "x" +
                         std::to_string(d.image.camera.height) + " camera info");
       }
-      // the camera's pose: up the transform tree to the world frame (or the tree's root)
-      core::Pose X = core::Pose::Identity();
-      std::string frame = d.camera_frame;
-      int hops = 0;
-      while (frame != o.world_frame && tree.count(frame) && hops++ < 64) {
-        X = tree.at(frame).X_PC * X;
-        frame = tree.at(frame).parent;
-      }
-      const bool found = hops > 0 && (o.world_frame.empty() || frame == o.world_frame);
-      if (found) {
-        d.image.X_WC = X;
-        d.world_frame = frame;
+      // the camera's pose: up the transform tree to the world frame (or the tree's root), as it
+      // stood at the image, else as it stands at the end (transforms published after it)
+      auto pose = state[k].second;
+      if (!pose) pose = PoseIn(tree, d.camera_frame, o.world_frame);
+      if (pose) {
+        d.image.X_WC = pose->first;
+        d.world_frame = pose->second;
       } else if (o.X_WC) {
         d.image.X_WC = *o.X_WC;
         d.world_frame = o.world_frame.empty() ? "world" : o.world_frame;

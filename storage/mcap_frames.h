@@ -39,7 +39,8 @@ struct McapDepthFrame {
 };
 
 /// Every depth image of `file` on the chosen topic, in file order, each with the camera info
-/// published last before it (or the first one when none was before) and its pose. Errors (as
+/// published last before it (or the first one when none was before) and its pose by the
+/// transforms published before it (or, when they give none, by all of the file's). Errors (as
 /// values, one line): no image topic or several (naming them), an unknown topic, an encoding
 /// other than 16UC1, mono16 or 32FC1, a malformed message (naming its topic and index), an
 /// image of another size than its camera info, no camera info, no transform of the camera's

@@ -160,3 +160,5 @@ if(BINPICK_FIU_LIB AND BINPICK_FIU_INCLUDE AND EXISTS /usr/lib/fiu/fiu_posix_pre
 else()
   message(WARNING "libfiu (libfiu-dev, fiu-utils) not found: the store's fault-injection test is not built")
 endif()
+# scripts/bop_metrics.py (MSSD and MSPD average recall of a BOP results file) on analytic cases
+add_test(NAME bop_metrics COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop/bop_metrics_test.py)

@@ -319,7 +319,7 @@ binpick::core::DepthImage LoadRecordedPile() {
 // A ROS 2 bag of `frames` depth images of `f`, 16UC1 or 32FC1, with camera info and the
 // camera's pose as /tf_static: world → base (a 0.1 m shift) → camera_optical (the rest of X_WC).
 void WriteRosBag(const fs::path& path, const binpick::core::DepthImage& f, bool float32, int frames,
-                 bool second_image_topic = false) {
+                 bool second_image_topic = false, bool moving = false) {
   binpick::storage::McapWriter w(path, binpick::storage::McapCompression::kZstd);
   const uint16_t image_schema = w.AddSchema("sensor_msgs/msg/Image", "ros2msg", "");
   const uint16_t info_schema = w.AddSchema("sensor_msgs/msg/CameraInfo", "ros2msg", "");
@@ -338,6 +338,13 @@ void WriteRosBag(const fs::path& path, const binpick::core::DepthImage& f, bool 
   const Eigen::Vector3d p = f.X_WC.translation() - Eigen::Vector3d(0.1, 0, 0);
   for (double v : {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()}) t.Put<double>(v);
   w.Write(tf, 1, t.str());
+  if (moving) {  // mount → mount_optical: what base → camera_optical is
+    CdrWriter o;
+    o.Put<uint32_t>(1);
+    o.Header("mount").String("mount_optical");
+    for (double v : {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w()}) o.Put<double>(v);
+    w.Write(tf, 2, o.str());
+  }
   CdrWriter c;
   c.Header("camera_optical").Put<uint32_t>(480).Put<uint32_t>(640).String("plumb_bob");
   c.Put<uint32_t>(5);
@@ -358,9 +365,18 @@ void WriteRosBag(const fs::path& path, const binpick::core::DepthImage& f, bool 
       data.append(reinterpret_cast<const char*>(&d), 2);
     }
   }
+  const uint16_t moving_tf =
+      moving ? w.AddChannel("/tf", tf_schema, "cdr") : static_cast<uint16_t>(0);
   for (int k = 0; k < frames; ++k) {
+    if (moving) {  // the camera's mount moves 5 cm along y before each image: base → mount
+      CdrWriter m;
+      m.Put<uint32_t>(1);
+      m.Header("base").String("mount");
+      for (double v : {0.0, 0.05 * k, 0.0, 0.0, 0.0, 0.0, 1.0}) m.Put<double>(v);
+      w.Write(moving_tf, 5 + static_cast<uint64_t>(k), m.str());
+    }
     CdrWriter m;
-    m.Header("camera_optical").Put<uint32_t>(480).Put<uint32_t>(640);
+    m.Header(moving ? "mount_optical" : "camera_optical").Put<uint32_t>(480).Put<uint32_t>(640);
     m.String(float32 ? "32FC1" : "16UC1").Put<uint8_t>(0).Put<uint32_t>(640 * (float32 ? 4 : 2));
     m.Bytes(data);
     w.Write(image, 10 + static_cast<uint64_t>(k), m.str());
@@ -402,6 +418,26 @@ TEST(ImportMcapCliTest, ARos2BagsDepthFramesBecomeRealTrialsWithTheirCameraAndPo
     EXPECT_EQ(t->depth->camera.cy, pile.camera.cy);
     // the tf chain world → base → camera_optical composed
     EXPECT_LT((t->depth->X_WC.matrix() - pile.X_WC.matrix()).norm(), 1e-12);
+  }
+}
+
+TEST(ImportMcapCliTest, ACameraThatMovesTakesEachImagesPoseAtItsMoment) {
+  binpick::testing::TestDir dir("binpick_import_moving_");
+  const auto pile = LoadRecordedPile();
+  const fs::path bag = dir.path() / "moving.mcap";
+  WriteRosBag(bag, pile, false, 3, false, true);
+  const std::string store = (dir.path() / "s.db").string();
+  ASSERT_EQ(Binpick("init " + store).code, 0);
+  const CliRun r = Binpick("import " + store + " --mcap " + bag.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto s = binpick::storage::Store::Open(store, binpick::storage::Store::Mode::kOpenExisting);
+  ASSERT_TRUE(s);
+  for (int64_t k = 0; k < 3; ++k) {
+    const auto t = s.value()->LoadTrial(k + 1, true);
+    ASSERT_TRUE(t && t->depth);
+    const Eigen::Vector3d expected = pile.X_WC.translation() + Eigen::Vector3d(0, 0.05 * k, 0);
+    EXPECT_LT((t->depth->X_WC.translation() - expected).norm(), 1e-12) << "image " << k;
+    EXPECT_LT((t->depth->X_WC.linear() - pile.X_WC.linear()).norm(), 1e-12);
   }
 }
 
