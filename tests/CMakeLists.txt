@@ -132,7 +132,7 @@ target_compile_definitions(app_tests PRIVATE BINPICK_EXE="$<TARGET_FILE:binpick>
   BINPICK_INTEROP_DIR="${CMAKE_BINARY_DIR}/interop")
 # The independent readers of what binpick writes (Foxglove's @mcap/core), copied into the build
 # with their lock file; scripts/test.sh installs them there (npm ci). binpick never uses them.
-foreach(f package.json package-lock.json read_mcap.mjs write_mcap.mjs)
+foreach(f package.json package-lock.json read_mcap.mjs write_mcap.mjs write_ros2_bag.mjs)
   configure_file(interop/${f} ${CMAKE_BINARY_DIR}/interop/${f} COPYONLY)
 endforeach()
 add_dependencies(app_tests binpick binpick_cell_python)
@@ -160,5 +160,7 @@ if(BINPICK_FIU_LIB AND BINPICK_FIU_INCLUDE AND EXISTS /usr/lib/fiu/fiu_posix_pre
 else()
   message(WARNING "libfiu (libfiu-dev, fiu-utils) not found: the store's fault-injection test is not built")
 endif()
-# scripts/bop_metrics.py (MSSD and MSPD average recall of a BOP results file) on analytic cases
-add_test(NAME bop_metrics COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop/bop_metrics_test.py)
+# scripts/bop_metrics.py and binpick bop-eval (MSSD and MSPD average recall of a BOP results
+# file), two implementations of the definition, on analytic cases
+add_test(NAME bop_metrics COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop/bop_metrics_test.py
+         $<TARGET_FILE:binpick>)

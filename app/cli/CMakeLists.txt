@@ -1,6 +1,7 @@
 # binpick_cli and the `binpick` executable: one file per command or group of commands, the
 # options they share (options.cc), the terminal's progress bar and Ctrl-C (terminal.h).
 add_library(binpick_cli STATIC
+  cmd_bop_eval.cc
   cmd_cell.cc
   cmd_clear.cc
   cmd_copy.cc

@@ -26,6 +26,7 @@ void RegisterOperatingPointCommand(CLI::App& app);
 void RegisterSynthCommands(CLI::App& app);
 void RegisterStoreCommands(CLI::App& app);
 void RegisterExportCommand(CLI::App& app);
+void RegisterBopEvalCommand(CLI::App& app);
 void RegisterCopyCommand(CLI::App& app);
 void RegisterFailureCommands(CLI::App& app);
 void RegisterUnpickedCommand(CLI::App& app);

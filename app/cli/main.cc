@@ -21,6 +21,7 @@ int main(int argc, char** argv) try {
   binpick::app::RegisterSynthCommands(app);
   binpick::app::RegisterStoreCommands(app);
   binpick::app::RegisterExportCommand(app);
+  binpick::app::RegisterBopEvalCommand(app);
   binpick::app::RegisterCopyCommand(app);
   binpick::app::RegisterFailureCommands(app);
   binpick::app::RegisterUnpickedCommand(app);

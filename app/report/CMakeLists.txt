@@ -1,6 +1,7 @@
 # binpick_report: a store's trials as pictures (off-screen, render/), replay frames, the headless
 # HTML report and the MCAP export. Depends on workflows and render.
 add_library(binpick_report STATIC
+  bop_eval.cc
   bop_export.cc
   foxglove.cc
   mcap_export.cc

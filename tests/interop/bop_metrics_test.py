@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""scripts/bop_metrics.py on an analytic BOP folder: a 100-mm box seen twice, and a cylinder
+"""scripts/bop_metrics.py and `binpick bop-eval` (given its path as the argument) on an analytic
+BOP folder: a 100-mm box seen twice, and a cylinder
 symmetric about z. Exact estimates score 1; an estimate 25 mm off (0.25 of a diameter of about
 173 mm, so recalled from the threshold 0.15 on) scores its share of the thresholds; a cylinder
 estimate turned about its axis is exact modulo the symmetry; a missing estimate is a miss."""
@@ -62,7 +63,17 @@ with tempfile.TemporaryDirectory() as d:
                                                   " ".join(map(str, t))))
         out = subprocess.run([sys.executable, script, d, f"{d}/r.csv", "--json"],
                              capture_output=True, text=True, check=True)
-        return json.loads(out.stdout)
+        py = json.loads(out.stdout)
+        if len(sys.argv) > 1:  # binpick's own implementation must score the same
+            cpp = json.loads(subprocess.run([sys.argv[1], "bop-eval", d, "--results", f"{d}/r.csv",
+                                             "--json"], capture_output=True, text=True,
+                                            check=True).stdout)
+            assert cpp["targets"] == py["targets"], (cpp, py)
+            assert abs(cpp["AR_MSSD"] - py["AR_MSSD"]) < 1e-12, (cpp, py)
+            assert abs(cpp["AR_MSPD"] - py["AR_MSPD"]) < 1e-12, (cpp, py)
+            for k, e in enumerate(cpp["mssd"]):
+                assert abs(e["recalled"] / cpp["targets"] - list(py["recall_MSSD"].values())[k]) < 1e-4
+        return py
 
     exact = run([(1, 0.9, I, [0, 0, 600]), (1, 0.8, I, [150, 0, 600]),
                  (2, 0.7, rz(1.234), [-150, 0, 600])])  # turned about its axis: still exact
@@ -81,4 +92,5 @@ with tempfile.TemporaryDirectory() as d:
     # estimates beyond the targets' count are dropped, the lowest score first
     extra = run([(1, 0.1, I, [500, 500, 600]), (1, 0.9, I, [0, 0, 600]), (1, 0.8, I, [150, 0, 600])])
     assert abs(extra["recall_MSSD"]["0.5"] - 2 / 3) < 1e-3, extra
-print("bop_metrics: every analytic case scores as defined")
+print("bop_metrics: every analytic case scores as defined" +
+      (", and binpick bop-eval scores each the same" if len(sys.argv) > 1 else ""))

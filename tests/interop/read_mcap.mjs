@@ -2,11 +2,30 @@
 // reads the file twice, as a stream with every CRC checked and through its index (summary,
 // chunk indexes, message indexes), and the two readings must agree. Prints what it read as
 // JSON for the test to compare with the store: schemas, channels, message counts by topic, the
-// /trial messages, and per PointCloud / RawImage message the size of its decoded data.
+// /trial messages, per PointCloud / RawImage message the size of its decoded data, and each
+// message of a Foxglove schema validated against Foxglove's own JSON Schema of it
+// (@foxglove/schemas, by ajv).
 // Usage: node read_mcap.mjs FILE.mcap
 import { readFile } from "node:fs/promises";
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
 import * as zstd from "@foxglove/wasm-zstd";
+import { createRequire } from "node:module";
+
+// Foxglove's own JSON Schemas of its well-known messages (@foxglove/schemas), to validate each
+// message of a channel of such a schema
+const require = createRequire(import.meta.url);
+const foxgloveSchemas = require("@foxglove/schemas/jsonschema");
+const AjvModule = require("ajv");
+const Ajv = AjvModule.default ?? AjvModule;
+const ajv = new Ajv({ strict: false, allErrors: true });
+const validators = new Map();
+function validatorOf(name) {
+  if (!validators.has(name)) {
+    const schema = foxgloveSchemas[name.replace(/^foxglove\./, "")];
+    validators.set(name, schema ? ajv.compile(schema) : null);
+  }
+  return validators.get(name);
+}
 
 await zstd.isLoaded;
 const decompressHandlers = {
@@ -44,6 +63,8 @@ const out = {
   images: [],
   scene_entities: {},
   replay_times: [],
+  validated: {},
+  invalid: [],
 };
 for (const [id, s] of indexed.schemasById) out.schemas[id] = { name: s.name, encoding: s.encoding };
 for (const [id, c] of indexed.channelsById) {
@@ -63,6 +84,16 @@ for await (const m of indexed.readMessages({ validateCrcs: true })) {
   const topic = indexed.channelsById.get(m.channelId).topic;
   out.counts[topic] = (out.counts[topic] ?? 0) + 1;
   const json = JSON.parse(text.decode(m.data));
+  const schemaName = indexed.schemasById.get(indexed.channelsById.get(m.channelId).schemaId)?.name;
+  if (schemaName?.startsWith("foxglove.")) {
+    const validate = validatorOf(schemaName);
+    if (!validate) throw new Error(`@foxglove/schemas has no schema ${schemaName}`);
+    if (validate(json)) {
+      out.validated[schemaName] = (out.validated[schemaName] ?? 0) + 1;
+    } else if (out.invalid.length < 10) {
+      out.invalid.push({ topic, errors: ajv.errorsText(validate.errors) });
+    }
+  }
   if (topic === "/trial") out.trials.push({ id: json.id, label: json.label, outcome: json.outcome,
                                             poses: json.poses.length, time: Number(m.logTime) });
   if (topic.startsWith("/points/")) {

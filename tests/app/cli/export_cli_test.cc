@@ -1,8 +1,9 @@
 // binpick export --mcap: the demo store's trials as an MCAP file, read back by binpick's own
-// reader and by Foxglove's (@mcap/core, in node: tests/interop/read_mcap.mjs), each compared
-// with the store; bad input refused with nothing written. binpick import --mcap: a ROS 2 bag's
-// depth frames (written here with a CDR writer of the test's own) and binpick's own export as
-// trials; a file it cannot use refused with the store unchanged.
+// reader and by Foxglove's (@mcap/core, in node: tests/interop/read_mcap.mjs, each message
+// validated by @foxglove/schemas' JSON Schemas), each compared with the store; bad input refused
+// with nothing written. binpick import --mcap: a ROS 2 bag's depth frames (written here with a CDR
+// writer of the test's own) and binpick's own export as trials; a file it cannot use refused with
+// the store unchanged.
 #include <unistd.h>
 
 #include <algorithm>
@@ -211,6 +212,17 @@ TEST_F(ExportCliTest, FoxglovesOwnReaderReadsWhatBinpicksReaderReads) {
     EXPECT_EQ(image["bytes"], image["width"].get<int>() * image["height"].get<int>() * 2);
   }
   EXPECT_EQ(j["replay_times"].size(), f.MessagesOn("/replay/state").size());
+  // every message of a Foxglove schema is valid by Foxglove's own JSON Schema of it
+  EXPECT_TRUE(j["invalid"].empty()) << j["invalid"].dump(1);
+  std::map<std::string, size_t> foxglove;
+  for (const auto& m : f.messages) {
+    for (const auto& ch : f.channels) {
+      if (ch.id == m.channel_id && f.Schema(ch.schema_id)->name.rfind("foxglove.", 0) == 0)
+        ++foxglove[f.Schema(ch.schema_id)->name];
+    }
+  }
+  EXPECT_EQ(foxglove.size(), 5u);
+  for (const auto& [schema, n] : foxglove) EXPECT_EQ(j["validated"][schema], n) << schema;
 }
 
 TEST(McapInteropTest, BinpicksReaderReadsWhatFoxglovesWriterWrote) {
@@ -421,6 +433,40 @@ TEST(ImportMcapCliTest, ARos2BagsDepthFramesBecomeRealTrialsWithTheirCameraAndPo
   }
 }
 
+TEST(ImportMcapCliTest, ABagWrittenByFoxglovesRos2LibrariesImportsFrameForFrame) {
+  binpick::testing::TestDir dir("binpick_import_foxglove_");
+  const auto pile = LoadRecordedPile();
+  const fs::path raw = dir.path() / "depth.u16", bag = dir.path() / "ros2.mcap";
+  {
+    std::ofstream out(raw, std::ios::binary);
+    for (uint16_t d : pile.depth) out.write(reinterpret_cast<const char*>(&d), 2);
+  }
+  const Eigen::Quaterniond q(pile.X_WC.linear());
+  const Eigen::Vector3d t = pile.X_WC.translation();
+  std::ostringstream cmd;
+  cmd.precision(17);
+  cmd << "node " << (fs::path(BINPICK_INTEROP_DIR) / "write_ros2_bag.mjs").string() << " "
+      << bag.string() << " " << raw.string() << " " << pile.camera.width << " "
+      << pile.camera.height << " " << pile.camera.fx << " " << pile.camera.fy << " "
+      << pile.camera.cx << " " << pile.camera.cy << " " << t.x() << " " << t.y() << " " << t.z()
+      << " " << q.w() << " " << q.x() << " " << q.y() << " " << q.z();
+  ASSERT_EQ(std::system(cmd.str().c_str()), 0) << cmd.str();
+  const std::string store = (dir.path() / "s.db").string();
+  ASSERT_EQ(Binpick("init " + store).code, 0);
+  const CliRun r = Binpick("import " + store + " --mcap " + bag.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto s = binpick::storage::Store::Open(store, binpick::storage::Store::Mode::kOpenExisting);
+  ASSERT_TRUE(s);
+  ASSERT_EQ(s.value()->TrialCount(), 1);
+  const auto trial = s.value()->LoadTrial(1, true);
+  ASSERT_TRUE(trial && trial->depth);
+  EXPECT_EQ(trial->depth->depth, pile.depth);
+  EXPECT_EQ(trial->depth->camera.fx, pile.camera.fx);
+  EXPECT_EQ(trial->depth->camera.cx, pile.camera.cx);
+  EXPECT_EQ(trial->depth->camera.cy, pile.camera.cy);
+  EXPECT_LT((trial->depth->X_WC.matrix() - pile.X_WC.matrix()).norm(), 1e-12);
+}
+
 TEST(ImportMcapCliTest, ACameraThatMovesTakesEachImagesPoseAtItsMoment) {
   binpick::testing::TestDir dir("binpick_import_moving_");
   const auto pile = LoadRecordedPile();
@@ -609,6 +655,20 @@ TEST(ExportBopCliTest, TheDemoStoresFramesAreABopDatasetWhoseTruthProjectsOntoWh
   }
   EXPECT_EQ(rows, accepted);
   EXPECT_GE(near * 10, rows * 8);  // frame perception: most accepted poses within 5 mm
+  // binpick bop-eval and the independent numpy implementation score it the same
+  const CliRun eval = Binpick("bop-eval " + out.string() + " --json");
+  ASSERT_EQ(eval.code, 0) << eval.err;
+  const auto ours = nlohmann::json::parse(eval.out);
+  EXPECT_EQ(ours["estimates"], rows);
+  EXPECT_GT(ours["AR_MSSD"].get<double>(), 0.5);
+  const std::string py = "/usr/bin/python3 " + std::string(BINPICK_SOURCE_DIR) +
+                         "/scripts/bop_metrics.py " + out.string() + " --json > " +
+                         (dir.path() / "py.json").string();
+  ASSERT_EQ(std::system(py.c_str()), 0) << py;
+  const auto theirs = read(dir.path() / "py.json");
+  EXPECT_EQ(ours["targets"], theirs["targets"]);
+  EXPECT_NEAR(ours["AR_MSSD"].get<double>(), theirs["AR_MSSD"].get<double>(), 1e-12);
+  EXPECT_NEAR(ours["AR_MSPD"].get<double>(), theirs["AR_MSPD"].get<double>(), 1e-12);
   // a folder in use is refused, and left as it was
   const CliRun again = Binpick("export " + store + " --bop " + out.string() + " --trials 1");
   EXPECT_EQ(again.code, 1);

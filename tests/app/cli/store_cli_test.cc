@@ -259,9 +259,11 @@ TEST_F(StoreCliTest, TrainModelsEvaluateAndPredictedFilter) {
 }
 
 // `v` and `w` equal, numbers to 1e-9 relative, without the keys that differ between two runs
-// of the same seed (when the trial was written, how long its stages took, where its store is)
+// of the same seed (when the trial was written and labelled, how long its stages took, where its
+// store is)
 void ExpectSameAnswers(const nlohmann::json& v, const nlohmann::json& w, const std::string& at) {
-  static const std::set<std::string> kRunKeys = {"created_at", "times", "timings", "store", "path"};
+  static const std::set<std::string> kRunKeys = {"created_at", "changed_at", "times",
+                                                 "timings",    "store",      "path"};
   if (v.is_number() && w.is_number()) {
     const double a = v.get<double>();
     const double b = w.get<double>();
