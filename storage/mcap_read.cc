@@ -2,6 +2,7 @@
 #include <zstd.h>
 
 #include <algorithm>
+#include <memory>
 #include <stdexcept>
 
 #include "core/file_io.h"
@@ -89,6 +90,35 @@ class Cursor {
 
 uint32_t Crc(std::string_view bytes) { return internal::McapCrc32(0, bytes); }
 
+// The largest chunk read (uncompressed): writers make chunks of about 1-4 MB.
+constexpr uint64_t kMaxChunk = 1ull << 30;
+
+// Decompresses zstd `in` into `out`, at most `limit` bytes, growing `out` only as the frames
+// produce bytes (never to a size the input merely claims); an error message, or empty.
+std::string Decompress(std::string_view in, uint64_t limit, std::string& out) {
+  std::unique_ptr<ZSTD_DCtx, size_t (*)(ZSTD_DCtx*)> ctx(ZSTD_createDCtx(), ZSTD_freeDCtx);
+  if (!ctx) return "no memory for a zstd context";
+  ZSTD_inBuffer src{in.data(), in.size(), 0};
+  out.clear();
+  size_t last = 1;  // ZSTD_decompressStream's hint: 0 once a frame is complete
+  while (src.pos < src.size) {
+    const size_t have = out.size();
+    size_t room =
+        static_cast<size_t>(std::min<uint64_t>(limit - have, std::max<size_t>(have, 1 << 16)));
+    if (room == 0) room = 1;  // one byte more than allowed shows the frames go on
+    out.resize(have + room);
+    ZSTD_outBuffer dst{out.data(), out.size(), have};
+    const size_t before = src.pos;
+    last = ZSTD_decompressStream(ctx.get(), &dst, &src);
+    out.resize(dst.pos);
+    if (ZSTD_isError(last)) return ZSTD_getErrorName(last);
+    if (out.size() > limit) return "more than the " + std::to_string(limit) + " bytes it claims";
+    if (src.pos == before && dst.pos == have) return "no progress";
+  }
+  if (last != 0) return "its last frame is truncated";
+  return "";
+}
+
 class Parser {
  public:
   explicit Parser(McapFile& file) : f_(file) {}
@@ -149,24 +179,20 @@ class Parser {
     const auto records = c.Take(records_size, "chunk records");
     std::string plain;
     if (compression == "zstd") {
-      // the size the chunk claims must be the one its first zstd frame records (no allocation
-      // of a size the bytes at hand do not promise); a chunk of several frames is decompressed
-      // up to that size and must fill it
+      if (size > kMaxChunk) {
+        c.Fail("chunk claims " + std::to_string(size) + " uncompressed bytes (at most " +
+               std::to_string(kMaxChunk) + " are read)");
+      }
       const auto framed = ZSTD_getFrameContentSize(records.data(), records.size());
       if (framed == ZSTD_CONTENTSIZE_ERROR) c.Fail("chunk records are not a zstd frame");
-      if (framed == ZSTD_CONTENTSIZE_UNKNOWN) c.Fail("chunk's zstd frame does not record its size");
-      if (framed > size) {
+      if (framed != ZSTD_CONTENTSIZE_UNKNOWN && framed > size) {
         c.Fail("chunk claims " + std::to_string(size) + " uncompressed bytes, its frame " +
                std::to_string(framed));
       }
-      if (size > (1ull << 32))
-        c.Fail("chunk claims " + std::to_string(size) + " uncompressed bytes");
-      plain.resize(size);
-      const size_t n = ZSTD_decompress(plain.data(), plain.size(), records.data(), records.size());
-      if (ZSTD_isError(n))
-        c.Fail(std::string("chunk does not decompress: ") + ZSTD_getErrorName(n));
-      if (n != size)
-        c.Fail("chunk decompresses to " + std::to_string(n) + " bytes, not " +
+      const auto n = Decompress(records, size, plain);
+      if (!n.empty()) c.Fail("chunk does not decompress: " + n);
+      if (plain.size() != size)
+        c.Fail("chunk decompresses to " + std::to_string(plain.size()) + " bytes, not " +
                std::to_string(size));
     } else if (compression.empty()) {
       if (size != records.size())

@@ -154,6 +154,34 @@ TEST(McapTest, DamagedAndTruncatedFilesAreRefusedWithTheirPlace) {
   EXPECT_NE(ReadMcap(not_mcap).error().find("not an MCAP file"), std::string::npos);
 }
 
+TEST(McapTest, AChunkThatClaimsMoreThanItHoldsIsRefusedWithoutMakingRoomForIt) {
+  binpick::testing::TestDir dir("binpick_mcap_");
+  const auto path = dir.path() / "sample.mcap";
+  WriteSample(path, McapCompression::kZstd, 1 << 20);
+  const auto good = ReadAll(path);
+  const size_t header = 8 + 1 + 8 + U64(good, 9);  // magic, then the header record
+  ASSERT_EQ(good[header], 0x06);                   // the first chunk
+  const size_t size_at = header + 1 + 8 + 16;      // its uncompressed_size
+  const uint64_t real = U64(good, size_at);
+  auto claim = [&](uint64_t n) {
+    auto b = good;
+    for (int i = 0; i < 8; ++i)
+      b[size_at + static_cast<size_t>(i)] = static_cast<uint8_t>(n >> (8 * i));
+    return ReadMcap(b);
+  };
+  // 1 GiB claimed for a few kB: decompressed as far as the frames go, then refused
+  const auto big = claim(1ull << 30);
+  ASSERT_FALSE(big);
+  EXPECT_NE(big.error().find("decompresses to"), std::string::npos) << big.error();
+  const auto huge = claim(1ull << 40);
+  ASSERT_FALSE(huge);
+  EXPECT_NE(huge.error().find("at most"), std::string::npos) << huge.error();
+  const auto less = claim(real - 1);
+  ASSERT_FALSE(less);
+  EXPECT_NE(less.error().find("chunk"), std::string::npos) << less.error();
+  EXPECT_TRUE(claim(real));
+}
+
 TEST(McapTest, AWriterThatFailsOrIsNotClosedLeavesNothing) {
   binpick::testing::TestDir dir("binpick_mcap_");
   const auto path = dir.path() / "kept.mcap";
