@@ -1,6 +1,7 @@
 #include "app/report/bop_eval.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -14,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/file_io.h"
+#include "core/numbers.h"
 
 namespace binpick::app {
 namespace {
@@ -100,8 +102,13 @@ std::map<std::pair<std::string, int>, std::vector<Estimate>> ReadResults(const f
   if (!in) throw std::runtime_error("cannot read " + p.string());
   std::string line;
   std::getline(in, line);
-  if (line.rfind("scene_id,im_id,obj_id,score,R,t", 0) != 0)
-    throw std::runtime_error(p.string() + ": not a BOP results file (header '" + line + "')");
+  if (line.rfind("scene_id,im_id,obj_id,score,R,t", 0) != 0) {
+    std::string shown;  // the first line as it may be printed: 40 characters, printable ones
+    for (char c : line.substr(0, 40))
+      shown += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+    throw std::runtime_error(p.string() + ": not a BOP results file (its first line is '" + shown +
+                             "', not scene_id,im_id,obj_id,score,R,t,time)");
+  }
   std::map<std::pair<std::string, int>, std::vector<Estimate>> out;
   int at = 1;
   while (std::getline(in, line)) {
@@ -116,8 +123,14 @@ std::map<std::pair<std::string, int>, std::vector<Estimate>> ReadResults(const f
     for (int i = 0; i < 3; ++i) t >> e.pose.second(i);
     if (f.size() < 6 || !R || !t)
       throw std::runtime_error(p.string() + ": line " + std::to_string(at) + " is not an estimate");
-    e.score = std::stod(f[3]);
-    out[{f[1], std::stoi(f[2])}].push_back(e);
+    const auto score = core::ParseNumber(f[3]);
+    const auto obj = core::ParseWholeNumber(f[2]);
+    if (!score || !obj) {
+      throw std::runtime_error(p.string() + ": line " + std::to_string(at) + " has score '" + f[3] +
+                               "' and obj_id '" + f[2] + "'");
+    }
+    e.score = *score;
+    out[{f[1], static_cast<int>(*obj)}].push_back(e);
     ++rows;
   }
   return out;
