@@ -51,8 +51,10 @@ struct Rebuilt {
   int64_t id = 0;
   int64_t part = 0;
   core::DepthImage depth;
-  std::vector<Seen> parts;  // those in the bin
-  std::string skipped;      // why not, when it was not rebuilt
+  std::vector<Seen> parts;                         // those in the bin
+  std::string skipped;                             // why not, when it was not rebuilt
+  std::vector<storage::PartPoseRecord> estimates;  // the trial's, as stored
+  double pose_seconds = -1;                        // its pose stage's time [s]; -1: unknown
 };
 
 // The pile of a loaded capture rebuilt to it: on any thread (the store is not read here).
@@ -74,6 +76,10 @@ Rebuilt Rebuild(ReplaySetup& s) {
   }
   r.part = *s.trial.part_id;
   r.depth = *s.trial.depth;
+  r.estimates = s.trial.poses;
+  for (const auto& [stage, t] : s.trial.timings) {
+    if (stage == "pose") r.pose_seconds = t;
+  }
   const auto& config = s.cell->config();
   const auto& object = s.cell->last_frame().object;
   const std::vector<core::Pose> poses = s.cell->PartPoses();
@@ -253,12 +259,7 @@ BopExportReport ExportBop(const storage::Store& store, const std::vector<int64_t
       ++report.objects;
     }
     // binpick's accepted estimates, with the pose stage's time of the trial
-    const auto trial = store.LoadTrial(f.id, false);
-    double seconds = -1;
-    for (const auto& [stage, t] : trial->timings) {
-      if (stage == "pose") seconds = t;
-    }
-    for (const auto& e : trial->poses) {
+    for (const auto& e : f.estimates) {
       if (!e.accepted) continue;
       const core::Pose X_CO = X_CW * e.X_WO;
       std::ostringstream row;
@@ -268,7 +269,7 @@ BopExportReport ExportBop(const storage::Store& store, const std::vector<int64_t
         for (int j = 0; j < 3; ++j) row << (i || j ? " " : "") << X_CO.linear()(i, j);
       row << ",";
       for (int i = 0; i < 3; ++i) row << (i ? " " : "") << X_CO.translation()(i) * 1e3;
-      row << "," << seconds << "\n";
+      row << "," << f.pose_seconds << "\n";
       csv += row.str();
       ++report.estimates;
     }

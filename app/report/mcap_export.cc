@@ -12,6 +12,7 @@
 #include "app/report/replay_frames.h"
 #include "app/report/trial_pictures.h"
 #include "app/workflows/trial_json.h"
+#include "core/camera.h"
 #include "render/pick_scene.h"
 
 namespace binpick::app {
@@ -135,29 +136,34 @@ McapExportReport ExportMcap(storage::Store& store, const std::vector<int64_t>& t
   for (size_t k = 0; k < trial_ids.size(); ++k) {
     if (control.cancelled()) throw std::runtime_error("export cancelled; nothing written");
     const int64_t id = trial_ids[k];
-    const PreparedTrial prepared = PrepareTrial(store, assets, id, scene_options);
-    const storage::TrialRecord& trial = prepared.trial;
+    // read once with its sensor data: the cloud is the depth frame's, as Store::LoadCloud says
+    const auto loaded = store.LoadTrial(id, true);
+    if (!loaded) throw std::invalid_argument("no trial " + std::to_string(id));
+    const storage::TrialRecord& trial = *loaded;
+    const std::vector<Eigen::Vector3f> cloud =
+        trial.depth ? core::DepthImageToCloud(*trial.depth) : trial.cloud;
+    const render::TrialScene scene =
+        render::BuildTrialScene(TrialViewOf(trial), cloud, assets.For(trial), scene_options);
     if (k == 0) t = EpochNs(trial.created_at);
     ch.Write("/trial", "binpick.Trial", t, TrialJson(trial, store.History(id)).dump());
     std::vector<foxglove::Transform> tf;
-    const auto full = store.LoadTrial(id, true);
-    if (full && full->depth) {
-      tf.push_back({"world", "camera", full->depth->X_WC});
+    if (trial.depth) {
+      tf.push_back({"world", "camera", trial.depth->X_WC});
       ch.Write("/camera/depth", "foxglove.RawImage", t,
-               foxglove::RawImageJson(t, "camera", *full->depth));
+               foxglove::RawImageJson(t, "camera", *trial.depth));
       ch.Write("/camera/calibration", "foxglove.CameraCalibration", t,
-               foxglove::CameraCalibrationJson(t, "camera", full->depth->camera));
+               foxglove::CameraCalibrationJson(t, "camera", trial.depth->camera));
     }
     if (trial.executed_grasp) tf.push_back({"world", "grasp", trial.executed_grasp->X_WG});
     for (size_t p = 0; p < trial.poses.size(); ++p)
       tf.push_back({"world", "part_" + std::to_string(p), trial.poses[p].X_WO});
     if (!tf.empty())
       ch.Write("/tf", "foxglove.FrameTransforms", t, foxglove::FrameTransformsJson(t, tf));
-    for (const auto& layer : prepared.scene.scene.points) {
+    for (const auto& layer : scene.scene.points) {
       ch.Write("/points/" + Slug(layer.name), "foxglove.PointCloud", t,
                foxglove::PointCloudJson(t, "world", layer));
     }
-    WriteScene(ch, "/scene/", t, prepared.scene.scene, scene_seen);
+    WriteScene(ch, "/scene/", t, scene.scene, scene_seen);
     uint64_t slot = kSlot;
     if (o.replay && trial.source == storage::TrialSource::kSimulated &&
         trial.status == storage::TrialStatus::kExecuted) {
